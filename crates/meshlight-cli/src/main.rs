@@ -1,0 +1,251 @@
+//! The `meshlight` command line.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use meshlight_ply::{FileBytes, Format, ReadOptions};
+
+mod info;
+mod timings;
+
+use timings::Timings;
+
+/// The lecture's cube: 8 vertices and 6 quads, built into the binary.
+const EXAMPLE_CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.ply");
+
+#[derive(Parser)]
+#[command(
+    name = "meshlight",
+    version,
+    about = "Open, inspect and convert PLY meshes"
+)]
+struct Cli {
+    /// Print how long each stage took, at exit, on stderr: `--timings` for a table, `--timings json` for JSON.
+    #[arg(long, global = true, num_args = 0..=1, default_missing_value = "table", value_name = "STYLE")]
+    timings: Option<TimingsStyle>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TimingsStyle {
+    Table,
+    Json,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Ascii,
+    BinaryLittleEndian,
+    BinaryBigEndian,
+}
+
+impl From<FormatArg> for Format {
+    fn from(f: FormatArg) -> Format {
+        match f {
+            FormatArg::Ascii => Format::Ascii,
+            FormatArg::BinaryLittleEndian => Format::BinaryLittleEndian,
+            FormatArg::BinaryBigEndian => Format::BinaryBigEndian,
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe a PLY file: format, elements, properties, comments, warnings and a mesh summary.
+    Info {
+        /// The PLY file (or use --example).
+        #[arg(required_unless_present = "example")]
+        file: Option<PathBuf>,
+        /// Use a built-in example mesh instead of a file.
+        #[arg(long, value_enum, conflicts_with = "file")]
+        example: Option<Example>,
+        /// Print one JSON object (the stable interface for scripts).
+        #[arg(long)]
+        json: bool,
+        /// Treat every warning as an error.
+        #[arg(long)]
+        strict: bool,
+    },
+    /// Rewrite a PLY file, keeping every element and property.
+    Convert {
+        /// Input PLY file.
+        input: PathBuf,
+        /// Output PLY file (written to a temporary name, then renamed).
+        output: PathBuf,
+        /// Output format (default: the input's).
+        #[arg(long, value_enum)]
+        format: Option<FormatArg>,
+        /// Treat every warning as an error.
+        #[arg(long)]
+        strict: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Example {
+    /// The lecture's cube: 8 vertices, 6 quads.
+    Cube,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let mut timings = Timings::new();
+    let result = run(cli.command, &mut timings);
+    timings.finish();
+    if let Some(style) = cli.timings {
+        timings.print(matches!(style, TimingsStyle::Json));
+    }
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Input bytes with a display name.
+struct Input {
+    name: String,
+    bytes: InputBytes,
+}
+
+enum InputBytes {
+    File(FileBytes),
+    Static(&'static [u8]),
+}
+
+impl Input {
+    fn bytes(&self) -> &[u8] {
+        match &self.bytes {
+            InputBytes::File(f) => f,
+            InputBytes::Static(s) => s,
+        }
+    }
+}
+
+fn open(path: &Path, timings: &mut Timings) -> anyhow::Result<Input> {
+    let t = Instant::now();
+    let bytes = FileBytes::open(path)?;
+    timings.add("read_ms", t);
+    Ok(Input {
+        name: path.display().to_string(),
+        bytes: InputBytes::File(bytes),
+    })
+}
+
+/// A progress bar on stderr for big inputs, only when stderr is a terminal.
+fn progress_bar(len: usize) -> Option<indicatif::ProgressBar> {
+    if len < (32 << 20) || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(len as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {bytes}/{total_bytes} {eta}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message("reading");
+    Some(bar)
+}
+
+fn print_warnings(name: &str, warnings: &[meshlight_ply::Warning]) {
+    for w in warnings {
+        eprintln!("warning: {name}: {w}");
+    }
+}
+
+fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
+    match command {
+        Command::Info {
+            file,
+            example,
+            json,
+            strict,
+        } => {
+            let input = match (file, example) {
+                (Some(path), _) => open(&path, timings)?,
+                (None, Some(Example::Cube)) => Input {
+                    name: "example:cube".into(),
+                    bytes: InputBytes::Static(EXAMPLE_CUBE),
+                },
+                (None, None) => bail!("no input file"),
+            };
+            let bar = progress_bar(input.bytes().len());
+            let cb = |done: u64, _total: u64| {
+                if let Some(b) = &bar {
+                    b.set_position(done);
+                }
+            };
+            let mut opts = ReadOptions::new().with_strict(strict);
+            if bar.is_some() {
+                opts = opts.with_progress(&cb);
+            }
+            let t = Instant::now();
+            let report = info::Report::read(&input.name, input.bytes(), &opts);
+            timings.add("parse_ms", t);
+            if let Some(b) = &bar {
+                b.finish_and_clear();
+            }
+            let report = report?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report.to_json())?);
+            } else {
+                print_warnings(&input.name, &report.warnings);
+                print!("{}", report.to_text());
+            }
+            Ok(())
+        }
+        Command::Convert {
+            input,
+            output,
+            format,
+            strict,
+        } => {
+            if same_file(&input, &output) {
+                bail!(
+                    "{}: refusing to overwrite the input file; choose another output path",
+                    output.display()
+                );
+            }
+            let src = open(&input, timings)?;
+            let bar = progress_bar(src.bytes().len());
+            let cb = |done: u64, _total: u64| {
+                if let Some(b) = &bar {
+                    b.set_position(done);
+                }
+            };
+            let mut opts = ReadOptions::new().with_strict(strict);
+            if bar.is_some() {
+                opts = opts.with_progress(&cb);
+            }
+            let t = Instant::now();
+            let data = meshlight_ply::read(src.bytes(), &opts).map_err(|e| e.with_path(&input));
+            timings.add("parse_ms", t);
+            if let Some(b) = &bar {
+                b.finish_and_clear();
+            }
+            let data = data?;
+            print_warnings(&src.name, &data.warnings);
+            let format = format.map_or(data.header.format, Format::from);
+            let t = Instant::now();
+            meshlight_ply::write_file(&data, format, &output)
+                .with_context(|| format!("writing {}", output.display()))?;
+            timings.add("write_ms", t);
+            Ok(())
+        }
+    }
+}
+
+/// Whether two paths name the same existing file.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}

@@ -1,0 +1,558 @@
+//! Ascii bodies: one element row per line, values separated by spaces or tabs.
+//!
+//! Two drivers share one row parser:
+//! - the sequential driver is the reference: it accepts every cosmetic quirk
+//!   (CR or mixed line endings, blank lines, trailing data) with a warning and
+//!   reports every error with its line, byte, element, row and property;
+//! - the parallel driver is a fast path for big, clean files. It splits the body
+//!   at line starts, counts lines per chunk to learn where each chunk starts in
+//!   the element table, and parses the chunks on all cores. Anything unusual
+//!   makes it give up, and the sequential driver reads the file instead.
+
+use rayon::prelude::*;
+
+use crate::builder::{PropBuilder, builders, push_float, push_int};
+use crate::data::ElementData;
+use crate::error::{Error, ErrorKind, Location, WarningKind, Warnings, show_token};
+use crate::header::{ElementDef, Header, LineEnd, PropertyType};
+use crate::read::Progress;
+use crate::types::ScalarType;
+
+/// Bodies smaller than this are parsed on one thread.
+const PARALLEL_BYTES: usize = 4 << 20;
+/// Target chunk size for the parallel driver.
+const CHUNK_BYTES: usize = 2 << 20;
+
+/// A row-level failure: what, at which property, at which byte of the line.
+struct RowErr {
+    kind: ErrorKind,
+    prop: usize,
+    at: usize,
+}
+
+/// Splits a line into tokens separated by spaces and tabs.
+struct Toks<'a> {
+    line: &'a [u8],
+    pos: usize,
+    start: usize,
+}
+
+impl<'a> Toks<'a> {
+    fn new(line: &'a [u8]) -> Toks<'a> {
+        Toks {
+            line,
+            pos: 0,
+            start: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<&'a [u8]> {
+        let l = self.line;
+        let mut i = self.pos;
+        while i < l.len() && (l[i] == b' ' || l[i] == b'\t') {
+            i += 1;
+        }
+        if i == l.len() {
+            self.pos = i;
+            return None;
+        }
+        let s = i;
+        while i < l.len() && l[i] != b' ' && l[i] != b'\t' {
+            i += 1;
+        }
+        self.start = s;
+        self.pos = i;
+        Some(&l[s..i])
+    }
+}
+
+enum Int {
+    Ok(i64),
+    Overflow,
+    Bad,
+}
+
+#[inline(always)]
+fn parse_int(tok: &[u8]) -> Int {
+    let (neg, digits) = match tok.first() {
+        Some(b'-') => (true, &tok[1..]),
+        Some(b'+') => (false, &tok[1..]),
+        _ => (false, tok),
+    };
+    if digits.is_empty() {
+        return Int::Bad;
+    }
+    let mut v: i64 = 0;
+    let mut overflow = false;
+    for &b in digits {
+        let d = b.wrapping_sub(b'0');
+        if d > 9 {
+            return Int::Bad;
+        }
+        match v.checked_mul(10).and_then(|x| x.checked_add(i64::from(d))) {
+            Some(x) => v = x,
+            None => overflow = true,
+        }
+    }
+    if overflow {
+        Int::Overflow
+    } else {
+        Int::Ok(if neg { -v } else { v })
+    }
+}
+
+/// Whether a float token spells infinity itself (so an infinite result is not an overflow).
+fn is_inf_literal(tok: &[u8]) -> bool {
+    tok.iter().any(|b| b.eq_ignore_ascii_case(&b'i'))
+}
+
+#[inline(always)]
+fn parse_float(tok: &[u8], ty: ScalarType, overflow: &mut bool) -> Option<f64> {
+    let v = if ty == ScalarType::F32 {
+        f64::from(fast_float2::parse::<f32, _>(tok).ok()?)
+    } else {
+        fast_float2::parse::<f64, _>(tok).ok()?
+    };
+    if v.is_infinite() && !is_inf_literal(tok) {
+        *overflow = true;
+    }
+    Some(v)
+}
+
+#[inline(always)]
+fn parse_int_typed(tok: &[u8], ty: ScalarType, prop: usize, at: usize) -> Result<i64, RowErr> {
+    let (lo, hi) = ty.int_range().unwrap_or((i64::MIN, i64::MAX));
+    match parse_int(tok) {
+        Int::Ok(v) if v >= lo && v <= hi => Ok(v),
+        Int::Ok(_) | Int::Overflow => Err(RowErr {
+            kind: ErrorKind::OutOfRange {
+                ty,
+                found: show_token(tok),
+            },
+            prop,
+            at,
+        }),
+        Int::Bad => Err(RowErr {
+            kind: ErrorKind::BadNumber {
+                ty,
+                found: show_token(tok),
+            },
+            prop,
+            at,
+        }),
+    }
+}
+
+#[inline(always)]
+fn parse_value(
+    tok: &[u8],
+    ty: ScalarType,
+    col: &mut crate::Column,
+    prop: usize,
+    at: usize,
+    overflow: &mut bool,
+) -> Result<(), RowErr> {
+    if ty.is_float() {
+        let v = parse_float(tok, ty, overflow).ok_or_else(|| RowErr {
+            kind: ErrorKind::BadNumber {
+                ty,
+                found: show_token(tok),
+            },
+            prop,
+            at,
+        })?;
+        push_float(col, v);
+    } else {
+        push_int(col, parse_int_typed(tok, ty, prop, at)?);
+    }
+    Ok(())
+}
+
+fn eol(prop: usize, at: usize, expected: String) -> RowErr {
+    RowErr {
+        kind: ErrorKind::UnexpectedEol { expected },
+        prop,
+        at,
+    }
+}
+
+/// Parses one row from a line (without its terminator) into the builders.
+fn parse_row(
+    line: &[u8],
+    def: &ElementDef,
+    cols: &mut [PropBuilder],
+    overflow: &mut bool,
+) -> Result<(), RowErr> {
+    let mut t = Toks::new(line);
+    for (p, (prop, col)) in def.properties.iter().zip(cols.iter_mut()).enumerate() {
+        match (prop.ty, col) {
+            (PropertyType::Scalar(ty), PropBuilder::Scalar(c)) => {
+                let tok = t
+                    .next()
+                    .ok_or_else(|| eol(p, line.len(), format!("a {ty} value")))?;
+                parse_value(tok, ty, c, p, t.start, overflow)?;
+            }
+            (PropertyType::List { count, item }, PropBuilder::List(l)) => {
+                let tok = t
+                    .next()
+                    .ok_or_else(|| eol(p, line.len(), format!("a {count} list count")))?;
+                let at = t.start;
+                let n = if count.is_float() {
+                    let mut o = false;
+                    let v = parse_float(tok, count, &mut o).ok_or_else(|| RowErr {
+                        kind: ErrorKind::BadNumber {
+                            ty: count,
+                            found: show_token(tok),
+                        },
+                        prop: p,
+                        at,
+                    })?;
+                    if v < 0.0 || v.fract() != 0.0 || v > u32::MAX as f64 {
+                        return Err(RowErr {
+                            kind: ErrorKind::BadListCount(show_token(tok)),
+                            prop: p,
+                            at,
+                        });
+                    }
+                    v as i64
+                } else {
+                    let v = parse_int_typed(tok, count, p, at)?;
+                    if v < 0 {
+                        return Err(RowErr {
+                            kind: ErrorKind::BadListCount(show_token(tok)),
+                            prop: p,
+                            at,
+                        });
+                    }
+                    v
+                };
+                for i in 0..n {
+                    let tok = t
+                        .next()
+                        .ok_or_else(|| eol(p, line.len(), format!("{n} list items, found {i}")))?;
+                    parse_value(tok, item, &mut l.values, p, t.start, overflow)?;
+                }
+                l.end_row(n as usize);
+            }
+            _ => unreachable!("builders follow the declaration"),
+        }
+    }
+    if let Some(tok) = t.next() {
+        let last = def.properties.len().saturating_sub(1);
+        return Err(RowErr {
+            kind: ErrorKind::ExtraTokens {
+                found: show_token(tok),
+            },
+            prop: last,
+            at: t.start,
+        });
+    }
+    Ok(())
+}
+
+fn is_blank(line: &[u8]) -> bool {
+    line.iter().all(|&b| b == b' ' || b == b'\t')
+}
+
+/// Decodes an ascii body. `first_line` is the file line number of the body's first line.
+pub(crate) fn decode(
+    bytes: &[u8],
+    body: usize,
+    first_line: u64,
+    header: &Header,
+    header_end: LineEnd,
+    warnings: &mut Warnings,
+    progress: &Progress<'_>,
+) -> Result<Vec<ElementData>, Error> {
+    if bytes.len() - body >= PARALLEL_BYTES
+        && rayon::current_num_threads() > 1
+        && let Some(elements) = decode_parallel(bytes, body, header, progress)
+    {
+        return Ok(elements);
+    }
+    decode_sequential(
+        bytes, body, first_line, header, header_end, warnings, progress,
+    )
+}
+
+fn row_location(
+    def: &ElementDef,
+    offset: usize,
+    line: u64,
+    row: u64,
+    prop: Option<usize>,
+) -> Location {
+    Location {
+        offset: offset as u64,
+        line: Some(line),
+        element: Some(def.name.clone()),
+        row: Some(row),
+        property: prop.map(|p| def.properties[p].name.clone()),
+    }
+}
+
+fn decode_sequential(
+    bytes: &[u8],
+    body: usize,
+    first_line: u64,
+    header: &Header,
+    header_end: LineEnd,
+    warnings: &mut Warnings,
+    progress: &Progress<'_>,
+) -> Result<Vec<ElementData>, Error> {
+    let mut pos = body;
+    let mut line_no = first_line - 1;
+    let mut mixed = false;
+    let mut last_end = LineEnd::Lf;
+    let mut elements = Vec::with_capacity(header.elements.len());
+    for def in &header.elements {
+        if def.properties.is_empty() {
+            elements.push(ElementData {
+                def: def.clone(),
+                properties: Vec::new(),
+            });
+            continue;
+        }
+        let available = (bytes.len() - pos) as u64;
+        let min_row = 2 * def.properties.len() as u64;
+        if def.count.saturating_mul(min_row) > available + 1 {
+            return Err(Error::new(
+                ErrorKind::TooManyRows {
+                    rows: def.count,
+                    min_row_bytes: min_row,
+                    available,
+                },
+                row_location(def, pos, line_no + 1, 0, None),
+            ));
+        }
+        let count = def.count as usize;
+        let mut cols = builders(def, count);
+        let start = pos;
+        let mut row = 0usize;
+        while row < count {
+            if pos >= bytes.len() {
+                return Err(Error::new(
+                    ErrorKind::UnexpectedEof {
+                        expected: format!("{} rows, found {row}", def.count),
+                    },
+                    row_location(def, pos, line_no + 1, row as u64, None),
+                ));
+            }
+            let (end, next, le) = crate::header::next_line(bytes, pos, false);
+            line_no += 1;
+            let line = &bytes[pos..end];
+            let line_start = pos;
+            pos = next;
+            last_end = le;
+            if le != LineEnd::Eof && le != header_end && !mixed {
+                mixed = true;
+                warnings.warn(
+                    WarningKind::MixedLineEndings,
+                    Location::line(line_start as u64, line_no),
+                )?;
+            }
+            if is_blank(line) {
+                warnings.warn(
+                    WarningKind::BlankLine,
+                    Location::line(line_start as u64, line_no),
+                )?;
+                continue;
+            }
+            let mut overflow = false;
+            parse_row(line, def, &mut cols, &mut overflow).map_err(|e| {
+                let mut l = row_location(def, line_start + e.at, line_no, row as u64, Some(e.prop));
+                l.offset = (line_start + e.at) as u64;
+                Error::new(e.kind, l)
+            })?;
+            if overflow {
+                let tok = first_overflow_token(line);
+                warnings.warn(
+                    WarningKind::FloatOverflow(tok),
+                    row_location(def, line_start, line_no, row as u64, None),
+                )?;
+            }
+            row += 1;
+        }
+        progress.add(pos - start);
+        let properties = cols.into_iter().map(PropBuilder::finish).collect();
+        elements.push(ElementData {
+            def: def.clone(),
+            properties,
+        });
+    }
+    let rest = &bytes[pos..];
+    let junk = rest.iter().filter(|b| !b.is_ascii_whitespace()).count();
+    if junk > 0 {
+        warnings.warn(
+            WarningKind::TrailingData {
+                bytes: rest.len() as u64,
+            },
+            Location::line(pos as u64, line_no + 1),
+        )?;
+    } else if last_end == LineEnd::Eof && pos > body {
+        warnings.warn(
+            WarningKind::NoFinalNewline,
+            Location::line(bytes.len() as u64, line_no),
+        )?;
+    }
+    Ok(elements)
+}
+
+fn first_overflow_token(line: &[u8]) -> String {
+    let mut t = Toks::new(line);
+    while let Some(tok) = t.next() {
+        let mut o = false;
+        if parse_float(tok, ScalarType::F32, &mut o).is_some() && o {
+            return show_token(tok);
+        }
+    }
+    String::new()
+}
+
+/// One chunk's result: for each element it touches, the builders of its rows.
+type ChunkOut = Vec<(usize, Vec<PropBuilder>)>;
+
+fn decode_parallel(
+    bytes: &[u8],
+    body: usize,
+    header: &Header,
+    progress: &Progress<'_>,
+) -> Option<Vec<ElementData>> {
+    let data = &bytes[body..];
+    let threads = rayon::current_num_threads();
+    let n_chunks = (data.len() / CHUNK_BYTES).clamp(threads, threads * 64);
+    // Chunk starts at line starts.
+    let mut starts = Vec::with_capacity(n_chunks + 1);
+    starts.push(0usize);
+    for k in 1..n_chunks {
+        let target = (data.len() / n_chunks * k).max(*starts.last()?);
+        match memchr::memchr(b'\n', &data[target..]) {
+            Some(i) if target + i + 1 < data.len() => starts.push(target + i + 1),
+            _ => break,
+        }
+    }
+    starts.dedup();
+    starts.push(data.len());
+    let ranges: Vec<(usize, usize)> = starts.windows(2).map(|w| (w[0], w[1])).collect();
+    // Lines per chunk: '\n' count, plus an unterminated last line.
+    let lines: Vec<usize> = ranges
+        .par_iter()
+        .map(|&(a, b)| {
+            let c = &data[a..b];
+            bytecount::count(c, b'\n') + usize::from(!c.is_empty() && c[c.len() - 1] != b'\n')
+        })
+        .collect();
+    // Global row index where each element starts (elements with no properties take no lines).
+    let mut first_row = Vec::with_capacity(header.elements.len() + 1);
+    let mut total = 0u64;
+    for e in &header.elements {
+        first_row.push(total);
+        if !e.properties.is_empty() {
+            total = total.checked_add(e.count)?;
+        }
+    }
+    first_row.push(total);
+    let total_lines: usize = lines.iter().sum();
+    if (total_lines as u64) < total {
+        return None;
+    }
+    let mut line_start = Vec::with_capacity(ranges.len());
+    let mut acc = 0u64;
+    for &n in &lines {
+        line_start.push(acc);
+        acc += n as u64;
+    }
+    let outs: Vec<Option<ChunkOut>> = ranges
+        .par_iter()
+        .zip(line_start.par_iter())
+        .zip(lines.par_iter())
+        .map(|((&(a, b), &g0), &n)| {
+            let out = parse_chunk(&data[a..b], g0, n as u64, header, &first_row);
+            progress.add(b - a);
+            out
+        })
+        .collect();
+    // Merge the chunks' builders, element by element, in file order.
+    let mut merged: Vec<Option<Vec<PropBuilder>>> = header.elements.iter().map(|_| None).collect();
+    for out in outs {
+        for (e, cols) in out? {
+            match &mut merged[e] {
+                None => merged[e] = Some(cols),
+                Some(acc) => {
+                    for (a, c) in acc.iter_mut().zip(cols) {
+                        a.append(c);
+                    }
+                }
+            }
+        }
+    }
+    let elements = header
+        .elements
+        .iter()
+        .zip(merged)
+        .map(|(def, cols)| {
+            let cols = cols.unwrap_or_else(|| builders(def, 0));
+            ElementData {
+                def: def.clone(),
+                properties: cols.into_iter().map(PropBuilder::finish).collect(),
+            }
+        })
+        .collect::<Vec<_>>();
+    // Every element must have exactly its declared rows.
+    for e in &elements {
+        if e.properties.iter().any(|p| p.rows() as u64 != e.def.count) {
+            return None;
+        }
+    }
+    Some(elements)
+}
+
+/// Parses the lines of one chunk; `g0` is the global row of its first line.
+fn parse_chunk(
+    chunk: &[u8],
+    g0: u64,
+    n_lines: u64,
+    header: &Header,
+    first_row: &[u64],
+) -> Option<ChunkOut> {
+    let total = *first_row.last()?;
+    let mut out: ChunkOut = Vec::new();
+    let mut e = first_row.partition_point(|&r| r <= g0).saturating_sub(1);
+    let mut pos = 0usize;
+    let mut g = g0;
+    while pos < chunk.len() {
+        let end = memchr::memchr(b'\n', &chunk[pos..]).map_or(chunk.len(), |i| pos + i);
+        let mut line = &chunk[pos..end];
+        pos = end + 1;
+        if let Some((&b'\r', head)) = line.split_last() {
+            line = head;
+        }
+        if memchr::memchr(b'\r', line).is_some() || is_blank(line) {
+            // Old Mac line ends or blank lines: rows are not lines; let the sequential driver read it.
+            if g >= total && is_blank(line) {
+                g += 1;
+                continue;
+            }
+            return None;
+        }
+        if g >= total {
+            return None;
+        }
+        while first_row[e + 1] <= g || header.elements[e].properties.is_empty() {
+            e += 1;
+        }
+        let def = &header.elements[e];
+        if out.last().is_none_or(|(last, _)| *last != e) {
+            let rows_here = (first_row[e + 1].min(g0 + n_lines) - g) as usize;
+            out.push((e, builders(def, rows_here)));
+        }
+        let cols = &mut out.last_mut()?.1;
+        let mut overflow = false;
+        if parse_row(line, def, cols, &mut overflow).is_err() || overflow {
+            return None;
+        }
+        g += 1;
+    }
+    Some(out)
+}

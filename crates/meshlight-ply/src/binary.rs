@@ -1,0 +1,363 @@
+//! Binary bodies, in either byte order on any host.
+//!
+//! Each element picks its strategy once:
+//! 1. every property a scalar: fixed-stride rows, one strided (or `memcpy`)
+//!    pass per column, split over threads for big elements;
+//! 2. lists whose counts are the same in every row (all-triangle faces):
+//!    verified in parallel by comparing the count bytes, then decoded as in 1;
+//! 3. anything else: one sequential walk over the rows.
+
+use rayon::prelude::*;
+
+use crate::builder::{PropBuilder, builders};
+use crate::data::{Column, ColumnVec, ElementData, ListColumn, ListLengths, PropertyData, Scalar};
+use crate::error::{Error, ErrorKind, Location};
+use crate::header::{ElementDef, PropertyType};
+use crate::read::Progress;
+use crate::types::ScalarType;
+use crate::{with_column, with_scalar_type};
+
+/// Rows per parallel task.
+const ROWS_PER_TASK: usize = 1 << 16;
+/// Below this many bytes an element is decoded on one thread.
+const PARALLEL_BYTES: usize = 1 << 20;
+
+#[derive(Clone, Copy)]
+pub(crate) struct Ctx<'a> {
+    pub(crate) bytes: &'a [u8],
+    pub(crate) big_endian: bool,
+    pub(crate) progress: &'a Progress<'a>,
+}
+
+#[inline(always)]
+fn load<T: Scalar>(b: &[u8], big_endian: bool) -> T {
+    if big_endian {
+        T::from_be(b)
+    } else {
+        T::from_le(b)
+    }
+}
+
+fn loc(def: &ElementDef, offset: usize, row: u64, prop: Option<usize>) -> Location {
+    Location {
+        offset: offset as u64,
+        line: None,
+        element: Some(def.name.clone()),
+        row: Some(row),
+        property: prop.map(|p| def.properties[p].name.clone()),
+    }
+}
+
+/// Decodes one element starting at `pos`; returns its data and the end offset.
+pub(crate) fn decode_element(
+    ctx: Ctx<'_>,
+    def: &ElementDef,
+    pos: usize,
+) -> Result<(ElementData, usize), Error> {
+    let available = (ctx.bytes.len() - pos) as u64;
+    let min_row = def.min_binary_row_size();
+    if def.properties.is_empty() {
+        // Rows of zero properties take no bytes.
+        return Ok((
+            ElementData {
+                def: def.clone(),
+                properties: Vec::new(),
+            },
+            pos,
+        ));
+    }
+    let too_many = || {
+        Error::new(
+            ErrorKind::TooManyRows {
+                rows: def.count,
+                min_row_bytes: min_row,
+                available,
+            },
+            loc(def, pos, 0, None),
+        )
+    };
+    // Fail before allocating anything when the rows cannot fit in the file;
+    // fixed-size rows report the exact row and property where the data ends.
+    if def.count.saturating_mul(min_row) > available && def.fixed_row_size().is_none() {
+        return Err(too_many());
+    }
+    let count = usize::try_from(def.count).map_err(|_| too_many())?;
+    if let Some(stride) = def.fixed_row_size() {
+        let widths = vec![1usize; def.properties.len()];
+        return decode_fixed(ctx, def, pos, count, stride, &widths);
+    }
+    if let Some((stride, widths)) = uniform_lists(ctx, def, pos, count) {
+        return decode_fixed(ctx, def, pos, count, stride, &widths);
+    }
+    decode_general(ctx, def, pos, count)
+}
+
+/// Where the element's rows would end if every row had `stride` bytes, or the truncation error.
+fn check_fixed_len(
+    ctx: Ctx<'_>,
+    def: &ElementDef,
+    pos: usize,
+    count: usize,
+    stride: usize,
+    widths: &[usize],
+) -> Result<usize, Error> {
+    let need = count.checked_mul(stride);
+    let available = ctx.bytes.len() - pos;
+    match need {
+        Some(n) if n <= available => Ok(pos + n),
+        _ => {
+            let row = available / stride;
+            let mut into = available % stride;
+            let mut prop = 0;
+            for (i, p) in def.properties.iter().enumerate() {
+                let size = match p.ty {
+                    PropertyType::Scalar(t) => t.size(),
+                    PropertyType::List { count, item } => count.size() + widths[i] * item.size(),
+                };
+                if into < size {
+                    prop = i;
+                    break;
+                }
+                into -= size;
+            }
+            Err(Error::new(
+                ErrorKind::UnexpectedEof {
+                    expected: format!("{} rows of {} bytes, the file holds {}", count, stride, row),
+                },
+                loc(def, ctx.bytes.len(), row as u64, Some(prop)),
+            ))
+        }
+    }
+}
+
+/// Fixed-stride rows: scalars (width 1) and lists with `widths[p]` items in every row.
+fn decode_fixed(
+    ctx: Ctx<'_>,
+    def: &ElementDef,
+    pos: usize,
+    count: usize,
+    stride: usize,
+    widths: &[usize],
+) -> Result<(ElementData, usize), Error> {
+    let end = check_fixed_len(ctx, def, pos, count, stride, widths)?;
+    let block = &ctx.bytes[pos..end];
+    let mut offset = 0usize;
+    let mut properties = Vec::with_capacity(def.properties.len());
+    for (p, prop) in def.properties.iter().enumerate() {
+        let data = match prop.ty {
+            PropertyType::Scalar(t) => {
+                let col = with_scalar_type!(t, T => T::into_column(
+                    strided::<T>(block, stride, offset, 1, count, ctx.big_endian)));
+                offset += t.size();
+                PropertyData::Scalar(col)
+            }
+            PropertyType::List { count: ct, item } => {
+                offset += ct.size();
+                let w = widths[p];
+                let values = with_scalar_type!(item, T => T::into_column(
+                    strided::<T>(block, stride, offset, w, count, ctx.big_endian)));
+                offset += w * item.size();
+                PropertyData::List(ListColumn {
+                    lengths: ListLengths::Fixed(w),
+                    values,
+                    rows: count,
+                })
+            }
+        };
+        properties.push(data);
+    }
+    ctx.progress.add(block.len());
+    Ok((
+        ElementData {
+            def: def.clone(),
+            properties,
+        },
+        end,
+    ))
+}
+
+/// Decodes `width` consecutive values at byte `offset` of every `stride`-byte row.
+fn strided<T: Scalar>(
+    block: &[u8],
+    stride: usize,
+    offset: usize,
+    width: usize,
+    rows: usize,
+    big_endian: bool,
+) -> Vec<T> {
+    let mut out = vec![T::default(); rows * width];
+    if out.is_empty() {
+        return out;
+    }
+    let host_order = big_endian == cfg!(target_endian = "big");
+    if host_order && stride == T::SIZE * width {
+        // The rows are exactly this column: one copy.
+        bytemuck::cast_slice_mut::<T, u8>(&mut out).copy_from_slice(block);
+        return out;
+    }
+    let fill = |dst: &mut [T], src: &[u8]| {
+        if width == 1 {
+            for (d, row) in dst.iter_mut().zip(src.chunks_exact(stride)) {
+                *d = load::<T>(&row[offset..offset + T::SIZE], big_endian);
+            }
+        } else {
+            for (d, row) in dst.chunks_exact_mut(width).zip(src.chunks_exact(stride)) {
+                let items = &row[offset..offset + width * T::SIZE];
+                for (x, b) in d.iter_mut().zip(items.chunks_exact(T::SIZE)) {
+                    *x = load::<T>(b, big_endian);
+                }
+            }
+        }
+    };
+    if block.len() < PARALLEL_BYTES {
+        fill(&mut out, block);
+    } else {
+        out.par_chunks_mut(ROWS_PER_TASK * width)
+            .zip(block.par_chunks(ROWS_PER_TASK * stride))
+            .for_each(|(d, s)| fill(d, s));
+    }
+    out
+}
+
+/// Reads a list count; `None` when it is negative or not a whole number.
+#[inline]
+fn read_count(b: &[u8], ty: ScalarType, big_endian: bool) -> Option<i64> {
+    with_scalar_type!(ty, T => {
+        let v: T = load(&b[..T::SIZE], big_endian);
+        v.to_i64().filter(|&n| n >= 0)
+    })
+}
+
+/// If every row's list counts equal row 0's, the row stride and the list widths.
+fn uniform_lists(
+    ctx: Ctx<'_>,
+    def: &ElementDef,
+    pos: usize,
+    count: usize,
+) -> Option<(usize, Vec<usize>)> {
+    if count == 0 {
+        return None;
+    }
+    // Row 0's layout.
+    let mut widths = Vec::with_capacity(def.properties.len());
+    let mut count_spans = Vec::new();
+    let mut off = 0usize;
+    for p in &def.properties {
+        match p.ty {
+            PropertyType::Scalar(t) => {
+                widths.push(1);
+                off += t.size();
+            }
+            PropertyType::List { count: ct, item } => {
+                let b = ctx.bytes.get(pos + off..pos + off + ct.size())?;
+                let n = usize::try_from(read_count(b, ct, ctx.big_endian)?).ok()?;
+                count_spans.push((off, ct.size()));
+                widths.push(n);
+                off = off
+                    .checked_add(ct.size())?
+                    .checked_add(n.checked_mul(item.size())?)?;
+            }
+        }
+    }
+    let stride = off;
+    let end = pos.checked_add(count.checked_mul(stride)?)?;
+    let block = ctx.bytes.get(pos..end)?;
+    let first = &block[..stride];
+    let same = |rows: &[u8]| {
+        rows.chunks_exact(stride).all(|r| {
+            count_spans
+                .iter()
+                .all(|&(o, n)| r[o..o + n] == first[o..o + n])
+        })
+    };
+    let ok = if block.len() < PARALLEL_BYTES {
+        same(block)
+    } else {
+        block.par_chunks(ROWS_PER_TASK * stride).all(same)
+    };
+    ok.then_some((stride, widths))
+}
+
+/// The sequential walk for elements whose list lengths vary.
+fn decode_general(
+    ctx: Ctx<'_>,
+    def: &ElementDef,
+    start: usize,
+    count: usize,
+) -> Result<(ElementData, usize), Error> {
+    let bytes = ctx.bytes;
+    let be = ctx.big_endian;
+    let min_row = def.min_binary_row_size().max(1) as usize;
+    let cap = count.min((bytes.len() - start) / min_row + 1);
+    let mut cols = builders(def, cap);
+    let mut pos = start;
+    let eof = |row: usize, p: usize, what: String| {
+        Error::new(
+            ErrorKind::UnexpectedEof { expected: what },
+            loc(def, bytes.len(), row as u64, Some(p)),
+        )
+    };
+    for row in 0..count {
+        for (p, (prop, col)) in def.properties.iter().zip(cols.iter_mut()).enumerate() {
+            match (prop.ty, col) {
+                (PropertyType::Scalar(t), PropBuilder::Scalar(c)) => {
+                    let b = bytes
+                        .get(pos..pos + t.size())
+                        .ok_or_else(|| eof(row, p, format!("a {t} value")))?;
+                    push_raw(c, b, be);
+                    pos += t.size();
+                }
+                (PropertyType::List { count: ct, item }, PropBuilder::List(l)) => {
+                    let b = bytes
+                        .get(pos..pos + ct.size())
+                        .ok_or_else(|| eof(row, p, format!("a {ct} list count")))?;
+                    let n = read_count(b, ct, be).ok_or_else(|| {
+                        Error::new(
+                            ErrorKind::BadListCount(show_raw(b, ct, be)),
+                            loc(def, pos, row as u64, Some(p)),
+                        )
+                    })?;
+                    pos += ct.size();
+                    let len = usize::try_from(n)
+                        .ok()
+                        .and_then(|n| n.checked_mul(item.size()));
+                    let items = len
+                        .and_then(|len| bytes.get(pos..pos.checked_add(len)?))
+                        .ok_or_else(|| eof(row, p, format!("{n} list items of type {item}")))?;
+                    push_items(&mut l.values, items, be);
+                    l.end_row(n as usize);
+                    pos += items.len();
+                }
+                _ => unreachable!("builders follow the declaration"),
+            }
+        }
+        if row % ROWS_PER_TASK == ROWS_PER_TASK - 1 {
+            ctx.progress.add(0);
+        }
+    }
+    ctx.progress.add(pos - start);
+    let properties = cols.into_iter().map(PropBuilder::finish).collect();
+    Ok((
+        ElementData {
+            def: def.clone(),
+            properties,
+        },
+        pos,
+    ))
+}
+
+fn show_raw(b: &[u8], ty: ScalarType, be: bool) -> String {
+    with_scalar_type!(ty, T => format!("{:?}", load::<T>(&b[..T::SIZE], be)))
+}
+
+#[inline(always)]
+fn push_raw(col: &mut Column, b: &[u8], be: bool) {
+    with_column!(col, v => v.push(load(b, be)))
+}
+
+fn push_items(col: &mut Column, items: &[u8], be: bool) {
+    fn go<T: Scalar>(v: &mut Vec<T>, items: &[u8], be: bool) {
+        v.extend(items.chunks_exact(T::SIZE).map(|b| load::<T>(b, be)));
+    }
+    with_column!(col, v => go(v, items, be))
+}

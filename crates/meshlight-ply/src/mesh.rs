@@ -1,0 +1,517 @@
+//! The mesh view: the usual property names mapped onto flat mesh buffers.
+//!
+//! | mesh buffer | PLY element | properties |
+//! |---|---|---|
+//! | positions | `vertex` (or `point`) | `x y z` (`z` optional), any numeric type |
+//! | normals | `vertex` | `nx ny nz` |
+//! | colours | `vertex` | `red green blue [alpha]` or `diffuse_red ...`, uchar or float |
+//! | uvs | `vertex` | `u v`, `s t`, `texture_u texture_v`, `texture_s texture_t` |
+//! | faces | `face` | `vertex_indices` or `vertex_index`, any integer types |
+//! | strips | `tristrips` | `vertex_indices`, `-1` restarts a strip |
+//! | face colours | `face` | as for vertices |
+//!
+//! Polygons stay polygons: [`Faces::Polygons`] holds CSR offsets and indices.
+//! When every face is a triangle they are stored as [`Faces::Triangles`] directly.
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+
+use crate::data::{Column, ElementData, ListColumn, ListLengths, PlyData, PropertyData, Scalar};
+use crate::error::{Error, ErrorKind, Location, Warning};
+use crate::header::Header;
+use crate::read::{ReadOptions, read};
+use crate::with_column;
+
+/// The faces of a mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Faces {
+    /// Every face is a triangle.
+    Triangles(Vec<[u32; 3]>),
+    /// General polygons in CSR form: face `i` is `indices[offsets[i]..offsets[i+1]]`.
+    Polygons {
+        /// `faces + 1` monotone offsets into `indices`, starting at 0.
+        offsets: Vec<u32>,
+        /// Vertex indices, face after face.
+        indices: Vec<u32>,
+    },
+}
+
+impl Faces {
+    /// Number of faces.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        match self {
+            Faces::Triangles(t) => t.len(),
+            Faces::Polygons { offsets, .. } => offsets.len().saturating_sub(1),
+        }
+    }
+
+    /// Whether there are no faces.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The vertex indices of face `i`.
+    ///
+    /// # Panics
+    /// If `i >= self.len()`.
+    #[must_use]
+    pub fn face(&self, i: usize) -> &[u32] {
+        match self {
+            Faces::Triangles(t) => &t[i],
+            Faces::Polygons { offsets, indices } => {
+                &indices[offsets[i] as usize..offsets[i + 1] as usize]
+            }
+        }
+    }
+
+    /// How many faces have each number of vertices.
+    #[must_use]
+    pub fn size_histogram(&self) -> BTreeMap<usize, u64> {
+        let mut h = BTreeMap::new();
+        match self {
+            Faces::Triangles(t) => {
+                if !t.is_empty() {
+                    h.insert(3, t.len() as u64);
+                }
+            }
+            Faces::Polygons { offsets, .. } => {
+                for w in offsets.windows(2) {
+                    *h.entry((w[1] - w[0]) as usize).or_insert(0) += 1;
+                }
+            }
+        }
+        h
+    }
+
+    /// Triangles after splitting every polygon of n >= 3 vertices into n - 2.
+    #[must_use]
+    pub fn fan_triangle_count(&self) -> u64 {
+        self.size_histogram()
+            .iter()
+            .map(|(&n, &c)| n.saturating_sub(2) as u64 * c)
+            .sum()
+    }
+}
+
+/// A mesh read from a PLY file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlyMesh {
+    /// Vertex positions.
+    pub positions: Vec<[f32; 3]>,
+    /// Per-vertex normals, when the file has `nx ny nz`.
+    pub normals: Option<Vec<[f32; 3]>>,
+    /// Per-vertex RGBA colours, when the file has them (alpha 255 when absent).
+    pub colors: Option<Vec<[u8; 4]>>,
+    /// Per-vertex texture coordinates.
+    pub uvs: Option<Vec<[f32; 2]>>,
+    /// Faces from the `face` element.
+    pub faces: Faces,
+    /// Triangles from the `tristrips` element (empty when there is none).
+    pub strip_triangles: Vec<[u32; 3]>,
+    /// Per-face RGBA colours.
+    pub face_colors: Option<Vec<[u8; 4]>>,
+}
+
+impl PlyMesh {
+    /// Axis-aligned bounds of the finite positions, `None` when there are none.
+    #[must_use]
+    pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
+        let fold = |acc: Option<([f32; 3], [f32; 3])>, p: &[f32; 3]| {
+            if !p.iter().all(|v| v.is_finite()) {
+                return acc;
+            }
+            Some(match acc {
+                None => (*p, *p),
+                Some((lo, hi)) => (
+                    [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                    [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+                ),
+            })
+        };
+        let merge = |a: Option<([f32; 3], [f32; 3])>, b: Option<([f32; 3], [f32; 3])>| match (a, b)
+        {
+            (None, x) | (x, None) => x,
+            (Some((al, ah)), Some((bl, bh))) => Some((
+                [al[0].min(bl[0]), al[1].min(bl[1]), al[2].min(bl[2])],
+                [ah[0].max(bh[0]), ah[1].max(bh[1]), ah[2].max(bh[2])],
+            )),
+        };
+        self.positions
+            .par_chunks(1 << 16)
+            .map(|c| c.iter().fold(None, fold))
+            .reduce(|| None, merge)
+    }
+
+    /// Number of triangles after fan-splitting faces, plus strip triangles.
+    #[must_use]
+    pub fn triangle_count(&self) -> u64 {
+        self.faces.fan_triangle_count() + self.strip_triangles.len() as u64
+    }
+}
+
+/// Reads the header and the mesh view of a PLY file held in memory.
+///
+/// # Errors
+/// As [`read`], plus mesh errors such as a face index out of range.
+pub fn read_mesh(
+    bytes: &[u8],
+    options: &ReadOptions<'_>,
+) -> Result<(Header, PlyMesh, Vec<Warning>), Error> {
+    let mut data = read(bytes, options)?;
+    let warnings = std::mem::take(&mut data.warnings);
+    let header = data.header.clone();
+    let mesh = PlyMesh::from_data(data)?;
+    Ok((header, mesh, warnings))
+}
+
+fn mesh_err(e: &ElementData, prop: &str, kind: ErrorKind) -> Error {
+    Error::new(
+        kind,
+        Location {
+            element: Some(e.def.name.clone()),
+            property: Some(prop.to_owned()),
+            ..Location::default()
+        },
+    )
+}
+
+fn take_scalar(e: &mut ElementData, name: &str) -> Result<Option<Column>, Error> {
+    let Some(i) = e.def.property_index(name) else {
+        return Ok(None);
+    };
+    match &mut e.properties[i] {
+        PropertyData::Scalar(c) => Ok(Some(std::mem::replace(c, Column::U8(Vec::new())))),
+        PropertyData::List(_) => Err(mesh_err(
+            e,
+            name,
+            ErrorKind::BadMeshProperty(format!("property '{name}' is a list, expected a scalar")),
+        )),
+    }
+}
+
+fn into_f32(c: Column) -> Vec<f32> {
+    match c {
+        Column::F32(v) => v,
+        other => other.to_f32_vec(),
+    }
+}
+
+/// Interleaves equal-length columns into fixed-size arrays.
+fn interleave<const N: usize>(cols: [Vec<f32>; N]) -> Vec<[f32; N]> {
+    let n = cols[0].len();
+    let mut out = vec![[0f32; N]; n];
+    out.par_chunks_mut(1 << 16)
+        .enumerate()
+        .for_each(|(k, dst)| {
+            let base = k << 16;
+            for (i, d) in dst.iter_mut().enumerate() {
+                for (c, col) in cols.iter().enumerate() {
+                    d[c] = col[base + i];
+                }
+            }
+        });
+    out
+}
+
+fn vec_group<const N: usize>(
+    e: &mut ElementData,
+    names: [&str; N],
+) -> Result<Option<Vec<[f32; N]>>, Error> {
+    if names.iter().any(|n| e.def.property_index(n).is_none()) {
+        return Ok(None);
+    }
+    let mut cols: [Vec<f32>; N] = std::array::from_fn(|_| Vec::new());
+    for (c, name) in cols.iter_mut().zip(names) {
+        *c = into_f32(take_scalar(e, name)?.unwrap_or(Column::F32(Vec::new())));
+    }
+    Ok(Some(interleave(cols)))
+}
+
+fn color_channel(c: Column) -> Vec<u8> {
+    match c {
+        Column::U8(v) => v,
+        Column::F32(v) => v.iter().map(|&x| unit_to_u8(f64::from(x))).collect(),
+        Column::F64(v) => v.iter().map(|&x| unit_to_u8(x)).collect(),
+        other => {
+            with_column!(other, v => v.iter().map(|&x| x.to_f64().clamp(0.0, 255.0) as u8).collect())
+        }
+    }
+}
+
+fn unit_to_u8(x: f64) -> u8 {
+    if x.is_nan() {
+        0
+    } else {
+        (x.clamp(0.0, 1.0) * 255.0).round() as u8
+    }
+}
+
+fn colors(e: &mut ElementData) -> Result<Option<Vec<[u8; 4]>>, Error> {
+    for prefix in ["", "diffuse_"] {
+        let names = ["red", "green", "blue", "alpha"].map(|c| format!("{prefix}{c}"));
+        if names[..3].iter().all(|n| e.def.property_index(n).is_some()) {
+            let mut ch: Vec<Vec<u8>> = Vec::with_capacity(4);
+            for n in &names[..3] {
+                ch.push(color_channel(
+                    take_scalar(e, n)?.unwrap_or(Column::U8(Vec::new())),
+                ));
+            }
+            let alpha = take_scalar(e, &names[3])?.map(color_channel);
+            let out = (0..ch[0].len())
+                .map(|i| {
+                    [
+                        ch[0][i],
+                        ch[1][i],
+                        ch[2][i],
+                        alpha.as_ref().map_or(255, |a| a[i]),
+                    ]
+                })
+                .collect();
+            return Ok(Some(out));
+        }
+    }
+    Ok(None)
+}
+
+/// Converts a list of vertex indices into `u32`, checking every index against `vertices`.
+fn index_values(
+    e: &ElementData,
+    list: ListColumn,
+    name: &str,
+    vertices: usize,
+) -> Result<(ListLengths, Vec<u32>), Error> {
+    let ListColumn {
+        lengths, values, ..
+    } = list;
+    let row_of = |k: usize| -> u64 {
+        match &lengths {
+            ListLengths::Fixed(n) => (k / (*n).max(1)) as u64,
+            ListLengths::Offsets(o) => (o.partition_point(|&x| x <= k as u64) - 1) as u64,
+        }
+    };
+    let bad = |k: usize, index: i64| {
+        let mut err = mesh_err(
+            e,
+            name,
+            ErrorKind::IndexOutOfRange {
+                index,
+                vertices: vertices as u64,
+            },
+        );
+        err.location.row = Some(row_of(k));
+        err
+    };
+    fn check<T: Scalar>(v: &[T], vertices: usize) -> Option<usize> {
+        let limit = vertices as i64;
+        let ok = |x: &T| x.to_i64().is_some_and(|i| i >= 0 && i < limit);
+        if v.iter().all(ok) {
+            None
+        } else {
+            v.iter().position(|x| !ok(x))
+        }
+    }
+    fn first_bad<T: Scalar>(v: &[T], vertices: usize) -> Option<usize> {
+        v.par_chunks(1 << 16)
+            .enumerate()
+            .find_first(|(_, c)| check(c, vertices).is_some())
+            .map(|(k, c)| (k << 16) + check(c, vertices).unwrap_or(0))
+    }
+    let out = match values {
+        Column::U32(v) => {
+            if let Some(k) = first_bad(&v, vertices) {
+                return Err(bad(k, i64::from(v[k])));
+            }
+            v
+        }
+        Column::I32(v) => {
+            if let Some(k) = first_bad(&v, vertices) {
+                return Err(bad(k, i64::from(v[k])));
+            }
+            bytemuck::allocation::cast_vec(v)
+        }
+        Column::F32(_) | Column::F64(_) => {
+            return Err(mesh_err(
+                e,
+                name,
+                ErrorKind::BadMeshProperty(format!(
+                    "property '{name}' has float items, expected integers"
+                )),
+            ));
+        }
+        other => with_column!(other, v => {
+            if let Some(k) = first_bad(&v, vertices) {
+                return Err(bad(k, v[k].to_i64().unwrap_or(-1)));
+            }
+            v.iter().map(|&x| x.to_i64().unwrap_or(0) as u32).collect()
+        }),
+    };
+    Ok((lengths, out))
+}
+
+fn take_list(e: &mut ElementData, names: &[&str]) -> Result<Option<(String, ListColumn)>, Error> {
+    for &name in names {
+        if let Some(i) = e.def.property_index(name) {
+            let empty = ListColumn {
+                lengths: ListLengths::Fixed(0),
+                values: Column::U8(Vec::new()),
+                rows: 0,
+            };
+            return match std::mem::replace(&mut e.properties[i], PropertyData::List(empty)) {
+                PropertyData::List(l) => Ok(Some((name.to_owned(), l))),
+                PropertyData::Scalar(_) => Err(mesh_err(
+                    e,
+                    name,
+                    ErrorKind::BadMeshProperty(format!(
+                        "property '{name}' is a scalar, expected a list"
+                    )),
+                )),
+            };
+        }
+    }
+    Ok(None)
+}
+
+fn faces_of(e: &mut ElementData, vertices: usize) -> Result<Faces, Error> {
+    let Some((name, list)) = take_list(e, &["vertex_indices", "vertex_index"])? else {
+        return Ok(Faces::Polygons {
+            offsets: vec![0; e.def.count as usize + 1],
+            indices: Vec::new(),
+        });
+    };
+    let (lengths, indices) = index_values(e, list, &name, vertices)?;
+    Ok(match lengths {
+        ListLengths::Fixed(3) => {
+            Faces::Triangles(match bytemuck::allocation::try_cast_vec(indices) {
+                Ok(t) => t,
+                Err((_, v)) => v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            })
+        }
+        other => {
+            let offsets = match other {
+                ListLengths::Fixed(n) => (0..=e.def.count)
+                    .map(|i| i * n as u64)
+                    .collect::<Vec<u64>>(),
+                ListLengths::Offsets(o) => o,
+            };
+            let offsets = offsets
+                .into_iter()
+                .map(u32::try_from)
+                .collect::<Result<Vec<u32>, _>>()
+                .map_err(|_| {
+                    mesh_err(
+                        e,
+                        &name,
+                        ErrorKind::BadMeshProperty("more than 2^32 face indices".into()),
+                    )
+                })?;
+            Faces::Polygons { offsets, indices }
+        }
+    })
+}
+
+/// Triangles of strips with `-1` restarts; alternate triangles flip to keep the winding.
+/// Triangles with a repeated index (the stitching between strips) are dropped.
+fn strip_triangles(e: &ElementData, vertices: usize) -> Result<Vec<[u32; 3]>, Error> {
+    let Some((name, PropertyData::List(list))) = ["vertex_indices", "vertex_index"]
+        .iter()
+        .find_map(|n| e.property(n).map(|p| (*n, p)))
+    else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for row in 0..list.rows {
+        let mut strip: Vec<u32> = Vec::new();
+        let mut flush = |strip: &mut Vec<u32>| {
+            for (k, w) in strip.windows(3).enumerate() {
+                let t = if k % 2 == 0 {
+                    [w[0], w[1], w[2]]
+                } else {
+                    [w[1], w[0], w[2]]
+                };
+                if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                    out.push(t);
+                }
+            }
+            strip.clear();
+        };
+        for k in list.row_range(row) {
+            let v = list.values.get_f64(k) as i64;
+            if v == -1 {
+                flush(&mut strip);
+            } else if v < 0 || v >= vertices as i64 {
+                let mut err = mesh_err(
+                    e,
+                    name,
+                    ErrorKind::IndexOutOfRange {
+                        index: v,
+                        vertices: vertices as u64,
+                    },
+                );
+                err.location.row = Some(row as u64);
+                return Err(err);
+            } else {
+                strip.push(v as u32);
+            }
+        }
+        flush(&mut strip);
+    }
+    Ok(out)
+}
+
+impl PlyMesh {
+    /// Builds the mesh view, moving columns out of `data` where it can.
+    ///
+    /// # Errors
+    /// A mesh property of the wrong shape, or a face index out of range.
+    pub fn from_data(mut data: PlyData) -> Result<PlyMesh, Error> {
+        let vi = ["vertex", "point", "vertices", "points"]
+            .iter()
+            .find_map(|n| data.header.element_index(n));
+        let mut mesh = PlyMesh {
+            positions: Vec::new(),
+            normals: None,
+            colors: None,
+            uvs: None,
+            faces: Faces::Triangles(Vec::new()),
+            strip_triangles: Vec::new(),
+            face_colors: None,
+        };
+        if let Some(vi) = vi {
+            let v = &mut data.elements[vi];
+            if v.def.property_index("z").is_some() {
+                mesh.positions = vec_group(v, ["x", "y", "z"])?.unwrap_or_default();
+            } else if let Some(xy) = vec_group(v, ["x", "y"])? {
+                mesh.positions = xy.into_iter().map(|[x, y]| [x, y, 0.0]).collect();
+            }
+            mesh.normals = vec_group(v, ["nx", "ny", "nz"])?;
+            mesh.colors = colors(v)?;
+            for [a, b] in [
+                ["u", "v"],
+                ["s", "t"],
+                ["texture_u", "texture_v"],
+                ["texture_s", "texture_t"],
+            ] {
+                if let Some(uv) = vec_group(v, [a, b])? {
+                    mesh.uvs = Some(uv);
+                    break;
+                }
+            }
+        }
+        let n = mesh.positions.len();
+        if let Some(fi) = ["face", "faces"]
+            .iter()
+            .find_map(|f| data.header.element_index(f))
+        {
+            let f = &mut data.elements[fi];
+            mesh.faces = faces_of(f, n)?;
+            mesh.face_colors = colors(f)?;
+        }
+        if let Some(si) = data.header.element_index("tristrips") {
+            mesh.strip_triangles = strip_triangles(&data.elements[si], n)?;
+        }
+        Ok(mesh)
+    }
+}

@@ -1,0 +1,199 @@
+//! The reading entry points.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::data::PlyData;
+use crate::error::{Error, ErrorKind, Location, WarningKind, Warnings};
+use crate::header::{Header, parse_header};
+use crate::types::Format;
+use crate::{ascii, binary};
+
+/// Options for reading.
+#[derive(Clone, Copy, Default)]
+pub struct ReadOptions<'a> {
+    /// Turn every warning into an error.
+    pub strict: bool,
+    /// Called with (bytes decoded so far, body size) as the body is read, from any thread.
+    pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+}
+
+impl std::fmt::Debug for ReadOptions<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReadOptions")
+            .field("strict", &self.strict)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
+}
+
+impl<'a> ReadOptions<'a> {
+    /// Default options: lenient, no progress.
+    #[must_use]
+    pub fn new() -> ReadOptions<'a> {
+        ReadOptions::default()
+    }
+
+    /// Sets strict mode.
+    #[must_use]
+    pub fn with_strict(mut self, strict: bool) -> ReadOptions<'a> {
+        self.strict = strict;
+        self
+    }
+
+    /// Sets a progress callback.
+    #[must_use]
+    pub fn with_progress(mut self, progress: &'a (dyn Fn(u64, u64) + Sync)) -> ReadOptions<'a> {
+        self.progress = Some(progress);
+        self
+    }
+}
+
+/// Counts decoded bytes and forwards them to the caller's callback.
+pub(crate) struct Progress<'a> {
+    done: AtomicU64,
+    total: u64,
+    callback: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+}
+
+impl Progress<'_> {
+    pub(crate) fn add(&self, bytes: usize) {
+        if let Some(cb) = self.callback {
+            let done = self.done.fetch_add(bytes as u64, Ordering::Relaxed) + bytes as u64;
+            cb(done.min(self.total), self.total);
+        }
+    }
+}
+
+/// Parses only the header of a PLY file held in memory.
+///
+/// # Errors
+/// Any header error, or in strict mode a header warning.
+pub fn read_header(
+    bytes: &[u8],
+    options: &ReadOptions<'_>,
+) -> Result<(Header, Vec<crate::Warning>), Error> {
+    let mut warnings = Warnings::new(options.strict);
+    let parsed = parse_header(bytes, &mut warnings)?;
+    Ok((parsed.header, warnings.list))
+}
+
+/// Reads a whole PLY file held in memory: every element and property.
+///
+/// # Errors
+/// Any malformed header or body, with its location; in strict mode, any warning.
+///
+/// # Example
+/// ```
+/// let file = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1.5\n";
+/// let data = meshlight_ply::read(file, &meshlight_ply::ReadOptions::new())?;
+/// assert_eq!(data.elements[0].def.count, 1);
+/// # Ok::<(), meshlight_ply::Error>(())
+/// ```
+pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
+    let mut warnings = Warnings::new(options.strict);
+    let parsed = parse_header(bytes, &mut warnings)?;
+    let header = parsed.header;
+    let progress = Progress {
+        done: AtomicU64::new(0),
+        total: (bytes.len() - parsed.body_offset) as u64,
+        callback: options.progress,
+    };
+    let elements = match header.format {
+        Format::Ascii => ascii::decode(
+            bytes,
+            parsed.body_offset,
+            parsed.lines + 1,
+            &header,
+            parsed.line_end,
+            &mut warnings,
+            &progress,
+        )?,
+        Format::BinaryLittleEndian | Format::BinaryBigEndian => {
+            let ctx = binary::Ctx {
+                bytes,
+                big_endian: header.format == Format::BinaryBigEndian,
+                progress: &progress,
+            };
+            let mut pos = parsed.body_offset;
+            let mut out = Vec::with_capacity(header.elements.len());
+            for def in &header.elements {
+                let (e, end) = binary::decode_element(ctx, def, pos)?;
+                out.push(e);
+                pos = end;
+            }
+            if pos < bytes.len() {
+                warnings.warn(
+                    WarningKind::TrailingData {
+                        bytes: (bytes.len() - pos) as u64,
+                    },
+                    Location::at(pos as u64),
+                )?;
+            }
+            out
+        }
+    };
+    Ok(PlyData {
+        header,
+        elements,
+        warnings: warnings.list,
+    })
+}
+
+/// The bytes of a file: memory-mapped when possible, read otherwise.
+pub enum FileBytes {
+    /// A read-only memory map.
+    Mapped(memmap2::Mmap),
+    /// The file read into memory.
+    Owned(Vec<u8>),
+}
+
+impl std::ops::Deref for FileBytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            FileBytes::Mapped(m) => m,
+            FileBytes::Owned(v) => v,
+        }
+    }
+}
+
+impl FileBytes {
+    /// Opens a file for reading, mapping it into memory when it is a regular file.
+    ///
+    /// # Errors
+    /// The I/O error, naming the file.
+    pub fn open(path: &Path) -> Result<FileBytes, Error> {
+        let file = std::fs::File::open(path).map_err(|e| Error::io(&e, path))?;
+        let meta = file.metadata().map_err(|e| Error::io(&e, path))?;
+        if meta.is_dir() {
+            return Err(
+                Error::new(ErrorKind::Io("is a directory".into()), Location::default())
+                    .with_path(path),
+            );
+        }
+        if meta.is_file() && meta.len() > 0 {
+            // SAFETY: the map is read-only and private to this process. If another
+            // process truncates the file while it is mapped, reads past the new end
+            // fault (SIGBUS); that is the documented limit of reading through a map,
+            // and it is why small files are read instead.
+            #[allow(unsafe_code)]
+            let map = unsafe { memmap2::MmapOptions::new().populate().map(&file) };
+            if let Ok(map) = map {
+                return Ok(FileBytes::Mapped(map));
+            }
+        }
+        let mut v = Vec::new();
+        std::io::Read::read_to_end(&mut &file, &mut v).map_err(|e| Error::io(&e, path))?;
+        Ok(FileBytes::Owned(v))
+    }
+}
+
+/// Reads a PLY file from disk; errors name the file.
+///
+/// # Errors
+/// As [`read`], plus I/O errors.
+pub fn read_file(path: &Path, options: &ReadOptions<'_>) -> Result<PlyData, Error> {
+    let bytes = FileBytes::open(path)?;
+    read(&bytes, options).map_err(|e| e.with_path(path))
+}

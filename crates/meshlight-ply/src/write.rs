@@ -1,0 +1,274 @@
+//! The writer: any element/property table, in any of the three formats.
+//!
+//! Binary output is bit-exact with what was read. Ascii output writes floats
+//! in their shortest form that reads back to the same value (ryu), so ascii
+//! round trips are value-exact.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::data::{ElementData, ListColumn, PlyData, PropertyData, Scalar};
+use crate::error::{Error, ErrorKind, Location};
+use crate::header::{Header, PropertyType};
+use crate::types::{Format, ScalarType};
+use crate::{with_column, with_scalar_type};
+
+const FLUSH_BYTES: usize = 1 << 20;
+
+fn invalid(msg: String) -> Error {
+    Error::new(ErrorKind::InvalidData(msg), Location::default())
+}
+
+fn io_err(e: &std::io::Error) -> Error {
+    Error::new(ErrorKind::Io(e.to_string()), Location::default())
+}
+
+/// Writes the header text for `header` in `format`.
+fn write_header(header: &Header, elements: &[ElementData], format: Format, out: &mut Vec<u8>) {
+    out.extend_from_slice(b"ply\n");
+    out.extend_from_slice(format!("format {} 1.0\n", format.keyword()).as_bytes());
+    for c in &header.comments {
+        out.extend_from_slice(format!("comment {}\n", single_line(c)).as_bytes());
+    }
+    for c in &header.obj_info {
+        out.extend_from_slice(format!("obj_info {}\n", single_line(c)).as_bytes());
+    }
+    for e in elements {
+        out.extend_from_slice(format!("element {} {}\n", e.def.name, e.def.count).as_bytes());
+        for p in &e.def.properties {
+            let line = match p.ty {
+                PropertyType::Scalar(t) => format!("property {t} {}\n", p.name),
+                PropertyType::List { count, item } => {
+                    format!("property list {count} {item} {}\n", p.name)
+                }
+            };
+            out.extend_from_slice(line.as_bytes());
+        }
+    }
+    out.extend_from_slice(b"end_header\n");
+}
+
+fn single_line(s: &str) -> String {
+    s.replace(['\n', '\r'], " ")
+}
+
+fn check_names(data: &PlyData) -> Result<(), Error> {
+    let bad = |s: &str| s.is_empty() || s.bytes().any(|b| b.is_ascii_whitespace());
+    for e in &data.elements {
+        if bad(&e.def.name) {
+            return Err(invalid(format!(
+                "element name '{}' is empty or has whitespace",
+                e.def.name
+            )));
+        }
+        for p in &e.def.properties {
+            if bad(&p.name) {
+                return Err(invalid(format!(
+                    "property name '{}' is empty or has whitespace",
+                    p.name
+                )));
+            }
+        }
+        e.check().map_err(invalid)?;
+    }
+    Ok(())
+}
+
+/// Writes `data` as a PLY file in `format`.
+///
+/// # Errors
+/// Inconsistent data (a column that does not match its declaration, a list
+/// longer than its count type can hold), or an I/O error.
+pub fn write<W: Write>(data: &PlyData, format: Format, mut w: W) -> Result<(), Error> {
+    check_names(data)?;
+    let mut buf = Vec::with_capacity(FLUSH_BYTES + 4096);
+    write_header(&data.header, &data.elements, format, &mut buf);
+    for e in &data.elements {
+        let rows = e.def.count as usize;
+        for row in 0..rows {
+            match format {
+                Format::Ascii => ascii_row(e, row, &mut buf)?,
+                Format::BinaryLittleEndian => binary_row(e, row, false, &mut buf)?,
+                Format::BinaryBigEndian => binary_row(e, row, true, &mut buf)?,
+            }
+            if buf.len() >= FLUSH_BYTES {
+                w.write_all(&buf).map_err(|e| io_err(&e))?;
+                buf.clear();
+            }
+        }
+    }
+    w.write_all(&buf).map_err(|e| io_err(&e))?;
+    w.flush().map_err(|e| io_err(&e))
+}
+
+fn count_fits(ty: ScalarType, n: usize) -> bool {
+    match ty.int_range() {
+        Some((_, hi)) => (n as u64) <= hi as u64,
+        None => n <= (1 << 24),
+    }
+}
+
+fn list_count(def_name: &str, ty: ScalarType, l: &ListColumn, row: usize) -> Result<usize, Error> {
+    let n = l.row_len(row);
+    if !count_fits(ty, n) {
+        return Err(invalid(format!(
+            "row {row} of list '{def_name}' has {n} items, more than a {ty} count can hold"
+        )));
+    }
+    Ok(n)
+}
+
+fn binary_row(e: &ElementData, row: usize, be: bool, out: &mut Vec<u8>) -> Result<(), Error> {
+    fn put<T: Scalar>(v: T, be: bool, out: &mut Vec<u8>) {
+        if be { v.put_be(out) } else { v.put_le(out) }
+    }
+    for (def, data) in e.def.properties.iter().zip(&e.properties) {
+        match (def.ty, data) {
+            (PropertyType::Scalar(_), PropertyData::Scalar(c)) => {
+                with_column!(c, v => put(v[row], be, out))
+            }
+            (PropertyType::List { count, .. }, PropertyData::List(l)) => {
+                let n = list_count(&def.name, count, l, row)?;
+                with_scalar_type!(count, T => put(count_value::<T>(n), be, out));
+                let r = l.row_range(row);
+                with_column!(&l.values, v => for &x in &v[r] { put(x, be, out) });
+            }
+            _ => {
+                return Err(invalid(format!(
+                    "property '{}' does not match its type",
+                    def.name
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `n` (already checked to fit) as a value of the count type.
+fn count_value<T: Scalar>(n: usize) -> T {
+    let mut bytes = Vec::with_capacity(8);
+    match T::TYPE {
+        ScalarType::F32 => (n as f32).put_le(&mut bytes),
+        ScalarType::F64 => (n as f64).put_le(&mut bytes),
+        _ => bytes.extend_from_slice(&(n as u64).to_le_bytes()[..T::SIZE]),
+    }
+    T::from_le(&bytes[..T::SIZE])
+}
+
+trait AsciiValue {
+    fn write_ascii(self, out: &mut Vec<u8>);
+}
+
+macro_rules! ascii_int {
+    ($($t:ty),*) => {$(
+        impl AsciiValue for $t {
+            #[inline]
+            fn write_ascii(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(itoa::Buffer::new().format(self).as_bytes());
+            }
+        }
+    )*};
+}
+ascii_int!(i8, u8, i16, u16, i32, u32);
+
+macro_rules! ascii_float {
+    ($($t:ty),*) => {$(
+        impl AsciiValue for $t {
+            #[inline]
+            fn write_ascii(self, out: &mut Vec<u8>) {
+                if self.is_finite() {
+                    out.extend_from_slice(ryu::Buffer::new().format_finite(self).as_bytes());
+                } else if self.is_nan() {
+                    out.extend_from_slice(b"nan");
+                } else if self > 0.0 {
+                    out.extend_from_slice(b"inf");
+                } else {
+                    out.extend_from_slice(b"-inf");
+                }
+            }
+        }
+    )*};
+}
+ascii_float!(f32, f64);
+
+fn ascii_row(e: &ElementData, row: usize, out: &mut Vec<u8>) -> Result<(), Error> {
+    let mut first = true;
+    let mut sep = |out: &mut Vec<u8>| {
+        if !first {
+            out.push(b' ');
+        }
+        first = false;
+    };
+    for (def, data) in e.def.properties.iter().zip(&e.properties) {
+        match (def.ty, data) {
+            (PropertyType::Scalar(_), PropertyData::Scalar(c)) => {
+                sep(out);
+                with_column!(c, v => v[row].write_ascii(out));
+            }
+            (PropertyType::List { count, .. }, PropertyData::List(l)) => {
+                let n = list_count(&def.name, count, l, row)?;
+                sep(out);
+                out.extend_from_slice(itoa::Buffer::new().format(n).as_bytes());
+                let r = l.row_range(row);
+                with_column!(&l.values, v => for &x in &v[r] { out.push(b' '); x.write_ascii(out) });
+            }
+            _ => {
+                return Err(invalid(format!(
+                    "property '{}' does not match its type",
+                    def.name
+                )));
+            }
+        }
+    }
+    out.push(b'\n');
+    Ok(())
+}
+
+/// A temporary file beside `path`, removed on drop unless it was renamed into place.
+struct TempFile {
+    path: PathBuf,
+    done: bool,
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// Writes `data` to `path` through a temporary file that is renamed into place,
+/// so a failed write never leaves a partial file behind.
+///
+/// # Errors
+/// As [`write`]; errors name `path`.
+pub fn write_file(data: &PlyData, format: Format, path: &Path) -> Result<(), Error> {
+    let with_path = |e: Error| e.with_path(path);
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| with_path(invalid("output path has no file name".into())))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(format!(".tmp-{}", std::process::id()));
+    let mut tmp = TempFile {
+        path: dir.join(tmp_name),
+        done: false,
+    };
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp.path)
+        .map_err(|e| Error::io(&e, &tmp.path))?;
+    let mut w = std::io::BufWriter::with_capacity(FLUSH_BYTES, file);
+    write(data, format, &mut w).map_err(with_path)?;
+    let file = w.into_inner().map_err(|e| Error::io(e.error(), path))?;
+    file.sync_all().map_err(|e| Error::io(&e, path))?;
+    std::fs::rename(&tmp.path, path).map_err(|e| Error::io(&e, path))?;
+    tmp.done = true;
+    Ok(())
+}
