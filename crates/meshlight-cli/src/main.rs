@@ -121,6 +121,12 @@ enum InputBytes {
 }
 
 impl Input {
+    fn release(&self, start: usize, end: usize) {
+        if let InputBytes::File(f) = &self.bytes {
+            f.release(start, end);
+        }
+    }
+
     fn bytes(&self) -> &[u8] {
         match &self.bytes {
             InputBytes::File(f) => f,
@@ -182,7 +188,10 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     b.set_position(done);
                 }
             };
-            let mut opts = ReadOptions::new().with_strict(strict);
+            let release = |a: usize, b: usize| input.release(a, b);
+            let mut opts = ReadOptions::new()
+                .with_strict(strict)
+                .with_release(&release);
             if bar.is_some() {
                 opts = opts.with_progress(&cb);
             }
@@ -220,7 +229,10 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     b.set_position(done);
                 }
             };
-            let mut opts = ReadOptions::new().with_strict(strict);
+            let release = |a: usize, b: usize| src.release(a, b);
+            let mut opts = ReadOptions::new()
+                .with_strict(strict)
+                .with_release(&release);
             if bar.is_some() {
                 opts = opts.with_progress(&cb);
             }

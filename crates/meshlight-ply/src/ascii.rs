@@ -11,11 +11,13 @@
 
 use rayon::prelude::*;
 
+mod direct;
+
 use crate::builder::{PropBuilder, builders, push_float, push_int};
 use crate::data::ElementData;
 use crate::error::{Error, ErrorKind, Location, WarningKind, Warnings, show_token};
 use crate::header::{ElementDef, Header, LineEnd, PropertyType};
-use crate::read::Progress;
+use crate::read::{Parallel, Progress};
 use crate::types::ScalarType;
 
 /// Bodies smaller than this are parsed on one thread.
@@ -264,11 +266,14 @@ pub(crate) fn decode(
     header_end: LineEnd,
     warnings: &mut Warnings,
     progress: &Progress<'_>,
+    parallel: Parallel,
 ) -> Result<Vec<ElementData>, Error> {
-    if bytes.len() - body >= PARALLEL_BYTES
-        && rayon::current_num_threads() > 1
-        && let Some(elements) = decode_parallel(bytes, body, header, progress)
-    {
+    let split = match parallel {
+        Parallel::Auto => bytes.len() - body >= PARALLEL_BYTES && rayon::current_num_threads() > 1,
+        Parallel::Always => true,
+        Parallel::Never => false,
+    };
+    if split && let Some(elements) = decode_parallel(bytes, body, header, progress, parallel) {
         return Ok(elements);
     }
     decode_sequential(
@@ -374,7 +379,7 @@ fn decode_sequential(
             }
             row += 1;
         }
-        progress.add(pos - start);
+        progress.consumed(start, pos);
         let properties = cols.into_iter().map(PropBuilder::finish).collect();
         elements.push(ElementData {
             def: def.clone(),
@@ -413,15 +418,22 @@ fn first_overflow_token(line: &[u8]) -> String {
 /// One chunk's result: for each element it touches, the builders of its rows.
 type ChunkOut = Vec<(usize, Vec<PropBuilder>)>;
 
-fn decode_parallel(
-    bytes: &[u8],
-    body: usize,
-    header: &Header,
-    progress: &Progress<'_>,
-) -> Option<Vec<ElementData>> {
-    let data = &bytes[body..];
+/// How the parallel driver cut the body: chunk byte ranges, lines per chunk,
+/// the global row where each chunk starts, and where each element starts.
+struct Layout {
+    ranges: Vec<(usize, usize)>,
+    lines: Vec<u64>,
+    line_start: Vec<u64>,
+    first_row: Vec<u64>,
+}
+
+fn layout(data: &[u8], header: &Header, parallel: Parallel) -> Option<Layout> {
     let threads = rayon::current_num_threads();
-    let n_chunks = (data.len() / CHUNK_BYTES).clamp(threads, threads * 64);
+    let mut n_chunks = (data.len() / CHUNK_BYTES).clamp(threads, threads * 64);
+    if parallel == Parallel::Always {
+        // Small test bodies still get several chunk boundaries.
+        n_chunks = n_chunks.max(16);
+    }
     // Chunk starts at line starts.
     let mut starts = Vec::with_capacity(n_chunks + 1);
     starts.push(0usize);
@@ -436,11 +448,12 @@ fn decode_parallel(
     starts.push(data.len());
     let ranges: Vec<(usize, usize)> = starts.windows(2).map(|w| (w[0], w[1])).collect();
     // Lines per chunk: '\n' count, plus an unterminated last line.
-    let lines: Vec<usize> = ranges
+    let lines: Vec<u64> = ranges
         .par_iter()
         .map(|&(a, b)| {
             let c = &data[a..b];
-            bytecount::count(c, b'\n') + usize::from(!c.is_empty() && c[c.len() - 1] != b'\n')
+            (bytecount::count(c, b'\n') + usize::from(!c.is_empty() && c[c.len() - 1] != b'\n'))
+                as u64
         })
         .collect();
     // Global row index where each element starts (elements with no properties take no lines).
@@ -453,23 +466,58 @@ fn decode_parallel(
         }
     }
     first_row.push(total);
-    let total_lines: usize = lines.iter().sum();
-    if (total_lines as u64) < total {
-        return None;
-    }
     let mut line_start = Vec::with_capacity(ranges.len());
     let mut acc = 0u64;
     for &n in &lines {
         line_start.push(acc);
-        acc += n as u64;
+        acc += n;
     }
+    (acc >= total).then_some(Layout {
+        ranges,
+        lines,
+        line_start,
+        first_row,
+    })
+}
+
+fn decode_parallel(
+    bytes: &[u8],
+    body: usize,
+    header: &Header,
+    progress: &Progress<'_>,
+    parallel: Parallel,
+) -> Option<Vec<ElementData>> {
+    let data = &bytes[body..];
+    let lay = layout(data, header, parallel)?;
+    let release = |a: usize, b: usize| progress.consumed(body + a, body + b);
+    if let Some(elements) = direct::decode(data, header, &lay, &release) {
+        return Some(elements);
+    }
+    decode_with_builders(data, body, header, &lay, progress)
+}
+
+/// The parallel driver for lists whose lengths vary: each chunk builds its own
+/// columns, which are then appended in file order.
+fn decode_with_builders(
+    data: &[u8],
+    body: usize,
+    header: &Header,
+    lay: &Layout,
+    progress: &Progress<'_>,
+) -> Option<Vec<ElementData>> {
+    let Layout {
+        ranges,
+        lines,
+        line_start,
+        first_row,
+    } = lay;
     let outs: Vec<Option<ChunkOut>> = ranges
         .par_iter()
         .zip(line_start.par_iter())
         .zip(lines.par_iter())
         .map(|((&(a, b), &g0), &n)| {
-            let out = parse_chunk(&data[a..b], g0, n as u64, header, &first_row);
-            progress.add(b - a);
+            let out = parse_chunk(&data[a..b], g0, n, header, first_row);
+            progress.consumed(body + a, body + b);
             out
         })
         .collect();
@@ -509,6 +557,10 @@ fn decode_parallel(
 }
 
 /// Parses the lines of one chunk; `g0` is the global row of its first line.
+///
+/// Rows are parsed in place, straight from the chunk's bytes: no line split,
+/// no token slices. Any deviation from a clean row (a blank line, a lone CR, an
+/// extra value, a bad number, a float overflow) returns `None`.
 fn parse_chunk(
     chunk: &[u8],
     g0: u64,
@@ -519,40 +571,152 @@ fn parse_chunk(
     let total = *first_row.last()?;
     let mut out: ChunkOut = Vec::new();
     let mut e = first_row.partition_point(|&r| r <= g0).saturating_sub(1);
-    let mut pos = 0usize;
+    let mut c = Cursor { b: chunk, pos: 0 };
     let mut g = g0;
-    while pos < chunk.len() {
-        let end = memchr::memchr(b'\n', &chunk[pos..]).map_or(chunk.len(), |i| pos + i);
-        let mut line = &chunk[pos..end];
-        pos = end + 1;
-        if let Some((&b'\r', head)) = line.split_last() {
-            line = head;
-        }
-        if memchr::memchr(b'\r', line).is_some() || is_blank(line) {
-            // Old Mac line ends or blank lines: rows are not lines; let the sequential driver read it.
-            if g >= total && is_blank(line) {
-                g += 1;
-                continue;
-            }
-            return None;
-        }
+    while c.pos < chunk.len() {
         if g >= total {
-            return None;
+            // Only blank lines may follow the last row.
+            return chunk[c.pos..]
+                .iter()
+                .all(u8::is_ascii_whitespace)
+                .then_some(out);
         }
         while first_row[e + 1] <= g || header.elements[e].properties.is_empty() {
             e += 1;
         }
         let def = &header.elements[e];
-        if out.last().is_none_or(|(last, _)| *last != e) {
-            let rows_here = (first_row[e + 1].min(g0 + n_lines) - g) as usize;
-            out.push((e, builders(def, rows_here)));
+        let run_end = first_row[e + 1].min(g0 + n_lines);
+        let mut cols = builders(def, (run_end - g) as usize);
+        while g < run_end && c.pos < chunk.len() {
+            fast_row(&mut c, def, &mut cols)?;
+            g += 1;
         }
-        let cols = &mut out.last_mut()?.1;
-        let mut overflow = false;
-        if parse_row(line, def, cols, &mut overflow).is_err() || overflow {
-            return None;
-        }
-        g += 1;
+        out.push((e, cols));
     }
     Some(out)
+}
+
+/// A position in a chunk of clean ascii rows.
+pub(super) struct Cursor<'a> {
+    pub(super) b: &'a [u8],
+    pub(super) pos: usize,
+}
+
+impl Cursor<'_> {
+    #[inline(always)]
+    fn skip_blanks(&mut self) {
+        while self.pos < self.b.len() && (self.b[self.pos] == b' ' || self.b[self.pos] == b'\t') {
+            self.pos += 1;
+        }
+    }
+
+    /// Whether a value ends here (a separator, a line end, or the end of the chunk).
+    #[inline(always)]
+    fn at_value_end(&self) -> bool {
+        self.b
+            .get(self.pos)
+            .is_none_or(|&x| matches!(x, b' ' | b'\t' | b'\n' | b'\r'))
+    }
+
+    #[inline(always)]
+    pub(super) fn int(&mut self, lo: i64, hi: i64) -> Option<i64> {
+        self.skip_blanks();
+        let b = self.b;
+        let mut i = self.pos;
+        let neg = b.get(i) == Some(&b'-');
+        if neg || b.get(i) == Some(&b'+') {
+            i += 1;
+        }
+        let start = i;
+        let mut v: i64 = 0;
+        while i < b.len() && b[i].is_ascii_digit() && i - start < 18 {
+            v = v * 10 + i64::from(b[i] - b'0');
+            i += 1;
+        }
+        if i == start {
+            return None;
+        }
+        self.pos = i;
+        if !self.at_value_end() {
+            return None;
+        }
+        let v = if neg { -v } else { v };
+        (v >= lo && v <= hi).then_some(v)
+    }
+
+    #[inline(always)]
+    pub(super) fn float(&mut self, ty: ScalarType) -> Option<f64> {
+        self.skip_blanks();
+        let rest = &self.b[self.pos..];
+        let (v, n) = if ty == ScalarType::F32 {
+            let (v, n) = fast_float2::parse_partial::<f32, _>(rest).ok()?;
+            (f64::from(v), n)
+        } else {
+            fast_float2::parse_partial::<f64, _>(rest).ok()?
+        };
+        if n == 0 || !v.is_finite() {
+            return None;
+        }
+        self.pos += n;
+        self.at_value_end().then_some(v)
+    }
+
+    #[inline(always)]
+    fn value(&mut self, ty: ScalarType, col: &mut crate::Column) -> Option<()> {
+        if ty.is_float() {
+            push_float(col, self.float(ty)?);
+        } else {
+            let (lo, hi) = ty.int_range()?;
+            push_int(col, self.int(lo, hi)?);
+        }
+        Some(())
+    }
+
+    /// Consumes the end of a row: blanks, an optional CR, then LF or the end of the chunk.
+    #[inline(always)]
+    pub(super) fn end_row(&mut self) -> Option<()> {
+        self.skip_blanks();
+        if self.b.get(self.pos) == Some(&b'\r') {
+            self.pos += 1;
+        }
+        match self.b.get(self.pos) {
+            None => Some(()),
+            Some(b'\n') => {
+                self.pos += 1;
+                Some(())
+            }
+            Some(_) => None,
+        }
+    }
+}
+
+#[inline(always)]
+pub(super) fn fast_row(
+    c: &mut Cursor<'_>,
+    def: &ElementDef,
+    cols: &mut [PropBuilder],
+) -> Option<()> {
+    for (prop, col) in def.properties.iter().zip(cols.iter_mut()) {
+        match (prop.ty, col) {
+            (PropertyType::Scalar(ty), PropBuilder::Scalar(col)) => c.value(ty, col)?,
+            (PropertyType::List { count, item }, PropBuilder::List(l)) => {
+                let n = if count.is_float() {
+                    let v = c.float(count)?;
+                    if v < 0.0 || v.fract() != 0.0 || v > f64::from(u32::MAX) {
+                        return None;
+                    }
+                    v as i64
+                } else {
+                    let (_, hi) = count.int_range()?;
+                    c.int(0, hi)?
+                };
+                for _ in 0..n {
+                    c.value(item, &mut l.values)?;
+                }
+                l.end_row(n as usize);
+            }
+            _ => return None,
+        }
+    }
+    c.end_row()
 }

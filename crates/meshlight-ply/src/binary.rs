@@ -13,7 +13,7 @@ use crate::builder::{PropBuilder, builders};
 use crate::data::{Column, ColumnVec, ElementData, ListColumn, ListLengths, PropertyData, Scalar};
 use crate::error::{Error, ErrorKind, Location};
 use crate::header::{ElementDef, PropertyType};
-use crate::read::Progress;
+use crate::read::{Parallel, Progress};
 use crate::types::ScalarType;
 use crate::{with_column, with_scalar_type};
 
@@ -27,6 +27,18 @@ pub(crate) struct Ctx<'a> {
     pub(crate) bytes: &'a [u8],
     pub(crate) big_endian: bool,
     pub(crate) progress: &'a Progress<'a>,
+    pub(crate) parallel: Parallel,
+}
+
+impl Ctx<'_> {
+    /// Whether a block of `len` bytes is split over threads.
+    fn split(&self, len: usize) -> bool {
+        match self.parallel {
+            Parallel::Auto => len >= PARALLEL_BYTES,
+            Parallel::Always => true,
+            Parallel::Never => false,
+        }
+    }
 }
 
 #[inline(always)]
@@ -84,10 +96,19 @@ pub(crate) fn decode_element(
     let count = usize::try_from(def.count).map_err(|_| too_many())?;
     if let Some(stride) = def.fixed_row_size() {
         let widths = vec![1usize; def.properties.len()];
-        return decode_fixed(ctx, def, pos, count, stride, &widths);
+        let decoded = decode_fixed(ctx, def, pos, count, stride, &widths, None)?;
+        return Ok(decoded.expect("unverified fixed rows always decode"));
     }
-    if let Some((stride, widths)) = uniform_lists(ctx, def, pos, count) {
-        return decode_fixed(ctx, def, pos, count, stride, &widths);
+    if let Some((stride, widths, spans)) = uniform_layout(ctx, def, pos, count) {
+        // Every row must carry row 0's count bytes; compare them raw.
+        let first = &ctx.bytes[pos..pos + stride];
+        let same = |rows: &[u8]| {
+            rows.chunks_exact(stride)
+                .all(|r| spans.iter().all(|&(o, n)| r[o..o + n] == first[o..o + n]))
+        };
+        if let Some(decoded) = decode_fixed(ctx, def, pos, count, stride, &widths, Some(&same))? {
+            return Ok(decoded);
+        }
     }
     decode_general(ctx, def, pos, count)
 }
@@ -130,7 +151,17 @@ fn check_fixed_len(
     }
 }
 
+/// Per-pass hooks for [`strided`]: verify each chunk of rows before it is
+/// decoded, and hand each decoded chunk's bytes back to the file's owner.
+#[derive(Clone, Copy)]
+struct Hooks<'a> {
+    verify: Option<&'a (dyn Fn(&[u8]) -> bool + Sync)>,
+    /// The progress sink and the block's offset in the file, when this pass is the last one over it.
+    release: Option<(&'a Progress<'a>, usize)>,
+}
+
 /// Fixed-stride rows: scalars (width 1) and lists with `widths[p]` items in every row.
+/// With `verify`, the first pass checks every row; `None` means a row differed.
 fn decode_fixed(
     ctx: Ctx<'_>,
     def: &ElementDef,
@@ -138,42 +169,47 @@ fn decode_fixed(
     count: usize,
     stride: usize,
     widths: &[usize],
-) -> Result<(ElementData, usize), Error> {
+    verify: Option<&(dyn Fn(&[u8]) -> bool + Sync)>,
+) -> Result<Option<(ElementData, usize)>, Error> {
     let end = check_fixed_len(ctx, def, pos, count, stride, widths)?;
     let block = &ctx.bytes[pos..end];
     let mut offset = 0usize;
     let mut properties = Vec::with_capacity(def.properties.len());
+    let last = def.properties.len() - 1;
     for (p, prop) in def.properties.iter().enumerate() {
-        let data = match prop.ty {
-            PropertyType::Scalar(t) => {
-                let col = with_scalar_type!(t, T => T::into_column(
-                    strided::<T>(block, stride, offset, 1, count, ctx.big_endian)));
-                offset += t.size();
-                PropertyData::Scalar(col)
-            }
+        let hooks = Hooks {
+            verify: if p == 0 { verify } else { None },
+            release: (p == last).then_some((ctx.progress, pos)),
+        };
+        let (ty, w) = match prop.ty {
+            PropertyType::Scalar(t) => (t, 1),
             PropertyType::List { count: ct, item } => {
                 offset += ct.size();
-                let w = widths[p];
-                let values = with_scalar_type!(item, T => T::into_column(
-                    strided::<T>(block, stride, offset, w, count, ctx.big_endian)));
-                offset += w * item.size();
-                PropertyData::List(ListColumn {
-                    lengths: ListLengths::Fixed(w),
-                    values,
-                    rows: count,
-                })
+                (item, widths[p])
             }
         };
-        properties.push(data);
+        let Some(values) = with_scalar_type!(ty, T =>
+            strided::<T>(block, stride, offset, w, count, ctx, hooks).map(T::into_column))
+        else {
+            return Ok(None);
+        };
+        offset += w * ty.size();
+        properties.push(match prop.ty {
+            PropertyType::Scalar(_) => PropertyData::Scalar(values),
+            PropertyType::List { .. } => PropertyData::List(ListColumn {
+                lengths: ListLengths::Fixed(w),
+                values,
+                rows: count,
+            }),
+        });
     }
-    ctx.progress.add(block.len());
-    Ok((
+    Ok(Some((
         ElementData {
             def: def.clone(),
             properties,
         },
         end,
-    ))
+    )))
 }
 
 /// Decodes `width` consecutive values at byte `offset` of every `stride`-byte row.
@@ -183,17 +219,22 @@ fn strided<T: Scalar>(
     offset: usize,
     width: usize,
     rows: usize,
-    big_endian: bool,
-) -> Vec<T> {
+    ctx: Ctx<'_>,
+    hooks: Hooks<'_>,
+) -> Option<Vec<T>> {
+    let big_endian = ctx.big_endian;
     let mut out = vec![T::default(); rows * width];
-    if out.is_empty() {
-        return out;
-    }
+    let release = |start: usize, len: usize| {
+        if let Some((progress, base)) = hooks.release {
+            progress.consumed(base + start, base + start + len);
+        }
+    };
     let host_order = big_endian == cfg!(target_endian = "big");
-    if host_order && stride == T::SIZE * width {
+    if hooks.verify.is_none() && host_order && stride == T::SIZE * width {
         // The rows are exactly this column: one copy.
         bytemuck::cast_slice_mut::<T, u8>(&mut out).copy_from_slice(block);
-        return out;
+        release(0, block.len());
+        return Some(out);
     }
     let fill = |dst: &mut [T], src: &[u8]| {
         if width == 1 {
@@ -209,14 +250,28 @@ fn strided<T: Scalar>(
             }
         }
     };
-    if block.len() < PARALLEL_BYTES {
-        fill(&mut out, block);
+    let task = |k: usize, dst: &mut [T], src: &[u8]| -> Option<()> {
+        if let Some(v) = hooks.verify
+            && !v(src)
+        {
+            return None;
+        }
+        fill(dst, src);
+        release(k * ROWS_PER_TASK * stride, src.len());
+        Some(())
+    };
+    if rows == 0 {
+        return Some(out);
+    }
+    if !ctx.split(block.len()) {
+        task(0, &mut out, block)?;
     } else {
         out.par_chunks_mut(ROWS_PER_TASK * width)
             .zip(block.par_chunks(ROWS_PER_TASK * stride))
-            .for_each(|(d, s)| fill(d, s));
+            .enumerate()
+            .try_for_each(|(k, (d, s))| task(k, d, s))?;
     }
-    out
+    Some(out)
 }
 
 /// Reads a list count; `None` when it is negative or not a whole number.
@@ -228,17 +283,18 @@ fn read_count(b: &[u8], ty: ScalarType, big_endian: bool) -> Option<i64> {
     })
 }
 
-/// If every row's list counts equal row 0's, the row stride and the list widths.
-fn uniform_lists(
+/// Row 0's layout, assuming every row's list counts equal row 0's: the stride,
+/// the list widths, and the (offset, size) of each count in a row. `None` when
+/// row 0 is unreadable or the rows could not all fit at that stride.
+fn uniform_layout(
     ctx: Ctx<'_>,
     def: &ElementDef,
     pos: usize,
     count: usize,
-) -> Option<(usize, Vec<usize>)> {
+) -> Option<(usize, Vec<usize>, Vec<(usize, usize)>)> {
     if count == 0 {
         return None;
     }
-    // Row 0's layout.
     let mut widths = Vec::with_capacity(def.properties.len());
     let mut count_spans = Vec::new();
     let mut off = 0usize;
@@ -259,23 +315,8 @@ fn uniform_lists(
             }
         }
     }
-    let stride = off;
-    let end = pos.checked_add(count.checked_mul(stride)?)?;
-    let block = ctx.bytes.get(pos..end)?;
-    let first = &block[..stride];
-    let same = |rows: &[u8]| {
-        rows.chunks_exact(stride).all(|r| {
-            count_spans
-                .iter()
-                .all(|&(o, n)| r[o..o + n] == first[o..o + n])
-        })
-    };
-    let ok = if block.len() < PARALLEL_BYTES {
-        same(block)
-    } else {
-        block.par_chunks(ROWS_PER_TASK * stride).all(same)
-    };
-    ok.then_some((stride, widths))
+    let end = pos.checked_add(count.checked_mul(off)?)?;
+    (end <= ctx.bytes.len()).then_some((off, widths, count_spans))
 }
 
 /// The sequential walk for elements whose list lengths vary.
@@ -331,11 +372,8 @@ fn decode_general(
                 _ => unreachable!("builders follow the declaration"),
             }
         }
-        if row % ROWS_PER_TASK == ROWS_PER_TASK - 1 {
-            ctx.progress.add(0);
-        }
     }
-    ctx.progress.add(pos - start);
+    ctx.progress.consumed(start, pos);
     let properties = cols.into_iter().map(PropBuilder::finish).collect();
     Ok((
         ElementData {

@@ -264,7 +264,11 @@ impl Error {
     /// A new error at a location.
     #[must_use]
     pub fn new(kind: ErrorKind, location: Location) -> Error {
-        Error(Box::new(ErrorDetail { kind, location, path: None }))
+        Error(Box::new(ErrorDetail {
+            kind,
+            location,
+            path: None,
+        }))
     }
 
     /// The same error, naming the file it came from.

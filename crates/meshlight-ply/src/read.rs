@@ -9,20 +9,41 @@ use crate::header::{Header, parse_header};
 use crate::types::Format;
 use crate::{ascii, binary};
 
+/// When the reader may use more than one thread.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Parallel {
+    /// Split big bodies over all of rayon's threads (the default).
+    #[default]
+    Auto,
+    /// Use the parallel strategies even on small bodies (tests use this to
+    /// check them against the sequential ones).
+    Always,
+    /// Decode on the calling thread only.
+    Never,
+}
+
 /// Options for reading.
 #[derive(Clone, Copy, Default)]
 pub struct ReadOptions<'a> {
+    /// When to use more than one thread.
+    pub parallel: Parallel,
     /// Turn every warning into an error.
     pub strict: bool,
     /// Called with (bytes decoded so far, body size) as the body is read, from any thread.
     pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+    /// Called with byte ranges of the input that the reader will not read again,
+    /// so a memory-mapped input can drop them (see [`FileBytes::release`]).
+    pub release: Option<&'a (dyn Fn(usize, usize) + Sync)>,
 }
 
 impl std::fmt::Debug for ReadOptions<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ReadOptions")
             .field("strict", &self.strict)
+            .field("parallel", &self.parallel)
             .field("progress", &self.progress.is_some())
+            .field("release", &self.release.is_some())
             .finish()
     }
 }
@@ -41,6 +62,20 @@ impl<'a> ReadOptions<'a> {
         self
     }
 
+    /// Sets when to use more than one thread.
+    #[must_use]
+    pub fn with_parallel(mut self, parallel: Parallel) -> ReadOptions<'a> {
+        self.parallel = parallel;
+        self
+    }
+
+    /// Sets a callback for input ranges that are no longer needed.
+    #[must_use]
+    pub fn with_release(mut self, release: &'a (dyn Fn(usize, usize) + Sync)) -> ReadOptions<'a> {
+        self.release = Some(release);
+        self
+    }
+
     /// Sets a progress callback.
     #[must_use]
     pub fn with_progress(mut self, progress: &'a (dyn Fn(u64, u64) + Sync)) -> ReadOptions<'a> {
@@ -54,9 +89,18 @@ pub(crate) struct Progress<'a> {
     done: AtomicU64,
     total: u64,
     callback: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+    release: Option<&'a (dyn Fn(usize, usize) + Sync)>,
 }
 
 impl Progress<'_> {
+    /// Marks `start..end` of the input as decoded and not needed again.
+    pub(crate) fn consumed(&self, start: usize, end: usize) {
+        self.add(end - start);
+        if let Some(r) = self.release {
+            r(start, end);
+        }
+    }
+
     pub(crate) fn add(&self, bytes: usize) {
         if let Some(cb) = self.callback {
             let done = self.done.fetch_add(bytes as u64, Ordering::Relaxed) + bytes as u64;
@@ -98,6 +142,7 @@ pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
         done: AtomicU64::new(0),
         total: (bytes.len() - parsed.body_offset) as u64,
         callback: options.progress,
+        release: options.release,
     };
     let elements = match header.format {
         Format::Ascii => ascii::decode(
@@ -108,12 +153,14 @@ pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
             parsed.line_end,
             &mut warnings,
             &progress,
+            options.parallel,
         )?,
         Format::BinaryLittleEndian | Format::BinaryBigEndian => {
             let ctx = binary::Ctx {
                 bytes,
                 big_endian: header.format == Format::BinaryBigEndian,
                 progress: &progress,
+                parallel: options.parallel,
             };
             let mut pos = parsed.body_offset;
             let mut out = Vec::with_capacity(header.elements.len());
@@ -178,8 +225,9 @@ impl FileBytes {
             // fault (SIGBUS); that is the documented limit of reading through a map,
             // and it is why small files are read instead.
             #[allow(unsafe_code)]
-            let map = unsafe { memmap2::MmapOptions::new().populate().map(&file) };
+            let map = unsafe { memmap2::MmapOptions::new().map(&file) };
             if let Ok(map) = map {
+                let _ = map.advise(memmap2::Advice::Sequential);
                 return Ok(FileBytes::Mapped(map));
             }
         }
@@ -189,11 +237,41 @@ impl FileBytes {
     }
 }
 
+impl FileBytes {
+    /// Drops the pages of `start..end` from memory (mapped files only); a later
+    /// read of them reads the file again. Partial pages at either end are kept.
+    pub fn release(&self, start: usize, end: usize) {
+        #[cfg(unix)]
+        if let FileBytes::Mapped(m) = self {
+            const PAGE: usize = 4096;
+            let a = start.div_ceil(PAGE) * PAGE;
+            let b = end.min(m.len()) / PAGE * PAGE;
+            if b > a {
+                // SAFETY: the map is private and read-only, so dropping its pages
+                // loses nothing: the next access reads them back from the file.
+                // No reference into the range is used after this call by the reader,
+                // and any later access is still valid memory.
+                #[allow(unsafe_code)]
+                let _ = unsafe {
+                    m.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, a, b - a)
+                };
+            }
+        }
+        #[cfg(not(unix))]
+        let _ = (start, end);
+    }
+}
+
 /// Reads a PLY file from disk; errors name the file.
 ///
 /// # Errors
 /// As [`read`], plus I/O errors.
 pub fn read_file(path: &Path, options: &ReadOptions<'_>) -> Result<PlyData, Error> {
     let bytes = FileBytes::open(path)?;
-    read(&bytes, options).map_err(|e| e.with_path(path))
+    let release = |a: usize, b: usize| bytes.release(a, b);
+    let mut options = *options;
+    if options.release.is_none() {
+        options.release = Some(&release);
+    }
+    read(&bytes, &options).map_err(|e| e.with_path(path))
 }
