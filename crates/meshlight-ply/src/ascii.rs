@@ -16,7 +16,7 @@ mod direct;
 use crate::builder::{PropBuilder, builders, push_float, push_int};
 use crate::data::ElementData;
 use crate::error::{Error, ErrorKind, Location, WarningKind, Warnings, show_token};
-use crate::header::{ElementDef, Header, LineEnd, PropertyType};
+use crate::header::{ElementDef, Header, LineEnd, ParsedHeader, PropertyType};
 use crate::read::{Parallel, Progress};
 use crate::types::ScalarType;
 
@@ -260,14 +260,12 @@ fn is_blank(line: &[u8]) -> bool {
 /// Decodes an ascii body. `first_line` is the file line number of the body's first line.
 pub(crate) fn decode(
     bytes: &[u8],
-    body: usize,
-    first_line: u64,
-    header: &Header,
-    header_end: LineEnd,
+    parsed: &ParsedHeader,
     warnings: &mut Warnings,
     progress: &Progress<'_>,
     parallel: Parallel,
 ) -> Result<Vec<ElementData>, Error> {
+    let (body, header) = (parsed.body_offset, &parsed.header);
     let split = match parallel {
         Parallel::Auto => bytes.len() - body >= PARALLEL_BYTES && rayon::current_num_threads() > 1,
         Parallel::Always => true,
@@ -276,9 +274,7 @@ pub(crate) fn decode(
     if split && let Some(elements) = decode_parallel(bytes, body, header, progress, parallel) {
         return Ok(elements);
     }
-    decode_sequential(
-        bytes, body, first_line, header, header_end, warnings, progress,
-    )
+    decode_sequential(bytes, parsed, warnings, progress)
 }
 
 fn row_location(
@@ -299,13 +295,12 @@ fn row_location(
 
 fn decode_sequential(
     bytes: &[u8],
-    body: usize,
-    first_line: u64,
-    header: &Header,
-    header_end: LineEnd,
+    parsed: &ParsedHeader,
     warnings: &mut Warnings,
     progress: &Progress<'_>,
 ) -> Result<Vec<ElementData>, Error> {
+    let (body, header, header_end) = (parsed.body_offset, &parsed.header, parsed.line_end);
+    let first_line = parsed.lines + 1;
     let mut pos = body;
     let mut line_no = first_line - 1;
     let mut mixed = false;

@@ -99,7 +99,12 @@ pub(crate) fn decode_element(
         let decoded = decode_fixed(ctx, def, pos, count, stride, &widths, None)?;
         return Ok(decoded.expect("unverified fixed rows always decode"));
     }
-    if let Some((stride, widths, spans)) = uniform_layout(ctx, def, pos, count) {
+    if let Some(UniformLayout {
+        stride,
+        widths,
+        count_spans: spans,
+    }) = uniform_layout(ctx, def, pos, count)
+    {
         // Every row must carry row 0's count bytes; compare them raw.
         let first = &ctx.bytes[pos..pos + stride];
         let same = |rows: &[u8]| {
@@ -151,11 +156,14 @@ fn check_fixed_len(
     }
 }
 
+/// Checks a chunk of whole rows; `false` stops the strategy.
+type RowCheck<'a> = &'a (dyn Fn(&[u8]) -> bool + Sync);
+
 /// Per-pass hooks for [`strided`]: verify each chunk of rows before it is
 /// decoded, and hand each decoded chunk's bytes back to the file's owner.
 #[derive(Clone, Copy)]
 struct Hooks<'a> {
-    verify: Option<&'a (dyn Fn(&[u8]) -> bool + Sync)>,
+    verify: Option<RowCheck<'a>>,
     /// The progress sink and the block's offset in the file, when this pass is the last one over it.
     release: Option<(&'a Progress<'a>, usize)>,
 }
@@ -169,7 +177,7 @@ fn decode_fixed(
     count: usize,
     stride: usize,
     widths: &[usize],
-    verify: Option<&(dyn Fn(&[u8]) -> bool + Sync)>,
+    verify: Option<RowCheck<'_>>,
 ) -> Result<Option<(ElementData, usize)>, Error> {
     let end = check_fixed_len(ctx, def, pos, count, stride, widths)?;
     let block = &ctx.bytes[pos..end];
@@ -283,6 +291,14 @@ fn read_count(b: &[u8], ty: ScalarType, big_endian: bool) -> Option<i64> {
     })
 }
 
+/// Row layout of an element whose list lengths are the same in every row.
+struct UniformLayout {
+    stride: usize,
+    widths: Vec<usize>,
+    /// (offset, size) of each list count within a row.
+    count_spans: Vec<(usize, usize)>,
+}
+
 /// Row 0's layout, assuming every row's list counts equal row 0's: the stride,
 /// the list widths, and the (offset, size) of each count in a row. `None` when
 /// row 0 is unreadable or the rows could not all fit at that stride.
@@ -291,7 +307,7 @@ fn uniform_layout(
     def: &ElementDef,
     pos: usize,
     count: usize,
-) -> Option<(usize, Vec<usize>, Vec<(usize, usize)>)> {
+) -> Option<UniformLayout> {
     if count == 0 {
         return None;
     }
@@ -316,7 +332,11 @@ fn uniform_layout(
         }
     }
     let end = pos.checked_add(count.checked_mul(off)?)?;
-    (end <= ctx.bytes.len()).then_some((off, widths, count_spans))
+    (end <= ctx.bytes.len()).then_some(UniformLayout {
+        stride: off,
+        widths,
+        count_spans,
+    })
 }
 
 /// The sequential walk for elements whose list lengths vary.

@@ -137,7 +137,7 @@ pub fn read_header(
 pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
     let mut warnings = Warnings::new(options.strict);
     let parsed = parse_header(bytes, &mut warnings)?;
-    let header = parsed.header;
+    let header = &parsed.header;
     let progress = Progress {
         done: AtomicU64::new(0),
         total: (bytes.len() - parsed.body_offset) as u64,
@@ -145,16 +145,7 @@ pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
         release: options.release,
     };
     let elements = match header.format {
-        Format::Ascii => ascii::decode(
-            bytes,
-            parsed.body_offset,
-            parsed.lines + 1,
-            &header,
-            parsed.line_end,
-            &mut warnings,
-            &progress,
-            options.parallel,
-        )?,
+        Format::Ascii => ascii::decode(bytes, &parsed, &mut warnings, &progress, options.parallel)?,
         Format::BinaryLittleEndian | Format::BinaryBigEndian => {
             let ctx = binary::Ctx {
                 bytes,
@@ -181,7 +172,7 @@ pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
         }
     };
     Ok(PlyData {
-        header,
+        header: parsed.header,
         elements,
         warnings: warnings.list,
     })

@@ -161,7 +161,10 @@ pub fn grid(n: usize, quads: bool, mixed: bool) -> (Vec<[f32; 3]>, Vec<Vec<u32>>
     let mut pos = Vec::with_capacity(n * n);
     for i in 0..n {
         for j in 0..n {
-            let (u, v) = (i as f32 / n as f32 * 6.283, j as f32 / n as f32 * 6.283);
+            let (u, v) = (
+                i as f32 / n as f32 * std::f32::consts::TAU,
+                j as f32 / n as f32 * std::f32::consts::TAU,
+            );
             pos.push([
                 (1.0 + 0.3 * v.cos()) * u.cos(),
                 (1.0 + 0.3 * v.cos()) * u.sin(),
@@ -176,7 +179,7 @@ pub fn grid(n: usize, quads: bool, mixed: bool) -> (Vec<[f32; 3]>, Vec<Vec<u32>>
             let b = (((i + 1) % n) * n + j) as u32;
             let c = (((i + 1) % n) * n + (j + 1) % n) as u32;
             let d = (i * n + (j + 1) % n) as u32;
-            if quads || (mixed && (i * n + j) % 7 == 0) {
+            if quads || (mixed && (i * n + j).is_multiple_of(7)) {
                 faces.push(vec![a, b, c, d]);
             } else {
                 faces.push(vec![a, b, c]);
