@@ -245,7 +245,9 @@ fn strided<T: Scalar>(
         return Some(out);
     }
     let fill = |dst: &mut [T], src: &[u8]| {
-        if width == 1 {
+        if width == 0 {
+            // Nothing to decode: every row's list is empty.
+        } else if width == 1 {
             for (d, row) in dst.iter_mut().zip(src.chunks_exact(stride)) {
                 *d = load::<T>(&row[offset..offset + T::SIZE], big_endian);
             }
@@ -270,6 +272,23 @@ fn strided<T: Scalar>(
     };
     if rows == 0 {
         return Some(out);
+    }
+    if width == 0 {
+        // Empty lists in every row: nothing to decode, but every row is still checked.
+        let check = |(k, src): (usize, &[u8])| task(k, &mut [], src);
+        return if ctx.split(block.len()) {
+            block
+                .par_chunks(ROWS_PER_TASK * stride)
+                .enumerate()
+                .try_for_each(check)
+                .map(|()| out)
+        } else {
+            block
+                .chunks(ROWS_PER_TASK * stride)
+                .enumerate()
+                .try_for_each(check)
+                .map(|()| out)
+        };
     }
     if !ctx.split(block.len()) {
         task(0, &mut out, block)?;

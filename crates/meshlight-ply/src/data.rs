@@ -113,9 +113,8 @@ int_scalar!(u32, U32);
 float_scalar!(f32, F32);
 float_scalar!(f64, F64);
 
-/// A typed column of values.
+/// A typed column of values (one variant per PLY scalar type; the format fixes these eight).
 #[derive(Debug, Clone, PartialEq)]
-#[non_exhaustive]
 pub enum Column {
     /// `char` values.
     I8(Vec<i8>),

@@ -227,6 +227,7 @@ pub(crate) fn parse_header(bytes: &[u8], warnings: &mut Warnings) -> Result<Pars
     loop {
         if pos >= bytes.len() && p.line_no > 0 {
             p.line_start = bytes.len();
+            p.line_no += 1;
             return Err(p.err(ErrorKind::MissingEndHeader));
         }
         let (end, next, line_end) = next_line(bytes, pos, cr_only);

@@ -481,11 +481,16 @@ impl PlyMesh {
         };
         if let Some(vi) = vi {
             let v = &mut data.elements[vi];
-            if v.def.property_index("z").is_some() {
-                mesh.positions = vec_group(v, ["x", "y", "z"])?.unwrap_or_default();
-            } else if let Some(xy) = vec_group(v, ["x", "y"])? {
-                mesh.positions = xy.into_iter().map(|[x, y]| [x, y, 0.0]).collect();
+            // Every vertex row is a vertex; a missing y or z reads as 0.
+            let rows = v.def.count as usize;
+            let mut axes: [Vec<f32>; 3] = std::array::from_fn(|_| Vec::new());
+            for (axis, name) in axes.iter_mut().zip(["x", "y", "z"]) {
+                *axis = match take_scalar(v, name)? {
+                    Some(c) => into_f32(c),
+                    None => vec![0.0; rows],
+                };
             }
+            mesh.positions = interleave(axes);
             mesh.normals = vec_group(v, ["nx", "ny", "nz"])?;
             mesh.colors = colors(v)?;
             for [a, b] in [

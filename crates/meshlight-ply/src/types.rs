@@ -51,7 +51,6 @@ impl fmt::Display for Format {
 
 /// One of the eight PLY scalar types.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[non_exhaustive]
 pub enum ScalarType {
     /// `char` / `int8`
     I8,

@@ -84,7 +84,12 @@ pub fn write<W: Write>(data: &PlyData, format: Format, mut w: W) -> Result<(), E
     let mut buf = Vec::with_capacity(FLUSH_BYTES + 4096);
     write_header(&data.header, &data.elements, format, &mut buf);
     for e in &data.elements {
-        let rows = e.def.count as usize;
+        // Rows of an element with no properties take no bytes and no lines.
+        let rows = if e.def.properties.is_empty() {
+            0
+        } else {
+            e.def.count as usize
+        };
         for row in 0..rows {
             match format {
                 Format::Ascii => ascii_row(e, row, &mut buf)?,

@@ -41,7 +41,6 @@ fn put(ty: ScalarType, v: f64, be: bool, out: &mut Vec<u8>) {
         ScalarType::U32 => b!(v as u32),
         ScalarType::F32 => b!(v as f32),
         ScalarType::F64 => b!(v),
-        _ => unreachable!(),
     }
 }
 
@@ -141,7 +140,6 @@ pub fn column(ty: ScalarType, v: &[f64]) -> Column {
         ScalarType::U32 => Column::U32(v.iter().map(|&x| x as u32).collect()),
         ScalarType::F32 => Column::F32(v.iter().map(|&x| x as f32).collect()),
         ScalarType::F64 => Column::F64(v.to_vec()),
-        _ => unreachable!(),
     }
 }
 
