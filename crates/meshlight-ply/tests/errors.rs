@@ -2,6 +2,9 @@
 
 use meshlight_ply::{ErrorKind, ReadOptions, read, read_mesh};
 
+/// A check on an error's kind.
+type Is = fn(&ErrorKind) -> bool;
+
 fn err(bytes: &[u8]) -> meshlight_ply::Error {
     match read(bytes, &ReadOptions::new()) {
         Ok(d) => panic!("accepted: {d:?}"),
@@ -27,7 +30,7 @@ fn not_a_ply_file() {
 
 #[test]
 fn header_errors_name_the_line() {
-    let cases: &[(&str, fn(&ErrorKind) -> bool, u64)] = &[
+    let cases: &[(&str, Is, u64)] = &[
         (
             "ply\nformat ascii 2.0\nend_header\n",
             |k| matches!(k, ErrorKind::UnsupportedVersion(_)),
@@ -108,7 +111,7 @@ fn header_errors_name_the_line() {
 
 #[test]
 fn ascii_body_errors_name_line_element_row_and_property() {
-    let cases: &[(&str, fn(&ErrorKind) -> bool, u64, &str)] = &[
+    let cases: &[(&str, Is, u64, &str)] = &[
         (
             "1.5 7\n2.5 x\n",
             |k| matches!(k, ErrorKind::BadNumber { found, .. } if found == "x"),
