@@ -40,7 +40,9 @@ enum TimingsStyle {
 #[derive(Clone, Copy, ValueEnum)]
 enum FormatArg {
     Ascii,
+    #[value(name = "binary_little_endian", alias = "binary-little-endian")]
     BinaryLittleEndian,
+    #[value(name = "binary_big_endian", alias = "binary-big-endian")]
     BinaryBigEndian,
 }
 

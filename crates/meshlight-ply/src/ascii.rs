@@ -9,6 +9,8 @@
 //!   the element table, and parses the chunks on all cores. Anything unusual
 //!   makes it give up, and the sequential driver reads the file instead.
 
+use std::sync::atomic::{AtomicU8, Ordering};
+
 use rayon::prelude::*;
 
 mod direct;
@@ -271,7 +273,21 @@ pub(crate) fn decode(
         Parallel::Always => true,
         Parallel::Never => false,
     };
-    if split && let Some(elements) = decode_parallel(bytes, body, header, progress, parallel) {
+    if split
+        && let Some(elements) =
+            decode_parallel(bytes, body, header, parsed.line_end, progress, parallel)
+    {
+        // The parallel driver only succeeds on clean bodies; the one warning it can
+        // meet is a last row without a line end, reported as the sequential driver does.
+        let data = &bytes[body..];
+        let tail_start = memchr::memrchr2(b'\n', b'\r', data).map_or(0, |i| i + 1);
+        if !data[tail_start..].iter().all(u8::is_ascii_whitespace) {
+            let line = parsed.lines + 1 + bytecount::count(data, b'\n') as u64;
+            warnings.warn(
+                WarningKind::NoFinalNewline,
+                Location::line(bytes.len() as u64, line),
+            )?;
+        }
         return Ok(elements);
     }
     decode_sequential(bytes, parsed, warnings, progress)
@@ -479,16 +495,25 @@ fn decode_parallel(
     bytes: &[u8],
     body: usize,
     header: &Header,
+    header_end: LineEnd,
     progress: &Progress<'_>,
     parallel: Parallel,
 ) -> Option<Vec<ElementData>> {
     let data = &bytes[body..];
     let lay = layout(data, header, parallel)?;
     let release = |a: usize, b: usize| progress.consumed(body + a, body + b);
-    if let Some(elements) = direct::decode(data, header, &lay, &release) {
-        return Some(elements);
-    }
-    decode_with_builders(data, body, header, &lay, progress)
+    let ends = AtomicU8::new(0);
+    let elements = direct::decode(data, header, &lay, &release, &ends)
+        .or_else(|| decode_with_builders(data, body, header, &lay, progress, &ends))?;
+    // Rows whose line ends differ from the header's are a warning, which only the
+    // sequential driver reports with its line.
+    let expected = match header_end {
+        LineEnd::Lf => ENDS_LF,
+        LineEnd::CrLf => ENDS_CRLF,
+        LineEnd::Cr | LineEnd::Eof => 0,
+    };
+    let seen = ends.load(Ordering::Relaxed);
+    (seen & !expected == 0).then_some(elements)
 }
 
 /// The parallel driver for lists whose lengths vary: each chunk builds its own
@@ -499,6 +524,7 @@ fn decode_with_builders(
     header: &Header,
     lay: &Layout,
     progress: &Progress<'_>,
+    ends: &AtomicU8,
 ) -> Option<Vec<ElementData>> {
     let Layout {
         ranges,
@@ -511,7 +537,7 @@ fn decode_with_builders(
         .zip(line_start.par_iter())
         .zip(lines.par_iter())
         .map(|((&(a, b), &g0), &n)| {
-            let out = parse_chunk(&data[a..b], g0, n, header, first_row);
+            let out = parse_chunk(&data[a..b], g0, n, header, first_row, ends);
             progress.consumed(body + a, body + b);
             out
         })
@@ -562,11 +588,16 @@ fn parse_chunk(
     n_lines: u64,
     header: &Header,
     first_row: &[u64],
+    ends: &AtomicU8,
 ) -> Option<ChunkOut> {
     let total = *first_row.last()?;
     let mut out: ChunkOut = Vec::new();
     let mut e = first_row.partition_point(|&r| r <= g0).saturating_sub(1);
-    let mut c = Cursor { b: chunk, pos: 0 };
+    let mut c = Cursor {
+        b: chunk,
+        pos: 0,
+        ends: 0,
+    };
     let mut g = g0;
     while c.pos < chunk.len() {
         if g >= total {
@@ -588,14 +619,25 @@ fn parse_chunk(
         }
         out.push((e, cols));
     }
-    Some(out)
+    ends.fetch_or(c.ends, Ordering::Relaxed);
+    chunk[c.pos..]
+        .iter()
+        .all(u8::is_ascii_whitespace)
+        .then_some(out)
 }
 
 /// A position in a chunk of clean ascii rows.
 pub(super) struct Cursor<'a> {
     pub(super) b: &'a [u8],
     pub(super) pos: usize,
+    /// Line ends seen: [`ENDS_LF`] and/or [`ENDS_CRLF`].
+    pub(super) ends: u8,
 }
+
+/// A row ended in a bare LF.
+pub(super) const ENDS_LF: u8 = 1;
+/// A row ended in CR LF.
+pub(super) const ENDS_CRLF: u8 = 2;
 
 impl Cursor<'_> {
     #[inline(always)]
@@ -671,13 +713,15 @@ impl Cursor<'_> {
     #[inline(always)]
     pub(super) fn end_row(&mut self) -> Option<()> {
         self.skip_blanks();
-        if self.b.get(self.pos) == Some(&b'\r') {
+        let cr = self.b.get(self.pos) == Some(&b'\r');
+        if cr {
             self.pos += 1;
         }
         match self.b.get(self.pos) {
             None => Some(()),
             Some(b'\n') => {
                 self.pos += 1;
+                self.ends |= if cr { ENDS_CRLF } else { ENDS_LF };
                 Some(())
             }
             Some(_) => None,

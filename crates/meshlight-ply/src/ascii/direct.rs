@@ -8,6 +8,8 @@
 
 use rayon::prelude::*;
 
+use std::sync::atomic::{AtomicU8, Ordering};
+
 use super::{Cursor, Layout, fast_row};
 use crate::builder::{PropBuilder, builders};
 use crate::data::{Column, ElementData, ListColumn, ListLengths, PropertyData};
@@ -109,11 +111,16 @@ fn widths(data: &[u8], lay: &Layout, e: usize, def: &ElementDef) -> Option<Vec<u
         .iter()
         .any(|p| matches!(p.ty, PropertyType::List { .. }));
     if !has_list || def.count == 0 {
-        return Some(vec![1; def.properties.len()]);
+        // Scalars take one slot per row; lists of an empty element are `Fixed(0)`, as elsewhere.
+        let w = |p: &crate::PropertyDef| {
+            usize::from(matches!(p.ty, PropertyType::Scalar(_)) || def.count > 0)
+        };
+        return Some(def.properties.iter().map(w).collect());
     }
     let mut c = Cursor {
         b: data,
         pos: row_offset(data, lay, lay.first_row[e])?,
+        ends: 0,
     };
     let mut tmp = builders(def, 1);
     fast_row(&mut c, def, &mut tmp)?;
@@ -133,6 +140,7 @@ pub(super) fn decode(
     header: &Header,
     lay: &Layout,
     release: &(dyn Fn(usize, usize) + Sync),
+    ends: &AtomicU8,
 ) -> Option<Vec<ElementData>> {
     let widths: Vec<Vec<usize>> = header
         .elements
@@ -195,7 +203,7 @@ pub(super) fn decode(
         .into_par_iter()
         .zip(lay.ranges.par_iter())
         .all(|(mut segments, &(a, b))| {
-            let ok = parse_segments(&data[a..b], header, &widths, &mut segments).is_some();
+            let ok = parse_segments(&data[a..b], header, &widths, &mut segments, ends).is_some();
             release(a, b);
             ok
         });
@@ -237,8 +245,13 @@ fn parse_segments(
     header: &Header,
     widths: &[Vec<usize>],
     segments: &mut [Segment<'_>],
+    ends: &AtomicU8,
 ) -> Option<()> {
-    let mut c = Cursor { b: chunk, pos: 0 };
+    let mut c = Cursor {
+        b: chunk,
+        pos: 0,
+        ends: 0,
+    };
     for seg in segments.iter_mut() {
         let def = &header.elements[seg.element];
         let w = &widths[seg.element];
@@ -269,6 +282,7 @@ fn parse_segments(
             c.end_row()?;
         }
     }
+    ends.fetch_or(c.ends, Ordering::Relaxed);
     // Only blank lines may follow the last row.
     chunk[c.pos..]
         .iter()
