@@ -107,15 +107,108 @@ pub(crate) fn decode_element(
     {
         // Every row must carry row 0's count bytes; compare them raw.
         let first = &ctx.bytes[pos..pos + stride];
-        let same = |rows: &[u8]| {
-            rows.chunks_exact(stride)
-                .all(|r| spans.iter().all(|&(o, n)| r[o..o + n] == first[o..o + n]))
+        let decoded = if let [(o, 1)] = spans[..] {
+            // One one-byte count (`list uchar ...`, the usual face): compare one byte per row.
+            let b = first[o];
+            let same = move |rows: &[u8]| rows.chunks_exact(stride).all(|r| r[o] == b);
+            decode_fixed(ctx, def, pos, count, stride, &widths, Some(&same))?
+        } else {
+            let same = |rows: &[u8]| {
+                rows.chunks_exact(stride).all(|r| {
+                    spans.iter().all(|&(o, n)| {
+                        r[o..o + n]
+                            .iter()
+                            .zip(&first[o..o + n])
+                            .all(|(a, b)| a == b)
+                    })
+                })
+            };
+            decode_fixed(ctx, def, pos, count, stride, &widths, Some(&same))?
         };
-        if let Some(decoded) = decode_fixed(ctx, def, pos, count, stride, &widths, Some(&same))? {
+        if let Some(decoded) = decoded {
             return Ok(decoded);
         }
     }
     decode_general(ctx, def, pos, count)
+}
+
+/// The indices of `x`, `y` and `z` when the rows are fixed-size and all three are `float`.
+pub(crate) fn xyz_f32(def: &ElementDef) -> Option<[usize; 3]> {
+    def.fixed_row_size()?;
+    let xyz = ["x", "y", "z"].map(|n| def.property_index(n));
+    let xyz = [xyz[0]?, xyz[1]?, xyz[2]?];
+    xyz.iter()
+        .all(|&i| def.properties[i].ty == PropertyType::Scalar(ScalarType::F32))
+        .then_some(xyz)
+}
+
+/// Decodes a fixed-size element, with x, y and z (see [`xyz_f32`]) going straight
+/// into triples in one pass; their columns are left empty.
+pub(crate) fn decode_with_positions(
+    ctx: Ctx<'_>,
+    def: &ElementDef,
+    pos: usize,
+    xyz: [usize; 3],
+) -> Result<(ElementData, Vec<[f32; 3]>, usize), Error> {
+    let count = usize::try_from(def.count).unwrap_or(usize::MAX);
+    let stride = def.fixed_row_size().unwrap_or(0);
+    let widths = vec![1usize; def.properties.len()];
+    let end = check_fixed_len(ctx, def, pos, count, stride, &widths)?;
+    let block = &ctx.bytes[pos..end];
+    let mut offsets = Vec::with_capacity(def.properties.len());
+    let mut off = 0;
+    for p in &def.properties {
+        offsets.push(off);
+        off += def_size(p.ty);
+    }
+    let at = xyz.map(|i| offsets[i]);
+    let be = ctx.big_endian;
+    let fill = |dst: &mut [[f32; 3]], src: &[u8]| {
+        for (d, row) in dst.iter_mut().zip(src.chunks_exact(stride)) {
+            *d = at.map(|o| load::<f32>(&row[o..o + 4], be));
+        }
+    };
+    let mut positions = vec![[0f32; 3]; count];
+    if ctx.split(block.len()) {
+        positions
+            .par_chunks_mut(ROWS_PER_TASK)
+            .zip(block.par_chunks(ROWS_PER_TASK * stride))
+            .for_each(|(d, s)| fill(d, s));
+    } else {
+        fill(&mut positions, block);
+    }
+    let mut properties = Vec::with_capacity(def.properties.len());
+    for (p, prop) in def.properties.iter().enumerate() {
+        let PropertyType::Scalar(t) = prop.ty else {
+            unreachable!("fixed-size rows have only scalars")
+        };
+        if xyz.contains(&p) {
+            properties.push(PropertyData::Scalar(Column::F32(Vec::new())));
+            continue;
+        }
+        let hooks = Hooks {
+            verify: None,
+            release: None,
+        };
+        let col = with_scalar_type!(t, T =>
+            strided::<T>(block, stride, offsets[p], 1, count, ctx, hooks).map(T::into_column));
+        properties.push(PropertyData::Scalar(col.unwrap_or(Column::F32(Vec::new()))));
+    }
+    ctx.progress.consumed(pos, end);
+    Ok((
+        ElementData {
+            def: def.clone(),
+            properties,
+        },
+        positions,
+        end,
+    ))
+}
+
+fn def_size(ty: PropertyType) -> usize {
+    match ty {
+        PropertyType::Scalar(t) | PropertyType::List { count: t, .. } => t.size(),
+    }
 }
 
 /// Where the element's rows would end if every row had `stride` bytes, or the truncation error.
@@ -253,9 +346,9 @@ fn strided<T: Scalar>(
             }
         } else {
             for (d, row) in dst.chunks_exact_mut(width).zip(src.chunks_exact(stride)) {
-                let items = &row[offset..offset + width * T::SIZE];
-                for (x, b) in d.iter_mut().zip(items.chunks_exact(T::SIZE)) {
-                    *x = load::<T>(b, big_endian);
+                for (j, x) in d.iter_mut().enumerate() {
+                    let at = offset + j * T::SIZE;
+                    *x = load::<T>(&row[at..at + T::SIZE], big_endian);
                 }
             }
         }

@@ -33,13 +33,13 @@ macro_rules! int_scalar {
             #[inline(always)]
             fn from_le(b: &[u8]) -> Self {
                 let mut a = [0u8; std::mem::size_of::<$t>()];
-                a.copy_from_slice(b);
+                a.copy_from_slice(&b[..std::mem::size_of::<$t>()]);
                 <$t>::from_le_bytes(a)
             }
             #[inline(always)]
             fn from_be(b: &[u8]) -> Self {
                 let mut a = [0u8; std::mem::size_of::<$t>()];
-                a.copy_from_slice(b);
+                a.copy_from_slice(&b[..std::mem::size_of::<$t>()]);
                 <$t>::from_be_bytes(a)
             }
             #[inline(always)]
@@ -70,13 +70,13 @@ macro_rules! float_scalar {
             #[inline(always)]
             fn from_le(b: &[u8]) -> Self {
                 let mut a = [0u8; std::mem::size_of::<$t>()];
-                a.copy_from_slice(b);
+                a.copy_from_slice(&b[..std::mem::size_of::<$t>()]);
                 <$t>::from_le_bytes(a)
             }
             #[inline(always)]
             fn from_be(b: &[u8]) -> Self {
                 let mut a = [0u8; std::mem::size_of::<$t>()];
-                a.copy_from_slice(b);
+                a.copy_from_slice(&b[..std::mem::size_of::<$t>()]);
                 <$t>::from_be_bytes(a)
             }
             #[inline(always)]

@@ -33,7 +33,8 @@
 //! let (_header, mesh, warnings) = read_mesh(file, &ReadOptions::new())?;
 //! assert!(warnings.is_empty());
 //! assert_eq!(mesh.positions[1], [1.0, 0.0, 0.0]);
-//! assert_eq!(mesh.faces, Faces::Triangles(vec![[0, 1, 2]]));
+//! assert_eq!(mesh.faces, Faces::Triangles { indices: vec![0, 1, 2] });
+//! assert_eq!(mesh.faces.triangles(), Some(&[[0, 1, 2]][..]));
 //! # Ok::<(), meshlight_ply::Error>(())
 //! ```
 

@@ -20,14 +20,21 @@ use rayon::prelude::*;
 use crate::data::{Column, ElementData, ListColumn, ListLengths, PlyData, PropertyData, Scalar};
 use crate::error::{Error, ErrorKind, Location, Warning};
 use crate::header::Header;
-use crate::read::{ReadOptions, read};
+use crate::read::{Positions, ReadOptions, read_impl};
+
+/// Element names read as the vertex list, in order of preference.
+const VERTEX_ELEMENTS: [&str; 4] = ["vertex", "point", "vertices", "points"];
 use crate::with_column;
 
 /// The faces of a mesh.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Faces {
-    /// Every face is a triangle.
-    Triangles(Vec<[u32; 3]>),
+    /// Every face is a triangle: `indices` holds three vertex indices per face,
+    /// ready for an index buffer (see [`Faces::triangles`] for `[u32; 3]` access).
+    Triangles {
+        /// Vertex indices, three per triangle.
+        indices: Vec<u32>,
+    },
     /// General polygons in CSR form: face `i` is `indices[offsets[i]..offsets[i+1]]`.
     Polygons {
         /// `faces + 1` monotone offsets into `indices`, starting at 0.
@@ -42,7 +49,7 @@ impl Faces {
     #[must_use]
     pub fn len(&self) -> usize {
         match self {
-            Faces::Triangles(t) => t.len(),
+            Faces::Triangles { indices } => indices.len() / 3,
             Faces::Polygons { offsets, .. } => offsets.len().saturating_sub(1),
         }
     }
@@ -60,10 +67,19 @@ impl Faces {
     #[must_use]
     pub fn face(&self, i: usize) -> &[u32] {
         match self {
-            Faces::Triangles(t) => &t[i],
+            Faces::Triangles { indices } => &indices[3 * i..3 * i + 3],
             Faces::Polygons { offsets, indices } => {
                 &indices[offsets[i] as usize..offsets[i + 1] as usize]
             }
+        }
+    }
+
+    /// The triangles, when every face is one (`None` for [`Faces::Polygons`]).
+    #[must_use]
+    pub fn triangles(&self) -> Option<&[[u32; 3]]> {
+        match self {
+            Faces::Triangles { indices } => Some(bytemuck::cast_slice(indices)),
+            Faces::Polygons { .. } => None,
         }
     }
 
@@ -72,9 +88,9 @@ impl Faces {
     pub fn size_histogram(&self) -> BTreeMap<usize, u64> {
         let mut h = BTreeMap::new();
         match self {
-            Faces::Triangles(t) => {
-                if !t.is_empty() {
-                    h.insert(3, t.len() as u64);
+            Faces::Triangles { indices } => {
+                if !indices.is_empty() {
+                    h.insert(3, (indices.len() / 3) as u64);
                 }
             }
             Faces::Polygons { offsets, .. } => {
@@ -160,10 +176,10 @@ pub fn read_mesh(
     bytes: &[u8],
     options: &ReadOptions<'_>,
 ) -> Result<(Header, PlyMesh, Vec<Warning>), Error> {
-    let mut data = read(bytes, options)?;
+    let (mut data, positions) = read_impl(bytes, options, &VERTEX_ELEMENTS)?;
     let warnings = std::mem::take(&mut data.warnings);
     let header = data.header.clone();
-    let mesh = PlyMesh::from_data(data)?;
+    let mesh = PlyMesh::build(data, positions)?;
     Ok((header, mesh, warnings))
 }
 
@@ -307,17 +323,34 @@ fn index_values(
     fn check<T: Scalar>(v: &[T], vertices: usize) -> Option<usize> {
         let limit = vertices as i64;
         let ok = |x: &T| x.to_i64().is_some_and(|i| i >= 0 && i < limit);
-        if v.iter().all(ok) {
+        // A branch-free pass first (it vectorises); the position only on failure.
+        if v.iter().fold(true, |acc, x| acc & ok(x)) {
             None
         } else {
             v.iter().position(|x| !ok(x))
         }
     }
+    /// For 32-bit indices: negative `i32`s become huge as `u32`, so one max does the check.
+    fn check_u32(v: &[u32], vertices: usize) -> Option<usize> {
+        let max = v.iter().copied().fold(0u32, u32::max);
+        if (max as usize) < vertices {
+            None
+        } else {
+            v.iter().position(|&x| x as usize >= vertices)
+        }
+    }
     fn first_bad<T: Scalar>(v: &[T], vertices: usize) -> Option<usize> {
+        let check = |c: &[T]| {
+            if T::TYPE == crate::ScalarType::I32 || T::TYPE == crate::ScalarType::U32 {
+                check_u32(bytemuck::cast_slice(c), vertices)
+            } else {
+                check(c, vertices)
+            }
+        };
         v.par_chunks(1 << 16)
             .enumerate()
-            .find_first(|(_, c)| check(c, vertices).is_some())
-            .map(|(k, c)| (k << 16) + check(c, vertices).unwrap_or(0))
+            .find_first(|(_, c)| check(c).is_some())
+            .map(|(k, c)| (k << 16) + check(c).unwrap_or(0))
     }
     let out = match values {
         Column::U32(v) => {
@@ -383,30 +416,18 @@ fn faces_of(e: &mut ElementData, vertices: usize) -> Result<Faces, Error> {
     };
     let (lengths, indices) = index_values(e, list, &name, vertices)?;
     Ok(match lengths {
-        ListLengths::Fixed(3) => {
-            Faces::Triangles(match bytemuck::allocation::try_cast_vec(indices) {
-                Ok(t) => t,
-                Err((_, v)) => v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-            })
-        }
+        ListLengths::Fixed(3) => Faces::Triangles { indices },
         other => {
-            let offsets = match other {
-                ListLengths::Fixed(n) => (0..=e.def.count)
-                    .map(|i| i * n as u64)
-                    .collect::<Vec<u64>>(),
-                ListLengths::Offsets(o) => o,
+            let too_many = || {
+                let kind = ErrorKind::BadMeshProperty("more than 2^32 face indices".into());
+                mesh_err(e, &name, kind)
             };
-            let offsets = offsets
-                .into_iter()
-                .map(u32::try_from)
-                .collect::<Result<Vec<u32>, _>>()
-                .map_err(|_| {
-                    mesh_err(
-                        e,
-                        &name,
-                        ErrorKind::BadMeshProperty("more than 2^32 face indices".into()),
-                    )
-                })?;
+            u32::try_from(indices.len()).map_err(|_| too_many())?;
+            let offsets: Vec<u32> = match other {
+                // `indices.len()` fits in u32, so every offset does.
+                ListLengths::Fixed(n) => (0..=e.def.count).map(|i| (i * n as u64) as u32).collect(),
+                ListLengths::Offsets(o) => o.into_iter().map(|x| x as u32).collect(),
+            };
             Faces::Polygons { offsets, indices }
         }
     })
@@ -466,8 +487,12 @@ impl PlyMesh {
     ///
     /// # Errors
     /// A mesh property of the wrong shape, or a face index out of range.
-    pub fn from_data(mut data: PlyData) -> Result<PlyMesh, Error> {
-        let vi = ["vertex", "point", "vertices", "points"]
+    pub fn from_data(data: PlyData) -> Result<PlyMesh, Error> {
+        PlyMesh::build(data, None)
+    }
+
+    fn build(mut data: PlyData, positions: Positions) -> Result<PlyMesh, Error> {
+        let vi = VERTEX_ELEMENTS
             .iter()
             .find_map(|n| data.header.element_index(n));
         let mut mesh = PlyMesh {
@@ -475,7 +500,9 @@ impl PlyMesh {
             normals: None,
             colors: None,
             uvs: None,
-            faces: Faces::Triangles(Vec::new()),
+            faces: Faces::Triangles {
+                indices: Vec::new(),
+            },
             strip_triangles: Vec::new(),
             face_colors: None,
         };
@@ -483,14 +510,20 @@ impl PlyMesh {
             let v = &mut data.elements[vi];
             // Every vertex row is a vertex; a missing y or z reads as 0.
             let rows = v.def.count as usize;
-            let mut axes: [Vec<f32>; 3] = std::array::from_fn(|_| Vec::new());
-            for (axis, name) in axes.iter_mut().zip(["x", "y", "z"]) {
-                *axis = match take_scalar(v, name)? {
-                    Some(c) => into_f32(c),
-                    None => vec![0.0; rows],
-                };
-            }
-            mesh.positions = interleave(axes);
+            let decoded = positions.and_then(|(e, p)| (e == vi).then_some(p));
+            mesh.positions = match decoded {
+                Some(p) => p,
+                None => {
+                    let mut axes: [Vec<f32>; 3] = std::array::from_fn(|_| Vec::new());
+                    for (axis, name) in axes.iter_mut().zip(["x", "y", "z"]) {
+                        *axis = match take_scalar(v, name)? {
+                            Some(c) => into_f32(c),
+                            None => vec![0.0; rows],
+                        };
+                    }
+                    interleave(axes)
+                }
+            };
             mesh.normals = vec_group(v, ["nx", "ny", "nz"])?;
             mesh.colors = colors(v)?;
             for [a, b] in [

@@ -135,6 +135,20 @@ pub fn read_header(
 /// # Ok::<(), meshlight_ply::Error>(())
 /// ```
 pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
+    read_impl(bytes, options, &[]).map(|(data, _)| data)
+}
+
+/// Positions decoded straight into `[x, y, z]` triples, and the element they came from.
+pub(crate) type Positions = Option<(usize, Vec<[f32; 3]>)>;
+
+/// [`read`], and for the first element named in `positions_of` whose rows are
+/// fixed-size with `float` x, y and z, those three decoded straight into
+/// triples (their columns are left empty), saving a copy for the mesh view.
+pub(crate) fn read_impl(
+    bytes: &[u8],
+    options: &ReadOptions<'_>,
+    positions_of: &[&str],
+) -> Result<(PlyData, Positions), Error> {
     let mut warnings = Warnings::new(options.strict);
     let parsed = parse_header(bytes, &mut warnings)?;
     let header = &parsed.header;
@@ -144,6 +158,7 @@ pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
         callback: options.progress,
         release: options.release,
     };
+    let mut positions = None;
     let elements = match header.format {
         Format::Ascii => ascii::decode(bytes, &parsed, &mut warnings, &progress, options.parallel)?,
         Format::BinaryLittleEndian | Format::BinaryBigEndian => {
@@ -155,8 +170,21 @@ pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
             };
             let mut pos = parsed.body_offset;
             let mut out = Vec::with_capacity(header.elements.len());
-            for def in &header.elements {
-                let (e, end) = binary::decode_element(ctx, def, pos)?;
+            let target = positions_of.iter().find_map(|n| header.element_index(n));
+            for (i, def) in header.elements.iter().enumerate() {
+                let xyz = if target == Some(i) {
+                    binary::xyz_f32(def)
+                } else {
+                    None
+                };
+                let (e, end) = match xyz {
+                    Some(xyz) => {
+                        let (e, p, end) = binary::decode_with_positions(ctx, def, pos, xyz)?;
+                        positions = Some((i, p));
+                        (e, end)
+                    }
+                    None => binary::decode_element(ctx, def, pos)?,
+                };
                 out.push(e);
                 pos = end;
             }
@@ -171,11 +199,12 @@ pub fn read(bytes: &[u8], options: &ReadOptions<'_>) -> Result<PlyData, Error> {
             out
         }
     };
-    Ok(PlyData {
+    let data = PlyData {
         header: parsed.header,
         elements,
         warnings: warnings.list,
-    })
+    };
+    Ok((data, positions))
 }
 
 /// The bytes of a file: memory-mapped when possible, read otherwise.

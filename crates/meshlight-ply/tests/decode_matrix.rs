@@ -118,7 +118,9 @@ fn big_mesh_all_paths_agree() {
                 assert!(warnings.is_empty(), "{what}");
                 assert_eq!(mesh.positions, pos, "{what}");
                 match (&mesh.faces, mixed || quads) {
-                    (Faces::Triangles(t), false) => {
+                    (Faces::Triangles { .. }, false) => {
+                        let t = mesh.faces.triangles().expect("triangles");
+                        assert_eq!(t.len(), faces.len(), "{what}");
                         assert!(t.iter().zip(&faces).all(|(a, b)| a[..] == b[..]), "{what}");
                     }
                     (Faces::Polygons { offsets, indices }, true) => {
@@ -198,6 +200,59 @@ fn elements_in_any_order_with_zero_counts_and_extra_elements() {
             };
             assert_eq!(l.row_len(0), 2);
             assert_eq!(l.row_len(1), 0);
+        }
+    }
+}
+
+/// Vertices with normals, colours and texture coordinates beside x, y, z: the
+/// binary path that decodes positions straight into triples must agree with
+/// the column path (ascii) on every attribute.
+#[test]
+fn vertex_attributes_agree_across_formats() {
+    let n = 5000;
+    let f = |k: usize| {
+        (0..n)
+            .map(|i| value(ScalarType::F32, i * 7 + k))
+            .collect::<Vec<f64>>()
+    };
+    let c = |k: usize| {
+        (0..n)
+            .map(|i| ((i * 31 + k * 7) % 256) as f64)
+            .collect::<Vec<f64>>()
+    };
+    let mut props = vec![Prop::Scalar("nx".into(), ScalarType::F32, f(0))];
+    for (k, name) in ["x", "ny", "y", "nz", "z", "u", "v"].iter().enumerate() {
+        props.push(Prop::Scalar((*name).into(), ScalarType::F32, f(k + 1)));
+    }
+    for (k, name) in ["red", "green", "blue", "alpha"].iter().enumerate() {
+        props.push(Prop::Scalar((*name).into(), ScalarType::U8, c(k)));
+    }
+    let elems = vec![Elem {
+        name: "vertex".into(),
+        count: n,
+        props,
+    }];
+    let mut reference = None;
+    for format in FORMATS {
+        for mode in MODES {
+            let (_, mesh, _) = read_mesh(&encode(format, &elems), &opts(mode)).expect("mesh");
+            assert_eq!(
+                mesh.positions[3],
+                [f(1)[3] as f32, f(3)[3] as f32, f(5)[3] as f32]
+            );
+            assert_eq!(
+                mesh.normals.as_ref().expect("normals")[3][0],
+                f(0)[3] as f32
+            );
+            assert_eq!(
+                mesh.colors.as_ref().expect("colors")[3],
+                [c(0)[3] as u8, c(1)[3] as u8, c(2)[3] as u8, c(3)[3] as u8]
+            );
+            assert_eq!(mesh.uvs.as_ref().expect("uvs").len(), n);
+            match &reference {
+                None => reference = Some(mesh),
+                Some(r) => assert_eq!(&mesh, r, "{format} {mode:?}"),
+            }
         }
     }
 }
