@@ -32,19 +32,24 @@ INPUTS = [
     ("871K binary LE", "mid_le.ply", ["torus", "--triangles", "871K"]),
 ]
 
+# Both load into an (N, 3) float position array and an (M, 3) triangle array in
+# memory, as meshlight does (plyfile's binary arrays are memory-map views until
+# copied, so they are copied).
 PLYFILE_LOAD = """
-import plyfile, sys
+import numpy as np, plyfile, sys
 binary = open(sys.argv[1], 'rb').read(64).find(b'binary') >= 0
 kw = {'known_list_len': {'face': {'vertex_indices': 3}}} if binary else {}
 d = plyfile.PlyData.read(sys.argv[1], **kw)
-v = d['vertex']; f = d['face']
-n = len(v.data), len(f.data)
+v = d['vertex'].data
+pos = np.stack([v['x'], v['y'], v['z']], axis=1)
+f = d['face']['vertex_indices']
+tri = np.ascontiguousarray(f) if binary else np.vstack(f)
 """
 
 TRIMESH_LOAD = """
 import trimesh, sys
 m = trimesh.load(sys.argv[1], process=False)
-n = len(m.vertices), len(m.faces)
+pos, tri = m.vertices, m.faces
 """
 
 
@@ -68,18 +73,25 @@ def run_process(cmd):
     return wall, usage.ru_maxrss / 1024.0
 
 
-def in_process(code, path, runs):
-    """Median and min seconds of the load itself, inside one Python process per run."""
-    timer = (
-        "import time, sys\nt = time.perf_counter()\n" + code +
-        "\nprint(time.perf_counter() - t)\n"
+def python_runs(code, path, runs):
+    """Per run: (load seconds inside the process, whole-process seconds, peak RSS MiB)."""
+    timed = (
+        "import time\n_t0 = time.perf_counter()\n" + code +
+        "\nimport sys\nsys.stderr.write('LOAD %.6f\\n' % (time.perf_counter() - _t0))\n"
     )
-    times = []
+    out = []
     for _ in range(runs):
-        out = subprocess.run([sys.executable, "-c", timer, str(path)], check=True,
-                             capture_output=True, text=True).stdout
-        times.append(float(out.strip().splitlines()[-1]))
-    return times
+        t = time.perf_counter()
+        p = subprocess.Popen([sys.executable, "-c", timed, str(path)],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        err = p.stderr.read()
+        _, status, usage = os.wait4(p.pid, 0)
+        wall = time.perf_counter() - t
+        if status != 0:
+            raise RuntimeError(err.strip().splitlines()[-1] if err.strip() else f"status {status}")
+        load = float([line for line in err.splitlines() if line.startswith("LOAD ")][-1].split()[1])
+        out.append((load, wall, usage.ru_maxrss / 1024.0))
+    return out
 
 
 def cell(times):
@@ -90,6 +102,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--skip-python", action="store_true", help="time meshlight only")
+    ap.add_argument("--python-runs", type=int, default=3, help="runs per Python cell (binary inputs)")
+    ap.add_argument("--python-ascii-runs", type=int, default=1,
+                    help="runs per Python cell on the ascii input (about a minute each)")
     args = ap.parse_args()
     if not BIN.exists():
         subprocess.run(["cargo", "build", "--release", "--locked"], cwd=ROOT, check=True)
@@ -102,19 +117,21 @@ def main():
                      cell([w for w, _ in runs]), f"{max(r for _, r in runs):6.0f} MiB"))
         if args.skip_python:
             continue
+        py_runs = args.python_runs if "ascii" not in name else args.python_ascii_runs
         for tool, code in (("plyfile", PLYFILE_LOAD), ("trimesh", TRIMESH_LOAD)):
             try:
-                rows.append((label, tool, "in-process", cell(in_process(code, path, args.runs)), ""))
-                procs = [run_process([sys.executable, "-c", code, str(path)]) for _ in range(args.runs)]
-                rows.append((label, tool, "whole process", cell([w for w, _ in procs]),
-                             f"{max(r for _, r in procs):6.0f} MiB"))
-            except (RuntimeError, subprocess.CalledProcessError) as e:
+                res = python_runs(code, path, py_runs)
+                rows.append((label, tool, "in-process", cell([r[0] for r in res]), ""))
+                rows.append((label, tool, "whole process", cell([r[1] for r in res]),
+                             f"{max(r[2] for r in res):6.0f} MiB"))
+            except RuntimeError as e:
                 rows.append((label, tool, "failed", str(e)[:40], ""))
     print(f"{'input':<16} {'reader':<22} {'timing':<14} {'time (median, min)':<24} {'peak RSS':>10}")
     print("-" * 90)
     for r in rows:
         print(f"{r[0]:<16} {r[1]:<22} {r[2]:<14} {r[3]:<24} {r[4]:>10}")
-    print(f"\n{os.cpu_count()} cores; hot cache; {args.runs} runs per cell")
+    print(f"\n{os.cpu_count()} cores; hot cache; meshlight {args.runs} runs per cell, "
+          f"Python {args.python_runs} (ascii {args.python_ascii_runs})")
 
 
 if __name__ == "__main__":
