@@ -6,7 +6,7 @@
 //! property, lists in CSR form) → [`PlyMesh`] (positions, normals, colours,
 //! texture coordinates and faces, under the usual property names).
 //!
-//! - Every element and property is kept, so [`write`] can round-trip a file.
+//! - Every element and property is kept, so [`write()`] can round-trip a file.
 //! - Binary bodies decode in either byte order on any host; ascii bodies are
 //!   parsed in parallel when they are big.
 //! - Cosmetic deviations (trailing whitespace, CR line endings, comments before

@@ -171,7 +171,7 @@ impl PlyMesh {
 /// Reads the header and the mesh view of a PLY file held in memory.
 ///
 /// # Errors
-/// As [`read`], plus mesh errors such as a face index out of range.
+/// As [`read`](crate::read()), plus mesh errors such as a face index out of range.
 pub fn read_mesh(
     bytes: &[u8],
     options: &ReadOptions<'_>,

@@ -247,7 +247,7 @@ impl Drop for TempFile {
 /// so a failed write never leaves a partial file behind.
 ///
 /// # Errors
-/// As [`write`]; errors name `path`.
+/// As [`write()`]; errors name `path`.
 pub fn write_file(data: &PlyData, format: Format, path: &Path) -> Result<(), Error> {
     let with_path = |e: Error| e.with_path(path);
     let dir = path
