@@ -1,0 +1,116 @@
+//! Fit to view: bounding box, bounding sphere, and a transform into the unit view volume.
+
+use glam::{Mat4, Vec3};
+use rayon::prelude::*;
+
+/// Axis-aligned bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    /// Smallest corner.
+    pub min: Vec3,
+    /// Largest corner.
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// Bounds of a set of points; `None` when there are none.
+    #[must_use]
+    pub fn of(points: &[Vec3]) -> Option<Aabb> {
+        points
+            .par_chunks(1 << 15)
+            .map(|c| {
+                c.iter()
+                    .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+                        (lo.min(p), hi.max(p))
+                    })
+            })
+            .reduce(
+                || (Vec3::INFINITY, Vec3::NEG_INFINITY),
+                |(a, b), (c, d)| (a.min(c), b.max(d)),
+            )
+            .into_option()
+    }
+
+    /// The centre of the box.
+    #[must_use]
+    pub fn center(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+
+    /// Half the diagonal: the radius of the sphere around the box.
+    #[must_use]
+    pub fn radius(&self) -> f32 {
+        (self.max - self.min).length() * 0.5
+    }
+}
+
+trait IntoAabb {
+    fn into_option(self) -> Option<Aabb>;
+}
+
+impl IntoAabb for (Vec3, Vec3) {
+    fn into_option(self) -> Option<Aabb> {
+        (self.0.x <= self.1.x).then_some(Aabb {
+            min: self.0,
+            max: self.1,
+        })
+    }
+}
+
+/// A sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sphere {
+    /// Centre.
+    pub center: Vec3,
+    /// Radius.
+    pub radius: f32,
+}
+
+impl Sphere {
+    /// A sphere that contains every point: Ritter's two passes, then growing it
+    /// to take in any point still outside. At most a few percent larger than the
+    /// smallest enclosing sphere; `None` when there are no points.
+    #[must_use]
+    pub fn around(points: &[Vec3]) -> Option<Sphere> {
+        let first = *points.first()?;
+        let far = |from: Vec3| {
+            points
+                .par_iter()
+                .copied()
+                .max_by(|a, b| {
+                    a.distance_squared(from)
+                        .total_cmp(&b.distance_squared(from))
+                })
+                .unwrap_or(from)
+        };
+        let a = far(first);
+        let b = far(a);
+        let mut center = (a + b) * 0.5;
+        let mut radius = a.distance(b) * 0.5;
+        for &p in points {
+            let d = p.distance(center);
+            if d > radius {
+                let grow = (d - radius) * 0.5;
+                radius += grow;
+                center += (p - center) * (grow / d);
+            }
+        }
+        // Rounding may leave a point a hair outside.
+        Some(Sphere {
+            center,
+            radius: radius * (1.0 + 1e-6),
+        })
+    }
+
+    /// The transform that maps this sphere onto the unit sphere at the origin
+    /// (and so the mesh into the [-1, 1] view volume). Identity scale for a point.
+    #[must_use]
+    pub fn unit_transform(&self) -> Mat4 {
+        let s = if self.radius > 0.0 {
+            1.0 / self.radius
+        } else {
+            1.0
+        };
+        Mat4::from_scale(Vec3::splat(s)) * Mat4::from_translation(-self.center)
+    }
+}
