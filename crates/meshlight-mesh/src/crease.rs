@@ -1,36 +1,35 @@
 //! Vertex normals with a crease angle: sharp edges stay sharp.
 //!
-//! Around each vertex, two triangles that share an edge through it are joined
-//! when their normals differ by at most the crease angle. Each group of joined
-//! triangles (a "fan") gets its own copy of the vertex and its own weighted normal,
-//! so a cube at 30 degrees keeps its six flat faces while a finely tessellated
-//! sphere stays smooth. 0 degrees splits every edge that is not flat (flat
-//! shading, with coplanar triangles of one polygon still shared); 180 degrees
-//! joins everything (fully smooth).
+//! Around each vertex, two faces that share an edge through it are joined when
+//! their normals differ by at most the crease angle. Each group of joined faces
+//! (a "fan") gets its own copy of the vertex and its own weighted normal, so a
+//! cube at 30 degrees keeps its six flat faces while a finely tessellated sphere
+//! stays smooth. 0 degrees splits every edge that is not flat (flat shading);
+//! 180 degrees joins every pair of faces that share an edge (fully smooth).
+//! This is the lecture's "exclude averaging normals that meet at a sharp edge".
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::normals::{FALLBACK_NORMAL, NormalWeighting, corner_weight, triangle_normal};
-use crate::poly::VertexAttributes;
-use crate::tri::TriMesh;
+use crate::faces::FaceList;
+use crate::normals::{FALLBACK_NORMAL, NormalWeighting, corner_weight, face_normals};
 
-/// A triangle mesh whose vertices were split along creases, with one normal per vertex.
+/// The result of splitting vertices along creases.
 #[derive(Debug, Clone, PartialEq)]
-pub struct CreasedMesh {
-    /// The mesh: positions and attributes duplicated where vertices were split.
-    pub mesh: TriMesh,
-    /// One unit normal per vertex of `mesh`.
+pub struct Creased {
+    /// New indices, in the same face layout as the input (same offsets).
+    pub indices: Vec<u32>,
+    /// One unit normal per new vertex.
     pub normals: Vec<Vec3>,
-    /// For each vertex of `mesh`, the vertex of the input it is a copy of.
+    /// For each new vertex, the input vertex it copies (gather positions and attributes with it).
     pub source_vertex: Vec<u32>,
-    /// Vertices that had no face of non-zero area and got [`FALLBACK_NORMAL`].
+    /// New vertices with no face of non-zero area: they got [`FALLBACK_NORMAL`].
     pub fallbacks: usize,
 }
 
-/// Vertex → incident corners (corner `c` is index `c` of the index buffer), in CSR form.
+/// Vertex → incident corners (corner `c` is entry `c` of the index buffer), in CSR form.
 struct Adjacency {
     offsets: Vec<u32>,
     corners: Vec<u32>,
@@ -42,15 +41,15 @@ struct Adjacency {
 fn adjacency(indices: &[u32], n: usize) -> Adjacency {
     let parts = rayon::current_num_threads().clamp(1, 16);
     let per = n.div_ceil(parts).max(1);
+    let bounds = |k: usize| ((k * per).min(n), ((k + 1) * per).min(n));
     let counts: Vec<Vec<u32>> = (0..parts)
         .into_par_iter()
         .map(|k| {
-            let (lo, hi) = (k * per, ((k + 1) * per).min(n));
-            let mut c = vec![0u32; hi.saturating_sub(lo)];
+            let (lo, hi) = bounds(k);
+            let mut c = vec![0u32; hi - lo];
             for &v in indices {
-                let v = v as usize;
-                if v >= lo && v < hi {
-                    c[v - lo] += 1;
+                if let Some(slot) = (v as usize).checked_sub(lo).and_then(|i| c.get_mut(i)) {
+                    *slot += 1;
                 }
             }
             c
@@ -64,13 +63,11 @@ fn adjacency(indices: &[u32], n: usize) -> Adjacency {
         offsets.push(acc);
     }
     let mut corners = vec![0u32; indices.len()];
-    // Split `corners` into the disjoint windows of each vertex range.
     let mut windows = Vec::with_capacity(parts);
     let mut rest: &mut [u32] = &mut corners;
     for k in 0..parts {
-        let (lo, hi) = ((k * per).min(n), ((k + 1) * per).min(n));
-        let len = (offsets[hi] - offsets[lo]) as usize;
-        let (mine, tail) = rest.split_at_mut(len);
+        let (lo, hi) = bounds(k);
+        let (mine, tail) = rest.split_at_mut((offsets[hi] - offsets[lo]) as usize);
         windows.push((lo, hi, mine));
         rest = tail;
     }
@@ -78,9 +75,7 @@ fn adjacency(indices: &[u32], n: usize) -> Adjacency {
         let base = offsets[lo];
         let mut next: Vec<u32> = offsets[lo..hi].iter().map(|&o| o - base).collect();
         for (c, &v) in indices.iter().enumerate() {
-            let v = v as usize;
-            if v >= lo && v < hi {
-                let slot = &mut next[v - lo];
+            if let Some(slot) = (v as usize).checked_sub(lo).and_then(|i| next.get_mut(i)) {
                 window[*slot as usize] = c as u32;
                 *slot += 1;
             }
@@ -89,33 +84,57 @@ fn adjacency(indices: &[u32], n: usize) -> Adjacency {
     Adjacency { offsets, corners }
 }
 
+/// The face of every corner (for polygons; triangles use `c / 3`).
+fn corner_faces(faces: FaceList<'_>) -> Option<Vec<u32>> {
+    let offsets = faces.offsets()?;
+    let mut out = vec![0u32; faces.indices().len()];
+    let mut rest: &mut [u32] = &mut out;
+    let mut pieces = Vec::with_capacity(faces.len());
+    for f in 0..faces.len() {
+        let (mine, tail) = rest.split_at_mut((offsets[f + 1] - offsets[f]) as usize);
+        pieces.push((f as u32, mine));
+        rest = tail;
+    }
+    pieces
+        .into_par_iter()
+        .with_min_len(1 << 12)
+        .for_each(|(f, s)| s.fill(f));
+    Some(out)
+}
+
+/// The two neighbours of corner `c` (its face's previous and next vertex).
+#[inline]
+fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u32) {
+    let r = faces.range(face);
+    let idx = faces.indices();
+    let k = c - r.start;
+    let m = r.len();
+    (idx[r.start + (k + m - 1) % m], idx[r.start + (k + 1) % m])
+}
+
 /// Vertex normals with vertices split where faces meet at more than `crease_degrees`.
 #[must_use]
-#[allow(clippy::needless_range_loop)] // i and j are union-find slots as well as positions in `cs`
 pub fn crease_normals(
-    mesh: &TriMesh,
+    positions: &[Vec3],
+    faces: FaceList<'_>,
     weighting: NormalWeighting,
     crease_degrees: f32,
-) -> CreasedMesh {
-    let n = mesh.positions.len();
-    let p = &mesh.positions;
-    let idx = &mesh.indices;
-    let tri_normals: Vec<Vec3> = mesh
-        .triangles()
-        .par_iter()
-        .map(|t| triangle_normal(p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]))
-        .collect();
-    let unit: Vec<Vec3> = tri_normals
-        .par_iter()
-        .map(|v| v.normalize_or_zero())
-        .collect();
-    let cos_crease = crease_degrees.clamp(0.0, 180.0).to_radians().cos();
-    // Coplanar triangles (of one polygon) stay joined even at 0 degrees.
-    let cos_crease = cos_crease.min(1.0 - 1e-6);
+) -> Creased {
+    let n = positions.len();
+    let idx = faces.indices();
+    let fnormals = face_normals(positions, faces);
+    let unit: Vec<Vec3> = fnormals.par_iter().map(|v| v.normalize_or_zero()).collect();
+    // Faces of one plane stay joined even at 0 degrees.
+    let cos_crease = crease_degrees
+        .clamp(0.0, 180.0)
+        .to_radians()
+        .cos()
+        .min(1.0 - 1e-6);
     let adj = adjacency(idx, n);
+    let cface = corner_faces(faces);
+    let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
 
-    // Per vertex: its groups, and each corner's group (each corner belongs to one
-    // vertex, so the relaxed stores never race).
+    // Each corner belongs to exactly one vertex, so these relaxed stores never race.
     let corner_group: Vec<AtomicU32> = (0..idx.len()).map(|_| AtomicU32::new(0)).collect();
     const CHUNK: usize = 1 << 13;
     let per_chunk: Vec<(Vec<u32>, Vec<Vec3>, usize)> = (0..n.div_ceil(CHUNK))
@@ -126,23 +145,28 @@ pub fn crease_normals(
             let mut normals = Vec::with_capacity(hi - lo);
             let mut fallbacks = 0;
             let mut parent: Vec<usize> = Vec::new();
+            let mut around: Vec<(usize, u32, u32)> = Vec::new();
             let mut sums: Vec<Vec3> = Vec::new();
             let mut label: Vec<u32> = Vec::new();
             for v in lo..hi {
                 let cs = &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
+                around.clear();
+                around.extend(cs.iter().map(|&c| {
+                    let f = face_of(c as usize);
+                    let (a, b) = neighbours(faces, f, c as usize);
+                    (f, a, b)
+                }));
                 parent.clear();
                 parent.extend(0..cs.len());
-                for i in 0..cs.len() {
-                    let ti = cs[i] as usize / 3;
-                    for j in i + 1..cs.len() {
-                        let tj = cs[j] as usize / 3;
-                        if !shares_edge(idx, ti, tj, v as u32) {
+                for (i, &(fi, ai, bi)) in around.iter().enumerate() {
+                    for (j, &(fj, aj, bj)) in around.iter().enumerate().skip(i + 1) {
+                        // An edge v-w is shared when w is a neighbour of v in both faces.
+                        let shared = ai == aj || ai == bj || bi == aj || bi == bj;
+                        if !shared {
                             continue;
                         }
-                        let (ui, uj) = (unit[ti], unit[tj]);
-                        let flat_enough =
-                            ui == Vec3::ZERO || uj == Vec3::ZERO || ui.dot(uj) >= cos_crease;
-                        if flat_enough {
+                        let (ui, uj) = (unit[fi], unit[fj]);
+                        if ui == Vec3::ZERO || uj == Vec3::ZERO || ui.dot(uj) >= cos_crease {
                             union(&mut parent, i, j);
                         }
                     }
@@ -151,24 +175,21 @@ pub fn crease_normals(
                 label.clear();
                 label.resize(cs.len(), u32::MAX);
                 sums.clear();
-                for i in 0..cs.len() {
+                for (i, &c) in cs.iter().enumerate() {
                     let r = find(&mut parent, i);
                     if label[r] == u32::MAX {
                         label[r] = sums.len() as u32;
                         sums.push(Vec3::ZERO);
                     }
                     let g = label[r];
-                    let c = cs[i] as usize;
-                    let t = c / 3;
-                    let corners = [
-                        p[idx[3 * t] as usize],
-                        p[idx[3 * t + 1] as usize],
-                        p[idx[3 * t + 2] as usize],
-                    ];
-                    sums[g as usize] += corner_weight(weighting, corners, tri_normals[t], c % 3);
-                    corner_group[c].store(g, Ordering::Relaxed);
+                    let f = around[i].0;
+                    let k = c as usize - faces.range(f).start;
+                    sums[g as usize] +=
+                        corner_weight(weighting, positions, faces.face(f), fnormals[f], k);
+                    corner_group[c as usize].store(g, Ordering::Relaxed);
                 }
                 if cs.is_empty() {
+                    // An unused vertex stays, with the fallback normal.
                     sums.push(Vec3::ZERO);
                 }
                 groups_per_vertex.push(sums.len() as u32);
@@ -186,7 +207,7 @@ pub fn crease_normals(
     // New vertex ids: each input vertex's groups, in vertex order.
     let mut first_new = Vec::with_capacity(n + 1);
     let mut total = 0u32;
-    let mut normals = Vec::new();
+    let mut normals = Vec::with_capacity(n);
     let mut fallbacks = 0;
     for (groups, ns, f) in per_chunk {
         for g in groups {
@@ -211,42 +232,12 @@ pub fn crease_normals(
             )
         })
         .collect();
-    let gather = |src: &[Vec3]| -> Vec<Vec3> {
-        source_vertex.par_iter().map(|&v| src[v as usize]).collect()
-    };
-    let attributes = VertexAttributes {
-        normals: None,
-        colors: mesh
-            .attributes
-            .colors
-            .as_ref()
-            .map(|c| source_vertex.par_iter().map(|&v| c[v as usize]).collect()),
-        uvs: mesh
-            .attributes
-            .uvs
-            .as_ref()
-            .map(|c| source_vertex.par_iter().map(|&v| c[v as usize]).collect()),
-    };
-    let out = TriMesh {
-        positions: gather(&mesh.positions),
+    Creased {
         indices,
-        source_face: mesh.source_face.clone(),
-        attributes,
-    };
-    CreasedMesh {
-        mesh: out,
         normals,
         source_vertex,
         fallbacks,
     }
-}
-
-/// Whether triangles `a` and `b` share an edge through vertex `v`.
-#[inline]
-fn shares_edge(idx: &[u32], a: usize, b: usize, v: u32) -> bool {
-    let ta = &idx[3 * a..3 * a + 3];
-    let tb = &idx[3 * b..3 * b + 3];
-    ta.iter().any(|&x| x != v && tb.contains(&x))
 }
 
 fn find(parent: &mut [usize], mut i: usize) -> usize {
@@ -260,7 +251,6 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
 fn union(parent: &mut [usize], a: usize, b: usize) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     if ra != rb {
-        // The smaller root wins, so labels follow corner order.
         let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
         parent[hi] = lo;
     }

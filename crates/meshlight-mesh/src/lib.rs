@@ -5,9 +5,11 @@
 //!
 //! ```text
 //! PolyMesh (CSR faces) ─ tessellate ─► TriMesh (indexed triangles) + TessellationReport
-//!                                        ├─ vertex_normals(weighting)        smooth, shared vertices
-//!                                        ├─ crease_normals(weighting, angle) split along sharp edges
-//!                                        └─ flat_normals                     one per triangle (its polygon's)
+//!
+//! Normals work on any FaceList (a PolyMesh's polygons or a TriMesh's triangles):
+//!   face_normals / flat_normals        cross product for triangles, Newell for polygons
+//!   vertex_normals(weighting)          smooth, shared vertices
+//!   crease_normals(weighting, angle)   vertices split along sharp edges
 //! Aabb / Sphere ─ unit_transform ─► fit any mesh into the unit view volume
 //! ```
 //!
@@ -26,7 +28,7 @@
 //! let (tri, report) = tessellate(quad);
 //! assert_eq!(tri.triangle_count(), 2);
 //! assert_eq!(report.dropped_faces(), 0);
-//! let n = vertex_normals(&tri, NormalWeighting::Area);
+//! let n = vertex_normals(&tri.positions, tri.faces(), NormalWeighting::Area);
 //! assert!(n.normals.iter().all(|v| (*v - Vec3::Z).length() < 1e-6));
 //! # Ok::<(), meshlight_mesh::MeshError>(())
 //! ```
@@ -34,17 +36,21 @@
 mod bounds;
 mod crease;
 mod error;
+mod faces;
+#[cfg(feature = "ply")]
+mod from_ply;
 mod normals;
 mod poly;
 mod tessellate;
 mod tri;
 
 pub use bounds::{Aabb, Sphere};
-pub use crease::{CreasedMesh, crease_normals};
+pub use crease::{Creased, crease_normals};
 pub use error::MeshError;
+pub use faces::FaceList;
 pub use normals::{
-    FALLBACK_NORMAL, NormalWeighting, VertexNormals, flat_normals, newell, polygon_normals,
-    triangle_normal, triangle_normals, vertex_normals,
+    FALLBACK_NORMAL, NormalWeighting, VertexNormals, face_normal, face_normals, flat_normals,
+    newell, triangle_normal, vertex_normals,
 };
 pub use poly::{PolyMesh, VertexAttributes};
 pub use tessellate::{TessellationReport, tessellate};

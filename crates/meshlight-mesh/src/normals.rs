@@ -15,7 +15,10 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::tri::TriMesh;
+use crate::faces::FaceList;
+
+/// How many partial sums smooth normals are split into (the parallelism of that step).
+const SUM_PARTS: usize = 2;
 
 /// The normal given to a vertex that no face with area touches.
 pub const FALLBACK_NORMAL: Vec3 = Vec3::Z;
@@ -69,15 +72,37 @@ fn newell_term(i: Vec3, j: Vec3) -> Vec3 {
     )
 }
 
-/// Weight of triangle `t`'s contribution at its corner `k`.
+/// The unnormalised normal of a face: the cross product for triangles, Newell's otherwise.
 #[inline]
-pub(crate) fn corner_weight(weighting: NormalWeighting, p: [Vec3; 3], n: Vec3, k: usize) -> Vec3 {
+#[must_use]
+pub fn face_normal(positions: &[Vec3], face: &[u32]) -> Vec3 {
+    match *face {
+        [a, b, c] => triangle_normal(
+            positions[a as usize],
+            positions[b as usize],
+            positions[c as usize],
+        ),
+        _ => newell(face.iter().map(|&i| positions[i as usize])),
+    }
+}
+
+/// What corner `k` of `face` adds to its vertex's normal, given the face normal `n`.
+#[inline]
+pub(crate) fn corner_weight(
+    weighting: NormalWeighting,
+    positions: &[Vec3],
+    face: &[u32],
+    n: Vec3,
+    k: usize,
+) -> Vec3 {
     match weighting {
         NormalWeighting::Area => n,
         NormalWeighting::Uniform => n.normalize_or_zero(),
         NormalWeighting::Angle => {
-            let (a, b, c) = (p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
-            let angle = (b - a).angle_between(c - a);
+            let m = face.len();
+            let p = |j: usize| positions[face[j % m] as usize];
+            let (prev, here, next) = (p(k + m - 1), p(k), p(k + 1));
+            let angle = (next - here).angle_between(prev - here);
             if angle.is_finite() {
                 n.normalize_or_zero() * angle
             } else {
@@ -96,40 +121,59 @@ pub struct VertexNormals {
     pub fallbacks: usize,
 }
 
-/// Per-triangle unnormalised normals (twice the area in length).
+/// Unnormalised normal of every face (twice the area in length for planar faces).
 #[must_use]
-pub fn triangle_normals(mesh: &TriMesh) -> Vec<Vec3> {
-    let p = &mesh.positions;
-    mesh.triangles()
-        .par_iter()
-        .map(|t| triangle_normal(p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]))
+pub fn face_normals(positions: &[Vec3], faces: FaceList<'_>) -> Vec<Vec3> {
+    (0..faces.len())
+        .into_par_iter()
+        .map(|f| face_normal(positions, faces.face(f)))
         .collect()
 }
 
-/// Smooth vertex normals: every face around a vertex contributes, weighted as asked.
+/// Smooth vertex normals: each face adds its normal once to each of its
+/// vertices, weighted as asked (on polygons, so a quad counts once at every
+/// corner, whichever way it is later cut into triangles).
 ///
-/// The triangles are split into one contiguous range per thread; each thread sums
-/// into its own buffer (no atomics, no locks), then the buffers are added and
-/// normalised in parallel. The result does not depend on the thread count beyond
-/// the rounding of that final sum, which is in a fixed order.
+/// The faces are split into a fixed number of contiguous ranges; each is summed
+/// into its own buffer on its own thread (no atomics, no locks), then the buffers
+/// are added, in a fixed order, and normalised in parallel. The result is the same
+/// for any thread count.
 #[must_use]
-pub fn vertex_normals(mesh: &TriMesh, weighting: NormalWeighting) -> VertexNormals {
-    let n = mesh.positions.len();
-    let p = &mesh.positions;
-    let tris = mesh.triangles();
-    let parts = rayon::current_num_threads()
-        .clamp(1, 8)
-        .min(tris.len().div_ceil(1 << 15).max(1));
-    let per = tris.len().div_ceil(parts).max(1);
-    let sums: Vec<Vec<Vec3>> = tris
-        .par_chunks(per)
-        .map(|chunk| {
+pub fn vertex_normals(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    weighting: NormalWeighting,
+) -> VertexNormals {
+    let n = positions.len();
+    let count = faces.len();
+    // A fixed number of partial sums (not one per thread), so the result is the
+    // same whatever the thread count.
+    let parts = SUM_PARTS.min(count.div_ceil(1 << 15).max(1));
+    let per = count.div_ceil(parts).max(1);
+    let sums: Vec<Vec<Vec3>> = (0..parts)
+        .into_par_iter()
+        .map(|k| {
             let mut acc = vec![Vec3::ZERO; n];
-            for t in chunk {
-                let c = [p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]];
-                let fnorm = triangle_normal(c[0], c[1], c[2]);
-                for k in 0..3 {
-                    acc[t[k] as usize] += corner_weight(weighting, c, fnorm, k);
+            let range = (k * per).min(count)..((k + 1) * per).min(count);
+            match (faces.offsets(), weighting) {
+                (None, NormalWeighting::Area) => {
+                    // The hot case: area-weighted triangles, with nothing but adds.
+                    for t in faces.indices()[3 * range.start..3 * range.end].chunks_exact(3) {
+                        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+                        let fnorm = triangle_normal(positions[a], positions[b], positions[c]);
+                        acc[a] += fnorm;
+                        acc[b] += fnorm;
+                        acc[c] += fnorm;
+                    }
+                }
+                _ => {
+                    for f in range {
+                        let face = faces.face(f);
+                        let fnorm = face_normal(positions, face);
+                        for (k, &v) in face.iter().enumerate() {
+                            acc[v as usize] += corner_weight(weighting, positions, face, fnorm, k);
+                        }
+                    }
                 }
             }
             acc
@@ -140,7 +184,11 @@ pub fn vertex_normals(mesh: &TriMesh, weighting: NormalWeighting) -> VertexNorma
 
 /// Adds the per-thread sums and normalises, in parallel over vertices.
 fn finish(mut sums: Vec<Vec<Vec3>>, n: usize) -> VertexNormals {
-    let Some(mut total) = sums.pop() else {
+    let Some(mut total) = (if sums.is_empty() {
+        None
+    } else {
+        Some(sums.remove(0))
+    }) else {
         return VertexNormals {
             normals: vec![FALLBACK_NORMAL; n],
             fallbacks: n,
@@ -175,41 +223,12 @@ fn finish(mut sums: Vec<Vec<Vec3>>, n: usize) -> VertexNormals {
     }
 }
 
-/// Unit normal of each polygon the triangles came from (Newell's for polygons),
-/// one per triangle: the normals for flat shading. Degenerate faces get [`FALLBACK_NORMAL`].
+/// Unit normal of every face, for flat shading (Newell's for polygons).
+/// Faces without area get [`FALLBACK_NORMAL`].
 #[must_use]
-pub fn flat_normals(mesh: &TriMesh, polygon_normals: Option<&[Vec3]>) -> Vec<Vec3> {
-    let p = &mesh.positions;
-    mesh.triangles()
-        .par_iter()
-        .enumerate()
-        .map(|(t, tri)| {
-            let n = match polygon_normals {
-                Some(pn) => pn[mesh.source_of(t)],
-                None => triangle_normal(p[tri[0] as usize], p[tri[1] as usize], p[tri[2] as usize]),
-            };
-            n.try_normalize().unwrap_or(FALLBACK_NORMAL)
-        })
-        .collect()
-}
-
-/// Newell normals (unnormalised) of every face of a polygon mesh.
-#[must_use]
-pub fn polygon_normals(mesh: &crate::PolyMesh) -> Vec<Vec3> {
-    let p = mesh.positions();
-    (0..mesh.face_count())
+pub fn flat_normals(positions: &[Vec3], faces: FaceList<'_>) -> Vec<Vec3> {
+    face_normals(positions, faces)
         .into_par_iter()
-        .map(|f| {
-            let face = mesh.face(f);
-            if face.len() == 3 {
-                triangle_normal(
-                    p[face[0] as usize],
-                    p[face[1] as usize],
-                    p[face[2] as usize],
-                )
-            } else {
-                newell(face.iter().map(|&i| p[i as usize]))
-            }
-        })
+        .map(|n| n.try_normalize().unwrap_or(FALLBACK_NORMAL))
         .collect()
 }

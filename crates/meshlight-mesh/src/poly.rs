@@ -155,6 +155,12 @@ impl PolyMesh {
         &self.face_indices[self.face_offsets[i] as usize..self.face_offsets[i + 1] as usize]
     }
 
+    /// The faces as a [`FaceList`](crate::FaceList), for the normal functions.
+    #[must_use]
+    pub fn faces(&self) -> crate::FaceList<'_> {
+        crate::FaceList::polygons(&self.face_offsets, &self.face_indices)
+    }
+
     /// Whether every face has exactly three vertices.
     #[must_use]
     pub fn is_all_triangles(&self) -> bool {

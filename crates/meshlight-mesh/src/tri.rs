@@ -30,6 +30,12 @@ impl TriMesh {
         bytemuck::cast_slice(&self.indices)
     }
 
+    /// The triangles as a [`FaceList`](crate::FaceList), for the normal functions.
+    #[must_use]
+    pub fn faces(&self) -> crate::FaceList<'_> {
+        crate::FaceList::triangles(&self.indices)
+    }
+
     /// The polygon that triangle `t` came from.
     #[must_use]
     pub fn source_of(&self, t: usize) -> usize {

@@ -1,0 +1,73 @@
+//! A borrowed view of a face list: triangles (three indices each) or CSR polygons.
+
+/// Faces as the normal and crease code sees them.
+#[derive(Debug, Clone, Copy)]
+pub struct FaceList<'a> {
+    /// `None` for triangles (face `i` is `indices[3i..3i+3]`).
+    offsets: Option<&'a [u32]>,
+    indices: &'a [u32],
+}
+
+impl<'a> FaceList<'a> {
+    /// Three indices per face.
+    #[must_use]
+    pub fn triangles(indices: &'a [u32]) -> FaceList<'a> {
+        FaceList {
+            offsets: None,
+            indices,
+        }
+    }
+
+    /// CSR polygons (`offsets` has `faces + 1` entries).
+    #[must_use]
+    pub fn polygons(offsets: &'a [u32], indices: &'a [u32]) -> FaceList<'a> {
+        FaceList {
+            offsets: Some(offsets),
+            indices,
+        }
+    }
+
+    /// Number of faces.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        match self.offsets {
+            None => self.indices.len() / 3,
+            Some(o) => o.len().saturating_sub(1),
+        }
+    }
+
+    /// Whether there are no faces.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// All indices (corners), face after face.
+    #[must_use]
+    pub fn indices(&self) -> &'a [u32] {
+        self.indices
+    }
+
+    /// The CSR offsets, when the faces are polygons.
+    #[must_use]
+    pub fn offsets(&self) -> Option<&'a [u32]> {
+        self.offsets
+    }
+
+    /// The corner range of face `i`.
+    #[inline]
+    #[must_use]
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        match self.offsets {
+            None => 3 * i..3 * i + 3,
+            Some(o) => o[i] as usize..o[i + 1] as usize,
+        }
+    }
+
+    /// The vertex indices of face `i`.
+    #[inline]
+    #[must_use]
+    pub fn face(&self, i: usize) -> &'a [u32] {
+        &self.indices[self.range(i)]
+    }
+}

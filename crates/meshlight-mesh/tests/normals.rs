@@ -1,0 +1,329 @@
+//! Normals against the lecture's worked examples and closed forms.
+
+use glam::Vec3;
+use meshlight_mesh::{
+    FALLBACK_NORMAL, FaceList, NormalWeighting, PolyMesh, VertexAttributes, crease_normals,
+    face_normal, flat_normals, newell, tessellate, triangle_normal, vertex_normals,
+};
+
+fn close(a: Vec3, b: Vec3, eps: f32) -> bool {
+    (a - b).length() <= eps
+}
+
+#[test]
+fn lecture_exercise_triangle_normal() {
+    // A=(0,0,1), B=(1,0,1), C=(1,1,0): n = (B - A) x (C - A) = (0, 1, 1) before normalising.
+    let (a, b, c) = (
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, 1.0),
+        Vec3::new(1.0, 1.0, 0.0),
+    );
+    assert_eq!(triangle_normal(a, b, c), Vec3::new(0.0, 1.0, 1.0));
+    assert_eq!(newell([a, b, c]), Vec3::new(0.0, 1.0, 1.0));
+    // The lecture's (P[i+1] - P[i]) x (P[i-1] - P[i]) at every i gives the same vector.
+    let p = [a, b, c];
+    for i in 0..3 {
+        assert_eq!(
+            (p[(i + 1) % 3] - p[i]).cross(p[(i + 2) % 3] - p[i]),
+            Vec3::new(0.0, 1.0, 1.0)
+        );
+    }
+}
+
+/// A regular n-gon of radius r in the plane spanned by u, v, around c.
+fn polygon(n: usize, c: Vec3, u: Vec3, v: Vec3, r: f32) -> Vec<Vec3> {
+    (0..n)
+        .map(|k| {
+            let t = k as f32 / n as f32 * std::f32::consts::TAU;
+            c + (u * t.cos() + v * t.sin()) * r
+        })
+        .collect()
+}
+
+#[test]
+fn newell_agrees_with_the_cross_product_on_planar_convex_polygons() {
+    let u = Vec3::new(1.0, 2.0, 0.5).normalize();
+    let v = u.cross(Vec3::new(0.3, -1.0, 2.0)).normalize();
+    for n in 3..12 {
+        let pts = polygon(n, Vec3::new(5.0, -3.0, 100.0), u, v, 2.0);
+        let nw = newell(pts.iter().copied());
+        // Sum of fan triangles' cross products = twice the area along the normal.
+        let fan: Vec3 = (1..n - 1)
+            .map(|k| triangle_normal(pts[0], pts[k], pts[k + 1]))
+            .sum();
+        assert!(close(nw, fan, 1e-3 * fan.length()), "{n}: {nw} vs {fan}");
+        assert!(close(nw.normalize(), u.cross(v), 1e-5), "{n}");
+        let area = 0.5 * n as f32 * 4.0 * (std::f32::consts::TAU / n as f32).sin();
+        assert!((nw.length() * 0.5 - area).abs() < 1e-3 * area, "{n}: area");
+    }
+}
+
+#[test]
+fn newell_on_non_planar_quads_is_the_diagonal_cross_product() {
+    for h in [0.0f32, 0.25, 1.0, -2.0] {
+        let q = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, h), Vec3::Y];
+        let nw = newell(q);
+        // For any quad, Newell's normal is (P2 - P0) x (P3 - P1).
+        let diag = (q[2] - q[0]).cross(q[3] - q[1]);
+        assert!(close(nw, diag, 1e-5), "h={h}: {nw} vs {diag}");
+        assert!(nw.z > 0.0, "still facing +z");
+    }
+}
+
+/// A UV sphere: `rings` latitude rings of `segs` vertices plus two poles, as quads and pole triangles.
+fn uv_sphere(rings: usize, segs: usize) -> PolyMesh {
+    let mut p = vec![Vec3::Y];
+    for r in 1..=rings {
+        let phi = r as f32 / (rings + 1) as f32 * std::f32::consts::PI;
+        for s in 0..segs {
+            let th = s as f32 / segs as f32 * std::f32::consts::TAU;
+            p.push(Vec3::new(
+                phi.sin() * th.cos(),
+                phi.cos(),
+                -phi.sin() * th.sin(),
+            ));
+        }
+    }
+    p.push(-Vec3::Y);
+    let at = |r: usize, s: usize| (1 + (r - 1) * segs + s % segs) as u32;
+    let (mut off, mut idx) = (vec![0u32], Vec::new());
+    let mut face = |f: &[u32]| {
+        idx.extend_from_slice(f);
+        off.push(idx.len() as u32);
+    };
+    let south = p.len() as u32 - 1;
+    for s in 0..segs {
+        face(&[0, at(1, s), at(1, s + 1)]);
+        for r in 1..rings {
+            face(&[at(r, s), at(r + 1, s), at(r + 1, s + 1), at(r, s + 1)]);
+        }
+        face(&[at(rings, s), south, at(rings, s + 1)]);
+    }
+    PolyMesh::from_buffers(p, off, idx, VertexAttributes::default()).expect("sphere")
+}
+
+/// Worst angle (degrees) between vertex normals and the radial direction.
+fn worst_radial_error(sphere: &PolyMesh, w: NormalWeighting) -> f32 {
+    let n = vertex_normals(sphere.positions(), sphere.faces(), w);
+    assert_eq!(n.fallbacks, 0);
+    // Outward: counter-clockwise faces seen from outside.
+    assert!(
+        sphere
+            .positions()
+            .iter()
+            .zip(&n.normals)
+            .all(|(p, n)| p.dot(*n) > 0.99)
+    );
+    sphere
+        .positions()
+        .iter()
+        .zip(&n.normals)
+        .map(|(p, n)| p.normalize().angle_between(*n).to_degrees())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn sphere_vertex_normals_are_radial() {
+    // A UV sphere is not symmetric between a vertex's upper and lower faces, so
+    // the normals are off radial by a fraction of the ring spacing; the error
+    // must shrink as the sphere gets finer (it is a discretisation error, not a bias).
+    let coarse = uv_sphere(60, 120); // rings 2.95 degrees apart
+    let fine = uv_sphere(240, 480); // rings 0.75 degrees apart
+    for w in [
+        NormalWeighting::Area,
+        NormalWeighting::Angle,
+        NormalWeighting::Uniform,
+    ] {
+        let (c, f) = (worst_radial_error(&coarse, w), worst_radial_error(&fine, w));
+        assert!(c < 1.0, "{w:?}: {c} degrees off radial");
+        assert!(
+            f < 0.3 && (f < c / 3.0 || f < 0.05),
+            "{w:?}: {f} degrees off radial on the fine sphere ({c} coarse)"
+        );
+    }
+    // The same through tessellation.
+    let (tri, _) = tessellate(fine.clone());
+    let n = vertex_normals(&tri.positions, tri.faces(), NormalWeighting::Area);
+    let worst = tri
+        .positions
+        .iter()
+        .zip(&n.normals)
+        .map(|(p, n)| p.normalize().angle_between(*n).to_degrees())
+        .fold(0.0, f32::max);
+    assert!(worst < 0.3, "{worst}");
+}
+
+fn cube() -> PolyMesh {
+    let p = [
+        [-1., -1., 1.],
+        [1., -1., 1.],
+        [1., 1., 1.],
+        [-1., 1., 1.],
+        [-1., -1., -1.],
+        [1., -1., -1.],
+        [1., 1., -1.],
+        [-1., 1., -1.],
+    ]
+    .map(Vec3::from_array)
+    .to_vec();
+    let faces = [
+        [0, 1, 2, 3],
+        [1, 5, 6, 2],
+        [5, 4, 7, 6],
+        [4, 0, 3, 7],
+        [3, 2, 6, 7],
+        [4, 5, 1, 0],
+    ];
+    let idx: Vec<u32> = faces.iter().flatten().copied().collect();
+    PolyMesh::from_buffers(
+        p,
+        (0..=6).map(|i| 4 * i).collect(),
+        idx,
+        VertexAttributes::default(),
+    )
+    .expect("cube")
+}
+
+#[test]
+fn cube_faces_point_outwards() {
+    let c = cube();
+    let flat = flat_normals(c.positions(), c.faces());
+    let expected = [Vec3::Z, Vec3::X, -Vec3::Z, -Vec3::X, Vec3::Y, -Vec3::Y];
+    assert_eq!(flat, expected);
+}
+
+#[test]
+fn cube_crease_30_keeps_six_flat_faces() {
+    let c = cube();
+    for w in [
+        NormalWeighting::Area,
+        NormalWeighting::Angle,
+        NormalWeighting::Uniform,
+    ] {
+        let s = crease_normals(c.positions(), c.faces(), w, 30.0);
+        assert_eq!(
+            s.normals.len(),
+            24,
+            "{w:?}: every corner of the cube is split three ways"
+        );
+        assert_eq!(s.fallbacks, 0);
+        let flat = flat_normals(c.positions(), c.faces());
+        for (f, face_normal) in flat.iter().enumerate() {
+            for &v in &s.indices[4 * f..4 * f + 4] {
+                assert!(
+                    close(s.normals[v as usize], *face_normal, 1e-6),
+                    "{w:?}: face {f}"
+                );
+                assert!((s.source_vertex[v as usize] as usize) < 8);
+            }
+        }
+    }
+    // Tessellated first, the same: coplanar triangles of a face stay joined.
+    let (tri, _) = tessellate(c);
+    let s = crease_normals(&tri.positions, tri.faces(), NormalWeighting::Area, 30.0);
+    assert_eq!(s.normals.len(), 24);
+    let s = crease_normals(&tri.positions, tri.faces(), NormalWeighting::Area, 0.0);
+    assert_eq!(
+        s.normals.len(),
+        24,
+        "0 degrees: flat, with each face's two triangles shared"
+    );
+}
+
+#[test]
+fn cube_crease_180_averages_the_corners() {
+    let c = cube();
+    for w in [
+        NormalWeighting::Area,
+        NormalWeighting::Angle,
+        NormalWeighting::Uniform,
+    ] {
+        let s = crease_normals(c.positions(), c.faces(), w, 180.0);
+        assert_eq!(s.normals.len(), 8, "{w:?}");
+        for (v, n) in s.normals.iter().enumerate() {
+            let p = c.positions()[s.source_vertex[v] as usize];
+            assert!(close(*n, p.normalize(), 1e-6), "{w:?}: {n} at {p}");
+        }
+        // And it agrees with the plain smooth normals.
+        let smooth = vertex_normals(c.positions(), c.faces(), w);
+        assert_eq!(smooth.normals.len(), 8);
+        for v in 0..8 {
+            assert!(close(
+                smooth.normals[s.source_vertex[v] as usize],
+                s.normals[v],
+                1e-6
+            ));
+        }
+    }
+}
+
+#[test]
+fn polygon_weighting_counts_each_face_once_per_corner() {
+    // After tessellation a quad's diagonal corners touch two triangles; the
+    // polygon-level normals still weight every cube face equally at every corner.
+    let c = cube();
+    let n = vertex_normals(c.positions(), c.faces(), NormalWeighting::Area);
+    for (p, n) in c.positions().iter().zip(&n.normals) {
+        assert!(close(*n, p.normalize(), 1e-6));
+    }
+}
+
+#[test]
+fn zero_length_vectors_never_become_nan() {
+    // Vertex 3 is only in a degenerate face; vertex 4 in none.
+    let p = vec![
+        Vec3::ZERO,
+        Vec3::X,
+        Vec3::Y,
+        Vec3::new(2.0, 2.0, 0.0),
+        Vec3::splat(9.0),
+    ];
+    let idx = vec![0, 1, 2, 0, 3, 3];
+    let faces = FaceList::triangles(&idx);
+    for w in [
+        NormalWeighting::Area,
+        NormalWeighting::Angle,
+        NormalWeighting::Uniform,
+    ] {
+        let n = vertex_normals(&p, faces, w);
+        assert!(
+            n.normals
+                .iter()
+                .all(|v| v.is_finite() && (v.length() - 1.0).abs() < 1e-6)
+        );
+        assert_eq!(n.normals[0], Vec3::Z);
+        assert_eq!(n.normals[3], FALLBACK_NORMAL);
+        assert_eq!(n.fallbacks, 2);
+        let s = crease_normals(&p, faces, w, 30.0);
+        assert!(s.normals.iter().all(|v| v.is_finite()));
+    }
+    assert_eq!(face_normal(&p, &[0, 3, 3]), Vec3::ZERO);
+    assert_eq!(flat_normals(&p, faces)[1], FALLBACK_NORMAL);
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let sphere = uv_sphere(200, 300);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let a = vertex_normals(sphere.positions(), sphere.faces(), NormalWeighting::Area);
+            let b = crease_normals(
+                sphere.positions(),
+                sphere.faces(),
+                NormalWeighting::Angle,
+                20.0,
+            );
+            (a, b)
+        })
+    };
+    let (a1, b1) = run(1);
+    for t in [2, 3, 7] {
+        let (a, b) = run(t);
+        assert_eq!(a, a1, "{t} threads");
+        assert_eq!(b, b1, "{t} threads");
+    }
+}
