@@ -2,37 +2,109 @@
 
 use std::fmt::Write as _;
 
+use std::collections::BTreeMap;
+
 use meshlight_ply::{Header, PlyMesh, PropertyType, ReadOptions, Warning, read_mesh};
 use serde_json::{Value, json};
+
+use crate::meshops::{Analysis, analyse};
+
+/// The mesh summary, from the loaded data.
+pub struct Summary {
+    pub vertices: usize,
+    pub faces: usize,
+    pub triangles: u64,
+    pub strip_triangles: usize,
+    pub face_sizes: BTreeMap<usize, u64>,
+    pub bbox: Option<([f32; 3], [f32; 3])>,
+    pub normals: bool,
+    pub colors: bool,
+    pub uvs: bool,
+    pub face_colors: bool,
+}
+
+impl Summary {
+    fn of(m: &PlyMesh) -> Summary {
+        Summary {
+            vertices: m.positions.len(),
+            faces: m.faces.len(),
+            triangles: m.triangle_count(),
+            strip_triangles: m.strip_triangles.len(),
+            face_sizes: m.faces.size_histogram(),
+            bbox: m.bounds(),
+            normals: m.normals.is_some(),
+            colors: m.colors.is_some(),
+            uvs: m.uvs.is_some(),
+            face_colors: m.face_colors.is_some(),
+        }
+    }
+}
 
 /// Everything `info` reports about one file.
 pub struct Report {
     pub name: String,
     pub header: Header,
-    pub mesh: PlyMesh,
+    pub mesh: Summary,
     pub warnings: Vec<Warning>,
+    /// Degenerate faces and normals agreement, or why the mesh could not be built.
+    pub analysis: Result<Analysis, String>,
 }
 
 impl Report {
-    /// Reads a file fully (header, body and mesh view).
+    /// Reads a file fully (header, body and mesh view) and analyses the mesh.
     pub fn read(
         name: &str,
         bytes: &[u8],
         opts: &ReadOptions<'_>,
     ) -> Result<Report, meshlight_ply::Error> {
         let (header, mesh, warnings) = read_mesh(bytes, opts).map_err(|e| e.with_path(name))?;
+        let summary = Summary::of(&mesh);
+        let analysis = analyse(mesh);
         Ok(Report {
             name: name.to_owned(),
             header,
-            mesh,
+            mesh: summary,
             warnings,
+            analysis,
         })
     }
 
     fn bbox(&self) -> Value {
-        match self.mesh.bounds() {
+        match self.mesh.bbox {
             Some((lo, hi)) => json!({ "min": lo, "max": hi }),
             None => Value::Null,
+        }
+    }
+
+    /// (degenerate face count, analysis object, mesh error) for the JSON.
+    fn analysis_json(&self) -> (Value, Value, Value) {
+        match &self.analysis {
+            Err(e) => (Value::Null, Value::Null, json!(e)),
+            Ok(a) => {
+                let t = &a.tessellation;
+                let tess = json!({
+                    "triangles": t.triangles,
+                    "fans": t.fans,
+                    "ear_clipped": t.ear_clipped,
+                    "dropped_too_few_vertices": t.dropped_too_few_vertices,
+                    "dropped_zero_area": t.dropped_zero_area,
+                    "dropped_slivers": t.dropped_slivers,
+                });
+                let normals = a.normals.as_ref().map_or(Value::Null, |n| {
+                    json!({
+                        "compared": n.compared,
+                        "mean_degrees": n.mean_degrees,
+                        "p99_degrees": n.p99_degrees,
+                        "max_degrees": n.max_degrees,
+                        "flipped": n.flipped,
+                    })
+                });
+                (
+                    json!(t.dropped_faces()),
+                    json!({ "tessellation": tess, "normals_agreement": normals }),
+                    Value::Null,
+                )
+            }
         }
     }
 
@@ -71,11 +143,11 @@ impl Report {
             .collect();
         let sizes: serde_json::Map<String, Value> = self
             .mesh
-            .faces
-            .size_histogram()
-            .into_iter()
+            .face_sizes
+            .iter()
             .map(|(k, v)| (k.to_string(), json!(v)))
             .collect();
+        let (degenerate, analysis, mesh_error) = self.analysis_json();
         json!({
             "file": self.name,
             "format": self.header.format.keyword(),
@@ -84,16 +156,19 @@ impl Report {
             "obj_info": self.header.obj_info,
             "warnings": warnings,
             "mesh": {
-                "vertices": self.mesh.positions.len(),
-                "faces": self.mesh.faces.len(),
-                "triangles": self.mesh.triangle_count(),
-                "strip_triangles": self.mesh.strip_triangles.len(),
+                "vertices": self.mesh.vertices,
+                "faces": self.mesh.faces,
+                "triangles": self.mesh.triangles,
+                "strip_triangles": self.mesh.strip_triangles,
                 "face_sizes": sizes,
                 "bbox": self.bbox(),
-                "normals": self.mesh.normals.is_some(),
-                "colors": self.mesh.colors.is_some(),
-                "uvs": self.mesh.uvs.is_some(),
-                "face_colors": self.mesh.face_colors.is_some(),
+                "normals": self.mesh.normals,
+                "colors": self.mesh.colors,
+                "uvs": self.mesh.uvs,
+                "face_colors": self.mesh.face_colors,
+                "degenerate_faces": degenerate,
+                "analysis": analysis,
+                "mesh_error": mesh_error,
             },
         })
     }
@@ -125,26 +200,21 @@ impl Report {
         let _ = writeln!(s, "warnings: {}", self.warnings.len());
         let m = &self.mesh;
         let _ = writeln!(s, "mesh:");
-        let _ = writeln!(s, "  vertices:   {}", m.positions.len());
-        let _ = writeln!(s, "  faces:      {}", m.faces.len());
-        let _ = writeln!(
-            s,
-            "  triangles:  {} (after fan splitting)",
-            m.triangle_count()
-        );
-        if !m.strip_triangles.is_empty() {
-            let _ = writeln!(s, "  strip triangles: {}", m.strip_triangles.len());
+        let _ = writeln!(s, "  vertices:   {}", m.vertices);
+        let _ = writeln!(s, "  faces:      {}", m.faces);
+        let _ = writeln!(s, "  triangles:  {} (after fan splitting)", m.triangles);
+        if m.strip_triangles > 0 {
+            let _ = writeln!(s, "  strip triangles: {}", m.strip_triangles);
         }
         let sizes: Vec<String> = m
-            .faces
-            .size_histogram()
+            .face_sizes
             .iter()
             .map(|(k, v)| format!("{k}-gons: {v}"))
             .collect();
         if !sizes.is_empty() {
             let _ = writeln!(s, "  face sizes: {}", sizes.join(", "));
         }
-        match m.bounds() {
+        match m.bbox {
             Some((lo, hi)) => {
                 let _ = writeln!(s, "  bbox:       min {lo:?} max {hi:?}");
             }
@@ -156,11 +226,38 @@ impl Report {
         let _ = writeln!(
             s,
             "  normals: {}, colours: {}, uvs: {}, face colours: {}",
-            flag(m.normals.is_some()),
-            flag(m.colors.is_some()),
-            flag(m.uvs.is_some()),
-            flag(m.face_colors.is_some())
+            flag(m.normals),
+            flag(m.colors),
+            flag(m.uvs),
+            flag(m.face_colors)
         );
+        match &self.analysis {
+            Err(e) => {
+                let _ = writeln!(s, "  mesh check: {e}");
+            }
+            Ok(a) => {
+                let t = &a.tessellation;
+                let _ = writeln!(
+                    s,
+                    "  degenerate faces: {} ({} with fewer than 3 distinct vertices, {} with zero area)",
+                    t.dropped_faces(),
+                    t.dropped_too_few_vertices,
+                    t.dropped_zero_area
+                );
+                let _ = writeln!(
+                    s,
+                    "  tessellation: {} triangles ({} fans, {} ear-clipped polygons, {} slivers dropped)",
+                    t.triangles, t.fans, t.ear_clipped, t.dropped_slivers
+                );
+                if let Some(n) = &a.normals {
+                    let _ = writeln!(
+                        s,
+                        "  file normals vs recomputed (area-weighted): mean {:.3} deg, p99 {:.3}, max {:.3}, {} flipped of {}",
+                        n.mean_degrees, n.p99_degrees, n.max_degrees, n.flipped, n.compared
+                    );
+                }
+            }
+        }
         s
     }
 }

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use meshlight_ply::{FileBytes, Format, ReadOptions};
 
 mod info;
+mod meshops;
 mod timings;
 
 use timings::Timings;
@@ -85,6 +86,21 @@ enum Command {
         /// Treat every warning as an error.
         #[arg(long)]
         strict: bool,
+        /// Write a triangle mesh: polygons are tessellated, degenerate faces dropped.
+        #[arg(long)]
+        triangulate: bool,
+        /// Which normals to write (keep: the file's, else smooth ones). Giving
+        /// --normals, --weighting or --crease writes the mesh (vertex and face
+        /// elements) instead of copying every element.
+        #[arg(long, value_enum)]
+        normals: Option<meshops::NormalsMode>,
+        /// How face normals are weighted into vertex normals.
+        #[arg(long, value_enum, default_value = "area")]
+        weighting: meshops::WeightingArg,
+        /// Crease angle in degrees: faces meeting at a sharper angle do not share
+        /// a normal (0 = flat, 180 = fully smooth).
+        #[arg(long, value_name = "DEGREES")]
+        crease: Option<f32>,
     },
 }
 
@@ -184,26 +200,9 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 },
                 (None, None) => bail!("no input file"),
             };
-            let bar = progress_bar(input.bytes().len());
-            let cb = |done: u64, _total: u64| {
-                if let Some(b) = &bar {
-                    b.set_position(done);
-                }
-            };
-            let release = |a: usize, b: usize| input.release(a, b);
-            let mut opts = ReadOptions::new()
-                .with_strict(strict)
-                .with_release(&release);
-            if bar.is_some() {
-                opts = opts.with_progress(&cb);
-            }
-            let t = Instant::now();
-            let report = info::Report::read(&input.name, input.bytes(), &opts);
-            timings.add("parse_ms", t);
-            if let Some(b) = &bar {
-                b.finish_and_clear();
-            }
-            let report = report?;
+            let report = read_with_progress(&input, strict, timings, |b, o| {
+                info::Report::read(&input.name, b, o)
+            })?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&report.to_json())?);
             } else {
@@ -217,6 +216,10 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             output,
             format,
             strict,
+            triangulate,
+            normals,
+            weighting,
+            crease,
         } => {
             if same_file(&input, &output) {
                 bail!(
@@ -224,28 +227,34 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     output.display()
                 );
             }
+            if let Some(c) = crease
+                && !(0.0..=180.0).contains(&c)
+            {
+                bail!("--crease must be between 0 and 180 degrees, got {c}");
+            }
             let src = open(&input, timings)?;
-            let bar = progress_bar(src.bytes().len());
-            let cb = |done: u64, _total: u64| {
-                if let Some(b) = &bar {
-                    b.set_position(done);
-                }
+            let mesh_job = triangulate || normals.is_some() || crease.is_some();
+            let data = if mesh_job {
+                let (header, mesh, warnings) =
+                    read_with_progress(&src, strict, timings, |b, o| {
+                        meshlight_ply::read_mesh(b, o)
+                    })?;
+                print_warnings(&src.name, &warnings);
+                let args = meshops::MeshArgs {
+                    triangulate,
+                    normals: normals.unwrap_or(meshops::NormalsMode::Keep),
+                    weighting: weighting.into(),
+                    crease,
+                };
+                let (data, report) = meshops::convert(mesh, &header, args, timings)
+                    .with_context(|| format!("{}: mesh", src.name))?;
+                print_mesh_report(&src.name, &report);
+                data
+            } else {
+                let data = read_with_progress(&src, strict, timings, meshlight_ply::read)?;
+                print_warnings(&src.name, &data.warnings);
+                data
             };
-            let release = |a: usize, b: usize| src.release(a, b);
-            let mut opts = ReadOptions::new()
-                .with_strict(strict)
-                .with_release(&release);
-            if bar.is_some() {
-                opts = opts.with_progress(&cb);
-            }
-            let t = Instant::now();
-            let data = meshlight_ply::read(src.bytes(), &opts).map_err(|e| e.with_path(&input));
-            timings.add("parse_ms", t);
-            if let Some(b) = &bar {
-                b.finish_and_clear();
-            }
-            let data = data?;
-            print_warnings(&src.name, &data.warnings);
             let format = format.map_or(data.header.format, Format::from);
             let t = Instant::now();
             meshlight_ply::write_file(&data, format, &output)
@@ -254,6 +263,61 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+fn print_mesh_report(name: &str, r: &meshops::MeshReport) {
+    if let Some(t) = &r.tessellation {
+        eprintln!(
+            "note: {name}: {} faces -> {} triangles; {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area), {} zero-area slivers dropped",
+            t.faces,
+            t.triangles,
+            t.dropped_faces(),
+            t.dropped_too_few_vertices,
+            t.dropped_zero_area,
+            t.dropped_slivers
+        );
+    }
+    if r.fallbacks > 0 {
+        eprintln!(
+            "note: {name}: {} vertices touch no face with area; they got the fallback normal +z",
+            r.fallbacks
+        );
+    }
+    if r.split_vertices > 0 {
+        eprintln!(
+            "note: {name}: normals {}: {} vertices added by splitting along creases",
+            r.normals, r.split_vertices
+        );
+    }
+}
+
+/// Reads the input with `read` (a reader of `meshlight_ply`), with a progress bar on a terminal.
+fn read_with_progress<T>(
+    src: &Input,
+    strict: bool,
+    timings: &mut Timings,
+    read: impl FnOnce(&[u8], &ReadOptions<'_>) -> Result<T, meshlight_ply::Error>,
+) -> anyhow::Result<T> {
+    let bar = progress_bar(src.bytes().len());
+    let cb = |done: u64, _total: u64| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    };
+    let release = |a: usize, b: usize| src.release(a, b);
+    let mut opts = ReadOptions::new()
+        .with_strict(strict)
+        .with_release(&release);
+    if bar.is_some() {
+        opts = opts.with_progress(&cb);
+    }
+    let t = Instant::now();
+    let result = read(src.bytes(), &opts);
+    timings.add("parse_ms", t);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    Ok(result.map_err(|e| e.with_path(&src.name))?)
 }
 
 /// Whether two paths name the same existing file.

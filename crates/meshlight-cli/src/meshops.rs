@@ -1,0 +1,328 @@
+//! The mesh side of `convert` and `info`: tessellation, normals, and writing a mesh back as PLY.
+
+use std::time::Instant;
+
+use anyhow::Context;
+use glam::Vec3;
+use meshlight_mesh::{
+    Creased, NormalWeighting, PolyMesh, TessellationReport, VertexAttributes, crease_normals,
+    tessellate, vertex_normals,
+};
+use meshlight_ply::{
+    Column, ElementData, ElementDef, Header, ListColumn, ListLengths, PlyData, PlyMesh,
+    PropertyData, PropertyDef, ScalarType,
+};
+
+use crate::timings::Timings;
+
+/// Which normals `convert` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum NormalsMode {
+    /// The file's own normals; computed smooth ones when it has none.
+    Keep,
+    /// Vertex normals averaged over the faces (split at `--crease` when given).
+    Smooth,
+    /// One normal per face (its polygon's Newell normal): vertices are split per face.
+    Flat,
+    /// No normals.
+    None,
+}
+
+/// How face normals are weighted into vertex normals.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WeightingArg {
+    /// By face area: the sum of unnormalised face normals (the lecture's weighted average).
+    Area,
+    /// By the face's corner angle at the vertex.
+    Angle,
+    /// Plain average.
+    Uniform,
+}
+
+impl From<WeightingArg> for NormalWeighting {
+    fn from(w: WeightingArg) -> NormalWeighting {
+        match w {
+            WeightingArg::Area => NormalWeighting::Area,
+            WeightingArg::Angle => NormalWeighting::Angle,
+            WeightingArg::Uniform => NormalWeighting::Uniform,
+        }
+    }
+}
+
+/// What the mesh pipeline of `convert` should do.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshArgs {
+    pub triangulate: bool,
+    pub normals: NormalsMode,
+    pub weighting: NormalWeighting,
+    pub crease: Option<f32>,
+}
+
+/// What the mesh pipeline did, for the user.
+pub struct MeshReport {
+    pub tessellation: Option<TessellationReport>,
+    pub normals: &'static str,
+    pub fallbacks: usize,
+    pub split_vertices: usize,
+}
+
+/// Runs the mesh pipeline and builds the PLY data to write.
+pub fn convert(
+    ply: PlyMesh,
+    header: &Header,
+    args: MeshArgs,
+    timings: &mut Timings,
+) -> anyhow::Result<(PlyData, MeshReport)> {
+    let mut mesh = PolyMesh::from_ply(ply).context("building the mesh")?;
+    let had_normals = mesh.attributes.normals.is_some();
+    let mut report = MeshReport {
+        tessellation: None,
+        normals: "none",
+        fallbacks: 0,
+        split_vertices: 0,
+    };
+    // Normals are computed on the polygons (each polygon counts once at each
+    // corner), then the mesh is tessellated; tessellation adds no vertices.
+    let t = Instant::now();
+    let vertices_before = mesh.positions().len();
+    let crease = match args.normals {
+        NormalsMode::Keep if had_normals => {
+            report.normals = "kept from the file";
+            None
+        }
+        NormalsMode::None => {
+            mesh.attributes.normals = None;
+            None
+        }
+        NormalsMode::Flat => Some(0.0),
+        NormalsMode::Keep | NormalsMode::Smooth => match args.crease {
+            Some(c) if c < 180.0 => Some(c),
+            _ => {
+                let n = vertex_normals(mesh.positions(), mesh.faces(), args.weighting);
+                report.normals = "smooth";
+                report.fallbacks = n.fallbacks;
+                mesh.attributes.normals = Some(n.normals);
+                None
+            }
+        },
+    };
+    if let Some(angle) = crease {
+        let creased = crease_normals(mesh.positions(), mesh.faces(), args.weighting, angle);
+        report.normals = if args.normals == NormalsMode::Flat {
+            "flat"
+        } else {
+            "smooth with crease"
+        };
+        report.fallbacks = creased.fallbacks;
+        mesh = split(mesh, creased)?;
+    }
+    report.split_vertices = mesh.positions().len() - vertices_before;
+    if args.normals != NormalsMode::None || had_normals {
+        timings.add("normals_ms", t);
+    }
+    let (positions, offsets, indices, attributes) = if args.triangulate {
+        let t = Instant::now();
+        let (tri, r) = tessellate(mesh);
+        timings.add("tessellate_ms", t);
+        report.tessellation = Some(r);
+        (tri.positions, None, tri.indices, tri.attributes)
+    } else {
+        let (p, o, i, a) = mesh.into_parts();
+        (p, Some(o), i, a)
+    };
+    Ok((
+        to_ply(header, positions, offsets, indices, attributes)?,
+        report,
+    ))
+}
+
+/// Applies a crease split: every new vertex copies its source vertex's data.
+fn split(mesh: PolyMesh, c: Creased) -> anyhow::Result<PolyMesh> {
+    let (positions, offsets, _, attributes) = mesh.into_parts();
+    let gather = |v: &[u32]| -> Vec<Vec3> { v.iter().map(|&s| positions[s as usize]).collect() };
+    let new_attributes = VertexAttributes {
+        normals: Some(c.normals),
+        colors: attributes
+            .colors
+            .map(|col| c.source_vertex.iter().map(|&s| col[s as usize]).collect()),
+        uvs: attributes
+            .uvs
+            .map(|uv| c.source_vertex.iter().map(|&s| uv[s as usize]).collect()),
+    };
+    Ok(PolyMesh::from_buffers(
+        gather(&c.source_vertex),
+        offsets,
+        c.indices,
+        new_attributes,
+    )?)
+}
+
+fn scalar(name: &str, ty: ScalarType) -> PropertyDef {
+    PropertyDef::scalar(name, ty)
+}
+
+/// A mesh as PLY elements: `vertex` (x y z, then nx ny nz, red green blue alpha, u v
+/// when present) and `face` (`vertex_indices`).
+fn to_ply(
+    header: &Header,
+    positions: Vec<Vec3>,
+    offsets: Option<Vec<u32>>,
+    indices: Vec<u32>,
+    attributes: VertexAttributes,
+) -> anyhow::Result<PlyData> {
+    let n = positions.len();
+    anyhow::ensure!(
+        i32::try_from(n).is_ok(),
+        "too many vertices for int indices"
+    );
+    let mut props = Vec::new();
+    let mut cols = Vec::new();
+    let axis3 = |names: [&str; 3],
+                 v: &[Vec3],
+                 props: &mut Vec<PropertyDef>,
+                 cols: &mut Vec<PropertyData>| {
+        for (k, name) in names.iter().enumerate() {
+            props.push(scalar(name, ScalarType::F32));
+            cols.push(PropertyData::Scalar(Column::F32(
+                v.iter().map(|p| p[k]).collect(),
+            )));
+        }
+    };
+    axis3(["x", "y", "z"], &positions, &mut props, &mut cols);
+    if let Some(normals) = &attributes.normals {
+        axis3(["nx", "ny", "nz"], normals, &mut props, &mut cols);
+    }
+    if let Some(colors) = &attributes.colors {
+        for (k, name) in ["red", "green", "blue", "alpha"].iter().enumerate() {
+            props.push(scalar(name, ScalarType::U8));
+            cols.push(PropertyData::Scalar(Column::U8(
+                colors.iter().map(|c| c[k]).collect(),
+            )));
+        }
+    }
+    if let Some(uvs) = &attributes.uvs {
+        for (k, name) in ["u", "v"].iter().enumerate() {
+            props.push(scalar(name, ScalarType::F32));
+            cols.push(PropertyData::Scalar(Column::F32(
+                uvs.iter().map(|c| c[k]).collect(),
+            )));
+        }
+    }
+    let vertex = ElementData {
+        def: ElementDef {
+            name: "vertex".into(),
+            count: n as u64,
+            properties: props,
+        },
+        properties: cols,
+    };
+    let values = Column::I32(bytemuck::allocation::cast_vec(indices));
+    let (rows, list, max_len) = match offsets {
+        None => {
+            let rows = values.len() / 3;
+            (
+                rows,
+                ListColumn {
+                    lengths: ListLengths::Fixed(3),
+                    values,
+                    rows,
+                },
+                3,
+            )
+        }
+        Some(o) => {
+            let max = o.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+            let l = ListColumn::from_offsets(o.iter().map(|&x| u64::from(x)).collect(), values);
+            (l.rows, l, max)
+        }
+    };
+    let count_type = if max_len <= 255 {
+        ScalarType::U8
+    } else {
+        ScalarType::U32
+    };
+    let face = ElementData {
+        def: ElementDef {
+            name: "face".into(),
+            count: rows as u64,
+            properties: vec![PropertyDef::list(
+                "vertex_indices",
+                count_type,
+                ScalarType::I32,
+            )],
+        },
+        properties: vec![PropertyData::List(list)],
+    };
+    let mut h = Header::new(header.format);
+    h.comments = header.comments.clone();
+    h.obj_info = header.obj_info.clone();
+    h.elements = vec![vertex.def.clone(), face.def.clone()];
+    Ok(PlyData {
+        header: h,
+        elements: vec![vertex, face],
+        warnings: Vec::new(),
+    })
+}
+
+/// Degenerate faces and the file's normals against recomputed ones, for `info`.
+pub struct Analysis {
+    pub tessellation: TessellationReport,
+    pub normals: Option<NormalsAgreement>,
+}
+
+/// How far the file's own normals are from recomputed area-weighted ones.
+pub struct NormalsAgreement {
+    pub compared: usize,
+    pub mean_degrees: f64,
+    pub p99_degrees: f64,
+    pub max_degrees: f64,
+    /// Normals more than 90 degrees off (pointing the other way).
+    pub flipped: usize,
+}
+
+/// Tessellates (moving, not copying, the buffers) to count degenerate faces, and
+/// compares stored normals with recomputed ones. `None` when the mesh is invalid.
+pub fn analyse(ply: PlyMesh) -> Result<Analysis, String> {
+    let mesh = PolyMesh::from_ply(ply).map_err(|e| e.to_string())?;
+    let normals = mesh.attributes.normals.as_ref().map(|stored| {
+        let computed = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area);
+        agreement(stored, &computed.normals)
+    });
+    let (_, tessellation) = tessellate(mesh);
+    Ok(Analysis {
+        tessellation,
+        normals,
+    })
+}
+
+fn agreement(stored: &[Vec3], computed: &[Vec3]) -> NormalsAgreement {
+    let mut angles: Vec<f64> = stored
+        .iter()
+        .zip(computed)
+        .filter_map(|(s, c)| {
+            s.try_normalize()
+                .map(|s| f64::from(s.angle_between(*c).to_degrees()))
+        })
+        .filter(|a| a.is_finite())
+        .collect();
+    angles.sort_by(f64::total_cmp);
+    let n = angles.len();
+    let pick = |q: f64| {
+        if n == 0 {
+            0.0
+        } else {
+            angles[((n - 1) as f64 * q).round() as usize]
+        }
+    };
+    NormalsAgreement {
+        compared: n,
+        mean_degrees: if n == 0 {
+            0.0
+        } else {
+            angles.iter().sum::<f64>() / n as f64
+        },
+        p99_degrees: pick(0.99),
+        max_degrees: pick(1.0),
+        flipped: angles.iter().filter(|&&a| a > 90.0).count(),
+    }
+}

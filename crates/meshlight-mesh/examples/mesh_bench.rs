@@ -1,0 +1,57 @@
+//! In-process timings of the mesh stages on a PLY file (median of N runs):
+//! `cargo run --release -p meshlight-mesh --example mesh_bench -- FILE [RUNS]`.
+//! bench/bench_mesh.py runs it and prints it beside trimesh and Open3D.
+
+use std::time::Instant;
+
+use meshlight_mesh::{NormalWeighting, PolyMesh, crease_normals, tessellate, vertex_normals};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().expect("usage: mesh_bench FILE [RUNS]");
+    let runs: usize = args.next().and_then(|r| r.parse().ok()).unwrap_or(5);
+    let bytes = std::fs::read(&path).expect("read");
+    let (_, ply, _) =
+        meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("parse");
+    let mesh = PolyMesh::from_ply(ply).expect("mesh");
+    let time = |f: &mut dyn FnMut()| {
+        median(
+            (0..runs)
+                .map(|_| {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed().as_secs_f64() * 1000.0
+                })
+                .collect(),
+        )
+    };
+    let faces = mesh.faces();
+    let p = mesh.positions();
+    let area = time(&mut || {
+        std::hint::black_box(vertex_normals(p, faces, NormalWeighting::Area));
+    });
+    let angle = time(&mut || {
+        std::hint::black_box(vertex_normals(p, faces, NormalWeighting::Angle));
+    });
+    let crease = time(&mut || {
+        std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 30.0));
+    });
+    let tess = time(&mut || {
+        std::hint::black_box(tessellate(mesh.clone()));
+    });
+    // The clone is part of `tess`; time it alone to subtract.
+    let clone = time(&mut || {
+        std::hint::black_box(mesh.clone());
+    });
+    println!("stage\tms");
+    println!("vertex_normals_area\t{area:.1}");
+    println!("vertex_normals_angle\t{angle:.1}");
+    println!("crease_30\t{crease:.1}");
+    println!("tessellate\t{:.1}", (tess - clone).max(0.0));
+    println!("threads\t{}", rayon::current_num_threads());
+}
