@@ -12,6 +12,7 @@ use meshlight_ply::{
     Column, ElementData, ElementDef, Header, ListColumn, ListLengths, PlyData, PlyMesh,
     PropertyData, PropertyDef, ScalarType,
 };
+use rayon::prelude::*;
 
 use crate::timings::Timings;
 
@@ -127,8 +128,7 @@ pub fn convert(
         report.tessellation = Some(r);
         (tri.positions, None, tri.indices, tri.attributes)
     } else {
-        let (p, o, i, a) = mesh.into_parts();
-        (p, Some(o), i, a)
+        mesh.into_parts()
     };
     Ok((
         to_ply(header, positions, offsets, indices, attributes)?,
@@ -139,7 +139,8 @@ pub fn convert(
 /// Applies a crease split: every new vertex copies its source vertex's data.
 fn split(mesh: PolyMesh, c: Creased) -> anyhow::Result<PolyMesh> {
     let (positions, offsets, _, attributes) = mesh.into_parts();
-    let gather = |v: &[u32]| -> Vec<Vec3> { v.iter().map(|&s| positions[s as usize]).collect() };
+    let gather =
+        |v: &[u32]| -> Vec<Vec3> { v.par_iter().map(|&s| positions[s as usize]).collect() };
     let new_attributes = VertexAttributes {
         normals: Some(c.normals),
         colors: attributes
@@ -149,12 +150,11 @@ fn split(mesh: PolyMesh, c: Creased) -> anyhow::Result<PolyMesh> {
             .uvs
             .map(|uv| c.source_vertex.iter().map(|&s| uv[s as usize]).collect()),
     };
-    Ok(PolyMesh::from_buffers(
-        gather(&c.source_vertex),
-        offsets,
-        c.indices,
-        new_attributes,
-    )?)
+    let positions = gather(&c.source_vertex);
+    Ok(match offsets {
+        Some(o) => PolyMesh::from_buffers(positions, o, c.indices, new_attributes)?,
+        None => PolyMesh::from_triangles(positions, c.indices, new_attributes)?,
+    })
 }
 
 fn scalar(name: &str, ty: ScalarType) -> PropertyDef {

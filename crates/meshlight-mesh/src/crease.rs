@@ -86,19 +86,24 @@ fn adjacency(indices: &[u32], n: usize) -> Adjacency {
 
 /// The face of every corner (for polygons; triangles use `c / 3`).
 fn corner_faces(faces: FaceList<'_>) -> Option<Vec<u32>> {
+    const FACES: usize = 1 << 12;
     let offsets = faces.offsets()?;
     let mut out = vec![0u32; faces.indices().len()];
+    // Disjoint windows of `out`, one per chunk of faces, filled in parallel.
+    let mut windows = Vec::with_capacity(faces.len().div_ceil(FACES));
     let mut rest: &mut [u32] = &mut out;
-    let mut pieces = Vec::with_capacity(faces.len());
-    for f in 0..faces.len() {
-        let (mine, tail) = rest.split_at_mut((offsets[f + 1] - offsets[f]) as usize);
-        pieces.push((f as u32, mine));
+    for f0 in (0..faces.len()).step_by(FACES) {
+        let f1 = (f0 + FACES).min(faces.len());
+        let (mine, tail) = rest.split_at_mut((offsets[f1] - offsets[f0]) as usize);
+        windows.push((f0, f1, mine));
         rest = tail;
     }
-    pieces
-        .into_par_iter()
-        .with_min_len(1 << 12)
-        .for_each(|(f, s)| s.fill(f));
+    windows.into_par_iter().for_each(|(f0, f1, w)| {
+        let base = offsets[f0] as usize;
+        for f in f0..f1 {
+            w[offsets[f] as usize - base..offsets[f + 1] as usize - base].fill(f as u32);
+        }
+    });
     Some(out)
 }
 
@@ -122,6 +127,7 @@ pub fn crease_normals(
 ) -> Creased {
     let n = positions.len();
     let idx = faces.indices();
+    let triangles = faces.offsets().is_none();
     let fnormals = face_normals(positions, faces);
     let unit: Vec<Vec3> = fnormals.par_iter().map(|v| v.normalize_or_zero()).collect();
     // Faces of one plane stay joined even at 0 degrees.
@@ -151,11 +157,21 @@ pub fn crease_normals(
             for v in lo..hi {
                 let cs = &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
                 around.clear();
-                around.extend(cs.iter().map(|&c| {
-                    let f = face_of(c as usize);
-                    let (a, b) = neighbours(faces, f, c as usize);
-                    (f, a, b)
-                }));
+                if triangles {
+                    // (previous, next) corner of corner k in a triangle.
+                    const PN: [(usize, usize); 3] = [(2, 1), (0, 2), (1, 0)];
+                    around.extend(cs.iter().map(|&c| {
+                        let (f, k) = (c as usize / 3, c as usize % 3);
+                        let (pk, nk) = PN[k];
+                        (f, idx[3 * f + pk], idx[3 * f + nk])
+                    }));
+                } else {
+                    around.extend(cs.iter().map(|&c| {
+                        let f = face_of(c as usize);
+                        let (a, b) = neighbours(faces, f, c as usize);
+                        (f, a, b)
+                    }));
+                }
                 parent.clear();
                 parent.extend(0..cs.len());
                 for (i, &(fi, ai, bi)) in around.iter().enumerate() {

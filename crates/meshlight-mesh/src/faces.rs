@@ -64,6 +64,15 @@ impl<'a> FaceList<'a> {
         }
     }
 
+    /// The corner range of faces `faces.start..faces.end`.
+    #[must_use]
+    pub fn range_of(&self, faces: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        if faces.is_empty() {
+            return 0..0;
+        }
+        self.range(faces.start).start..self.range(faces.end - 1).end
+    }
+
     /// The vertex indices of face `i`.
     #[inline]
     #[must_use]

@@ -33,7 +33,8 @@ impl PolyMesh {
         let mut poly = match faces {
             Faces::Triangles { mut indices } => {
                 indices.extend_from_slice(strips);
-                PolyMesh::from_triangles(positions, indices, attributes)?
+                // The PLY reader checked every index against the vertex count.
+                PolyMesh::checked_with(positions, None, indices, attributes, false)?
             }
             Faces::Polygons {
                 mut offsets,

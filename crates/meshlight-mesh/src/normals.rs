@@ -150,20 +150,42 @@ pub fn vertex_normals(
     // same whatever the thread count.
     let parts = SUM_PARTS.min(count.div_ceil(1 << 15).max(1));
     let per = count.div_ceil(parts).max(1);
-    let sums: Vec<Vec<Vec3>> = (0..parts)
+    // The output, zeroed on all threads (the page faults of a big fresh buffer
+    // are a good part of the cost, and this spreads them).
+    let mut out = Vec::with_capacity(n);
+    out.par_extend(rayon::iter::repeat_n(Vec3::ZERO, n));
+    let mut out = Some(out);
+    let outs: Vec<Option<Vec<Vec3>>> = (0..parts)
+        .map(|k| if k == 0 { out.take() } else { None })
+        .collect();
+    let sums: Vec<Partial> = outs
         .into_par_iter()
-        .map(|k| {
-            let mut acc = vec![Vec3::ZERO; n];
+        .enumerate()
+        .map(|(k, out)| {
             let range = (k * per).min(count)..((k + 1) * per).min(count);
+            let corners = &faces.indices()[faces.range_of(range.clone())];
+            // Each part sums only over the vertices it touches: on meshes stored in
+            // any sensible order the parts overlap little, so this halves the memory.
+            // Part 0 sums straight into the output.
+            let (base, mut acc) = match out {
+                Some(out) => (0, out),
+                None if corners.is_empty() => (0, Vec::new()),
+                None => {
+                    let (lo, hi) = corners
+                        .iter()
+                        .fold((u32::MAX, 0), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+                    (lo as usize, vec![Vec3::ZERO; (hi - lo) as usize + 1])
+                }
+            };
             match (faces.offsets(), weighting) {
                 (None, NormalWeighting::Area) => {
                     // The hot case: area-weighted triangles, with nothing but adds.
-                    for t in faces.indices()[3 * range.start..3 * range.end].chunks_exact(3) {
+                    for t in corners.chunks_exact(3) {
                         let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
                         let fnorm = triangle_normal(positions[a], positions[b], positions[c]);
-                        acc[a] += fnorm;
-                        acc[b] += fnorm;
-                        acc[c] += fnorm;
+                        acc[a - base] += fnorm;
+                        acc[b - base] += fnorm;
+                        acc[c - base] += fnorm;
                     }
                 }
                 _ => {
@@ -171,42 +193,46 @@ pub fn vertex_normals(
                         let face = faces.face(f);
                         let fnorm = face_normal(positions, face);
                         for (k, &v) in face.iter().enumerate() {
-                            acc[v as usize] += corner_weight(weighting, positions, face, fnorm, k);
+                            acc[v as usize - base] +=
+                                corner_weight(weighting, positions, face, fnorm, k);
                         }
                     }
                 }
             }
-            acc
+            Partial { base, acc }
         })
         .collect();
-    finish(sums, n)
+    finish(sums)
 }
 
-/// Adds the per-thread sums and normalises, in parallel over vertices.
-fn finish(mut sums: Vec<Vec<Vec3>>, n: usize) -> VertexNormals {
-    let Some(mut total) = (if sums.is_empty() {
-        None
-    } else {
-        Some(sums.remove(0))
-    }) else {
-        return VertexNormals {
-            normals: vec![FALLBACK_NORMAL; n],
-            fallbacks: n,
-        };
-    };
+/// One part's sums, for vertices `base..base + acc.len()`.
+struct Partial {
+    base: usize,
+    acc: Vec<Vec3>,
+}
+
+/// Adds the other parts' sums into part 0's (in part order) and normalises, in
+/// parallel over vertices.
+fn finish(mut parts: Vec<Partial>) -> VertexNormals {
     const CHUNK: usize = 1 << 15;
-    let fallbacks = total
+    let mut normals = std::mem::take(&mut parts[0].acc);
+    let rest = &parts[1..];
+    let fallbacks = normals
         .par_chunks_mut(CHUNK)
         .enumerate()
         .map(|(k, dst)| {
             let base = k * CHUNK;
-            let mut fallbacks = 0;
-            for (i, d) in dst.iter_mut().enumerate() {
-                let mut s = *d;
-                for other in &sums {
-                    s += other[base + i];
+            for part in rest {
+                // The overlap of this chunk with the part's vertex range.
+                let lo = base.max(part.base);
+                let hi = (base + dst.len()).min(part.base + part.acc.len());
+                for v in lo..hi {
+                    dst[v - base] += part.acc[v - part.base];
                 }
-                *d = match s.try_normalize() {
+            }
+            let mut fallbacks = 0;
+            for d in dst.iter_mut() {
+                *d = match d.try_normalize() {
                     Some(u) => u,
                     None => {
                         fallbacks += 1;
@@ -217,10 +243,7 @@ fn finish(mut sums: Vec<Vec<Vec3>>, n: usize) -> VertexNormals {
             fallbacks
         })
         .sum();
-    VertexNormals {
-        normals: total,
-        fallbacks,
-    }
+    VertexNormals { normals, fallbacks }
 }
 
 /// Unit normal of every face, for flat shading (Newell's for polygons).

@@ -48,10 +48,13 @@ impl VertexAttributes {
 /// Invariants: offsets start at 0, never decrease and end at `face_indices.len()`;
 /// every index is below `positions.len()`; attributes have one entry per vertex;
 /// positions are finite. Code that takes a `PolyMesh` relies on them.
+///
+/// A mesh whose faces are all triangles stores no offsets at all.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolyMesh {
     positions: Vec<Vec3>,
-    face_offsets: Vec<u32>,
+    /// `None` when every face is a triangle.
+    face_offsets: Option<Vec<u32>>,
     face_indices: Vec<u32>,
     /// Per-vertex attributes.
     pub attributes: VertexAttributes,
@@ -70,27 +73,85 @@ impl PolyMesh {
         face_indices: Vec<u32>,
         attributes: VertexAttributes,
     ) -> Result<PolyMesh, MeshError> {
-        let n = positions.len();
-        if u32::try_from(n).is_err() || u32::try_from(face_indices.len()).is_err() {
+        let len = face_indices.len();
+        let offsets_ok =
+            face_offsets.first() == Some(&0) && face_offsets.last().copied() == Some(len as u32);
+        if u32::try_from(len).is_err() {
             return Err(MeshError::TooLarge);
         }
-        let offsets_ok = face_offsets.first() == Some(&0)
-            && face_offsets.last().copied() == Some(face_indices.len() as u32);
         if !offsets_ok {
             return Err(MeshError::BadOffsets {
                 face: 0,
-                indices: face_indices.len(),
+                indices: len,
             });
         }
-        if let Some(face) = face_offsets.windows(2).position(|w| w[0] > w[1]) {
+        if !face_offsets.par_windows(2).all(|w| w[0] <= w[1])
+            && let Some(face) = face_offsets.windows(2).position(|w| w[0] > w[1])
+        {
+            return Err(MeshError::BadOffsets { face, indices: len });
+        }
+        let all_triangles = len == 3 * (face_offsets.len() - 1)
+            && face_offsets
+                .par_iter()
+                .enumerate()
+                .all(|(i, &o)| o as usize == 3 * i);
+        let offsets = (!all_triangles).then_some(face_offsets);
+        PolyMesh::checked(positions, offsets, face_indices, attributes)
+    }
+
+    /// Builds an all-triangle mesh from three indices per face (no offsets are stored).
+    ///
+    /// # Errors
+    /// As [`PolyMesh::from_buffers`].
+    pub fn from_triangles(
+        positions: Vec<Vec3>,
+        indices: Vec<u32>,
+        attributes: VertexAttributes,
+    ) -> Result<PolyMesh, MeshError> {
+        if !indices.len().is_multiple_of(3) {
             return Err(MeshError::BadOffsets {
-                face,
-                indices: face_indices.len(),
+                face: indices.len() / 3,
+                indices: indices.len(),
             });
         }
-        check_indices(&face_indices, n, |k| {
-            face_offsets.partition_point(|&o| o as usize <= k) - 1
-        })?;
+        if u32::try_from(indices.len()).is_err() {
+            return Err(MeshError::TooLarge);
+        }
+        PolyMesh::checked(positions, None, indices, attributes)
+    }
+
+    fn checked(
+        positions: Vec<Vec3>,
+        face_offsets: Option<Vec<u32>>,
+        face_indices: Vec<u32>,
+        attributes: VertexAttributes,
+    ) -> Result<PolyMesh, MeshError> {
+        PolyMesh::checked_with(positions, face_offsets, face_indices, attributes, true)
+    }
+
+    /// As [`PolyMesh::checked`]; `check_bounds: false` when the indices were already
+    /// checked against this vertex count (by the PLY reader).
+    pub(crate) fn checked_with(
+        positions: Vec<Vec3>,
+        face_offsets: Option<Vec<u32>>,
+        face_indices: Vec<u32>,
+        attributes: VertexAttributes,
+        check_bounds: bool,
+    ) -> Result<PolyMesh, MeshError> {
+        let n = positions.len();
+        if u32::try_from(n).is_err() {
+            return Err(MeshError::TooLarge);
+        }
+        if check_bounds {
+            let faces = match &face_offsets {
+                Some(o) => crate::FaceList::polygons(o, &face_indices),
+                None => crate::FaceList::triangles(&face_indices),
+            };
+            check_indices(&face_indices, n, |k| match faces.offsets() {
+                Some(o) => o.partition_point(|&x| x as usize <= k) - 1,
+                None => k / 3,
+            })?;
+        }
         check_finite(&positions)?;
         attributes.check(n)?;
         Ok(PolyMesh {
@@ -102,36 +163,16 @@ impl PolyMesh {
         })
     }
 
-    /// Builds an all-triangle mesh from three indices per face.
-    ///
-    /// # Errors
-    /// As [`PolyMesh::from_buffers`].
-    pub fn from_triangles(
-        positions: Vec<Vec3>,
-        indices: Vec<u32>,
-        attributes: VertexAttributes,
-    ) -> Result<PolyMesh, MeshError> {
-        let faces = indices.len() / 3;
-        if !indices.len().is_multiple_of(3) || u32::try_from(indices.len()).is_err() {
-            return Err(MeshError::BadOffsets {
-                face: faces,
-                indices: indices.len(),
-            });
-        }
-        let offsets = (0..=faces as u32).map(|i| 3 * i).collect();
-        PolyMesh::from_buffers(positions, offsets, indices, attributes)
-    }
-
     /// Vertex positions.
     #[must_use]
     pub fn positions(&self) -> &[Vec3] {
         &self.positions
     }
 
-    /// CSR offsets, `faces + 1` entries.
+    /// CSR offsets, `faces + 1` entries; `None` when every face is a triangle.
     #[must_use]
-    pub fn face_offsets(&self) -> &[u32] {
-        &self.face_offsets
+    pub fn face_offsets(&self) -> Option<&[u32]> {
+        self.face_offsets.as_deref()
     }
 
     /// All face indices, face after face.
@@ -140,10 +181,19 @@ impl PolyMesh {
         &self.face_indices
     }
 
+    /// The faces as a [`FaceList`](crate::FaceList), for the normal functions.
+    #[must_use]
+    pub fn faces(&self) -> crate::FaceList<'_> {
+        match &self.face_offsets {
+            Some(o) => crate::FaceList::polygons(o, &self.face_indices),
+            None => crate::FaceList::triangles(&self.face_indices),
+        }
+    }
+
     /// Number of faces.
     #[must_use]
     pub fn face_count(&self) -> usize {
-        self.face_offsets.len() - 1
+        self.faces().len()
     }
 
     /// The vertex indices of face `i`.
@@ -152,25 +202,18 @@ impl PolyMesh {
     /// If `i >= self.face_count()`.
     #[must_use]
     pub fn face(&self, i: usize) -> &[u32] {
-        &self.face_indices[self.face_offsets[i] as usize..self.face_offsets[i + 1] as usize]
-    }
-
-    /// The faces as a [`FaceList`](crate::FaceList), for the normal functions.
-    #[must_use]
-    pub fn faces(&self) -> crate::FaceList<'_> {
-        crate::FaceList::polygons(&self.face_offsets, &self.face_indices)
+        &self.face_indices[self.faces().range(i)]
     }
 
     /// Whether every face has exactly three vertices.
     #[must_use]
     pub fn is_all_triangles(&self) -> bool {
-        self.face_indices.len() == 3 * self.face_count()
-            && self.face_offsets.par_windows(2).all(|w| w[1] - w[0] == 3)
+        self.face_offsets.is_none()
     }
 
-    /// Takes the buffers back out: positions, offsets, indices, attributes.
+    /// Takes the buffers back out: positions, offsets (`None` for triangles), indices, attributes.
     #[must_use]
-    pub fn into_parts(self) -> (Vec<Vec3>, Vec<u32>, Vec<u32>, VertexAttributes) {
+    pub fn into_parts(self) -> (Vec<Vec3>, Option<Vec<u32>>, Vec<u32>, VertexAttributes) {
         (
             self.positions,
             self.face_offsets,

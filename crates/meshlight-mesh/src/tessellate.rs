@@ -59,13 +59,11 @@ impl TessellationReport {
 /// Whether a triangle of these corners has zero area (relative to its size).
 #[inline]
 fn degenerate_triangle(a: Vec3, b: Vec3, c: Vec3) -> bool {
-    let n = (b - a).cross(c - a);
-    let scale = (b - a)
-        .length_squared()
-        .max((c - a).length_squared())
-        .max((c - b).length_squared());
-    // |n| = |ab||ac| sin θ; compare n² with scale² so the test is scale-free.
-    !has_area(n.length_squared(), scale)
+    let (ab, ac) = (b - a, c - a);
+    let n = ab.cross(ac);
+    // |n|² = |ab|² |ac|² sin²θ: a scale-free test on the angle at a (false for NaN).
+    let bound = ab.length_squared() * ac.length_squared() * 1e-14;
+    n.length_squared().partial_cmp(&bound) != Some(std::cmp::Ordering::Greater)
 }
 
 /// Whether a normal of squared length `n2` shows area, for a shape whose largest
@@ -84,7 +82,20 @@ pub fn tessellate(mesh: PolyMesh) -> (TriMesh, TessellationReport) {
     if mesh.is_all_triangles() {
         return pass_through(mesh);
     }
-    let offsets = mesh.face_offsets();
+    if let Some(done) = all_quads(&mesh) {
+        let (positions, _, _, attributes) = mesh.into_parts();
+        let (indices, source, report) = done;
+        return (
+            TriMesh {
+                positions,
+                indices,
+                source_face: Some(source),
+                attributes,
+            },
+            report,
+        );
+    }
+    let list = mesh.faces();
     let faces = mesh.face_count();
     let positions = mesh.positions();
     let parts: Vec<(Vec<u32>, Vec<u32>, TessellationReport)> = (0..faces.div_ceil(FACES_PER_TASK))
@@ -92,7 +103,7 @@ pub fn tessellate(mesh: PolyMesh) -> (TriMesh, TessellationReport) {
         .map(|task| {
             let start = task * FACES_PER_TASK;
             let end = (start + FACES_PER_TASK).min(faces);
-            let guess = (offsets[end] - offsets[start]) as usize * 2;
+            let guess = list.range_of(start..end).len() * 2;
             let mut out = Vec::with_capacity(guess);
             let mut src = Vec::with_capacity(guess / 3);
             let mut report = TessellationReport::default();
@@ -126,6 +137,86 @@ pub fn tessellate(mesh: PolyMesh) -> (TriMesh, TessellationReport) {
         },
         report,
     )
+}
+
+/// The fast path for meshes of quads only: every quad becomes two triangles,
+/// written straight into their final place in parallel. `None` when the faces
+/// are not all quads, or some quad is degenerate (the general path then counts
+/// and drops it exactly).
+fn all_quads(mesh: &PolyMesh) -> Option<(Vec<u32>, Vec<u32>, TessellationReport)> {
+    let faces = mesh.face_count();
+    let quads = mesh.face_indices();
+    let uniform = |o: &[u32]| o.par_iter().enumerate().all(|(i, &o)| o as usize == 4 * i);
+    if quads.len() != 4 * faces || !mesh.face_offsets().is_some_and(uniform) {
+        return None;
+    }
+    let positions = mesh.positions();
+    let mut indices = vec![0u32; 6 * faces];
+    let source: Vec<u32> = (0..2 * faces as u32)
+        .into_par_iter()
+        .map(|t| t / 2)
+        .collect();
+    let ok = indices
+        .par_chunks_mut(6 * FACES_PER_TASK)
+        .zip(quads.par_chunks(4 * FACES_PER_TASK))
+        .all(|(out, q)| {
+            for (o, q) in out.chunks_exact_mut(6).zip(q.chunks_exact(4)) {
+                let Some(t) = split_quad(positions, [q[0], q[1], q[2], q[3]]) else {
+                    return false;
+                };
+                o.copy_from_slice(&t);
+            }
+            true
+        });
+    let report = TessellationReport {
+        faces,
+        triangles: 2 * faces,
+        fans: faces,
+        ..TessellationReport::default()
+    };
+    ok.then_some((indices, source, report))
+}
+
+/// A clean quad's two triangles: convex → split from corner 0, one reflex corner r →
+/// split from r. `None` for a repeated index, no area, or a sliver.
+#[inline]
+fn split_quad(positions: &[Vec3], q: [u32; 4]) -> Option<[u32; 6]> {
+    if q[0] == q[1] || q[0] == q[2] || q[0] == q[3] || q[1] == q[2] || q[1] == q[3] || q[2] == q[3]
+    {
+        return None;
+    }
+    let p = q.map(|i| positions[i as usize]);
+    // Newell's normal of a quad is the cross product of its diagonals.
+    let normal = (p[2] - p[0]).cross(p[3] - p[1]);
+    let scale = (p[1] - p[0])
+        .length_squared()
+        .max((p[2] - p[0]).length_squared())
+        .max((p[3] - p[0]).length_squared());
+    if !has_area(normal.length_squared(), scale) {
+        return None;
+    }
+    let turn = |k: usize| {
+        (p[(k + 1) % 4] - p[k])
+            .cross(p[(k + 2) % 4] - p[(k + 1) % 4])
+            .dot(normal)
+    };
+    let r = (0..4).find(|&k| turn(k) < 0.0).map_or(0, |k| (k + 1) % 4);
+    let t = [
+        q[r],
+        q[(r + 1) % 4],
+        q[(r + 2) % 4],
+        q[r],
+        q[(r + 2) % 4],
+        q[(r + 3) % 4],
+    ];
+    let solid = |a: u32, b: u32, c: u32| {
+        !degenerate_triangle(
+            positions[a as usize],
+            positions[b as usize],
+            positions[c as usize],
+        )
+    };
+    (solid(t[0], t[1], t[2]) && solid(t[3], t[4], t[5])).then_some(t)
 }
 
 fn pass_through(mesh: PolyMesh) -> (TriMesh, TessellationReport) {
