@@ -32,55 +32,69 @@ pub struct Creased {
 /// Vertex → incident corners (corner `c` is entry `c` of the index buffer), in CSR form.
 struct Adjacency {
     offsets: Vec<u32>,
-    corners: Vec<u32>,
+    /// Filled by relaxed stores in parallel; read with relaxed loads.
+    corners: Vec<AtomicU32>,
 }
 
-/// Builds the vertex → corner map. Each thread owns a range of vertices and
-/// scans every corner, keeping those of its own vertices: no atomics, and the
-/// corners of each vertex stay in index-buffer order (so results are deterministic).
+/// A zeroed vector of atomics, initialised on all threads.
+fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
+    (0..n).into_par_iter().map(|_| AtomicU32::new(0)).collect()
+}
+
+/// Builds the vertex → corner map: a parallel counting sort. Each thread counts
+/// the corners of its own range of the index buffer, the counts give every
+/// (vertex, thread) pair its slots, and each thread writes its corners there, so
+/// the corners of each vertex stay in index-buffer order (deterministic).
 fn adjacency(indices: &[u32], n: usize) -> Adjacency {
-    let parts = rayon::current_num_threads().clamp(1, 16);
-    let per = n.div_ceil(parts).max(1);
-    let bounds = |k: usize| ((k * per).min(n), ((k + 1) * per).min(n));
-    let counts: Vec<Vec<u32>> = (0..parts)
-        .into_par_iter()
+    let parts = rayon::current_num_threads()
+        .clamp(1, 16)
+        .min(indices.len().div_ceil(1 << 16).max(1));
+    let per = indices.len().div_ceil(parts).max(1);
+    let ranges: Vec<(usize, usize)> = (0..parts)
         .map(|k| {
-            let (lo, hi) = bounds(k);
-            let mut c = vec![0u32; hi - lo];
-            for &v in indices {
-                if let Some(slot) = (v as usize).checked_sub(lo).and_then(|i| c.get_mut(i)) {
-                    *slot += 1;
-                }
+            (
+                (k * per).min(indices.len()),
+                ((k + 1) * per).min(indices.len()),
+            )
+        })
+        .collect();
+    let mut counts: Vec<Vec<u32>> = ranges
+        .par_iter()
+        .map(|&(a, b)| {
+            let mut c = vec![0u32; n];
+            for &v in &indices[a..b] {
+                c[v as usize] += 1;
             }
             c
         })
         .collect();
-    let mut offsets = Vec::with_capacity(n + 1);
-    let mut acc = 0u32;
-    offsets.push(0);
-    for c in counts.iter().flatten() {
-        acc += c;
-        offsets.push(acc);
-    }
-    let mut corners = vec![0u32; indices.len()];
-    let mut windows = Vec::with_capacity(parts);
-    let mut rest: &mut [u32] = &mut corners;
-    for k in 0..parts {
-        let (lo, hi) = bounds(k);
-        let (mine, tail) = rest.split_at_mut((offsets[hi] - offsets[lo]) as usize);
-        windows.push((lo, hi, mine));
-        rest = tail;
-    }
-    windows.into_par_iter().for_each(|(lo, hi, window)| {
-        let base = offsets[lo];
-        let mut next: Vec<u32> = offsets[lo..hi].iter().map(|&o| o - base).collect();
-        for (c, &v) in indices.iter().enumerate() {
-            if let Some(slot) = (v as usize).checked_sub(lo).and_then(|i| next.get_mut(i)) {
-                window[*slot as usize] = c as u32;
-                *slot += 1;
+    // offsets[v] = corners of all vertices before v; then each part's slot for v
+    // starts after the earlier parts' corners of v. `counts` becomes those starts.
+    let mut offsets = vec![0u32; n + 1];
+    {
+        let mut acc = 0u32;
+        for v in 0..n {
+            offsets[v] = acc;
+            for c in counts.iter_mut() {
+                let here = c[v];
+                c[v] = acc;
+                acc += here;
             }
         }
-    });
+        offsets[n] = acc;
+    }
+    let corners = atomic_zeros(indices.len());
+    // Every slot is written by exactly one part, so the relaxed stores never race.
+    counts
+        .par_iter_mut()
+        .zip(ranges.par_iter())
+        .for_each(|(next, &(a, b))| {
+            for (c, &v) in indices[a..b].iter().enumerate() {
+                let slot = &mut next[v as usize];
+                corners[*slot as usize].store((a + c) as u32, Ordering::Relaxed);
+                *slot += 1;
+            }
+        });
     Adjacency { offsets, corners }
 }
 
@@ -129,7 +143,6 @@ pub fn crease_normals(
     let idx = faces.indices();
     let triangles = faces.offsets().is_none();
     let fnormals = face_normals(positions, faces);
-    let unit: Vec<Vec3> = fnormals.par_iter().map(|v| v.normalize_or_zero()).collect();
     // Faces of one plane stay joined even at 0 degrees.
     let cos_crease = crease_degrees
         .clamp(0.0, 180.0)
@@ -141,7 +154,7 @@ pub fn crease_normals(
     let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
 
     // Each corner belongs to exactly one vertex, so these relaxed stores never race.
-    let corner_group: Vec<AtomicU32> = (0..idx.len()).map(|_| AtomicU32::new(0)).collect();
+    let corner_group = atomic_zeros(idx.len());
     const CHUNK: usize = 1 << 13;
     let per_chunk: Vec<(Vec<u32>, Vec<Vec3>, usize)> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
@@ -151,11 +164,17 @@ pub fn crease_normals(
             let mut normals = Vec::with_capacity(hi - lo);
             let mut fallbacks = 0;
             let mut parent: Vec<usize> = Vec::new();
-            let mut around: Vec<(usize, u32, u32)> = Vec::new();
+            // Per corner of the vertex: face, previous and next vertex, face normal
+            // and its squared length.
+            let mut around: Vec<(usize, u32, u32, Vec3, f32)> = Vec::new();
             let mut sums: Vec<Vec3> = Vec::new();
             let mut label: Vec<u32> = Vec::new();
+            let mut corners_here: Vec<u32> = Vec::new();
             for v in lo..hi {
-                let cs = &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
+                let slots = &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
+                corners_here.clear();
+                corners_here.extend(slots.iter().map(|c| c.load(Ordering::Relaxed)));
+                let cs = &corners_here[..];
                 around.clear();
                 if triangles {
                     // (previous, next) corner of corner k in a triangle.
@@ -163,26 +182,42 @@ pub fn crease_normals(
                     around.extend(cs.iter().map(|&c| {
                         let (f, k) = (c as usize / 3, c as usize % 3);
                         let (pk, nk) = PN[k];
-                        (f, idx[3 * f + pk], idx[3 * f + nk])
+                        let fnorm = fnormals[f];
+                        (
+                            f,
+                            idx[3 * f + pk],
+                            idx[3 * f + nk],
+                            fnorm,
+                            fnorm.length_squared(),
+                        )
                     }));
                 } else {
                     around.extend(cs.iter().map(|&c| {
                         let f = face_of(c as usize);
                         let (a, b) = neighbours(faces, f, c as usize);
-                        (f, a, b)
+                        let fnorm = fnormals[f];
+                        (f, a, b, fnorm, fnorm.length_squared())
                     }));
                 }
                 parent.clear();
                 parent.extend(0..cs.len());
-                for (i, &(fi, ai, bi)) in around.iter().enumerate() {
-                    for (j, &(fj, aj, bj)) in around.iter().enumerate().skip(i + 1) {
+                for (i, &(_, ai, bi, ni, li)) in around.iter().enumerate() {
+                    for (j, &(_, aj, bj, nj, lj)) in around.iter().enumerate().skip(i + 1) {
                         // An edge v-w is shared when w is a neighbour of v in both faces.
                         let shared = ai == aj || ai == bj || bi == aj || bi == bj;
                         if !shared {
                             continue;
                         }
-                        let (ui, uj) = (unit[fi], unit[fj]);
-                        if ui == Vec3::ZERO || uj == Vec3::ZERO || ui.dot(uj) >= cos_crease {
+                        // angle <= crease, without square roots:
+                        // n_i.n_j >= cos * |n_i||n_j|, squared with the signs kept.
+                        let d = ni.dot(nj);
+                        let bound = cos_crease * cos_crease * li * lj;
+                        let within = if cos_crease >= 0.0 {
+                            d >= 0.0 && d * d >= bound
+                        } else {
+                            d >= 0.0 || d * d <= bound
+                        };
+                        if li == 0.0 || lj == 0.0 || within {
                             union(&mut parent, i, j);
                         }
                     }
@@ -199,9 +234,14 @@ pub fn crease_normals(
                     }
                     let g = label[r];
                     let f = around[i].0;
-                    let k = c as usize - faces.range(f).start;
-                    sums[g as usize] +=
-                        corner_weight(weighting, positions, faces.face(f), fnormals[f], k);
+                    sums[g as usize] += match weighting {
+                        NormalWeighting::Area => fnormals[f],
+                        NormalWeighting::Uniform => around[i].3.normalize_or_zero(),
+                        _ => {
+                            let k = c as usize - faces.range(f).start;
+                            corner_weight(weighting, positions, faces.face(f), fnormals[f], k)
+                        }
+                    };
                     corner_group[c as usize].store(g, Ordering::Relaxed);
                 }
                 if cs.is_empty() {
@@ -239,15 +279,22 @@ pub fn crease_normals(
         .enumerate()
         .map(|(c, g)| first_new[idx[c] as usize] + g.into_inner())
         .collect();
-    let source_vertex: Vec<u32> = (0..n as u32)
-        .into_par_iter()
-        .flat_map_iter(|v| {
-            std::iter::repeat_n(
-                v,
-                (first_new[v as usize + 1] - first_new[v as usize]) as usize,
-            )
-        })
-        .collect();
+    // Each input vertex's copies, filled in parallel over disjoint windows.
+    let mut source_vertex = vec![0u32; total as usize];
+    let mut windows = Vec::with_capacity(n.div_ceil(CHUNK));
+    let mut rest: &mut [u32] = &mut source_vertex;
+    for v0 in (0..n).step_by(CHUNK) {
+        let v1 = (v0 + CHUNK).min(n);
+        let (mine, tail) = rest.split_at_mut((first_new[v1] - first_new[v0]) as usize);
+        windows.push((v0, v1, mine));
+        rest = tail;
+    }
+    windows.into_par_iter().for_each(|(v0, v1, w)| {
+        let base = first_new[v0] as usize;
+        for v in v0..v1 {
+            w[first_new[v] as usize - base..first_new[v + 1] as usize - base].fill(v as u32);
+        }
+    });
     Creased {
         indices,
         normals,
