@@ -1,0 +1,53 @@
+//! Area-weighted vertex normals on the Stanford bunny against an independent
+//! reference: `reference_normals.py`, a plain numpy sum of cross products in
+//! float64. They must agree to within 1e-4.
+
+use std::process::Command;
+
+use glam::Vec3;
+use meshlight_mesh::{FALLBACK_NORMAL, NormalWeighting, PolyMesh, vertex_normals};
+
+#[test]
+fn bunny_normals_match_the_numpy_reference() {
+    let corpus = std::path::PathBuf::from(
+        std::env::var("MESHLIGHT_CORPUS")
+            .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/corpus").into()),
+    );
+    let bunny = corpus.join("stanford/bun_zipper.ply");
+    assert!(bunny.is_file(), "missing {} (see .ci/run)", bunny.display());
+    let dir = std::env::temp_dir().join(format!("meshlight-ref-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let out = dir.join("normals.txt");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference_normals.py");
+    let status = Command::new("python3")
+        .args([script, bunny.to_str().expect("utf-8"), out.to_str().expect("utf-8")])
+        .status()
+        .expect("python3 must be installed (with numpy; .ci/run installs it)");
+    assert!(status.success(), "reference script failed");
+    let reference: Vec<Vec3> = std::fs::read_to_string(&out)
+        .expect("reference output")
+        .lines()
+        .map(|l| {
+            let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().expect("float")).collect();
+            Vec3::new(v[0], v[1], v[2])
+        })
+        .collect();
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let bytes = std::fs::read(&bunny).expect("bunny");
+    let (_, ply, _) = meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("read");
+    let mesh = PolyMesh::from_ply(ply).expect("mesh");
+    let ours = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area);
+    assert_eq!(ours.normals.len(), reference.len());
+    let unused = reference.iter().filter(|r| **r == Vec3::ZERO).count();
+    assert_eq!(ours.fallbacks, unused, "vertices with no faces take the fallback");
+    let mut worst = 0.0f32;
+    for (i, (a, r)) in ours.normals.iter().zip(&reference).enumerate() {
+        if *r == Vec3::ZERO {
+            assert_eq!(*a, FALLBACK_NORMAL, "vertex {i}");
+            continue;
+        }
+        worst = worst.max((*a - *r).abs().max_element());
+    }
+    assert!(worst <= 1e-4, "largest component difference {worst}");
+}
