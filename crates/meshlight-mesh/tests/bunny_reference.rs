@@ -9,10 +9,10 @@ use meshlight_mesh::{FALLBACK_NORMAL, NormalWeighting, PolyMesh, vertex_normals}
 
 #[test]
 fn bunny_normals_match_the_numpy_reference() {
-    let corpus = std::path::PathBuf::from(
-        std::env::var("MESHLIGHT_CORPUS")
-            .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/corpus").into()),
-    );
+    let corpus =
+        std::path::PathBuf::from(std::env::var("MESHLIGHT_CORPUS").unwrap_or_else(|_| {
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/corpus").into()
+        }));
     let bunny = corpus.join("stanford/bun_zipper.ply");
     assert!(bunny.is_file(), "missing {} (see .ci/run)", bunny.display());
     let dir = std::env::temp_dir().join(format!("meshlight-ref-{}", std::process::id()));
@@ -20,7 +20,11 @@ fn bunny_normals_match_the_numpy_reference() {
     let out = dir.join("normals.txt");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference_normals.py");
     let status = Command::new("python3")
-        .args([script, bunny.to_str().expect("utf-8"), out.to_str().expect("utf-8")])
+        .args([
+            script,
+            bunny.to_str().expect("utf-8"),
+            out.to_str().expect("utf-8"),
+        ])
         .status()
         .expect("python3 must be installed (with numpy; .ci/run installs it)");
     assert!(status.success(), "reference script failed");
@@ -28,19 +32,26 @@ fn bunny_normals_match_the_numpy_reference() {
         .expect("reference output")
         .lines()
         .map(|l| {
-            let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().expect("float")).collect();
+            let v: Vec<f32> = l
+                .split_whitespace()
+                .map(|x| x.parse().expect("float"))
+                .collect();
             Vec3::new(v[0], v[1], v[2])
         })
         .collect();
     let _ = std::fs::remove_dir_all(&dir);
 
     let bytes = std::fs::read(&bunny).expect("bunny");
-    let (_, ply, _) = meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("read");
+    let (_, ply, _) =
+        meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("read");
     let mesh = PolyMesh::from_ply(ply).expect("mesh");
     let ours = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area);
     assert_eq!(ours.normals.len(), reference.len());
     let unused = reference.iter().filter(|r| **r == Vec3::ZERO).count();
-    assert_eq!(ours.fallbacks, unused, "vertices with no faces take the fallback");
+    assert_eq!(
+        ours.fallbacks, unused,
+        "vertices with no faces take the fallback"
+    );
     let mut worst = 0.0f32;
     for (i, (a, r)) in ours.normals.iter().zip(&reference).enumerate() {
         if *r == Vec3::ZERO {
