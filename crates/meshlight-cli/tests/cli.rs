@@ -1,31 +1,13 @@
 //! The `meshlight` binary, end to end: output, JSON fields, exit codes, convert.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use std::path::Path;
+use std::process::Output;
+
+use common::{corpus, meshlight};
 
 use serde_json::Value;
-
-fn meshlight(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_meshlight"))
-        .args(args)
-        .output()
-        .expect("run meshlight")
-}
-
-fn corpus(file: &str) -> PathBuf {
-    let dir = std::env::var_os("MESHLIGHT_CORPUS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus")
-        });
-    let path = dir.join(file);
-    assert!(
-        path.is_file(),
-        "corpus file missing: {} (see .ci/run)",
-        path.display()
-    );
-    path
-}
 
 fn json(out: &Output) -> Value {
     assert!(

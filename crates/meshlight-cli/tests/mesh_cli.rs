@@ -1,25 +1,13 @@
 //! `convert` with the mesh pipeline, and `info`'s mesh checks, end to end.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+
+use common::{corpus, meshlight};
 
 use serde_json::Value;
-
-fn meshlight(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_meshlight"))
-        .args(args)
-        .output()
-        .expect("run meshlight")
-}
-
-fn corpus(file: &str) -> PathBuf {
-    let dir = std::env::var_os("MESHLIGHT_CORPUS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus")
-        });
-    dir.join(file)
-}
 
 fn info(path: &std::path::Path) -> Value {
     let out = meshlight(&["info", "--json", path.to_str().expect("utf-8")]);

@@ -98,27 +98,32 @@ fn adjacency(indices: &[u32], n: usize) -> Adjacency {
     Adjacency { offsets, corners }
 }
 
-/// The face of every corner (for polygons; triangles use `c / 3`).
-fn corner_faces(faces: FaceList<'_>) -> Option<Vec<u32>> {
-    const FACES: usize = 1 << 12;
-    let offsets = faces.offsets()?;
-    let mut out = vec![0u32; faces.indices().len()];
-    // Disjoint windows of `out`, one per chunk of faces, filled in parallel.
-    let mut windows = Vec::with_capacity(faces.len().div_ceil(FACES));
+/// Expands CSR offsets into run labels: entry `offsets[i]..offsets[i+1]` of the
+/// result is `i`. Filled in parallel over disjoint windows.
+fn expand_runs(offsets: &[u32]) -> Vec<u32> {
+    const RUNS: usize = 1 << 12;
+    let runs = offsets.len().saturating_sub(1);
+    let mut out = vec![0u32; offsets.last().copied().unwrap_or(0) as usize];
+    let mut windows = Vec::with_capacity(runs.div_ceil(RUNS));
     let mut rest: &mut [u32] = &mut out;
-    for f0 in (0..faces.len()).step_by(FACES) {
-        let f1 = (f0 + FACES).min(faces.len());
-        let (mine, tail) = rest.split_at_mut((offsets[f1] - offsets[f0]) as usize);
-        windows.push((f0, f1, mine));
+    for r0 in (0..runs).step_by(RUNS) {
+        let r1 = (r0 + RUNS).min(runs);
+        let (mine, tail) = rest.split_at_mut((offsets[r1] - offsets[r0]) as usize);
+        windows.push((r0, r1, mine));
         rest = tail;
     }
-    windows.into_par_iter().for_each(|(f0, f1, w)| {
-        let base = offsets[f0] as usize;
-        for f in f0..f1 {
-            w[offsets[f] as usize - base..offsets[f + 1] as usize - base].fill(f as u32);
+    windows.into_par_iter().for_each(|(r0, r1, w)| {
+        let base = offsets[r0] as usize;
+        for r in r0..r1 {
+            w[offsets[r] as usize - base..offsets[r + 1] as usize - base].fill(r as u32);
         }
     });
-    Some(out)
+    out
+}
+
+/// The face of every corner (for polygons; triangles use `c / 3`).
+fn corner_faces(faces: FaceList<'_>) -> Option<Vec<u32>> {
+    faces.offsets().map(expand_runs)
 }
 
 /// The two neighbours of corner `c` (its face's previous and next vertex).
@@ -279,22 +284,8 @@ pub fn crease_normals(
         .enumerate()
         .map(|(c, g)| first_new[idx[c] as usize] + g.into_inner())
         .collect();
-    // Each input vertex's copies, filled in parallel over disjoint windows.
-    let mut source_vertex = vec![0u32; total as usize];
-    let mut windows = Vec::with_capacity(n.div_ceil(CHUNK));
-    let mut rest: &mut [u32] = &mut source_vertex;
-    for v0 in (0..n).step_by(CHUNK) {
-        let v1 = (v0 + CHUNK).min(n);
-        let (mine, tail) = rest.split_at_mut((first_new[v1] - first_new[v0]) as usize);
-        windows.push((v0, v1, mine));
-        rest = tail;
-    }
-    windows.into_par_iter().for_each(|(v0, v1, w)| {
-        let base = first_new[v0] as usize;
-        for v in v0..v1 {
-            w[first_new[v] as usize - base..first_new[v + 1] as usize - base].fill(v as u32);
-        }
-    });
+    // Each input vertex's copies.
+    let source_vertex = expand_runs(&first_new);
     Creased {
         indices,
         normals,

@@ -82,18 +82,8 @@ pub fn tessellate(mesh: PolyMesh) -> (TriMesh, TessellationReport) {
     if mesh.is_all_triangles() {
         return pass_through(mesh);
     }
-    if let Some(done) = all_quads(&mesh) {
-        let (positions, _, _, attributes) = mesh.into_parts();
-        let (indices, source, report) = done;
-        return (
-            TriMesh {
-                positions,
-                indices,
-                source_face: Some(source),
-                attributes,
-            },
-            report,
-        );
+    if let Some((indices, source, report)) = all_quads(&mesh) {
+        return (with_triangles(mesh, indices, source), report);
     }
     let list = mesh.faces();
     let faces = mesh.face_count();
@@ -127,16 +117,18 @@ pub fn tessellate(mesh: PolyMesh) -> (TriMesh, TessellationReport) {
         report = report.add(r);
     }
     report.triangles = indices.len() / 3;
+    (with_triangles(mesh, indices, source), report)
+}
+
+/// The triangle mesh of `mesh`'s vertices with new triangles and their source faces.
+fn with_triangles(mesh: PolyMesh, indices: Vec<u32>, source: Vec<u32>) -> TriMesh {
     let (positions, _, _, attributes) = mesh.into_parts();
-    (
-        TriMesh {
-            positions,
-            indices,
-            source_face: Some(source),
-            attributes,
-        },
-        report,
-    )
+    TriMesh {
+        positions,
+        indices,
+        source_face: Some(source),
+        attributes,
+    }
 }
 
 /// The fast path for meshes of quads only: every quad becomes two triangles,
@@ -258,16 +250,7 @@ fn pass_through(mesh: PolyMesh) -> (TriMesh, TessellationReport) {
         }
         report.passed_through = keep.len();
         report.triangles = keep.len();
-        let (positions, _, _, attributes) = mesh.into_parts();
-        return (
-            TriMesh {
-                positions,
-                indices,
-                source_face: Some(keep),
-                attributes,
-            },
-            report,
-        );
+        return (with_triangles(mesh, indices, keep), report);
     }
     let (positions, _, indices, attributes) = mesh.into_parts();
     report.triangles = faces;
