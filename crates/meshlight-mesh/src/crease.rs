@@ -247,7 +247,10 @@ pub fn crease_normals(
                             corner_weight(weighting, positions, faces.face(f), fnormals[f], k)
                         }
                     };
-                    corner_group[c as usize].store(g, Ordering::Relaxed);
+                    if g != 0 {
+                        // Most corners are in group 0, which the buffer already holds.
+                        corner_group[c as usize].store(g, Ordering::Relaxed);
+                    }
                 }
                 if cs.is_empty() {
                     // An unused vertex stays, with the fallback normal.
@@ -265,24 +268,52 @@ pub fn crease_normals(
         })
         .collect();
 
-    // New vertex ids: each input vertex's groups, in vertex order.
-    let mut first_new = Vec::with_capacity(n + 1);
-    let mut total = 0u32;
-    let mut normals = Vec::with_capacity(n);
-    let mut fallbacks = 0;
-    for (groups, ns, f) in per_chunk {
-        for g in groups {
-            first_new.push(total);
-            total += g;
-        }
-        normals.extend(ns);
-        fallbacks += f;
+    // New vertex ids: each input vertex's groups, in vertex order. A prefix over
+    // the chunks, then each chunk's own prefix, in parallel.
+    let mut chunk_first = Vec::with_capacity(per_chunk.len() + 1);
+    let (mut total, mut normal_count) = (0u32, 0usize);
+    for (groups, ns, _) in &per_chunk {
+        chunk_first.push((total, normal_count));
+        total += groups.iter().sum::<u32>();
+        normal_count += ns.len();
     }
-    first_new.push(total);
+    let fallbacks = per_chunk.iter().map(|p| p.2).sum();
+    let mut first_new = vec![0u32; n + 1];
+    first_new[n] = total;
+    let mut normals = vec![Vec3::ZERO; normal_count];
+    {
+        let mut firsts: &mut [u32] = &mut first_new[..n];
+        let mut outs: &mut [Vec3] = &mut normals;
+        let mut jobs = Vec::with_capacity(per_chunk.len());
+        for ((groups, ns, _), &(start, _)) in per_chunk.iter().zip(&chunk_first) {
+            let (f, ft) = firsts.split_at_mut(groups.len());
+            let (o, ot) = outs.split_at_mut(ns.len());
+            jobs.push((groups, ns, start, f, o));
+            firsts = ft;
+            outs = ot;
+        }
+        jobs.into_par_iter().for_each(|(groups, ns, start, f, o)| {
+            let mut acc = start;
+            for (slot, g) in f.iter_mut().zip(groups) {
+                *slot = acc;
+                acc += g;
+            }
+            o.copy_from_slice(ns);
+        });
+    }
+    // Turn each corner's group into its new vertex, in place.
+    corner_group
+        .par_iter()
+        .zip(idx.par_iter())
+        .for_each(|(g, &v)| {
+            g.store(
+                first_new[v as usize] + g.load(Ordering::Relaxed),
+                Ordering::Relaxed,
+            );
+        });
     let indices: Vec<u32> = corner_group
-        .into_par_iter()
-        .enumerate()
-        .map(|(c, g)| first_new[idx[c] as usize] + g.into_inner())
+        .into_iter()
+        .map(AtomicU32::into_inner)
         .collect();
     // Each input vertex's copies.
     let source_vertex = expand_runs(&first_new);
