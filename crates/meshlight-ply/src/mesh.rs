@@ -183,6 +183,13 @@ pub fn read_mesh(
     Ok((header, mesh, warnings))
 }
 
+/// Rows of data an element holds: the length of its columns. An element with no
+/// properties holds none, whatever its header count says (that count is not
+/// bounded by the file's size, so it must never size an allocation).
+fn data_rows(e: &ElementData) -> usize {
+    e.properties.first().map_or(0, PropertyData::rows)
+}
+
 fn mesh_err(e: &ElementData, prop: &str, kind: ErrorKind) -> Error {
     Error::new(
         kind,
@@ -410,7 +417,7 @@ fn take_list(e: &mut ElementData, names: &[&str]) -> Result<Option<(String, List
 fn faces_of(e: &mut ElementData, vertices: usize) -> Result<Faces, Error> {
     let Some((name, list)) = take_list(e, &["vertex_indices", "vertex_index"])? else {
         return Ok(Faces::Polygons {
-            offsets: vec![0; e.def.count as usize + 1],
+            offsets: vec![0; data_rows(e) + 1],
             indices: Vec::new(),
         });
     };
@@ -425,7 +432,9 @@ fn faces_of(e: &mut ElementData, vertices: usize) -> Result<Faces, Error> {
             u32::try_from(indices.len()).map_err(|_| too_many())?;
             let offsets: Vec<u32> = match other {
                 // `indices.len()` fits in u32, so every offset does.
-                ListLengths::Fixed(n) => (0..=e.def.count).map(|i| (i * n as u64) as u32).collect(),
+                ListLengths::Fixed(n) => (0..=data_rows(e) as u64)
+                    .map(|i| (i * n as u64) as u32)
+                    .collect(),
                 ListLengths::Offsets(o) => o.into_iter().map(|x| x as u32).collect(),
             };
             Faces::Polygons { offsets, indices }
@@ -509,7 +518,7 @@ impl PlyMesh {
         if let Some(vi) = vi {
             let v = &mut data.elements[vi];
             // Every vertex row is a vertex; a missing y or z reads as 0.
-            let rows = v.def.count as usize;
+            let rows = data_rows(v);
             let decoded = positions.and_then(|(e, p)| (e == vi).then_some(p));
             mesh.positions = match decoded {
                 Some(p) => p,

@@ -102,3 +102,15 @@ fn body_line_ends_differ_from_the_header() {
         );
     }
 }
+
+/// fuzz crash-5664908c: a vertex element with no properties (the property line
+/// was garbled into an unknown keyword) and a count of 2^64 - 1: the mesh view
+/// sized its zero positions by the header count.
+#[test]
+fn property_less_element_with_a_huge_count() {
+    let bytes = b"ply\r\nformat ascii 1.0\r\nelement vertex 18446744073709551615\r\nproperWWW ty double l\r\n\
+element face 18446744073709551615\r\nend_header\r\n";
+    check(bytes);
+    let (_, mesh, _) = read_mesh(bytes, &ReadOptions::new()).expect("reads, with warnings");
+    assert!(mesh.positions.is_empty() && mesh.faces.is_empty());
+}
