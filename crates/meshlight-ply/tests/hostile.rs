@@ -72,3 +72,27 @@ fn lying_counts_fail_fast_with_little_memory() {
         }
     }
 }
+
+/// A long first list row must not make the parallel ascii driver size every
+/// row's list by it: 2000 rows after one row of 100 000 items.
+#[test]
+fn a_long_first_row_does_not_size_every_row() {
+    let rows = 2000;
+    let mut text = format!(
+        "ply\nformat ascii 1.0\nelement face {rows}\nproperty list uint int vertex_indices\nend_header\n"
+    );
+    text.push_str("100000");
+    for i in 0..100_000 {
+        text.push_str(&format!(" {}", i % 10));
+    }
+    text.push('\n');
+    for _ in 1..rows {
+        text.push_str("1 0\n");
+    }
+    let opts = ReadOptions::new().with_parallel(meshlight_ply::Parallel::Always);
+    let (result, peak) = peak_during(|| read(text.as_bytes(), &opts));
+    let data = result.expect("valid file");
+    assert_eq!(data.elements[0].def.count, rows as u64);
+    // 100 002 values of 4 bytes, plus offsets: far below rows x 100 000 x 4 bytes.
+    assert!(peak < 16 << 20, "peak heap {peak}");
+}

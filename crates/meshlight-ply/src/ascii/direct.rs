@@ -148,6 +148,18 @@ pub(super) fn decode(
         .enumerate()
         .map(|(e, def)| widths(data, lay, e, def))
         .collect::<Option<_>>()?;
+    // Every value takes at least two bytes (a digit and a separator), so sizes
+    // guessed from the first row's list widths that the body cannot hold are a
+    // lie (one long first row): leave those to the growing strategy.
+    let values: u128 = header
+        .elements
+        .iter()
+        .zip(&widths)
+        .map(|(def, w)| u128::from(def.count) * w.iter().map(|&x| x as u128 + 1).sum::<u128>())
+        .sum();
+    if values * 2 > data.len() as u128 + 2 {
+        return None;
+    }
     // Every column at its final size.
     let mut columns: Vec<Vec<Column>> = header
         .elements
