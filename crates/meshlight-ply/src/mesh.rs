@@ -415,9 +415,11 @@ fn take_list(e: &mut ElementData, names: &[&str]) -> Result<Option<(String, List
 }
 
 fn faces_of(e: &mut ElementData, vertices: usize) -> Result<Faces, Error> {
+    // Before any column is taken out of the element.
+    let rows = data_rows(e);
     let Some((name, list)) = take_list(e, &["vertex_indices", "vertex_index"])? else {
         return Ok(Faces::Polygons {
-            offsets: vec![0; data_rows(e) + 1],
+            offsets: vec![0; rows + 1],
             indices: Vec::new(),
         });
     };
@@ -432,9 +434,7 @@ fn faces_of(e: &mut ElementData, vertices: usize) -> Result<Faces, Error> {
             u32::try_from(indices.len()).map_err(|_| too_many())?;
             let offsets: Vec<u32> = match other {
                 // `indices.len()` fits in u32, so every offset does.
-                ListLengths::Fixed(n) => (0..=data_rows(e) as u64)
-                    .map(|i| (i * n as u64) as u32)
-                    .collect(),
+                ListLengths::Fixed(n) => (0..=rows as u64).map(|i| (i * n as u64) as u32).collect(),
                 ListLengths::Offsets(o) => o.into_iter().map(|x| x as u32).collect(),
             };
             Faces::Polygons { offsets, indices }
