@@ -97,7 +97,13 @@ pub(crate) fn decode_element(
     if let Some(stride) = def.fixed_row_size() {
         let widths = vec![1usize; def.properties.len()];
         let decoded = decode_fixed(ctx, def, pos, count, stride, &widths, None)?;
-        return Ok(decoded.expect("unverified fixed rows always decode"));
+        // Without a row check the fixed-stride decoder cannot give up.
+        return decoded.ok_or_else(|| {
+            Error::new(
+                ErrorKind::Internal("fixed-stride decoding gave up".into()),
+                loc(def, pos, 0, None),
+            )
+        });
     }
     if let Some(UniformLayout {
         stride,

@@ -277,11 +277,15 @@ impl Column {
         with_column!(self, v => v[i].to_f64())
     }
 
-    /// Appends all values of `other`, which must have the same type.
+    /// Appends all values of `other`, which must have the same type (the
+    /// builders of one property always do; a mismatch appends nothing).
     pub(crate) fn append(&mut self, other: &mut Column) {
         with_column!(self, v => {
-            let o = ColumnVec::vec_mut(other).expect("append: column types match");
-            v.append(o);
+            if let Some(o) = ColumnVec::vec_mut(other) {
+                v.append(o);
+            } else {
+                debug_assert!(false, "append: column types differ");
+            }
         })
     }
 

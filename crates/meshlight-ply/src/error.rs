@@ -152,6 +152,8 @@ pub enum ErrorKind {
     Io(String),
     /// Writing: the data does not match its own declaration.
     InvalidData(String),
+    /// A bug in the reader, not in the input.
+    Internal(String),
 }
 
 impl fmt::Display for ErrorKind {
@@ -226,6 +228,7 @@ impl fmt::Display for ErrorKind {
             ErrorKind::Strict(w) => write!(f, "strict mode: {w}"),
             ErrorKind::Io(s) => f.write_str(s),
             ErrorKind::InvalidData(s) => write!(f, "invalid data: {s}"),
+            ErrorKind::Internal(s) => write!(f, "internal error (please report): {s}"),
         }
     }
 }

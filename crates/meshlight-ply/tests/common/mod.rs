@@ -144,14 +144,11 @@ pub fn column(ty: ScalarType, v: &[f64]) -> Column {
 }
 
 pub const FORMATS: [&str; 3] = ["ascii", "binary_little_endian", "binary_big_endian"];
-pub const INT_TYPES: [ScalarType; 6] = [
-    ScalarType::I8,
-    ScalarType::U8,
-    ScalarType::I16,
-    ScalarType::U16,
-    ScalarType::I32,
-    ScalarType::U32,
-];
+/// The six integer types.
+pub const INT_TYPES: [ScalarType; 6] = {
+    let a = ScalarType::ALL;
+    [a[0], a[1], a[2], a[3], a[4], a[5]]
+};
 
 /// A torus-like grid mesh: `n*n` vertices; quads when `quads`, else two triangles per cell,
 /// and when `mixed`, every seventh quad left whole among triangles.
