@@ -154,6 +154,9 @@ pub fn crease_normals(
         .to_radians()
         .cos()
         .min(1.0 - 1e-6);
+    // Faces all within half the (clamped) crease angle of one face are pairwise
+    // within the whole angle (angles on the sphere obey the triangle inequality).
+    let cos_half = (cos_crease.acos() * 0.5).cos();
     let adj = adjacency(idx, n);
     let cface = corner_faces(faces);
     let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
@@ -175,6 +178,7 @@ pub fn crease_normals(
             let mut sums: Vec<Vec3> = Vec::new();
             let mut label: Vec<u32> = Vec::new();
             let mut corners_here: Vec<u32> = Vec::new();
+            let mut next: Vec<usize> = Vec::new();
             for v in lo..hi {
                 let slots = &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
                 corners_here.clear();
@@ -203,6 +207,30 @@ pub fn crease_normals(
                         let fnorm = fnormals[f];
                         (f, a, b, fnorm, fnorm.length_squared())
                     }));
+                }
+                let corner_sum = |i: usize, c: u32| -> Vec3 {
+                    let f = around[i].0;
+                    match weighting {
+                        NormalWeighting::Area => fnormals[f],
+                        NormalWeighting::Uniform => around[i].3.normalize_or_zero(),
+                        _ => {
+                            let k = c as usize - faces.range(f).start;
+                            corner_weight(weighting, positions, faces.face(f), fnormals[f], k)
+                        }
+                    }
+                };
+                if single_smooth_fan(&around, cos_half, &mut next) {
+                    // One group: the vertex is not split. Sum in corner order, as below.
+                    let mut sum = Vec3::ZERO;
+                    for (i, &c) in cs.iter().enumerate() {
+                        sum += corner_sum(i, c);
+                    }
+                    groups_per_vertex.push(1);
+                    normals.push(sum.try_normalize().unwrap_or_else(|| {
+                        fallbacks += 1;
+                        FALLBACK_NORMAL
+                    }));
+                    continue;
                 }
                 parent.clear();
                 parent.extend(0..cs.len());
@@ -238,15 +266,7 @@ pub fn crease_normals(
                         sums.push(Vec3::ZERO);
                     }
                     let g = label[r];
-                    let f = around[i].0;
-                    sums[g as usize] += match weighting {
-                        NormalWeighting::Area => fnormals[f],
-                        NormalWeighting::Uniform => around[i].3.normalize_or_zero(),
-                        _ => {
-                            let k = c as usize - faces.range(f).start;
-                            corner_weight(weighting, positions, faces.face(f), fnormals[f], k)
-                        }
-                    };
+                    sums[g as usize] += corner_sum(i, c);
                     if g != 0 {
                         // Most corners are in group 0, which the buffer already holds.
                         corner_group[c as usize].store(g, Ordering::Relaxed);
@@ -323,6 +343,48 @@ pub fn crease_normals(
         source_vertex,
         fallbacks,
     }
+}
+
+/// Whether the faces around a vertex form one closed, consistently wound fan
+/// (each face's next vertex is the following face's previous one, all the way
+/// round) and all lie within the half angle of the first face. Such a vertex is
+/// one group: every pair of faces is within the crease angle and they are connected.
+fn single_smooth_fan(
+    around: &[(usize, u32, u32, Vec3, f32)],
+    cos_half: f32,
+    next: &mut Vec<usize>,
+) -> bool {
+    let k = around.len();
+    if k < 3 {
+        return false;
+    }
+    let (n0, l0) = (around[0].3, around[0].4);
+    if l0 == 0.0 {
+        return false;
+    }
+    let bound = cos_half * cos_half * l0;
+    if !around.iter().all(|&(_, _, _, ni, li)| {
+        let d = ni.dot(n0);
+        li > 0.0 && d >= 0.0 && d * d >= bound * li
+    }) {
+        return false;
+    }
+    next.clear();
+    for &(_, _, b, _, _) in around {
+        match around.iter().position(|&(_, a, _, _, _)| a == b) {
+            Some(j) => next.push(j),
+            None => return false,
+        }
+    }
+    // The orbit of face 0 must come back to it after exactly k steps.
+    let mut cur = 0;
+    for step in 1..=k {
+        cur = next[cur];
+        if cur == 0 {
+            return step == k;
+        }
+    }
+    false
 }
 
 fn find(parent: &mut [usize], mut i: usize) -> usize {

@@ -327,3 +327,95 @@ fn results_do_not_depend_on_the_thread_count() {
         assert_eq!(b, b1, "{t} threads");
     }
 }
+
+/// A plain reference for crease normals: for every vertex, join the faces that
+/// share an edge through it when their normals are within the angle
+/// (union-find over all pairs), and average each group's area-weighted normal.
+/// Returns the normal of every corner.
+fn reference_crease(p: &[Vec3], idx: &[u32], degrees: f32) -> Vec<Vec3> {
+    let faces = idx.len() / 3;
+    let fnormal: Vec<Vec3> = (0..faces)
+        .map(|f| {
+            triangle_normal(
+                p[idx[3 * f] as usize],
+                p[idx[3 * f + 1] as usize],
+                p[idx[3 * f + 2] as usize],
+            )
+        })
+        .collect();
+    let mut corners_of: Vec<Vec<usize>> = vec![Vec::new(); p.len()];
+    for (c, &v) in idx.iter().enumerate() {
+        corners_of[v as usize].push(c);
+    }
+    let cos = degrees.to_radians().cos().min(1.0 - 1e-6);
+    let mut out = vec![Vec3::ZERO; idx.len()];
+    for (v, cs) in corners_of.iter().enumerate() {
+        let others = |c: usize| {
+            let f = c / 3;
+            [idx[3 * f], idx[3 * f + 1], idx[3 * f + 2]]
+                .into_iter()
+                .filter(move |&w| w as usize != v)
+        };
+        let mut group: Vec<usize> = (0..cs.len()).collect();
+        fn root(g: &mut [usize], mut i: usize) -> usize {
+            while g[i] != i {
+                i = g[i];
+            }
+            i
+        }
+        for i in 0..cs.len() {
+            for j in i + 1..cs.len() {
+                let shared = others(cs[i]).any(|w| others(cs[j]).any(|x| x == w));
+                let (a, b) = (fnormal[cs[i] / 3], fnormal[cs[j] / 3]);
+                let smooth = a.normalize_or_zero().dot(b.normalize_or_zero()) >= cos;
+                if shared && smooth {
+                    let (ri, rj) = (root(&mut group, i), root(&mut group, j));
+                    group[ri.max(rj)] = ri.min(rj);
+                }
+            }
+        }
+        for i in 0..cs.len() {
+            let r = root(&mut group, i);
+            let sum: Vec3 = (0..cs.len())
+                .filter(|&j| root(&mut group, j) == r)
+                .map(|j| fnormal[cs[j] / 3])
+                .sum();
+            out[cs[i]] = sum.normalize_or_zero();
+        }
+    }
+    out
+}
+
+#[test]
+fn crease_normals_match_a_plain_reference() {
+    // A bumpy sphere: sharp and smooth edges mixed, closed fans everywhere.
+    let sphere = uv_sphere(24, 48);
+    let (tri, _) = tessellate(sphere);
+    let bumpy: Vec<Vec3> = tri
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| *p * (1.0 + 0.25 * ((i * 7919 % 13) as f32 / 13.0)))
+        .collect();
+    for degrees in [5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0, 150.0] {
+        let ours = crease_normals(
+            &bumpy,
+            FaceList::triangles(&tri.indices),
+            NormalWeighting::Area,
+            degrees,
+        );
+        let reference = reference_crease(&bumpy, &tri.indices, degrees);
+        let splits = ours.normals.len() - bumpy.len();
+        for (c, &v) in ours.indices.iter().enumerate() {
+            let (a, b) = (ours.normals[v as usize], reference[c]);
+            assert!(
+                close(a, b, 1e-4),
+                "{degrees} degrees, corner {c}: {a} vs {b}"
+            );
+            assert_eq!(ours.source_vertex[v as usize], tri.indices[c]);
+        }
+        if degrees < 30.0 {
+            assert!(splits > 0, "{degrees} degrees splits the bumps");
+        }
+    }
+}
