@@ -34,6 +34,14 @@ struct RowErr {
     at: usize,
 }
 
+/// The first float of a row that overflowed its type: where, and in which property.
+#[derive(Clone, Copy)]
+struct Overflow {
+    at: usize,
+    len: usize,
+    prop: usize,
+}
+
 /// Splits a line into tokens separated by spaces and tabs.
 struct Toks<'a> {
     line: &'a [u8],
@@ -155,10 +163,11 @@ fn parse_value(
     col: &mut crate::Column,
     prop: usize,
     at: usize,
-    overflow: &mut bool,
+    overflow: &mut Option<Overflow>,
 ) -> Result<(), RowErr> {
     if ty.is_float() {
-        let v = parse_float(tok, ty, overflow).ok_or_else(|| RowErr {
+        let mut over = false;
+        let v = parse_float(tok, ty, &mut over).ok_or_else(|| RowErr {
             kind: ErrorKind::BadNumber {
                 ty,
                 found: show_token(tok),
@@ -166,6 +175,13 @@ fn parse_value(
             prop,
             at,
         })?;
+        if over && overflow.is_none() {
+            *overflow = Some(Overflow {
+                at,
+                len: tok.len(),
+                prop,
+            });
+        }
         push_float(col, v);
     } else {
         push_int(col, parse_int_typed(tok, ty, prop, at)?);
@@ -186,7 +202,7 @@ fn parse_row(
     line: &[u8],
     def: &ElementDef,
     cols: &mut [PropBuilder],
-    overflow: &mut bool,
+    overflow: &mut Option<Overflow>,
 ) -> Result<(), RowErr> {
     let mut t = Toks::new(line);
     for (p, (prop, col)) in def.properties.iter().zip(cols.iter_mut()).enumerate() {
@@ -375,17 +391,17 @@ fn decode_sequential(
                 )?;
                 continue;
             }
-            let mut overflow = false;
+            let mut overflow = None;
             parse_row(line, def, &mut cols, &mut overflow).map_err(|e| {
                 let mut l = row_location(def, line_start + e.at, line_no, row as u64, Some(e.prop));
                 l.offset = (line_start + e.at) as u64;
                 Error::new(e.kind, l)
             })?;
-            if overflow {
-                let tok = first_overflow_token(line);
+            if let Some(o) = overflow {
+                let tok = show_token(&line[o.at..o.at + o.len]);
                 warnings.warn(
                     WarningKind::FloatOverflow(tok),
-                    row_location(def, line_start, line_no, row as u64, None),
+                    row_location(def, line_start + o.at, line_no, row as u64, Some(o.prop)),
                 )?;
             }
             row += 1;
@@ -413,17 +429,6 @@ fn decode_sequential(
         )?;
     }
     Ok(elements)
-}
-
-fn first_overflow_token(line: &[u8]) -> String {
-    let mut t = Toks::new(line);
-    while let Some(tok) = t.next() {
-        let mut o = false;
-        if parse_float(tok, ScalarType::F32, &mut o).is_some() && o {
-            return show_token(tok);
-        }
-    }
-    String::new()
 }
 
 /// One chunk's result: for each element it touches, the builders of its rows.

@@ -216,13 +216,12 @@ pub(crate) fn parse_header(bytes: &[u8], warnings: &mut Warnings) -> Result<Pars
         line_no: 0,
         line_start: 0,
     };
-    let (end0, _, first_end) = next_line(bytes, 0, false);
+    let (_, _, first_end) = next_line(bytes, 0, false);
     let cr_only = first_end == LineEnd::Cr;
     let mut format: Option<Format> = None;
     let mut header = Header::new(Format::Ascii);
     let mut pos = 0usize;
     let mut mixed_reported = false;
-    let _ = end0;
 
     loop {
         if pos >= bytes.len() && p.line_no > 0 {

@@ -206,6 +206,19 @@ fn float_literals_beyond_range_read_as_infinity() {
         Some(7),
     );
     assert_eq!(xs(&data)[0], f64::NEG_INFINITY);
+    // The warning names the token that overflowed, not an earlier one that fits its type.
+    let text = CLEAN
+        .replace("float x", "double x")
+        .replace("1 2\n", "1e39 1e40\n");
+    let data = read(text.as_bytes(), &lenient()).expect("overflow");
+    let w = data
+        .warnings
+        .iter()
+        .find(|w| matches!(w.kind, WarningKind::FloatOverflow(_)))
+        .expect("warning");
+    assert_eq!(w.kind, WarningKind::FloatOverflow("1e40".into()));
+    assert_eq!(w.location.property.as_deref(), Some("y"));
+    assert_eq!(xs(&data)[0], 1e39);
     // An explicit infinity is not an overflow.
     let text = CLEAN.replace("1 2\n", "inf 2\n");
     assert!(read(text.as_bytes(), &strict()).is_ok());
