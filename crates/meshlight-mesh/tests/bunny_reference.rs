@@ -2,6 +2,8 @@
 //! reference: `reference_normals.py`, a plain numpy sum of cross products in
 //! float64. They must agree to within 1e-4.
 
+mod common;
+
 use std::process::Command;
 
 use glam::Vec3;
@@ -9,10 +11,7 @@ use meshlight_mesh::{FALLBACK_NORMAL, NormalWeighting, PolyMesh, vertex_normals}
 
 #[test]
 fn bunny_normals_match_the_numpy_reference() {
-    let corpus =
-        std::path::PathBuf::from(std::env::var("MESHLIGHT_CORPUS").unwrap_or_else(|_| {
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/corpus").into()
-        }));
+    let corpus = common::corpus_dir();
     let bunny = corpus.join("stanford/bun_zipper.ply");
     assert!(bunny.is_file(), "missing {} (see .ci/run)", bunny.display());
     let dir = std::env::temp_dir().join(format!("meshlight-ref-{}", std::process::id()));

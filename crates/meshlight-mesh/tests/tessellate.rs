@@ -1,5 +1,7 @@
 //! Tessellation: area, winding, vertex use, degenerate faces, and the corpus.
 
+mod common;
+
 use glam::Vec3;
 use meshlight_mesh::{
     PolyMesh, TessellationReport, TriMesh, VertexAttributes, newell, tessellate, triangle_normal,
@@ -224,10 +226,7 @@ proptest! {
 
 #[test]
 fn corpus_quads_and_ngons_tessellate_without_dropped_or_inverted_faces() {
-    let dir =
-        std::path::PathBuf::from(std::env::var("MESHLIGHT_CORPUS").unwrap_or_else(|_| {
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/corpus").into()
-        }));
+    let dir = common::corpus_dir();
     let manifest =
         std::fs::read_to_string(dir.join("MANIFEST.tsv")).expect("corpus manifest (see .ci/run)");
     let mut checked = 0;

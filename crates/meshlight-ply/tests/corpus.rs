@@ -9,23 +9,9 @@
 //! requires acceptance *with a warning* by default, and rejection in strict
 //! mode, which is the manifest's verdict.
 
-use std::path::PathBuf;
+mod common;
 
 use meshlight_ply::{ReadOptions, read, read_mesh};
-
-fn corpus_dir() -> PathBuf {
-    let dir = std::env::var_os("MESHLIGHT_CORPUS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus")
-        });
-    assert!(
-        dir.join("MANIFEST.tsv").is_file(),
-        "the PLY corpus is missing: expected {}/MANIFEST.tsv (set MESHLIGHT_CORPUS to its folder)",
-        dir.display()
-    );
-    dir
-}
 
 /// Files the cosmetic list accepts with a warning, which strict mode rejects.
 const COSMETIC: &[&str] = &[
@@ -69,7 +55,7 @@ fn parse_expected(s: &str) -> Expect {
 
 #[test]
 fn corpus_matches_manifest() {
-    let dir = corpus_dir();
+    let dir = common::corpus_dir();
     let manifest = std::fs::read_to_string(dir.join("MANIFEST.tsv")).expect("manifest");
     let mut failures = Vec::new();
     let mut checked = 0;

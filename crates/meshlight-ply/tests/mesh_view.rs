@@ -1,5 +1,7 @@
 //! The mesh view: usual property names mapped onto mesh buffers.
 
+mod common;
+
 use meshlight_ply::{Faces, ReadOptions, read_mesh};
 
 fn mesh(text: &str) -> meshlight_ply::PlyMesh {
@@ -37,10 +39,7 @@ fn strip_stitches_with_repeated_indices_are_dropped() {
 
 #[test]
 fn corpus_strip_files_give_triangles() {
-    let dir =
-        std::path::PathBuf::from(std::env::var("MESHLIGHT_CORPUS").unwrap_or_else(|_| {
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/corpus").into()
-        }));
+    let dir = common::corpus_dir();
     for file in ["tinyply/elephant.ply", "loaders_gl/bunny_tristrips.ply"] {
         let bytes = std::fs::read(dir.join(file)).expect("corpus strip file");
         let (_, m, _) = read_mesh(&bytes, &ReadOptions::new()).expect("strips");

@@ -62,10 +62,7 @@ fn write_bytes(data: &PlyData, format: Format) -> Vec<u8> {
 
 #[test]
 fn corpus_files_round_trip_in_every_format() {
-    let dir =
-        std::path::PathBuf::from(std::env::var("MESHLIGHT_CORPUS").unwrap_or_else(|_| {
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/corpus").into()
-        }));
+    let dir = common::corpus_dir();
     let manifest =
         std::fs::read_to_string(dir.join("MANIFEST.tsv")).expect("corpus manifest (see .ci/run)");
     let mut n = 0;
