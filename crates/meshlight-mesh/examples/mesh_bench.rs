@@ -8,6 +8,9 @@ use meshlight_mesh::{NormalWeighting, PolyMesh, crease_normals, tessellate, vert
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
+    if std::env::var_os("MESH_BENCH_MIN").is_some() {
+        return v[0];
+    }
     v[v.len() / 2]
 }
 
@@ -19,7 +22,12 @@ fn main() {
     let (_, ply, _) =
         meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("parse");
     let mesh = PolyMesh::from_ply(ply).expect("mesh");
-    let time = |f: &mut dyn FnMut()| {
+    // MESH_BENCH_ONLY=crease (say) times one stage, for profiling.
+    let only = std::env::var("MESH_BENCH_ONLY").ok();
+    let time = |name: &str, f: &mut dyn FnMut()| {
+        if only.as_deref().is_some_and(|o| o != name) {
+            return f64::NAN;
+        }
         median(
             (0..runs)
                 .map(|_| {
@@ -32,20 +40,20 @@ fn main() {
     };
     let faces = mesh.faces();
     let p = mesh.positions();
-    let area = time(&mut || {
+    let area = time("area", &mut || {
         std::hint::black_box(vertex_normals(p, faces, NormalWeighting::Area));
     });
-    let angle = time(&mut || {
+    let angle = time("angle", &mut || {
         std::hint::black_box(vertex_normals(p, faces, NormalWeighting::Angle));
     });
-    let crease = time(&mut || {
+    let crease = time("crease", &mut || {
         std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 30.0));
     });
-    let tess = time(&mut || {
+    let tess = time("tess", &mut || {
         std::hint::black_box(tessellate(mesh.clone()));
     });
     // The clone is part of `tess`; time it alone to subtract.
-    let clone = time(&mut || {
+    let clone = time("clone", &mut || {
         std::hint::black_box(mesh.clone());
     });
     println!("stage\tms");

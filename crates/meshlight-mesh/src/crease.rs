@@ -14,7 +14,9 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::faces::FaceList;
-use crate::normals::{FALLBACK_NORMAL, NormalWeighting, corner_weight, face_normals};
+use crate::normals::{
+    FALLBACK_NORMAL, NormalWeighting, corner_weight, face_normals, triangle_normal,
+};
 
 /// The result of splitting vertices along creases.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,23 +149,48 @@ pub fn crease_normals(
     let n = positions.len();
     let idx = faces.indices();
     let triangles = faces.offsets().is_none();
-    let fnormals = face_normals(positions, faces);
+    // Polygon normals are computed once; triangle normals on the fly, where they
+    // are needed (cheaper than writing and reading back a buffer of them).
+    let fnormals = (!triangles).then(|| face_normals(positions, faces));
+    let fnormal = |f: usize| match &fnormals {
+        Some(ns) => ns[f],
+        None => triangle_normal(
+            positions[idx[3 * f] as usize],
+            positions[idx[3 * f + 1] as usize],
+            positions[idx[3 * f + 2] as usize],
+        ),
+    };
     // Faces of one plane stay joined even at 0 degrees.
     let cos_crease = crease_degrees
         .clamp(0.0, 180.0)
         .to_radians()
         .cos()
         .min(1.0 - 1e-6);
-    // Faces all within half the (clamped) crease angle of one face are pairwise
-    // within the whole angle (angles on the sphere obey the triangle inequality).
-    let cos_half = (cos_crease.acos() * 0.5).cos();
+    // Whether two faces (normals and squared lengths) are joined: a face without
+    // area joins anything; otherwise the angle is at most the crease, tested
+    // without square roots: n_i.n_j >= cos * |n_i||n_j|, squared with the signs kept.
+    let joined = move |ni: Vec3, li: f32, nj: Vec3, lj: f32| {
+        if li == 0.0 || lj == 0.0 {
+            return true;
+        }
+        let d = ni.dot(nj);
+        let bound = cos_crease * cos_crease * li * lj;
+        if cos_crease >= 0.0 {
+            d >= 0.0 && d * d >= bound
+        } else {
+            d >= 0.0 || d * d <= bound
+        }
+    };
+
     let adj = adjacency(idx, n);
     let cface = corner_faces(faces);
     let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
 
     // Each corner belongs to exactly one vertex, so these relaxed stores never race.
+
     let corner_group = atomic_zeros(idx.len());
     const CHUNK: usize = 1 << 13;
+
     let per_chunk: Vec<(Vec<u32>, Vec<Vec3>, usize)> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|k| {
@@ -179,6 +206,7 @@ pub fn crease_normals(
             let mut label: Vec<u32> = Vec::new();
             let mut corners_here: Vec<u32> = Vec::new();
             let mut next: Vec<usize> = Vec::new();
+            let mut broken: Vec<bool> = Vec::new();
             for v in lo..hi {
                 let slots = &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
                 corners_here.clear();
@@ -191,7 +219,7 @@ pub fn crease_normals(
                     around.extend(cs.iter().map(|&c| {
                         let (f, k) = (c as usize / 3, c as usize % 3);
                         let (pk, nk) = PN[k];
-                        let fnorm = fnormals[f];
+                        let fnorm = fnormal(f);
                         (
                             f,
                             idx[3 * f + pk],
@@ -204,23 +232,25 @@ pub fn crease_normals(
                     around.extend(cs.iter().map(|&c| {
                         let f = face_of(c as usize);
                         let (a, b) = neighbours(faces, f, c as usize);
-                        let fnorm = fnormals[f];
+                        let fnorm = fnormal(f);
                         (f, a, b, fnorm, fnorm.length_squared())
                     }));
                 }
                 let corner_sum = |i: usize, c: u32| -> Vec3 {
-                    let f = around[i].0;
+                    let (f, fnorm) = (around[i].0, around[i].3);
                     match weighting {
-                        NormalWeighting::Area => fnormals[f],
+                        NormalWeighting::Area => fnorm,
                         NormalWeighting::Uniform => around[i].3.normalize_or_zero(),
                         _ => {
                             let k = c as usize - faces.range(f).start;
-                            corner_weight(weighting, positions, faces.face(f), fnormals[f], k)
+                            corner_weight(weighting, positions, faces.face(f), fnorm, k)
                         }
                     }
                 };
-                if single_smooth_fan(&around, cos_half, &mut next) {
-                    // One group: the vertex is not split. Sum in corner order, as below.
+                let fan = closed_fan(&around, joined, &mut next, &mut broken);
+                if matches!(fan, Some(0 | 1)) {
+                    // A closed fan broken at most once is one group: the vertex is
+                    // not split. Sum in corner order, as below.: the vertex is not split. Sum in corner order, as below.
                     let mut sum = Vec3::ZERO;
                     for (i, &c) in cs.iter().enumerate() {
                         sum += corner_sum(i, c);
@@ -234,24 +264,25 @@ pub fn crease_normals(
                 }
                 parent.clear();
                 parent.extend(0..cs.len());
-                for (i, &(_, ai, bi, ni, li)) in around.iter().enumerate() {
-                    for (j, &(_, aj, bj, nj, lj)) in around.iter().enumerate().skip(i + 1) {
-                        // An edge v-w is shared when w is a neighbour of v in both faces.
-                        let shared = ai == aj || ai == bj || bi == aj || bi == bj;
-                        if !shared {
-                            continue;
-                        }
-                        // angle <= crease, without square roots:
-                        // n_i.n_j >= cos * |n_i||n_j|, squared with the signs kept.
-                        let d = ni.dot(nj);
-                        let bound = cos_crease * cos_crease * li * lj;
-                        let within = if cos_crease >= 0.0 {
-                            d >= 0.0 && d * d >= bound
-                        } else {
-                            d >= 0.0 || d * d <= bound
-                        };
-                        if li == 0.0 || lj == 0.0 || within {
+                if fan.is_some() {
+                    // A closed fan's only shared edges are between faces that follow
+                    // each other: its groups are the runs between the breaks.
+                    for (i, (&j, &b)) in next.iter().zip(&broken).enumerate() {
+                        if !b {
                             union(&mut parent, i, j);
+                        }
+                    }
+                } else {
+                    for (i, &(_, ai, bi, ni, li)) in around.iter().enumerate() {
+                        for (j, &(_, aj, bj, nj, lj)) in around.iter().enumerate().skip(i + 1) {
+                            // An edge v-w is shared when w is a neighbour of v in both faces.
+                            let shared = ai == aj || ai == bj || bi == aj || bi == bj;
+                            if !shared {
+                                continue;
+                            }
+                            if joined(ni, li, nj, lj) {
+                                union(&mut parent, i, j);
+                            }
                         }
                     }
                 }
@@ -290,6 +321,7 @@ pub fn crease_normals(
 
     // New vertex ids: each input vertex's groups, in vertex order. A prefix over
     // the chunks, then each chunk's own prefix, in parallel.
+
     let mut chunk_first = Vec::with_capacity(per_chunk.len() + 1);
     let (mut total, mut normal_count) = (0u32, 0usize);
     for (groups, ns, _) in &per_chunk {
@@ -321,6 +353,7 @@ pub fn crease_normals(
             o.copy_from_slice(ns);
         });
     }
+
     // Turn each corner's group into its new vertex, in place.
     corner_group
         .par_iter()
@@ -336,7 +369,9 @@ pub fn crease_normals(
         .map(AtomicU32::into_inner)
         .collect();
     // Each input vertex's copies.
+
     let source_vertex = expand_runs(&first_new);
+
     Creased {
         indices,
         normals,
@@ -345,46 +380,48 @@ pub fn crease_normals(
     }
 }
 
-/// Whether the faces around a vertex form one closed, consistently wound fan
-/// (each face's next vertex is the following face's previous one, all the way
-/// round) and all lie within the half angle of the first face. Such a vertex is
-/// one group: every pair of faces is within the crease angle and they are connected.
-fn single_smooth_fan(
+/// When the faces around a vertex form one closed, consistently wound fan (each
+/// face's next vertex is the following face's previous one, all the way round,
+/// and no previous vertex repeats), returns how many pairs of faces that follow
+/// each other are not `joined`. Then `next[i]` is the face after face `i`, and
+/// `broken[i]` says whether `i` and `next[i]` are not joined. In such a fan, the
+/// faces that follow each other share an edge and no other two faces do, so the
+/// groups are the runs between the breaks (one group for zero or one break).
+/// `None` for any other vertex.
+fn closed_fan(
     around: &[(usize, u32, u32, Vec3, f32)],
-    cos_half: f32,
+    joined: impl Fn(Vec3, f32, Vec3, f32) -> bool,
     next: &mut Vec<usize>,
-) -> bool {
+    broken: &mut Vec<bool>,
+) -> Option<usize> {
     let k = around.len();
     if k < 3 {
-        return false;
+        return None;
     }
-    let (n0, l0) = (around[0].3, around[0].4);
-    if l0 == 0.0 {
-        return false;
-    }
-    let bound = cos_half * cos_half * l0;
-    if !around.iter().all(|&(_, _, _, ni, li)| {
-        let d = ni.dot(n0);
-        li > 0.0 && d >= 0.0 && d * d >= bound * li
-    }) {
-        return false;
+    for (i, &(_, a, _, _, _)) in around.iter().enumerate() {
+        if around[..i].iter().any(|&(_, b, _, _, _)| b == a) {
+            return None;
+        }
     }
     next.clear();
-    for &(_, _, b, _, _) in around {
-        match around.iter().position(|&(_, a, _, _, _)| a == b) {
-            Some(j) => next.push(j),
-            None => return false,
-        }
+    broken.clear();
+    let mut breaks = 0;
+    for &(_, _, b, ni, li) in around {
+        let j = around.iter().position(|&(_, a, _, _, _)| a == b)?;
+        next.push(j);
+        let cut = !joined(ni, li, around[j].3, around[j].4);
+        broken.push(cut);
+        breaks += usize::from(cut);
     }
     // The orbit of face 0 must come back to it after exactly k steps.
     let mut cur = 0;
     for step in 1..=k {
         cur = next[cur];
         if cur == 0 {
-            return step == k;
+            return (step == k).then_some(breaks);
         }
     }
-    false
+    None
 }
 
 fn find(parent: &mut [usize], mut i: usize) -> usize {
