@@ -1,0 +1,179 @@
+//! Cameras: right-handed, y up, looking down -z in view space, as in OpenGL.
+//! Projections map depth to [0, 1] (the wgpu and Direct3D convention), so the
+//! CPU rasterizer and the GPU pipeline use the same matrices.
+
+use glam::{Mat4, Vec3};
+
+/// How the view volume is projected.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Projection {
+    /// Perspective, with the vertical field of view in degrees.
+    Perspective {
+        /// Vertical field of view, degrees.
+        fov_y_degrees: f32,
+    },
+    /// Orthographic, with the full view height in world units.
+    Orthographic {
+        /// Full height of the view, world units.
+        height: f32,
+    },
+}
+
+/// A camera looking from `eye` at `target`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Where the camera is.
+    pub eye: Vec3,
+    /// The point it looks at.
+    pub target: Vec3,
+    /// Which way is up (need not be orthogonal to the view direction).
+    pub up: Vec3,
+    /// Perspective or orthographic.
+    pub projection: Projection,
+    /// Near plane distance (positive).
+    pub near: f32,
+    /// Far plane distance (larger than `near`).
+    pub far: f32,
+}
+
+/// The eye of an orbit around `target`: `azimuth` degrees around +y (0 puts
+/// the eye on +z), `elevation` degrees above the horizon, at `distance`.
+#[must_use]
+pub fn orbit_eye(target: Vec3, distance: f32, azimuth: f32, elevation: f32) -> Vec3 {
+    let (sa, ca) = azimuth.to_radians().sin_cos();
+    let (se, ce) = elevation.to_radians().sin_cos();
+    target + distance * Vec3::new(sa * ce, se, ca * ce)
+}
+
+impl Camera {
+    /// A camera whose near and far planes enclose the sphere (`center`, `radius`).
+    #[must_use]
+    pub fn looking_at(
+        eye: Vec3,
+        target: Vec3,
+        up: Vec3,
+        projection: Projection,
+        center: Vec3,
+        radius: f32,
+    ) -> Camera {
+        let radius = if radius > 0.0 && radius.is_finite() {
+            radius
+        } else {
+            1.0
+        };
+        let forward = (target - eye).try_normalize().unwrap_or(Vec3::NEG_Z);
+        // Depth of the sphere's centre along the view direction.
+        let depth = (center - eye).dot(forward);
+        let far = (depth + radius * 1.01).max(radius * 1e-2);
+        let near = match projection {
+            Projection::Perspective { .. } => (depth - radius * 1.01).max(far * 1e-4),
+            // Orthographic depth is linear: the near plane may sit behind the eye.
+            Projection::Orthographic { .. } => depth - radius * 1.01,
+        };
+        Camera {
+            eye,
+            target,
+            up,
+            projection,
+            near,
+            far,
+        }
+    }
+
+    /// A camera orbiting the sphere (`center`, `radius`) at the given angles,
+    /// far enough that the sphere just fills the view: it touches the nearer
+    /// pair of frustum sides (perspective), or the view height is its diameter
+    /// (orthographic, unless `height` is given there).
+    #[must_use]
+    pub fn framing(
+        center: Vec3,
+        radius: f32,
+        projection: Projection,
+        azimuth: f32,
+        elevation: f32,
+        aspect: f32,
+    ) -> Camera {
+        let radius = if radius > 0.0 && radius.is_finite() {
+            radius
+        } else {
+            1.0
+        };
+        let distance = match projection {
+            Projection::Perspective { fov_y_degrees } => {
+                let half_y = (fov_y_degrees.clamp(1e-3, 179.0) * 0.5).to_radians();
+                let half_x = (aspect.max(1e-6) * half_y.tan()).atan();
+                radius / half_y.min(half_x).sin()
+            }
+            Projection::Orthographic { .. } => 3.0 * radius,
+        };
+        let eye = orbit_eye(center, distance, azimuth, elevation);
+        // Straight above or below, +y is no longer a usable up.
+        let up = if elevation.abs() >= 89.999 {
+            let (sa, ca) = azimuth.to_radians().sin_cos();
+            -elevation.signum() * Vec3::new(sa, 0.0, ca)
+        } else {
+            Vec3::Y
+        };
+        Camera::looking_at(eye, center, up, projection, center, radius)
+    }
+
+    /// The world → view matrix.
+    #[must_use]
+    pub fn view(&self) -> Mat4 {
+        let forward = (self.target - self.eye).try_normalize().unwrap_or(Vec3::NEG_Z);
+        let up = if forward.cross(self.up).length_squared() > 1e-12 {
+            self.up
+        } else {
+            // Up parallel to the view: any perpendicular will do.
+            forward.any_orthonormal_vector()
+        };
+        glam::camera::rh::view::look_to_mat4(self.eye, forward, up)
+    }
+
+    /// The view → clip matrix for an image of the given aspect (width / height),
+    /// with depth in [0, 1].
+    #[must_use]
+    pub fn projection_matrix(&self, aspect: f32) -> Mat4 {
+        let aspect = if aspect > 0.0 && aspect.is_finite() {
+            aspect
+        } else {
+            1.0
+        };
+        match self.projection {
+            Projection::Perspective { fov_y_degrees } => glam::camera::rh::proj::directx::perspective(
+                fov_y_degrees.clamp(1e-3, 179.0).to_radians(),
+                aspect,
+                self.near,
+                self.far,
+            ),
+            Projection::Orthographic { height } => {
+                let h = 0.5 * height;
+                let w = h * aspect;
+                glam::camera::rh::proj::directx::orthographic(-w, w, -h, h, self.near, self.far)
+            }
+        }
+    }
+
+    /// The world → clip matrix.
+    #[must_use]
+    pub fn view_projection(&self, aspect: f32) -> Mat4 {
+        self.projection_matrix(aspect) * self.view()
+    }
+
+    /// The unit view vector `v` at world point `p`, from `p` towards the eye.
+    /// Orthographic cameras see along parallel rays, so `v` is the same everywhere.
+    #[must_use]
+    pub fn view_vector(&self, p: Vec3) -> Vec3 {
+        let back = (self.eye - self.target).try_normalize().unwrap_or(Vec3::Z);
+        match self.projection {
+            Projection::Perspective { .. } => (self.eye - p).try_normalize().unwrap_or(back),
+            Projection::Orthographic { .. } => back,
+        }
+    }
+
+    /// Whether the camera is orthographic.
+    #[must_use]
+    pub fn is_orthographic(&self) -> bool {
+        matches!(self.projection, Projection::Orthographic { .. })
+    }
+}

@@ -1,0 +1,30 @@
+//! The local illumination model of the lecture, and cameras.
+//!
+//! Pure data and pure functions, with no GPU, window or image dependencies: the
+//! one reference implementation that the CPU rasterizer calls and the viewer's
+//! shaders mirror.
+//!
+//! ```text
+//! I = Σ_lights  I_a ρ_a + max(0, I_s ρ_d (s·m)) + max(0, I_s ρ_sp (r·v)^f)
+//! r = -s + 2 (s·m) m                       (Phong)
+//! (r·v) -> (h·m),  h = (s + v) / |s + v|   (Blinn-Phong)
+//! ```
+//!
+//! - [`Material`]: ρ_a, ρ_d, ρ_sp (RGB) and the exponent f.
+//! - [`Light`]: point, directional or spot, coloured I_s and I_a, optional
+//!   distance attenuation, in world or camera space.
+//! - [`light_terms`] / [`shade`]: the equation at one surface point.
+//! - [`Camera`]: perspective or orthographic, eye/target/up or orbit angles,
+//!   framed around a bounding sphere.
+
+mod camera;
+mod light;
+mod material;
+mod model;
+
+pub use camera::{Camera, Projection, orbit_eye};
+pub use light::{Attenuation, Light, LightKind, Space};
+pub use material::Material;
+pub use model::{LightTerms, SpecularModel, light_terms, shade, shade_terms, source_vector};
+
+pub use glam::{Mat4, Vec3};
