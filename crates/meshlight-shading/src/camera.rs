@@ -120,7 +120,9 @@ impl Camera {
     /// The world → view matrix.
     #[must_use]
     pub fn view(&self) -> Mat4 {
-        let forward = (self.target - self.eye).try_normalize().unwrap_or(Vec3::NEG_Z);
+        let forward = (self.target - self.eye)
+            .try_normalize()
+            .unwrap_or(Vec3::NEG_Z);
         let up = if forward.cross(self.up).length_squared() > 1e-12 {
             self.up
         } else {
@@ -140,12 +142,14 @@ impl Camera {
             1.0
         };
         match self.projection {
-            Projection::Perspective { fov_y_degrees } => glam::camera::rh::proj::directx::perspective(
-                fov_y_degrees.clamp(1e-3, 179.0).to_radians(),
-                aspect,
-                self.near,
-                self.far,
-            ),
+            Projection::Perspective { fov_y_degrees } => {
+                glam::camera::rh::proj::directx::perspective(
+                    fov_y_degrees.clamp(1e-3, 179.0).to_radians(),
+                    aspect,
+                    self.near,
+                    self.far,
+                )
+            }
             Projection::Orthographic { height } => {
                 let h = 0.5 * height;
                 let w = h * aspect;

@@ -1,7 +1,7 @@
 //! The equation, term by term, against values worked out by hand.
 
 use meshlight_shading::{
-    Attenuation, Camera, Light, LightKind, Material, Projection, SpecularModel, Space, Vec3,
+    Attenuation, Camera, Light, LightKind, Material, Projection, Space, SpecularModel, Vec3,
     light_terms, orbit_eye, shade, shade_terms,
 };
 
@@ -27,9 +27,20 @@ fn lambert_is_the_cosine_of_the_source_angle() {
         ambient: Vec3::splat(0.5),
         ..Light::directional(dir)
     };
-    let t = light_terms(&light, Vec3::ZERO, Vec3::Z, Vec3::Z, &mat(), SpecularModel::Phong);
+    let t = light_terms(
+        &light,
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &mat(),
+        SpecularModel::Phong,
+    );
     assert!(close(t.ambient, Vec3::new(0.05, 0.1, 0.15), 1e-6));
-    assert!(close(t.diffuse, Vec3::new(0.5 * 0.5, 0.5 * 0.6 * 0.5, 0.25 * 0.7 * 0.5), 1e-6));
+    assert!(close(
+        t.diffuse,
+        Vec3::new(0.5 * 0.5, 0.5 * 0.6 * 0.5, 0.25 * 0.7 * 0.5),
+        1e-6
+    ));
 }
 
 #[test]
@@ -42,12 +53,34 @@ fn phong_and_blinn_phong_follow_their_vectors() {
     let light = Light::directional(-s);
     for model in [SpecularModel::Phong, SpecularModel::BlinnPhong] {
         let t = light_terms(&light, Vec3::ZERO, Vec3::Z, v, &mat(), model);
-        assert!(close(t.specular, Vec3::splat(0.4), 1e-5), "{model:?}: {}", t.specular);
+        assert!(
+            close(t.specular, Vec3::splat(0.4), 1e-5),
+            "{model:?}: {}",
+            t.specular
+        );
     }
     // v straight up: r is 30 degrees from v for Phong; h is 15 degrees from m for Blinn.
-    let t = light_terms(&light, Vec3::ZERO, Vec3::Z, Vec3::Z, &mat(), SpecularModel::Phong);
-    assert!(close(t.specular, Vec3::splat(0.4 * a.cos().powf(10.0)), 1e-6));
-    let t = light_terms(&light, Vec3::ZERO, Vec3::Z, Vec3::Z, &mat(), SpecularModel::BlinnPhong);
+    let t = light_terms(
+        &light,
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &mat(),
+        SpecularModel::Phong,
+    );
+    assert!(close(
+        t.specular,
+        Vec3::splat(0.4 * a.cos().powf(10.0)),
+        1e-6
+    ));
+    let t = light_terms(
+        &light,
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &mat(),
+        SpecularModel::BlinnPhong,
+    );
     let cos15 = 15f32.to_radians().cos();
     assert!(close(t.specular, Vec3::splat(0.4 * cos15.powf(10.0)), 1e-6));
 }
@@ -56,10 +89,24 @@ fn phong_and_blinn_phong_follow_their_vectors() {
 fn no_specular_from_behind_the_surface() {
     // The light is below the surface, the viewer sees its mirror direction.
     let light = Light::directional(Vec3::Z);
-    let t = light_terms(&light, Vec3::ZERO, Vec3::Z, -Vec3::Z, &mat(), SpecularModel::Phong);
+    let t = light_terms(
+        &light,
+        Vec3::ZERO,
+        Vec3::Z,
+        -Vec3::Z,
+        &mat(),
+        SpecularModel::Phong,
+    );
     assert_eq!(t.diffuse, Vec3::ZERO);
     assert_eq!(t.specular, Vec3::ZERO);
-    let t = light_terms(&light, Vec3::ZERO, Vec3::Z, Vec3::Z, &mat(), SpecularModel::BlinnPhong);
+    let t = light_terms(
+        &light,
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &mat(),
+        SpecularModel::BlinnPhong,
+    );
     assert_eq!(t.specular, Vec3::ZERO);
 }
 
@@ -71,7 +118,14 @@ fn spot_cone_and_falloff() {
     };
     let m = Vec3::Z;
     let at = |x: f32| {
-        light_terms(&light, Vec3::new(x, 0.0, 0.0), m, m, &mat(), SpecularModel::Phong)
+        light_terms(
+            &light,
+            Vec3::new(x, 0.0, 0.0),
+            m,
+            m,
+            &mat(),
+            SpecularModel::Phong,
+        )
     };
     // On the axis: full intensity, s.m = 1.
     assert!(close(at(0.0).diffuse, mat().diffuse, 1e-6));
@@ -100,7 +154,14 @@ fn attenuation_divides_the_source_intensity() {
         ambient: Vec3::splat(1.0),
         ..Light::point(Vec3::new(0.0, 0.0, 2.0))
     };
-    let t = light_terms(&light, Vec3::ZERO, Vec3::Z, Vec3::Z, &mat(), SpecularModel::Phong);
+    let t = light_terms(
+        &light,
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &mat(),
+        SpecularModel::Phong,
+    );
     // d = 2: 1 / (1 + 1 + 1) = 1/3; the ambient term is not attenuated.
     assert!(close(t.diffuse, mat().diffuse / 3.0, 1e-6));
     assert!(close(t.ambient, mat().ambient, 1e-7));
@@ -120,25 +181,50 @@ fn lights_sum_and_clamp() {
         specular: Vec3::ZERO,
         ..mat()
     };
-    let c = shade(&[red, blue], Vec3::ZERO, Vec3::Z, Vec3::Z, &m, SpecularModel::Phong);
+    let c = shade(
+        &[red, blue],
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &m,
+        SpecularModel::Phong,
+    );
     assert!(close(c, Vec3::new(0.5, 0.0, 0.7), 1e-6));
     let bright = Light {
         intensity: Vec3::splat(10.0),
         ..red
     };
-    let c = shade(&[bright], Vec3::ZERO, Vec3::Z, Vec3::Z, &mat(), SpecularModel::Phong);
+    let c = shade(
+        &[bright],
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &mat(),
+        SpecularModel::Phong,
+    );
     assert_eq!(c, Vec3::ONE);
-    let terms = shade_terms(&[red, blue], Vec3::ZERO, Vec3::Z, Vec3::Z, &m, SpecularModel::Phong);
+    let terms = shade_terms(
+        &[red, blue],
+        Vec3::ZERO,
+        Vec3::Z,
+        Vec3::Z,
+        &m,
+        SpecularModel::Phong,
+    );
     assert_eq!(terms.len(), 2);
-    assert!(close(terms[0].sum() + terms[1].sum(), c.min(Vec3::new(0.5, 0.0, 0.7)), 1e-6));
+    assert!(close(
+        terms[0].sum() + terms[1].sum(),
+        c.min(Vec3::new(0.5, 0.0, 0.7)),
+        1e-6
+    ));
 }
 
 #[test]
 fn zero_vectors_never_give_nan() {
     let lights = [
-        Light::point(Vec3::ZERO),                       // at the point itself
+        Light::point(Vec3::ZERO),                        // at the point itself
         Light::spot(Vec3::ZERO, Vec3::NEG_Z, 30.0, 2.0), // likewise
-        Light::directional(Vec3::ZERO),                 // no direction
+        Light::directional(Vec3::ZERO),                  // no direction
         Light::spot(Vec3::Z, Vec3::ZERO, 30.0, 2.0),     // no axis
         Light::directional(Vec3::NEG_Z),
     ];
@@ -168,7 +254,9 @@ fn camera_lights_follow_the_camera() {
         eye,
         Vec3::ZERO,
         Vec3::Y,
-        Projection::Perspective { fov_y_degrees: 45.0 },
+        Projection::Perspective {
+            fov_y_degrees: 45.0,
+        },
         Vec3::ZERO,
         1.0,
     );
@@ -196,7 +284,9 @@ fn framing_fills_the_view_with_the_sphere() {
         let cam = Camera::framing(
             Vec3::new(1.0, 2.0, 3.0),
             2.0,
-            Projection::Perspective { fov_y_degrees: 40.0 },
+            Projection::Perspective {
+                fov_y_degrees: 40.0,
+            },
             30.0,
             20.0,
             aspect,
@@ -242,7 +332,11 @@ fn orthographic_view_vector_is_constant() {
         0.0,
         1.0,
     );
-    assert!(close(cam.view_vector(Vec3::new(0.3, -0.2, 0.9)), Vec3::Z, 1e-6));
+    assert!(close(
+        cam.view_vector(Vec3::new(0.3, -0.2, 0.9)),
+        Vec3::Z,
+        1e-6
+    ));
     let vp = cam.view_projection(1.0);
     let top = vp.project_point3(Vec3::Y);
     assert!((top.y - 1.0).abs() < 1e-5, "{top}");

@@ -1,0 +1,216 @@
+//! A multi-core CPU rasterizer that draws a lit triangle mesh into an image.
+//!
+//! The pipeline, each stage spread over all cores with rayon:
+//!
+//! 1. **Vertices**: every vertex is taken to clip space once.
+//! 2. **Setup and binning**: each triangle is culled (optionally), clipped in
+//!    homogeneous space when it crosses the near plane or leaves a wide guard
+//!    band, snapped to a fixed-point grid (1/256 pixel) and put in the bins of
+//!    the bands of rows it covers. A triangle that covers no pixel centre is
+//!    dropped here, which is most triangles of a dense scan.
+//! 3. **Visibility**: each band of rows is rasterized by one thread, triangle
+//!    after triangle in mesh order: edge functions with the top-left fill rule
+//!    and a depth buffer (strictly nearer wins, so ties keep the first triangle).
+//!    Each pixel keeps the triangle it sees.
+//! 4. **Shading**: each visible sample is shaded once with perspective-correct
+//!    barycentrics (homogeneous 2D, exact even for clipped triangles), in the
+//!    chosen mode: `flat` (the face's own normal), `gouraud` (the equation at the
+//!    vertices, colours interpolated) or `phong` (normals interpolated, the
+//!    equation per pixel). The equation is [`meshlight_shading::light_terms`].
+//! 5. **Resolve**: supersamples are averaged, gamma applied and values rounded
+//!    to 8 bits.
+//!
+//! The output depends only on the inputs: bands, bins and chunk sizes are fixed,
+//! so any thread count gives the same bytes.
+
+mod raster;
+mod shade;
+
+use glam::{Mat4, Vec3};
+use meshlight_shading::{Camera, Light, Material, SpecularModel};
+
+pub use raster::{SUBPIXEL_BITS, Visibility, visibility};
+
+/// How surfaces are shaded.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ShadingMode {
+    /// One normal per face (the polygon's own); one colour per face.
+    Flat,
+    /// The equation at each vertex, the colours interpolated.
+    Gouraud,
+    /// The normal interpolated and the equation at each pixel.
+    #[default]
+    Phong,
+}
+
+/// What a mesh gives the rasterizer. Positions, normals and flat data are in
+/// object space; [`RenderSettings::model`] takes them to world space.
+#[derive(Debug, Clone, Copy)]
+pub struct RasterMesh<'a> {
+    /// Vertex positions.
+    pub positions: &'a [Vec3],
+    /// Three vertex indices per triangle, counter-clockwise seen from the front.
+    pub indices: &'a [u32],
+    /// Unit vertex normals (needed by Gouraud and Phong shading).
+    pub normals: Option<&'a [Vec3]>,
+    /// Vertex colours (RGBA bytes; `value / 255` replaces ρ_a and ρ_d).
+    pub colors: Option<&'a [[u8; 4]]>,
+    /// A unit normal per triangle for flat shading (its polygon's); without
+    /// it, each triangle's own.
+    pub flat_normals: Option<&'a [Vec3]>,
+    /// The point per triangle where flat shading evaluates the equation (its
+    /// polygon's centroid); without it, each triangle's centroid.
+    pub flat_points: Option<&'a [Vec3]>,
+}
+
+/// Everything about one image except the mesh.
+#[derive(Debug, Clone)]
+pub struct RenderSettings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Object → world transform (for example the fit to the unit view volume).
+    pub model: Mat4,
+    /// The camera, in world space.
+    pub camera: Camera,
+    /// Lights, already in world space (see [`Light::to_world`]).
+    pub lights: Vec<Light>,
+    /// The surface.
+    pub material: Material,
+    /// Whether vertex colours replace ρ_a and ρ_d (when the mesh has them).
+    pub vertex_colors: bool,
+    /// Flat, Gouraud or Phong.
+    pub shading: ShadingMode,
+    /// Phong or Blinn-Phong highlights.
+    pub specular: SpecularModel,
+    /// Linear RGB of pixels that no triangle covers.
+    pub background: Vec3,
+    /// Light back faces with the flipped normal.
+    pub two_sided: bool,
+    /// Skip faces that face away from the camera.
+    pub cull: bool,
+    /// Supersampling factor per axis (1 = none).
+    pub samples: u32,
+    /// Output gamma: each channel is written as `c^(1/gamma)`; 1 keeps the
+    /// equation's linear values.
+    pub gamma: f32,
+}
+
+/// An 8-bit RGBA image, rows from the top, pixel (0, 0) at the top left.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width * height * 4` bytes.
+    pub rgba: Vec<u8>,
+}
+
+impl Image {
+    /// The RGBA bytes of pixel (x, y).
+    #[must_use]
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
+        let i = 4 * (y as usize * self.width as usize + x as usize);
+        [
+            self.rgba[i],
+            self.rgba[i + 1],
+            self.rgba[i + 2],
+            self.rgba[i + 3],
+        ]
+    }
+}
+
+/// Why a render could not run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum RenderError {
+    /// Width, height or samples is zero, or the sample grid is too large.
+    Size(String),
+    /// An index points past the vertices, or an attribute has the wrong length.
+    Mesh(String),
+}
+
+impl std::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RenderError::Size(s) => write!(f, "image size: {s}"),
+            RenderError::Mesh(s) => write!(f, "mesh: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// The largest sample grid side (keeps fixed-point coordinates in range).
+pub const MAX_SAMPLE_SIDE: u32 = 16384;
+
+impl RenderSettings {
+    fn check(&self, mesh: &RasterMesh<'_>) -> Result<(), RenderError> {
+        if self.width == 0 || self.height == 0 || self.samples == 0 {
+            return Err(RenderError::Size(format!(
+                "{}x{} with {} samples per axis: all must be at least 1",
+                self.width, self.height, self.samples
+            )));
+        }
+        let (sw, sh) = (
+            u64::from(self.width) * u64::from(self.samples),
+            u64::from(self.height) * u64::from(self.samples),
+        );
+        if sw > u64::from(MAX_SAMPLE_SIDE) || sh > u64::from(MAX_SAMPLE_SIDE) {
+            return Err(RenderError::Size(format!(
+                "{sw}x{sh} samples: at most {MAX_SAMPLE_SIDE} per side"
+            )));
+        }
+        let n = mesh.positions.len();
+        if !mesh.indices.len().is_multiple_of(3) {
+            return Err(RenderError::Mesh(format!(
+                "{} indices is not a whole number of triangles",
+                mesh.indices.len()
+            )));
+        }
+        if mesh.indices.len() / 3 >= raster::CLIPPED as usize {
+            return Err(RenderError::Mesh("too many triangles".into()));
+        }
+        if let Some(&bad) = mesh.indices.iter().find(|&&i| i as usize >= n) {
+            return Err(RenderError::Mesh(format!(
+                "index {bad} with only {n} vertices"
+            )));
+        }
+        let tris = mesh.indices.len() / 3;
+        let lens = [
+            ("normals", mesh.normals.map(<[_]>::len), n),
+            ("colors", mesh.colors.map(<[_]>::len), n),
+            ("flat normals", mesh.flat_normals.map(<[_]>::len), tris),
+            ("flat points", mesh.flat_points.map(<[_]>::len), tris),
+        ];
+        for (what, len, want) in lens {
+            if let Some(len) = len
+                && len != want
+            {
+                return Err(RenderError::Mesh(format!("{len} {what}, expected {want}")));
+            }
+        }
+        if self.shading != ShadingMode::Flat && mesh.normals.is_none() {
+            return Err(RenderError::Mesh(
+                "Gouraud and Phong shading need vertex normals".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Renders the mesh. The result is the same for any thread count.
+///
+/// # Errors
+/// [`RenderError`] for an empty or oversized image, or a mesh whose indices or
+/// attribute lengths do not fit together.
+pub fn render(mesh: &RasterMesh<'_>, settings: &RenderSettings) -> Result<Image, RenderError> {
+    settings.check(mesh)?;
+    let s = settings.samples;
+    let (sw, sh) = (settings.width * s, settings.height * s);
+    let mvp = settings.camera.view_projection(sw as f32 / sh as f32) * settings.model;
+    let vis = visibility(mesh.positions, mesh.indices, mvp, sw, sh, settings.cull);
+    Ok(shade::resolve(mesh, settings, &vis))
+}

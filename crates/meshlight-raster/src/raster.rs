@@ -1,0 +1,358 @@
+//! Vertex transform, clipping, binning and the visibility pass.
+
+use glam::{Mat4, Vec3, Vec4};
+use rayon::prelude::*;
+
+/// Sub-pixel precision of the fixed-point grid that triangles are snapped to.
+pub const SUBPIXEL_BITS: u32 = 8;
+const SUB: i64 = 1 << SUBPIXEL_BITS;
+const HALF: i64 = SUB / 2;
+
+/// Marks a bin entry whose triangle must be clipped before it is rasterized.
+pub(crate) const CLIPPED: u32 = 1 << 31;
+/// No triangle covers the sample.
+pub(crate) const EMPTY: u32 = u32::MAX;
+/// Rows per band: the unit of parallel rasterization.
+const BAND: u32 = 32;
+/// Triangles per binning chunk (fixed, so bins do not depend on the thread count).
+const CHUNK: usize = 1 << 14;
+/// The guard band, in NDC units: triangles within `|x|, |y| <= GUARD * w` are
+/// rasterized directly; bigger ones are clipped to it first.
+const GUARD: f32 = 4.0;
+
+/// Which triangle each sample sees, and the clip-space vertices for shading.
+#[derive(Debug, Clone)]
+pub struct Visibility {
+    /// Samples per row.
+    pub width: u32,
+    /// Rows of samples.
+    pub height: u32,
+    /// Per sample (row-major, top row first): the visible triangle, or `u32::MAX`.
+    pub ids: Vec<u32>,
+    /// Per sample: its depth in [0, 1] (1 where empty).
+    pub depth: Vec<f32>,
+    /// Per vertex: its clip-space position.
+    pub clip: Vec<Vec4>,
+}
+
+impl Visibility {
+    /// The triangle seen at sample (x, y), if any.
+    #[must_use]
+    pub fn triangle_at(&self, x: u32, y: u32) -> Option<u32> {
+        let id = self.ids[y as usize * self.width as usize + x as usize];
+        (id != EMPTY).then_some(id)
+    }
+}
+
+/// A triangle snapped to the grid, ordered so its area is positive.
+struct Setup {
+    x: [i64; 3],
+    y: [i64; 3],
+    z: [f32; 3],
+    area: i64,
+}
+
+/// A vertex in screen space: fixed-point x, y (y down) and NDC depth.
+#[inline]
+fn project(c: Vec4, w: f32, h: f32) -> (i64, i64, f32) {
+    let inv = 1.0 / c.w;
+    let (nx, ny, nz) = (c.x * inv, c.y * inv, c.z * inv);
+    let sx = (nx * 0.5 + 0.5) * w;
+    let sy = (0.5 - ny * 0.5) * h;
+    (
+        (sx * SUB as f32).round() as i64,
+        (sy * SUB as f32).round() as i64,
+        nz,
+    )
+}
+
+/// Whether a clip-space vertex can be rasterized without clipping.
+#[inline]
+fn inside(c: Vec4) -> bool {
+    c.z >= 0.0 && c.w > 0.0 && c.x.abs() <= GUARD * c.w && c.y.abs() <= GUARD * c.w
+}
+
+/// Twice the signed screen area (y down): negative for counter-clockwise in NDC.
+#[inline]
+fn area2(x: &[i64; 3], y: &[i64; 3]) -> i64 {
+    (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0])
+}
+
+/// Snaps three clip-space vertices; `None` for zero area. `front` is whether
+/// they are counter-clockwise in NDC (y up).
+#[inline]
+fn setup(c: [Vec4; 3], w: f32, h: f32) -> Option<(Setup, bool)> {
+    let p = c.map(|c| project(c, w, h));
+    let mut x = [p[0].0, p[1].0, p[2].0];
+    let mut y = [p[0].1, p[1].1, p[2].1];
+    let mut z = [p[0].2, p[1].2, p[2].2];
+    let a = area2(&x, &y);
+    if a == 0 {
+        return None;
+    }
+    let front = a < 0;
+    if front {
+        x.swap(1, 2);
+        y.swap(1, 2);
+        z.swap(1, 2);
+    }
+    Some((
+        Setup {
+            x,
+            y,
+            z,
+            area: a.abs(),
+        },
+        front,
+    ))
+}
+
+/// The pixel rows and columns whose centres the snapped box covers, clamped to
+/// the image; `None` when there are none.
+#[inline]
+fn pixel_box(x: &[i64], y: &[i64], w: u32, h: u32) -> Option<(u32, u32, u32, u32)> {
+    let (mut x0, mut x1, mut y0, mut y1) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
+    for (&xi, &yi) in x.iter().zip(y) {
+        x0 = x0.min(xi);
+        x1 = x1.max(xi);
+        y0 = y0.min(yi);
+        y1 = y1.max(yi);
+    }
+    // Pixel i's centre is at i * SUB + HALF.
+    let first = |v: i64| (v - HALF + SUB - 1).div_euclid(SUB);
+    let last = |v: i64| (v - HALF).div_euclid(SUB);
+    let (px0, px1) = (first(x0).max(0), last(x1).min(i64::from(w) - 1));
+    let (py0, py1) = (first(y0).max(0), last(y1).min(i64::from(h) - 1));
+    (px0 <= px1 && py0 <= py1).then_some((px0 as u32, px1 as u32, py0 as u32, py1 as u32))
+}
+
+/// The 2D-homogeneous determinant of a triangle's (x, y, w): positive when it
+/// is counter-clockwise in NDC, valid even with vertices behind the eye.
+#[inline]
+pub(crate) fn facing_det(c: [Vec4; 3]) -> f64 {
+    let v = c.map(|c| glam::DVec3::new(f64::from(c.x), f64::from(c.y), f64::from(c.w)));
+    v[0].dot(v[1].cross(v[2]))
+}
+
+/// Clips a triangle to the near plane and the guard band (Sutherland-Hodgman
+/// in clip space). Returns the convex polygon's vertex count (0 when nothing
+/// is left).
+fn clip_polygon(c: [Vec4; 3], out: &mut [Vec4; 9]) -> usize {
+    let planes: [fn(Vec4) -> f32; 5] = [
+        |v| v.z,
+        |v| GUARD * v.w - v.x,
+        |v| GUARD * v.w + v.x,
+        |v| GUARD * v.w - v.y,
+        |v| GUARD * v.w + v.y,
+    ];
+    let mut buf = [Vec4::ZERO; 9];
+    out[..3].copy_from_slice(&c);
+    let mut n = 3;
+    for plane in planes {
+        let mut m = 0;
+        for i in 0..n {
+            let (a, b) = (out[i], out[(i + 1) % n]);
+            let (da, db) = (plane(a), plane(b));
+            if da >= 0.0 {
+                buf[m] = a;
+                m += 1;
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                let t = da / (da - db);
+                buf[m] = a + (b - a) * t;
+                m += 1;
+            }
+        }
+        out[..m].copy_from_slice(&buf[..m]);
+        n = m;
+        if n < 3 {
+            return 0;
+        }
+    }
+    n
+}
+
+/// Rasterizes one snapped triangle into a band (rows `y0..y1` of the image,
+/// stored from row `y0`), writing `id` where it is strictly nearer.
+#[allow(clippy::too_many_arguments)]
+fn raster_triangle(
+    s: &Setup,
+    id: u32,
+    w: u32,
+    h: u32,
+    band: (u32, u32),
+    ids: &mut [u32],
+    depth: &mut [f32],
+) {
+    let Some((px0, px1, py0, py1)) = pixel_box(&s.x, &s.y, w, h) else {
+        return;
+    };
+    let (py0, py1) = (py0.max(band.0), py1.min(band.1 - 1));
+    if py0 > py1 {
+        return;
+    }
+    // Edge k runs from vertex k to vertex k+1; E >= 0 inside. On an edge, a
+    // sample belongs to the triangle only for a top or left edge (bias 0);
+    // other edges need E > 0 (bias -1).
+    let mut a = [0i64; 3];
+    let mut b = [0i64; 3];
+    let mut row = [0i64; 3];
+    let mut bias = [0i64; 3];
+    let (sx0, sy0) = (i64::from(px0) * SUB + HALF, i64::from(py0) * SUB + HALF);
+    for k in 0..3 {
+        let j = (k + 1) % 3;
+        let (dx, dy) = (s.x[j] - s.x[k], s.y[j] - s.y[k]);
+        a[k] = -dy;
+        b[k] = dx;
+        let top_left = (dy == 0 && dx > 0) || dy < 0;
+        bias[k] = if top_left { 0 } else { -1 };
+        row[k] = a[k] * (sx0 - s.x[k]) + b[k] * (sy0 - s.y[k]) + bias[k];
+    }
+    let inv_area = 1.0 / s.area as f32;
+    // Depth weights: vertex 0 is opposite edge 1, vertex 1 opposite edge 2,
+    // vertex 2 opposite edge 0.
+    let (z0, z1, z2) = (s.z[0] * inv_area, s.z[1] * inv_area, s.z[2] * inv_area);
+    let wu = w as usize;
+    for py in py0..=py1 {
+        let mut e = row;
+        let base = (py - band.0) as usize * wu;
+        for px in px0..=px1 {
+            if (e[0] | e[1] | e[2]) >= 0 {
+                let z = (e[1] - bias[1]) as f32 * z0
+                    + (e[2] - bias[2]) as f32 * z1
+                    + (e[0] - bias[0]) as f32 * z2;
+                let i = base + px as usize;
+                if (0.0..=1.0).contains(&z) && z < depth[i] {
+                    depth[i] = z;
+                    ids[i] = id;
+                }
+            }
+            for k in 0..3 {
+                e[k] += a[k] * SUB;
+            }
+        }
+        for k in 0..3 {
+            row[k] += b[k] * SUB;
+        }
+    }
+}
+
+/// Runs the vertex, binning and visibility stages for a `w` × `h` sample grid.
+#[must_use]
+pub fn visibility(
+    positions: &[Vec3],
+    indices: &[u32],
+    mvp: Mat4,
+    w: u32,
+    h: u32,
+    cull: bool,
+) -> Visibility {
+    let clip: Vec<Vec4> = positions
+        .par_iter()
+        .with_min_len(1 << 14)
+        .map(|&p| mvp * p.extend(1.0))
+        .collect();
+    let (wf, hf) = (w as f32, h as f32);
+    let bands = h.div_ceil(BAND) as usize;
+    let tris: &[[u32; 3]] = as_triangles(indices);
+    let corners = |t: &[u32; 3]| t.map(|i| clip[i as usize]);
+
+    // Setup and binning, per fixed chunk of triangles.
+    let bins: Vec<Vec<Vec<u32>>> = tris
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(k, chunk)| {
+            let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands];
+            let mut poly = [Vec4::ZERO; 9];
+            for (i, t) in chunk.iter().enumerate() {
+                let id = (k * CHUNK + i) as u32;
+                let c = corners(t);
+                let (py0, py1) = if c.iter().all(|&v| inside(v)) {
+                    let Some((s, front)) = setup(c, wf, hf) else {
+                        continue;
+                    };
+                    if cull && !front {
+                        continue;
+                    }
+                    match pixel_box(&s.x, &s.y, w, h) {
+                        Some((_, _, y0, y1)) => (y0, y1),
+                        None => continue,
+                    }
+                } else {
+                    if cull && facing_det(c) <= 0.0 {
+                        continue;
+                    }
+                    let n = clip_polygon(c, &mut poly);
+                    if n == 0 {
+                        continue;
+                    }
+                    let mut xs = [0i64; 9];
+                    let mut ys = [0i64; 9];
+                    for j in 0..n {
+                        let (x, y, _) = project(poly[j], wf, hf);
+                        xs[j] = x;
+                        ys[j] = y;
+                    }
+                    match pixel_box(&xs[..n], &ys[..n], w, h) {
+                        Some((_, _, y0, y1)) => (y0, y1),
+                        None => continue,
+                    }
+                };
+                let entry = if c.iter().all(|&v| inside(v)) {
+                    id
+                } else {
+                    id | CLIPPED
+                };
+                for band in (py0 / BAND)..=(py1 / BAND) {
+                    bins[band as usize].push(entry);
+                }
+            }
+            bins
+        })
+        .collect();
+
+    let n = w as usize * h as usize;
+    let mut ids = vec![EMPTY; n];
+    let mut depth = vec![1.0f32; n];
+    let rows = BAND as usize * w as usize;
+    ids.par_chunks_mut(rows)
+        .zip(depth.par_chunks_mut(rows))
+        .enumerate()
+        .for_each(|(band, (ids, depth))| {
+            let y0 = band as u32 * BAND;
+            let span = (y0, (y0 + BAND).min(h));
+            let mut poly = [Vec4::ZERO; 9];
+            for chunk in &bins {
+                for &entry in &chunk[band] {
+                    let id = entry & !CLIPPED;
+                    let c = corners(&tris[id as usize]);
+                    if entry & CLIPPED == 0 {
+                        if let Some((s, _)) = setup(c, wf, hf) {
+                            raster_triangle(&s, id, w, h, span, ids, depth);
+                        }
+                        continue;
+                    }
+                    let m = clip_polygon(c, &mut poly);
+                    for j in 1..m.saturating_sub(1) {
+                        if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], wf, hf) {
+                            raster_triangle(&s, id, w, h, span, ids, depth);
+                        }
+                    }
+                }
+            }
+        });
+    Visibility {
+        width: w,
+        height: h,
+        ids,
+        depth,
+        clip,
+    }
+}
+
+/// The index buffer as triangles (the length is checked by the caller).
+fn as_triangles(indices: &[u32]) -> &[[u32; 3]] {
+    let (tris, rest) = indices.as_chunks::<3>();
+    debug_assert!(rest.is_empty());
+    tris
+}
