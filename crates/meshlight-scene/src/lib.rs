@@ -1,0 +1,631 @@
+//! Scene files: everything about an image except the mesh, as TOML.
+//!
+//! ```toml
+//! [camera]
+//! projection = "perspective"     # or "orthographic"
+//! fov_y = 45.0
+//! [material]
+//! diffuse = [0.8, 0.6, 0.5]      # a number means grey
+//! [render]
+//! shading = "phong"
+//! [[light]]
+//! type = "spot"
+//! position = [0.0, 0.0, 5.0]
+//! ```
+//!
+//! Every key and its default is listed in `docs/scene.md`. Unknown keys and
+//! wrong types are errors that name the key and the line. Leaving out every
+//! `[[light]]` table gives the default lights ([`default_lights`]); `light = []`
+//! gives none.
+
+use std::fmt;
+
+use glam::Vec3;
+use meshlight_raster::ShadingMode;
+use meshlight_shading::{
+    Attenuation, Light, LightKind, Material, Projection, Space, SpecularModel,
+};
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::{Deserialize, Serialize, Serializer};
+
+/// An RGB triple; in a file, a number (grey) or `[r, g, b]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rgb(pub [f32; 3]);
+
+impl Rgb {
+    /// The same value in all three channels.
+    #[must_use]
+    pub const fn grey(v: f32) -> Rgb {
+        Rgb([v, v, v])
+    }
+
+    /// As a vector.
+    #[must_use]
+    pub fn vec(self) -> Vec3 {
+        Vec3::from_array(self.0)
+    }
+}
+
+impl Serialize for Rgb {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Rgb {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Rgb, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Rgb;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number or an array of three numbers [r, g, b]")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Rgb, E> {
+                Ok(Rgb::grey(v as f32))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Rgb, E> {
+                Ok(Rgb::grey(v as f32))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Rgb, E> {
+                Ok(Rgb::grey(v as f32))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Rgb, A::Error> {
+                let mut out = [0f32; 3];
+                for (k, slot) in out.iter_mut().enumerate() {
+                    *slot = seq
+                        .next_element()?
+                        .ok_or_else(|| de::Error::invalid_length(k, &self))?;
+                }
+                if seq.next_element::<f32>()?.is_some() {
+                    return Err(de::Error::invalid_length(4, &self));
+                }
+                Ok(Rgb(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `[camera]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraSection {
+    /// "perspective" or "orthographic".
+    pub projection: ProjectionKind,
+    /// Vertical field of view in degrees (perspective).
+    pub fov_y: f32,
+    /// Full view height in world units (orthographic). Unset: the bounding
+    /// sphere's diameter (2 for a fitted mesh).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ortho_height: Option<f32>,
+    /// Fit the mesh to the unit view volume first (false: file coordinates).
+    pub fit: bool,
+    /// Where the camera is; unset, it orbits the mesh by azimuth and elevation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eye: Option<[f32; 3]>,
+    /// What it looks at; unset, the centre of the mesh's bounding sphere.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target: Option<[f32; 3]>,
+    /// Which way is up.
+    pub up: [f32; 3],
+    /// Orbit: degrees around +y (0 looks from +z).
+    pub azimuth: f32,
+    /// Orbit: degrees above the horizon.
+    pub elevation: f32,
+    /// Orbit: distance from the target; unset, the bounding sphere fills the view.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distance: Option<f32>,
+}
+
+impl Default for CameraSection {
+    fn default() -> CameraSection {
+        CameraSection {
+            projection: ProjectionKind::Perspective,
+            fov_y: 45.0,
+            ortho_height: None,
+            fit: true,
+            eye: None,
+            target: None,
+            up: [0.0, 1.0, 0.0],
+            azimuth: 0.0,
+            elevation: 0.0,
+            distance: None,
+        }
+    }
+}
+
+/// Perspective or orthographic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProjectionKind {
+    /// Perspective.
+    Perspective,
+    /// Orthographic.
+    Orthographic,
+}
+
+/// `[material]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaterialSection {
+    /// ρ_a.
+    pub ambient: Rgb,
+    /// ρ_d.
+    pub diffuse: Rgb,
+    /// ρ_sp.
+    pub specular: Rgb,
+    /// f, the Phong exponent.
+    pub shininess: f32,
+    /// Vertex colours from the file replace ρ_a and ρ_d.
+    pub vertex_colors: bool,
+}
+
+impl Default for MaterialSection {
+    fn default() -> MaterialSection {
+        let m = Material::default();
+        MaterialSection {
+            ambient: Rgb(m.ambient.to_array()),
+            diffuse: Rgb(m.diffuse.to_array()),
+            specular: Rgb(m.specular.to_array()),
+            shininess: m.shininess,
+            vertex_colors: true,
+        }
+    }
+}
+
+/// `[render]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderSection {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// "flat", "gouraud" or "phong".
+    pub shading: ShadingKind,
+    /// "phong" or "blinn-phong".
+    pub specular_model: SpecularKind,
+    /// Linear RGB behind the mesh.
+    pub background: Rgb,
+    /// Light back faces with the flipped normal.
+    pub two_sided: bool,
+    /// Skip faces that face away from the camera.
+    pub cull: bool,
+    /// Supersampling factor per axis.
+    pub samples: u32,
+    /// Output gamma (1 writes the equation's linear values).
+    pub gamma: f32,
+}
+
+impl Default for RenderSection {
+    fn default() -> RenderSection {
+        RenderSection {
+            width: 1280,
+            height: 960,
+            shading: ShadingKind::Phong,
+            specular_model: SpecularKind::BlinnPhong,
+            background: Rgb([0.1, 0.1, 0.12]),
+            two_sided: true,
+            cull: false,
+            samples: 1,
+            gamma: 1.0,
+        }
+    }
+}
+
+/// Shading modes, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShadingKind {
+    /// One normal per face.
+    Flat,
+    /// Per-vertex lighting.
+    Gouraud,
+    /// Per-pixel lighting.
+    Phong,
+}
+
+impl From<ShadingKind> for ShadingMode {
+    fn from(k: ShadingKind) -> ShadingMode {
+        match k {
+            ShadingKind::Flat => ShadingMode::Flat,
+            ShadingKind::Gouraud => ShadingMode::Gouraud,
+            ShadingKind::Phong => ShadingMode::Phong,
+        }
+    }
+}
+
+/// Specular models, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpecularKind {
+    /// (r·v)^f.
+    Phong,
+    /// (h·m)^f.
+    BlinnPhong,
+}
+
+impl From<SpecularKind> for SpecularModel {
+    fn from(k: SpecularKind) -> SpecularModel {
+        match k {
+            SpecularKind::Phong => SpecularModel::Phong,
+            SpecularKind::BlinnPhong => SpecularModel::BlinnPhong,
+        }
+    }
+}
+
+/// `[normals]`: where vertex normals come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NormalsSection {
+    /// Ignore normals stored in the file and compute them.
+    pub recompute: bool,
+    /// "area", "angle" or "uniform".
+    pub weighting: WeightingKind,
+    /// Crease angle in degrees for computed normals: faces meeting at a sharper
+    /// angle do not share a normal (180 = fully smooth).
+    pub crease: f32,
+}
+
+impl Default for NormalsSection {
+    fn default() -> NormalsSection {
+        NormalsSection {
+            recompute: false,
+            weighting: WeightingKind::Area,
+            crease: DEFAULT_CREASE,
+        }
+    }
+}
+
+/// The default crease angle, degrees: sharp enough to keep a cube's edges,
+/// loose enough that scans stay smooth.
+pub const DEFAULT_CREASE: f32 = 60.0;
+
+/// Vertex normal weightings, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WeightingKind {
+    /// By face area.
+    Area,
+    /// By corner angle.
+    Angle,
+    /// Plain average.
+    Uniform,
+}
+
+/// One `[[light]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LightSection {
+    /// "point", "directional" or "spot".
+    #[serde(rename = "type")]
+    pub kind: LightType,
+    /// Point and spot: where the light is.
+    pub position: [f32; 3],
+    /// Directional and spot: the way the light travels.
+    pub direction: [f32; 3],
+    /// I_s.
+    pub intensity: Rgb,
+    /// I_a.
+    pub ambient: Rgb,
+    /// Spot: the cone's half angle in degrees.
+    pub cutoff: f32,
+    /// Spot: e in cos(beta)^e.
+    pub exponent: f32,
+    /// Point and spot: k_c, k_l, k_q in 1 / (k_c + k_l d + k_q d^2).
+    pub attenuation: [f32; 3],
+    /// "world" (moves with the object) or "camera" (a headlight).
+    pub space: SpaceKind,
+}
+
+impl Default for LightSection {
+    fn default() -> LightSection {
+        LightSection {
+            kind: LightType::Directional,
+            position: [0.0, 0.0, 5.0],
+            direction: [0.0, 0.0, -1.0],
+            intensity: Rgb::grey(1.0),
+            ambient: Rgb::grey(0.0),
+            cutoff: 30.0,
+            exponent: 0.0,
+            attenuation: [1.0, 0.0, 0.0],
+            space: SpaceKind::World,
+        }
+    }
+}
+
+/// Light kinds, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightType {
+    /// A point light.
+    Point,
+    /// A directional light.
+    Directional,
+    /// A spotlight.
+    Spot,
+}
+
+/// Light spaces, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpaceKind {
+    /// Moves with the object.
+    World,
+    /// Moves with the camera.
+    Camera,
+}
+
+impl LightSection {
+    /// The light it describes.
+    #[must_use]
+    pub fn light(&self) -> Light {
+        let v = Vec3::from_array;
+        let kind = match self.kind {
+            LightType::Point => LightKind::Point {
+                position: v(self.position),
+            },
+            LightType::Directional => LightKind::Directional {
+                direction: v(self.direction),
+            },
+            LightType::Spot => LightKind::Spot {
+                position: v(self.position),
+                direction: v(self.direction),
+                cutoff_degrees: self.cutoff,
+                exponent: self.exponent,
+            },
+        };
+        let [constant, linear, quadratic] = self.attenuation;
+        Light {
+            kind,
+            intensity: self.intensity.vec(),
+            ambient: self.ambient.vec(),
+            attenuation: Attenuation {
+                constant,
+                linear,
+                quadratic,
+            },
+            space: match self.space {
+                SpaceKind::World => Space::World,
+                SpaceKind::Camera => Space::Camera,
+            },
+        }
+    }
+}
+
+/// The lights used when a scene has no `[[light]]`: a white key light from the
+/// upper left, a dimmer fill light from the right and a little ambient, all in
+/// camera space so the visible side is always lit, from any angle.
+#[must_use]
+pub fn default_lights() -> Vec<LightSection> {
+    vec![
+        LightSection {
+            kind: LightType::Directional,
+            direction: [0.45, -0.55, -0.7],
+            intensity: Rgb::grey(0.85),
+            ambient: Rgb::grey(0.25),
+            space: SpaceKind::Camera,
+            ..LightSection::default()
+        },
+        LightSection {
+            kind: LightType::Directional,
+            direction: [-0.7, 0.2, -0.6],
+            intensity: Rgb([0.3, 0.32, 0.36]),
+            ambient: Rgb::grey(0.0),
+            space: SpaceKind::Camera,
+            ..LightSection::default()
+        },
+    ]
+}
+
+/// A whole scene file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    /// `[camera]`.
+    pub camera: CameraSection,
+    /// `[material]`.
+    pub material: MaterialSection,
+    /// `[render]`.
+    pub render: RenderSection,
+    /// `[normals]`.
+    pub normals: NormalsSection,
+    /// `[[light]]`; `None` (no tables at all) means [`default_lights`].
+    #[serde(rename = "light", skip_serializing_if = "Option::is_none")]
+    pub lights: Option<Vec<LightSection>>,
+}
+
+/// A scene file that could not be read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SceneError {
+    /// 1-based line of the problem, when known.
+    pub line: Option<usize>,
+    /// The key, as a dotted path (`camera.fov_y`, `light[1].type`), when known.
+    pub key: Option<String>,
+    /// What was wrong.
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (&self.line, &self.key) {
+            (Some(l), Some(k)) => write!(f, "line {l}, key `{k}`: {}", self.message),
+            (Some(l), None) => write!(f, "line {l}: {}", self.message),
+            (None, Some(k)) => write!(f, "key `{k}`: {}", self.message),
+            (None, None) => f.write_str(&self.message),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text.as_bytes()[..offset.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+impl Scene {
+    /// Reads a scene from TOML text.
+    ///
+    /// # Errors
+    /// A [`SceneError`] naming the line and key of a syntax error, an unknown
+    /// key, a wrong type or a value out of range.
+    pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
+        let de = toml::Deserializer::parse(text).map_err(|e| SceneError {
+            line: e.span().map(|s| line_of(text, s.start)),
+            key: None,
+            message: e.message().to_owned(),
+        })?;
+        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            SceneError {
+                line: inner.span().map(|s| line_of(text, s.start)),
+                key: (path != ".").then_some(path),
+                message: inner.message().to_owned(),
+            }
+        })?;
+        scene.validate().map_err(|(key, message)| SceneError {
+            line: find_key_line(text, &key),
+            key: Some(key),
+            message,
+        })?;
+        Ok(scene)
+    }
+
+    /// The scene as TOML, every key written out (feed it back to [`Scene::from_toml`]).
+    #[must_use]
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# could not write the scene: {e}\n"))
+    }
+
+    /// The lights, with the defaults when the scene names none.
+    #[must_use]
+    pub fn light_sections(&self) -> Vec<LightSection> {
+        self.lights.clone().unwrap_or_else(default_lights)
+    }
+
+    /// Checks the values that types alone do not.
+    ///
+    /// # Errors
+    /// The key and what is wrong with its value.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let c = &self.camera;
+        let r = &self.render;
+        let m = &self.material;
+        let checks: [(&str, bool, &str); 11] = [
+            (
+                "camera.fov_y",
+                c.fov_y > 0.0 && c.fov_y < 180.0,
+                "must be between 0 and 180 degrees",
+            ),
+            (
+                "camera.ortho_height",
+                c.ortho_height.is_none_or(|h| h > 0.0 && h.is_finite()),
+                "must be a positive number",
+            ),
+            (
+                "camera.distance",
+                c.distance.is_none_or(|d| d > 0.0 && d.is_finite()),
+                "must be a positive number",
+            ),
+            (
+                "render.width",
+                (1..=16384).contains(&r.width),
+                "must be 1 to 16384",
+            ),
+            (
+                "render.height",
+                (1..=16384).contains(&r.height),
+                "must be 1 to 16384",
+            ),
+            (
+                "render.samples",
+                (1..=16).contains(&r.samples),
+                "must be 1 to 16",
+            ),
+            (
+                "render.gamma",
+                r.gamma > 0.0 && r.gamma.is_finite(),
+                "must be a positive number",
+            ),
+            (
+                "render.samples",
+                u64::from(r.width.max(r.height)) * u64::from(r.samples) <= 16384,
+                "width or height times samples must be at most 16384",
+            ),
+            (
+                "material.shininess",
+                m.shininess >= 0.0 && m.shininess.is_finite(),
+                "must be 0 or more",
+            ),
+            (
+                "normals.crease",
+                (0.0..=180.0).contains(&self.normals.crease),
+                "must be 0 to 180 degrees",
+            ),
+            (
+                "camera.elevation",
+                c.elevation.is_finite() && c.azimuth.is_finite(),
+                "must be a finite number",
+            ),
+        ];
+        for (key, ok, why) in checks {
+            if !ok {
+                return Err((key.to_owned(), why.to_owned()));
+            }
+        }
+        for (i, l) in self.lights.iter().flatten().enumerate() {
+            if !(0.0..=180.0).contains(&l.cutoff) {
+                return Err((
+                    format!("light[{i}].cutoff"),
+                    "must be 0 to 180 degrees".into(),
+                ));
+            }
+            if l.exponent < 0.0 || !l.exponent.is_finite() {
+                return Err((format!("light[{i}].exponent"), "must be 0 or more".into()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The material it describes.
+    #[must_use]
+    pub fn material(&self) -> Material {
+        Material {
+            ambient: self.material.ambient.vec(),
+            diffuse: self.material.diffuse.vec(),
+            specular: self.material.specular.vec(),
+            shininess: self.material.shininess,
+        }
+    }
+
+    /// The projection, given the height to use for an orthographic view without one.
+    #[must_use]
+    pub fn projection(&self, default_height: f32) -> Projection {
+        match self.camera.projection {
+            ProjectionKind::Perspective => Projection::Perspective {
+                fov_y_degrees: self.camera.fov_y,
+            },
+            ProjectionKind::Orthographic => Projection::Orthographic {
+                height: self.camera.ortho_height.unwrap_or(default_height),
+            },
+        }
+    }
+}
+
+/// The line where the last part of a dotted key is set, for errors found
+/// after parsing (best effort).
+fn find_key_line(text: &str, key: &str) -> Option<usize> {
+    let last = key.rsplit('.').next()?;
+    text.lines()
+        .position(|l| {
+            let l = l.trim_start();
+            l.strip_prefix(last)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        })
+        .map(|i| i + 1)
+}

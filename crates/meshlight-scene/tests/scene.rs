@@ -1,0 +1,124 @@
+//! Scene files: the documented keys, defaults, errors and round trips.
+
+use meshlight_scene::{
+    LightType, ProjectionKind, Rgb, Scene, ShadingKind, SpaceKind, SpecularKind, default_lights,
+};
+
+/// The example from the issue, key for key.
+const FULL: &str = r#"
+[camera]
+projection = "perspective"     # or "orthographic"
+fov_y = 45.0                   # degrees, perspective
+ortho_height = 2.0             # full view height in world units, orthographic
+fit = true                     # fit the mesh to the unit view volume first
+eye = [0.0, 0.0, 3.0]          # optional
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+azimuth = 0.0                  # degrees around +y
+elevation = 0.0                # degrees above the horizon
+[material]
+ambient = 0.2                  # rho_a: a number, or [r, g, b]
+diffuse = [0.8, 0.8, 0.8]      # rho_d
+specular = 0.5                 # rho_sp
+shininess = 32.0               # f
+vertex_colors = true
+[render]
+width = 1280
+height = 960
+shading = "phong"              # "flat" | "gouraud" | "phong"
+specular_model = "blinn-phong" # "phong" | "blinn-phong"
+background = [0.1, 0.1, 0.12]
+two_sided = true
+cull = false
+samples = 1                    # supersampling factor per axis
+gamma = 1.0                    # 1.0 writes the equations' linear values
+[[light]]
+type = "spot"                  # "point" | "directional" | "spot"
+position = [0.0, 0.0, 5.0]     # point, spot
+direction = [0.0, 0.0, -1.0]   # directional, spot: the way the light travels
+intensity = [1.0, 1.0, 1.0]    # I_s
+ambient = [0.1, 0.1, 0.1]      # I_a
+cutoff = 30.0                  # spot: degrees from the axis
+exponent = 8.0                 # spot: e in cos(beta)^e
+attenuation = [1.0, 0.0, 0.0]  # constant, linear, quadratic
+space = "world"                # "world" | "camera"
+"#;
+
+#[test]
+fn the_documented_example_parses() {
+    let s = Scene::from_toml(FULL).unwrap();
+    assert_eq!(s.camera.projection, ProjectionKind::Perspective);
+    assert_eq!(s.camera.eye, Some([0.0, 0.0, 3.0]));
+    assert_eq!(s.camera.ortho_height, Some(2.0));
+    assert_eq!(s.material.ambient, Rgb::grey(0.2));
+    assert_eq!(s.render.shading, ShadingKind::Phong);
+    assert_eq!(s.render.specular_model, SpecularKind::BlinnPhong);
+    let lights = s.lights.as_ref().unwrap();
+    assert_eq!(lights.len(), 1);
+    assert_eq!(lights[0].kind, LightType::Spot);
+    assert_eq!(lights[0].exponent, 8.0);
+    assert_eq!(lights[0].space, SpaceKind::World);
+    assert_eq!(lights[0].ambient, Rgb::grey(0.1));
+}
+
+#[test]
+fn empty_file_is_the_default_scene() {
+    let s = Scene::from_toml("").unwrap();
+    assert_eq!(s, Scene::default());
+    assert_eq!(s.light_sections(), default_lights());
+    assert_eq!(s.render.width, 1280);
+    assert_eq!(s.render.height, 960);
+    // An explicit empty list means no lights.
+    let s = Scene::from_toml("light = []").unwrap();
+    assert!(s.light_sections().is_empty());
+}
+
+#[test]
+fn integers_and_greys_are_accepted() {
+    let s = Scene::from_toml("[camera]\nfov_y = 30\n[material]\nspecular = 1\n").unwrap();
+    assert_eq!(s.camera.fov_y, 30.0);
+    assert_eq!(s.material.specular, Rgb::grey(1.0));
+}
+
+#[test]
+fn printed_scenes_read_back_the_same() {
+    for text in [
+        FULL,
+        "",
+        "[render]\nshading = \"flat\"\n[[light]]\ntype = \"point\"\n[[light]]\nspace = \"camera\"\n",
+    ] {
+        let s = Scene::from_toml(text).unwrap();
+        let mut full = s.clone();
+        full.lights = Some(s.light_sections());
+        let printed = full.to_toml();
+        let back = Scene::from_toml(&printed).unwrap_or_else(|e| panic!("{e}\n{printed}"));
+        assert_eq!(back, full, "{printed}");
+    }
+}
+
+fn err(text: &str) -> String {
+    Scene::from_toml(text).unwrap_err().to_string()
+}
+
+#[test]
+fn errors_name_the_key_and_the_line() {
+    let e = err("[camera]\nfov_y = 45.0\nfovy = 3\n");
+    assert!(e.contains("line 3") && e.contains("fovy"), "{e}");
+    let e = err("[render]\nwidth = \"wide\"\n");
+    assert!(e.contains("line 2") && e.contains("render.width"), "{e}");
+    let e = err("[[light]]\ntype = \"point\"\n[[light]]\ntype = \"laser\"\n");
+    assert!(e.contains("line 4") && e.contains("light[1].type"), "{e}");
+    let e = err("[material]\ndiffuse = [0.5, 0.5]\n");
+    assert!(
+        e.contains("line 2") && e.contains("material.diffuse"),
+        "{e}"
+    );
+    let e = err("[camera]\nfov_y = 0\n");
+    assert!(e.contains("line 2") && e.contains("camera.fov_y"), "{e}");
+    let e = err("[rendr]\nwidth = 3\n");
+    assert!(e.contains("line 1") && e.contains("rendr"), "{e}");
+    let e = err("[render\nwidth = 3\n");
+    assert!(e.contains("line 1"), "{e}");
+    let e = err("[[light]]\ncutoff = 200\n");
+    assert!(e.contains("light[0].cutoff") && e.contains("line 2"), "{e}");
+}
