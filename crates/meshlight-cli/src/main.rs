@@ -11,6 +11,7 @@ use meshlight_ply::{FileBytes, Format, ReadOptions};
 
 mod info;
 mod meshops;
+mod render;
 mod timings;
 
 use timings::Timings;
@@ -22,7 +23,7 @@ const EXAMPLE_CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.p
 #[command(
     name = "meshlight",
     version,
-    about = "Open, inspect and convert PLY meshes"
+    about = "Open, inspect, convert and render PLY meshes"
 )]
 struct Cli {
     /// Print how long each stage took, at exit, on stderr: `--timings` for a table, `--timings json` for JSON.
@@ -102,6 +103,120 @@ enum Command {
         #[arg(long, value_name = "DEGREES")]
         crease: Option<f32>,
     },
+    /// Render a mesh to PNG with the CPU rasterizer (no GPU or display needed).
+    ///
+    /// Settings come from the scene file (see docs/scene.md), then the flags,
+    /// which override it.
+    Render {
+        /// The PLY file (or use --example).
+        #[arg(required_unless_present_any = ["example", "print_scene"])]
+        mesh: Option<PathBuf>,
+        /// Use a built-in example mesh instead of a file.
+        #[arg(long, value_enum, conflicts_with = "mesh")]
+        example: Option<Example>,
+        /// The PNG to write (with --turntable N: OUT-000.png, OUT-001.png, ...).
+        #[arg(short = 'o', long = "output", required_unless_present = "print_scene")]
+        output: Option<PathBuf>,
+        /// A TOML scene file: camera, material, render settings, lights.
+        #[arg(long, value_name = "FILE")]
+        scene: Option<PathBuf>,
+        /// Image size in pixels, as WIDTHxHEIGHT.
+        #[arg(long, value_parser = parse_size, value_name = "WxH")]
+        size: Option<(u32, u32)>,
+        /// Shading mode.
+        #[arg(long, value_enum)]
+        shading: Option<ShadingArg>,
+        /// Specular model.
+        #[arg(long, value_enum)]
+        specular: Option<SpecularArg>,
+        /// Projection.
+        #[arg(long, value_enum)]
+        projection: Option<ProjectionArg>,
+        /// Orbit angle around +y, degrees (0 looks from +z).
+        #[arg(long, allow_negative_numbers = true, value_name = "DEG")]
+        azimuth: Option<f32>,
+        /// Orbit angle above the horizon, degrees.
+        #[arg(long, allow_negative_numbers = true, value_name = "DEG")]
+        elevation: Option<f32>,
+        /// Background colour, linear RGB in [0, 1], as R,G,B.
+        #[arg(long, value_parser = parse_rgb, value_name = "R,G,B")]
+        background: Option<[f32; 3]>,
+        /// Supersampling factor per axis (anti-aliasing).
+        #[arg(long, value_name = "N")]
+        samples: Option<u32>,
+        /// Output gamma (1 writes the equation's linear values).
+        #[arg(long)]
+        gamma: Option<f32>,
+        /// Vertex normals: keep the file's (computed when it has none), smooth
+        /// (always computed), or flat (computed with a crease of 0).
+        #[arg(long, value_enum)]
+        normals: Option<meshops::NormalsMode>,
+        /// How face normals are weighted into computed vertex normals.
+        #[arg(long, value_enum)]
+        weighting: Option<meshops::WeightingArg>,
+        /// Crease angle for computed normals, degrees (180 = fully smooth).
+        #[arg(long, value_name = "DEGREES")]
+        crease: Option<f32>,
+        /// Print the complete effective scene as TOML on stdout (it can be fed
+        /// back with --scene). Without -o, nothing is rendered.
+        #[arg(long)]
+        print_scene: bool,
+        /// Write N frames orbiting the mesh: OUT-000.png ...
+        #[arg(long, value_name = "N")]
+        turntable: Option<u32>,
+        /// Treat every PLY warning as an error.
+        #[arg(long)]
+        strict: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ShadingArg {
+    Flat,
+    Gouraud,
+    Phong,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SpecularArg {
+    Phong,
+    #[value(name = "blinn-phong", alias = "blinn")]
+    BlinnPhong,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ProjectionArg {
+    Perspective,
+    Orthographic,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, like 1280x960, got {s:?}"))?;
+    let num = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| (1..=16384).contains(&n))
+            .ok_or_else(|| format!("{v:?} is not a size from 1 to 16384"))
+    };
+    Ok((num(w)?, num(h)?))
+}
+
+fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let [r, g, b] = parts.as_slice() else {
+        return Err(format!("expected R,G,B like 0.1,0.1,0.12, got {s:?}"));
+    };
+    let num = |v: &str| {
+        v.trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("{v:?} is not a number"))
+    };
+    Ok([num(r)?, num(g)?, num(b)?])
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -260,6 +375,179 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             meshlight_ply::write_file(&data, format, &output)
                 .with_context(|| format!("writing {}", output.display()))?;
             timings.add("write_ms", t);
+            Ok(())
+        }
+        Command::Render {
+            mesh,
+            example,
+            output,
+            scene,
+            size,
+            shading,
+            specular,
+            projection,
+            azimuth,
+            elevation,
+            background,
+            samples,
+            gamma,
+            normals,
+            weighting,
+            crease,
+            print_scene,
+            turntable,
+            strict,
+        } => {
+            let mut sc = match &scene {
+                Some(path) => {
+                    let text = std::fs::read_to_string(path)
+                        .with_context(|| format!("reading {}", path.display()))?;
+                    meshlight_scene::Scene::from_toml(&text)
+                        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+                }
+                None => meshlight_scene::Scene::default(),
+            };
+            use meshlight_scene::{ProjectionKind, ShadingKind, SpecularKind, WeightingKind};
+            if let Some((w, h)) = size {
+                sc.render.width = w;
+                sc.render.height = h;
+            }
+            if let Some(v) = shading {
+                sc.render.shading = match v {
+                    ShadingArg::Flat => ShadingKind::Flat,
+                    ShadingArg::Gouraud => ShadingKind::Gouraud,
+                    ShadingArg::Phong => ShadingKind::Phong,
+                };
+            }
+            if let Some(v) = specular {
+                sc.render.specular_model = match v {
+                    SpecularArg::Phong => SpecularKind::Phong,
+                    SpecularArg::BlinnPhong => SpecularKind::BlinnPhong,
+                };
+            }
+            if let Some(v) = projection {
+                sc.camera.projection = match v {
+                    ProjectionArg::Perspective => ProjectionKind::Perspective,
+                    ProjectionArg::Orthographic => ProjectionKind::Orthographic,
+                };
+            }
+            if let Some(v) = azimuth {
+                sc.camera.azimuth = v;
+            }
+            if let Some(v) = elevation {
+                sc.camera.elevation = v;
+            }
+            if let Some(v) = background {
+                sc.render.background = meshlight_scene::Rgb(v);
+            }
+            if let Some(v) = samples {
+                sc.render.samples = v;
+            }
+            if let Some(v) = gamma {
+                sc.render.gamma = v;
+            }
+            match normals {
+                None | Some(meshops::NormalsMode::Keep) => {}
+                Some(meshops::NormalsMode::Smooth) => sc.normals.recompute = true,
+                Some(meshops::NormalsMode::Flat) => {
+                    sc.normals.recompute = true;
+                    sc.normals.crease = 0.0;
+                }
+                Some(meshops::NormalsMode::None) => {
+                    bail!(
+                        "render needs normals for Gouraud and Phong; for none, use --shading flat"
+                    )
+                }
+            }
+            if let Some(w) = weighting {
+                sc.normals.weighting = match w {
+                    meshops::WeightingArg::Area => WeightingKind::Area,
+                    meshops::WeightingArg::Angle => WeightingKind::Angle,
+                    meshops::WeightingArg::Uniform => WeightingKind::Uniform,
+                };
+            }
+            if let Some(c) = crease {
+                sc.normals.crease = c;
+                if normals.is_none() {
+                    // Asking for a crease means computing normals.
+                    sc.normals.recompute = true;
+                }
+            }
+            if let Err((key, why)) = sc.validate() {
+                bail!("{key} {why} (from the flags or the scene file)");
+            }
+            if let Some(0) = turntable {
+                bail!("--turntable needs at least 1 frame");
+            }
+            if print_scene && mesh.is_none() && example.is_none() {
+                print!("{}", render::effective(&sc, None).to_toml());
+                return Ok(());
+            }
+            let input = match (mesh, example) {
+                (Some(path), _) => open(&path, timings)?,
+                (None, Some(Example::Cube)) => Input {
+                    name: "example:cube".into(),
+                    bytes: InputBytes::Static(EXAMPLE_CUBE),
+                },
+                (None, None) => bail!("no input mesh"),
+            };
+            if let Some(out) = &output {
+                let mut inputs = Vec::new();
+                if let InputBytes::File(_) = input.bytes {
+                    inputs.push(Path::new(&input.name));
+                }
+                if let Some(s) = &scene {
+                    inputs.push(s.as_path());
+                }
+                render::check_output(out, &inputs)?;
+            }
+            let t = Instant::now();
+            let (_, ply, warnings) = read_with_progress(&input, strict, timings, |b, o| {
+                meshlight_ply::read_mesh(b, o)
+            })?;
+            print_warnings(&input.name, &warnings);
+            let poly = meshlight_mesh::PolyMesh::from_ply(ply)
+                .with_context(|| format!("{}: building the mesh", input.name))?;
+            drop(input);
+            timings.add("load_ms", t);
+            let prepared = render::prepare(poly, &sc, timings).context("preparing the mesh")?;
+            let tess = &prepared.report.tessellation;
+            if tess.dropped_faces() > 0 {
+                eprintln!(
+                    "note: {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area)",
+                    tess.dropped_faces(),
+                    tess.dropped_too_few_vertices,
+                    tess.dropped_zero_area
+                );
+            }
+            if print_scene {
+                print!(
+                    "{}",
+                    render::effective(&sc, Some(prepared.sphere.radius)).to_toml()
+                );
+            }
+            let Some(out) = output else {
+                return Ok(());
+            };
+            let frames = turntable.unwrap_or(1);
+            for k in 0..frames {
+                let az = sc.camera.azimuth + 360.0 * k as f32 / frames as f32;
+                let t = Instant::now();
+                let (image, stats) = render::render_frame(&prepared, &sc, az)?;
+                timings.add("render_ms", t);
+                timings.add_ms("render_vertex_ms", stats.vertex_ms);
+                timings.add_ms("render_bin_ms", stats.bin_ms);
+                timings.add_ms("render_raster_ms", stats.raster_ms);
+                timings.add_ms("render_shade_ms", stats.shade_ms);
+                let path = if turntable.is_some() {
+                    render::frame_path(&out, k, frames)
+                } else {
+                    out.clone()
+                };
+                let t = Instant::now();
+                render::write_png(&image, &path)?;
+                timings.add("encode_ms", t);
+            }
             Ok(())
         }
     }

@@ -137,7 +137,7 @@ pub fn convert(
 }
 
 /// Applies a crease split: every new vertex copies its source vertex's data.
-fn split(mesh: PolyMesh, c: Creased) -> anyhow::Result<PolyMesh> {
+pub fn split(mesh: PolyMesh, c: Creased) -> anyhow::Result<PolyMesh> {
     let (positions, offsets, _, attributes) = mesh.into_parts();
     let gather =
         |v: &[u32]| -> Vec<Vec3> { v.par_iter().map(|&s| positions[s as usize]).collect() };

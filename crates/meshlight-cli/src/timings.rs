@@ -18,7 +18,11 @@ impl Timings {
 
     /// Adds the time since `since` to a stage.
     pub fn add(&mut self, stage: &'static str, since: Instant) {
-        let ms = since.elapsed().as_secs_f64() * 1000.0;
+        self.add_ms(stage, since.elapsed().as_secs_f64() * 1000.0);
+    }
+
+    /// Adds milliseconds measured elsewhere to a stage.
+    pub fn add_ms(&mut self, stage: &'static str, ms: f64) {
         match self.stages.iter_mut().find(|(s, _)| *s == stage) {
             Some((_, t)) => *t += ms,
             None => self.stages.push((stage, ms)),
@@ -46,9 +50,9 @@ impl Timings {
                 .collect();
             eprintln!("{}", serde_json::Value::Object(map));
         } else {
-            eprintln!("stage        ms");
+            eprintln!("stage                  ms");
             for (k, v) in &self.stages {
-                eprintln!("{:<10} {:>8.1}", k.trim_end_matches("_ms"), v);
+                eprintln!("{:<16} {:>8.1}", k.trim_end_matches("_ms"), v);
             }
         }
     }

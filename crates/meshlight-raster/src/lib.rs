@@ -29,7 +29,7 @@ mod shade;
 use glam::{Mat4, Vec3};
 use meshlight_shading::{Camera, Light, Material, SpecularModel};
 
-pub use raster::{SUBPIXEL_BITS, Visibility, visibility};
+pub use raster::{SUBPIXEL_BITS, Stats, Visibility, visibility};
 
 /// How surfaces are shaded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -207,10 +207,27 @@ impl RenderSettings {
 /// [`RenderError`] for an empty or oversized image, or a mesh whose indices or
 /// attribute lengths do not fit together.
 pub fn render(mesh: &RasterMesh<'_>, settings: &RenderSettings) -> Result<Image, RenderError> {
+    Ok(render_with_stats(mesh, settings)?.0)
+}
+
+/// [`render`], and where its time went.
+///
+/// # Errors
+/// As [`render`].
+pub fn render_with_stats(
+    mesh: &RasterMesh<'_>,
+    settings: &RenderSettings,
+) -> Result<(Image, Stats), RenderError> {
     settings.check(mesh)?;
     let s = settings.samples;
     let (sw, sh) = (settings.width * s, settings.height * s);
     let mvp = settings.camera.view_projection(sw as f32 / sh as f32) * settings.model;
     let vis = visibility(mesh.positions, mesh.indices, mvp, sw, sh, settings.cull);
-    Ok(shade::resolve(mesh, settings, &vis))
+    let t = std::time::Instant::now();
+    let image = shade::resolve(mesh, settings, &vis);
+    let stats = Stats {
+        shade_ms: t.elapsed().as_secs_f64() * 1000.0,
+        ..vis.stats
+    };
+    Ok((image, stats))
 }

@@ -1,5 +1,7 @@
 //! Vertex transform, clipping, binning and the visibility pass.
 
+use std::time::Instant;
+
 use glam::{Mat4, Vec3, Vec4};
 use rayon::prelude::*;
 
@@ -33,6 +35,27 @@ pub struct Visibility {
     pub depth: Vec<f32>,
     /// Per vertex: its clip-space position.
     pub clip: Vec<Vec4>,
+    /// How long the stages took.
+    pub stats: Stats,
+}
+
+/// Where a render's time went, and how much work it did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Stats {
+    /// Transforming the vertices, ms.
+    pub vertex_ms: f64,
+    /// Triangle setup, clipping and binning, ms.
+    pub bin_ms: f64,
+    /// The visibility pass, ms.
+    pub raster_ms: f64,
+    /// Shading and resolving, ms.
+    pub shade_ms: f64,
+    /// Bin entries (triangles that cover a pixel centre, once per band they touch).
+    pub binned: usize,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1000.0
 }
 
 impl Visibility {
@@ -59,11 +82,14 @@ fn project(c: Vec4, w: f32, h: f32) -> (i64, i64, f32) {
     let (nx, ny, nz) = (c.x * inv, c.y * inv, c.z * inv);
     let sx = (nx * 0.5 + 0.5) * w;
     let sy = (0.5 - ny * 0.5) * h;
-    (
-        (sx * SUB as f32).round() as i64,
-        (sy * SUB as f32).round() as i64,
-        nz,
-    )
+    (round(sx * SUB as f32), round(sy * SUB as f32), nz)
+}
+
+/// Rounds half away from zero, like `f32::round`, without a library call
+/// (the guard band keeps values far inside the i64 range).
+#[inline]
+fn round(v: f32) -> i64 {
+    (v + 0.5f32.copysign(v)) as i64
 }
 
 /// Whether a clip-space vertex can be rasterized without clipping.
@@ -247,6 +273,7 @@ pub fn visibility(
     h: u32,
     cull: bool,
 ) -> Visibility {
+    let t0 = Instant::now();
     let clip: Vec<Vec4> = positions
         .par_iter()
         .with_min_len(1 << 14)
@@ -257,6 +284,8 @@ pub fn visibility(
     let tris: &[[u32; 3]] = as_triangles(indices);
     let corners = |t: &[u32; 3]| t.map(|i| clip[i as usize]);
 
+    let vertex_ms = ms(t0);
+    let t0 = Instant::now();
     // Setup and binning, per fixed chunk of triangles.
     let bins: Vec<Vec<Vec<u32>>> = tris
         .par_chunks(CHUNK)
@@ -311,6 +340,9 @@ pub fn visibility(
         })
         .collect();
 
+    let bin_ms = ms(t0);
+    let binned = bins.iter().flatten().map(Vec::len).sum();
+    let t0 = Instant::now();
     let n = w as usize * h as usize;
     let mut ids = vec![EMPTY; n];
     let mut depth = vec![1.0f32; n];
@@ -341,12 +373,20 @@ pub fn visibility(
                 }
             }
         });
+    let raster_ms = ms(t0);
     Visibility {
         width: w,
         height: h,
         ids,
         depth,
         clip,
+        stats: Stats {
+            vertex_ms,
+            bin_ms,
+            raster_ms,
+            shade_ms: 0.0,
+            binned,
+        },
     }
 }
 

@@ -127,12 +127,17 @@ impl Default for CameraSection {
             eye: None,
             target: None,
             up: [0.0, 1.0, 0.0],
-            azimuth: 0.0,
-            elevation: 0.0,
+            azimuth: DEFAULT_AZIMUTH,
+            elevation: DEFAULT_ELEVATION,
             distance: None,
         }
     }
 }
+
+/// Default orbit azimuth, degrees: a three-quarter view.
+pub const DEFAULT_AZIMUTH: f32 = 30.0;
+/// Default orbit elevation, degrees.
+pub const DEFAULT_ELEVATION: f32 = 20.0;
 
 /// Perspective or orthographic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

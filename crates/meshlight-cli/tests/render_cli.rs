@@ -1,0 +1,238 @@
+//! `meshlight render` end to end: PNG out, flags over scene files, printed
+//! scenes that read back, turntables, timings and errors.
+
+mod common;
+
+use std::path::Path;
+
+use common::{corpus, meshlight};
+use serde_json::Value;
+
+/// Decodes a PNG: (width, height, RGB bytes).
+fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let file = std::fs::File::open(path).expect("open png");
+    let mut dec = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .expect("png header");
+    let mut buf = vec![0; dec.output_buffer_size().expect("size")];
+    let info = dec.next_frame(&mut buf).expect("png data");
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+fn pixel(img: &(u32, u32, Vec<u8>), x: u32, y: u32) -> [u8; 3] {
+    let i = 3 * (y * img.0 + x) as usize;
+    [img.2[i], img.2[i + 1], img.2[i + 2]]
+}
+
+fn ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn the_example_cube_renders_to_a_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cube.png");
+    let run = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        "160x120",
+        "--background",
+        "0,0,1",
+    ]);
+    ok(&run);
+    let img = read_png(&out);
+    assert_eq!((img.0, img.1), (160, 120));
+    // The corner is the background; the centre is the lit cube.
+    assert_eq!(pixel(&img, 0, 0), [0, 0, 255]);
+    let c = pixel(&img, 80, 60);
+    assert_ne!(c, [0, 0, 255]);
+    assert!(c[0] > 40, "the cube is lit: {c:?}");
+    // Three faces are visible in the default three-quarter view: flat faces
+    // at crease 60 give few distinct colours away from the edges.
+    let mut colours: std::collections::BTreeMap<[u8; 3], usize> = Default::default();
+    for y in 0..120 {
+        for x in 0..160 {
+            *colours.entry(pixel(&img, x, y)).or_default() += 1;
+        }
+    }
+    let big = colours.values().filter(|&&n| n > 300).count();
+    assert!(big >= 3, "{colours:?}");
+    // No temporary file is left behind.
+    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(names.len(), 1);
+}
+
+#[test]
+fn flags_override_the_scene_file_and_printed_scenes_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[render]\nwidth = 64\nheight = 48\nshading = \"gouraud\"\n[[light]]\ntype = \"point\"\nposition = [2.0, 2.0, 3.0]\nintensity = [1.0, 0.5, 0.2]\n",
+    )
+    .unwrap();
+    let bunny = corpus("stanford/bun_zipper.ply");
+    let a = dir.path().join("a.png");
+    let run = meshlight(&[
+        "render",
+        bunny.to_str().unwrap(),
+        "-o",
+        a.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+        "--size",
+        "96x72",
+        "--print-scene",
+    ]);
+    ok(&run);
+    assert_eq!(read_png(&a).0, 96, "--size wins over the scene");
+    let printed = String::from_utf8(run.stdout).unwrap();
+    let back = meshlight_scene::Scene::from_toml(&printed).expect("printed scene parses");
+    assert_eq!(back.render.width, 96);
+    assert_eq!(back.render.shading, meshlight_scene::ShadingKind::Gouraud);
+    assert_eq!(back.lights.as_ref().map(Vec::len), Some(1));
+    // Fed back in, the printed scene gives the same image, byte for byte.
+    let printed_path = dir.path().join("printed.toml");
+    std::fs::write(&printed_path, &printed).unwrap();
+    let b = dir.path().join("b.png");
+    ok(&meshlight(&[
+        "render",
+        bunny.to_str().unwrap(),
+        "-o",
+        b.to_str().unwrap(),
+        "--scene",
+        printed_path.to_str().unwrap(),
+    ]));
+    assert_eq!(read_png(&a), read_png(&b));
+}
+
+#[test]
+fn print_scene_alone_prints_the_defaults() {
+    let run = meshlight(&["render", "--print-scene"]);
+    ok(&run);
+    let text = String::from_utf8(run.stdout).unwrap();
+    let s = meshlight_scene::Scene::from_toml(&text).unwrap();
+    assert_eq!(s.light_sections(), meshlight_scene::default_lights());
+    for key in [
+        "[camera]",
+        "[material]",
+        "[render]",
+        "[[light]]",
+        "specular_model",
+        "gamma",
+    ] {
+        assert!(text.contains(key), "{key} in\n{text}");
+    }
+}
+
+#[test]
+fn turntable_frames_orbit_the_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("spin.png");
+    ok(&meshlight(&[
+        "render",
+        corpus("stanford/bun_zipper.ply").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        "64x48",
+        "--turntable",
+        "4",
+    ]));
+    let frames: Vec<_> = (0..4)
+        .map(|k| read_png(&dir.path().join(format!("spin-{k:03}.png"))))
+        .collect();
+    assert!(!out.exists());
+    for i in 0..4 {
+        for j in i + 1..4 {
+            assert_ne!(frames[i], frames[j], "frames {i} and {j}");
+        }
+    }
+}
+
+#[test]
+fn timings_report_the_render_stages() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.png");
+    let run = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        "32x32",
+        "--timings",
+        "json",
+    ]);
+    ok(&run);
+    let err = String::from_utf8(run.stderr).unwrap();
+    let t: Value = serde_json::from_str(err.lines().last().unwrap()).unwrap();
+    for k in [
+        "load_ms",
+        "normals_ms",
+        "render_ms",
+        "encode_ms",
+        "total_ms",
+    ] {
+        assert!(t[k].is_number(), "{k} in {t}");
+    }
+}
+
+#[test]
+fn bad_scenes_and_flags_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("bad.toml");
+    std::fs::write(&scene, "[render]\nwidth = 64\nshadng = \"flat\"\n").unwrap();
+    let out = dir.path().join("x.png");
+    let run = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "-o",
+        out.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("line 3") && err.contains("shadng"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // A size that is not WxH is a usage error.
+    let run = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "-o",
+        "y.png",
+        "--size",
+        "big",
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    // The input is never overwritten.
+    let input = dir.path().join("in.ply");
+    std::fs::copy(corpus("stanford/bun_zipper.ply"), &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let run = meshlight(&[
+        "render",
+        input.to_str().unwrap(),
+        "-o",
+        input.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(1));
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+}
