@@ -12,7 +12,6 @@ use meshlight_ply::{
     Column, ElementData, ElementDef, Header, ListColumn, ListLengths, PlyData, PlyMesh,
     PropertyData, PropertyDef, ScalarType,
 };
-use rayon::prelude::*;
 
 use crate::timings::Timings;
 
@@ -136,24 +135,35 @@ pub fn convert(
     ))
 }
 
-/// Applies a crease split: every new vertex copies its source vertex's data.
+/// Applies a crease split: the input's vertices stay, each new vertex copies
+/// its source vertex's data, and the moved corners are patched in place.
 pub fn split(mesh: PolyMesh, c: Creased) -> anyhow::Result<PolyMesh> {
-    let (positions, offsets, _, attributes) = mesh.into_parts();
-    let gather =
-        |v: &[u32]| -> Vec<Vec3> { v.par_iter().map(|&s| positions[s as usize]).collect() };
+    let (mut positions, offsets, mut indices, attributes) = mesh.into_parts();
+    let sources = &c.new_vertex_sources;
+    fn extend<T: Copy>(v: &mut Vec<T>, sources: &[u32]) {
+        v.reserve_exact(sources.len());
+        for &s in sources {
+            v.push(v[s as usize]);
+        }
+    }
+    extend(&mut positions, sources);
+    let colors = attributes.colors.map(|mut col| {
+        extend(&mut col, sources);
+        col
+    });
+    let uvs = attributes.uvs.map(|mut uv| {
+        extend(&mut uv, sources);
+        uv
+    });
+    c.apply(&mut indices);
     let new_attributes = VertexAttributes {
         normals: Some(c.normals),
-        colors: attributes
-            .colors
-            .map(|col| c.source_vertex.iter().map(|&s| col[s as usize]).collect()),
-        uvs: attributes
-            .uvs
-            .map(|uv| c.source_vertex.iter().map(|&s| uv[s as usize]).collect()),
+        colors,
+        uvs,
     };
-    let positions = gather(&c.source_vertex);
     Ok(match offsets {
-        Some(o) => PolyMesh::from_buffers(positions, o, c.indices, new_attributes)?,
-        None => PolyMesh::from_triangles(positions, c.indices, new_attributes)?,
+        Some(o) => PolyMesh::from_buffers(positions, o, indices, new_attributes)?,
+        None => PolyMesh::from_triangles(positions, indices, new_attributes)?,
     })
 }
 

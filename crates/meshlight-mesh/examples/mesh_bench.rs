@@ -49,6 +49,9 @@ fn main() {
     let crease = time("crease", &mut || {
         std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 30.0));
     });
+    let crease60 = time("crease60", &mut || {
+        std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 60.0));
+    });
     let tess = time("tess", &mut || {
         std::hint::black_box(tessellate(mesh.clone()));
     });
@@ -60,6 +63,7 @@ fn main() {
     println!("vertex_normals_area\t{area:.1}");
     println!("vertex_normals_angle\t{angle:.1}");
     println!("crease_30\t{crease:.1}");
+    println!("crease_60\t{crease60:.1}");
     println!("tessellate\t{:.1}", (tess - clone).max(0.0));
     println!("threads\t{}", rayon::current_num_threads());
 }

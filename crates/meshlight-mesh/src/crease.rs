@@ -7,31 +7,81 @@
 //! stays smooth. 0 degrees splits every edge that is not flat (flat shading);
 //! 180 degrees joins every pair of faces that share an edge (fully smooth).
 //! This is the lecture's "exclude averaging normals that meet at a sharp edge".
+//!
+//! Most vertices are never split, so they are found first and cheaply: a
+//! vertex whose faces all lie within half the angle of its summed normal has
+//! faces that are pairwise within the angle, and keeps one normal. Only the
+//! other vertices (the candidates) are grouped face by face. A closed fan (the
+//! usual manifold vertex) is split at the edges that break it; any other
+//! vertex is grouped by union-find over its faces' shared edges. One
+//! consequence: a non-manifold vertex (two fans touching at a point) whose
+//! faces are all close to its normal keeps one normal, where the grouping by
+//! shared edges would give each fan its own.
 
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicU8, AtomicU32, AtomicUsize, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::faces::FaceList;
 use crate::normals::{
-    FALLBACK_NORMAL, NormalWeighting, corner_weight, face_normals, triangle_normal,
+    FALLBACK_NORMAL, NormalWeighting, corner_weight, face_normal, face_normals, summed_normals,
+    triangle_normal,
 };
 
 /// The result of splitting vertices along creases.
+///
+/// Input vertices keep their ids (each keeps the normal of its first group of
+/// faces, in corner order); a vertex split into `g` groups gets `g - 1` new
+/// vertices, numbered from the input's vertex count on, in vertex order. Only
+/// the corners of those other groups change: they are listed, so a caller can
+/// patch its own index buffer in place instead of copying it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Creased {
-    /// New indices, in the same face layout as the input (same offsets).
-    pub indices: Vec<u32>,
-    /// One unit normal per new vertex.
+    /// One unit normal per vertex of the split mesh: the input vertices, then the new ones.
     pub normals: Vec<Vec3>,
-    /// For each new vertex, the input vertex it copies (gather positions and attributes with it).
-    pub source_vertex: Vec<u32>,
-    /// New vertices with no face of non-zero area: they got [`FALLBACK_NORMAL`].
+    /// For each new vertex (in id order, from the input's vertex count on): the input vertex it copies.
+    pub new_vertex_sources: Vec<u32>,
+    /// (corner, new vertex) for every corner that moved to a new vertex, by corner.
+    pub moved_corners: Vec<(u32, u32)>,
+    /// Vertices with no face of non-zero area: they got [`FALLBACK_NORMAL`].
     pub fallbacks: usize,
 }
 
-/// Vertex → incident corners (corner `c` is entry `c` of the index buffer), in CSR form.
+impl Creased {
+    /// Number of input vertices.
+    #[must_use]
+    pub fn input_vertices(&self) -> usize {
+        self.normals.len() - self.new_vertex_sources.len()
+    }
+
+    /// Rewrites the input's index buffer into the split mesh's.
+    pub fn apply(&self, indices: &mut [u32]) {
+        for &(corner, v) in &self.moved_corners {
+            indices[corner as usize] = v;
+        }
+    }
+
+    /// The split mesh's index buffer, from the input's.
+    #[must_use]
+    pub fn indices(&self, input: &[u32]) -> Vec<u32> {
+        let mut out = input.to_vec();
+        self.apply(&mut out);
+        out
+    }
+
+    /// For every vertex of the split mesh, the input vertex it copies.
+    #[must_use]
+    pub fn source_vertex(&self) -> Vec<u32> {
+        let n = self.input_vertices() as u32;
+        (0..n)
+            .chain(self.new_vertex_sources.iter().copied())
+            .collect()
+    }
+}
+
+/// Candidate vertex → incident corners (corner `c` is entry `c` of the index
+/// buffer), in CSR form over the candidates.
 struct Adjacency {
     offsets: Vec<u32>,
     /// Filled by relaxed stores in parallel; read with relaxed loads.
@@ -43,11 +93,16 @@ fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
     (0..n).into_par_iter().map(|_| AtomicU32::new(0)).collect()
 }
 
-/// Builds the vertex → corner map: a parallel counting sort. Each thread counts
-/// the corners of its own range of the index buffer, the counts give every
-/// (vertex, thread) pair its slots, and each thread writes its corners there, so
-/// the corners of each vertex stay in index-buffer order (deterministic).
-fn adjacency(indices: &[u32], n: usize) -> Adjacency {
+/// Marks "no candidate" in [`candidate_ids`].
+const NOT_CANDIDATE: u32 = u32::MAX;
+
+/// Builds the candidate → corner map: a parallel counting sort. `key[v]` is the
+/// candidate number of vertex `v` (or [`NOT_CANDIDATE`]), and `m` the number of
+/// candidates. Each thread counts the corners of its own range of the index
+/// buffer, the counts give every (candidate, thread) pair its slots, and each
+/// thread writes its corners there, so the corners of each candidate stay in
+/// index-buffer order (deterministic).
+fn adjacency(indices: &[u32], key: &[u32], m: usize) -> Adjacency {
     let parts = rayon::current_num_threads()
         .clamp(1, 16)
         .min(indices.len().div_ceil(1 << 16).max(1));
@@ -63,36 +118,43 @@ fn adjacency(indices: &[u32], n: usize) -> Adjacency {
     let mut counts: Vec<Vec<u32>> = ranges
         .par_iter()
         .map(|&(a, b)| {
-            let mut c = vec![0u32; n];
+            let mut c = vec![0u32; m];
             for &v in &indices[a..b] {
-                c[v as usize] += 1;
+                let k = key[v as usize];
+                if k != NOT_CANDIDATE {
+                    c[k as usize] += 1;
+                }
             }
             c
         })
         .collect();
-    // offsets[v] = corners of all vertices before v; then each part's slot for v
-    // starts after the earlier parts' corners of v. `counts` becomes those starts.
-    let mut offsets = vec![0u32; n + 1];
+    // offsets[k] = corners of all candidates before k; then each part's slot for
+    // k starts after the earlier parts' corners of k. `counts` becomes those starts.
+    let mut offsets = vec![0u32; m + 1];
     {
         let mut acc = 0u32;
-        for v in 0..n {
-            offsets[v] = acc;
+        for k in 0..m {
+            offsets[k] = acc;
             for c in counts.iter_mut() {
-                let here = c[v];
-                c[v] = acc;
+                let here = c[k];
+                c[k] = acc;
                 acc += here;
             }
         }
-        offsets[n] = acc;
+        offsets[m] = acc;
     }
-    let corners = atomic_zeros(indices.len());
+    let corners = atomic_zeros(offsets[m] as usize);
     // Every slot is written by exactly one part, so the relaxed stores never race.
     counts
         .par_iter_mut()
         .zip(ranges.par_iter())
         .for_each(|(next, &(a, b))| {
             for (c, &v) in indices[a..b].iter().enumerate() {
-                let slot = &mut next[v as usize];
+                let k = key[v as usize];
+                if k == NOT_CANDIDATE {
+                    continue;
+                }
+                let slot = &mut next[k as usize];
                 corners[*slot as usize].store((a + c) as u32, Ordering::Relaxed);
                 *slot += 1;
             }
@@ -138,7 +200,71 @@ fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u32) {
     (idx[r.start + (k + m - 1) % m], idx[r.start + (k + 1) % m])
 }
 
+/// Whether unnormalised face normal `nf` (squared length `lf > 0`) lies within
+/// the angle whose cosine is `cos` (`>= 0`) of direction `s`, without square roots.
+#[inline]
+fn within_of(nf: Vec3, lf: f32, s: Vec3, cos: f32) -> bool {
+    let d = nf.dot(s);
+    d > 0.0 && d * d >= cos * cos * lf * s.length_squared()
+}
+
+/// The vertices that might be split: those with a face (of non-zero area) more
+/// than half the crease angle away from the vertex's summed normal. Every other
+/// vertex keeps one normal, because its faces are pairwise within the whole
+/// angle (angles on the sphere obey the triangle inequality). Sorted.
+fn candidates(positions: &[Vec3], faces: FaceList<'_>, sums: &[Vec3], cos_half: f32) -> Vec<u32> {
+    let flags: Vec<AtomicU8> = (0..sums.len())
+        .into_par_iter()
+        .map(|_| AtomicU8::new(0))
+        .collect();
+    const FACES: usize = 1 << 14;
+    let mark = |f: usize| {
+        let face = faces.face(f);
+        let nf = face_normal(positions, face);
+        let lf = nf.length_squared();
+        if lf == 0.0 {
+            return;
+        }
+        for &v in face {
+            if !within_of(nf, lf, sums[v as usize], cos_half) {
+                flags[v as usize].store(1, Ordering::Relaxed);
+            }
+        }
+    };
+    match faces.offsets() {
+        None => faces.indices().par_chunks(3 * FACES).for_each(|chunk| {
+            for t in chunk.chunks_exact(3) {
+                let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+                let nf = triangle_normal(positions[a], positions[b], positions[c]);
+                let lf = nf.length_squared();
+                if lf == 0.0 {
+                    continue;
+                }
+                for v in [a, b, c] {
+                    if !within_of(nf, lf, sums[v], cos_half) {
+                        flags[v].store(1, Ordering::Relaxed);
+                    }
+                }
+            }
+        }),
+        Some(_) => (0..faces.len())
+            .into_par_iter()
+            .with_min_len(FACES)
+            .for_each(mark),
+    }
+    (0..sums.len() as u32)
+        .into_par_iter()
+        .filter(|&v| flags[v as usize].load(Ordering::Relaxed) != 0)
+        .collect()
+}
+
 /// Vertex normals with vertices split where faces meet at more than `crease_degrees`.
+///
+/// First every vertex gets its weighted sum of face normals, as in
+/// [`vertex_normals`](crate::vertex_normals). A vertex whose faces all lie within
+/// half the angle of that sum is never split (its faces are pairwise within the
+/// angle) and takes the sum's direction; on a smooth scan that is nearly every
+/// vertex. Only the others are grouped face by face, over the edges they share.
 #[must_use]
 pub fn crease_normals(
     positions: &[Vec3],
@@ -149,23 +275,13 @@ pub fn crease_normals(
     let n = positions.len();
     let idx = faces.indices();
     let triangles = faces.offsets().is_none();
-    // Polygon normals are computed once; triangle normals on the fly, where they
-    // are needed (cheaper than writing and reading back a buffer of them).
-    let fnormals = (!triangles).then(|| face_normals(positions, faces));
-    let fnormal = |f: usize| match &fnormals {
-        Some(ns) => ns[f],
-        None => triangle_normal(
-            positions[idx[3 * f] as usize],
-            positions[idx[3 * f + 1] as usize],
-            positions[idx[3 * f + 2] as usize],
-        ),
-    };
     // Faces of one plane stay joined even at 0 degrees.
     let cos_crease = crease_degrees
         .clamp(0.0, 180.0)
         .to_radians()
         .cos()
         .min(1.0 - 1e-6);
+    let cos_half = (cos_crease.acos() * 0.5).cos();
     // Whether two faces (normals and squared lengths) are joined: a face without
     // area joins anything; otherwise the angle is at most the crease, tested
     // without square roots: n_i.n_j >= cos * |n_i||n_j|, squared with the signs kept.
@@ -181,20 +297,54 @@ pub fn crease_normals(
             d >= 0.0 || d * d <= bound
         }
     };
+    let mut sums = summed_normals(positions, faces, weighting);
+    let cands = candidates(positions, faces, &sums, cos_half);
 
-    let adj = adjacency(idx, n);
+    if cands.is_empty() {
+        // Nothing splits: the smooth normals, on the same vertices.
+        let fallbacks = AtomicUsize::new(0);
+        let normals = sums
+            .into_par_iter()
+            .map(|s| {
+                s.try_normalize().unwrap_or_else(|| {
+                    fallbacks.fetch_add(1, Ordering::Relaxed);
+                    FALLBACK_NORMAL
+                })
+            })
+            .collect();
+        return Creased {
+            normals,
+            new_vertex_sources: Vec::new(),
+            moved_corners: Vec::new(),
+            fallbacks: fallbacks.into_inner(),
+        };
+    }
+    let mut cand_id = vec![NOT_CANDIDATE; n];
+    for (k, &v) in cands.iter().enumerate() {
+        cand_id[v as usize] = k as u32;
+    }
+    // Polygon normals are computed once; triangle normals on the fly.
+    let fnormals = (!triangles).then(|| face_normals(positions, faces));
+    let fnormal = |f: usize| match &fnormals {
+        Some(ns) => ns[f],
+        None => triangle_normal(
+            positions[idx[3 * f] as usize],
+            positions[idx[3 * f + 1] as usize],
+            positions[idx[3 * f + 2] as usize],
+        ),
+    };
+    let adj = adjacency(idx, &cand_id, cands.len());
     let cface = corner_faces(faces);
     let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
 
-    // Each corner belongs to exactly one vertex, so these relaxed stores never race.
-
-    let corner_group = atomic_zeros(idx.len());
+    // The group of every candidate corner, by adjacency slot (0 stays unwritten).
+    // Each slot belongs to exactly one candidate, so these relaxed stores never race.
+    let slot_group = atomic_zeros(adj.corners.len());
     const CHUNK: usize = 1 << 13;
-
-    let per_chunk: Vec<(Vec<u32>, Vec<Vec3>, usize)> = (0..n.div_ceil(CHUNK))
+    let per_chunk: Vec<(Vec<u32>, Vec<Vec3>, usize)> = (0..cands.len().div_ceil(CHUNK))
         .into_par_iter()
         .map(|k| {
-            let (lo, hi) = (k * CHUNK, ((k + 1) * CHUNK).min(n));
+            let (lo, hi) = (k * CHUNK, ((k + 1) * CHUNK).min(cands.len()));
             let mut groups_per_vertex = Vec::with_capacity(hi - lo);
             let mut normals = Vec::with_capacity(hi - lo);
             let mut fallbacks = 0;
@@ -207,8 +357,9 @@ pub fn crease_normals(
             let mut corners_here: Vec<u32> = Vec::new();
             let mut next: Vec<usize> = Vec::new();
             let mut broken: Vec<bool> = Vec::new();
-            for v in lo..hi {
-                let slots = &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
+            for cand in lo..hi {
+                let slot0 = adj.offsets[cand] as usize;
+                let slots = &adj.corners[slot0..adj.offsets[cand + 1] as usize];
                 corners_here.clear();
                 corners_here.extend(slots.iter().map(|c| c.load(Ordering::Relaxed)));
                 let cs = &corners_here[..];
@@ -240,7 +391,7 @@ pub fn crease_normals(
                     let (f, fnorm) = (around[i].0, around[i].3);
                     match weighting {
                         NormalWeighting::Area => fnorm,
-                        NormalWeighting::Uniform => around[i].3.normalize_or_zero(),
+                        NormalWeighting::Uniform => fnorm.normalize_or_zero(),
                         _ => {
                             let k = c as usize - faces.range(f).start;
                             corner_weight(weighting, positions, faces.face(f), fnorm, k)
@@ -300,11 +451,11 @@ pub fn crease_normals(
                     sums[g as usize] += corner_sum(i, c);
                     if g != 0 {
                         // Most corners are in group 0, which the buffer already holds.
-                        corner_group[c as usize].store(g, Ordering::Relaxed);
+                        slot_group[slot0 + i].store(g, Ordering::Relaxed);
                     }
                 }
                 if cs.is_empty() {
-                    // An unused vertex stays, with the fallback normal.
+                    // A candidate always has faces; kept for safety.
                     sums.push(Vec3::ZERO);
                 }
                 groups_per_vertex.push(sums.len() as u32);
@@ -318,64 +469,75 @@ pub fn crease_normals(
             (groups_per_vertex, normals, fallbacks)
         })
         .collect();
-
-    // New vertex ids: each input vertex's groups, in vertex order. A prefix over
-    // the chunks, then each chunk's own prefix, in parallel.
-
-    let mut chunk_first = Vec::with_capacity(per_chunk.len() + 1);
-    let (mut total, mut normal_count) = (0u32, 0usize);
-    for (groups, ns, _) in &per_chunk {
-        chunk_first.push((total, normal_count));
-        total += groups.iter().sum::<u32>();
-        normal_count += ns.len();
+    let mut cand_fallbacks = 0;
+    let mut cand_groups = Vec::with_capacity(cands.len());
+    let mut cand_normals = Vec::with_capacity(cands.len());
+    for (g, ns, f) in per_chunk {
+        cand_groups.extend(g);
+        cand_normals.extend(ns);
+        cand_fallbacks += f;
     }
-    let fallbacks = per_chunk.iter().map(|p| p.2).sum();
-    let mut first_new = vec![0u32; n + 1];
-    first_new[n] = total;
-    let mut normals = vec![Vec3::ZERO; normal_count];
-    {
-        let mut firsts: &mut [u32] = &mut first_new[..n];
-        let mut outs: &mut [Vec3] = &mut normals;
-        let mut jobs = Vec::with_capacity(per_chunk.len());
-        for ((groups, ns, _), &(start, _)) in per_chunk.iter().zip(&chunk_first) {
-            let (f, ft) = firsts.split_at_mut(groups.len());
-            let (o, ot) = outs.split_at_mut(ns.len());
-            jobs.push((groups, ns, start, f, o));
-            firsts = ft;
-            outs = ot;
-        }
-        jobs.into_par_iter().for_each(|(groups, ns, start, f, o)| {
-            let mut acc = start;
-            for (slot, g) in f.iter_mut().zip(groups) {
-                *slot = acc;
-                acc += g;
+    // Numbering: every input vertex keeps its id for its first group; the other
+    // groups of split vertices become new vertices n, n+1, ... in vertex order.
+    // `cand_first[k]` is where candidate k's group normals start, `extra_first[k]`
+    // the id of its second group.
+    let mut cand_first = Vec::with_capacity(cands.len());
+    let mut extra_first = Vec::with_capacity(cands.len());
+    let (mut at, mut next_id) = (0u32, n as u32);
+    for &g in &cand_groups {
+        cand_first.push(at);
+        extra_first.push(next_id);
+        at += g;
+        next_id += g.saturating_sub(1);
+    }
+    let total = next_id as usize;
+    // The sums become the normals, in place.
+    let fallbacks: usize = sums
+        .par_chunks_mut(1 << 14)
+        .enumerate()
+        .map(|(k, chunk)| {
+            let mut fallbacks = 0;
+            for (i, s) in chunk.iter_mut().enumerate() {
+                if cand_id[k * (1 << 14) + i] != NOT_CANDIDATE {
+                    // Set from the candidate's first group below.
+                    continue;
+                }
+                *s = s.try_normalize().unwrap_or_else(|| {
+                    fallbacks += 1;
+                    FALLBACK_NORMAL
+                });
             }
-            o.copy_from_slice(ns);
-        });
+            fallbacks
+        })
+        .sum::<usize>()
+        + cand_fallbacks;
+    let mut normals = sums;
+    normals.reserve_exact(total - n);
+    let mut new_vertex_sources: Vec<u32> = Vec::with_capacity(total - n);
+    for (k, &v) in cands.iter().enumerate() {
+        let (first, g) = (cand_first[k] as usize, cand_groups[k] as usize);
+        normals[v as usize] = cand_normals[first];
+        normals.extend_from_slice(&cand_normals[first + 1..first + g]);
+        new_vertex_sources.extend(std::iter::repeat_n(v, g.saturating_sub(1)));
     }
-
-    // Turn each corner's group into its new vertex, in place.
-    corner_group
-        .par_iter()
-        .zip(idx.par_iter())
-        .for_each(|(g, &v)| {
-            g.store(
-                first_new[v as usize] + g.load(Ordering::Relaxed),
-                Ordering::Relaxed,
-            );
-        });
-    let indices: Vec<u32> = corner_group
-        .into_iter()
-        .map(AtomicU32::into_inner)
+    // Corners in a split vertex's other groups move to the new vertices.
+    let moves: Vec<(u32, u32)> = (0..cands.len())
+        .into_par_iter()
+        .with_min_len(1 << 12)
+        .flat_map_iter(|k| {
+            let slots = adj.offsets[k] as usize..adj.offsets[k + 1] as usize;
+            let (corners, groups) = (&adj.corners, &slot_group);
+            let base = extra_first[k];
+            slots.filter_map(move |slot| {
+                let g = groups[slot].load(Ordering::Relaxed);
+                (g != 0).then(|| (corners[slot].load(Ordering::Relaxed), base + g - 1))
+            })
+        })
         .collect();
-    // Each input vertex's copies.
-
-    let source_vertex = expand_runs(&first_new);
-
     Creased {
-        indices,
         normals,
-        source_vertex,
+        new_vertex_sources,
+        moved_corners: moves,
         fallbacks,
     }
 }

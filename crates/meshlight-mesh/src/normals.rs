@@ -144,6 +144,25 @@ pub fn vertex_normals(
     faces: FaceList<'_>,
     weighting: NormalWeighting,
 ) -> VertexNormals {
+    let (normals, fallbacks) = finish(partial_sums(positions, faces, weighting), true);
+    VertexNormals { normals, fallbacks }
+}
+
+/// The weighted sums of [`vertex_normals`] before normalising (zero where no
+/// face with area touches a vertex).
+pub(crate) fn summed_normals(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    weighting: NormalWeighting,
+) -> Vec<Vec3> {
+    finish(partial_sums(positions, faces, weighting), false).0
+}
+
+fn partial_sums(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    weighting: NormalWeighting,
+) -> Vec<Partial> {
     let n = positions.len();
     let count = faces.len();
     // A fixed number of partial sums (not one per thread), so the result is the
@@ -158,8 +177,7 @@ pub fn vertex_normals(
     let outs: Vec<Option<Vec<Vec3>>> = (0..parts)
         .map(|k| if k == 0 { out.take() } else { None })
         .collect();
-    let sums: Vec<Partial> = outs
-        .into_par_iter()
+    outs.into_par_iter()
         .enumerate()
         .map(|(k, out)| {
             let range = (k * per).min(count)..((k + 1) * per).min(count);
@@ -201,8 +219,7 @@ pub fn vertex_normals(
             }
             Partial { base, acc }
         })
-        .collect();
-    finish(sums)
+        .collect()
 }
 
 /// One part's sums, for vertices `base..base + acc.len()`.
@@ -211,9 +228,9 @@ struct Partial {
     acc: Vec<Vec3>,
 }
 
-/// Adds the other parts' sums into part 0's (in part order) and normalises, in
-/// parallel over vertices.
-fn finish(mut parts: Vec<Partial>) -> VertexNormals {
+/// Adds the other parts' sums into part 0's (in part order) and, when asked,
+/// normalises, in parallel over vertices. Returns the fallback count too.
+fn finish(mut parts: Vec<Partial>, normalize: bool) -> (Vec<Vec3>, usize) {
     const CHUNK: usize = 1 << 15;
     let mut normals = std::mem::take(&mut parts[0].acc);
     let rest = &parts[1..];
@@ -231,6 +248,9 @@ fn finish(mut parts: Vec<Partial>) -> VertexNormals {
                 }
             }
             let mut fallbacks = 0;
+            if !normalize {
+                return 0;
+            }
             for d in dst.iter_mut() {
                 *d = match d.try_normalize() {
                     Some(u) => u,
@@ -243,7 +263,7 @@ fn finish(mut parts: Vec<Partial>) -> VertexNormals {
             fallbacks
         })
         .sum();
-    VertexNormals { normals, fallbacks }
+    (normals, fallbacks)
 }
 
 /// Unit normal of every face, for flat shading (Newell's for polygons).

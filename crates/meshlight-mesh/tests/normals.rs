@@ -209,12 +209,12 @@ fn cube_crease_30_keeps_six_flat_faces() {
         assert_eq!(s.fallbacks, 0);
         let flat = flat_normals(c.positions(), c.faces());
         for (f, face_normal) in flat.iter().enumerate() {
-            for &v in &s.indices[4 * f..4 * f + 4] {
+            for &v in &s.indices(c.face_indices())[4 * f..4 * f + 4] {
                 assert!(
                     close(s.normals[v as usize], *face_normal, 1e-6),
                     "{w:?}: face {f}"
                 );
-                assert!((s.source_vertex[v as usize] as usize) < 8);
+                assert!((s.source_vertex()[v as usize] as usize) < 8);
             }
         }
     }
@@ -241,7 +241,7 @@ fn cube_crease_180_averages_the_corners() {
         let s = crease_normals(c.positions(), c.faces(), w, 180.0);
         assert_eq!(s.normals.len(), 8, "{w:?}");
         for (v, n) in s.normals.iter().enumerate() {
-            let p = c.positions()[s.source_vertex[v] as usize];
+            let p = c.positions()[s.source_vertex()[v] as usize];
             assert!(close(*n, p.normalize(), 1e-6), "{w:?}: {n} at {p}");
         }
         // And it agrees with the plain smooth normals.
@@ -249,7 +249,7 @@ fn cube_crease_180_averages_the_corners() {
         assert_eq!(smooth.normals.len(), 8);
         for v in 0..8 {
             assert!(close(
-                smooth.normals[s.source_vertex[v] as usize],
+                smooth.normals[s.source_vertex()[v] as usize],
                 s.normals[v],
                 1e-6
             ));
@@ -406,13 +406,13 @@ fn crease_normals_match_a_plain_reference() {
         );
         let reference = reference_crease(&bumpy, &tri.indices, degrees);
         let splits = ours.normals.len() - bumpy.len();
-        for (c, &v) in ours.indices.iter().enumerate() {
+        for (c, &v) in ours.indices(&tri.indices).iter().enumerate() {
             let (a, b) = (ours.normals[v as usize], reference[c]);
             assert!(
                 close(a, b, 1e-4),
                 "{degrees} degrees, corner {c}: {a} vs {b}"
             );
-            assert_eq!(ours.source_vertex[v as usize], tri.indices[c]);
+            assert_eq!(ours.source_vertex()[v as usize], tri.indices[c]);
         }
         if degrees < 30.0 {
             assert!(splits > 0, "{degrees} degrees splits the bumps");
