@@ -170,7 +170,7 @@ impl RenderSettings {
                 mesh.indices.len()
             )));
         }
-        if mesh.indices.len() / 3 >= raster::CLIPPED as usize {
+        if mesh.indices.len() / 3 > raster::ID_MASK as usize {
             return Err(RenderError::Mesh("too many triangles".into()));
         }
         if let Some(&bad) = mesh.indices.iter().find(|&&i| i as usize >= n) {

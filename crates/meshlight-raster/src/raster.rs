@@ -12,6 +12,10 @@ const HALF: i64 = SUB / 2;
 
 /// Marks a bin entry whose triangle must be clipped before it is rasterized.
 pub(crate) const CLIPPED: u32 = 1 << 31;
+/// Marks a triangle seen from behind (clockwise in NDC), in bins and in the ids.
+pub(crate) const BACK: u32 = 1 << 30;
+/// The triangle number in a bin entry or id.
+pub(crate) const ID_MASK: u32 = BACK - 1;
 /// No triangle covers the sample.
 pub(crate) const EMPTY: u32 = u32::MAX;
 /// Rows per band: the unit of parallel rasterization.
@@ -29,7 +33,8 @@ pub struct Visibility {
     pub width: u32,
     /// Rows of samples.
     pub height: u32,
-    /// Per sample (row-major, top row first): the visible triangle, or `u32::MAX`.
+    /// Per sample (row-major, top row first): the visible triangle, with bit 30
+    /// set when it is seen from behind, or `u32::MAX` for none.
     pub ids: Vec<u32>,
     /// Per sample: its depth in [0, 1] (1 where empty).
     pub depth: Vec<f32>,
@@ -63,7 +68,7 @@ impl Visibility {
     #[must_use]
     pub fn triangle_at(&self, x: u32, y: u32) -> Option<u32> {
         let id = self.ids[y as usize * self.width as usize + x as usize];
-        (id != EMPTY).then_some(id)
+        (id != EMPTY).then_some(id & ID_MASK)
     }
 }
 
@@ -102,6 +107,62 @@ fn inside(c: Vec4) -> bool {
 #[inline]
 fn area2(x: &[i64; 3], y: &[i64; 3]) -> i64 {
     (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0])
+}
+
+/// A vertex snapped to the grid once, in the vertex stage: fixed-point x, y
+/// (y down) and NDC depth. `x == OUTSIDE` marks a vertex that needs clipping.
+#[derive(Clone, Copy)]
+struct ScreenVertex {
+    x: i32,
+    y: i32,
+    z: f32,
+}
+
+const OUTSIDE: i32 = i32::MIN;
+
+#[inline]
+fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
+    if !inside(c) {
+        return ScreenVertex {
+            x: OUTSIDE,
+            y: 0,
+            z: 0.0,
+        };
+    }
+    let (x, y, z) = project(c, w, h);
+    // The guard band keeps |x|, |y| below 2^25.
+    ScreenVertex {
+        x: x as i32,
+        y: y as i32,
+        z,
+    }
+}
+
+/// [`setup`] from vertices snapped in the vertex stage (all inside).
+#[inline]
+fn setup_snapped(v: [ScreenVertex; 3]) -> Option<(Setup, bool)> {
+    let mut x = v.map(|v| i64::from(v.x));
+    let mut y = v.map(|v| i64::from(v.y));
+    let mut z = v.map(|v| v.z);
+    let a = area2(&x, &y);
+    if a == 0 {
+        return None;
+    }
+    let front = a < 0;
+    if front {
+        x.swap(1, 2);
+        y.swap(1, 2);
+        z.swap(1, 2);
+    }
+    Some((
+        Setup {
+            x,
+            y,
+            z,
+            area: a.abs(),
+        },
+        front,
+    ))
 }
 
 /// Snaps three clip-space vertices; `None` for zero area. `front` is whether
@@ -274,15 +335,19 @@ pub fn visibility(
     cull: bool,
 ) -> Visibility {
     let t0 = Instant::now();
-    let clip: Vec<Vec4> = positions
+    let (wf, hf) = (w as f32, h as f32);
+    let (clip, screen): (Vec<Vec4>, Vec<ScreenVertex>) = positions
         .par_iter()
         .with_min_len(1 << 14)
-        .map(|&p| mvp * p.extend(1.0))
-        .collect();
-    let (wf, hf) = (w as f32, h as f32);
+        .map(|&p| {
+            let c = mvp * p.extend(1.0);
+            (c, screen_vertex(c, wf, hf))
+        })
+        .unzip();
     let bands = h.div_ceil(BAND) as usize;
     let tris: &[[u32; 3]] = as_triangles(indices);
     let corners = |t: &[u32; 3]| t.map(|i| clip[i as usize]);
+    let snapped = |t: &[u32; 3]| t.map(|i| screen[i as usize]);
 
     let vertex_ms = ms(t0);
     let t0 = Instant::now();
@@ -295,20 +360,22 @@ pub fn visibility(
             let mut poly = [Vec4::ZERO; 9];
             for (i, t) in chunk.iter().enumerate() {
                 let id = (k * CHUNK + i) as u32;
-                let c = corners(t);
-                let (py0, py1) = if c.iter().all(|&v| inside(v)) {
-                    let Some((s, front)) = setup(c, wf, hf) else {
+                let sv = snapped(t);
+                let (py0, py1, flags) = if sv.iter().all(|v| v.x != OUTSIDE) {
+                    let Some((s, front)) = setup_snapped(sv) else {
                         continue;
                     };
                     if cull && !front {
                         continue;
                     }
                     match pixel_box(&s.x, &s.y, w, h) {
-                        Some((_, _, y0, y1)) => (y0, y1),
+                        Some((_, _, y0, y1)) => (y0, y1, if front { 0 } else { BACK }),
                         None => continue,
                     }
                 } else {
-                    if cull && facing_det(c) <= 0.0 {
+                    let c = corners(t);
+                    let front = facing_det(c) > 0.0;
+                    if cull && !front {
                         continue;
                     }
                     let n = clip_polygon(c, &mut poly);
@@ -323,15 +390,11 @@ pub fn visibility(
                         ys[j] = y;
                     }
                     match pixel_box(&xs[..n], &ys[..n], w, h) {
-                        Some((_, _, y0, y1)) => (y0, y1),
+                        Some((_, _, y0, y1)) => (y0, y1, CLIPPED | if front { 0 } else { BACK }),
                         None => continue,
                     }
                 };
-                let entry = if c.iter().all(|&v| inside(v)) {
-                    id
-                } else {
-                    id | CLIPPED
-                };
+                let entry = id | flags;
                 for band in (py0 / BAND)..=(py1 / BAND) {
                     bins[band as usize].push(entry);
                 }
@@ -357,13 +420,14 @@ pub fn visibility(
             for chunk in &bins {
                 for &entry in &chunk[band] {
                     let id = entry & !CLIPPED;
-                    let c = corners(&tris[id as usize]);
+                    let t = &tris[(id & ID_MASK) as usize];
                     if entry & CLIPPED == 0 {
-                        if let Some((s, _)) = setup(c, wf, hf) {
+                        if let Some((s, _)) = setup_snapped(snapped(t)) {
                             raster_triangle(&s, id, w, h, span, ids, depth);
                         }
                         continue;
                     }
+                    let c = corners(t);
                     let m = clip_polygon(c, &mut poly);
                     for j in 1..m.saturating_sub(1) {
                         if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], wf, hf) {

@@ -1,30 +1,16 @@
 //! Shading the visible samples and resolving them into 8-bit pixels.
+//!
+//! Samples are shaded row by row. Neighbouring samples mostly see the same
+//! triangle, so each triangle's setup (its barycentric planes, world-space
+//! vertices and normals, and for flat and Gouraud shading its colours) is
+//! computed when a row first meets it and reused while the row stays on it.
 
-use glam::{DVec3, Mat3, Vec3, Vec4};
-use meshlight_shading::{Material, shade};
+use glam::{DVec3, Mat3, Vec3};
+use meshlight_shading::{Material, shade_unit};
 use rayon::prelude::*;
 
-use crate::raster::{EMPTY, Visibility, facing_det};
+use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
 use crate::{Image, RasterMesh, RenderSettings, ShadingMode};
-
-/// Perspective-correct barycentric weights of the sample at NDC `(px, py)` in
-/// the triangle with clip-space vertices `c` (homogeneous 2D: exact for any
-/// triangle, clipped or not).
-#[inline]
-fn barycentrics(c: [Vec4; 3], px: f64, py: f64) -> Vec3 {
-    let v = c.map(|c| DVec3::new(f64::from(c.x), f64::from(c.y), f64::from(c.w)));
-    let q = DVec3::new(px, py, 1.0);
-    let l = DVec3::new(
-        v[1].cross(v[2]).dot(q),
-        v[2].cross(v[0]).dot(q),
-        v[0].cross(v[1]).dot(q),
-    );
-    let sum = l.x + l.y + l.z;
-    if sum == 0.0 || !sum.is_finite() {
-        return Vec3::splat(1.0 / 3.0);
-    }
-    (l / sum).as_vec3()
-}
 
 struct Context<'a> {
     mesh: &'a RasterMesh<'a>,
@@ -32,95 +18,136 @@ struct Context<'a> {
     vis: &'a Visibility,
     normal_matrix: Mat3,
     use_colors: bool,
+    /// The camera's backward direction.
+    back: Vec3,
+}
+
+/// One triangle, ready to shade any sample it covers.
+struct Tri {
+    id: u32,
+    /// Homogeneous-2D barycentric planes: weight `i` at NDC `(x, y)` is
+    /// `planes[i] · (x, y, 1)`, up to the common factor removed by normalising.
+    /// Exact for any triangle, clipped or not.
+    planes: [DVec3; 3],
+    /// World-space vertices.
+    world: [Vec3; 3],
+    /// World-space unit normals, flipped for a back face when lighting is two-sided.
+    normals: [Vec3; 3],
+    /// Vertex colours (ρ_a and ρ_d) when they are used.
+    colors: Option<[Vec3; 3]>,
+    /// Flat: the face's colour. Gouraud: the vertices' colours.
+    lit: [Vec3; 3],
 }
 
 impl Context<'_> {
-    fn material_at(&self, weights: Vec3, tri: [usize; 3]) -> Material {
-        match self.mesh.colors {
-            Some(colors) if self.use_colors => {
-                let c = |i: usize| {
-                    let [r, g, b, _] = colors[i];
-                    Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
-                };
-                let col = weights.x * c(tri[0]) + weights.y * c(tri[1]) + weights.z * c(tri[2]);
-                self.settings.material.with_color(col)
-            }
-            _ => self.settings.material,
-        }
-    }
-
     fn world_normal(&self, n: Vec3) -> Vec3 {
         (self.normal_matrix * n).normalize_or_zero()
     }
 
-    /// The linear colour of sample (x, y).
-    fn sample(&self, x: u32, y: u32) -> Vec3 {
-        let vis = self.vis;
-        let id = vis.ids[y as usize * vis.width as usize + x as usize];
-        let s = self.settings;
-        if id == EMPTY {
-            return s.background;
+    fn material(&self, color: Option<Vec3>) -> Material {
+        match color {
+            Some(c) => self.settings.material.with_color(c),
+            None => self.settings.material,
         }
-        let t = id as usize;
+    }
+
+    fn light(&self, at: Vec3, n: Vec3, color: Option<Vec3>) -> Vec3 {
+        let s = self.settings;
+        let v = s.camera.view_vector_with(at, self.back);
+        shade_unit(&s.lights, at, n, v, &self.material(color), s.specular)
+    }
+
+    fn setup(&self, id: u32) -> Tri {
+        let s = self.settings;
+        let t = (id & ID_MASK) as usize;
         let idx = self.mesh.indices;
         let tri = [
             idx[3 * t] as usize,
             idx[3 * t + 1] as usize,
             idx[3 * t + 2] as usize,
         ];
-        let c = tri.map(|i| vis.clip[i]);
-        let px = (f64::from(x) + 0.5) / f64::from(vis.width) * 2.0 - 1.0;
-        let py = 1.0 - (f64::from(y) + 0.5) / f64::from(vis.height) * 2.0;
-        let bary = barycentrics(c, px, py);
-        let back = facing_det(c) < 0.0;
-        let flip = if s.two_sided && back { -1.0 } else { 1.0 };
+        let c = tri.map(|i| {
+            let c = self.vis.clip[i];
+            DVec3::new(f64::from(c.x), f64::from(c.y), f64::from(c.w))
+        });
+        let planes = [c[1].cross(c[2]), c[2].cross(c[0]), c[0].cross(c[1])];
+        let flip = if s.two_sided && id & BACK != 0 {
+            -1.0
+        } else {
+            1.0
+        };
         let p = self.mesh.positions;
-        let model = s.model;
-        let world = |q: Vec3| model.transform_point3(q);
+        let world = tri.map(|i| s.model.transform_point3(p[i]));
+        let colors = match self.mesh.colors {
+            Some(cols) if self.use_colors => Some(tri.map(|i| {
+                let [r, g, b, _] = cols[i];
+                Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
+            })),
+            _ => None,
+        };
+        let mut out = Tri {
+            id,
+            planes,
+            world,
+            normals: [Vec3::ZERO; 3],
+            colors,
+            lit: [Vec3::ZERO; 3],
+        };
         match s.shading {
             ShadingMode::Flat => {
-                let third = Vec3::splat(1.0 / 3.0);
                 let n = match self.mesh.flat_normals {
                     Some(ns) => ns[t],
                     None => (p[tri[1]] - p[tri[0]]).cross(p[tri[2]] - p[tri[0]]),
                 };
                 let at = match self.mesh.flat_points {
-                    Some(ps) => ps[t],
-                    None => (p[tri[0]] + p[tri[1]] + p[tri[2]]) / 3.0,
+                    Some(ps) => s.model.transform_point3(ps[t]),
+                    None => (world[0] + world[1] + world[2]) / 3.0,
                 };
-                let at = world(at);
-                let n = flip * self.world_normal(n);
-                let material = self.material_at(third, tri);
-                let v = s.camera.view_vector(at);
-                shade(&s.lights, at, n, v, &material, s.specular)
+                let color = colors.map(|c| (c[0] + c[1] + c[2]) / 3.0);
+                out.lit[0] = self.light(at, flip * self.world_normal(n), color);
             }
-            ShadingMode::Gouraud => {
+            ShadingMode::Gouraud | ShadingMode::Phong => {
                 let normals = self.mesh.normals.unwrap_or_default();
-                let mut sum = Vec3::ZERO;
-                for (k, &i) in tri.iter().enumerate() {
-                    let at = world(p[i]);
-                    let n = flip * self.world_normal(normals[i]);
-                    let mut w = Vec3::ZERO;
-                    w[k] = 1.0;
-                    let material = self.material_at(w, tri);
-                    let v = s.camera.view_vector(at);
-                    sum += bary[k] * shade(&s.lights, at, n, v, &material, s.specular);
+                out.normals = tri.map(|i| flip * self.world_normal(normals[i]));
+                if s.shading == ShadingMode::Gouraud {
+                    for k in 0..3 {
+                        out.lit[k] = self.light(world[k], out.normals[k], colors.map(|c| c[k]));
+                    }
                 }
-                sum
             }
-            ShadingMode::Phong => {
-                let normals = self.mesh.normals.unwrap_or_default();
-                let obj = bary.x * p[tri[0]] + bary.y * p[tri[1]] + bary.z * p[tri[2]];
-                let n =
-                    bary.x * normals[tri[0]] + bary.y * normals[tri[1]] + bary.z * normals[tri[2]];
-                let at = world(obj);
-                let n = flip * self.world_normal(n);
-                let material = self.material_at(bary, tri);
-                let v = s.camera.view_vector(at);
-                shade(&s.lights, at, n, v, &material, s.specular)
+        }
+        out
+    }
+
+    /// The linear colour of the sample at NDC `(px, py)` on triangle `t`.
+    #[inline]
+    fn eval(&self, t: &Tri, px: f64, py: f64) -> Vec3 {
+        if self.settings.shading == ShadingMode::Flat {
+            return t.lit[0];
+        }
+        let q = DVec3::new(px, py, 1.0);
+        let l = DVec3::new(t.planes[0].dot(q), t.planes[1].dot(q), t.planes[2].dot(q));
+        let sum = l.x + l.y + l.z;
+        let b = if sum != 0.0 && sum.is_finite() {
+            (l / sum).as_vec3()
+        } else {
+            Vec3::splat(1.0 / 3.0)
+        };
+        let mix = |v: &[Vec3; 3]| b.x * v[0] + b.y * v[1] + b.z * v[2];
+        match self.settings.shading {
+            ShadingMode::Gouraud => mix(&t.lit),
+            _ => {
+                let n = mix(&t.normals).normalize_or_zero();
+                self.light(mix(&t.world), n, t.colors.as_ref().map(mix))
             }
         }
     }
+}
+
+/// Rounds a channel in [0, 1] to 8 bits (round half up, no library call).
+#[inline]
+fn to_u8(c: f32) -> u8 {
+    (c * 255.0 + 0.5) as u8
 }
 
 /// Shades every sample, averages each pixel's samples, applies gamma and
@@ -139,6 +166,7 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
         vis,
         normal_matrix,
         use_colors: settings.vertex_colors && mesh.colors.is_some(),
+        back: settings.camera.backward(),
     };
     let inv_gamma = if settings.gamma > 0.0 && settings.gamma.is_finite() {
         1.0 / settings.gamma
@@ -146,6 +174,7 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
         1.0
     };
     let scale = 1.0 / (s * s) as f32;
+    let (sw, sh) = (f64::from(vis.width), f64::from(vis.height));
     let mut rgba = vec![0u8; w as usize * h as usize * 4];
     rgba.par_chunks_mut(w as usize * 4)
         .enumerate()
@@ -153,12 +182,23 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
             || vec![Vec3::ZERO; w as usize],
             |acc, (y, row)| {
                 acc.fill(Vec3::ZERO);
+                let mut cache: Option<Tri> = None;
                 for sy in 0..s {
                     let ys = y as u32 * s + sy;
-                    for (x, a) in acc.iter_mut().enumerate() {
-                        for sx in 0..s {
-                            *a += ctx.sample(x as u32 * s + sx, ys);
-                        }
+                    let py = 1.0 - (f64::from(ys) + 0.5) / sh * 2.0;
+                    let ids = &vis.ids[ys as usize * vis.width as usize..][..vis.width as usize];
+                    for (xs, &id) in ids.iter().enumerate() {
+                        let c = if id == EMPTY {
+                            settings.background
+                        } else {
+                            let t = match &cache {
+                                Some(t) if t.id == id => t,
+                                _ => cache.insert(ctx.setup(id)),
+                            };
+                            let px = (xs as f64 + 0.5) / sw * 2.0 - 1.0;
+                            ctx.eval(t, px, py)
+                        };
+                        acc[xs / s as usize] += c;
                     }
                 }
                 for (px, a) in row.chunks_exact_mut(4).zip(acc.iter()) {
@@ -168,10 +208,9 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                     } else {
                         c.powf(inv_gamma)
                     };
-                    let q = (c * 255.0).round();
-                    px[0] = q.x as u8;
-                    px[1] = q.y as u8;
-                    px[2] = q.z as u8;
+                    px[0] = to_u8(c.x);
+                    px[1] = to_u8(c.y);
+                    px[2] = to_u8(c.z);
                     px[3] = 255;
                 }
             },

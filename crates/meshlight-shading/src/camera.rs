@@ -168,11 +168,24 @@ impl Camera {
     /// Orthographic cameras see along parallel rays, so `v` is the same everywhere.
     #[must_use]
     pub fn view_vector(&self, p: Vec3) -> Vec3 {
-        let back = (self.eye - self.target).try_normalize().unwrap_or(Vec3::Z);
+        self.view_vector_with(p, self.backward())
+    }
+
+    /// [`Camera::view_vector`] with the camera's backward direction given, for
+    /// callers that evaluate it many times.
+    #[inline]
+    #[must_use]
+    pub fn view_vector_with(&self, p: Vec3, back: Vec3) -> Vec3 {
         match self.projection {
             Projection::Perspective { .. } => (self.eye - p).try_normalize().unwrap_or(back),
             Projection::Orthographic { .. } => back,
         }
+    }
+
+    /// The unit vector from the target back to the eye (+z in view space).
+    #[must_use]
+    pub fn backward(&self) -> Vec3 {
+        (self.eye - self.target).try_normalize().unwrap_or(Vec3::Z)
     }
 
     /// Whether the camera is orthographic.

@@ -154,7 +154,20 @@ pub fn shade(
     material: &Material,
     model: SpecularModel,
 ) -> Vec3 {
-    let (m, v) = (m.normalize_or_zero(), v.normalize_or_zero());
+    shade_unit(lights, p, m.normalize_or_zero(), v.normalize_or_zero(), material, model)
+}
+
+/// [`shade`] for callers whose `m` and `v` are already unit vectors (or zero):
+/// the same sum and clamp, without normalising again.
+#[must_use]
+pub fn shade_unit(
+    lights: &[Light],
+    p: Vec3,
+    m: Vec3,
+    v: Vec3,
+    material: &Material,
+    model: SpecularModel,
+) -> Vec3 {
     let mut sum = Vec3::ZERO;
     for light in lights {
         sum += light_terms(light, p, m, v, material, model).sum();
