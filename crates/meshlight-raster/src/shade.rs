@@ -29,9 +29,11 @@ struct Tri {
     /// `planes[i] · (x, y, 1)`, up to the common factor removed by normalising.
     /// Exact for any triangle, clipped or not.
     planes: [DVec3; 3],
-    /// World-space vertices.
-    world: [Vec3; 3],
-    /// World-space unit normals, flipped for a back face when lighting is two-sided.
+    /// Phong: object-space vertices (moved to world space after interpolating,
+    /// once per sample rather than three times per triangle).
+    points: [Vec3; 3],
+    /// Phong: object-space vertex normals, flipped for a back face when
+    /// lighting is two-sided.
     normals: [Vec3; 3],
     /// Vertex colours (ρ_a and ρ_d) when they are used.
     colors: Option<[Vec3; 3]>,
@@ -77,7 +79,6 @@ impl Context<'_> {
             1.0
         };
         let p = self.mesh.positions;
-        let world = tri.map(|i| s.model.transform_point3(p[i]));
         let colors = match self.mesh.colors {
             Some(cols) if self.use_colors => Some(tri.map(|i| {
                 let [r, g, b, _] = cols[i];
@@ -88,7 +89,7 @@ impl Context<'_> {
         let mut out = Tri {
             id,
             planes,
-            world,
+            points: tri.map(|i| p[i]),
             normals: [Vec3::ZERO; 3],
             colors,
             lit: [Vec3::ZERO; 3],
@@ -99,21 +100,24 @@ impl Context<'_> {
                     Some(ns) => ns[t],
                     None => (p[tri[1]] - p[tri[0]]).cross(p[tri[2]] - p[tri[0]]),
                 };
-                let at = match self.mesh.flat_points {
-                    Some(ps) => s.model.transform_point3(ps[t]),
-                    None => (world[0] + world[1] + world[2]) / 3.0,
-                };
+                let at = s.model.transform_point3(match self.mesh.flat_points {
+                    Some(ps) => ps[t],
+                    None => (p[tri[0]] + p[tri[1]] + p[tri[2]]) / 3.0,
+                });
                 let color = colors.map(|c| (c[0] + c[1] + c[2]) / 3.0);
                 out.lit[0] = self.light(at, flip * self.world_normal(n), color);
             }
-            ShadingMode::Gouraud | ShadingMode::Phong => {
+            ShadingMode::Gouraud => {
                 let normals = self.mesh.normals.unwrap_or_default();
-                out.normals = tri.map(|i| flip * self.world_normal(normals[i]));
-                if s.shading == ShadingMode::Gouraud {
-                    for k in 0..3 {
-                        out.lit[k] = self.light(world[k], out.normals[k], colors.map(|c| c[k]));
-                    }
+                for (k, &i) in tri.iter().enumerate() {
+                    let at = s.model.transform_point3(p[i]);
+                    let n = flip * self.world_normal(normals[i]);
+                    out.lit[k] = self.light(at, n, colors.map(|c| c[k]));
                 }
+            }
+            ShadingMode::Phong => {
+                let normals = self.mesh.normals.unwrap_or_default();
+                out.normals = tri.map(|i| flip * normals[i]);
             }
         }
         out
@@ -137,8 +141,9 @@ impl Context<'_> {
         match self.settings.shading {
             ShadingMode::Gouraud => mix(&t.lit),
             _ => {
-                let n = mix(&t.normals).normalize_or_zero();
-                self.light(mix(&t.world), n, t.colors.as_ref().map(mix))
+                let at = self.settings.model.transform_point3(mix(&t.points));
+                let n = self.world_normal(mix(&t.normals));
+                self.light(at, n, t.colors.as_ref().map(mix))
             }
         }
     }
