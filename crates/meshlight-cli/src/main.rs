@@ -27,7 +27,14 @@ const EXAMPLE_CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.p
 )]
 struct Cli {
     /// Print how long each stage took, at exit, on stderr: `--timings` for a table, `--timings json` for JSON.
-    #[arg(long, global = true, num_args = 0..=1, default_missing_value = "table", value_name = "STYLE")]
+    #[arg(
+        long,
+        global = true,
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = "table",
+        value_name = "STYLE"
+    )]
     timings: Option<TimingsStyle>,
     #[command(subcommand)]
     command: Command,
@@ -225,8 +232,28 @@ enum Example {
     Cube,
 }
 
+/// The command line, with `--timings json` and `--timings table` (a space
+/// before the style) joined into `--timings=STYLE`, so that a bare `--timings`
+/// never takes the next word (`meshlight --timings info ...`) as its style.
+fn args() -> Vec<std::ffi::OsString> {
+    let mut out = Vec::new();
+    let mut it = std::env::args_os().peekable();
+    while let Some(a) = it.next() {
+        if a == "--timings"
+            && let Some(style) = it.next_if(|n| n == "json" || n == "table")
+        {
+            let mut joined = std::ffi::OsString::from("--timings=");
+            joined.push(style);
+            out.push(joined);
+            continue;
+        }
+        out.push(a);
+    }
+    out
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(args());
     let mut timings = Timings::new();
     let result = run(cli.command, &mut timings);
     timings.finish();

@@ -26,8 +26,12 @@ fn golden_dir() -> PathBuf {
 }
 
 fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
-    let file = std::fs::File::open(path)
-        .unwrap_or_else(|e| panic!("{}: {e} (regenerate with MESHLIGHT_BLESS=1)", path.display()));
+    let file = std::fs::File::open(path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e} (regenerate with MESHLIGHT_BLESS=1)",
+            path.display()
+        )
+    });
     let mut dec = png::Decoder::new(std::io::BufReader::new(file))
         .read_info()
         .expect("png header");
@@ -41,10 +45,19 @@ fn check(name: &str, mesh: &str, args: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join(format!("{name}.png"));
     let input = corpus(mesh);
-    let mut all = vec!["render", input.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    let mut all = vec![
+        "render",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
     all.extend_from_slice(args);
     let run = meshlight(&all);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let golden = golden_dir().join(format!("{name}.png"));
     if std::env::var_os("MESHLIGHT_BLESS").is_some() {
         std::fs::copy(&out, &golden).unwrap();
@@ -52,14 +65,17 @@ fn check(name: &str, mesh: &str, args: &[&str]) {
     }
     let (a, b) = (read_png(&out), read_png(&golden));
     assert_eq!((a.0, a.1), (b.0, b.1), "{name}: size");
-    let total: u64 = a.2.iter().zip(&b.2).map(|(x, y)| u64::from(x.abs_diff(*y))).sum();
+    let total: u64 =
+        a.2.iter()
+            .zip(&b.2)
+            .map(|(x, y)| u64::from(x.abs_diff(*y)))
+            .sum();
     let mean = total as f64 / a.2.len() as f64;
-    let bad = a
-        .2
-        .chunks(3)
-        .zip(b.2.chunks(3))
-        .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
-        .count();
+    let bad =
+        a.2.chunks(3)
+            .zip(b.2.chunks(3))
+            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+            .count();
     assert!(
         mean <= MEAN && bad <= MAX_PIXELS,
         "{name}: mean difference {mean:.3}/255, {bad} pixels off by more than 8/255"
@@ -68,7 +84,11 @@ fn check(name: &str, mesh: &str, args: &[&str]) {
 
 #[test]
 fn bunny_phong() {
-    check("bunny_phong", "stanford/bun_zipper.ply", &["--size", "160x120"]);
+    check(
+        "bunny_phong",
+        "stanford/bun_zipper.ply",
+        &["--size", "160x120"],
+    );
 }
 
 #[test]
@@ -85,7 +105,14 @@ fn coloured_tree_gouraud() {
     check(
         "tree_gouraud",
         "blender/znoraka_c_autumntree_colors.ply",
-        &["--size", "160x120", "--shading", "gouraud", "--specular", "phong"],
+        &[
+            "--size",
+            "160x120",
+            "--shading",
+            "gouraud",
+            "--specular",
+            "phong",
+        ],
     );
 }
 

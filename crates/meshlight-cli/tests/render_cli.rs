@@ -236,3 +236,22 @@ fn bad_scenes_and_flags_are_clear_errors() {
     assert_eq!(run.status.code(), Some(1));
     assert_eq!(std::fs::read(&input).unwrap(), before);
 }
+
+#[test]
+fn a_bare_timings_flag_before_the_command_does_not_eat_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.png");
+    let run = meshlight(&[
+        "--timings",
+        "render",
+        "--example",
+        "cube",
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        "16x16",
+    ]);
+    ok(&run);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("render"));
+    assert!(out.exists());
+}

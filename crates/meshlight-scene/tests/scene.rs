@@ -122,3 +122,35 @@ fn errors_name_the_key_and_the_line() {
     let e = err("[[light]]\ncutoff = 200\n");
     assert!(e.contains("light[0].cutoff") && e.contains("line 2"), "{e}");
 }
+
+#[test]
+fn the_example_in_the_scene_docs_parses() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/scene.md"))
+        .expect("docs/scene.md");
+    let example = doc.split("## Example").nth(1).expect("an example section");
+    let toml = example
+        .split("```toml")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("a toml block");
+    let s = Scene::from_toml(toml).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.light_sections().len(), 2);
+    // Every key the docs' tables name is a key of the scene: each one, set to
+    // the value the printed default scene gives it, parses.
+    let printed = {
+        let mut d = Scene::default();
+        d.lights = Some(default_lights());
+        d.camera.eye = Some([0.0, 0.0, 3.0]);
+        d.camera.target = Some([0.0; 3]);
+        d.camera.distance = Some(3.0);
+        d.camera.ortho_height = Some(2.0);
+        d.to_toml()
+    };
+    for line in doc.lines().filter(|l| l.starts_with("| `")) {
+        let key = line.split('`').nth(1).unwrap();
+        assert!(
+            printed.lines().any(|l| l.starts_with(&format!("{key} ="))),
+            "documented key {key} is not in the scene:\n{printed}"
+        );
+    }
+}

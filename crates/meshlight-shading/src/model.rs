@@ -154,7 +154,14 @@ pub fn shade(
     material: &Material,
     model: SpecularModel,
 ) -> Vec3 {
-    shade_unit(lights, p, m.normalize_or_zero(), v.normalize_or_zero(), material, model)
+    shade_unit(
+        lights,
+        p,
+        m.normalize_or_zero(),
+        v.normalize_or_zero(),
+        material,
+        model,
+    )
 }
 
 /// [`shade`] for callers whose `m` and `v` are already unit vectors (or zero):

@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Render benchmark: `meshlight render` at 1920x1080 with per-pixel Blinn-Phong.
+
+    python3 bench/bench_render.py [--runs 5]
+
+Inputs: the Stanford bunny from ../shared/corpus (69K triangles) and the 871K
+and 7.2M-triangle tori that ../shared/bench/genmesh.py writes into the
+git-ignored bench/data/. Each run is a whole `meshlight render` process
+(load, normals, render, PNG) with `--timings json`; the table gives the
+medians of render_ms (the rasterizer alone: vertices, binning, visibility,
+shading) and of the whole process, and the peak RSS of the last run. The
+anchor columns are the numbers the render issue measured on this kind of
+machine for other renderers (Mesa llvmpipe through moderngl per frame, f3d 1.3
+whole process).
+"""
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "bench" / "data"
+GENMESH = ROOT.parent / "shared" / "bench" / "genmesh.py"
+BIN = ROOT / "target" / "release" / "meshlight"
+INPUTS = {
+    "bunny (69K)": (ROOT.parent / "shared" / "corpus" / "stanford" / "bun_zipper.ply", None),
+    "871K": (DATA / "mid_le.ply", ["torus", "--triangles", "871K"]),
+    "7.2M": (DATA / "big_le.ply", ["torus", "--triangles", "7.2M"]),
+}
+# (llvmpipe render ms, f3d whole-process ms) from the issue.
+ANCHORS = {"bunny (69K)": (47, 609), "871K": (137, 954), "7.2M": (692, 3809)}
+
+
+def ensure(path, args):
+    if not path.exists():
+        if args is None:
+            sys.exit(f"missing {path}")
+        DATA.mkdir(parents=True, exist_ok=True)
+        subprocess.run([sys.executable, str(GENMESH), *args, "--out", str(path)], check=True)
+    return path
+
+
+def run(path, out):
+    t = time.perf_counter()
+    p = subprocess.run(
+        [str(BIN), "render", str(path), "-o", str(out), "--size", "1920x1080",
+         "--shading", "phong", "--specular", "blinn-phong", "--timings", "json"],
+        capture_output=True, text=True, check=True)
+    wall = (time.perf_counter() - t) * 1000
+    timings = json.loads(p.stderr.strip().splitlines()[-1])
+    return wall, timings
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=5)
+    args = ap.parse_args()
+    subprocess.run(["cargo", "build", "--quiet", "--release", "--locked", "-p", "meshlight-cli"],
+                   cwd=ROOT, check=True)
+    out = DATA / "bench_render.png"
+    DATA.mkdir(parents=True, exist_ok=True)
+    print("| mesh | render_ms | whole process ms | peak RSS MiB | llvmpipe render ms | f3d whole ms | stages (median ms) |")
+    print("|---|---|---|---|---|---|---|")
+    for name, (path, gen) in INPUTS.items():
+        path = ensure(path, gen)
+        results = [run(path, out) for _ in range(args.runs)]
+        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        med = lambda k: statistics.median(r[1].get(k, 0.0) for r in results)
+        wall = statistics.median(r[0] for r in results)
+        stages = ", ".join(f"{k[:-3]} {med(k):.0f}" for k in
+                           ["load_ms", "normals_ms", "render_vertex_ms", "render_bin_ms",
+                            "render_raster_ms", "render_shade_ms", "encode_ms"])
+        llvm, f3d = ANCHORS[name]
+        print(f"| {name} | {med('render_ms'):.0f} | {wall:.0f} | {rss:.0f} | {llvm} | {f3d} | {stages} |")
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
