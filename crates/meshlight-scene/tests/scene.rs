@@ -138,8 +138,10 @@ fn the_example_in_the_scene_docs_parses() {
     // Every key the docs' tables name is a key of the scene: each one, set to
     // the value the printed default scene gives it, parses.
     let printed = {
-        let mut d = Scene::default();
-        d.lights = Some(default_lights());
+        let mut d = Scene {
+            lights: Some(default_lights()),
+            ..Scene::default()
+        };
         d.camera.eye = Some([0.0, 0.0, 3.0]);
         d.camera.target = Some([0.0; 3]);
         d.camera.distance = Some(3.0);
