@@ -407,13 +407,17 @@ pub fn visibility(
     let binned = bins.iter().flatten().map(Vec::len).sum();
     let t0 = Instant::now();
     let n = w as usize * h as usize;
-    let mut ids = vec![EMPTY; n];
-    let mut depth = vec![1.0f32; n];
+    // Zeroed by the allocator (untouched pages), then filled band by band on
+    // the band's own thread, so the page faults are spread over the cores.
+    let mut ids = vec![0u32; n];
+    let mut depth = vec![0f32; n];
     let rows = BAND as usize * w as usize;
     ids.par_chunks_mut(rows)
         .zip(depth.par_chunks_mut(rows))
         .enumerate()
         .for_each(|(band, (ids, depth))| {
+            ids.fill(EMPTY);
+            depth.fill(1.0);
             let y0 = band as u32 * BAND;
             let span = (y0, (y0 + BAND).min(h));
             let mut poly = [Vec4::ZERO; 9];
