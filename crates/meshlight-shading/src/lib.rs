@@ -26,7 +26,8 @@ pub use camera::{Camera, Projection, orbit_eye};
 pub use light::{Attenuation, Light, LightKind, Space};
 pub use material::Material;
 pub use model::{
-    LightTerms, SpecularModel, light_terms, shade, shade_terms, shade_unit, source_vector,
+    LightTerms, SpecularModel, light_terms, pow_exponent, shade, shade_terms, shade_unit,
+    source_vector,
 };
 
 pub use glam::{Mat4, Vec3};

@@ -45,7 +45,7 @@ impl LightTerms {
 pub fn source_vector(light: &Light, p: Vec3) -> Option<(Vec3, Vec3)> {
     match light.kind {
         LightKind::Directional { direction } => {
-            let s = (-direction).try_normalize()?;
+            let s = unit(-direction)?;
             Some((s, light.intensity))
         }
         LightKind::Point { position } => {
@@ -63,16 +63,42 @@ pub fn source_vector(light: &Light, p: Vec3) -> Option<(Vec3, Vec3)> {
             let to = position - p;
             let d = to.length();
             let s = (to / d).try_normalize_finite()?;
-            let axis = direction.try_normalize()?;
+            let axis = unit(direction)?;
             // beta: between the spot's axis and the vector from the light to p.
             let cos_beta = (-s).dot(axis);
             let cos_cutoff = cutoff_degrees.clamp(0.0, 180.0).to_radians().cos();
             if cos_beta < cos_cutoff {
                 return None;
             }
-            let fade = cos_beta.max(0.0).powf(exponent.max(0.0));
+            let fade = pow_exponent(cos_beta.max(0.0), exponent.max(0.0));
             Some((s, light.intensity * light.attenuation.factor(d) * fade))
         }
+    }
+}
+
+/// `x^f` for `x` in [0, 1] and `f >= 0`: by repeated multiplication when `f` is
+/// a whole number up to 1024 (the usual Phong exponents; within a few ulps of
+/// `powf` and several times faster), `powf` otherwise.
+#[inline]
+#[must_use]
+pub fn pow_exponent(x: f32, f: f32) -> f32 {
+    if (0.0..=1024.0).contains(&f) && f.fract() == 0.0 {
+        x.powi(f as i32)
+    } else {
+        x.powf(f)
+    }
+}
+
+/// A unit vector in the direction of `d` (`None` for zero or non-finite):
+/// vectors that are already unit length (lights carried to world space are)
+/// skip the square root.
+#[inline]
+fn unit(d: Vec3) -> Option<Vec3> {
+    let l2 = d.length_squared();
+    if (l2 - 1.0).abs() <= 1e-6 {
+        Some(d)
+    } else {
+        d.try_normalize()
     }
 }
 
@@ -129,7 +155,8 @@ pub fn light_terms(
             SpecularModel::BlinnPhong => (s + v).try_normalize().map_or(0.0, |h| h.dot(m)),
         };
         if cos > 0.0 {
-            (intensity * material.specular * cos.powf(material.shininess)).max(Vec3::ZERO)
+            let f = material.shininess.max(0.0);
+            (intensity * material.specular * pow_exponent(cos.min(1.0), f)).max(Vec3::ZERO)
         } else {
             Vec3::ZERO
         }

@@ -344,3 +344,16 @@ fn orthographic_view_vector_is_constant() {
     let far = vp.project_point3(-Vec3::Z);
     assert!(near.z >= 0.0 && far.z <= 1.0 && near.z < far.z);
 }
+
+#[test]
+fn whole_exponents_match_powf() {
+    use meshlight_shading::pow_exponent;
+    for f in [0.0f32, 1.0, 2.0, 7.0, 32.0, 128.0, 1000.0, 12.5, 0.3] {
+        for k in 0..=100 {
+            let x = k as f32 / 100.0;
+            let (a, b) = (pow_exponent(x, f), x.powf(f));
+            // Far below one 8-bit step (1/255) in absolute terms.
+            assert!((a - b).abs() <= 1e-7 + 1e-4 * b, "{x}^{f}: {a} vs {b}");
+        }
+    }
+}
