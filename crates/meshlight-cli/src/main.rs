@@ -174,6 +174,10 @@ enum Command {
         /// Treat every PLY warning as an error.
         #[arg(long)]
         strict: bool,
+        /// Render offscreen through the GPU pipeline (wgpu; on a machine
+        /// without a GPU, Mesa's lavapipe) instead of the CPU rasterizer.
+        #[arg(long)]
+        gpu: bool,
     },
 }
 
@@ -424,6 +428,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             print_scene,
             turntable,
             strict,
+            gpu,
         } => {
             let mut sc = match &scene {
                 Some(path) => {
@@ -557,15 +562,41 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 return Ok(());
             };
             let frames = turntable.unwrap_or(1);
+            // The GPU path opens its device and uploads the mesh once.
+            let gpu = if gpu {
+                let t = Instant::now();
+                let renderer = meshlight_gpu::GpuRenderer::new()?;
+                let flat = sc.render.shading == meshlight_scene::ShadingKind::Flat;
+                let mesh = meshlight_gpu::GpuMesh::upload(
+                    &renderer,
+                    &render::raster_mesh(&prepared),
+                    flat,
+                )?;
+                timings.add("gpu_setup_ms", t);
+                Some((renderer, mesh))
+            } else {
+                None
+            };
             for k in 0..frames {
                 let az = sc.camera.azimuth + 360.0 * k as f32 / frames as f32;
                 let t = Instant::now();
-                let (image, stats) = render::render_frame(&prepared, &sc, az)?;
-                timings.add("render_ms", t);
-                timings.add_ms("render_vertex_ms", stats.vertex_ms);
-                timings.add_ms("render_bin_ms", stats.bin_ms);
-                timings.add_ms("render_raster_ms", stats.raster_ms);
-                timings.add_ms("render_shade_ms", stats.shade_ms);
+                let image = match &gpu {
+                    Some((renderer, mesh)) => {
+                        let settings = render::frame_settings(&prepared, &sc, az);
+                        let image = renderer.render(mesh, &settings)?;
+                        timings.add("render_ms", t);
+                        image
+                    }
+                    None => {
+                        let (image, stats) = render::render_frame(&prepared, &sc, az)?;
+                        timings.add("render_ms", t);
+                        timings.add_ms("render_vertex_ms", stats.vertex_ms);
+                        timings.add_ms("render_bin_ms", stats.bin_ms);
+                        timings.add_ms("render_raster_ms", stats.raster_ms);
+                        timings.add_ms("render_shade_ms", stats.shade_ms);
+                        image
+                    }
+                };
                 let path = if turntable.is_some() {
                     render::frame_path(&out, k, frames)
                 } else {

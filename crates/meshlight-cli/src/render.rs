@@ -159,15 +159,9 @@ pub fn camera(scene: &Scene, center: Vec3, radius: f32, aspect: f32, azimuth: f3
     }
 }
 
-/// Renders one frame of the prepared mesh.
-///
-/// # Errors
-/// When the scene's sizes do not fit the rasterizer.
-pub fn render_frame(
-    prepared: &Prepared,
-    scene: &Scene,
-    azimuth: f32,
-) -> anyhow::Result<(Image, meshlight_raster::Stats)> {
+/// The rasterizer's settings for one frame of the prepared mesh.
+#[must_use]
+pub fn frame_settings(prepared: &Prepared, scene: &Scene, azimuth: f32) -> RenderSettings {
     let (model, center, radius) = frame(prepared, scene);
     let r = &scene.render;
     let aspect = r.width as f32 / r.height as f32;
@@ -178,7 +172,7 @@ pub fn render_frame(
         .iter()
         .map(|l| l.light().to_world(to_world))
         .collect();
-    let settings = RenderSettings {
+    RenderSettings {
         width: r.width,
         height: r.height,
         model,
@@ -193,16 +187,36 @@ pub fn render_frame(
         cull: r.cull,
         samples: r.samples,
         gamma: r.gamma,
-    };
-    let mesh = RasterMesh {
+    }
+}
+
+/// The prepared mesh as the rasterizers see it.
+#[must_use]
+pub fn raster_mesh(prepared: &Prepared) -> RasterMesh<'_> {
+    RasterMesh {
         positions: &prepared.tri.positions,
         indices: &prepared.tri.indices,
         normals: prepared.normals.as_deref(),
         colors: prepared.tri.attributes.colors.as_deref(),
         flat_normals: prepared.flat.as_ref().map(|f| f.0.as_slice()),
         flat_points: prepared.flat.as_ref().map(|f| f.1.as_slice()),
-    };
-    Ok(meshlight_raster::render_with_stats(&mesh, &settings)?)
+    }
+}
+
+/// Renders one frame of the prepared mesh with the CPU rasterizer.
+///
+/// # Errors
+/// When the scene's sizes do not fit the rasterizer.
+pub fn render_frame(
+    prepared: &Prepared,
+    scene: &Scene,
+    azimuth: f32,
+) -> anyhow::Result<(Image, meshlight_raster::Stats)> {
+    let settings = frame_settings(prepared, scene, azimuth);
+    Ok(meshlight_raster::render_with_stats(
+        &raster_mesh(prepared),
+        &settings,
+    )?)
 }
 
 /// Writes an image as an 8-bit RGB PNG, through a temporary file renamed into place.

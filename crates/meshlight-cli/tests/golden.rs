@@ -14,31 +14,15 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use common::{corpus, meshlight};
+use common::{corpus, mean_abs_diff, meshlight, read_png};
 
 const MEAN: f64 = 0.5;
 const MAX_PIXELS: usize = 8;
 
 fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
-}
-
-fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
-    let file = std::fs::File::open(path).unwrap_or_else(|e| {
-        panic!(
-            "{}: {e} (regenerate with MESHLIGHT_BLESS=1)",
-            path.display()
-        )
-    });
-    let mut dec = png::Decoder::new(std::io::BufReader::new(file))
-        .read_info()
-        .expect("png header");
-    let mut buf = vec![0; dec.output_buffer_size().expect("size")];
-    let info = dec.next_frame(&mut buf).expect("png data");
-    buf.truncate(info.buffer_size());
-    (info.width, info.height, buf)
 }
 
 fn check(name: &str, mesh: &str, args: &[&str]) {
@@ -65,12 +49,7 @@ fn check(name: &str, mesh: &str, args: &[&str]) {
     }
     let (a, b) = (read_png(&out), read_png(&golden));
     assert_eq!((a.0, a.1), (b.0, b.1), "{name}: size");
-    let total: u64 =
-        a.2.iter()
-            .zip(&b.2)
-            .map(|(x, y)| u64::from(x.abs_diff(*y)))
-            .sum();
-    let mean = total as f64 / a.2.len() as f64;
+    let mean = mean_abs_diff(&a.2, &b.2);
     let bad =
         a.2.chunks(3)
             .zip(b.2.chunks(3))

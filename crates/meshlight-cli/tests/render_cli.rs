@@ -3,23 +3,8 @@
 
 mod common;
 
-use std::path::Path;
-
-use common::{corpus, meshlight};
+use common::{corpus, mean_abs_diff, meshlight, read_png};
 use serde_json::Value;
-
-/// Decodes a PNG: (width, height, RGB bytes).
-fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
-    let file = std::fs::File::open(path).expect("open png");
-    let mut dec = png::Decoder::new(std::io::BufReader::new(file))
-        .read_info()
-        .expect("png header");
-    let mut buf = vec![0; dec.output_buffer_size().expect("size")];
-    let info = dec.next_frame(&mut buf).expect("png data");
-    assert_eq!(info.color_type, png::ColorType::Rgb);
-    buf.truncate(info.buffer_size());
-    (info.width, info.height, buf)
-}
 
 fn pixel(img: &(u32, u32, Vec<u8>), x: u32, y: u32) -> [u8; 3] {
     let i = 3 * (y * img.0 + x) as usize;
@@ -254,4 +239,32 @@ fn a_bare_timings_flag_before_the_command_does_not_eat_it() {
     ok(&run);
     assert!(String::from_utf8_lossy(&run.stderr).contains("render"));
     assert!(out.exists());
+}
+
+#[test]
+fn gpu_flag_renders_the_same_image_through_wgpu() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cpu, gpu) = (dir.path().join("cpu.png"), dir.path().join("gpu.png"));
+    let bunny = corpus("stanford/bun_zipper.ply");
+    for (out, extra) in [(&cpu, None), (&gpu, Some("--gpu"))] {
+        let mut args = vec![
+            "render",
+            bunny.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "120x90",
+        ];
+        args.extend(extra);
+        ok(&meshlight(&args));
+    }
+    let (a, b) = (read_png(&cpu), read_png(&gpu));
+    assert_eq!((a.0, a.1), (b.0, b.1));
+    let mean = mean_abs_diff(&a.2, &b.2);
+    assert!(mean <= 1.0, "mean difference {mean}/255");
+    assert_ne!(
+        pixel(&b, 60, 45),
+        pixel(&b, 0, 0),
+        "the bunny is in the GPU image"
+    );
 }

@@ -1,0 +1,592 @@
+//! The wgpu pipeline: the shading crate's equations in WGSL (`shading.wgsl`,
+//! each function naming the Rust one it mirrors), drawn from static vertex and
+//! index buffers with 32-bit indices.
+//!
+//! [`GpuRenderer::new`] opens a headless device (any backend wgpu finds: a
+//! real GPU, or Mesa's lavapipe / llvmpipe on a machine without one);
+//! [`GpuMesh::upload`] copies a mesh to it once; [`GpuRenderer::render`] draws
+//! it offscreen with the same [`RenderSettings`] the CPU rasterizer takes and
+//! returns the same kind of [`Image`].
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat3, Mat4, Vec3};
+use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode};
+use meshlight_shading::{LightKind, Projection, SpecularModel};
+use wgpu::util::DeviceExt;
+
+/// The most lights the shaders take.
+pub const MAX_LIGHTS: usize = 16;
+
+/// What can go wrong on the GPU side.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum GpuError {
+    /// No adapter or device could be opened.
+    NoDevice(String),
+    /// The scene or mesh does not fit the pipeline.
+    Unsupported(String),
+    /// Reading the image back failed.
+    Readback(String),
+}
+
+impl std::fmt::Display for GpuError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GpuError::NoDevice(s) => write!(f, "no GPU device: {s}"),
+            GpuError::Unsupported(s) => write!(f, "not supported on the GPU path: {s}"),
+            GpuError::Readback(s) => write!(f, "reading the image back: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for GpuError {}
+
+/// One vertex as the shaders see it (40 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Vertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    color: [u8; 4],
+    flat_point: [f32; 3],
+}
+
+/// One light as the shaders see it (`Light` in shading.wgsl; 112 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GpuLight {
+    kind: [u32; 4],
+    position: [f32; 4],
+    direction: [f32; 4],
+    intensity: [f32; 4],
+    ambient: [f32; 4],
+    attenuation: [f32; 4],
+    spot: [f32; 4],
+}
+
+/// The uniform block (`Globals` in shading.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Globals {
+    mvp: [[f32; 4]; 4],
+    model: [[f32; 4]; 4],
+    normal_matrix: [[f32; 4]; 4],
+    eye: [f32; 4],
+    back: [f32; 4],
+    mat_ambient: [f32; 4],
+    mat_diffuse: [f32; 4],
+    mat_specular: [f32; 4],
+    flags: [u32; 4],
+    counts: [u32; 4],
+    lights: [GpuLight; MAX_LIGHTS],
+}
+
+fn v4(v: Vec3, w: f32) -> [f32; 4] {
+    [v.x, v.y, v.z, w]
+}
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// A headless wgpu device with the render pipelines.
+pub struct GpuRenderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    layout: wgpu::BindGroupLayout,
+    /// Indexed `[culled, not culled]`.
+    pipelines: [wgpu::RenderPipeline; 2],
+}
+
+/// A mesh in GPU buffers: indexed for Gouraud and Phong shading, and one
+/// vertex per corner (with the face's normal and point) for flat shading.
+pub struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    flat: bool,
+    colors: bool,
+}
+
+impl GpuRenderer {
+    /// Opens a device on the first adapter wgpu offers (`WGPU_BACKEND` and
+    /// friends are honoured).
+    ///
+    /// # Errors
+    /// [`GpuError::NoDevice`] when there is no adapter or the device fails.
+    pub fn new() -> Result<GpuRenderer, GpuError> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::NoDevice(e.to_string()))?;
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("meshlight"),
+            required_limits: wgpu::Limits {
+                max_buffer_size: adapter.limits().max_buffer_size,
+                max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
+                ..wgpu::Limits::default()
+            },
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::NoDevice(e.to_string()))?;
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("shading.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shading.wgsl").into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("globals"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("meshlight"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let attributes = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x3
+        ];
+        let make = |cull: bool| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("mesh"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &attributes,
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: cull.then_some(wgpu::Face::Back),
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let pipelines = [make(true), make(false)];
+        Ok(GpuRenderer {
+            device,
+            queue,
+            info,
+            layout,
+            pipelines,
+        })
+    }
+
+    /// The adapter, in words (for example "llvmpipe (LLVM 15.0.6, 256 bits) on Vulkan").
+    #[must_use]
+    pub fn adapter(&self) -> String {
+        format!("{} on {:?}", self.info.name, self.info.backend)
+    }
+
+    /// Draws the mesh offscreen and reads the image back. The image has the
+    /// same layout as the CPU rasterizer's; supersamples are averaged, gamma
+    /// applied and values rounded on the CPU, exactly as there.
+    ///
+    /// # Errors
+    /// [`GpuError`] when the scene does not fit (too many lights, the wrong
+    /// buffers for the shading mode) or the readback fails.
+    pub fn render(&self, mesh: &GpuMesh, s: &RenderSettings) -> Result<Image, GpuError> {
+        if s.lights.len() > MAX_LIGHTS {
+            return Err(GpuError::Unsupported(format!(
+                "{} lights (at most {MAX_LIGHTS})",
+                s.lights.len()
+            )));
+        }
+        if (s.shading == ShadingMode::Flat) != mesh.flat {
+            return Err(GpuError::Unsupported(
+                "the mesh was uploaded for another shading mode".into(),
+            ));
+        }
+        let samples = s.samples.max(1);
+        let (w, h) = (s.width * samples, s.height * samples);
+        let limit = self.device.limits().max_texture_dimension_2d;
+        if w > limit || h > limit {
+            return Err(GpuError::Unsupported(format!(
+                "{w}x{h} samples (the device allows {limit} per side)"
+            )));
+        }
+        let globals = globals(s, w as f32 / h as f32, mesh.colors);
+        let uniform = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("globals"),
+                contents: bytemuck::bytes_of(&globals),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("globals"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            }],
+        });
+        let extent = wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        };
+        let target = |format, usage| {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: None,
+                size: extent,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let color = target(
+            COLOR_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
+        let depth = target(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let color_view = color.create_view(&Default::default());
+        let depth_view = depth.create_view(&Default::default());
+        let bytes_per_pixel = 16u32;
+        let row = (w * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: u64::from(row) * u64::from(h),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        {
+            let b = s.background;
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("mesh"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &color_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: f64::from(b.x),
+                            g: f64::from(b.y),
+                            b: f64::from(b.z),
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipelines[usize::from(!s.cull)]);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            if mesh.flat {
+                pass.draw(0..mesh.index_count, 0..1);
+            } else {
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            }
+        }
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &color,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(h),
+                },
+            },
+            extent,
+        );
+        self.queue.submit([encoder.finish()]);
+        let slice = readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let samples_rgb: Vec<Vec3> = (0..h)
+            .flat_map(|y| {
+                let r = &data[(y * row) as usize..][..(w * bytes_per_pixel) as usize];
+                let px: &[[f32; 4]] = bytemuck::cast_slice(r);
+                px.iter()
+                    .map(|p| Vec3::new(p[0], p[1], p[2]))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        drop(data);
+        readback.unmap();
+        Ok(resolve(&samples_rgb, s))
+    }
+}
+
+/// Averages each pixel's samples, applies gamma and rounds to 8 bits, as the
+/// CPU rasterizer's resolve does.
+fn resolve(samples: &[Vec3], s: &RenderSettings) -> Image {
+    let n = s.samples.max(1) as usize;
+    let (w, h) = (s.width as usize, s.height as usize);
+    let inv_gamma = if s.gamma > 0.0 && s.gamma.is_finite() {
+        1.0 / s.gamma
+    } else {
+        1.0
+    };
+    let scale = 1.0 / (n * n) as f32;
+    let mut rgba = vec![0u8; w * h * 4];
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = Vec3::ZERO;
+            for sy in 0..n {
+                for sx in 0..n {
+                    acc += samples[(y * n + sy) * w * n + x * n + sx];
+                }
+            }
+            let c = (acc * scale).clamp(Vec3::ZERO, Vec3::ONE);
+            let c = if inv_gamma == 1.0 {
+                c
+            } else {
+                c.powf(inv_gamma)
+            };
+            let q = |v: f32| (v * 255.0 + 0.5) as u8;
+            let i = 4 * (y * w + x);
+            rgba[i..i + 4].copy_from_slice(&[q(c.x), q(c.y), q(c.z), 255]);
+        }
+    }
+    Image {
+        width: s.width,
+        height: s.height,
+        rgba,
+    }
+}
+
+fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
+    let view_proj = s.camera.view_projection(aspect);
+    let model3 = Mat3::from_mat4(s.model);
+    let normal = if model3.determinant().abs() > f32::MIN_POSITIVE {
+        model3.inverse().transpose()
+    } else {
+        Mat3::IDENTITY
+    };
+    let mut lights = [GpuLight::zeroed(); MAX_LIGHTS];
+    for (slot, l) in lights.iter_mut().zip(&s.lights) {
+        let (kind, position, direction, cutoff, exponent) = match l.kind {
+            LightKind::Point { position } => (0, position, Vec3::ZERO, 180.0, 0.0),
+            LightKind::Directional { direction } => (1, Vec3::ZERO, direction, 180.0, 0.0),
+            LightKind::Spot {
+                position,
+                direction,
+                cutoff_degrees,
+                exponent,
+            } => (2, position, direction, cutoff_degrees, exponent),
+        };
+        *slot = GpuLight {
+            kind: [kind, 0, 0, 0],
+            position: v4(position, 1.0),
+            direction: v4(direction, 0.0),
+            intensity: v4(l.intensity, 0.0),
+            ambient: v4(l.ambient, 0.0),
+            attenuation: [
+                l.attenuation.constant,
+                l.attenuation.linear,
+                l.attenuation.quadratic,
+                0.0,
+            ],
+            // The same cosine the Rust reference computes.
+            spot: [
+                cutoff.clamp(0.0, 180.0).to_radians().cos(),
+                exponent,
+                0.0,
+                0.0,
+            ],
+        };
+    }
+    let m = &s.material;
+    Globals {
+        mvp: (view_proj * s.model).to_cols_array_2d(),
+        model: s.model.to_cols_array_2d(),
+        normal_matrix: Mat4::from_mat3(normal).to_cols_array_2d(),
+        eye: v4(
+            s.camera.eye,
+            if matches!(s.camera.projection, Projection::Orthographic { .. }) {
+                1.0
+            } else {
+                0.0
+            },
+        ),
+        back: v4(s.camera.backward(), 0.0),
+        mat_ambient: v4(m.ambient, 0.0),
+        mat_diffuse: v4(m.diffuse, 0.0),
+        mat_specular: v4(m.specular, m.shininess),
+        flags: [
+            match s.shading {
+                ShadingMode::Flat => 0,
+                ShadingMode::Gouraud => 1,
+                ShadingMode::Phong => 2,
+            },
+            match s.specular {
+                SpecularModel::Phong => 0,
+                SpecularModel::BlinnPhong => 1,
+            },
+            u32::from(s.two_sided),
+            // As on the CPU: colours replace the material only when the mesh has them.
+            u32::from(s.vertex_colors && has_colors),
+        ],
+        counts: [s.lights.len() as u32, 0, 0, 0],
+        lights,
+    }
+}
+
+impl GpuMesh {
+    /// Copies a mesh to the device, once. `flat` lays it out for flat shading
+    /// (one vertex per corner carrying its face's normal, point and mean
+    /// colour); otherwise indexed, for Gouraud and Phong shading.
+    ///
+    /// # Errors
+    /// [`GpuError::Unsupported`] when the buffers exceed the device's limits
+    /// or smooth shading has no normals.
+    pub fn upload(
+        gpu: &GpuRenderer,
+        mesh: &RasterMesh<'_>,
+        flat: bool,
+    ) -> Result<GpuMesh, GpuError> {
+        let p = mesh.positions;
+        let white = [255u8; 4];
+        let color = |i: usize| mesh.colors.map_or(white, |c| c[i]);
+        let (vertices, indices): (Vec<Vertex>, Vec<u32>) = if flat {
+            let mut v = Vec::with_capacity(mesh.indices.len());
+            for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
+                let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
+                let n = mesh
+                    .flat_normals
+                    .map_or_else(|| (p[b] - p[a]).cross(p[c] - p[a]), |ns| ns[t]);
+                let at = mesh
+                    .flat_points
+                    .map_or_else(|| (p[a] + p[b] + p[c]) / 3.0, |ps| ps[t]);
+                let mean = {
+                    let [ca, cb, cc] = [color(a), color(b), color(c)];
+                    // The CPU averages colours in floats; do it the same way, then
+                    // store the mean exactly enough for 8-bit output.
+                    let avg = |k: usize| {
+                        ((f32::from(ca[k]) + f32::from(cb[k]) + f32::from(cc[k])) / 3.0).round()
+                            as u8
+                    };
+                    [avg(0), avg(1), avg(2), 255]
+                };
+                for i in [a, b, c] {
+                    v.push(Vertex {
+                        position: p[i].to_array(),
+                        normal: n.to_array(),
+                        color: mean,
+                        flat_point: at.to_array(),
+                    });
+                }
+            }
+            (v, Vec::new())
+        } else {
+            let normals = mesh.normals.ok_or_else(|| {
+                GpuError::Unsupported("Gouraud and Phong shading need vertex normals".into())
+            })?;
+            let v = (0..p.len())
+                .map(|i| Vertex {
+                    position: p[i].to_array(),
+                    normal: normals[i].to_array(),
+                    color: color(i),
+                    flat_point: [0.0; 3],
+                })
+                .collect();
+            (v, mesh.indices.to_vec())
+        };
+        let max = gpu.device.limits().max_buffer_size;
+        let vbytes = (vertices.len() * std::mem::size_of::<Vertex>()) as u64;
+        if vbytes > max {
+            return Err(GpuError::Unsupported(format!(
+                "{vbytes} bytes of vertices (the device allows {max})"
+            )));
+        }
+        let count = if flat { vertices.len() } else { indices.len() };
+        let make = |contents: &[u8], usage| {
+            gpu.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: None,
+                    contents,
+                    usage,
+                })
+        };
+        Ok(GpuMesh {
+            vertices: make(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX),
+            indices: make(
+                bytemuck::cast_slice(if indices.is_empty() {
+                    &[0u32]
+                } else {
+                    &indices
+                }),
+                wgpu::BufferUsages::INDEX,
+            ),
+            index_count: u32::try_from(count)
+                .map_err(|_| GpuError::Unsupported("more than 2^32 indices".into()))?,
+            flat,
+            colors: mesh.colors.is_some(),
+        })
+    }
+}

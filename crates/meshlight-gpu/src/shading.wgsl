@@ -1,0 +1,269 @@
+// The lecture's local illumination model, mirroring the Rust reference in
+// meshlight-shading (crates/meshlight-shading/src/model.rs) function by function.
+//
+//   I = sum over lights of  I_a rho_a + max(0, I_s rho_d (s.m)) + max(0, I_s rho_sp (r.v)^f)
+//   r = -s + 2 (s.m) m   (Phong);   (r.v) -> (h.m), h = (s + v) / |s + v|   (Blinn-Phong)
+
+struct Light {
+    // x: kind (0 point, 1 directional, 2 spot)
+    kind: vec4<u32>,
+    position: vec4<f32>,
+    direction: vec4<f32>,
+    intensity: vec4<f32>,
+    ambient: vec4<f32>,
+    // x, y, z: k_c, k_l, k_q
+    attenuation: vec4<f32>,
+    // x: cos(cutoff), y: exponent e
+    spot: vec4<f32>,
+}
+
+struct Globals {
+    // The object -> clip matrix, computed on the CPU exactly as the rasterizer does.
+    mvp: mat4x4<f32>,
+    model: mat4x4<f32>,
+    normal_matrix: mat4x4<f32>,
+    // xyz: eye; w: 1 for an orthographic camera
+    eye: vec4<f32>,
+    // xyz: the camera's backward direction
+    back: vec4<f32>,
+    mat_ambient: vec4<f32>,
+    mat_diffuse: vec4<f32>,
+    // xyz: rho_sp; w: the exponent f
+    mat_specular: vec4<f32>,
+    // x: shading (0 flat, 1 Gouraud, 2 Phong); y: specular (0 Phong, 1 Blinn-Phong);
+    // z: two-sided; w: vertex colours
+    flags: vec4<u32>,
+    // x: number of lights
+    counts: vec4<u32>,
+    lights: array<Light, 16>,
+}
+
+@group(0) @binding(0) var<uniform> g: Globals;
+
+struct Material {
+    ambient: vec3<f32>,
+    diffuse: vec3<f32>,
+    specular: vec3<f32>,
+    shininess: f32,
+}
+
+// Mirrors Material::with_color: a vertex colour replaces rho_a and rho_d.
+fn material(color: vec3<f32>) -> Material {
+    var m = Material(g.mat_ambient.xyz, g.mat_diffuse.xyz, g.mat_specular.xyz, g.mat_specular.w);
+    if (g.flags.w != 0u) {
+        m.ambient = color;
+        m.diffuse = color;
+    }
+    return m;
+}
+
+const BIG: f32 = 3.0e38;
+
+// Mirrors pow_exponent: x^f for x in [0, 1], f >= 0 (x^0 = 1).
+fn pow_exponent(x: f32, f: f32) -> f32 {
+    if (f == 0.0) {
+        return 1.0;
+    }
+    if (x <= 0.0) {
+        return 0.0;
+    }
+    return pow(x, f);
+}
+
+// Mirrors Attenuation::factor.
+fn attenuation(a: vec4<f32>, d: f32) -> f32 {
+    let den = a.x + a.y * d + a.z * d * d;
+    if (den > 0.0 && den < BIG) {
+        return 1.0 / den;
+    }
+    return 0.0;
+}
+
+struct Source {
+    s: vec3<f32>,
+    intensity: vec3<f32>,
+    ok: bool,
+}
+
+// Mirrors glam's try_normalize (zero or non-finite length: none), with the
+// reference's shortcut for vectors already of unit length.
+fn unit(d: vec3<f32>) -> vec4<f32> {
+    let l2 = dot(d, d);
+    if (abs(l2 - 1.0) <= 1e-6) {
+        return vec4<f32>(d, 1.0);
+    }
+    let len = sqrt(l2);
+    if (len > 0.0 && len < BIG) {
+        return vec4<f32>(d / len, 1.0);
+    }
+    return vec4<f32>(0.0);
+}
+
+// Mirrors meshlight_shading::source_vector.
+fn source_vector(l: Light, p: vec3<f32>) -> Source {
+    var out = Source(vec3<f32>(0.0), vec3<f32>(0.0), false);
+    if (l.kind.x == 1u) {
+        let s = unit(-l.direction.xyz);
+        if (s.w == 0.0) {
+            return out;
+        }
+        return Source(s.xyz, l.intensity.xyz, true);
+    }
+    let to = l.position.xyz - p;
+    let d = length(to);
+    if (!(d > 0.0 && d < BIG)) {
+        return out;
+    }
+    let s = to / d;
+    var intensity = l.intensity.xyz * attenuation(l.attenuation, d);
+    if (l.kind.x == 2u) {
+        let axis = unit(l.direction.xyz);
+        if (axis.w == 0.0) {
+            return out;
+        }
+        let cos_beta = dot(-s, axis.xyz);
+        if (cos_beta < l.spot.x) {
+            return out;
+        }
+        intensity = intensity * pow_exponent(max(cos_beta, 0.0), max(l.spot.y, 0.0));
+    }
+    return Source(s, intensity, true);
+}
+
+// Mirrors meshlight_shading::light_terms, returning the sum of its three terms.
+fn light_terms(l: Light, p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
+    let ambient = l.ambient.xyz * mat.ambient;
+    let src = source_vector(l, p);
+    if (!src.ok) {
+        return ambient;
+    }
+    let sm = dot(src.s, m);
+    let diffuse = max(src.intensity * mat.diffuse * sm, vec3<f32>(0.0));
+    var specular = vec3<f32>(0.0);
+    if (sm > 0.0) {
+        var c = 0.0;
+        if (g.flags.y == 0u) {
+            let r = -src.s + 2.0 * sm * m;
+            c = dot(r, v);
+        } else {
+            let h = src.s + v;
+            let len = length(h);
+            if (len > 0.0 && len < BIG) {
+                c = dot(h / len, m);
+            }
+        }
+        if (c > 0.0) {
+            let f = max(mat.shininess, 0.0);
+            specular = max(src.intensity * mat.specular * pow_exponent(min(c, 1.0), f), vec3<f32>(0.0));
+        }
+    }
+    return ambient + diffuse + specular;
+}
+
+// Mirrors meshlight_shading::shade_unit: the sum over all lights, clamped.
+fn shade_unit(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
+    var sum = vec3<f32>(0.0);
+    for (var i = 0u; i < g.counts.x; i = i + 1u) {
+        sum = sum + light_terms(g.lights[i], p, m, v, mat);
+    }
+    return clamp(sum, vec3<f32>(0.0), vec3<f32>(1.0));
+}
+
+// Mirrors Camera::view_vector_with.
+fn view_vector(p: vec3<f32>) -> vec3<f32> {
+    if (g.eye.w != 0.0) {
+        return g.back.xyz;
+    }
+    let u = unit(g.eye.xyz - p);
+    if (u.w == 0.0) {
+        return g.back.xyz;
+    }
+    return u.xyz;
+}
+
+// Mirrors the rasterizer's world_normal: the normal matrix, then normalised (zero stays zero).
+fn world_normal(n: vec3<f32>) -> vec3<f32> {
+    let w = (g.normal_matrix * vec4<f32>(n, 0.0)).xyz;
+    let len = length(w);
+    if (len > 0.0 && len < BIG) {
+        return w / len;
+    }
+    return vec3<f32>(0.0);
+}
+
+struct VIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    // Flat shading: the point where the face's equation is evaluated.
+    @location(3) flat_point: vec3<f32>,
+}
+
+struct VOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    @location(3) lit_front: vec3<f32>,
+    @location(4) lit_back: vec3<f32>,
+    @location(5) @interpolate(flat) flat_normal: vec3<f32>,
+    @location(6) @interpolate(flat) flat_point: vec3<f32>,
+    @location(7) @interpolate(flat) flat_color: vec3<f32>,
+}
+
+@vertex
+fn vs_main(in: VIn) -> VOut {
+    var out: VOut;
+    let world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+    out.clip = g.mvp * vec4<f32>(in.position, 1.0);
+    out.world = world;
+    out.normal = (g.normal_matrix * vec4<f32>(in.normal, 0.0)).xyz;
+    out.color = in.color.rgb;
+    out.lit_front = vec3<f32>(0.0);
+    out.lit_back = vec3<f32>(0.0);
+    out.flat_normal = in.normal;
+    out.flat_point = (g.model * vec4<f32>(in.flat_point, 1.0)).xyz;
+    out.flat_color = in.color.rgb;
+    if (g.flags.x == 1u) {
+        // Gouraud: the equation at the vertex, for either side.
+        let n = world_normal(in.normal);
+        let v = view_vector(world);
+        let mat = material(in.color.rgb);
+        out.lit_front = shade_unit(world, n, v, mat);
+        out.lit_back = shade_unit(world, -n, v, mat);
+    }
+    return out;
+}
+
+@fragment
+fn fs_main(in: VOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let flip = g.flags.z != 0u && !front;
+    if (g.flags.x == 0u) {
+        // Flat: the face's own normal at the face's point; every vertex of the
+        // (unindexed) face carries the same values.
+        var n = world_normal(in.flat_normal);
+        if (flip) {
+            n = -n;
+        }
+        let at = in.flat_point;
+        return vec4<f32>(shade_unit(at, n, view_vector(at), material(in.flat_color)), 1.0);
+    }
+    if (g.flags.x == 1u) {
+        if (flip) {
+            return vec4<f32>(in.lit_back, 1.0);
+        }
+        return vec4<f32>(in.lit_front, 1.0);
+    }
+    var n = in.normal;
+    let len = length(n);
+    if (len > 0.0 && len < BIG) {
+        n = n / len;
+    } else {
+        n = vec3<f32>(0.0);
+    }
+    if (flip) {
+        n = -n;
+    }
+    let c = shade_unit(in.world, n, view_vector(in.world), material(in.color));
+    return vec4<f32>(c, 1.0);
+}

@@ -1,0 +1,277 @@
+//! The same scenes through the CPU rasterizer and the GPU pipeline (on this
+//! machine, Mesa's lavapipe), compared pixel by pixel.
+//!
+//! Tolerances, from the viewer issue: mean absolute difference at most 1/255
+//! over all channels, and at most 8/255 in every channel of every pixel away
+//! from silhouettes. A silhouette pixel is one where either image shows the
+//! background at that pixel or one of its 8 neighbours: there, the two
+//! rasterizers may give the pixel to different surfaces (their snapping and
+//! clipping differ in the last bit), so it is left out of the max but kept in
+//! the mean. In flat shading, face boundaries count as edges too (see
+//! `compare`). Elsewhere both evaluate the same equation in f32 at the same pixel
+//! centre; they differ only by rounding (WGSL `pow`, fused multiply-adds).
+//!
+//! Needs a wgpu adapter: .ci/run installs mesa-vulkan-drivers, so CI always has
+//! one, and the test fails (it does not skip) when there is none.
+
+use glam::{Mat4, Vec3};
+use meshlight_gpu::{GpuMesh, GpuRenderer};
+use meshlight_mesh::{NormalWeighting, PolyMesh, Sphere, tessellate, vertex_normals};
+use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode, render};
+use meshlight_shading::{Attenuation, Camera, Light, Material, Projection, Space, SpecularModel};
+
+fn corpus(file: &str) -> std::path::PathBuf {
+    let dir = std::env::var_os("MESHLIGHT_CORPUS")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus")
+        });
+    let p = dir.join(file);
+    assert!(
+        p.is_file(),
+        "corpus file missing: {} (see .ci/run)",
+        p.display()
+    );
+    p
+}
+
+/// The bunny with smooth normals, fitted to the unit sphere.
+fn bunny() -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>, Mat4) {
+    let bytes = std::fs::read(corpus("stanford/bun_zipper.ply")).unwrap();
+    let (_, ply, _) = meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).unwrap();
+    let poly = PolyMesh::from_ply(ply).unwrap();
+    let normals = vertex_normals(poly.positions(), poly.faces(), NormalWeighting::Area).normals;
+    let (tri, _) = tessellate(poly);
+    let fit = Sphere::around(&tri.positions).unwrap().unit_transform();
+    (tri.positions, tri.indices, normals, fit)
+}
+
+/// A latitude-longitude sphere of radius 1 (normals = positions).
+fn globe(stacks: u32, slices: u32) -> (Vec<Vec3>, Vec<u32>) {
+    let mut p = Vec::new();
+    for i in 0..=stacks {
+        let lat = std::f32::consts::FRAC_PI_2 - std::f32::consts::PI * i as f32 / stacks as f32;
+        for j in 0..slices {
+            let lon = std::f32::consts::TAU * j as f32 / slices as f32;
+            p.push(Vec3::new(
+                lat.cos() * lon.sin(),
+                lat.sin(),
+                lat.cos() * lon.cos(),
+            ));
+        }
+    }
+    let mut idx = Vec::new();
+    for i in 0..stacks {
+        for j in 0..slices {
+            let k = |a: u32, b: u32| a * slices + b % slices;
+            let (a, b, c, d) = (k(i, j), k(i, j + 1), k(i + 1, j), k(i + 1, j + 1));
+            idx.extend([a, c, d, a, d, b]);
+        }
+    }
+    (p, idx)
+}
+
+fn lights() -> Vec<Light> {
+    vec![
+        Light {
+            intensity: Vec3::new(0.9, 0.85, 0.8),
+            ambient: Vec3::splat(0.15),
+            ..Light::directional(Vec3::new(0.4, -0.5, -0.8))
+        },
+        Light {
+            intensity: Vec3::new(0.3, 0.3, 0.5),
+            attenuation: Attenuation {
+                constant: 1.0,
+                linear: 0.1,
+                quadratic: 0.05,
+            },
+            ..Light::point(Vec3::new(-2.0, 1.0, 2.5))
+        },
+        Light {
+            intensity: Vec3::new(0.6, 0.2, 0.1),
+            ..Light::spot(
+                Vec3::new(0.0, 3.0, 2.0),
+                Vec3::new(0.0, -1.0, -0.6),
+                25.0,
+                6.0,
+            )
+        },
+    ]
+}
+
+fn settings(
+    shading: ShadingMode,
+    specular: SpecularModel,
+    projection: Projection,
+) -> RenderSettings {
+    let camera = Camera::framing(Vec3::ZERO, 1.0, projection, 25.0, 15.0, 4.0 / 3.0);
+    let to_world = camera.view().inverse();
+    RenderSettings {
+        width: 160,
+        height: 120,
+        model: Mat4::IDENTITY,
+        lights: lights()
+            .into_iter()
+            .chain([Light {
+                space: Space::Camera,
+                intensity: Vec3::splat(0.2),
+                ..Light::directional(Vec3::NEG_Z)
+            }])
+            .map(|l| l.to_world(to_world))
+            .collect(),
+        camera,
+        material: Material {
+            shininess: 24.0,
+            ..Material::default()
+        },
+        // Meshes without colours must ignore this.
+        vertex_colors: true,
+        shading,
+        specular,
+        background: Vec3::new(0.05, 0.05, 0.3),
+        two_sided: true,
+        cull: false,
+        samples: 1,
+        gamma: 1.0,
+    }
+}
+
+/// (mean difference in 1/255 units, largest difference away from silhouettes).
+/// With `faces_are_edges` (flat shading), a pixel next to a change of colour in
+/// either image is an edge too: every face has one colour, so a face boundary
+/// is as sharp as a silhouette.
+fn compare(a: &Image, b: &Image, background: [u8; 3], faces_are_edges: bool) -> (f64, u8) {
+    let (w, h) = (a.width as i64, a.height as i64);
+    let is_bg = |img: &Image, x: i64, y: i64| {
+        x < 0 || y < 0 || x >= w || y >= h || {
+            let p = img.pixel(x as u32, y as u32);
+            [p[0], p[1], p[2]] == background
+        }
+    };
+    let mut total = 0u64;
+    let mut worst = 0u8;
+    for y in 0..h {
+        for x in 0..w {
+            let (p, q) = (a.pixel(x as u32, y as u32), b.pixel(x as u32, y as u32));
+            let d = (0..3).map(|k| p[k].abs_diff(q[k])).max().unwrap();
+            total += (0..3).map(|k| u64::from(p[k].abs_diff(q[k]))).sum::<u64>();
+            let differs = |img: &Image, nx: i64, ny: i64| {
+                nx >= 0
+                    && ny >= 0
+                    && nx < w
+                    && ny < h
+                    && img.pixel(nx as u32, ny as u32) != img.pixel(x as u32, y as u32)
+            };
+            let edge = (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    is_bg(a, x + dx, y + dy)
+                        || is_bg(b, x + dx, y + dy)
+                        || (faces_are_edges
+                            && (differs(a, x + dx, y + dy) || differs(b, x + dx, y + dy)))
+                })
+            });
+            if !edge {
+                worst = worst.max(d);
+            }
+        }
+    }
+    (total as f64 / (w * h * 3) as f64, worst)
+}
+
+#[test]
+fn cpu_and_gpu_agree() {
+    let gpu = GpuRenderer::new().expect("a wgpu adapter (CI installs Mesa's lavapipe)");
+    eprintln!("GPU: {}", gpu.adapter());
+    let (gp, gi) = globe(48, 96);
+    let (bp, bi, bn, fit) = bunny();
+    let colors: Vec<[u8; 4]> = gp
+        .iter()
+        .map(|p| {
+            let c = (*p * 0.5 + 0.5) * 255.0;
+            [c.x as u8, c.y as u8, c.z as u8, 255]
+        })
+        .collect();
+    let meshes: [(&str, RasterMesh<'_>, Mat4); 3] = [
+        (
+            "sphere",
+            RasterMesh {
+                positions: &gp,
+                indices: &gi,
+                normals: Some(&gp),
+                colors: None,
+                flat_normals: None,
+                flat_points: None,
+            },
+            Mat4::IDENTITY,
+        ),
+        (
+            "bunny",
+            RasterMesh {
+                positions: &bp,
+                indices: &bi,
+                normals: Some(&bn),
+                colors: None,
+                flat_normals: None,
+                flat_points: None,
+            },
+            fit,
+        ),
+        (
+            "coloured sphere",
+            RasterMesh {
+                positions: &gp,
+                indices: &gi,
+                normals: Some(&gp),
+                colors: Some(&colors),
+                flat_normals: None,
+                flat_points: None,
+            },
+            Mat4::from_scale(Vec3::splat(0.8)),
+        ),
+    ];
+    let persp = Projection::Perspective {
+        fov_y_degrees: 40.0,
+    };
+    let ortho = Projection::Orthographic { height: 2.2 };
+    let cases = [
+        (ShadingMode::Phong, SpecularModel::BlinnPhong, persp),
+        (ShadingMode::Phong, SpecularModel::Phong, ortho),
+        (ShadingMode::Gouraud, SpecularModel::BlinnPhong, persp),
+        (ShadingMode::Flat, SpecularModel::BlinnPhong, persp),
+    ];
+    let mut report = Vec::new();
+    for (name, mesh, model) in &meshes {
+        let smooth = GpuMesh::upload(&gpu, mesh, false).unwrap();
+        let flat = GpuMesh::upload(&gpu, mesh, true).unwrap();
+        for &(shading, specular, projection) in &cases {
+            let mut s = settings(shading, specular, projection);
+            s.model = *model;
+            let cpu = render(mesh, &s).unwrap();
+            let on_gpu = gpu
+                .render(
+                    if shading == ShadingMode::Flat {
+                        &flat
+                    } else {
+                        &smooth
+                    },
+                    &s,
+                )
+                .unwrap();
+            let bg = (s.background * 255.0 + 0.5).as_uvec3();
+            let (mean, worst) = compare(
+                &cpu,
+                &on_gpu,
+                [bg.x as u8, bg.y as u8, bg.z as u8],
+                shading == ShadingMode::Flat,
+            );
+            report.push(format!(
+                "{name} {shading:?} {specular:?} {projection:?}: mean {mean:.3}/255, max {worst}/255"
+            ));
+            // The mesh is really there in both.
+            let covered = cpu.rgba.chunks(4).filter(|p| p[2] != bg.z as u8).count();
+            assert!(covered > 2000, "{name}: {covered} pixels covered");
+            assert!(mean <= 1.0 && worst <= 8, "{}", report.join("\n"));
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+}
