@@ -583,8 +583,11 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 let image = match &gpu {
                     Some((renderer, mesh)) => {
                         let settings = render::frame_settings(&prepared, &sc, az);
-                        let image = renderer.render(mesh, &settings)?;
+                        let (image, stats) = renderer.render_with_stats(mesh, &settings)?;
                         timings.add("render_ms", t);
+                        timings.add_ms("gpu_draw_ms", stats.draw_ms);
+                        timings.add_ms("gpu_readback_ms", stats.readback_ms);
+                        timings.add_ms("gpu_resolve_ms", stats.resolve_ms);
                         image
                     }
                     None => {

@@ -41,6 +41,17 @@ impl std::fmt::Display for GpuError {
 
 impl std::error::Error for GpuError {}
 
+/// Where an offscreen frame's time went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GpuStats {
+    /// Submitting the draw and waiting for it: the frame time a window would see.
+    pub draw_ms: f64,
+    /// Copying the image to a buffer and mapping it.
+    pub readback_ms: f64,
+    /// Averaging supersamples, gamma and rounding on the CPU.
+    pub resolve_ms: f64,
+}
+
 /// One vertex as the shaders see it (40 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -224,6 +235,18 @@ impl GpuRenderer {
     /// [`GpuError`] when the scene does not fit (too many lights, the wrong
     /// buffers for the shading mode) or the readback fails.
     pub fn render(&self, mesh: &GpuMesh, s: &RenderSettings) -> Result<Image, GpuError> {
+        Ok(self.render_with_stats(mesh, s)?.0)
+    }
+
+    /// [`GpuRenderer::render`], and where its time went.
+    ///
+    /// # Errors
+    /// As [`GpuRenderer::render`].
+    pub fn render_with_stats(
+        &self,
+        mesh: &GpuMesh,
+        s: &RenderSettings,
+    ) -> Result<(Image, GpuStats), GpuError> {
         if s.lights.len() > MAX_LIGHTS {
             return Err(GpuError::Unsupported(format!(
                 "{} lights (at most {MAX_LIGHTS})",
@@ -335,6 +358,17 @@ impl GpuRenderer {
                 pass.draw_indexed(0..mesh.index_count, 0, 0..1);
             }
         }
+        // The draw is timed on its own (submitted and waited for), then the copy.
+        let t = std::time::Instant::now();
+        self.queue.submit([encoder.finish()]);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let draw_ms = t.elapsed().as_secs_f64() * 1000.0;
+        let t = std::time::Instant::now();
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture: &color,
@@ -378,7 +412,15 @@ impl GpuRenderer {
             .collect();
         drop(data);
         readback.unmap();
-        Ok(resolve(&samples_rgb, s))
+        let readback_ms = t.elapsed().as_secs_f64() * 1000.0;
+        let t = std::time::Instant::now();
+        let image = resolve(&samples_rgb, s);
+        let stats = GpuStats {
+            draw_ms,
+            readback_ms,
+            resolve_ms: t.elapsed().as_secs_f64() * 1000.0,
+        };
+        Ok((image, stats))
     }
 }
 
