@@ -105,8 +105,8 @@ pub struct GpuRenderer {
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
     layout: wgpu::BindGroupLayout,
-    /// Indexed `[culled, not culled]`.
-    pipelines: [wgpu::RenderPipeline; 2],
+    /// Indexed `[mode][culled, not culled]`, modes flat, Gouraud, Phong.
+    pipelines: [[wgpu::RenderPipeline; 2]; 3],
 }
 
 /// A mesh in GPU buffers: indexed for Gouraud and Phong shading, and one
@@ -169,13 +169,14 @@ impl GpuRenderer {
         let attributes = wgpu::vertex_attr_array![
             0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x3
         ];
-        let make = |cull: bool| {
+        let make = |mode: &str, cull: bool| {
+            let (vs, fs) = (format!("vs_{mode}"), format!("fs_{mode}"));
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("mesh"),
                 layout: Some(&pipeline_layout),
                 vertex: wgpu::VertexState {
                     module: &shader,
-                    entry_point: Some("vs_main"),
+                    entry_point: Some(&vs),
                     compilation_options: Default::default(),
                     buffers: &[Some(wgpu::VertexBufferLayout {
                         array_stride: std::mem::size_of::<Vertex>() as u64,
@@ -199,7 +200,7 @@ impl GpuRenderer {
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &shader,
-                    entry_point: Some("fs_main"),
+                    entry_point: Some(&fs),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
                         format: COLOR_FORMAT,
@@ -211,7 +212,7 @@ impl GpuRenderer {
                 cache: None,
             })
         };
-        let pipelines = [make(true), make(false)];
+        let pipelines = ["flat", "gouraud", "phong"].map(|m| [make(m, true), make(m, false)]);
         Ok(GpuRenderer {
             device,
             queue,
@@ -348,7 +349,12 @@ impl GpuRenderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipelines[usize::from(!s.cull)]);
+            let mode = match s.shading {
+                ShadingMode::Flat => 0,
+                ShadingMode::Gouraud => 1,
+                ShadingMode::Phong => 2,
+            };
+            pass.set_pipeline(&self.pipelines[mode][usize::from(!s.cull)]);
             pass.set_bind_group(0, &bind, &[]);
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             if mesh.flat {

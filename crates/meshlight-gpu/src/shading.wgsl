@@ -199,61 +199,30 @@ struct VIn {
     @location(3) flat_point: vec3<f32>,
 }
 
-struct VOut {
+// One pair of entry points per shading mode, each passing only what its
+// fragments need (interpolating unused values costs a software rasterizer dearly).
+
+struct PhongOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) color: vec3<f32>,
-    @location(3) lit_front: vec3<f32>,
-    @location(4) lit_back: vec3<f32>,
-    @location(5) @interpolate(flat) flat_normal: vec3<f32>,
-    @location(6) @interpolate(flat) flat_point: vec3<f32>,
-    @location(7) @interpolate(flat) flat_color: vec3<f32>,
 }
 
+// Phong: the normal (in world space) and the point are interpolated and the
+// equation is evaluated per fragment, like the rasterizer's ShadingMode::Phong.
 @vertex
-fn vs_main(in: VIn) -> VOut {
-    var out: VOut;
-    let world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+fn vs_phong(in: VIn) -> PhongOut {
+    var out: PhongOut;
     out.clip = g.mvp * vec4<f32>(in.position, 1.0);
-    out.world = world;
+    out.world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
     out.normal = (g.normal_matrix * vec4<f32>(in.normal, 0.0)).xyz;
     out.color = in.color.rgb;
-    out.lit_front = vec3<f32>(0.0);
-    out.lit_back = vec3<f32>(0.0);
-    out.flat_normal = in.normal;
-    out.flat_point = (g.model * vec4<f32>(in.flat_point, 1.0)).xyz;
-    out.flat_color = in.color.rgb;
-    if (g.flags.x == 1u) {
-        // Gouraud: the equation at the vertex, for either side.
-        let n = world_normal(in.normal);
-        let v = view_vector(world);
-        let mat = material(in.color.rgb);
-        out.lit_front = shade_unit(world, n, v, mat);
-        out.lit_back = shade_unit(world, -n, v, mat);
-    }
     return out;
 }
 
 @fragment
-fn fs_main(in: VOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let flip = g.flags.z != 0u && !front;
-    if (g.flags.x == 0u) {
-        // Flat: the face's own normal at the face's point; every vertex of the
-        // (unindexed) face carries the same values.
-        var n = world_normal(in.flat_normal);
-        if (flip) {
-            n = -n;
-        }
-        let at = in.flat_point;
-        return vec4<f32>(shade_unit(at, n, view_vector(at), material(in.flat_color)), 1.0);
-    }
-    if (g.flags.x == 1u) {
-        if (flip) {
-            return vec4<f32>(in.lit_back, 1.0);
-        }
-        return vec4<f32>(in.lit_front, 1.0);
-    }
+fn fs_phong(in: PhongOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     var n = in.normal;
     let len = length(n);
     if (len > 0.0 && len < BIG) {
@@ -261,9 +230,69 @@ fn fs_main(in: VOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f3
     } else {
         n = vec3<f32>(0.0);
     }
-    if (flip) {
+    if (g.flags.z != 0u && !front) {
         n = -n;
     }
     let c = shade_unit(in.world, n, view_vector(in.world), material(in.color));
     return vec4<f32>(c, 1.0);
+}
+
+struct GouraudOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) lit_front: vec3<f32>,
+    @location(1) lit_back: vec3<f32>,
+}
+
+// Gouraud: the equation at each vertex, for either side (the fragment picks
+// the side it sees), colours interpolated, like ShadingMode::Gouraud.
+@vertex
+fn vs_gouraud(in: VIn) -> GouraudOut {
+    var out: GouraudOut;
+    out.clip = g.mvp * vec4<f32>(in.position, 1.0);
+    let world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+    let n = world_normal(in.normal);
+    let v = view_vector(world);
+    let mat = material(in.color.rgb);
+    out.lit_front = shade_unit(world, n, v, mat);
+    out.lit_back = out.lit_front;
+    if (g.flags.z != 0u) {
+        out.lit_back = shade_unit(world, -n, v, mat);
+    }
+    return out;
+}
+
+@fragment
+fn fs_gouraud(in: GouraudOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    if (front) {
+        return vec4<f32>(in.lit_front, 1.0);
+    }
+    return vec4<f32>(in.lit_back, 1.0);
+}
+
+struct FlatOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) normal: vec3<f32>,
+    @location(1) @interpolate(flat) point: vec3<f32>,
+    @location(2) @interpolate(flat) color: vec3<f32>,
+}
+
+// Flat: the face's own normal at the face's point; every vertex of the
+// (unindexed) face carries the same values, like ShadingMode::Flat.
+@vertex
+fn vs_flat(in: VIn) -> FlatOut {
+    var out: FlatOut;
+    out.clip = g.mvp * vec4<f32>(in.position, 1.0);
+    out.normal = in.normal;
+    out.point = (g.model * vec4<f32>(in.flat_point, 1.0)).xyz;
+    out.color = in.color.rgb;
+    return out;
+}
+
+@fragment
+fn fs_flat(in: FlatOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = world_normal(in.normal);
+    if (g.flags.z != 0u && !front) {
+        n = -n;
+    }
+    return vec4<f32>(shade_unit(in.point, n, view_vector(in.point), material(in.color)), 1.0);
 }
