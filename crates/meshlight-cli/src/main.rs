@@ -568,7 +568,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 let renderer = meshlight_gpu::GpuRenderer::new()?;
                 let flat = sc.render.shading == meshlight_scene::ShadingKind::Flat;
                 let mesh = meshlight_gpu::GpuMesh::upload(
-                    &renderer,
+                    renderer.device(),
                     &render::raster_mesh(&prepared),
                     flat,
                 )?;

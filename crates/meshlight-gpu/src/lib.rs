@@ -89,6 +89,8 @@ struct Globals {
     mat_specular: [f32; 4],
     flags: [u32; 4],
     counts: [u32; 4],
+    /// x: 1/gamma, y: 1 when the shader applies it.
+    output: [f32; 4],
     lights: [GpuLight; MAX_LIGHTS],
 }
 
@@ -97,17 +99,30 @@ fn v4(v: Vec3, w: f32) -> [f32; 4] {
 }
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// The depth format of every pass.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// A headless wgpu device with the render pipelines.
 pub struct GpuRenderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
+    pipelines: Pipelines,
+}
+
+/// The render pipelines for one colour format: what a window and the
+/// offscreen renderer share.
+pub struct Pipelines {
     layout: wgpu::BindGroupLayout,
     /// Indexed `[mode][culled, not culled]`, modes flat, Gouraud, Phong.
     pipelines: [[wgpu::RenderPipeline; 2]; 3],
+    /// Whether the shader applies the output gamma (a window) or leaves it to
+    /// the CPU resolve (offscreen, so supersamples average linear values).
+    gamma_in_shader: bool,
 }
+
+/// wgpu itself, at the version these types come from.
+pub use wgpu;
 
 /// A mesh in GPU buffers: indexed for Gouraud and Phong shading, and one
 /// vertex per corner (with the face's normal and point) for flat shading.
@@ -119,31 +134,16 @@ pub struct GpuMesh {
     colors: bool,
 }
 
-impl GpuRenderer {
-    /// Opens a device on the first adapter wgpu offers (`WGPU_BACKEND` and
-    /// friends are honoured).
-    ///
-    /// # Errors
-    /// [`GpuError::NoDevice`] when there is no adapter or the device fails.
-    pub fn new() -> Result<GpuRenderer, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            ..Default::default()
-        }))
-        .map_err(|e| GpuError::NoDevice(e.to_string()))?;
-        let info = adapter.get_info();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("meshlight"),
-            required_limits: wgpu::Limits {
-                max_buffer_size: adapter.limits().max_buffer_size,
-                max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
-                ..wgpu::Limits::default()
-            },
-            ..Default::default()
-        }))
-        .map_err(|e| GpuError::NoDevice(e.to_string()))?;
+impl Pipelines {
+    /// Compiles the shaders and pipelines for colour targets of `format`.
+    /// `gamma_in_shader` applies the output gamma in the fragment shader (for
+    /// a window); otherwise the target receives linear values.
+    #[must_use]
+    pub fn new(
+        device: &wgpu::Device,
+        format: wgpu::TextureFormat,
+        gamma_in_shader: bool,
+    ) -> Pipelines {
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("shading.wgsl"),
             source: wgpu::ShaderSource::Wgsl(include_str!("shading.wgsl").into()),
@@ -203,7 +203,7 @@ impl GpuRenderer {
                     entry_point: Some(&fs),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
+                        format,
                         blend: None,
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
@@ -213,13 +213,149 @@ impl GpuRenderer {
             })
         };
         let pipelines = ["flat", "gouraud", "phong"].map(|m| [make(m, true), make(m, false)]);
+        Pipelines {
+            layout,
+            pipelines,
+            gamma_in_shader,
+        }
+    }
+
+    /// Records the mesh's draw into `encoder`: clears `color` to the
+    /// background and `depth` to 1, then draws with the settings' camera,
+    /// lights, material and mode (supersampling is the caller's business).
+    ///
+    /// # Errors
+    /// [`GpuError::Unsupported`] for too many lights or a mesh uploaded for
+    /// another shading mode.
+    #[allow(clippy::too_many_arguments)]
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        color: &wgpu::TextureView,
+        depth: &wgpu::TextureView,
+        mesh: &GpuMesh,
+        s: &RenderSettings,
+        aspect: f32,
+    ) -> Result<(), GpuError> {
+        if s.lights.len() > MAX_LIGHTS {
+            return Err(GpuError::Unsupported(format!(
+                "{} lights (at most {MAX_LIGHTS})",
+                s.lights.len()
+            )));
+        }
+        if (s.shading == ShadingMode::Flat) != mesh.flat {
+            return Err(GpuError::Unsupported(
+                "the mesh was uploaded for another shading mode".into(),
+            ));
+        }
+        let mut globals = globals(s, aspect, mesh.colors);
+        if self.gamma_in_shader && s.gamma > 0.0 && s.gamma.is_finite() && s.gamma != 1.0 {
+            globals.output = [1.0 / s.gamma, 1.0, 0.0, 0.0];
+        }
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("globals"),
+            contents: bytemuck::bytes_of(&globals),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("globals"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            }],
+        });
+        let b = s.background;
+        let bg = if self.gamma_in_shader && globals.output[1] != 0.0 {
+            b.powf(globals.output[0])
+        } else {
+            b
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("mesh"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: color,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: f64::from(bg.x),
+                        g: f64::from(bg.y),
+                        b: f64::from(bg.z),
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        let mode = match s.shading {
+            ShadingMode::Flat => 0,
+            ShadingMode::Gouraud => 1,
+            ShadingMode::Phong => 2,
+        };
+        pass.set_pipeline(&self.pipelines[mode][usize::from(!s.cull)]);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        if mesh.flat {
+            pass.draw(0..mesh.index_count, 0..1);
+        } else {
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        }
+        Ok(())
+    }
+}
+
+impl GpuRenderer {
+    /// Opens a device on the first adapter wgpu offers (`WGPU_BACKEND` and
+    /// friends are honoured).
+    ///
+    /// # Errors
+    /// [`GpuError::NoDevice`] when there is no adapter or the device fails.
+    pub fn new() -> Result<GpuRenderer, GpuError> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::NoDevice(e.to_string()))?;
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("meshlight"),
+            required_limits: wgpu::Limits {
+                max_buffer_size: adapter.limits().max_buffer_size,
+                max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
+                ..wgpu::Limits::default()
+            },
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::NoDevice(e.to_string()))?;
+        let pipelines = Pipelines::new(&device, COLOR_FORMAT, false);
         Ok(GpuRenderer {
             device,
             queue,
             info,
-            layout,
             pipelines,
         })
+    }
+
+    /// The device (to upload meshes with [`GpuMesh::upload`]).
+    #[must_use]
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
     }
 
     /// The adapter, in words (for example "llvmpipe (LLVM 15.0.6, 256 bits) on Vulkan").
@@ -248,17 +384,6 @@ impl GpuRenderer {
         mesh: &GpuMesh,
         s: &RenderSettings,
     ) -> Result<(Image, GpuStats), GpuError> {
-        if s.lights.len() > MAX_LIGHTS {
-            return Err(GpuError::Unsupported(format!(
-                "{} lights (at most {MAX_LIGHTS})",
-                s.lights.len()
-            )));
-        }
-        if (s.shading == ShadingMode::Flat) != mesh.flat {
-            return Err(GpuError::Unsupported(
-                "the mesh was uploaded for another shading mode".into(),
-            ));
-        }
         let samples = s.samples.max(1);
         let (w, h) = (s.width * samples, s.height * samples);
         let limit = self.device.limits().max_texture_dimension_2d;
@@ -267,22 +392,6 @@ impl GpuRenderer {
                 "{w}x{h} samples (the device allows {limit} per side)"
             )));
         }
-        let globals = globals(s, w as f32 / h as f32, mesh.colors);
-        let uniform = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("globals"),
-                contents: bytemuck::bytes_of(&globals),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("globals"),
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            }],
-        });
         let extent = wgpu::Extent3d {
             width: w,
             height: h,
@@ -319,51 +428,15 @@ impl GpuRenderer {
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        {
-            let b = s.background;
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("mesh"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &color_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: f64::from(b.x),
-                            g: f64::from(b.y),
-                            b: f64::from(b.z),
-                            a: 1.0,
-                        }),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            let mode = match s.shading {
-                ShadingMode::Flat => 0,
-                ShadingMode::Gouraud => 1,
-                ShadingMode::Phong => 2,
-            };
-            pass.set_pipeline(&self.pipelines[mode][usize::from(!s.cull)]);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-            if mesh.flat {
-                pass.draw(0..mesh.index_count, 0..1);
-            } else {
-                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-            }
-        }
+        self.pipelines.encode(
+            &self.device,
+            &mut encoder,
+            &color_view,
+            &depth_view,
+            mesh,
+            s,
+            w as f32 / h as f32,
+        )?;
         // The draw is timed on its own (submitted and waited for), then the copy.
         let t = std::time::Instant::now();
         self.queue.submit([encoder.finish()]);
@@ -541,6 +614,7 @@ fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
             u32::from(s.vertex_colors && has_colors),
         ],
         counts: [s.lights.len() as u32, 0, 0, 0],
+        output: [1.0, 0.0, 0.0, 0.0],
         lights,
     }
 }
@@ -554,7 +628,7 @@ impl GpuMesh {
     /// [`GpuError::Unsupported`] when the buffers exceed the device's limits
     /// or smooth shading has no normals.
     pub fn upload(
-        gpu: &GpuRenderer,
+        device: &wgpu::Device,
         mesh: &RasterMesh<'_>,
         flat: bool,
     ) -> Result<GpuMesh, GpuError> {
@@ -605,7 +679,7 @@ impl GpuMesh {
                 .collect();
             (v, mesh.indices.to_vec())
         };
-        let max = gpu.device.limits().max_buffer_size;
+        let max = device.limits().max_buffer_size;
         let vbytes = (vertices.len() * std::mem::size_of::<Vertex>()) as u64;
         if vbytes > max {
             return Err(GpuError::Unsupported(format!(
@@ -614,12 +688,11 @@ impl GpuMesh {
         }
         let count = if flat { vertices.len() } else { indices.len() };
         let make = |contents: &[u8], usage| {
-            gpu.device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: None,
-                    contents,
-                    usage,
-                })
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: None,
+                contents,
+                usage,
+            })
         };
         Ok(GpuMesh {
             vertices: make(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX),

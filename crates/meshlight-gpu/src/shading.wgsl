@@ -35,6 +35,8 @@ struct Globals {
     flags: vec4<u32>,
     // x: number of lights
     counts: vec4<u32>,
+    // x: 1/gamma; y: 1 when the shader applies it (a window), 0 when the CPU does
+    output: vec4<f32>,
     lights: array<Light, 16>,
 }
 
@@ -199,6 +201,14 @@ struct VIn {
     @location(3) flat_point: vec3<f32>,
 }
 
+// The fragment's final value: linear, or with the output gamma for a window.
+fn output(c: vec3<f32>) -> vec4<f32> {
+    if (g.output.y != 0.0) {
+        return vec4<f32>(pow(c, vec3<f32>(g.output.x)), 1.0);
+    }
+    return vec4<f32>(c, 1.0);
+}
+
 // One pair of entry points per shading mode, each passing only what its
 // fragments need (interpolating unused values costs a software rasterizer dearly).
 
@@ -233,8 +243,7 @@ fn fs_phong(in: PhongOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if (g.flags.z != 0u && !front) {
         n = -n;
     }
-    let c = shade_unit(in.world, n, view_vector(in.world), material(in.color));
-    return vec4<f32>(c, 1.0);
+    return output(shade_unit(in.world, n, view_vector(in.world), material(in.color)));
 }
 
 struct GouraudOut {
@@ -264,9 +273,9 @@ fn vs_gouraud(in: VIn) -> GouraudOut {
 @fragment
 fn fs_gouraud(in: GouraudOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     if (front) {
-        return vec4<f32>(in.lit_front, 1.0);
+        return output(in.lit_front);
     }
-    return vec4<f32>(in.lit_back, 1.0);
+    return output(in.lit_back);
 }
 
 struct FlatOut {
@@ -294,5 +303,5 @@ fn fs_flat(in: FlatOut, @builtin(front_facing) front: bool) -> @location(0) vec4
     if (g.flags.z != 0u && !front) {
         n = -n;
     }
-    return vec4<f32>(shade_unit(in.point, n, view_vector(in.point), material(in.color)), 1.0);
+    return output(shade_unit(in.point, n, view_vector(in.point), material(in.color)));
 }

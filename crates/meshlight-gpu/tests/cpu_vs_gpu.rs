@@ -241,8 +241,8 @@ fn cpu_and_gpu_agree() {
     ];
     let mut report = Vec::new();
     for (name, mesh, model) in &meshes {
-        let smooth = GpuMesh::upload(&gpu, mesh, false).unwrap();
-        let flat = GpuMesh::upload(&gpu, mesh, true).unwrap();
+        let smooth = GpuMesh::upload(gpu.device(), mesh, false).unwrap();
+        let flat = GpuMesh::upload(gpu.device(), mesh, true).unwrap();
         for &(shading, specular, projection) in &cases {
             let mut s = settings(shading, specular, projection);
             s.model = *model;
