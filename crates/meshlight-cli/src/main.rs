@@ -13,6 +13,7 @@ mod info;
 mod meshops;
 mod render;
 mod timings;
+mod view;
 
 use timings::Timings;
 
@@ -178,6 +179,32 @@ enum Command {
         /// without a GPU, Mesa's lavapipe) instead of the CPU rasterizer.
         #[arg(long)]
         gpu: bool,
+    },
+    /// Open the mesh in a window (wgpu + winit): orbit, pan, zoom, shading keys.
+    ///
+    /// Left drag orbits (T: turntable/trackball), right or middle drag pans,
+    /// the wheel zooms to the cursor, a double click centres there. R resets,
+    /// 1-6 standard views, F flat/Gouraud/Phong, B Phong/Blinn-Phong, O
+    /// orthographic, S or F12 screenshot, Esc quits.
+    View {
+        /// The PLY file (or use --example).
+        #[arg(required_unless_present = "example")]
+        mesh: Option<PathBuf>,
+        /// Use a built-in example mesh instead of a file.
+        #[arg(long, value_enum, conflicts_with = "mesh")]
+        example: Option<Example>,
+        /// A TOML scene file, as for `render`.
+        #[arg(long, value_name = "FILE")]
+        scene: Option<PathBuf>,
+        /// Window size in pixels, as WIDTHxHEIGHT.
+        #[arg(long, value_parser = parse_size, value_name = "WxH")]
+        size: Option<(u32, u32)>,
+        /// Save a screenshot after FRAMES frames and exit (for tests).
+        #[arg(long, num_args = 2, value_names = ["FRAMES", "OUT.png"])]
+        screenshot_after: Option<Vec<String>>,
+        /// Treat every PLY warning as an error.
+        #[arg(long)]
+        strict: bool,
     },
 }
 
@@ -408,6 +435,43 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             timings.add("write_ms", t);
             Ok(())
         }
+        Command::View {
+            mesh,
+            example,
+            scene,
+            size,
+            screenshot_after,
+            strict,
+        } => {
+            let mut sc = read_scene(scene.as_deref())?;
+            if let Some((w, h)) = size {
+                sc.render.width = w;
+                sc.render.height = h;
+            }
+            let shot = match screenshot_after {
+                Some(v) => {
+                    let frames: u32 = v[0].parse().ok().filter(|&n| n > 0).with_context(|| {
+                        format!("--screenshot-after: {:?} is not a frame count", v[0])
+                    })?;
+                    Some((frames, PathBuf::from(&v[1])))
+                }
+                None => None,
+            };
+            let (name, prepared) = load_prepared(mesh, example, strict, &sc, timings)?;
+            let t = Instant::now();
+            let report = view::run(
+                prepared,
+                view::ViewArgs {
+                    title: format!("meshlight - {name}"),
+                    scene: sc,
+                    screenshot_after: shot,
+                },
+            )?;
+            timings.add("view_ms", t);
+            timings.add_ms("view_frames", f64::from(report.frames));
+            timings.add_ms("view_mean_frame_ms", report.mean_frame_ms);
+            Ok(())
+        }
         Command::Render {
             mesh,
             example,
@@ -430,15 +494,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             strict,
             gpu,
         } => {
-            let mut sc = match &scene {
-                Some(path) => {
-                    let text = std::fs::read_to_string(path)
-                        .with_context(|| format!("reading {}", path.display()))?;
-                    meshlight_scene::Scene::from_toml(&text)
-                        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
-                }
-                None => meshlight_scene::Scene::default(),
-            };
+            let mut sc = read_scene(scene.as_deref())?;
             use meshlight_scene::{ProjectionKind, ShadingKind, SpecularKind, WeightingKind};
             if let Some((w, h)) = size {
                 sc.render.width = w;
@@ -515,43 +571,14 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 print!("{}", render::effective(&sc, None).to_toml());
                 return Ok(());
             }
-            let input = match (mesh, example) {
-                (Some(path), _) => open(&path, timings)?,
-                (None, Some(Example::Cube)) => Input {
-                    name: "example:cube".into(),
-                    bytes: InputBytes::Static(EXAMPLE_CUBE),
-                },
-                (None, None) => bail!("no input mesh"),
-            };
             if let Some(out) = &output {
-                let mut inputs = Vec::new();
-                if let InputBytes::File(_) = input.bytes {
-                    inputs.push(Path::new(&input.name));
-                }
+                let mut inputs: Vec<&Path> = mesh.iter().map(PathBuf::as_path).collect();
                 if let Some(s) = &scene {
                     inputs.push(s.as_path());
                 }
                 render::check_output(out, &inputs)?;
             }
-            let t = Instant::now();
-            let (_, ply, warnings) = read_with_progress(&input, strict, timings, |b, o| {
-                meshlight_ply::read_mesh(b, o)
-            })?;
-            print_warnings(&input.name, &warnings);
-            let poly = meshlight_mesh::PolyMesh::from_ply(ply)
-                .with_context(|| format!("{}: building the mesh", input.name))?;
-            drop(input);
-            timings.add("load_ms", t);
-            let prepared = render::prepare(poly, &sc, timings).context("preparing the mesh")?;
-            let tess = &prepared.report.tessellation;
-            if tess.dropped_faces() > 0 {
-                eprintln!(
-                    "note: {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area)",
-                    tess.dropped_faces(),
-                    tess.dropped_too_few_vertices,
-                    tess.dropped_zero_area
-                );
-            }
+            let (_, prepared) = load_prepared(mesh, example, strict, &sc, timings)?;
             if print_scene {
                 print!(
                     "{}",
@@ -667,6 +694,59 @@ fn read_with_progress<T>(
         b.finish_and_clear();
     }
     Ok(result.map_err(|e| e.with_path(&src.name))?)
+}
+
+/// The scene file, or the default scene.
+fn read_scene(path: Option<&Path>) -> anyhow::Result<meshlight_scene::Scene> {
+    match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            meshlight_scene::Scene::from_toml(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        }
+        None => Ok(meshlight_scene::Scene::default()),
+    }
+}
+
+/// Reads the mesh (a file or a built-in example) and prepares it for the
+/// scene: normals, flat data, tessellation. Returns its display name too.
+fn load_prepared(
+    mesh: Option<PathBuf>,
+    example: Option<Example>,
+    strict: bool,
+    sc: &meshlight_scene::Scene,
+    timings: &mut Timings,
+) -> anyhow::Result<(String, render::Prepared)> {
+    let input = match (mesh, example) {
+        (Some(path), _) => open(&path, timings)?,
+        (None, Some(Example::Cube)) => Input {
+            name: "example:cube".into(),
+            bytes: InputBytes::Static(EXAMPLE_CUBE),
+        },
+        (None, None) => bail!("no input mesh"),
+    };
+    let t = Instant::now();
+    let (_, ply, warnings) = read_with_progress(&input, strict, timings, |b, o| {
+        meshlight_ply::read_mesh(b, o)
+    })?;
+    print_warnings(&input.name, &warnings);
+    let poly = meshlight_mesh::PolyMesh::from_ply(ply)
+        .with_context(|| format!("{}: building the mesh", input.name))?;
+    let name = input.name.clone();
+    drop(input);
+    timings.add("load_ms", t);
+    let prepared = render::prepare(poly, sc, timings).context("preparing the mesh")?;
+    let tess = &prepared.report.tessellation;
+    if tess.dropped_faces() > 0 {
+        eprintln!(
+            "note: {name}: {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area)",
+            tess.dropped_faces(),
+            tess.dropped_too_few_vertices,
+            tess.dropped_zero_area
+        );
+    }
+    Ok((name, prepared))
 }
 
 /// Whether two paths name the same existing file.

@@ -162,10 +162,27 @@ pub fn camera(scene: &Scene, center: Vec3, radius: f32, aspect: f32, azimuth: f3
 /// The rasterizer's settings for one frame of the prepared mesh.
 #[must_use]
 pub fn frame_settings(prepared: &Prepared, scene: &Scene, azimuth: f32) -> RenderSettings {
-    let (model, center, radius) = frame(prepared, scene);
+    let (_, center, radius) = frame(prepared, scene);
     let r = &scene.render;
     let aspect = r.width as f32 / r.height as f32;
-    let cam = camera(scene, center, radius, aspect, azimuth);
+    settings_for(
+        prepared,
+        scene,
+        camera(scene, center, radius, aspect, azimuth),
+    )
+}
+
+/// The mesh's world frame for a scene: model transform, bounding-sphere centre and radius.
+#[must_use]
+pub fn world_frame(prepared: &Prepared, scene: &Scene) -> (Mat4, Vec3, f32) {
+    frame(prepared, scene)
+}
+
+/// The rasterizer's settings for the scene seen through `cam`.
+#[must_use]
+pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSettings {
+    let (model, _, _) = frame(prepared, scene);
+    let r = &scene.render;
     let to_world = cam.view().inverse();
     let lights = scene
         .light_sections()

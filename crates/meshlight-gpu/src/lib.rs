@@ -335,21 +335,38 @@ impl GpuRenderer {
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("meshlight"),
-            required_limits: wgpu::Limits {
-                max_buffer_size: adapter.limits().max_buffer_size,
-                max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
-                ..wgpu::Limits::default()
-            },
+            required_limits: GpuRenderer::limits_for(&adapter),
             ..Default::default()
         }))
         .map_err(|e| GpuError::NoDevice(e.to_string()))?;
+        Ok(GpuRenderer::with_device(device, queue, info))
+    }
+
+    /// An offscreen renderer on a device opened elsewhere (a window's).
+    #[must_use]
+    pub fn with_device(
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        info: wgpu::AdapterInfo,
+    ) -> GpuRenderer {
         let pipelines = Pipelines::new(&device, COLOR_FORMAT, false);
-        Ok(GpuRenderer {
+        GpuRenderer {
             device,
             queue,
             info,
             pipelines,
-        })
+        }
+    }
+
+    /// The limits a device for this renderer should ask for: the adapter's
+    /// buffer sizes (big meshes), the defaults otherwise.
+    #[must_use]
+    pub fn limits_for(adapter: &wgpu::Adapter) -> wgpu::Limits {
+        wgpu::Limits {
+            max_buffer_size: adapter.limits().max_buffer_size,
+            max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
+            ..wgpu::Limits::default()
+        }
     }
 
     /// The device (to upload meshes with [`GpuMesh::upload`]).
