@@ -8,14 +8,14 @@ and 7.2M-triangle tori that ../shared/bench/genmesh.py writes into the
 git-ignored bench/data/. Each run is a whole `meshlight render` process
 (load, normals, render, PNG) with `--timings json`; the table gives the
 medians of render_ms (the rasterizer alone: vertices, binning, visibility,
-shading) and of the whole process, and the peak RSS of the last run. The
+shading) and of the whole process, and the largest peak RSS of the runs. The
 anchor columns are the numbers the render issue measured on this kind of
 machine for other renderers (Mesa llvmpipe through moderngl per frame, f3d 1.3
 whole process).
 """
 import argparse
 import json
-import resource
+import os
 import statistics
 import subprocess
 import sys
@@ -45,14 +45,19 @@ def ensure(path, args):
 
 
 def run(path, out):
+    """One whole process: (wall ms, timings, peak RSS MiB of that process)."""
     t = time.perf_counter()
-    p = subprocess.run(
+    p = subprocess.Popen(
         [str(BIN), "render", str(path), "-o", str(out), "--size", "1920x1080",
          "--shading", "phong", "--specular", "blinn-phong", "--timings", "json"],
-        capture_output=True, text=True, check=True)
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    err = p.stderr.read()
+    _, status, usage = os.wait4(p.pid, 0)
     wall = (time.perf_counter() - t) * 1000
-    timings = json.loads(p.stderr.strip().splitlines()[-1])
-    return wall, timings
+    if status != 0:
+        sys.exit(f"meshlight failed on {path}:\n{err}")
+    timings = json.loads(err.strip().splitlines()[-1])
+    return wall, timings, usage.ru_maxrss / 1024
 
 
 def main():
@@ -68,7 +73,7 @@ def main():
     for name, (path, gen) in INPUTS.items():
         path = ensure(path, gen)
         results = [run(path, out) for _ in range(args.runs)]
-        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        rss = max(r[2] for r in results)
         med = lambda k: statistics.median(r[1].get(k, 0.0) for r in results)
         wall = statistics.median(r[0] for r in results)
         stages = ", ".join(f"{k[:-3]} {med(k):.0f}" for k in
