@@ -179,7 +179,9 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
         1.0
     };
     let scale = 1.0 / (s * s) as f32;
-    let (sw, sh) = (f64::from(vis.width), f64::from(vis.height));
+    let sh = f64::from(vis.height);
+    // NDC x of sample column xs is (xs + 0.5) * dx - 1.
+    let dx = 2.0 / f64::from(vis.width);
     let mut rgba = vec![0u8; w as usize * h as usize * 4];
     rgba.par_chunks_mut(w as usize * 4)
         .enumerate()
@@ -192,18 +194,23 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                     let ys = y as u32 * s + sy;
                     let py = 1.0 - (f64::from(ys) + 0.5) / sh * 2.0;
                     let ids = &vis.ids[ys as usize * vis.width as usize..][..vis.width as usize];
-                    for (xs, &id) in ids.iter().enumerate() {
-                        let c = if id == EMPTY {
-                            settings.background
-                        } else {
-                            let t = match &cache {
-                                Some(t) if t.id == id => t,
-                                _ => cache.insert(ctx.setup(id)),
+                    // Each pixel's samples lie side by side in the row.
+                    for (x, (a, ids)) in
+                        acc.iter_mut().zip(ids.chunks_exact(s as usize)).enumerate()
+                    {
+                        let x0 = x * s as usize;
+                        for (k, &id) in ids.iter().enumerate() {
+                            *a += if id == EMPTY {
+                                settings.background
+                            } else {
+                                let t = match &cache {
+                                    Some(t) if t.id == id => t,
+                                    _ => cache.insert(ctx.setup(id)),
+                                };
+                                let px = ((x0 + k) as f64 + 0.5) * dx - 1.0;
+                                ctx.eval(t, px, py)
                             };
-                            let px = (xs as f64 + 0.5) / sw * 2.0 - 1.0;
-                            ctx.eval(t, px, py)
-                        };
-                        acc[xs / s as usize] += c;
+                        }
                     }
                 }
                 for (px, a) in row.chunks_exact_mut(4).zip(acc.iter()) {
