@@ -141,28 +141,11 @@ fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
 /// [`setup`] from vertices snapped in the vertex stage (all inside).
 #[inline]
 fn setup_snapped(v: [ScreenVertex; 3]) -> Option<(Setup, bool)> {
-    let mut x = v.map(|v| i64::from(v.x));
-    let mut y = v.map(|v| i64::from(v.y));
-    let mut z = v.map(|v| v.z);
-    let a = area2(&x, &y);
-    if a == 0 {
-        return None;
-    }
-    let front = a < 0;
-    if front {
-        x.swap(1, 2);
-        y.swap(1, 2);
-        z.swap(1, 2);
-    }
-    Some((
-        Setup {
-            x,
-            y,
-            z,
-            area: a.abs(),
-        },
-        front,
-    ))
+    orient(
+        v.map(|v| i64::from(v.x)),
+        v.map(|v| i64::from(v.y)),
+        v.map(|v| v.z),
+    )
 }
 
 /// Snaps three clip-space vertices; `None` for zero area. `front` is whether
@@ -170,9 +153,13 @@ fn setup_snapped(v: [ScreenVertex; 3]) -> Option<(Setup, bool)> {
 #[inline]
 fn setup(c: [Vec4; 3], w: f32, h: f32) -> Option<(Setup, bool)> {
     let p = c.map(|c| project(c, w, h));
-    let mut x = [p[0].0, p[1].0, p[2].0];
-    let mut y = [p[0].1, p[1].1, p[2].1];
-    let mut z = [p[0].2, p[1].2, p[2].2];
+    orient(p.map(|p| p.0), p.map(|p| p.1), p.map(|p| p.2))
+}
+
+/// Orders snapped vertices so the area is positive (swapping the last two of
+/// a counter-clockwise triangle, which is the front); `None` for zero area.
+#[inline]
+fn orient(mut x: [i64; 3], mut y: [i64; 3], mut z: [f32; 3]) -> Option<(Setup, bool)> {
     let a = area2(&x, &y);
     if a == 0 {
         return None;
