@@ -52,6 +52,8 @@ struct Gfx {
     depth: Option<(PhysicalSize<u32>, wgpu::TextureView)>,
     smooth: Option<GpuMesh>,
     flat: Option<GpuMesh>,
+    egui_state: egui_winit::State,
+    egui_renderer: egui_wgpu::Renderer,
 }
 
 struct App {
@@ -70,6 +72,11 @@ struct App {
     shots: u32,
     error: Option<anyhow::Error>,
     report: ViewReport,
+    egui: egui::Context,
+    show_panel: bool,
+    show_help: bool,
+    last_frame_ms: f64,
+    status: String,
 }
 
 impl App {
@@ -194,7 +201,19 @@ impl App {
         };
         surface.configure(&device, &config);
         self.report.adapter = format!("{} on {:?}", info.name, info.backend);
+        let egui_state = egui_winit::State::new(
+            self.egui.clone(),
+            egui::ViewportId::ROOT,
+            &*window,
+            Some(window.scale_factor() as f32),
+            None,
+            None,
+        );
+        let egui_renderer =
+            egui_wgpu::Renderer::new(&device, format, egui_wgpu::RendererOptions::default());
         self.gfx = Some(Gfx {
+            egui_state,
+            egui_renderer,
             window,
             surface,
             pipelines: Pipelines::new(&device, format, true),
@@ -214,9 +233,29 @@ impl App {
         self.mesh_for_mode()?;
         let settings = self.settings();
         let flat = settings.shading == meshlight_raster::ShadingMode::Flat;
-        let Some(g) = &mut self.gfx else {
+        let Some(mut gfx) = self.gfx.take() else {
             return Ok(());
         };
+        let result = self.draw(&mut gfx, &settings, flat);
+        self.gfx = Some(gfx);
+        result?;
+        if let Some((after, path)) = &self.args.screenshot_after {
+            if self.frames >= *after {
+                let path = path.clone();
+                self.screenshot(&path)?;
+            } else if let Some(g) = &self.gfx {
+                g.window.request_redraw();
+            }
+        }
+        Ok(())
+    }
+
+    fn draw(
+        &mut self,
+        g: &mut Gfx,
+        settings: &meshlight_raster::RenderSettings,
+        flat: bool,
+    ) -> anyhow::Result<()> {
         let t = Instant::now();
         let frame = match g.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(f)
@@ -266,14 +305,86 @@ impl App {
             &view,
             depth,
             mesh,
-            &settings,
+            settings,
             size.width as f32 / size.height as f32,
         )?;
+        // The panel, drawn over the mesh.
+        let raw = g.egui_state.take_egui_input(&g.window);
+        let mut ui_state = UiState {
+            scene: std::mem::take(&mut self.args.scene),
+            projection: self.projection_kind,
+            orbit_mode: self.orbit.mode,
+            save: false,
+        };
+        let info = PanelInfo {
+            vertices: self.prepared.tri.positions.len(),
+            triangles: self.prepared.tri.triangle_count(),
+            dropped: self.prepared.report.tessellation.dropped_faces(),
+            frame_ms: self.last_frame_ms,
+            adapter: self.report.adapter.clone(),
+            status: self.status.clone(),
+        };
+        let (show_panel, show_help) = (self.show_panel, self.show_help);
+        let out = self.egui.run_ui(raw, |ui| {
+            panel(ui, &mut ui_state, &info, show_panel, show_help);
+        });
+        self.args.scene = ui_state.scene;
+        self.projection_kind = ui_state.projection;
+        self.orbit.mode = ui_state.orbit_mode;
+        g.egui_state
+            .handle_platform_output(&g.window, out.platform_output);
+        let jobs = self.egui.tessellate(out.shapes, out.pixels_per_point);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [size.width, size.height],
+            pixels_per_point: out.pixels_per_point,
+        };
+        for (id, deltas) in &out.textures_delta.set {
+            for delta in deltas {
+                g.egui_renderer
+                    .update_texture(&g.device, &g.queue, *id, delta);
+            }
+        }
+        g.egui_renderer
+            .update_buffers(&g.device, &g.queue, &mut encoder, &jobs, &screen);
+        {
+            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("egui"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            g.egui_renderer
+                .render(&mut pass.forget_lifetime(), &jobs, &screen);
+        }
+        for id in &out.textures_delta.free {
+            g.egui_renderer.free_texture(id);
+        }
         g.queue.submit([encoder.finish()]);
         g.queue.present(frame);
+        if out
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .is_some_and(|v| v.repaint_delay.is_zero())
+        {
+            g.window.request_redraw();
+        }
+        if ui_state.save {
+            self.save_scene();
+        }
         // Wait for the frame, so the time is the frame's.
         let _ = g.device.poll(wgpu::PollType::wait_indefinitely());
         let ms = t.elapsed().as_secs_f64() * 1000.0;
+        self.last_frame_ms = ms;
         self.frames += 1;
         self.frame_ms_total += ms;
         g.window.set_title(&format!(
@@ -283,15 +394,25 @@ impl App {
             1000.0 / ms.max(1e-3),
             self.prepared.tri.triangle_count()
         ));
-        if let Some((after, path)) = &self.args.screenshot_after {
-            if self.frames >= *after {
-                let path = path.clone();
-                self.screenshot(&path)?;
-            } else {
-                g.window.request_redraw();
-            }
-        }
         Ok(())
+    }
+
+    /// Writes the scene as the window shows it to `meshlight-scene.toml`.
+    fn save_scene(&mut self) {
+        let mut s = self.scene_now();
+        let (az, el) = self.orbit.angles();
+        s.camera.azimuth = az;
+        s.camera.elevation = el;
+        s.camera.distance = Some(self.orbit.distance);
+        s.camera.target = Some(self.orbit.target.to_array());
+        s.lights = Some(s.light_sections());
+        let path = PathBuf::from("meshlight-scene.toml");
+        let tmp = PathBuf::from(".meshlight-scene.toml.tmp");
+        let r = std::fs::write(&tmp, s.to_toml()).and_then(|()| std::fs::rename(&tmp, &path));
+        self.status = match r {
+            Ok(()) => format!("saved {}", path.display()),
+            Err(e) => format!("could not save {}: {e}", path.display()),
+        };
     }
 
     /// Saves what the window shows: the same scene through the offscreen path.
@@ -362,6 +483,8 @@ impl App {
                     };
                 }
                 "s" | "S" => self.save_numbered()?,
+                "h" | "H" => self.show_help = !self.show_help,
+                "l" | "L" => self.show_panel = !self.show_panel,
                 _ => return Ok(()),
             },
             _ => return Ok(()),
@@ -378,6 +501,21 @@ impl App {
     }
 
     fn handle(&mut self, event_loop: &ActiveEventLoop, event: WindowEvent) -> anyhow::Result<()> {
+        if let Some(g) = &mut self.gfx {
+            let r = g.egui_state.on_window_event(&g.window, &event);
+            if r.repaint {
+                g.window.request_redraw();
+            }
+            let pointer_or_key = matches!(
+                event,
+                WindowEvent::MouseInput { .. }
+                    | WindowEvent::MouseWheel { .. }
+                    | WindowEvent::KeyboardInput { .. }
+            );
+            if r.consumed && pointer_or_key {
+                return Ok(());
+            }
+        }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => {
@@ -510,6 +648,8 @@ pub fn run(prepared: Prepared, args: ViewArgs) -> anyhow::Result<ViewReport> {
     );
     orbit.mode = OrbitMode::Turntable;
     let ortho_height = args.scene.camera.ortho_height.unwrap_or(2.0 * radius);
+    let mut args = args;
+    args.scene.lights = Some(args.scene.light_sections());
     let mut app = App {
         projection_kind: args.scene.camera.projection,
         prepared,
@@ -526,6 +666,16 @@ pub fn run(prepared: Prepared, args: ViewArgs) -> anyhow::Result<ViewReport> {
         shots: 0,
         error: None,
         report: ViewReport::default(),
+        egui: {
+            let ctx = egui::Context::default();
+            // No animations: frames are deterministic (and tests repeatable).
+            ctx.all_styles_mut(|s| s.animation_time = 0.0);
+            ctx
+        },
+        show_panel: true,
+        show_help: false,
+        last_frame_ms: 0.0,
+        status: String::new(),
     };
     event_loop.run_app(&mut app)?;
     if let Some(e) = app.error {
@@ -534,4 +684,178 @@ pub fn run(prepared: Prepared, args: ViewArgs) -> anyhow::Result<ViewReport> {
     app.report.frames = app.frames;
     app.report.mean_frame_ms = app.frame_ms_total / f64::from(app.frames.max(1));
     Ok(app.report)
+}
+
+/// What the panel edits.
+struct UiState {
+    scene: Scene,
+    projection: ProjectionKind,
+    orbit_mode: OrbitMode,
+    save: bool,
+}
+
+/// What the panel shows.
+struct PanelInfo {
+    vertices: usize,
+    triangles: usize,
+    dropped: usize,
+    frame_ms: f64,
+    adapter: String,
+    status: String,
+}
+
+const HELP: &str = "Left drag: orbit (T: turntable / trackball)\n\
+Right or middle drag: pan\n\
+Wheel: zoom towards the cursor\n\
+Double click: centre on the point\n\
+R: reset    1-6: front, back, left, right, top, bottom\n\
+F: flat / Gouraud / Phong    B: Phong / Blinn-Phong\n\
+O: orthographic    L: panel    H: this help\n\
+S or F12: screenshot    Esc: quit";
+
+fn rgb(ui: &mut egui::Ui, label: &str, c: &mut meshlight_scene::Rgb) {
+    ui.horizontal(|ui| {
+        ui.color_edit_button_rgb(&mut c.0);
+        ui.label(label);
+    });
+}
+
+fn vec3(ui: &mut egui::Ui, label: &str, v: &mut [f32; 3]) {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        for x in v.iter_mut() {
+            ui.add(egui::DragValue::new(x).speed(0.05));
+        }
+    });
+}
+
+/// The side panel and the help window.
+fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo, show: bool, help: bool) {
+    if help {
+        egui::Window::new("Help").show(ui.ctx(), |ui| {
+            ui.label(HELP);
+        });
+    }
+    if !show {
+        return;
+    }
+    egui::Panel::left("panel").show(ui, |ui| {
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            ui.heading("Mesh");
+            ui.label(format!(
+                "{} vertices, {} triangles",
+                info.vertices, info.triangles
+            ));
+            ui.label(format!("{} degenerate faces dropped", info.dropped));
+            ui.label(format!(
+                "frame {:.1} ms ({:.0} fps)",
+                info.frame_ms,
+                1000.0 / info.frame_ms.max(1e-3)
+            ));
+            ui.label(&info.adapter);
+            ui.separator();
+            ui.heading("Shading");
+            let r = &mut st.scene.render;
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut r.shading, ShadingKind::Flat, "flat");
+                ui.radio_value(&mut r.shading, ShadingKind::Gouraud, "Gouraud");
+                ui.radio_value(&mut r.shading, ShadingKind::Phong, "Phong");
+            });
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut r.specular_model, SpecularKind::Phong, "Phong");
+                ui.radio_value(
+                    &mut r.specular_model,
+                    SpecularKind::BlinnPhong,
+                    "Blinn-Phong",
+                );
+            });
+            ui.checkbox(&mut r.two_sided, "two-sided lighting");
+            ui.checkbox(&mut r.cull, "cull back faces");
+            rgb(ui, "background", &mut r.background);
+            ui.horizontal(|ui| {
+                ui.radio_value(
+                    &mut st.projection,
+                    ProjectionKind::Perspective,
+                    "perspective",
+                );
+                ui.radio_value(
+                    &mut st.projection,
+                    ProjectionKind::Orthographic,
+                    "orthographic",
+                );
+            });
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut st.orbit_mode, OrbitMode::Turntable, "turntable");
+                ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
+            });
+            ui.separator();
+            ui.heading("Material");
+            let m = &mut st.scene.material;
+            rgb(ui, "ambient ρa", &mut m.ambient);
+            rgb(ui, "diffuse ρd", &mut m.diffuse);
+            rgb(ui, "specular ρsp", &mut m.specular);
+            ui.add(egui::Slider::new(&mut m.shininess, 0.0..=256.0).text("exponent f"));
+            ui.checkbox(&mut m.vertex_colors, "vertex colours");
+            ui.separator();
+            ui.heading("Lights");
+            let lights = st.scene.lights.get_or_insert_with(Vec::new);
+            let mut remove = None;
+            for (i, l) in lights.iter_mut().enumerate() {
+                ui.push_id(i, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.label(format!("light {}", i + 1));
+                        egui::ComboBox::from_id_salt("kind")
+                            .selected_text(format!("{:?}", l.kind).to_lowercase())
+                            .show_ui(ui, |ui| {
+                                use meshlight_scene::LightType;
+                                ui.selectable_value(&mut l.kind, LightType::Point, "point");
+                                ui.selectable_value(
+                                    &mut l.kind,
+                                    LightType::Directional,
+                                    "directional",
+                                );
+                                ui.selectable_value(&mut l.kind, LightType::Spot, "spot");
+                            });
+                        if ui.button("remove").clicked() {
+                            remove = Some(i);
+                        }
+                    });
+                    use meshlight_scene::{LightType, SpaceKind};
+                    if l.kind != LightType::Directional {
+                        vec3(ui, "position", &mut l.position);
+                    }
+                    if l.kind != LightType::Point {
+                        vec3(ui, "direction", &mut l.direction);
+                    }
+                    rgb(ui, "intensity Is", &mut l.intensity);
+                    rgb(ui, "ambient Ia", &mut l.ambient);
+                    if l.kind == LightType::Spot {
+                        ui.add(egui::Slider::new(&mut l.cutoff, 0.0..=90.0).text("cutoff"));
+                        ui.add(egui::Slider::new(&mut l.exponent, 0.0..=128.0).text("exponent e"));
+                    }
+                    if l.kind != LightType::Directional {
+                        vec3(ui, "attenuation", &mut l.attenuation);
+                    }
+                    ui.horizontal(|ui| {
+                        ui.radio_value(&mut l.space, SpaceKind::World, "world");
+                        ui.radio_value(&mut l.space, SpaceKind::Camera, "camera");
+                    });
+                });
+                ui.separator();
+            }
+            if let Some(i) = remove {
+                lights.remove(i);
+            }
+            if lights.len() < meshlight_gpu::MAX_LIGHTS && ui.button("add light").clicked() {
+                lights.push(meshlight_scene::LightSection::default());
+            }
+            ui.separator();
+            if ui.button("save scene (meshlight-scene.toml)").clicked() {
+                st.save = true;
+            }
+            if !info.status.is_empty() {
+                ui.label(&info.status);
+            }
+        });
+    });
 }
