@@ -325,7 +325,7 @@ impl App {
             status: self.status.clone(),
         };
         let (show_panel, show_help) = (self.show_panel, self.show_help);
-        let out = self.egui.run_ui(raw, |ui| {
+        let mut out = self.egui.run_ui(raw, |ui| {
             panel(ui, &mut ui_state, &info, show_panel, show_help);
         });
         self.args.scene = ui_state.scene;
@@ -369,6 +369,8 @@ impl App {
         for id in &out.textures_delta.free {
             g.egui_renderer.free_texture(id);
         }
+        // Applied above; egui checks (in debug builds) that none is dropped unhandled.
+        out.textures_delta.clear();
         g.queue.submit([encoder.finish()]);
         g.queue.present(frame);
         if out
