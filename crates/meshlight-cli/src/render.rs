@@ -117,8 +117,10 @@ pub fn prepare(
     })
 }
 
-/// The world-space frame of a mesh: its model transform and bounding sphere.
-fn frame(prepared: &Prepared, scene: &Scene) -> (Mat4, Vec3, f32) {
+/// The world-space frame of a mesh for a scene: its model transform and the
+/// centre and radius of its bounding sphere.
+#[must_use]
+pub fn world_frame(prepared: &Prepared, scene: &Scene) -> (Mat4, Vec3, f32) {
     if scene.camera.fit {
         (prepared.sphere.unit_transform(), Vec3::ZERO, 1.0)
     } else {
@@ -162,7 +164,7 @@ pub fn camera(scene: &Scene, center: Vec3, radius: f32, aspect: f32, azimuth: f3
 /// The rasterizer's settings for one frame of the prepared mesh.
 #[must_use]
 pub fn frame_settings(prepared: &Prepared, scene: &Scene, azimuth: f32) -> RenderSettings {
-    let (_, center, radius) = frame(prepared, scene);
+    let (_, center, radius) = world_frame(prepared, scene);
     let r = &scene.render;
     let aspect = r.width as f32 / r.height as f32;
     settings_for(
@@ -172,16 +174,10 @@ pub fn frame_settings(prepared: &Prepared, scene: &Scene, azimuth: f32) -> Rende
     )
 }
 
-/// The mesh's world frame for a scene: model transform, bounding-sphere centre and radius.
-#[must_use]
-pub fn world_frame(prepared: &Prepared, scene: &Scene) -> (Mat4, Vec3, f32) {
-    frame(prepared, scene)
-}
-
 /// The rasterizer's settings for the scene seen through `cam`.
 #[must_use]
 pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSettings {
-    let (model, _, _) = frame(prepared, scene);
+    let (model, _, _) = world_frame(prepared, scene);
     let r = &scene.render;
     let to_world = cam.view().inverse();
     let lights = scene

@@ -9,8 +9,8 @@
 //! returns the same kind of [`Image`].
 
 use bytemuck::{Pod, Zeroable};
-use glam::{Mat3, Mat4, Vec3};
-use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode};
+use glam::{Mat4, Vec3};
+use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode, encode_pixel};
 use meshlight_shading::{LightKind, Projection, SpecularModel};
 use wgpu::util::DeviceExt;
 
@@ -525,11 +525,7 @@ impl GpuRenderer {
 fn resolve(samples: &[Vec3], s: &RenderSettings) -> Image {
     let n = s.samples.max(1) as usize;
     let (w, h) = (s.width as usize, s.height as usize);
-    let inv_gamma = if s.gamma > 0.0 && s.gamma.is_finite() {
-        1.0 / s.gamma
-    } else {
-        1.0
-    };
+    let inv_gamma = s.inverse_gamma();
     let scale = 1.0 / (n * n) as f32;
     let mut rgba = vec![0u8; w * h * 4];
     for y in 0..h {
@@ -540,15 +536,8 @@ fn resolve(samples: &[Vec3], s: &RenderSettings) -> Image {
                     acc += samples[(y * n + sy) * w * n + x * n + sx];
                 }
             }
-            let c = (acc * scale).clamp(Vec3::ZERO, Vec3::ONE);
-            let c = if inv_gamma == 1.0 {
-                c
-            } else {
-                c.powf(inv_gamma)
-            };
-            let q = |v: f32| (v * 255.0 + 0.5) as u8;
             let i = 4 * (y * w + x);
-            rgba[i..i + 4].copy_from_slice(&[q(c.x), q(c.y), q(c.z), 255]);
+            rgba[i..i + 4].copy_from_slice(&encode_pixel(acc, scale, inv_gamma));
         }
     }
     Image {
@@ -560,12 +549,7 @@ fn resolve(samples: &[Vec3], s: &RenderSettings) -> Image {
 
 fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
     let view_proj = s.camera.view_projection(aspect);
-    let model3 = Mat3::from_mat4(s.model);
-    let normal = if model3.determinant().abs() > f32::MIN_POSITIVE {
-        model3.inverse().transpose()
-    } else {
-        Mat3::IDENTITY
-    };
+    let normal = s.normal_matrix();
     let mut lights = [GpuLight::zeroed(); MAX_LIGHTS];
     for (slot, l) in lights.iter_mut().zip(&s.lights) {
         let (kind, position, direction, cutoff, exponent) = match l.kind {

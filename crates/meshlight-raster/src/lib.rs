@@ -143,10 +143,49 @@ impl std::fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
+/// One output pixel from the sum of its samples' linear colours: averaged
+/// (`scale` is one over the sample count), clamped, gamma applied, and each
+/// channel rounded half up to 8 bits; alpha is opaque. Both the CPU rasterizer
+/// and the GPU path resolve through this, so they round alike.
+#[inline]
+#[must_use]
+pub fn encode_pixel(sum: Vec3, scale: f32, inv_gamma: f32) -> [u8; 4] {
+    let c = (sum * scale).clamp(Vec3::ZERO, Vec3::ONE);
+    let c = if inv_gamma == 1.0 {
+        c
+    } else {
+        c.powf(inv_gamma)
+    };
+    let q = |v: f32| (v * 255.0 + 0.5) as u8;
+    [q(c.x), q(c.y), q(c.z), 255]
+}
+
 /// The largest sample grid side (keeps fixed-point coordinates in range).
 pub const MAX_SAMPLE_SIDE: u32 = 16384;
 
 impl RenderSettings {
+    /// The matrix that takes object-space normals to world space: the inverse
+    /// transpose of the model's linear part (identity when that is singular).
+    #[must_use]
+    pub fn normal_matrix(&self) -> glam::Mat3 {
+        let m = glam::Mat3::from_mat4(self.model);
+        if m.determinant().abs() > f32::MIN_POSITIVE {
+            m.inverse().transpose()
+        } else {
+            glam::Mat3::IDENTITY
+        }
+    }
+
+    /// `1 / gamma`, or 1 for a gamma that is not a positive number.
+    #[must_use]
+    pub fn inverse_gamma(&self) -> f32 {
+        if self.gamma > 0.0 && self.gamma.is_finite() {
+            1.0 / self.gamma
+        } else {
+            1.0
+        }
+    }
+
     fn check(&self, mesh: &RasterMesh<'_>) -> Result<(), RenderError> {
         if self.width == 0 || self.height == 0 || self.samples == 0 {
             return Err(RenderError::Size(format!(

@@ -10,7 +10,7 @@ use meshlight_shading::{Material, shade_unit};
 use rayon::prelude::*;
 
 use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
-use crate::{Image, RasterMesh, RenderSettings, ShadingMode};
+use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_pixel};
 
 struct Context<'a> {
     mesh: &'a RasterMesh<'a>,
@@ -149,35 +149,19 @@ impl Context<'_> {
     }
 }
 
-/// Rounds a channel in [0, 1] to 8 bits (round half up, no library call).
-#[inline]
-fn to_u8(c: f32) -> u8 {
-    (c * 255.0 + 0.5) as u8
-}
-
 /// Shades every sample, averages each pixel's samples, applies gamma and
 /// rounds to 8 bits.
 pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Visibility) -> Image {
     let (w, h, s) = (settings.width, settings.height, settings.samples);
-    let model3 = Mat3::from_mat4(settings.model);
-    let normal_matrix = if model3.determinant().abs() > f32::MIN_POSITIVE {
-        model3.inverse().transpose()
-    } else {
-        Mat3::IDENTITY
-    };
     let ctx = Context {
         mesh,
         settings,
         vis,
-        normal_matrix,
+        normal_matrix: settings.normal_matrix(),
         use_colors: settings.vertex_colors && mesh.colors.is_some(),
         back: settings.camera.backward(),
     };
-    let inv_gamma = if settings.gamma > 0.0 && settings.gamma.is_finite() {
-        1.0 / settings.gamma
-    } else {
-        1.0
-    };
+    let inv_gamma = settings.inverse_gamma();
     let scale = 1.0 / (s * s) as f32;
     let sh = f64::from(vis.height);
     // NDC x of sample column xs is (xs + 0.5) * dx - 1.
@@ -214,16 +198,7 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                     }
                 }
                 for (px, a) in row.chunks_exact_mut(4).zip(acc.iter()) {
-                    let c = (*a * scale).clamp(Vec3::ZERO, Vec3::ONE);
-                    let c = if inv_gamma == 1.0 {
-                        c
-                    } else {
-                        c.powf(inv_gamma)
-                    };
-                    px[0] = to_u8(c.x);
-                    px[1] = to_u8(c.y);
-                    px[2] = to_u8(c.z);
-                    px[3] = 255;
+                    px.copy_from_slice(&encode_pixel(*a, scale, inv_gamma));
                 }
             },
         );
