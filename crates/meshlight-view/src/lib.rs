@@ -6,6 +6,15 @@
 //! Pixel coordinates follow the renderers: (0, 0) is the top-left corner of
 //! the image, pixel centres sit at half-integers, y grows downwards.
 
+pub mod inspect;
+pub mod overlay;
+
+pub use inspect::{Inspection, LightAtPoint, inspect};
+pub use overlay::{
+    Segment, drag_in_view_plane, light_gizmo, light_handle, normal_segments, spot_aim_handle,
+    wire_edges,
+};
+
 use glam::{Mat4, Quat, Vec3};
 use meshlight_shading::{Camera, Projection};
 use rayon::prelude::*;
