@@ -182,13 +182,17 @@ enum Command {
     },
     /// Open the mesh in a window (wgpu + winit): orbit, pan, zoom, shading keys.
     ///
-    /// Left drag orbits (T: turntable/trackball), right or middle drag pans,
-    /// the wheel zooms to the cursor, a double click centres there. R resets,
-    /// 1-6 standard views, F flat/Gouraud/Phong, B Phong/Blinn-Phong, O
-    /// orthographic, S or F12 screenshot, Esc quits.
+    /// Left drag orbits (T: turntable/trackball), or moves a light's handle;
+    /// right or middle drag pans, the wheel zooms to the cursor, a click
+    /// inspects the lighting at a point, a double click centres there. R
+    /// resets, 1-6 standard views, F flat/Gouraud/Phong, B Phong/Blinn-Phong,
+    /// W wireframe, N normals, G light gizmos, A adds a spot light, O
+    /// orthographic, L the panel, H help, S or F12 screenshot (with its scene
+    /// as TOML), Esc quits. Drop a PLY file on the window to open it, or a
+    /// .toml scene to load it.
     View {
-        /// The PLY file (or use --example).
-        #[arg(required_unless_present = "example")]
+        /// The PLY file (or use --example; with neither, the window waits for
+        /// a dropped file).
         mesh: Option<PathBuf>,
         /// Use a built-in example mesh instead of a file.
         #[arg(long, value_enum, conflicts_with = "mesh")]
@@ -202,6 +206,9 @@ enum Command {
         /// Save a screenshot after FRAMES frames and exit (for tests).
         #[arg(long, num_args = 2, value_names = ["FRAMES", "OUT.png"])]
         screenshot_after: Option<Vec<String>>,
+        /// Start with the side panel hidden (L shows it): the 3-D view fills the window.
+        #[arg(long)]
+        no_panel: bool,
         /// Treat every PLY warning as an error.
         #[arg(long)]
         strict: bool,
@@ -441,6 +448,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             scene,
             size,
             screenshot_after,
+            no_panel,
             strict,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
@@ -457,16 +465,30 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 }
                 None => None,
             };
-            let (name, prepared) = load_prepared(mesh, example, strict, &sc, timings)?;
+            let source = match (mesh, example) {
+                (Some(path), _) => Some(view::Source::File(path)),
+                (None, Some(Example::Cube)) => {
+                    Some(view::Source::Static("example:cube".into(), EXAMPLE_CUBE))
+                }
+                (None, None) => None,
+            };
+            let title = format!(
+                "meshlight - {}",
+                source
+                    .as_ref()
+                    .map_or("drop a PLY file".into(), view::Source::name)
+            );
             let t = Instant::now();
-            let report = view::run(
-                prepared,
-                view::ViewArgs {
-                    title: format!("meshlight - {name}"),
-                    scene: sc,
-                    screenshot_after: shot,
-                },
-            )?;
+            let report = view::run(view::ViewArgs {
+                title,
+                source,
+                scene: sc,
+                screenshot_after: shot,
+                panel: !no_panel,
+                strict,
+            })?;
+            timings.add_ms("load_ms", report.load_ms);
+            timings.add_ms("normals_ms", report.normals_ms);
             timings.add("view_ms", t);
             timings.add_ms("view_frames", f64::from(report.frames));
             timings.add_ms("view_mean_frame_ms", report.mean_frame_ms);

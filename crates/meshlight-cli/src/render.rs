@@ -44,15 +44,26 @@ fn weighting(w: WeightingKind) -> NormalWeighting {
 
 /// Normals (the file's, or computed with the scene's weighting and crease),
 /// flat-shading data and tessellation.
-pub fn prepare(
+pub fn prepare(mesh: PolyMesh, scene: &Scene, timings: &mut Timings) -> anyhow::Result<Prepared> {
+    let flat_only = scene.render.shading == ShadingKind::Flat;
+    prepare_with(mesh, scene, !flat_only, flat_only, timings)
+}
+
+/// [`prepare`] for any shading mode: vertex normals when `smooth`, the
+/// polygons' flat normals and points when `flat` (a viewer wants both).
+///
+/// # Errors
+/// When splitting vertices at creases fails.
+pub fn prepare_with(
     mut mesh: PolyMesh,
     scene: &Scene,
+    smooth: bool,
+    flat: bool,
     timings: &mut Timings,
 ) -> anyhow::Result<Prepared> {
     let t = Instant::now();
-    let flat_only = scene.render.shading == ShadingKind::Flat;
     let has_file_normals = mesh.attributes.normals.is_some();
-    if !(has_file_normals && !scene.normals.recompute || flat_only) {
+    if smooth && (scene.normals.recompute || !has_file_normals) {
         let w = weighting(scene.normals.weighting);
         if scene.normals.crease >= 180.0 {
             mesh.attributes.normals =
@@ -64,7 +75,7 @@ pub fn prepare(
     }
     timings.add("normals_ms", t);
     // Flat shading uses each polygon's own normal and centroid.
-    let polygon_flat = (flat_only && !mesh.is_all_triangles()).then(|| {
+    let polygon_flat = (flat && !mesh.is_all_triangles()).then(|| {
         let unit: Vec<Vec3> = face_normals(mesh.positions(), mesh.faces())
             .into_par_iter()
             .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
@@ -94,7 +105,7 @@ pub fn prepare(
             .collect();
         (n, c)
     });
-    let normals = if flat_only {
+    let normals = if !smooth {
         None
     } else {
         // File normals may be unnormalised; the raster wants unit ones.

@@ -14,6 +14,11 @@ use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode, encode_pi
 use meshlight_shading::{LightKind, Projection, SpecularModel};
 use wgpu::util::DeviceExt;
 
+mod overlay;
+
+use overlay::OverlayPipelines;
+pub use overlay::{LineVertex, Lines, Overlay, Wireframe};
+
 /// The most lights the shaders take.
 pub const MAX_LIGHTS: usize = 16;
 
@@ -119,6 +124,7 @@ pub struct Pipelines {
     /// Whether the shader applies the output gamma (a window) or leaves it to
     /// the CPU resolve (offscreen, so supersamples average linear values).
     gamma_in_shader: bool,
+    overlay: OverlayPipelines,
 }
 
 /// wgpu itself, at the version these types come from.
@@ -217,12 +223,15 @@ impl Pipelines {
             layout,
             pipelines,
             gamma_in_shader,
+            overlay: OverlayPipelines::new(device, format),
         }
     }
 
     /// Records the mesh's draw into `encoder`: clears `color` to the
     /// background and `depth` to 1, then draws with the settings' camera,
-    /// lights, material and mode (supersampling is the caller's business).
+    /// lights, material and mode (supersampling is the caller's business)
+    /// into `viewport` (x, y, width, height in pixels; its aspect is the
+    /// camera's), then the overlay's lines.
     ///
     /// # Errors
     /// [`GpuError::Unsupported`] for too many lights or a mesh uploaded for
@@ -236,8 +245,10 @@ impl Pipelines {
         depth: &wgpu::TextureView,
         mesh: &GpuMesh,
         s: &RenderSettings,
-        aspect: f32,
+        viewport: [f32; 4],
+        overlay: &Overlay<'_>,
     ) -> Result<(), GpuError> {
+        let aspect = viewport[2] / viewport[3].max(1.0);
         if s.lights.len() > MAX_LIGHTS {
             return Err(GpuError::Unsupported(format!(
                 "{} lights (at most {MAX_LIGHTS})",
@@ -305,6 +316,8 @@ impl Pipelines {
             ShadingMode::Gouraud => 1,
             ShadingMode::Phong => 2,
         };
+        let [x, y, w, h] = viewport;
+        pass.set_viewport(x, y, w.max(1.0), h.max(1.0), 0.0, 1.0);
         pass.set_pipeline(&self.pipelines[mode][usize::from(!s.cull)]);
         pass.set_bind_group(0, &bind, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
@@ -314,6 +327,13 @@ impl Pipelines {
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         }
+        self.overlay.draw(
+            device,
+            &mut pass,
+            overlay,
+            s.camera.view_projection(aspect),
+            s.model,
+        );
         Ok(())
     }
 }
@@ -401,6 +421,20 @@ impl GpuRenderer {
         mesh: &GpuMesh,
         s: &RenderSettings,
     ) -> Result<(Image, GpuStats), GpuError> {
+        self.render_overlaid(mesh, s, &Overlay::default())
+    }
+
+    /// [`GpuRenderer::render_with_stats`] with lines drawn over the mesh (a
+    /// viewer's screenshot).
+    ///
+    /// # Errors
+    /// As [`GpuRenderer::render`].
+    pub fn render_overlaid(
+        &self,
+        mesh: &GpuMesh,
+        s: &RenderSettings,
+        overlay: &Overlay<'_>,
+    ) -> Result<(Image, GpuStats), GpuError> {
         let samples = s.samples.max(1);
         let (w, h) = (s.width * samples, s.height * samples);
         let limit = self.device.limits().max_texture_dimension_2d;
@@ -452,7 +486,8 @@ impl GpuRenderer {
             &depth_view,
             mesh,
             s,
-            w as f32 / h as f32,
+            [0.0, 0.0, w as f32, h as f32],
+            overlay,
         )?;
         // The draw is timed on its own (submitted and waited for), then the copy.
         let t = std::time::Instant::now();

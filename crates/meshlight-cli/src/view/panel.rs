@@ -1,0 +1,375 @@
+//! The egui side panel, the help window, the loading bar and error messages.
+
+use meshlight_scene::{
+    LightSection, LightType, ProjectionKind, Rgb, Scene, ShadingKind, SpaceKind, SpecularKind,
+    WeightingKind,
+};
+use meshlight_shading::SpecularModel;
+use meshlight_view::{Inspection, OrbitMode};
+
+/// What the panel edits.
+pub struct UiState {
+    pub scene: Scene,
+    pub projection: ProjectionKind,
+    pub orbit_mode: OrbitMode,
+    pub wire: bool,
+    pub normals: bool,
+    pub gizmos: bool,
+    pub scene_path: String,
+    pub mesh_path: String,
+}
+
+/// What the panel asked for this frame.
+#[derive(Default)]
+pub struct Actions {
+    pub save_scene: bool,
+    pub load_scene: bool,
+    pub open_mesh: bool,
+    pub add_spot: bool,
+    pub screenshot: bool,
+    pub dismiss_error: bool,
+    pub clear_inspector: bool,
+}
+
+/// What the panel shows.
+pub struct PanelInfo<'a> {
+    pub name: &'a str,
+    pub vertices: usize,
+    pub triangles: usize,
+    pub dropped: usize,
+    pub warnings: &'a [String],
+    pub load_ms: f64,
+    pub normals_ms: f64,
+    pub has_file_normals: bool,
+    pub frame_ms: f64,
+    pub adapter: &'a str,
+    pub status: &'a str,
+    pub error: Option<&'a str>,
+    pub loading: Option<(&'a str, f32, &'a str)>,
+    pub normals_busy: bool,
+    pub wire_busy: bool,
+    pub normals_stride: usize,
+    pub inspection: Option<&'a Inspection>,
+    pub specular: SpecularModel,
+    pub dragging_light: Option<usize>,
+}
+
+pub const HELP: &str = "Left drag: orbit (T: turntable / trackball)\n\
+Left drag on a light's handle: move it (a spot's second handle aims it)\n\
+Click: inspect the lighting at that point (click the background to clear)\n\
+Right or middle drag: pan\n\
+Wheel: zoom towards the cursor\n\
+Double click: centre on the point\n\
+R: reset    1-6: front, back, left, right, top, bottom\n\
+F: flat / Gouraud / Phong    B: Phong / Blinn-Phong\n\
+W: wireframe    N: normals    G: light gizmos\n\
+O: orthographic    A: add a spot light    L: panel    H: this help\n\
+S or F12: screenshot (PNG, and the scene as TOML beside it)\n\
+Drop a PLY file to open it, or a .toml scene to load it\n\
+Esc: quit";
+
+fn rgb(ui: &mut egui::Ui, label: &str, c: &mut Rgb) {
+    ui.horizontal(|ui| {
+        ui.color_edit_button_rgb(&mut c.0);
+        ui.label(label);
+    });
+}
+
+fn vec3(ui: &mut egui::Ui, label: &str, v: &mut [f32; 3]) {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        for x in v.iter_mut() {
+            ui.add(egui::DragValue::new(x).speed(0.02).max_decimals(3));
+        }
+    });
+}
+
+fn v3(v: glam::Vec3) -> String {
+    format!("({:.3}, {:.3}, {:.3})", v.x, v.y, v.z)
+}
+
+/// The help and error windows, and the loading bar, over the view.
+pub fn windows(ctx: &egui::Context, info: &PanelInfo<'_>, help: bool, act: &mut Actions) {
+    if help {
+        egui::Window::new("Help")
+            .anchor(egui::Align2::RIGHT_TOP, [-8.0, 8.0])
+            .show(ctx, |ui| {
+                ui.label(HELP);
+            });
+    }
+    if let Some(e) = info.error {
+        egui::Window::new("Error")
+            .anchor(egui::Align2::CENTER_TOP, [0.0, 8.0])
+            .collapsible(false)
+            .show(ctx, |ui| {
+                ui.colored_label(egui::Color32::from_rgb(255, 110, 100), e);
+                if ui.button("dismiss").clicked() {
+                    act.dismiss_error = true;
+                }
+            });
+    }
+    if let Some((name, fraction, stage)) = info.loading {
+        egui::Window::new("Loading")
+            .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+            .collapsible(false)
+            .resizable(false)
+            .show(ctx, |ui| {
+                ui.label(name);
+                ui.add(
+                    egui::ProgressBar::new(fraction)
+                        .show_percentage()
+                        .text(stage),
+                );
+            });
+    }
+}
+
+/// The side panel.
+#[allow(clippy::too_many_lines)]
+pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut Actions) {
+    egui::Panel::left("panel").show(ui, |ui| {
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            ui.heading("Mesh");
+            ui.label(info.name);
+            ui.label(format!(
+                "{} vertices, {} triangles",
+                info.vertices, info.triangles
+            ));
+            ui.label(format!("{} degenerate faces dropped", info.dropped));
+            ui.label(format!(
+                "loaded in {:.0} ms, normals {:.0} ms",
+                info.load_ms, info.normals_ms
+            ));
+            for w in info.warnings.iter().take(5) {
+                ui.colored_label(egui::Color32::YELLOW, w);
+            }
+            ui.label(format!(
+                "frame {:.1} ms ({:.0} fps)",
+                info.frame_ms,
+                1000.0 / info.frame_ms.max(1e-3)
+            ));
+            ui.label(info.adapter);
+            ui.horizontal(|ui| {
+                ui.add(egui::TextEdit::singleline(&mut st.mesh_path).desired_width(150.0));
+                if ui.button("open").clicked() {
+                    act.open_mesh = true;
+                }
+            });
+            ui.separator();
+            ui.heading("Shading");
+            let r = &mut st.scene.render;
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut r.shading, ShadingKind::Flat, "flat");
+                ui.radio_value(&mut r.shading, ShadingKind::Gouraud, "Gouraud");
+                ui.radio_value(&mut r.shading, ShadingKind::Phong, "Phong");
+            });
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut r.specular_model, SpecularKind::Phong, "Phong");
+                ui.radio_value(
+                    &mut r.specular_model,
+                    SpecularKind::BlinnPhong,
+                    "Blinn-Phong",
+                );
+            });
+            ui.checkbox(&mut r.two_sided, "two-sided lighting");
+            ui.checkbox(&mut r.cull, "cull back faces");
+            rgb(ui, "background", &mut r.background);
+            ui.horizontal(|ui| {
+                ui.radio_value(
+                    &mut st.projection,
+                    ProjectionKind::Perspective,
+                    "perspective",
+                );
+                ui.radio_value(
+                    &mut st.projection,
+                    ProjectionKind::Orthographic,
+                    "orthographic",
+                );
+            });
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut st.orbit_mode, OrbitMode::Turntable, "turntable");
+                ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
+            });
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut st.wire, "wireframe");
+                if info.wire_busy {
+                    ui.spinner();
+                }
+                ui.checkbox(&mut st.normals, "normals");
+                ui.checkbox(&mut st.gizmos, "lights");
+            });
+            if st.normals && info.normals_stride > 1 {
+                ui.label(format!("showing 1 in {} normals", info.normals_stride));
+            }
+            ui.separator();
+            ui.heading("Normals");
+            let n = &mut st.scene.normals;
+            if info.has_file_normals {
+                ui.checkbox(&mut n.recompute, "recompute (ignore the file's normals)");
+            }
+            ui.add_enabled_ui(n.recompute || !info.has_file_normals, |ui| {
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut n.weighting, WeightingKind::Area, "area");
+                    ui.radio_value(&mut n.weighting, WeightingKind::Angle, "angle");
+                    ui.radio_value(&mut n.weighting, WeightingKind::Uniform, "uniform");
+                });
+                ui.horizontal(|ui| {
+                    ui.add(egui::Slider::new(&mut n.crease, 0.0..=180.0).text("crease °"));
+                    if info.normals_busy {
+                        ui.spinner();
+                    }
+                });
+            });
+            ui.separator();
+            ui.heading("Material");
+            let m = &mut st.scene.material;
+            rgb(ui, "ambient ρa", &mut m.ambient);
+            rgb(ui, "diffuse ρd", &mut m.diffuse);
+            rgb(ui, "specular ρsp", &mut m.specular);
+            ui.add(egui::Slider::new(&mut m.shininess, 0.0..=256.0).text("exponent f"));
+            ui.checkbox(&mut m.vertex_colors, "vertex colours");
+            ui.separator();
+            lights(ui, st, info, act);
+            ui.separator();
+            inspector(ui, info, act);
+            ui.separator();
+            ui.heading("Scene");
+            ui.add(egui::TextEdit::singleline(&mut st.scene_path));
+            ui.horizontal(|ui| {
+                if ui.button("save").clicked() {
+                    act.save_scene = true;
+                }
+                if ui.button("load").clicked() {
+                    act.load_scene = true;
+                }
+                if ui.button("screenshot").clicked() {
+                    act.screenshot = true;
+                }
+            });
+            if !info.status.is_empty() {
+                ui.label(info.status);
+            }
+        });
+    });
+}
+
+fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut Actions) {
+    ui.heading("Lights");
+    let lights = st.scene.lights.get_or_insert_with(Vec::new);
+    let mut remove = None;
+    for (i, l) in lights.iter_mut().enumerate() {
+        ui.push_id(i, |ui| {
+            ui.horizontal(|ui| {
+                let mut title = egui::RichText::new(format!("light {}", i + 1));
+                if info.dragging_light == Some(i) {
+                    title = title.strong();
+                }
+                ui.label(title);
+                egui::ComboBox::from_id_salt("kind")
+                    .selected_text(match l.kind {
+                        LightType::Point => "point",
+                        LightType::Directional => "directional",
+                        LightType::Spot => "spot",
+                    })
+                    .show_ui(ui, |ui| {
+                        ui.selectable_value(&mut l.kind, LightType::Point, "point");
+                        ui.selectable_value(&mut l.kind, LightType::Directional, "directional");
+                        ui.selectable_value(&mut l.kind, LightType::Spot, "spot");
+                    });
+                if ui.button("remove").clicked() {
+                    remove = Some(i);
+                }
+            });
+            if l.kind != LightType::Directional {
+                vec3(ui, "position", &mut l.position);
+            }
+            if l.kind != LightType::Point {
+                vec3(ui, "direction", &mut l.direction);
+            }
+            rgb(ui, "intensity Is", &mut l.intensity);
+            rgb(ui, "ambient Ia", &mut l.ambient);
+            if l.kind == LightType::Spot {
+                ui.add(egui::Slider::new(&mut l.cutoff, 0.0..=90.0).text("cutoff °"));
+                ui.add(egui::Slider::new(&mut l.exponent, 0.0..=128.0).text("exponent e"));
+            }
+            if l.kind != LightType::Directional {
+                vec3(ui, "attenuation kc kl kq", &mut l.attenuation);
+            }
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut l.space, SpaceKind::World, "world");
+                ui.radio_value(&mut l.space, SpaceKind::Camera, "camera");
+            });
+        });
+        ui.separator();
+    }
+    if let Some(i) = remove {
+        lights.remove(i);
+    }
+    if lights.len() < meshlight_gpu::MAX_LIGHTS {
+        ui.horizontal(|ui| {
+            if ui.button("add light").clicked() {
+                lights.push(LightSection::default());
+            }
+            if ui.button("add spot").clicked() {
+                act.add_spot = true;
+            }
+        });
+    }
+}
+
+/// The lighting inspector: the equation with its numbers filled in.
+fn inspector(ui: &mut egui::Ui, info: &PanelInfo<'_>, act: &mut Actions) {
+    ui.heading("Inspector");
+    let Some(i) = info.inspection else {
+        ui.label("Click the mesh to see the equation at a point.");
+        return;
+    };
+    let spec = match info.specular {
+        SpecularModel::Phong => "(r·v)^f",
+        SpecularModel::BlinnPhong => "(h·m)^f",
+    };
+    ui.label(format!("point {}", v3(i.point)));
+    ui.label(format!(
+        "m {}{}",
+        v3(i.m),
+        if i.back_face { "  (back face)" } else { "" }
+    ));
+    ui.label(format!("v {}", v3(i.v)));
+    ui.label(format!(
+        "ρa {}  ρd {}  ρsp {}  f {}",
+        v3(i.material.ambient),
+        v3(i.material.diffuse),
+        v3(i.material.specular),
+        i.material.shininess
+    ));
+    for (k, l) in i.lights.iter().enumerate() {
+        ui.push_id(("inspect", k), |ui| {
+            ui.label(egui::RichText::new(format!("light {}", k + 1)).strong());
+            match l.s {
+                Some(s) => {
+                    ui.label(format!("s {}   s·m = {:.4}", v3(s), l.s_dot_m));
+                    match info.specular {
+                        SpecularModel::Phong => {
+                            ui.label(format!("r {}   r·v = {:.4}", v3(l.r), l.specular_cos))
+                        }
+                        SpecularModel::BlinnPhong => {
+                            ui.label(format!("h {}   h·m = {:.4}", v3(l.h), l.specular_cos))
+                        }
+                    };
+                    ui.label(format!("Is (attenuated, spot) {}", v3(l.intensity)));
+                }
+                None => {
+                    ui.label("no direct light here (outside the cone, or no direction)");
+                }
+            }
+            ui.label(format!("Ia ρa = {}", v3(l.terms.ambient)));
+            ui.label(format!("max(0, Is ρd (s·m)) = {}", v3(l.terms.diffuse)));
+            ui.label(format!("max(0, Is ρsp {spec}) = {}", v3(l.terms.specular)));
+        });
+    }
+    ui.label(egui::RichText::new(format!("I = Σ = {}", v3(i.sum))).strong());
+    ui.label(format!("clamped to [0, 1]: {}", v3(i.clamped)));
+    if ui.button("clear").clicked() {
+        act.clear_inspector = true;
+    }
+}
