@@ -1,6 +1,7 @@
 //! `meshlight view` in a real window, under Xvfb (started with `-displayfd`,
-//! never on a fixed display number). .ci/run installs xvfb; without it this
-//! test fails rather than skips.
+//! never on a fixed display number), driven with real X input through
+//! xdotool. .ci/run installs xvfb and xdotool; without them these tests fail
+//! rather than skip.
 
 mod common;
 
@@ -159,4 +160,221 @@ fn without_a_display_view_is_a_clear_error() {
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("error:"), "{err}");
+}
+
+/// Runs xdotool on the test's display; panics when it fails.
+fn xdo(x: &Xvfb, args: &[&str]) -> String {
+    let out = Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", &x.display)
+        .output()
+        .expect("xdotool (apt-get install xdotool; .ci/run installs it)");
+    assert!(
+        out.status.success(),
+        "xdotool {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).trim().to_string()
+}
+
+/// Waits up to a minute for `f` to hold.
+fn wait_for(what: &str, mut f: impl FnMut() -> bool) {
+    let start = std::time::Instant::now();
+    while !f() {
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(60),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
+
+/// Presses S and waits for a new numbered screenshot and its scene.
+fn screenshot(x: &Xvfb, dir: &std::path::Path) -> (std::path::PathBuf, String) {
+    let count = || {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .filter(|e| {
+                let name = e.as_ref().unwrap().file_name();
+                let name = name.to_string_lossy();
+                name.starts_with("meshlight-screenshot-") && name.ends_with(".toml")
+            })
+            .count()
+    };
+    let before = count();
+    xdo(x, &["key", "s"]);
+    wait_for("the screenshot", || count() > before);
+    let png = dir.join(format!("meshlight-screenshot-{before:03}.png"));
+    let toml = png.with_extension("toml");
+    assert!(png.is_file(), "{}", png.display());
+    (png, std::fs::read_to_string(&toml).unwrap())
+}
+
+#[test]
+fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let runtime = tempfile::tempdir().unwrap();
+    let bunny = corpus("stanford/bun_zipper.ply");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_meshlight"))
+        .args(["view", bunny.to_str().unwrap(), "--size", "800x500"])
+        .current_dir(dir.path())
+        .env("DISPLAY", &x.display)
+        .env("XDG_RUNTIME_DIR", runtime.path())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The window appears at once; its title counts the triangles once loaded.
+    let mut window = String::new();
+    wait_for("the window", || {
+        let out = Command::new("xdotool")
+            .args(["search", "--name", "^meshlight"])
+            .env("DISPLAY", &x.display)
+            .output()
+            .expect("xdotool (apt-get install xdotool; .ci/run installs it)");
+        window = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .next()
+            .unwrap_or("")
+            .to_string();
+        !window.is_empty()
+    });
+    wait_for("the bunny to load", || {
+        xdo(&x, &["getwindowname", &window]).contains(" 69451 triangles")
+    });
+    xdo(&x, &["windowfocus", "--sync", &window]);
+    let (shot0, scene0) = screenshot(&x, dir.path());
+
+    // A left drag of 150 pixels to the right, in the 3-D view (right of the panel).
+    xdo(&x, &["mousemove", "--window", &window, "600", "250"]);
+    xdo(&x, &["mousedown", "1"]);
+    for k in 1..=10 {
+        xdo(
+            &x,
+            &[
+                "mousemove",
+                "--window",
+                &window,
+                &(600 + 15 * k).to_string(),
+                "250",
+            ],
+        );
+    }
+    xdo(&x, &["mouseup", "1"]);
+    // F: Phong to flat. A: a spot light.
+    xdo(&x, &["key", "f", "a"]);
+    let (shot1, scene1) = screenshot(&x, dir.path());
+
+    // Drag the new spot light's gizmo 60 pixels right: its handle sits at the
+    // light's position, projected with the saved camera into the 3-D view
+    // (the panel is on the left, the view fills the rest of the 800 pixels).
+    let s1 = meshlight_scene::Scene::from_toml(&scene1).unwrap();
+    let (vw, vh) = (s1.render.width as f32, s1.render.height as f32);
+    let cam_of = |s: &meshlight_scene::Scene| {
+        let c = &s.camera;
+        meshlight_shading::Camera::looking_at(
+            glam::Vec3::from_array(c.eye.unwrap()),
+            glam::Vec3::from_array(c.target.unwrap()),
+            glam::Vec3::from_array(c.up),
+            meshlight_shading::Projection::Perspective {
+                fov_y_degrees: c.fov_y,
+            },
+            glam::Vec3::ZERO,
+            1.0,
+        )
+    };
+    let spot = glam::Vec3::from_array(s1.lights.as_ref().unwrap().last().unwrap().position);
+    let (hx, hy) = meshlight_view::project_to_pixel(&cam_of(&s1), spot, vw, vh);
+    let x0 = 800.0 - vw;
+    let at = |x: f32, y: f32| [(x0 + x).round().to_string(), y.round().to_string()];
+    let [px, py] = at(hx, hy);
+    xdo(&x, &["mousemove", "--window", &window, &px, &py]);
+    xdo(&x, &["mousedown", "1"]);
+    for k in 1..=6 {
+        let [px, py] = at(hx + 10.0 * k as f32, hy);
+        xdo(&x, &["mousemove", "--window", &window, &px, &py]);
+    }
+    xdo(&x, &["mouseup", "1"]);
+    let (_, scene2) = screenshot(&x, dir.path());
+    let s2 = meshlight_scene::Scene::from_toml(&scene2).unwrap();
+    assert_eq!(
+        s2.camera.eye, s1.camera.eye,
+        "dragging a light must not orbit"
+    );
+    let moved = glam::Vec3::from_array(s2.lights.as_ref().unwrap().last().unwrap().position);
+    let (mx, my) = meshlight_view::project_to_pixel(&cam_of(&s2), moved, vw, vh);
+    assert!(
+        (mx - (hx + 60.0)).abs() < 2.0 && (my - hy).abs() < 2.0,
+        "the light went from ({hx}, {hy}) to ({mx}, {my}), not 60 px right"
+    );
+    xdo(&x, &["key", "Escape"]);
+    wait_for("the window to close", || {
+        child.try_wait().unwrap().is_some()
+    });
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+
+    // What the window did, as the saved scenes say.
+    let s0 = meshlight_scene::Scene::from_toml(&scene0).unwrap();
+    assert_eq!(s0.render.shading, meshlight_scene::ShadingKind::Phong);
+    assert_eq!(s1.render.shading, meshlight_scene::ShadingKind::Flat);
+    let turned = s0.camera.azimuth - s1.camera.azimuth;
+    assert!(
+        (turned - 60.0).abs() < 6.0,
+        "150 px at 0.4 degrees per pixel turned the view by {turned} degrees"
+    );
+    let lights0 = s0.lights.as_ref().unwrap();
+    let lights1 = s1.lights.as_ref().unwrap();
+    assert_eq!(lights1.len(), lights0.len() + 1);
+    assert_eq!(
+        lights1.last().unwrap().kind,
+        meshlight_scene::LightType::Spot
+    );
+
+    // Not blank, and the mesh where the scene puts it: the headless render
+    // of the saved scene is the same image.
+    let img1 = read_png(&shot1);
+    let distinct: std::collections::BTreeSet<&[u8]> = img1.2.chunks_exact(3).collect();
+    assert!(distinct.len() > 50, "{} colours", distinct.len());
+    let render = |scene: &meshlight_scene::Scene, name: &str| {
+        let sf = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&sf, scene.to_toml()).unwrap();
+        let out = dir.path().join(format!("{name}.png"));
+        let r = meshlight(&[
+            "render",
+            bunny.to_str().unwrap(),
+            "--scene",
+            sf.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        read_png(&out)
+    };
+    for (shot, scene) in [(&shot0, &s0), (&shot1, &s1)] {
+        let img = read_png(shot);
+        let cpu = render(scene, "cpu");
+        assert_eq!((img.0, img.1), (cpu.0, cpu.1));
+        let mean = mean_abs_diff(&img.2, &cpu.2);
+        assert!(mean <= 1.0, "window vs render of its scene: {mean}/255");
+    }
+    // The image changes when the light changes: without the spot it differs.
+    let mut unlit = s1.clone();
+    unlit.lights.as_mut().unwrap().pop();
+    let without = render(&unlit, "unlit");
+    let lit_pixels = img1
+        .2
+        .chunks_exact(3)
+        .zip(without.2.chunks_exact(3))
+        .filter(|(a, b)| a.iter().zip(*b).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    assert!(
+        lit_pixels > 2000,
+        "the spot light changed only {lit_pixels} pixels"
+    );
+    // And the drag and the mode changed the picture.
+    let changed = mean_abs_diff(&read_png(&shot0).2, &img1.2);
+    assert!(changed > 5.0, "{changed}");
 }

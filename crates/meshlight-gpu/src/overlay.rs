@@ -218,11 +218,18 @@ impl OverlayPipelines {
         }
     }
 
-    fn bind(&self, device: &wgpu::Device, mvp: Mat4, color: Vec3, pull: f32) -> wgpu::BindGroup {
+    fn bind(
+        &self,
+        device: &wgpu::Device,
+        mvp: Mat4,
+        color: Vec3,
+        pull: f32,
+        clamp: bool,
+    ) -> wgpu::BindGroup {
         let g = OverlayGlobals {
             mvp: mvp.to_cols_array_2d(),
             color: [color.x, color.y, color.z, 1.0],
-            params: [pull, 0.0, 0.0, 0.0],
+            params: [pull, f32::from(u8::from(clamp)), 0.0, 0.0],
         };
         let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("overlay globals"),
@@ -252,25 +259,26 @@ impl OverlayPipelines {
         if let Some((wire, color)) = overlay.wire
             && wire.count > 0
         {
-            let bind = self.bind(device, view_proj * model, color, 4e-4);
+            let bind = self.bind(device, view_proj * model, color, 4e-4, false);
             pass.set_pipeline(&self.wire);
             pass.set_bind_group(0, &bind, &[]);
             pass.set_vertex_buffer(0, wire.positions.slice(..));
             pass.set_index_buffer(wire.edges.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..wire.count, 0, 0..1);
         }
-        let bind = self.bind(device, view_proj, Vec3::ONE, 2e-4);
-        for (lines, pipeline) in overlay
+        let tested = self.bind(device, view_proj, Vec3::ONE, 2e-4, false);
+        let top = self.bind(device, view_proj, Vec3::ONE, 0.0, true);
+        for (lines, pipeline, bind) in overlay
             .lines
             .iter()
-            .map(|l| (l, &self.lines))
-            .chain(overlay.on_top.iter().map(|l| (l, &self.on_top)))
+            .map(|l| (l, &self.lines, &tested))
+            .chain(overlay.on_top.iter().map(|l| (l, &self.on_top, &top)))
         {
             if lines.count == 0 {
                 continue;
             }
             pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &bind, &[]);
+            pass.set_bind_group(0, bind, &[]);
             pass.set_vertex_buffer(0, lines.vertices.slice(..));
             pass.draw(0..lines.count, 0..1);
         }

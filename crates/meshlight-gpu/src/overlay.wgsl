@@ -6,7 +6,9 @@ struct OverlayGlobals {
     mvp: mat4x4<f32>,
     color: vec4<f32>,
     // x: how far towards the eye to pull the depth (NDC units), so lines on
-    // the surface win the depth test against it.
+    // the surface win the depth test against it. y: 1 to clamp the depth
+    // into the view volume (lines drawn on top are not cut by the near and
+    // far planes, which hug the mesh).
     params: vec4<f32>,
 };
 
@@ -20,6 +22,9 @@ struct LineOut {
 fn place(p: vec3<f32>) -> vec4<f32> {
     var c = g.mvp * vec4<f32>(p, 1.0);
     c.z = c.z - g.params.x * c.w;
+    if g.params.y > 0.5 && c.w > 0.0 {
+        c.z = clamp(c.z, 0.0, c.w);
+    }
     return c;
 }
 

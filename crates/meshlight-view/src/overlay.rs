@@ -223,8 +223,9 @@ pub fn drag_in_view_plane(
     if denom.abs() < 1e-8 {
         return anchor;
     }
+    // The ray as a line: a handle nearer than the near plane (where rays start) still moves.
     let t = (anchor - ray.origin).dot(n) / denom;
-    if !t.is_finite() || t <= 0.0 {
+    if !t.is_finite() {
         return anchor;
     }
     ray.at(t)

@@ -941,15 +941,19 @@ impl App {
         self.redraw_later();
     }
 
-    /// A warm spot light above the eye, aimed at the orbit's target (world space).
+    /// A warm spot light in the upper left of the view, aimed at the orbit's
+    /// target (world space).
     fn add_spot(&mut self) {
         let lights = self.scene.lights.get_or_insert_with(Vec::new);
         if lights.len() >= meshlight_gpu::MAX_LIGHTS {
             self.status = format!("at most {} lights", meshlight_gpu::MAX_LIGHTS);
             return;
         }
-        let eye = self.orbit.eye();
-        let pos = eye + self.orbit.up() * 0.4 * self.orbit.distance;
+        // Up and to the left, three quarters of the way to the target: in
+        // view (past the near plane), with its handle.
+        let d = self.orbit.distance;
+        let pos =
+            self.orbit.eye() + self.orbit.rotation * Vec3::new(-0.18 * d, 0.18 * d, -0.75 * d);
         let dir = (self.orbit.target - pos).normalize_or(Vec3::NEG_Z);
         lights.push(LightSection {
             kind: LightType::Spot,
@@ -957,8 +961,8 @@ impl App {
             direction: dir.to_array(),
             intensity: meshlight_scene::Rgb([1.0, 0.8, 0.55]),
             ambient: meshlight_scene::Rgb::grey(0.0),
-            cutoff: 18.0,
-            exponent: 6.0,
+            cutoff: 25.0,
+            exponent: 4.0,
             space: SpaceKind::World,
             ..LightSection::default()
         });

@@ -124,133 +124,139 @@ pub fn windows(ctx: &egui::Context, info: &PanelInfo<'_>, help: bool, act: &mut 
     }
 }
 
+/// The side panel's width, in points.
+pub const PANEL_WIDTH: f32 = 300.0;
+
 /// The side panel.
 #[allow(clippy::too_many_lines)]
 pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut Actions) {
-    egui::Panel::left("panel").show(ui, |ui| {
-        egui::ScrollArea::vertical().show(ui, |ui| {
-            ui.heading("Mesh");
-            ui.label(info.name);
-            ui.label(format!(
-                "{} vertices, {} triangles",
-                info.vertices, info.triangles
-            ));
-            ui.label(format!("{} degenerate faces dropped", info.dropped));
-            ui.label(format!(
-                "loaded in {:.0} ms, normals {:.0} ms",
-                info.load_ms, info.normals_ms
-            ));
-            for w in info.warnings.iter().take(5) {
-                ui.colored_label(egui::Color32::YELLOW, w);
-            }
-            ui.label(format!(
-                "frame {:.1} ms ({:.0} fps)",
-                info.frame_ms,
-                1000.0 / info.frame_ms.max(1e-3)
-            ));
-            ui.label(info.adapter);
-            ui.horizontal(|ui| {
-                ui.add(egui::TextEdit::singleline(&mut st.mesh_path).desired_width(150.0));
-                if ui.button("open").clicked() {
-                    act.open_mesh = true;
+    // A fixed width, so the 3-D view does not move as the panel's content changes.
+    egui::Panel::left("panel")
+        .exact_size(PANEL_WIDTH)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                ui.heading("Mesh");
+                ui.label(info.name);
+                ui.label(format!(
+                    "{} vertices, {} triangles",
+                    info.vertices, info.triangles
+                ));
+                ui.label(format!("{} degenerate faces dropped", info.dropped));
+                ui.label(format!(
+                    "loaded in {:.0} ms, normals {:.0} ms",
+                    info.load_ms, info.normals_ms
+                ));
+                for w in info.warnings.iter().take(5) {
+                    ui.colored_label(egui::Color32::YELLOW, w);
                 }
-            });
-            ui.separator();
-            ui.heading("Shading");
-            let r = &mut st.scene.render;
-            ui.horizontal(|ui| {
-                ui.radio_value(&mut r.shading, ShadingKind::Flat, "flat");
-                ui.radio_value(&mut r.shading, ShadingKind::Gouraud, "Gouraud");
-                ui.radio_value(&mut r.shading, ShadingKind::Phong, "Phong");
-            });
-            ui.horizontal(|ui| {
-                ui.radio_value(&mut r.specular_model, SpecularKind::Phong, "Phong");
-                ui.radio_value(
-                    &mut r.specular_model,
-                    SpecularKind::BlinnPhong,
-                    "Blinn-Phong",
-                );
-            });
-            ui.checkbox(&mut r.two_sided, "two-sided lighting");
-            ui.checkbox(&mut r.cull, "cull back faces");
-            rgb(ui, "background", &mut r.background);
-            ui.horizontal(|ui| {
-                ui.radio_value(
-                    &mut st.projection,
-                    ProjectionKind::Perspective,
-                    "perspective",
-                );
-                ui.radio_value(
-                    &mut st.projection,
-                    ProjectionKind::Orthographic,
-                    "orthographic",
-                );
-            });
-            ui.horizontal(|ui| {
-                ui.radio_value(&mut st.orbit_mode, OrbitMode::Turntable, "turntable");
-                ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
-            });
-            ui.horizontal(|ui| {
-                ui.checkbox(&mut st.wire, "wireframe");
-                if info.wire_busy {
-                    ui.spinner();
-                }
-                ui.checkbox(&mut st.normals, "normals");
-                ui.checkbox(&mut st.gizmos, "lights");
-            });
-            if st.normals && info.normals_stride > 1 {
-                ui.label(format!("showing 1 in {} normals", info.normals_stride));
-            }
-            ui.separator();
-            ui.heading("Normals");
-            let n = &mut st.scene.normals;
-            if info.has_file_normals {
-                ui.checkbox(&mut n.recompute, "recompute (ignore the file's normals)");
-            }
-            ui.add_enabled_ui(n.recompute || !info.has_file_normals, |ui| {
+                ui.label(format!(
+                    "frame {:.1} ms ({:.0} fps)",
+                    info.frame_ms,
+                    1000.0 / info.frame_ms.max(1e-3)
+                ));
+                ui.label(info.adapter);
                 ui.horizontal(|ui| {
-                    ui.radio_value(&mut n.weighting, WeightingKind::Area, "area");
-                    ui.radio_value(&mut n.weighting, WeightingKind::Angle, "angle");
-                    ui.radio_value(&mut n.weighting, WeightingKind::Uniform, "uniform");
-                });
-                ui.horizontal(|ui| {
-                    ui.add(egui::Slider::new(&mut n.crease, 0.0..=180.0).text("crease °"));
-                    if info.normals_busy {
-                        ui.spinner();
+                    ui.add(egui::TextEdit::singleline(&mut st.mesh_path).desired_width(150.0));
+                    if ui.button("open").clicked() {
+                        act.open_mesh = true;
                     }
                 });
+                ui.separator();
+                ui.heading("Shading");
+                let r = &mut st.scene.render;
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut r.shading, ShadingKind::Flat, "flat");
+                    ui.radio_value(&mut r.shading, ShadingKind::Gouraud, "Gouraud");
+                    ui.radio_value(&mut r.shading, ShadingKind::Phong, "Phong");
+                });
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut r.specular_model, SpecularKind::Phong, "Phong");
+                    ui.radio_value(
+                        &mut r.specular_model,
+                        SpecularKind::BlinnPhong,
+                        "Blinn-Phong",
+                    );
+                });
+                ui.checkbox(&mut r.two_sided, "two-sided lighting");
+                ui.checkbox(&mut r.cull, "cull back faces");
+                rgb(ui, "background", &mut r.background);
+                ui.horizontal(|ui| {
+                    ui.radio_value(
+                        &mut st.projection,
+                        ProjectionKind::Perspective,
+                        "perspective",
+                    );
+                    ui.radio_value(
+                        &mut st.projection,
+                        ProjectionKind::Orthographic,
+                        "orthographic",
+                    );
+                });
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut st.orbit_mode, OrbitMode::Turntable, "turntable");
+                    ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
+                });
+                ui.horizontal(|ui| {
+                    ui.checkbox(&mut st.wire, "wireframe");
+                    if info.wire_busy {
+                        ui.spinner();
+                    }
+                    ui.checkbox(&mut st.normals, "normals");
+                    ui.checkbox(&mut st.gizmos, "lights");
+                });
+                if st.normals && info.normals_stride > 1 {
+                    ui.label(format!("showing 1 in {} normals", info.normals_stride));
+                }
+                ui.separator();
+                ui.heading("Normals");
+                let n = &mut st.scene.normals;
+                if info.has_file_normals {
+                    ui.checkbox(&mut n.recompute, "recompute (ignore the file's normals)");
+                }
+                ui.add_enabled_ui(n.recompute || !info.has_file_normals, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.radio_value(&mut n.weighting, WeightingKind::Area, "area");
+                        ui.radio_value(&mut n.weighting, WeightingKind::Angle, "angle");
+                        ui.radio_value(&mut n.weighting, WeightingKind::Uniform, "uniform");
+                    });
+                    ui.horizontal(|ui| {
+                        ui.add(egui::Slider::new(&mut n.crease, 0.0..=180.0).text("crease °"));
+                        if info.normals_busy {
+                            ui.spinner();
+                        }
+                    });
+                });
+                ui.separator();
+                ui.heading("Material");
+                let m = &mut st.scene.material;
+                rgb(ui, "ambient ρa", &mut m.ambient);
+                rgb(ui, "diffuse ρd", &mut m.diffuse);
+                rgb(ui, "specular ρsp", &mut m.specular);
+                ui.add(egui::Slider::new(&mut m.shininess, 0.0..=256.0).text("exponent f"));
+                ui.checkbox(&mut m.vertex_colors, "vertex colours");
+                ui.separator();
+                lights(ui, st, info, act);
+                ui.separator();
+                inspector(ui, info, act);
+                ui.separator();
+                ui.heading("Scene");
+                ui.add(egui::TextEdit::singleline(&mut st.scene_path));
+                ui.horizontal(|ui| {
+                    if ui.button("save").clicked() {
+                        act.save_scene = true;
+                    }
+                    if ui.button("load").clicked() {
+                        act.load_scene = true;
+                    }
+                    if ui.button("screenshot").clicked() {
+                        act.screenshot = true;
+                    }
+                });
+                if !info.status.is_empty() {
+                    ui.label(info.status);
+                }
             });
-            ui.separator();
-            ui.heading("Material");
-            let m = &mut st.scene.material;
-            rgb(ui, "ambient ρa", &mut m.ambient);
-            rgb(ui, "diffuse ρd", &mut m.diffuse);
-            rgb(ui, "specular ρsp", &mut m.specular);
-            ui.add(egui::Slider::new(&mut m.shininess, 0.0..=256.0).text("exponent f"));
-            ui.checkbox(&mut m.vertex_colors, "vertex colours");
-            ui.separator();
-            lights(ui, st, info, act);
-            ui.separator();
-            inspector(ui, info, act);
-            ui.separator();
-            ui.heading("Scene");
-            ui.add(egui::TextEdit::singleline(&mut st.scene_path));
-            ui.horizontal(|ui| {
-                if ui.button("save").clicked() {
-                    act.save_scene = true;
-                }
-                if ui.button("load").clicked() {
-                    act.load_scene = true;
-                }
-                if ui.button("screenshot").clicked() {
-                    act.screenshot = true;
-                }
-            });
-            if !info.status.is_empty() {
-                ui.label(info.status);
-            }
         });
-    });
 }
 
 fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut Actions) {
