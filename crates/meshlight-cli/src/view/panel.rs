@@ -108,6 +108,13 @@ pub fn windows(ctx: &egui::Context, info: &PanelInfo<'_>, help: bool, act: &mut 
                 }
             });
     }
+    if info.inspection.is_some() {
+        egui::Window::new("Lighting inspector")
+            .anchor(egui::Align2::RIGHT_BOTTOM, [-8.0, -8.0])
+            .collapsible(true)
+            .resizable(false)
+            .show(ctx, |ui| inspector(ui, info, act));
+    }
     if let Some((name, fraction, stage)) = info.loading {
         egui::Window::new("Loading")
             .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
@@ -325,15 +332,15 @@ fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut A
 
 /// The lighting inspector: the equation with its numbers filled in.
 fn inspector(ui: &mut egui::Ui, info: &PanelInfo<'_>, act: &mut Actions) {
-    ui.heading("Inspector");
     let Some(i) = info.inspection else {
-        ui.label("Click the mesh to see the equation at a point.");
         return;
     };
+    ui.label("I = Σ over lights of  Ia ρa + max(0, Is ρd (s·m)) + max(0, Is ρsp (r·v)^f)");
     let spec = match info.specular {
         SpecularModel::Phong => "(r·v)^f",
         SpecularModel::BlinnPhong => "(h·m)^f",
     };
+    ui.label("white m, yellow v, orange s, violet r or h");
     ui.label(format!("point {}", v3(i.point)));
     ui.label(format!(
         "m {}{}",
