@@ -378,3 +378,29 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
     let changed = mean_abs_diff(&read_png(&shot0).2, &img1.2);
     assert!(changed > 5.0, "{changed}");
 }
+
+#[test]
+fn a_file_that_fails_to_load_is_an_error_in_the_window_and_for_a_script() {
+    // The window opens at once and loads in the background; the load error is
+    // shown in it, and with --screenshot-after the run ends with that error.
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let bad = corpus("malformed/plyodine_ply_ascii_entry_bad_float.ply");
+    let shot = dir.path().join("never.png");
+    let run = view(
+        &x,
+        &[
+            bad.to_str().unwrap(),
+            "--screenshot-after",
+            "1",
+            shot.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(run.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("plyodine_ply_ascii_entry_bad_float.ply") && err.contains("line"),
+        "{err}"
+    );
+    assert!(!shot.exists());
+}
