@@ -888,8 +888,11 @@ impl App {
         let ms = t.elapsed().as_secs_f64() * 1000.0;
         self.last_frame_ms = ms;
         if self.mesh.is_some() {
+            // The first frame of a mesh includes its upload: not a frame time.
+            if self.frames > 0 {
+                self.frame_ms_total += ms;
+            }
             self.frames += 1;
-            self.frame_ms_total += ms;
         }
         let tris = self
             .mesh
@@ -938,7 +941,16 @@ impl App {
         {
             self.message = Some(format!("screenshot: {e:#}"));
         }
-        self.redraw_later();
+        let any = act.dismiss_error
+            || act.clear_inspector
+            || act.add_spot
+            || act.save_scene
+            || act.load_scene
+            || act.open_mesh
+            || act.screenshot;
+        if any {
+            self.redraw_later();
+        }
     }
 
     /// A warm spot light in the upper left of the view, aimed at the orbit's
@@ -1173,7 +1185,9 @@ impl App {
     fn handle(&mut self, event_loop: &ActiveEventLoop, event: WindowEvent) -> anyhow::Result<()> {
         if let Some(g) = &mut self.gfx {
             let r = g.egui_state.on_window_event(&g.window, &event);
-            if r.repaint {
+            // egui asks to repaint on every RedrawRequested too: heeding
+            // that would redraw forever, and an idle window must sleep.
+            if r.repaint && !matches!(event, WindowEvent::RedrawRequested) {
                 g.window.request_redraw();
             }
             let press_or_key = matches!(
@@ -1442,6 +1456,6 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
         return Err(anyhow!(m));
     }
     app.report.frames = app.frames;
-    app.report.mean_frame_ms = app.frame_ms_total / f64::from(app.frames.max(1));
+    app.report.mean_frame_ms = app.frame_ms_total / f64::from(app.frames.saturating_sub(1).max(1));
     Ok(app.report)
 }
