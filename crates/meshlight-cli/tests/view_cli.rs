@@ -307,6 +307,29 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
         (mx - (hx + 60.0)).abs() < 2.0 && (my - hy).abs() < 2.0,
         "the light went from ({hx}, {hy}) to ({mx}, {my}), not 60 px right"
     );
+
+    // The panel's crease slider (egui's layout is fixed: the panel is 300
+    // points wide and this row sits at y = 440), dragged from 60 to 0: the
+    // normals are recomputed in the background, every corner gets its own
+    // vertex, and the buffers are swapped (the title counts the vertices).
+    assert!(xdo(&x, &["getwindowname", &window]).contains(" 36013 vertices"));
+    // egui sees the hover, the press and each move in frames of their own.
+    let pause = || std::thread::sleep(std::time::Duration::from_millis(250));
+    xdo(&x, &["mousemove", "--window", &window, "42", "440"]);
+    pause();
+    xdo(&x, &["mousedown", "1"]);
+    for px in ["34", "24", "14", "4"] {
+        pause();
+        xdo(&x, &["mousemove", "--window", &window, px, "440"]);
+    }
+    pause();
+    xdo(&x, &["mouseup", "1"]);
+    wait_for("the split vertices", || {
+        !xdo(&x, &["getwindowname", &window]).contains(" 36013 vertices")
+    });
+    let (shot3, scene3) = screenshot(&x, dir.path());
+    let s3 = meshlight_scene::Scene::from_toml(&scene3).unwrap();
+    assert_eq!(s3.normals.crease, 0.0);
     xdo(&x, &["key", "Escape"]);
     wait_for("the window to close", || {
         child.try_wait().unwrap().is_some()
@@ -353,7 +376,7 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         read_png(&out)
     };
-    for (shot, scene) in [(&shot0, &s0), (&shot1, &s1)] {
+    for (shot, scene) in [(&shot0, &s0), (&shot1, &s1), (&shot3, &s3)] {
         let img = read_png(shot);
         let cpu = render(scene, "cpu");
         assert_eq!((img.0, img.1), (cpu.0, cpu.1));

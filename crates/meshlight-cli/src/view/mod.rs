@@ -894,16 +894,17 @@ impl App {
             }
             self.frames += 1;
         }
-        let tris = self
-            .mesh
-            .as_ref()
-            .map_or(0, |m| m.loaded.prepared.tri.triangle_count());
+        let (tris, verts) = self.mesh.as_ref().map_or((0, 0), |m| {
+            let t = &m.loaded.prepared.tri;
+            (t.triangle_count(), t.positions.len())
+        });
         g.window.set_title(&format!(
-            "{} - {:.1} ms ({:.0} fps) - {} triangles",
+            "{} - {:.1} ms ({:.0} fps) - {} triangles, {} vertices",
             self.args.title,
             ms,
             1000.0 / ms.max(1e-3),
-            tris
+            tris,
+            verts
         ));
         self.act(&act);
         Ok(())

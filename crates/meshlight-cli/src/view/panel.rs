@@ -143,7 +143,10 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
         .show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Mesh");
-                ui.label(info.name);
+                // One line whatever the path (hover for all of it): the layout
+                // below does not move with the file name.
+                ui.add(egui::Label::new(info.name).truncate())
+                    .on_hover_text(info.name);
                 ui.label(format!(
                     "{} vertices, {} triangles",
                     info.vertices, info.triangles
