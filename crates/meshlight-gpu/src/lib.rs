@@ -119,12 +119,59 @@ pub struct GpuRenderer {
 /// offscreen renderer share.
 pub struct Pipelines {
     layout: wgpu::BindGroupLayout,
-    /// Indexed `[mode][culled, not culled]`, modes flat, Gouraud, Phong.
-    pipelines: [[wgpu::RenderPipeline; 2]; 3],
+    pipeline_layout: wgpu::PipelineLayout,
+    format: wgpu::TextureFormat,
+    /// Pipelines built so far, specialised for a scene's lights and specular
+    /// model (see `shader_source`), by mode and culling.
+    cache: std::sync::Mutex<std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>>,
     /// Whether the shader applies the output gamma (a window) or leaves it to
     /// the CPU resolve (offscreen, so supersamples average linear values).
     gamma_in_shader: bool,
     overlay: OverlayPipelines,
+}
+
+/// What a mesh pipeline is specialised for.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct PipelineKey {
+    /// Each light's kind, in order: 0 point, 1 directional, 2 spot.
+    kinds: Vec<u8>,
+    blinn_phong: bool,
+    two_sided: bool,
+    vertex_colors: bool,
+    orthographic: bool,
+    shader_gamma: bool,
+    /// 0 flat, 1 Gouraud, 2 Phong.
+    mode: u8,
+    cull: bool,
+}
+
+/// shading.wgsl with the constants and the light sum for one scene: a
+/// software rasterizer (lavapipe) runs every branch of a per-fragment switch
+/// on the light kind, so each light's source function is named here instead.
+fn shader_source(key: &PipelineKey) -> String {
+    use std::fmt::Write;
+    let mut src = String::from(include_str!("shading.wgsl"));
+    let _ = writeln!(
+        src,
+        "\nconst BLINN_PHONG: bool = {};\nconst TWO_SIDED: bool = {};\nconst VERTEX_COLORS: bool = {};\nconst ORTHOGRAPHIC: bool = {};\nconst SHADER_GAMMA: bool = {};\n",
+        key.blinn_phong, key.two_sided, key.vertex_colors, key.orthographic, key.shader_gamma
+    );
+    src.push_str(
+        "fn sum_lights(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {\n    var sum = vec3<f32>(0.0);\n",
+    );
+    for (i, k) in key.kinds.iter().enumerate() {
+        let f = match k {
+            0 => "source_point",
+            1 => "source_directional",
+            _ => "source_spot",
+        };
+        let _ = writeln!(
+            src,
+            "    sum = sum + light_terms(g.lights[{i}], {f}(g.lights[{i}], p), m, v, mat);"
+        );
+    }
+    src.push_str("    return sum;\n}\n");
+    src
 }
 
 /// wgpu itself, at the version these types come from.
@@ -150,10 +197,6 @@ impl Pipelines {
         format: wgpu::TextureFormat,
         gamma_in_shader: bool,
     ) -> Pipelines {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("shading.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("shading.wgsl").into()),
-        });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("globals"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -172,59 +215,76 @@ impl Pipelines {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let attributes = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x3
-        ];
-        let make = |mode: &str, cull: bool| {
-            let (vs, fs) = (format!("vs_{mode}"), format!("fs_{mode}"));
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("mesh"),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(&vs),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Vertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &attributes,
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode: cull.then_some(wgpu::Face::Back),
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(&fs),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let pipelines = ["flat", "gouraud", "phong"].map(|m| [make(m, true), make(m, false)]);
         Pipelines {
             layout,
-            pipelines,
+            pipeline_layout,
+            format,
+            cache: std::sync::Mutex::default(),
             gamma_in_shader,
             overlay: OverlayPipelines::new(device, format),
         }
+    }
+
+    /// The pipeline for a key, built on first use.
+    fn pipeline(&self, device: &wgpu::Device, key: &PipelineKey) -> wgpu::RenderPipeline {
+        let mut cache = self
+            .cache
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(p) = cache.get(key) {
+            return p.clone();
+        }
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("shading.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shader_source(key).into()),
+        });
+        let attributes = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x3
+        ];
+        let mode = ["flat", "gouraud", "phong"][usize::from(key.mode.min(2))];
+        let (vs, fs) = (format!("vs_{mode}"), format!("fs_{mode}"));
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("mesh"),
+            layout: Some(&self.pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some(&vs),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attributes,
+                })],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                front_face: wgpu::FrontFace::Ccw,
+                cull_mode: key.cull.then_some(wgpu::Face::Back),
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some(&fs),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: self.format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        cache.insert(key.clone(), pipeline.clone());
+        pipeline
     }
 
     /// Records the mesh's draw into `encoder`: clears `color` to the
@@ -277,6 +337,29 @@ impl Pipelines {
                 resource: uniform.as_entire_binding(),
             }],
         });
+        let key = PipelineKey {
+            kinds: s
+                .lights
+                .iter()
+                .map(|l| match l.kind {
+                    LightKind::Point { .. } => 0,
+                    LightKind::Directional { .. } => 1,
+                    LightKind::Spot { .. } => 2,
+                })
+                .collect(),
+            blinn_phong: s.specular == SpecularModel::BlinnPhong,
+            two_sided: globals.flags[2] != 0,
+            vertex_colors: globals.flags[3] != 0,
+            orthographic: globals.eye[3] != 0.0,
+            shader_gamma: globals.output[1] != 0.0,
+            mode: match s.shading {
+                ShadingMode::Flat => 0,
+                ShadingMode::Gouraud => 1,
+                ShadingMode::Phong => 2,
+            },
+            cull: s.cull,
+        };
+        let pipeline = self.pipeline(device, &key);
         let b = s.background;
         let bg = if self.gamma_in_shader && globals.output[1] != 0.0 {
             b.powf(globals.output[0])
@@ -311,14 +394,9 @@ impl Pipelines {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        let mode = match s.shading {
-            ShadingMode::Flat => 0,
-            ShadingMode::Gouraud => 1,
-            ShadingMode::Phong => 2,
-        };
         let [x, y, w, h] = viewport;
         pass.set_viewport(x, y, w.max(1.0), h.max(1.0), 0.0, 1.0);
-        pass.set_pipeline(&self.pipelines[mode][usize::from(!s.cull)]);
+        pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         if mesh.flat {

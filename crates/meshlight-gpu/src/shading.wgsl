@@ -52,7 +52,7 @@ struct Material {
 // Mirrors Material::with_color: a vertex colour replaces rho_a and rho_d.
 fn material(color: vec3<f32>) -> Material {
     var m = Material(g.mat_ambient.xyz, g.mat_diffuse.xyz, g.mat_specular.xyz, g.mat_specular.w);
-    if (g.flags.w != 0u) {
+    if (VERTEX_COLORS) {
         m.ambient = color;
         m.diffuse = color;
     }
@@ -101,41 +101,49 @@ fn unit(d: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(0.0);
 }
 
-// Mirrors meshlight_shading::source_vector.
-fn source_vector(l: Light, p: vec3<f32>) -> Source {
-    var out = Source(vec3<f32>(0.0), vec3<f32>(0.0), false);
-    if (l.kind.x == 1u) {
-        let s = unit(-l.direction.xyz);
-        if (s.w == 0.0) {
-            return out;
-        }
-        return Source(s.xyz, l.intensity.xyz, true);
+// The pipeline is built for one scene: it appends BLINN_PHONG, TWO_SIDED,
+// VERTEX_COLORS, ORTHOGRAPHIC and SHADER_GAMMA as constants (a software
+// rasterizer pays for a uniform branch on every fragment), and `sum_lights`.
+
+// Mirrors meshlight_shading::source_vector, one function per light kind:
+// the pipeline is specialised for the scene's lights (see `shade_unit`), so
+// a software rasterizer does not evaluate every kind's branch per fragment.
+fn source_directional(l: Light, p: vec3<f32>) -> Source {
+    let s = unit(-l.direction.xyz);
+    if (s.w == 0.0) {
+        return Source(vec3<f32>(0.0), vec3<f32>(0.0), false);
     }
+    return Source(s.xyz, l.intensity.xyz, true);
+}
+
+fn source_point(l: Light, p: vec3<f32>) -> Source {
     let to = l.position.xyz - p;
     let d = length(to);
     if (!(d > 0.0 && d < BIG)) {
-        return out;
+        return Source(vec3<f32>(0.0), vec3<f32>(0.0), false);
     }
-    let s = to / d;
-    var intensity = l.intensity.xyz * attenuation(l.attenuation, d);
-    if (l.kind.x == 2u) {
-        let axis = unit(l.direction.xyz);
-        if (axis.w == 0.0) {
-            return out;
-        }
-        let cos_beta = dot(-s, axis.xyz);
-        if (cos_beta < l.spot.x) {
-            return out;
-        }
-        intensity = intensity * pow_exponent(max(cos_beta, 0.0), max(l.spot.y, 0.0));
-    }
-    return Source(s, intensity, true);
+    return Source(to / d, l.intensity.xyz * attenuation(l.attenuation, d), true);
 }
 
-// Mirrors meshlight_shading::light_terms, returning the sum of its three terms.
-fn light_terms(l: Light, p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
+fn source_spot(l: Light, p: vec3<f32>) -> Source {
+    var out = source_point(l, p);
+    let axis = unit(l.direction.xyz);
+    if (!out.ok || axis.w == 0.0) {
+        return Source(vec3<f32>(0.0), vec3<f32>(0.0), false);
+    }
+    let cos_beta = dot(-out.s, axis.xyz);
+    if (cos_beta < l.spot.x) {
+        return Source(vec3<f32>(0.0), vec3<f32>(0.0), false);
+    }
+    out.intensity = out.intensity * pow_exponent(max(cos_beta, 0.0), max(l.spot.y, 0.0));
+    return out;
+}
+
+// Mirrors meshlight_shading::light_terms, returning the sum of its three
+// terms, given the light's source vector at p. BLINN_PHONG is a constant
+// the pipeline is built with (Phong's r·v otherwise).
+fn light_terms(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
     let ambient = l.ambient.xyz * mat.ambient;
-    let src = source_vector(l, p);
     if (!src.ok) {
         return ambient;
     }
@@ -144,7 +152,7 @@ fn light_terms(l: Light, p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material
     var specular = vec3<f32>(0.0);
     if (sm > 0.0) {
         var c = 0.0;
-        if (g.flags.y == 0u) {
+        if (!BLINN_PHONG) {
             let r = -src.s + 2.0 * sm * m;
             c = dot(r, v);
         } else {
@@ -163,17 +171,15 @@ fn light_terms(l: Light, p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material
 }
 
 // Mirrors meshlight_shading::shade_unit: the sum over all lights, clamped.
+// The pipeline appends `fn sum_lights`, one light_terms call per light of
+// the scene with its kind's source function (written by Pipelines).
 fn shade_unit(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
-    var sum = vec3<f32>(0.0);
-    for (var i = 0u; i < g.counts.x; i = i + 1u) {
-        sum = sum + light_terms(g.lights[i], p, m, v, mat);
-    }
-    return clamp(sum, vec3<f32>(0.0), vec3<f32>(1.0));
+    return clamp(sum_lights(p, m, v, mat), vec3<f32>(0.0), vec3<f32>(1.0));
 }
 
 // Mirrors Camera::view_vector_with.
 fn view_vector(p: vec3<f32>) -> vec3<f32> {
-    if (g.eye.w != 0.0) {
+    if (ORTHOGRAPHIC) {
         return g.back.xyz;
     }
     let u = unit(g.eye.xyz - p);
@@ -203,7 +209,7 @@ struct VIn {
 
 // The fragment's final value: linear, or with the output gamma for a window.
 fn output(c: vec3<f32>) -> vec4<f32> {
-    if (g.output.y != 0.0) {
+    if (SHADER_GAMMA) {
         return vec4<f32>(pow(c, vec3<f32>(g.output.x)), 1.0);
     }
     return vec4<f32>(c, 1.0);
@@ -240,7 +246,7 @@ fn fs_phong(in: PhongOut, @builtin(front_facing) front: bool) -> @location(0) ve
     } else {
         n = vec3<f32>(0.0);
     }
-    if (g.flags.z != 0u && !front) {
+    if (TWO_SIDED && !front) {
         n = -n;
     }
     return output(shade_unit(in.world, n, view_vector(in.world), material(in.color)));
@@ -264,7 +270,7 @@ fn vs_gouraud(in: VIn) -> GouraudOut {
     let mat = material(in.color.rgb);
     out.lit_front = shade_unit(world, n, v, mat);
     out.lit_back = out.lit_front;
-    if (g.flags.z != 0u) {
+    if (TWO_SIDED) {
         out.lit_back = shade_unit(world, -n, v, mat);
     }
     return out;
@@ -300,7 +306,7 @@ fn vs_flat(in: VIn) -> FlatOut {
 @fragment
 fn fs_flat(in: FlatOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     var n = world_normal(in.normal);
-    if (g.flags.z != 0u && !front) {
+    if (TWO_SIDED && !front) {
         n = -n;
     }
     return output(shade_unit(in.point, n, view_vector(in.point), material(in.color)));

@@ -272,6 +272,24 @@ fn cpu_and_gpu_agree() {
             assert!(covered > 2000, "{name}: {covered} pixels covered");
             assert!(mean <= 1.0 && worst <= 8, "{}", report.join("\n"));
         }
+        // The pipelines are specialised per scene (light kinds, one- or
+        // two-sided, culling, gamma in the shader or not): other variants.
+        for (two_sided, cull, kinds) in [(false, true, [1usize, 2]), (false, false, [0, 0])] {
+            let mut s = settings(ShadingMode::Phong, SpecularModel::Phong, persp);
+            s.model = *model;
+            s.two_sided = two_sided;
+            s.cull = cull;
+            let all = lights();
+            s.lights = kinds.iter().map(|&k| all[k]).collect();
+            let cpu = render(mesh, &s).unwrap();
+            let on_gpu = gpu.render(&smooth, &s).unwrap();
+            let bg = (s.background * 255.0 + 0.5).as_uvec3();
+            let (mean, worst) = compare(&cpu, &on_gpu, [bg.x as u8, bg.y as u8, bg.z as u8], false);
+            report.push(format!(
+                "{name} two-sided {two_sided} cull {cull} lights {kinds:?}: mean {mean:.3}/255, max {worst}/255"
+            ));
+            assert!(mean <= 1.0 && worst <= 8, "{}", report.join("\n"));
+        }
     }
     eprintln!("{}", report.join("\n"));
 }
