@@ -57,7 +57,7 @@ pub struct GpuStats {
     pub resolve_ms: f64,
 }
 
-/// One vertex as the shaders see it (40 bytes).
+/// One flat-shading corner as the shaders see it (`FlatIn`; 40 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Vertex {
@@ -65,6 +65,16 @@ struct Vertex {
     normal: [f32; 3],
     color: [u8; 4],
     flat_point: [f32; 3],
+}
+
+/// An indexed vertex for Gouraud and Phong shading (`VIn`; 28 bytes: a
+/// software rasterizer fetches every byte of every vertex).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct SmoothVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    color: [u8; 4],
 }
 
 /// One light as the shaders see it (`Light` in shading.wgsl; 112 bytes).
@@ -238,9 +248,17 @@ impl Pipelines {
             label: Some("shading.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shader_source(key).into()),
         });
-        let attributes = wgpu::vertex_attr_array![
+        let flat_attributes = wgpu::vertex_attr_array![
             0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x3
         ];
+        let smooth_attributes = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4
+        ];
+        let (stride, attributes) = if key.mode == 0 {
+            (std::mem::size_of::<Vertex>(), &flat_attributes[..])
+        } else {
+            (std::mem::size_of::<SmoothVertex>(), &smooth_attributes[..])
+        };
         let mode = ["flat", "gouraud", "phong"][usize::from(key.mode.min(2))];
         let (vs, fs) = (format!("vs_{mode}"), format!("fs_{mode}"));
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -251,9 +269,9 @@ impl Pipelines {
                 entry_point: Some(&vs),
                 compilation_options: Default::default(),
                 buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    array_stride: stride as u64,
                     step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &attributes,
+                    attributes,
                 })],
             },
             primitive: wgpu::PrimitiveState {
@@ -749,7 +767,21 @@ impl GpuMesh {
         let p = mesh.positions;
         let white = [255u8; 4];
         let color = |i: usize| mesh.colors.map_or(white, |c| c[i]);
-        let (vertices, indices): (Vec<Vertex>, Vec<u32>) = if flat {
+        let max = device.limits().max_buffer_size;
+        let make = |contents: &[u8], usage| -> Result<wgpu::Buffer, GpuError> {
+            if contents.len() as u64 > max {
+                return Err(GpuError::Unsupported(format!(
+                    "{} bytes of vertices (the device allows {max})",
+                    contents.len()
+                )));
+            }
+            Ok(device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: None,
+                contents,
+                usage,
+            }))
+        };
+        let (vertices, indices, count) = if flat {
             let mut v = Vec::with_capacity(mesh.indices.len());
             for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
                 let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
@@ -778,46 +810,33 @@ impl GpuMesh {
                     });
                 }
             }
-            (v, Vec::new())
+            let vb = make(bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
+            // wgpu wants a non-empty index buffer even when it is not used.
+            let ib = make(bytemuck::cast_slice(&[0u32]), wgpu::BufferUsages::INDEX)?;
+            (vb, ib, v.len())
         } else {
             let normals = mesh.normals.ok_or_else(|| {
                 GpuError::Unsupported("Gouraud and Phong shading need vertex normals".into())
             })?;
-            let v = (0..p.len())
-                .map(|i| Vertex {
+            let v: Vec<SmoothVertex> = (0..p.len())
+                .map(|i| SmoothVertex {
                     position: p[i].to_array(),
                     normal: normals[i].to_array(),
                     color: color(i),
-                    flat_point: [0.0; 3],
                 })
                 .collect();
-            (v, mesh.indices.to_vec())
-        };
-        let max = device.limits().max_buffer_size;
-        let vbytes = (vertices.len() * std::mem::size_of::<Vertex>()) as u64;
-        if vbytes > max {
-            return Err(GpuError::Unsupported(format!(
-                "{vbytes} bytes of vertices (the device allows {max})"
-            )));
-        }
-        let count = if flat { vertices.len() } else { indices.len() };
-        let make = |contents: &[u8], usage| {
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: None,
-                contents,
-                usage,
-            })
+            let vb = make(bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
+            let idx: &[u32] = if mesh.indices.is_empty() {
+                &[0]
+            } else {
+                mesh.indices
+            };
+            let ib = make(bytemuck::cast_slice(idx), wgpu::BufferUsages::INDEX)?;
+            (vb, ib, mesh.indices.len())
         };
         Ok(GpuMesh {
-            vertices: make(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX),
-            indices: make(
-                bytemuck::cast_slice(if indices.is_empty() {
-                    &[0u32]
-                } else {
-                    &indices
-                }),
-                wgpu::BufferUsages::INDEX,
-            ),
+            vertices,
+            indices,
             index_count: u32::try_from(count)
                 .map_err(|_| GpuError::Unsupported("more than 2^32 indices".into()))?,
             flat,

@@ -199,11 +199,19 @@ fn world_normal(n: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(0.0);
 }
 
+// An indexed vertex (Gouraud and Phong: 28 bytes).
 struct VIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) color: vec4<f32>,
-    // Flat shading: the point where the face's equation is evaluated.
+}
+
+// A flat-shading corner (40 bytes): the face's normal and colour, and
+struct FlatIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    // the point where the face's equation is evaluated.
     @location(3) flat_point: vec3<f32>,
 }
 
@@ -294,7 +302,7 @@ struct FlatOut {
 // Flat: the face's own normal at the face's point; every vertex of the
 // (unindexed) face carries the same values, like ShadingMode::Flat.
 @vertex
-fn vs_flat(in: VIn) -> FlatOut {
+fn vs_flat(in: FlatIn) -> FlatOut {
     var out: FlatOut;
     out.clip = g.mvp * vec4<f32>(in.position, 1.0);
     out.normal = in.normal;
