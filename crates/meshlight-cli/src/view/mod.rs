@@ -849,7 +849,9 @@ impl App {
         }
         g.egui_renderer
             .update_buffers(&g.device, &g.queue, &mut encoder, &jobs, &screen);
-        {
+        // No panel or window showing: no pass (a software rasterizer would
+        // read and write the whole frame for nothing).
+        if !jobs.is_empty() {
             let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("egui"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
