@@ -775,11 +775,13 @@ impl GpuMesh {
                     contents.len()
                 )));
             }
-            Ok(device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: None,
-                contents,
-                usage,
-            }))
+            Ok(
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: None,
+                    contents,
+                    usage,
+                }),
+            )
         };
         let (vertices, indices, count) = if flat {
             let mut v = Vec::with_capacity(mesh.indices.len());

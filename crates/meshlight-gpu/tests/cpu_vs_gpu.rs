@@ -273,14 +273,29 @@ fn cpu_and_gpu_agree() {
             assert!(mean <= 1.0 && worst <= 8, "{}", report.join("\n"));
         }
         // The pipelines are specialised per scene (light kinds, one- or
-        // two-sided, culling, gamma in the shader or not): other variants.
-        for (two_sided, cull, kinds) in [(false, true, [1usize, 2]), (false, false, [0, 0])] {
+        // two-sided, culling, gamma in the shader or not): other variants,
+        // up to the sixteen lights the shaders take.
+        let sixteen: Vec<usize> = (0..16).map(|k| k % 3).collect();
+        for (two_sided, cull, kinds) in [
+            (false, true, vec![1usize, 2]),
+            (false, false, vec![0, 0]),
+            (true, false, sixteen),
+        ] {
             let mut s = settings(ShadingMode::Phong, SpecularModel::Phong, persp);
             s.model = *model;
             s.two_sided = two_sided;
             s.cull = cull;
             let all = lights();
-            s.lights = kinds.iter().map(|&k| all[k]).collect();
+            // Dimmed so that sixteen lights do not saturate everything.
+            let scale = 1.0 / kinds.len() as f32;
+            s.lights = kinds
+                .iter()
+                .map(|&k| Light {
+                    intensity: all[k].intensity * scale * 2.0,
+                    ambient: all[k].ambient * scale,
+                    ..all[k]
+                })
+                .collect();
             let cpu = render(mesh, &s).unwrap();
             let on_gpu = gpu.render(&smooth, &s).unwrap();
             let bg = (s.background * 255.0 + 0.5).as_uvec3();
