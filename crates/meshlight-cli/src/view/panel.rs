@@ -75,6 +75,31 @@ fn rgb(ui: &mut egui::Ui, label: &str, c: &mut Rgb) {
     });
 }
 
+/// The brightest channel of a colour as a number (the colour picker stops at
+/// 1): changing it scales all three channels, keeping the hue.
+fn strength(ui: &mut egui::Ui, c: &mut Rgb) {
+    let old = c.0.iter().copied().fold(0.0f32, f32::max);
+    let mut k = old;
+    ui.horizontal(|ui| {
+        ui.add(
+            egui::DragValue::new(&mut k)
+                .speed(0.01)
+                .range(0.0..=100.0)
+                .max_decimals(3),
+        );
+        ui.label("strength (brightest channel)");
+    });
+    if k != old {
+        if old > 0.0 {
+            for x in &mut c.0 {
+                *x *= k / old;
+            }
+        } else {
+            c.0 = [k; 3];
+        }
+    }
+}
+
 fn vec3(ui: &mut egui::Ui, label: &str, v: &mut [f32; 3]) {
     ui.horizontal(|ui| {
         ui.label(label);
@@ -303,6 +328,7 @@ fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut A
                 vec3(ui, "direction", &mut l.direction);
             }
             rgb(ui, "intensity Is", &mut l.intensity);
+            strength(ui, &mut l.intensity);
             rgb(ui, "ambient Ia", &mut l.ambient);
             if l.kind == LightType::Spot {
                 ui.add(egui::Slider::new(&mut l.cutoff, 0.0..=90.0).text("cutoff °"));
