@@ -427,3 +427,44 @@ fn a_file_that_fails_to_load_is_an_error_in_the_window_and_for_a_script() {
     );
     assert!(!shot.exists());
 }
+
+#[test]
+fn a_closed_mesh_looks_the_same_with_its_back_faces_skipped() {
+    // The example cube is closed and faces outwards, so the window skips its
+    // back faces from outside; the image must not change.
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("cube.png");
+    let run = view(
+        &x,
+        &[
+            "--example",
+            "cube",
+            "--size",
+            "240x180",
+            "--no-panel",
+            "--screenshot-after",
+            "2",
+            shot.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let cpu = dir.path().join("cpu.png");
+    let r = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "--size",
+        "240x180",
+        "-o",
+        cpu.to_str().unwrap(),
+    ]);
+    assert!(r.status.success());
+    let (a, b) = (read_png(&shot), read_png(&cpu));
+    let mean = mean_abs_diff(&a.2, &b.2);
+    assert!(mean <= 1.0, "window vs render: {mean}/255");
+}

@@ -34,6 +34,7 @@
 //! ```
 
 mod bounds;
+mod closed;
 mod crease;
 mod error;
 mod faces;
@@ -45,6 +46,7 @@ mod tessellate;
 mod tri;
 
 pub use bounds::{Aabb, Sphere};
+pub use closed::{Closure, closure};
 pub use crease::{Creased, crease_normals};
 pub use error::MeshError;
 pub use faces::FaceList;

@@ -69,6 +69,9 @@ pub struct Loaded {
     pub load_ms: f64,
     pub normals_ms: f64,
     pub normals: NormalsSection,
+    /// Whether the polygons close a surface facing outwards (then the view
+    /// skips back faces when the eye is outside the mesh: the same image, faster).
+    pub closure: meshlight_mesh::Closure,
 }
 
 /// What a finished job hands back.
@@ -178,6 +181,8 @@ fn load(
     progress.stage("building the mesh");
     let poly = PolyMesh::from_ply(ply).with_context(|| format!("{name}: building the mesh"))?;
     let load_ms = t.elapsed().as_secs_f64() * 1000.0;
+    progress.stage("checking the surface");
+    let closure = meshlight_mesh::closure(poly.positions(), poly.faces());
     progress.stage("computing normals");
     let t = Instant::now();
     let prepared = render::prepare_with(poly.clone(), scene, true, true, &mut Timings::new())
@@ -190,5 +195,6 @@ fn load(
         load_ms,
         normals_ms: t.elapsed().as_secs_f64() * 1000.0,
         normals: scene.normals.clone(),
+        closure,
     })
 }

@@ -215,6 +215,13 @@ impl App {
         s.width = (self.viewport[2] as u32).max(1);
         s.height = (self.viewport[3] as u32).max(1);
         s.samples = 1;
+        // A closed surface facing outwards, seen from outside its bounding
+        // sphere: no back face can show, so skip them (half the triangles).
+        let (_, center, radius) = self.frame()?;
+        if m.loaded.closure.back_faces_hidden() && (s.camera.eye - center).length() > radius * 1.001
+        {
+            s.cull = true;
+        }
         Some(s)
     }
 
@@ -681,6 +688,7 @@ impl App {
                 load_ms: m.map_or(0.0, |m| m.load_ms),
                 normals_ms: m.map_or(0.0, |m| m.normals_ms),
                 has_file_normals: m.is_some_and(|m| m.poly.attributes.normals.is_some()),
+                closed: m.is_some_and(|m| m.closure.back_faces_hidden()),
                 frame_ms: self.last_frame_ms,
                 adapter: &self.report.adapter,
                 status: &self.status,

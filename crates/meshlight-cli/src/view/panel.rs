@@ -41,6 +41,7 @@ pub struct PanelInfo<'a> {
     pub load_ms: f64,
     pub normals_ms: f64,
     pub has_file_normals: bool,
+    pub closed: bool,
     pub frame_ms: f64,
     pub adapter: &'a str,
     pub status: &'a str,
@@ -176,7 +177,16 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                     "{} vertices, {} triangles",
                     info.vertices, info.triangles
                 ));
-                ui.label(format!("{} degenerate faces dropped", info.dropped));
+                // One line either way, so the layout below does not move.
+                ui.label(format!(
+                    "{} degenerate faces dropped{}",
+                    info.dropped,
+                    if info.closed { "; closed surface" } else { "" }
+                ))
+                .on_hover_text(
+                    "A closed surface facing outwards: seen from outside, its back \
+                     faces are skipped (the same image, faster).",
+                );
                 ui.label(format!(
                     "loaded in {:.0} ms, normals {:.0} ms",
                     info.load_ms, info.normals_ms
