@@ -120,7 +120,6 @@ struct App {
     viewport: [f32; 4],
     cursor: (f32, f32),
     buttons: [bool; 3],
-    pressed_at: (f32, f32),
     moved: f32,
     last_click: Option<(Instant, (f32, f32))>,
     dragging: Option<(usize, Handle)>,
@@ -738,13 +737,14 @@ impl App {
         }
         let settings = self.settings();
         let mut on_top = Vec::new();
-        if let Some(s) = &settings {
-            if self.show_gizmos {
-                on_top.extend(self.gizmos(s).1);
-            }
-            if let Some((_, segs)) = self.inspection(s) {
-                on_top.extend(segs);
-            }
+        if let Some(s) = &settings
+            && self.show_gizmos
+        {
+            on_top.extend(self.gizmos(s).1);
+        }
+        // The inspector's vectors, as the panel showed them this frame.
+        if let Some((_, segs)) = inspected {
+            on_top.extend(segs);
         }
         let g = self.gfx.as_mut().context("no window")?;
         let frame = match g.surface.get_current_texture() {
@@ -1277,7 +1277,6 @@ impl App {
                 let was = self.buttons[i];
                 self.buttons[i] = pressed;
                 if pressed {
-                    self.pressed_at = self.cursor;
                     self.moved = 0.0;
                     if i == 0 {
                         self.dragging = self.handle_under_cursor();
@@ -1423,7 +1422,6 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
         viewport: [0.0, 0.0, 1.0, 1.0],
         cursor: (0.0, 0.0),
         buttons: [false; 3],
-        pressed_at: (0.0, 0.0),
         moved: 0.0,
         last_click: None,
         dragging: None,
