@@ -468,3 +468,74 @@ fn a_closed_mesh_looks_the_same_with_its_back_faces_skipped() {
     let mean = mean_abs_diff(&a.2, &b.2);
     assert!(mean <= 1.0, "window vs render: {mean}/255");
 }
+
+/// Drops a file on the window as a file manager does (tests/xdnd_drop.py).
+fn drop_file(x: &Xvfb, window: &str, path: &std::path::Path) {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/xdnd_drop.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .args([window, "500", "250", path.to_str().unwrap()])
+        .env("DISPLAY", &x.display)
+        .output()
+        .expect("python3");
+    assert!(
+        out.status.success(),
+        "xdnd_drop.py (needs python-xlib; .ci/run installs it): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn dropped_files_open_meshes_and_load_scenes() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let runtime = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_meshlight"))
+        .args(["view", "--example", "cube", "--size", "800x500"])
+        .current_dir(dir.path())
+        .env("DISPLAY", &x.display)
+        .env("XDG_RUNTIME_DIR", runtime.path())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut window = String::new();
+    wait_for("the window", || {
+        let out = Command::new("xdotool")
+            .args(["search", "--name", "^meshlight"])
+            .env("DISPLAY", &x.display)
+            .output()
+            .expect("xdotool");
+        window = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .next()
+            .unwrap_or("")
+            .to_string();
+        !window.is_empty()
+    });
+    wait_for("the cube", || {
+        xdo(&x, &["getwindowname", &window]).contains(" 12 triangles")
+    });
+    // A PLY file: it loads in the background and replaces the cube.
+    drop_file(&x, &window, &corpus("stanford/bun_zipper.ply"));
+    wait_for("the dropped bunny", || {
+        xdo(&x, &["getwindowname", &window]).contains(" 69451 triangles")
+    });
+    // A scene file: its settings apply to the mesh on show.
+    let scene = dir.path().join("dropped.toml");
+    std::fs::write(
+        &scene,
+        "[render]\nshading = \"flat\"\n[material]\nshininess = 7.0\n",
+    )
+    .unwrap();
+    drop_file(&x, &window, &scene);
+    xdo(&x, &["windowfocus", "--sync", &window]);
+    let (_, saved) = screenshot(&x, dir.path());
+    let s = meshlight_scene::Scene::from_toml(&saved).unwrap();
+    assert_eq!(s.render.shading, meshlight_scene::ShadingKind::Flat);
+    assert_eq!(s.material.shininess, 7.0);
+    xdo(&x, &["key", "Escape"]);
+    wait_for("the window to close", || {
+        child.try_wait().unwrap().is_some()
+    });
+    assert!(child.wait().unwrap().success());
+}
