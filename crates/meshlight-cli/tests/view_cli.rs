@@ -14,10 +14,14 @@ use common::{corpus, mean_abs_diff, meshlight, read_png};
 struct Xvfb {
     child: Child,
     display: String,
+    /// Xvfb's stdout, kept open: a server writing to a closed pipe dies.
+    _stdout: BufReader<std::process::ChildStdout>,
 }
 
 impl Xvfb {
     fn start() -> Xvfb {
+        // -noreset: the server keeps running when its last client leaves
+        // (xdotool connects and disconnects between the app's connections).
         let mut child = Command::new("Xvfb")
             .args([
                 "-displayfd",
@@ -27,13 +31,15 @@ impl Xvfb {
                 "1280x800x24",
                 "-nolisten",
                 "tcp",
+                "-noreset",
             ])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .expect("Xvfb (apt-get install xvfb; .ci/run installs it)");
+        let mut stdout = BufReader::new(child.stdout.take().unwrap());
         let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
+        stdout
             .read_line(&mut line)
             .expect("Xvfb prints its display number");
         let n = line.trim();
@@ -41,6 +47,7 @@ impl Xvfb {
         Xvfb {
             child,
             display: format!(":{n}"),
+            _stdout: stdout,
         }
     }
 }
@@ -177,6 +184,33 @@ fn xdo(x: &Xvfb, args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).trim().to_string()
 }
 
+/// The window of the `meshlight view` running as `child`, once it appears
+/// (fails with the program's stderr if it exits first).
+fn find_window(x: &Xvfb, child: &mut Child) -> String {
+    let mut window = String::new();
+    wait_for("the window", || {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            if let Some(e) = child.stderr.as_mut() {
+                let _ = std::io::Read::read_to_string(e, &mut err);
+            }
+            panic!("meshlight view exited ({status}) before its window appeared: {err}");
+        }
+        let out = Command::new("xdotool")
+            .args(["search", "--name", "^meshlight"])
+            .env("DISPLAY", &x.display)
+            .output()
+            .expect("xdotool (apt-get install xdotool; .ci/run installs it)");
+        window = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .next()
+            .unwrap_or("")
+            .to_string();
+        !window.is_empty()
+    });
+    window
+}
+
 /// Waits up to a minute for `f` to hold.
 fn wait_for(what: &str, mut f: impl FnMut() -> bool) {
     let start = std::time::Instant::now();
@@ -204,7 +238,17 @@ fn screenshot(x: &Xvfb, dir: &std::path::Path) -> (std::path::PathBuf, String) {
     let before = count();
     xdo(x, &["key", "s"]);
     wait_for("the screenshot", || count() > before);
-    let png = dir.join(format!("meshlight-screenshot-{before:03}.png"));
+    // The newest pair, once no more are coming.
+    let mut last = count();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        let now = count();
+        if now == last {
+            break;
+        }
+        last = now;
+    }
+    let png = dir.join(format!("meshlight-screenshot-{:03}.png", last - 1));
     let toml = png.with_extension("toml");
     assert!(png.is_file(), "{}", png.display());
     (png, std::fs::read_to_string(&toml).unwrap())
@@ -225,25 +269,54 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
         .spawn()
         .unwrap();
     // The window appears at once; its title counts the triangles once loaded.
-    let mut window = String::new();
-    wait_for("the window", || {
-        let out = Command::new("xdotool")
-            .args(["search", "--name", "^meshlight"])
-            .env("DISPLAY", &x.display)
-            .output()
-            .expect("xdotool (apt-get install xdotool; .ci/run installs it)");
-        window = String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .next()
-            .unwrap_or("")
-            .to_string();
-        !window.is_empty()
-    });
+    let window = find_window(&x, &mut child);
     wait_for("the bunny to load", || {
         xdo(&x, &["getwindowname", &window]).contains(" 69451 triangles")
     });
     xdo(&x, &["windowfocus", "--sync", &window]);
     let (shot0, scene0) = screenshot(&x, dir.path());
+
+    // A click on the bunny opens the lighting inspector; the next saved scene
+    // records its numbers as comments, and the clamped sum is the pixel the
+    // window drew there (the equation on the CPU against the GPU's pixel).
+    xdo(&x, &["mousemove", "--window", &window, "560", "300"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    xdo(&x, &["click", "1"]);
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let (shot_i, scene_i) = screenshot(&x, dir.path());
+    let comment = |key: &str| -> Vec<f32> {
+        let line = scene_i
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("# {key} = [")))
+            .unwrap_or_else(|| panic!("no inspector line {key} in\n{scene_i}"));
+        line.trim_end_matches(']')
+            .split(',')
+            .map(|v| v.trim().parse().unwrap())
+            .collect()
+    };
+    let pixel = comment("pixel");
+    let clamped = comment("clamped");
+    let img = read_png(&shot_i);
+    let (px, py) = (pixel[0] as u32, pixel[1] as u32);
+    let at = 3 * (py * img.0 + px) as usize;
+    for (c, value) in clamped.iter().enumerate() {
+        let expect = value * 255.0;
+        let got = f32::from(img.2[at + c]);
+        assert!(
+            (expect - got).abs() <= 4.0,
+            "pixel ({px}, {py}) channel {c}: the window drew {got}, the inspector says {expect}"
+        );
+    }
+    assert!(meshlight_scene::Scene::from_toml(&scene_i).is_ok());
+    // A click on the background closes the inspector.
+    xdo(&x, &["mousemove", "--window", &window, "310", "490"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    xdo(&x, &["click", "1"]);
+    // The pointer and the keyboard reach the window by different X event
+    // streams: let the click land before S.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let (_, cleared) = screenshot(&x, dir.path());
+    assert!(!cleared.contains("# clamped"), "{cleared}");
 
     // A left drag of 150 pixels to the right, in the 3-D view (right of the panel).
     xdo(&x, &["mousemove", "--window", &window, "600", "250"]);
@@ -498,20 +571,7 @@ fn dropped_files_open_meshes_and_load_scenes() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut window = String::new();
-    wait_for("the window", || {
-        let out = Command::new("xdotool")
-            .args(["search", "--name", "^meshlight"])
-            .env("DISPLAY", &x.display)
-            .output()
-            .expect("xdotool");
-        window = String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .next()
-            .unwrap_or("")
-            .to_string();
-        !window.is_empty()
-    });
+    let window = find_window(&x, &mut child);
     wait_for("the cube", || {
         xdo(&x, &["getwindowname", &window]).contains(" 12 triangles")
     });

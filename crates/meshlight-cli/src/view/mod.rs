@@ -103,6 +103,8 @@ enum Handle {
 struct Picked {
     triangle: usize,
     bary: Vec3,
+    /// The clicked pixel's centre in the 3-D view.
+    pixel: (f32, f32),
 }
 
 struct App {
@@ -239,8 +241,12 @@ impl App {
 
     /// The triangle under the cursor, if the mesh is there.
     fn hit_under_cursor(&self) -> Option<meshlight_view::Hit> {
+        self.hit_at(self.view_cursor())
+    }
+
+    /// The triangle at a point of the 3-D view (pixels), if the mesh is there.
+    fn hit_at(&self, (x, y): (f32, f32)) -> Option<meshlight_view::Hit> {
         let m = self.mesh.as_ref()?;
-        let (x, y) = self.view_cursor();
         let ray = pixel_ray(&self.camera(), x, y, self.viewport[2], self.viewport[3]);
         let (model, _, _) = self.frame()?;
         pick(
@@ -999,9 +1005,46 @@ impl App {
             .context("the scene path has no file name")?
             .to_string_lossy();
         let tmp = path.with_file_name(format!(".{name}.tmp"));
-        std::fs::write(&tmp, self.scene_now().to_toml())
-            .with_context(|| format!("writing {}", tmp.display()))?;
+        let mut text = self.scene_now().to_toml();
+        text.push_str(&self.inspector_comments());
+        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
+    }
+
+    /// The lighting inspector's numbers as TOML comments (a scene file
+    /// ignores them), so a saved view records the equation at the clicked point.
+    fn inspector_comments(&self) -> String {
+        use std::fmt::Write;
+        let (Some(p), Some(s)) = (self.picked, self.settings()) else {
+            return String::new();
+        };
+        let Some((i, _)) = self.inspection(&s) else {
+            return String::new();
+        };
+        let v = |v: Vec3| format!("[{}, {}, {}]", v.x, v.y, v.z);
+        let mut out = String::from(
+            "\n# The lighting inspector at the clicked point (comments: not part of the scene).\n",
+        );
+        let _ = writeln!(out, "# pixel = [{}, {}]", p.pixel.0, p.pixel.1);
+        let _ = writeln!(out, "# point = {}", v(i.point));
+        let _ = writeln!(out, "# m = {}", v(i.m));
+        let _ = writeln!(out, "# v = {}", v(i.v));
+        for (k, l) in i.lights.iter().enumerate() {
+            let _ = writeln!(
+                out,
+                "# light {}: s = {}, s.m = {}, specular cosine = {}, ambient = {}, diffuse = {}, specular = {}",
+                k + 1,
+                l.s.map_or("none".into(), v),
+                l.s_dot_m,
+                l.specular_cos,
+                v(l.terms.ambient),
+                v(l.terms.diffuse),
+                v(l.terms.specular)
+            );
+        }
+        let _ = writeln!(out, "# sum = {}", v(i.sum));
+        let _ = writeln!(out, "# clamped = {}", v(i.clamped));
+        out
     }
 
     fn load_scene(&mut self, path: &Path) {
@@ -1308,7 +1351,10 @@ impl App {
                 }
                 self.redraw_later();
             }
-            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
+            // A held key does not repeat its action (a screenshot, a toggle).
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed && !event.repeat =>
+            {
                 self.key(event_loop, &event.logical_key)?;
             }
             _ => {}
@@ -1325,7 +1371,11 @@ impl App {
                 && (p.0 - self.cursor.0).abs() + (p.1 - self.cursor.1).abs() < 6.0
         });
         self.last_click = Some((now, self.cursor));
-        let hit = self.hit_under_cursor();
+        // The inspector looks at the centre of the pixel under the cursor:
+        // the value it computes is that pixel's.
+        let (cx, cy) = self.view_cursor();
+        let pixel = (cx.floor() + 0.5, cy.floor() + 0.5);
+        let hit = self.hit_at(pixel);
         if double {
             if let Some(h) = hit {
                 self.orbit.center_on(h.point);
@@ -1334,6 +1384,7 @@ impl App {
             self.picked = hit.map(|h| Picked {
                 triangle: h.triangle,
                 bary: h.bary,
+                pixel,
             });
         }
     }
