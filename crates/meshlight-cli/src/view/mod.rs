@@ -83,6 +83,20 @@ struct Gfx {
     egui_renderer: egui_wgpu::Renderer,
 }
 
+impl Gfx {
+    /// The wireframe and normals that are on and built, over the mesh.
+    fn overlay(&self, wire: bool, normals: bool, background: Vec3) -> Overlay<'_> {
+        let mut overlay = Overlay::default();
+        if wire && let Some(w) = &self.wire {
+            overlay.wire = Some((w, wire_color(background)));
+        }
+        if normals && let Some((_, l, _)) = &self.normal_lines {
+            overlay.lines.push(l);
+        }
+        overlay
+    }
+}
+
 /// The mesh on show.
 struct Current {
     loaded: Loaded,
@@ -800,17 +814,7 @@ impl App {
         let top = Lines::upload(&g.device, &line_vertices(&on_top));
         match (mesh, &settings) {
             (Some(mesh), Some(s)) => {
-                let mut overlay = Overlay::default();
-                if self.show_wire
-                    && let Some(w) = &g.wire
-                {
-                    overlay.wire = Some((w, wire_color(s.background)));
-                }
-                if self.show_normals
-                    && let Some((_, l, _)) = &g.normal_lines
-                {
-                    overlay.lines.push(l);
-                }
+                let mut overlay = g.overlay(self.show_wire, self.show_normals, s.background);
                 overlay.on_top.push(&top);
                 g.pipelines.encode(
                     &g.device,
@@ -1080,17 +1084,7 @@ impl App {
             g.smooth.as_ref()
         }
         .context("no mesh uploaded")?;
-        let mut overlay = Overlay::default();
-        if self.show_wire
-            && let Some(w) = &g.wire
-        {
-            overlay.wire = Some((w, wire_color(settings.background)));
-        }
-        if self.show_normals
-            && let Some((_, l, _)) = &g.normal_lines
-        {
-            overlay.lines.push(l);
-        }
+        let overlay = g.overlay(self.show_wire, self.show_normals, settings.background);
         let (image, _) = g.offscreen.render_overlaid(mesh, &settings, &overlay)?;
         render::write_png(&image, path)?;
         if with_scene {
