@@ -184,6 +184,21 @@ fn xdo(x: &Xvfb, args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).trim().to_string()
 }
 
+/// Starts `meshlight view ARGS --size 800x500` on the test's display, in
+/// `dir` (where its screenshots go), with stderr kept for failures.
+fn spawn_view(x: &Xvfb, dir: &std::path::Path, runtime: &std::path::Path, args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_meshlight"))
+        .arg("view")
+        .args(args)
+        .args(["--size", "800x500"])
+        .current_dir(dir)
+        .env("DISPLAY", &x.display)
+        .env("XDG_RUNTIME_DIR", runtime)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run meshlight view")
+}
+
 /// The window of the `meshlight view` running as `child`, once it appears
 /// (fails with the program's stderr if it exits first).
 fn find_window(x: &Xvfb, child: &mut Child) -> String {
@@ -260,14 +275,7 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
     let dir = tempfile::tempdir().unwrap();
     let runtime = tempfile::tempdir().unwrap();
     let bunny = corpus("stanford/bun_zipper.ply");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_meshlight"))
-        .args(["view", bunny.to_str().unwrap(), "--size", "800x500"])
-        .current_dir(dir.path())
-        .env("DISPLAY", &x.display)
-        .env("XDG_RUNTIME_DIR", runtime.path())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_view(&x, dir.path(), runtime.path(), &[bunny.to_str().unwrap()]);
     // The window appears at once; its title counts the triangles once loaded.
     let window = find_window(&x, &mut child);
     wait_for("the bunny to load", || {
@@ -563,14 +571,7 @@ fn dropped_files_open_meshes_and_load_scenes() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let runtime = tempfile::tempdir().unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_meshlight"))
-        .args(["view", "--example", "cube", "--size", "800x500"])
-        .current_dir(dir.path())
-        .env("DISPLAY", &x.display)
-        .env("XDG_RUNTIME_DIR", runtime.path())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_view(&x, dir.path(), runtime.path(), &["--example", "cube"]);
     let window = find_window(&x, &mut child);
     wait_for("the cube", || {
         xdo(&x, &["getwindowname", &window]).contains(" 12 triangles")
