@@ -17,6 +17,10 @@ mod view;
 
 use timings::Timings;
 
+/// The system allocator, with transparent huge pages for big buffers (see meshlight-alloc).
+#[global_allocator]
+static ALLOC: meshlight_alloc::HugePages = meshlight_alloc::HugePages;
+
 /// The lecture's cube: 8 vertices and 6 quads, built into the binary.
 const EXAMPLE_CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.ply");
 

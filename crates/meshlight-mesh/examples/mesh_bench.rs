@@ -6,6 +6,10 @@ use std::time::Instant;
 
 use meshlight_mesh::{NormalWeighting, PolyMesh, crease_normals, tessellate, vertex_normals};
 
+/// The binary's allocator, so the timings are the ones `meshlight` gets.
+#[global_allocator]
+static ALLOC: meshlight_alloc::HugePages = meshlight_alloc::HugePages;
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     if std::env::var_os("MESH_BENCH_MIN").is_some() {

@@ -129,20 +129,49 @@ fn adjacency(indices: &[u32], key: &[u32], m: usize) -> Adjacency {
         })
         .collect();
     // offsets[k] = corners of all candidates before k; then each part's slot for
-    // k starts after the earlier parts' corners of k. `counts` becomes those starts.
-    let mut offsets = vec![0u32; m + 1];
-    {
-        let mut acc = 0u32;
-        for k in 0..m {
-            offsets[k] = acc;
-            for c in counts.iter_mut() {
-                let here = c[k];
-                c[k] = acc;
-                acc += here;
-            }
-        }
-        offsets[m] = acc;
+    // k starts after the earlier parts' corners of k. `counts` becomes those
+    // starts. A scan in parallel: block totals first, then each block on its own.
+    const BLOCK: usize = 1 << 14;
+    let blocks = m.div_ceil(BLOCK);
+    let block_totals: Vec<u32> = (0..blocks)
+        .into_par_iter()
+        .map(|b| {
+            let r = b * BLOCK..((b + 1) * BLOCK).min(m);
+            counts
+                .iter()
+                .map(|c| c[r.clone()].iter().sum::<u32>())
+                .sum()
+        })
+        .collect();
+    let mut block_starts = Vec::with_capacity(blocks);
+    let mut total = 0u32;
+    for &t in &block_totals {
+        block_starts.push(total);
+        total += t;
     }
+    // Each block's slice of every part's counts.
+    let mut per_block: Vec<Vec<&mut [u32]>> = (0..blocks).map(|_| Vec::new()).collect();
+    for c in counts.iter_mut() {
+        for (b, chunk) in c.chunks_mut(BLOCK).enumerate() {
+            per_block[b].push(chunk);
+        }
+    }
+    let mut offsets = vec![0u32; m + 1];
+    offsets[m] = total;
+    offsets[..m]
+        .par_chunks_mut(BLOCK)
+        .zip(per_block.into_par_iter())
+        .zip(block_starts.into_par_iter())
+        .for_each(|((offs, mut parts_here), mut acc)| {
+            for (i, o) in offs.iter_mut().enumerate() {
+                *o = acc;
+                for c in parts_here.iter_mut() {
+                    let here = c[i];
+                    c[i] = acc;
+                    acc += here;
+                }
+            }
+        });
     let corners = atomic_zeros(offsets[m] as usize);
     // Every slot is written by exactly one part, so the relaxed stores never race.
     counts
@@ -211,8 +240,14 @@ fn within_of(nf: Vec3, lf: f32, s: Vec3, cos: f32) -> bool {
 /// The vertices that might be split: those with a face (of non-zero area) more
 /// than half the crease angle away from the vertex's summed normal. Every other
 /// vertex keeps one normal, because its faces are pairwise within the whole
-/// angle (angles on the sphere obey the triangle inequality). Sorted.
-fn candidates(positions: &[Vec3], faces: FaceList<'_>, sums: &[Vec3], cos_half: f32) -> Vec<u32> {
+/// angle (angles on the sphere obey the triangle inequality). Returns them
+/// sorted, and every vertex's number in that list ([`NOT_CANDIDATE`] if none).
+fn candidates(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    sums: &[Vec3],
+    cos_half: f32,
+) -> (Vec<u32>, Vec<u32>) {
     let flags: Vec<AtomicU8> = (0..sums.len())
         .into_par_iter()
         .map(|_| AtomicU8::new(0))
@@ -252,10 +287,43 @@ fn candidates(positions: &[Vec3], faces: FaceList<'_>, sums: &[Vec3], cos_half: 
             .with_min_len(FACES)
             .for_each(mark),
     }
-    (0..sums.len() as u32)
-        .into_par_iter()
-        .filter(|&v| flags[v as usize].load(Ordering::Relaxed) != 0)
-        .collect()
+    // Number the flagged vertices in order, in parallel: per block a count, then
+    // each block writes its own ids and its own part of the list.
+    const VERTS: usize = 1 << 16;
+    let counts: Vec<usize> = flags
+        .par_chunks(VERTS)
+        .map(|b| b.iter().filter(|f| f.load(Ordering::Relaxed) != 0).count())
+        .collect();
+    let mut cands = vec![0u32; counts.iter().sum()];
+    let mut pieces = Vec::with_capacity(counts.len());
+    {
+        let mut rest: &mut [u32] = &mut cands;
+        let mut first = 0;
+        for &c in &counts {
+            let (mine, tail) = rest.split_at_mut(c);
+            pieces.push((first, mine));
+            rest = tail;
+            first += c;
+        }
+    }
+    let mut ids = vec![0u32; sums.len()];
+    ids.par_chunks_mut(VERTS)
+        .zip(flags.par_chunks(VERTS))
+        .zip(pieces.into_par_iter())
+        .enumerate()
+        .for_each(|(b, ((ids, flags), (first, list)))| {
+            let mut k = 0;
+            for (i, (id, f)) in ids.iter_mut().zip(flags).enumerate() {
+                *id = if f.load(Ordering::Relaxed) != 0 {
+                    list[k] = (b * VERTS + i) as u32;
+                    k += 1;
+                    (first + k - 1) as u32
+                } else {
+                    NOT_CANDIDATE
+                };
+            }
+        });
+    (cands, ids)
 }
 
 /// Vertex normals with vertices split where faces meet at more than `crease_degrees`.
@@ -298,7 +366,7 @@ pub fn crease_normals(
         }
     };
     let mut sums = summed_normals(positions, faces, weighting);
-    let cands = candidates(positions, faces, &sums, cos_half);
+    let (cands, cand_id) = candidates(positions, faces, &sums, cos_half);
 
     if cands.is_empty() {
         // Nothing splits: the smooth normals, on the same vertices.
@@ -319,10 +387,6 @@ pub fn crease_normals(
             fallbacks: fallbacks.into_inner(),
         };
     }
-    let mut cand_id = vec![NOT_CANDIDATE; n];
-    for (k, &v) in cands.iter().enumerate() {
-        cand_id[v as usize] = k as u32;
-    }
     // Polygon normals are computed once; triangle normals on the fly.
     let fnormals = (!triangles).then(|| face_normals(positions, faces));
     let fnormal = |f: usize| match &fnormals {
@@ -337,29 +401,55 @@ pub fn crease_normals(
     let cface = corner_faces(faces);
     let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
 
-    // The group of every candidate corner, by adjacency slot (0 stays unwritten).
-    // Each slot belongs to exactly one candidate, so these relaxed stores never race.
-    let slot_group = atomic_zeros(adj.corners.len());
+    // The candidates are sorted, so each chunk of them owns a contiguous range of
+    // vertices: chunk k owns cands[k * CHUNK] up to the next chunk's first
+    // candidate (the first chunk from vertex 0, the last to the end). Each chunk
+    // turns the sums of its range into normals in place (the non-candidates by
+    // normalising, the candidates from their first group) and returns the normals
+    // of its candidates' other groups, numbered locally, with the corners that move.
     const CHUNK: usize = 1 << 13;
-    let per_chunk: Vec<(Vec<u32>, Vec<Vec3>, usize)> = (0..cands.len().div_ceil(CHUNK))
+    let chunks = cands.len().div_ceil(CHUNK);
+    let mut ranges: Vec<(usize, usize, &mut [Vec3])> = Vec::with_capacity(chunks);
+    {
+        let mut rest: &mut [Vec3] = &mut sums;
+        let mut start = 0;
+        for k in 0..chunks {
+            let end = cands.get((k + 1) * CHUNK).map_or(n, |&v| v as usize);
+            let (mine, tail) = rest.split_at_mut(end - start);
+            ranges.push((k, start, mine));
+            rest = tail;
+            start = end;
+        }
+    }
+    let per_chunk: Vec<ChunkGroups> = ranges
         .into_par_iter()
-        .map(|k| {
-            let (lo, hi) = (k * CHUNK, ((k + 1) * CHUNK).min(cands.len()));
-            let mut groups_per_vertex = Vec::with_capacity(hi - lo);
-            let mut normals = Vec::with_capacity(hi - lo);
+        .map(|(k, start, out)| {
             let mut fallbacks = 0;
+            let mut unit = |s: Vec3| {
+                s.try_normalize().unwrap_or_else(|| {
+                    fallbacks += 1;
+                    FALLBACK_NORMAL
+                })
+            };
+            for (i, s) in out.iter_mut().enumerate() {
+                if cand_id[start + i] == NOT_CANDIDATE {
+                    *s = unit(*s);
+                }
+            }
+            let (lo, hi) = (k * CHUNK, ((k + 1) * CHUNK).min(cands.len()));
+            let mut extra = ChunkGroups::default();
             let mut parent: Vec<usize> = Vec::new();
             // Per corner of the vertex: face, previous and next vertex, face normal
             // and its squared length.
             let mut around: Vec<(usize, u32, u32, Vec3, f32)> = Vec::new();
-            let mut sums: Vec<Vec3> = Vec::new();
+            let mut group_sums: Vec<Vec3> = Vec::new();
             let mut label: Vec<u32> = Vec::new();
-            let mut corners_here: Vec<u32> = Vec::new();
             let mut next: Vec<usize> = Vec::new();
             let mut broken: Vec<bool> = Vec::new();
-            for cand in lo..hi {
-                let slot0 = adj.offsets[cand] as usize;
-                let slots = &adj.corners[slot0..adj.offsets[cand + 1] as usize];
+            let mut corners_here: Vec<u32> = Vec::new();
+            for (cand, &v) in (lo..hi).zip(&cands[lo..hi]) {
+                let slots =
+                    &adj.corners[adj.offsets[cand] as usize..adj.offsets[cand + 1] as usize];
                 corners_here.clear();
                 corners_here.extend(slots.iter().map(|c| c.load(Ordering::Relaxed)));
                 let cs = &corners_here[..];
@@ -398,19 +488,16 @@ pub fn crease_normals(
                         }
                     }
                 };
+                let slot = v as usize - start;
                 let fan = closed_fan(&around, joined, &mut next, &mut broken);
                 if matches!(fan, Some(0 | 1)) {
                     // A closed fan broken at most once is one group: the vertex is
-                    // not split. Sum in corner order, as below.: the vertex is not split. Sum in corner order, as below.
+                    // not split. Sum in corner order, as below.
                     let mut sum = Vec3::ZERO;
                     for (i, &c) in cs.iter().enumerate() {
                         sum += corner_sum(i, c);
                     }
-                    groups_per_vertex.push(1);
-                    normals.push(sum.try_normalize().unwrap_or_else(|| {
-                        fallbacks += 1;
-                        FALLBACK_NORMAL
-                    }));
+                    out[slot] = unit(sum);
                     continue;
                 }
                 parent.clear();
@@ -438,101 +525,61 @@ pub fn crease_normals(
                     }
                 }
                 // Label the groups 0, 1, ... in corner order and sum their normals.
+                // Group 0 keeps the vertex; group g > 0 becomes the chunk's extra
+                // vertex `first_extra + g - 1`.
+                let first_extra = extra.normals.len() as u32;
                 label.clear();
                 label.resize(cs.len(), u32::MAX);
-                sums.clear();
+                group_sums.clear();
                 for (i, &c) in cs.iter().enumerate() {
                     let r = find(&mut parent, i);
                     if label[r] == u32::MAX {
-                        label[r] = sums.len() as u32;
-                        sums.push(Vec3::ZERO);
+                        label[r] = group_sums.len() as u32;
+                        group_sums.push(Vec3::ZERO);
                     }
                     let g = label[r];
-                    sums[g as usize] += corner_sum(i, c);
+                    group_sums[g as usize] += corner_sum(i, c);
                     if g != 0 {
-                        // Most corners are in group 0, which the buffer already holds.
-                        slot_group[slot0 + i].store(g, Ordering::Relaxed);
+                        extra.moves.push((c, first_extra + g - 1));
                     }
                 }
-                if cs.is_empty() {
-                    // A candidate always has faces; kept for safety.
-                    sums.push(Vec3::ZERO);
-                }
-                groups_per_vertex.push(sums.len() as u32);
-                for s in &sums {
-                    normals.push(s.try_normalize().unwrap_or_else(|| {
-                        fallbacks += 1;
-                        FALLBACK_NORMAL
-                    }));
+                // A candidate always has faces; an empty one keeps the fallback.
+                out[slot] = unit(group_sums.first().copied().unwrap_or(Vec3::ZERO));
+                for &s in group_sums.iter().skip(1) {
+                    let u = unit(s);
+                    extra.normals.push(u);
+                    extra.sources.push(v);
                 }
             }
-            (groups_per_vertex, normals, fallbacks)
+            extra.fallbacks = fallbacks;
+            extra
         })
         .collect();
-    let mut cand_fallbacks = 0;
-    let mut cand_groups = Vec::with_capacity(cands.len());
-    let mut cand_normals = Vec::with_capacity(cands.len());
-    for (g, ns, f) in per_chunk {
-        cand_groups.extend(g);
-        cand_normals.extend(ns);
-        cand_fallbacks += f;
-    }
     // Numbering: every input vertex keeps its id for its first group; the other
-    // groups of split vertices become new vertices n, n+1, ... in vertex order.
-    // `cand_first[k]` is where candidate k's group normals start, `extra_first[k]`
-    // the id of its second group.
-    let mut cand_first = Vec::with_capacity(cands.len());
-    let mut extra_first = Vec::with_capacity(cands.len());
-    let (mut at, mut next_id) = (0u32, n as u32);
-    for &g in &cand_groups {
-        cand_first.push(at);
-        extra_first.push(next_id);
-        at += g;
-        next_id += g.saturating_sub(1);
+    // groups of split vertices become new vertices n, n+1, ... in vertex order,
+    // which is chunk order.
+    let mut chunk_first = Vec::with_capacity(per_chunk.len());
+    let mut total = n;
+    for c in &per_chunk {
+        chunk_first.push(total as u32);
+        total += c.normals.len();
     }
-    let total = next_id as usize;
-    // The sums become the normals, in place.
-    let fallbacks: usize = sums
-        .par_chunks_mut(1 << 14)
-        .enumerate()
-        .map(|(k, chunk)| {
-            let mut fallbacks = 0;
-            for (i, s) in chunk.iter_mut().enumerate() {
-                if cand_id[k * (1 << 14) + i] != NOT_CANDIDATE {
-                    // Set from the candidate's first group below.
-                    continue;
-                }
-                *s = s.try_normalize().unwrap_or_else(|| {
-                    fallbacks += 1;
-                    FALLBACK_NORMAL
-                });
-            }
-            fallbacks
-        })
-        .sum::<usize>()
-        + cand_fallbacks;
-    let mut normals = sums;
-    normals.reserve_exact(total - n);
+    let fallbacks = per_chunk.iter().map(|c| c.fallbacks).sum();
+    // A fresh buffer filled in parallel: growing `sums` in place would copy it
+    // on one thread (and split its huge pages).
+    let mut normals = Vec::with_capacity(total);
+    normals.par_extend(sums.par_iter().copied());
+    drop(sums);
     let mut new_vertex_sources: Vec<u32> = Vec::with_capacity(total - n);
-    for (k, &v) in cands.iter().enumerate() {
-        let (first, g) = (cand_first[k] as usize, cand_groups[k] as usize);
-        normals[v as usize] = cand_normals[first];
-        normals.extend_from_slice(&cand_normals[first + 1..first + g]);
-        new_vertex_sources.extend(std::iter::repeat_n(v, g.saturating_sub(1)));
+    for c in &per_chunk {
+        normals.extend_from_slice(&c.normals);
+        new_vertex_sources.extend_from_slice(&c.sources);
     }
     // Corners in a split vertex's other groups move to the new vertices.
-    let moves: Vec<(u32, u32)> = (0..cands.len())
-        .into_par_iter()
-        .with_min_len(1 << 12)
-        .flat_map_iter(|k| {
-            let slots = adj.offsets[k] as usize..adj.offsets[k + 1] as usize;
-            let (corners, groups) = (&adj.corners, &slot_group);
-            let base = extra_first[k];
-            slots.filter_map(move |slot| {
-                let g = groups[slot].load(Ordering::Relaxed);
-                (g != 0).then(|| (corners[slot].load(Ordering::Relaxed), base + g - 1))
-            })
-        })
+    let moves: Vec<(u32, u32)> = per_chunk
+        .par_iter()
+        .zip(chunk_first.par_iter())
+        .flat_map_iter(|(c, &first)| c.moves.iter().map(move |&(corner, e)| (corner, first + e)))
         .collect();
     Creased {
         normals,
@@ -542,6 +589,18 @@ pub fn crease_normals(
     }
 }
 
+/// What one chunk of candidates adds beyond the input vertices.
+#[derive(Default)]
+struct ChunkGroups {
+    /// The normals of its candidates' groups after the first, in order.
+    normals: Vec<Vec3>,
+    /// The input vertex of each of those groups.
+    sources: Vec<u32>,
+    /// (corner, index into `normals`) for every corner in such a group.
+    moves: Vec<(u32, u32)>,
+    /// Fallback normals given in the chunk's range (groups and plain vertices).
+    fallbacks: usize,
+}
 /// When the faces around a vertex form one closed, consistently wound fan (each
 /// face's next vertex is the following face's previous one, all the way round,
 /// and no previous vertex repeats), returns how many pairs of faces that follow

@@ -386,36 +386,58 @@ fn reference_crease(p: &[Vec3], idx: &[u32], degrees: f32) -> Vec<Vec3> {
     out
 }
 
-#[test]
-fn crease_normals_match_a_plain_reference() {
-    // A bumpy sphere: sharp and smooth edges mixed, closed fans everywhere.
-    let sphere = uv_sphere(24, 48);
-    let (tri, _) = tessellate(sphere);
-    let bumpy: Vec<Vec3> = tri
+/// A uv sphere of `rows` x `cols` cut into triangles, its radius bumped per
+/// vertex by up to `bump` (sharp and smooth edges mixed, closed fans everywhere).
+fn bumpy_sphere(rows: usize, cols: usize, bump: f32) -> (Vec<Vec3>, Vec<u32>) {
+    let (tri, _) = tessellate(uv_sphere(rows, cols));
+    let bumpy = tri
         .positions
         .iter()
         .enumerate()
-        .map(|(i, p)| *p * (1.0 + 0.25 * ((i * 7919 % 13) as f32 / 13.0)))
+        .map(|(i, p)| *p * (1.0 + bump * ((i * 7919 % 13) as f32 / 13.0)))
         .collect();
-    for degrees in [5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0, 150.0] {
-        let ours = crease_normals(
-            &bumpy,
-            FaceList::triangles(&tri.indices),
-            NormalWeighting::Area,
-            degrees,
+    (bumpy, tri.indices)
+}
+
+/// Checks area-weighted crease normals against [`reference_crease`] at every
+/// corner, and that every vertex of the split mesh is used and copies the
+/// right input vertex. Returns how many vertices were added.
+fn check_crease(p: &[Vec3], idx: &[u32], degrees: f32) -> usize {
+    let ours = crease_normals(p, FaceList::triangles(idx), NormalWeighting::Area, degrees);
+    let reference = reference_crease(p, idx, degrees);
+    let sources = ours.source_vertex();
+    let split = ours.indices(idx);
+    let mut used = vec![false; ours.normals.len()];
+    for (c, &v) in split.iter().enumerate() {
+        let (a, b) = (ours.normals[v as usize], reference[c]);
+        assert!(
+            close(a, b, 1e-4),
+            "{degrees} degrees, corner {c}: {a} vs {b}"
         );
-        let reference = reference_crease(&bumpy, &tri.indices, degrees);
-        let splits = ours.normals.len() - bumpy.len();
-        for (c, &v) in ours.indices(&tri.indices).iter().enumerate() {
-            let (a, b) = (ours.normals[v as usize], reference[c]);
-            assert!(
-                close(a, b, 1e-4),
-                "{degrees} degrees, corner {c}: {a} vs {b}"
-            );
-            assert_eq!(ours.source_vertex()[v as usize], tri.indices[c]);
-        }
+        assert_eq!(sources[v as usize], idx[c]);
+        used[v as usize] = true;
+    }
+    assert!(used[p.len()..].iter().all(|&u| u), "an unused new vertex");
+    ours.normals.len() - p.len()
+}
+
+#[test]
+fn crease_normals_match_a_plain_reference() {
+    let (p, idx) = bumpy_sphere(24, 48, 0.25);
+    for degrees in [5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0, 150.0] {
+        let splits = check_crease(&p, &idx, degrees);
         if degrees < 30.0 {
             assert!(splits > 0, "{degrees} degrees splits the bumps");
         }
     }
+}
+
+#[test]
+fn crease_normals_match_the_reference_across_many_work_chunks() {
+    // Big enough that the candidates span several numbering blocks (65,536
+    // vertices) and the grouping several chunks (8,192 candidates): the new
+    // vertices of later chunks must be numbered after the earlier ones.
+    let (p, idx) = bumpy_sphere(300, 400, 0.02);
+    let splits = check_crease(&p, &idx, 20.0);
+    assert!(p.len() > 100_000 && splits > 20_000, "{splits} splits");
 }
