@@ -365,7 +365,10 @@ pub fn crease_normals(
             d >= 0.0 || d * d <= bound
         }
     };
-    let mut sums = summed_normals(positions, faces, weighting);
+    // Room for the split vertices' normals after the sums (untouched memory
+    // costs nothing): half as many again is plenty on real meshes; a mesh that
+    // needs more moves them once.
+    let mut sums = summed_normals(positions, faces, weighting, n + n / 2);
     let (cands, cand_id) = candidates(positions, faces, &sums, cos_half);
 
     if cands.is_empty() {
@@ -565,11 +568,15 @@ pub fn crease_normals(
         total += c.normals.len();
     }
     let fallbacks = per_chunk.iter().map(|c| c.fallbacks).sum();
-    // A fresh buffer filled in parallel: growing `sums` in place would copy it
-    // on one thread (and split its huge pages).
-    let mut normals = Vec::with_capacity(total);
-    normals.par_extend(sums.par_iter().copied());
-    drop(sums);
+    let mut normals = if sums.capacity() >= total {
+        sums
+    } else {
+        // A fresh buffer filled in parallel: growing `sums` would copy it on one
+        // thread (and split its huge pages).
+        let mut grown = Vec::with_capacity(total);
+        grown.par_extend(sums.par_iter().copied());
+        grown
+    };
     let mut new_vertex_sources: Vec<u32> = Vec::with_capacity(total - n);
     for c in &per_chunk {
         normals.extend_from_slice(&c.normals);

@@ -144,24 +144,28 @@ pub fn vertex_normals(
     faces: FaceList<'_>,
     weighting: NormalWeighting,
 ) -> VertexNormals {
-    let (normals, fallbacks) = finish(partial_sums(positions, faces, weighting), true);
+    let n = positions.len();
+    let (normals, fallbacks) = finish(partial_sums(positions, faces, weighting, n), true);
     VertexNormals { normals, fallbacks }
 }
 
 /// The weighted sums of [`vertex_normals`] before normalising (zero where no
-/// face with area touches a vertex).
+/// face with area touches a vertex), in a vector with room for `capacity`
+/// vectors (so a caller can append without moving them).
 pub(crate) fn summed_normals(
     positions: &[Vec3],
     faces: FaceList<'_>,
     weighting: NormalWeighting,
+    capacity: usize,
 ) -> Vec<Vec3> {
-    finish(partial_sums(positions, faces, weighting), false).0
+    finish(partial_sums(positions, faces, weighting, capacity), false).0
 }
 
 fn partial_sums(
     positions: &[Vec3],
     faces: FaceList<'_>,
     weighting: NormalWeighting,
+    capacity: usize,
 ) -> Vec<Partial> {
     let n = positions.len();
     let count = faces.len();
@@ -171,7 +175,7 @@ fn partial_sums(
     let per = count.div_ceil(parts).max(1);
     // The output, zeroed on all threads (the page faults of a big fresh buffer
     // are a good part of the cost, and this spreads them).
-    let mut out = Vec::with_capacity(n);
+    let mut out = Vec::with_capacity(capacity.max(n));
     out.par_extend(rayon::iter::repeat_n(Vec3::ZERO, n));
     let mut out = Some(out);
     let outs: Vec<Option<Vec<Vec3>>> = (0..parts)
