@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Viewer benchmark: `meshlight view` frame times under Xvfb.
 
-    python3 bench/bench_view.py [--runs 3] [--panel]
+    python3 bench/bench_view.py [--runs 3] [--panel] [--shading flat|gouraud|phong]
 
 Inputs as in bench_render.py: the Stanford bunny (69K triangles, an open
 scan) and the 871K and 7.2M-triangle tori (closed) that ../shared/bench/
@@ -12,7 +12,8 @@ number is `view_mean_frame_ms` from `--timings json`: the mean of frames 2-10
 (the first frame uploads the mesh), present included. The table gives the
 best run of each, at 1280x800 and 1920x1080, beside the anchor the viewer
 issue measured: Mesa llvmpipe through moderngl, one draw per frame, 1920x1080.
-The side panel is hidden unless --panel is given.
+The side panel is hidden unless --panel is given. --shading renders with a
+scene file that sets only that mode (the default scene shades per pixel).
 
 Needs Xvfb and a Vulkan driver (Mesa's lavapipe on a machine without a GPU).
 """
@@ -43,7 +44,7 @@ def xvfb():
     return p, f":{n}"
 
 
-def frame_ms(path, size, display, panel):
+def frame_ms(path, size, display, panel, shading):
     env = dict(os.environ, DISPLAY=display)
     env.setdefault("XDG_RUNTIME_DIR", tempfile.mkdtemp())
     with tempfile.TemporaryDirectory() as d:
@@ -51,6 +52,10 @@ def frame_ms(path, size, display, panel):
                 "--screenshot-after", "10", str(Path(d) / "shot.png")]
         if not panel:
             args.append("--no-panel")
+        if shading:
+            scene = Path(d) / "scene.toml"
+            scene.write_text(f'[render]\nshading = "{shading}"\n')
+            args += ["--scene", str(scene)]
         r = subprocess.run(args, env=env, capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit(f"meshlight view failed on {path}:\n{r.stderr}")
@@ -61,6 +66,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--panel", action="store_true")
+    ap.add_argument("--shading", choices=["flat", "gouraud", "phong"])
     args = ap.parse_args()
     subprocess.run(["cargo", "build", "--quiet", "--release", "--locked", "-p", "meshlight-cli"],
                    cwd=ROOT, check=True)
@@ -72,7 +78,7 @@ def main():
         print("|---|" + "---|" * len(SIZES) + "---|")
         for name, (path, gen) in INPUTS.items():
             path = ensure(path, gen)
-            cells = [f"{min(frame_ms(path, s, display, args.panel) for _ in range(args.runs)):.0f}"
+            cells = [f"{min(frame_ms(path, s, display, args.panel, args.shading) for _ in range(args.runs)):.0f}"
                      for s in SIZES]
             anchor = ANCHORS[name]
             print(f"| {name} | " + " | ".join(cells) + f" | {anchor if anchor else '-'} |")

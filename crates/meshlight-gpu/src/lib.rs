@@ -12,9 +12,11 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
 use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode, encode_pixel};
 use meshlight_shading::{LightKind, Projection, SpecularModel};
+use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 mod overlay;
+mod provoking;
 
 use overlay::OverlayPipelines;
 pub use overlay::{LineVertex, Lines, Overlay, Wireframe};
@@ -57,7 +59,9 @@ pub struct GpuStats {
     pub resolve_ms: f64,
 }
 
-/// One flat-shading corner as the shaders see it (`FlatIn`; 40 bytes).
+/// A flat-shading vertex as the shaders see it (`FlatIn`; 40 bytes): its
+/// position, and, for the triangle it is first in, that triangle's normal,
+/// mean colour and point (see `provoking.rs`).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Vertex {
@@ -187,12 +191,17 @@ fn shader_source(key: &PipelineKey) -> String {
 /// wgpu itself, at the version these types come from.
 pub use wgpu;
 
-/// A mesh in GPU buffers: indexed for Gouraud and Phong shading, and one
-/// vertex per corner (with the face's normal and point) for flat shading.
+/// A mesh in GPU buffers, drawn with indexed triangles (32-bit indices) in
+/// every mode. For Gouraud and Phong shading the vertices are the mesh's own
+/// (28 bytes each). For flat shading every triangle's first vertex is a vertex
+/// of its own that carries the triangle's normal, point and mean colour
+/// (40 bytes; about one vertex per triangle on a closed mesh, where drawing
+/// unindexed takes three).
 pub struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+    vertex_count: u32,
     flat: bool,
     colors: bool,
 }
@@ -417,12 +426,8 @@ impl Pipelines {
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-        if mesh.flat {
-            pass.draw(0..mesh.index_count, 0..1);
-        } else {
-            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-        }
+        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         self.overlay.draw(
             device,
             &mut pass,
@@ -752,9 +757,9 @@ fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
 }
 
 impl GpuMesh {
-    /// Copies a mesh to the device, once. `flat` lays it out for flat shading
-    /// (one vertex per corner carrying its face's normal, point and mean
-    /// colour); otherwise indexed, for Gouraud and Phong shading.
+    /// Copies a mesh to the device, once: its vertices and indices, laid out
+    /// for flat shading when `flat` (see [`GpuMesh`]), for Gouraud and Phong
+    /// shading otherwise.
     ///
     /// # Errors
     /// [`GpuError::Unsupported`] when the buffers exceed the device's limits
@@ -765,84 +770,124 @@ impl GpuMesh {
         flat: bool,
     ) -> Result<GpuMesh, GpuError> {
         let p = mesh.positions;
-        let white = [255u8; 4];
-        let color = |i: usize| mesh.colors.map_or(white, |c| c[i]);
-        let max = device.limits().max_buffer_size;
-        let make = |contents: &[u8], usage| -> Result<wgpu::Buffer, GpuError> {
-            if contents.len() as u64 > max {
-                return Err(GpuError::Unsupported(format!(
-                    "{} bytes of vertices (the device allows {max})",
-                    contents.len()
-                )));
-            }
-            Ok(
-                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: None,
-                    contents,
-                    usage,
-                }),
-            )
-        };
-        let (vertices, indices, count) = if flat {
-            let mut v = Vec::with_capacity(mesh.indices.len());
-            for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
-                let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
-                let n = mesh
-                    .flat_normals
-                    .map_or_else(|| (p[b] - p[a]).cross(p[c] - p[a]), |ns| ns[t]);
-                let at = mesh
-                    .flat_points
-                    .map_or_else(|| (p[a] + p[b] + p[c]) / 3.0, |ps| ps[t]);
-                let mean = {
-                    let [ca, cb, cc] = [color(a), color(b), color(c)];
-                    // The CPU averages colours in floats; do it the same way, then
-                    // store the mean exactly enough for 8-bit output.
-                    let avg = |k: usize| {
-                        ((f32::from(ca[k]) + f32::from(cb[k]) + f32::from(cc[k])) / 3.0).round()
-                            as u8
+        let too_many = || GpuError::Unsupported("more than 2^32 vertices or indices".into());
+        let count = u32::try_from(mesh.indices.len()).map_err(|_| too_many())?;
+        let (vertices, indices, vertex_count) = if flat {
+            let layout = provoking::provoking(mesh.indices, p.len()).ok_or_else(too_many)?;
+            let v: Vec<Vertex> = layout
+                .source
+                .par_iter()
+                .zip(&layout.provokes)
+                .map(|(&src, &t)| {
+                    let mut vertex = Vertex {
+                        position: p[src as usize].to_array(),
+                        normal: [0.0; 3],
+                        color: [255; 4],
+                        flat_point: [0.0; 3],
                     };
-                    [avg(0), avg(1), avg(2), 255]
-                };
-                for i in [a, b, c] {
-                    v.push(Vertex {
-                        position: p[i].to_array(),
-                        normal: n.to_array(),
-                        color: mean,
-                        flat_point: at.to_array(),
-                    });
-                }
-            }
-            let vb = make(bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
-            // wgpu wants a non-empty index buffer even when it is not used.
-            let ib = make(bytemuck::cast_slice(&[0u32]), wgpu::BufferUsages::INDEX)?;
-            (vb, ib, v.len())
+                    if t != provoking::NONE {
+                        let t = t as usize;
+                        let corners = corners_of(&mesh.indices[3 * t..3 * t + 3]);
+                        let (n, at) = flat_of(mesh, t, corners);
+                        vertex.normal = n.to_array();
+                        vertex.color = mean_color(mesh, corners);
+                        vertex.flat_point = at.to_array();
+                    }
+                    vertex
+                })
+                .collect();
+            let vb = make_buffer(device, bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
+            (vb, index_buffer(device, &layout.indices)?, v.len())
         } else {
             let normals = mesh.normals.ok_or_else(|| {
                 GpuError::Unsupported("Gouraud and Phong shading need vertex normals".into())
             })?;
             let v: Vec<SmoothVertex> = (0..p.len())
+                .into_par_iter()
                 .map(|i| SmoothVertex {
                     position: p[i].to_array(),
                     normal: normals[i].to_array(),
-                    color: color(i),
+                    color: mesh.colors.map_or([255; 4], |c| c[i]),
                 })
                 .collect();
-            let vb = make(bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
-            let idx: &[u32] = if mesh.indices.is_empty() {
-                &[0]
-            } else {
-                mesh.indices
-            };
-            let ib = make(bytemuck::cast_slice(idx), wgpu::BufferUsages::INDEX)?;
-            (vb, ib, mesh.indices.len())
+            let vb = make_buffer(device, bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
+            (vb, index_buffer(device, mesh.indices)?, v.len())
         };
         Ok(GpuMesh {
             vertices,
             indices,
-            index_count: u32::try_from(count)
-                .map_err(|_| GpuError::Unsupported("more than 2^32 indices".into()))?,
+            index_count: count,
+            vertex_count: u32::try_from(vertex_count).map_err(|_| too_many())?,
             flat,
             colors: mesh.colors.is_some(),
         })
     }
+
+    /// How many vertices the mesh has on the device (for flat shading, about
+    /// one per triangle).
+    #[must_use]
+    pub fn vertex_count(&self) -> u32 {
+        self.vertex_count
+    }
+
+    /// Bytes this mesh holds on the device.
+    #[must_use]
+    pub fn bytes(&self) -> u64 {
+        self.vertices.size() + self.indices.size()
+    }
+}
+
+/// The mean of a triangle's vertex colours, as the CPU averages them (in
+/// floats), rounded to 8 bits (exact enough for 8-bit output).
+fn mean_color(mesh: &RasterMesh<'_>, [a, b, c]: [usize; 3]) -> [u8; 4] {
+    let color = |i: usize| mesh.colors.map_or([255u8; 4], |c| c[i]);
+    let [ca, cb, cc] = [color(a), color(b), color(c)];
+    let avg =
+        |k: usize| ((f32::from(ca[k]) + f32::from(cb[k]) + f32::from(cc[k])) / 3.0).round() as u8;
+    [avg(0), avg(1), avg(2), 255]
+}
+
+/// Triangle `t`'s flat normal and point: the polygon's when the mesh has them,
+/// the triangle's own otherwise.
+fn flat_of(mesh: &RasterMesh<'_>, t: usize, [a, b, c]: [usize; 3]) -> (Vec3, Vec3) {
+    let p = mesh.positions;
+    let n = mesh
+        .flat_normals
+        .map_or_else(|| (p[b] - p[a]).cross(p[c] - p[a]), |ns| ns[t]);
+    let at = mesh
+        .flat_points
+        .map_or_else(|| (p[a] + p[b] + p[c]) / 3.0, |ps| ps[t]);
+    (n, at)
+}
+
+fn corners_of(tri: &[u32]) -> [usize; 3] {
+    [tri[0] as usize, tri[1] as usize, tri[2] as usize]
+}
+
+/// An index buffer (wgpu wants one that is not empty, even for no triangles).
+fn index_buffer(device: &wgpu::Device, indices: &[u32]) -> Result<wgpu::Buffer, GpuError> {
+    let idx: &[u32] = if indices.is_empty() { &[0] } else { indices };
+    make_buffer(device, bytemuck::cast_slice(idx), wgpu::BufferUsages::INDEX)
+}
+
+/// A buffer holding `contents`, or an error when it exceeds the device's limit.
+fn make_buffer(
+    device: &wgpu::Device,
+    contents: &[u8],
+    usage: wgpu::BufferUsages,
+) -> Result<wgpu::Buffer, GpuError> {
+    let max = device.limits().max_buffer_size;
+    if contents.len() as u64 > max {
+        return Err(GpuError::Unsupported(format!(
+            "{} bytes in one buffer (the device allows {max})",
+            contents.len()
+        )));
+    }
+    Ok(
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: None,
+            contents,
+            usage,
+        }),
+    )
 }

@@ -206,7 +206,8 @@ struct VIn {
     @location(2) color: vec4<f32>,
 }
 
-// A flat-shading corner (40 bytes): the face's normal and colour, and
+// A flat-shading vertex (40 bytes): for the triangle it is first in (its
+// provoking vertex), that face's normal and colour, and
 struct FlatIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
@@ -299,8 +300,9 @@ struct FlatOut {
     @location(2) @interpolate(flat) color: vec3<f32>,
 }
 
-// Flat: the face's own normal at the face's point; every vertex of the
-// (unindexed) face carries the same values, like ShadingMode::Flat.
+// Flat: the face's own normal at the face's point, like ShadingMode::Flat.
+// The values are flat-interpolated, so they come from the triangle's first
+// vertex, which is its own (GpuMesh::upload lays the vertices out so).
 @vertex
 fn vs_flat(in: FlatIn) -> FlatOut {
     var out: FlatOut;

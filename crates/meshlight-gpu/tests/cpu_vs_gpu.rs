@@ -71,6 +71,22 @@ fn globe(stacks: u32, slices: u32) -> (Vec<Vec3>, Vec<u32>) {
     (p, idx)
 }
 
+/// A unit sphere from `globe`, its positions doubling as its normals.
+fn sphere_mesh<'a>(
+    positions: &'a [Vec3],
+    indices: &'a [u32],
+    colors: Option<&'a [[u8; 4]]>,
+) -> RasterMesh<'a> {
+    RasterMesh {
+        positions,
+        indices,
+        normals: Some(positions),
+        colors,
+        flat_normals: None,
+        flat_points: None,
+    }
+}
+
 fn lights() -> Vec<Light> {
     vec![
         Light {
@@ -192,18 +208,7 @@ fn cpu_and_gpu_agree() {
         })
         .collect();
     let meshes: [(&str, RasterMesh<'_>, Mat4); 3] = [
-        (
-            "sphere",
-            RasterMesh {
-                positions: &gp,
-                indices: &gi,
-                normals: Some(&gp),
-                colors: None,
-                flat_normals: None,
-                flat_points: None,
-            },
-            Mat4::IDENTITY,
-        ),
+        ("sphere", sphere_mesh(&gp, &gi, None), Mat4::IDENTITY),
         (
             "bunny",
             RasterMesh {
@@ -218,14 +223,7 @@ fn cpu_and_gpu_agree() {
         ),
         (
             "coloured sphere",
-            RasterMesh {
-                positions: &gp,
-                indices: &gi,
-                normals: Some(&gp),
-                colors: Some(&colors),
-                flat_normals: None,
-                flat_points: None,
-            },
+            sphere_mesh(&gp, &gi, Some(&colors)),
             Mat4::from_scale(Vec3::splat(0.8)),
         ),
     ];
@@ -307,4 +305,47 @@ fn cpu_and_gpu_agree() {
         }
     }
     eprintln!("{}", report.join("\n"));
+}
+
+/// Flat shading is drawn from indexed triangles too: every triangle's first
+/// vertex is its own and carries the face's data, so a closed mesh takes about
+/// one 40-byte vertex per triangle (unindexed drawing takes three), and the
+/// image is still the CPU's (`cpu_and_gpu_agree` checks it on more scenes).
+#[test]
+fn flat_shading_draws_indexed_triangles_with_a_vertex_per_face() {
+    let gpu = GpuRenderer::new().expect("a wgpu adapter (CI installs Mesa's lavapipe)");
+    let (gp, gi) = globe(48, 96);
+    // The globe as "sphere" in cpu_and_gpu_agree.
+    let mesh = sphere_mesh(&gp, &gi, None);
+    let triangles = gi.len() / 3;
+    let flat = GpuMesh::upload(gpu.device(), &mesh, true).unwrap();
+    let smooth = GpuMesh::upload(gpu.device(), &mesh, false).unwrap();
+    let v = flat.vertex_count() as usize;
+    assert!(
+        v >= triangles && v <= triangles + gp.len() / 8,
+        "{v} flat vertices for {triangles} triangles and {} vertices",
+        gp.len()
+    );
+    assert_eq!(smooth.vertex_count() as usize, gp.len());
+    assert_eq!(flat.bytes(), 40 * v as u64 + 4 * gi.len() as u64);
+    assert!(
+        flat.bytes() < 60 * triangles as u64,
+        "unindexed takes 120 a triangle"
+    );
+    let s = settings(
+        ShadingMode::Flat,
+        SpecularModel::Phong,
+        Projection::Orthographic { height: 2.2 },
+    );
+    let bg = (s.background * 255.0 + 0.5).as_uvec3();
+    let (mean, worst) = compare(
+        &render(&mesh, &s).unwrap(),
+        &gpu.render(&flat, &s).unwrap(),
+        [bg.x as u8, bg.y as u8, bg.z as u8],
+        true,
+    );
+    assert!(
+        mean <= 1.0 && worst <= 8,
+        "mean {mean:.3}/255, max {worst}/255"
+    );
 }
