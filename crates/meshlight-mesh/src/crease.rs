@@ -495,12 +495,9 @@ pub fn crease_normals(
                 let fan = closed_fan(&around, joined, &mut next, &mut broken);
                 if matches!(fan, Some(0 | 1)) {
                     // A closed fan broken at most once is one group: the vertex is
-                    // not split. Sum in corner order, as below.
-                    let mut sum = Vec3::ZERO;
-                    for (i, &c) in cs.iter().enumerate() {
-                        sum += corner_sum(i, c);
-                    }
-                    out[slot] = unit(sum);
+                    // not split, and its normal is its whole sum, as for the
+                    // vertices that are not candidates.
+                    out[slot] = unit(out[slot]);
                     continue;
                 }
                 parent.clear();
