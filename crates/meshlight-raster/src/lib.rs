@@ -154,10 +154,19 @@ pub fn encode_pixel(sum: Vec3, scale: f32, inv_gamma: f32) -> [u8; 4] {
     let c = if inv_gamma == 1.0 {
         c
     } else {
-        c.powf(inv_gamma)
+        apply_gamma(c, inv_gamma)
     };
     let q = |v: f32| (v * 255.0 + 0.5) as u8;
     [q(c.x), q(c.y), q(c.z), 255]
+}
+
+/// `c^inv_gamma` per channel. Not inlined on purpose: LLVM may evaluate an
+/// inlined `powf` (a pure intrinsic) on both sides of the `inv_gamma == 1`
+/// test and select the result, which put three `powf` calls on every pixel of
+/// a linear image (a third of a render's time).
+#[inline(never)]
+fn apply_gamma(c: Vec3, inv_gamma: f32) -> Vec3 {
+    c.powf(inv_gamma)
 }
 
 /// The largest sample grid side (keeps fixed-point coordinates in range).

@@ -82,7 +82,9 @@ pub fn source_vector(light: &Light, p: Vec3) -> Option<(Vec3, Vec3)> {
 #[inline]
 #[must_use]
 pub fn pow_exponent(x: f32, f: f32) -> f32 {
-    if (0.0..=1024.0).contains(&f) && f.fract() == 0.0 {
+    // `f as i32` round-trips exactly for whole numbers in range (no call to
+    // `truncf`, which `fract` makes without SSE4.1).
+    if (0.0..=1024.0).contains(&f) && (f as i32) as f32 == f {
         x.powi(f as i32)
     } else {
         x.powf(f)
