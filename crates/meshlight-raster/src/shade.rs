@@ -3,7 +3,9 @@
 //! Samples are shaded row by row. Neighbouring samples mostly see the same
 //! triangle, so each triangle's setup (its barycentric planes, world-space
 //! vertices and normals, and for flat and Gouraud shading its colours) is
-//! computed when a row first meets it and reused while the row stays on it.
+//! computed when a thread first meets it and kept in a small cache by id, for
+//! the rest of the row and the rows after it. A setup depends only on its
+//! triangle, so the image does not depend on what the cache holds.
 
 use glam::{DVec3, Mat3, Vec3};
 use meshlight_shading::{Material, shade_unit};
@@ -149,6 +151,12 @@ impl Context<'_> {
     }
 }
 
+/// How many triangle setups each thread keeps, by id: the rows a thread
+/// shades follow each other, and a small triangle that one row meets is met
+/// again by the next (at 871K triangles on 1080p, nearly every pixel sees a
+/// different triangle, so the setup would otherwise run once per pixel).
+const SETUPS: usize = 1024;
+
 /// Shades every sample, averages each pixel's samples, applies gamma and
 /// rounds to 8 bits.
 pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Visibility) -> Image {
@@ -170,10 +178,12 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
     rgba.par_chunks_mut(w as usize * 4)
         .enumerate()
         .for_each_init(
-            || vec![Vec3::ZERO; w as usize],
-            |acc, (y, row)| {
+            || {
+                let cache: Vec<Option<Tri>> = (0..SETUPS).map(|_| None).collect();
+                (vec![Vec3::ZERO; w as usize], cache)
+            },
+            |(acc, cache), (y, row)| {
                 acc.fill(Vec3::ZERO);
-                let mut cache: Option<Tri> = None;
                 for sy in 0..s {
                     let ys = y as u32 * s + sy;
                     let py = 1.0 - (f64::from(ys) + 0.5) / sh * 2.0;
@@ -187,9 +197,10 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                             *a += if id == EMPTY {
                                 settings.background
                             } else {
-                                let t = match &cache {
+                                let slot = &mut cache[id as usize % SETUPS];
+                                let t = match slot {
                                     Some(t) if t.id == id => t,
-                                    _ => cache.insert(ctx.setup(id)),
+                                    _ => slot.insert(ctx.setup(id)),
                                 };
                                 let px = ((x0 + k) as f64 + 0.5) * dx - 1.0;
                                 ctx.eval(t, px, py)
