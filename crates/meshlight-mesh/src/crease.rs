@@ -88,9 +88,11 @@ struct Adjacency {
     corners: Vec<AtomicU32>,
 }
 
-/// A zeroed vector of atomics, initialised on all threads.
+/// A zeroed vector of atomics.
 fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
-    (0..n).into_par_iter().map(|_| AtomicU32::new(0)).collect()
+    // Zeroed by the allocator (fresh pages come zeroed from the system, so
+    // nothing is written until the fill touches them).
+    bytemuck::zeroed_vec(n)
 }
 
 /// Marks "no candidate" in [`candidate_ids`].
@@ -248,10 +250,7 @@ fn candidates(
     sums: &[Vec3],
     cos_half: f32,
 ) -> (Vec<u32>, Vec<u32>) {
-    let flags: Vec<AtomicU8> = (0..sums.len())
-        .into_par_iter()
-        .map(|_| AtomicU8::new(0))
-        .collect();
+    let flags: Vec<AtomicU8> = bytemuck::zeroed_vec(sums.len());
     const FACES: usize = 1 << 14;
     let mark = |f: usize| {
         let face = faces.face(f);
