@@ -275,7 +275,10 @@ fn candidates(
                     continue;
                 }
                 for v in [a, b, c] {
-                    if !within_of(nf, lf, sums[v], cos_half) {
+                    // A vertex already marked needs no test.
+                    if flags[v].load(Ordering::Relaxed) == 0
+                        && !within_of(nf, lf, sums[v], cos_half)
+                    {
                         flags[v].store(1, Ordering::Relaxed);
                     }
                 }
