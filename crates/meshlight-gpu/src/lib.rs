@@ -807,7 +807,7 @@ impl GpuMesh {
                 .map(|i| SmoothVertex {
                     position: p[i].to_array(),
                     normal: normals[i].to_array(),
-                    color: mesh.colors.map_or([255; 4], |c| c[i]),
+                    color: vertex_color(mesh, i),
                 })
                 .collect();
             let vb = make_buffer(device, bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
@@ -840,11 +840,15 @@ impl GpuMesh {
 /// The mean of a triangle's vertex colours, as the CPU averages them (in
 /// floats), rounded to 8 bits (exact enough for 8-bit output).
 fn mean_color(mesh: &RasterMesh<'_>, [a, b, c]: [usize; 3]) -> [u8; 4] {
-    let color = |i: usize| mesh.colors.map_or([255u8; 4], |c| c[i]);
-    let [ca, cb, cc] = [color(a), color(b), color(c)];
+    let [ca, cb, cc] = [a, b, c].map(|i| vertex_color(mesh, i));
     let avg =
         |k: usize| ((f32::from(ca[k]) + f32::from(cb[k]) + f32::from(cc[k])) / 3.0).round() as u8;
     [avg(0), avg(1), avg(2), 255]
+}
+
+/// Vertex `i`'s colour, white when the mesh has none.
+fn vertex_color(mesh: &RasterMesh<'_>, i: usize) -> [u8; 4] {
+    mesh.colors.map_or([255; 4], |c| c[i])
 }
 
 /// Triangle `t`'s flat normal and point: the polygon's when the mesh has them,

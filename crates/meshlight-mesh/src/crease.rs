@@ -95,7 +95,7 @@ fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
     bytemuck::zeroed_vec(n)
 }
 
-/// Marks "no candidate" in [`candidate_ids`].
+/// Marks a vertex that is not a candidate, in the candidate numbers.
 const NOT_CANDIDATE: u32 = u32::MAX;
 
 /// Builds the candidate → corner map: a parallel counting sort. `key[v]` is the
@@ -193,21 +193,37 @@ fn adjacency(indices: &[u32], key: &[u32], m: usize) -> Adjacency {
     Adjacency { offsets, corners }
 }
 
+/// Cuts `slice` into consecutive pieces of the given lengths (which must not
+/// add up to more than its length), so that threads can fill them side by side.
+fn split_lengths<T>(
+    mut slice: &mut [T],
+    lengths: impl IntoIterator<Item = usize>,
+) -> Vec<&mut [T]> {
+    let mut pieces = Vec::new();
+    for len in lengths {
+        let (piece, rest) = std::mem::take(&mut slice).split_at_mut(len);
+        pieces.push(piece);
+        slice = rest;
+    }
+    pieces
+}
+
 /// Expands CSR offsets into run labels: entry `offsets[i]..offsets[i+1]` of the
 /// result is `i`. Filled in parallel over disjoint windows.
 fn expand_runs(offsets: &[u32]) -> Vec<u32> {
     const RUNS: usize = 1 << 12;
     let runs = offsets.len().saturating_sub(1);
     let mut out = vec![0u32; offsets.last().copied().unwrap_or(0) as usize];
-    let mut windows = Vec::with_capacity(runs.div_ceil(RUNS));
-    let mut rest: &mut [u32] = &mut out;
-    for r0 in (0..runs).step_by(RUNS) {
-        let r1 = (r0 + RUNS).min(runs);
-        let (mine, tail) = rest.split_at_mut((offsets[r1] - offsets[r0]) as usize);
-        windows.push((r0, r1, mine));
-        rest = tail;
-    }
-    windows.into_par_iter().for_each(|(r0, r1, w)| {
+    let starts: Vec<usize> = (0..runs).step_by(RUNS).collect();
+    let end = |r0: usize| (r0 + RUNS).min(runs);
+    let windows = split_lengths(
+        &mut out,
+        starts
+            .iter()
+            .map(|&r0| (offsets[end(r0)] - offsets[r0]) as usize),
+    );
+    starts.par_iter().zip(windows).for_each(|(&r0, w)| {
+        let r1 = end(r0);
         let base = offsets[r0] as usize;
         for r in r0..r1 {
             w[offsets[r] as usize - base..offsets[r + 1] as usize - base].fill(r as u32);
@@ -260,8 +276,9 @@ fn candidates(
             return;
         }
         for &v in face {
-            if !within_of(nf, lf, sums[v as usize], cos_half) {
-                flags[v as usize].store(1, Ordering::Relaxed);
+            let flag = &flags[v as usize];
+            if flag.load(Ordering::Relaxed) == 0 && !within_of(nf, lf, sums[v as usize], cos_half) {
+                flag.store(1, Ordering::Relaxed);
             }
         }
     };
@@ -297,21 +314,20 @@ fn candidates(
         .map(|b| b.iter().filter(|f| f.load(Ordering::Relaxed) != 0).count())
         .collect();
     let mut cands = vec![0u32; counts.iter().sum()];
-    let mut pieces = Vec::with_capacity(counts.len());
-    {
-        let mut rest: &mut [u32] = &mut cands;
-        let mut first = 0;
-        for &c in &counts {
-            let (mine, tail) = rest.split_at_mut(c);
-            pieces.push((first, mine));
-            rest = tail;
-            first += c;
-        }
-    }
+    // Each block's first candidate number.
+    let firsts: Vec<usize> = counts
+        .iter()
+        .scan(0, |acc, &c| {
+            let first = *acc;
+            *acc += c;
+            Some(first)
+        })
+        .collect();
+    let pieces = split_lengths(&mut cands, counts.iter().copied());
     let mut ids = vec![0u32; sums.len()];
     ids.par_chunks_mut(VERTS)
         .zip(flags.par_chunks(VERTS))
-        .zip(pieces.into_par_iter())
+        .zip(firsts.into_par_iter().zip(pieces))
         .enumerate()
         .for_each(|(b, ((ids, flags), (first, list)))| {
             let mut k = 0;
@@ -414,21 +430,17 @@ pub fn crease_normals(
     // of its candidates' other groups, numbered locally, with the corners that move.
     const CHUNK: usize = 1 << 13;
     let chunks = cands.len().div_ceil(CHUNK);
-    let mut ranges: Vec<(usize, usize, &mut [Vec3])> = Vec::with_capacity(chunks);
-    {
-        let mut rest: &mut [Vec3] = &mut sums;
-        let mut start = 0;
-        for k in 0..chunks {
-            let end = cands.get((k + 1) * CHUNK).map_or(n, |&v| v as usize);
-            let (mine, tail) = rest.split_at_mut(end - start);
-            ranges.push((k, start, mine));
-            rest = tail;
-            start = end;
-        }
-    }
-    let per_chunk: Vec<ChunkGroups> = ranges
+    // Chunk k's vertices start here (chunk 0 at vertex 0).
+    let starts: Vec<usize> = (0..chunks)
+        .map(|k| if k == 0 { 0 } else { cands[k * CHUNK] as usize })
+        .collect();
+    let ends = starts.iter().skip(1).copied().chain([n]);
+    let outs = split_lengths(&mut sums, starts.iter().zip(ends).map(|(&a, b)| b - a));
+    let per_chunk: Vec<ChunkGroups> = starts
         .into_par_iter()
-        .map(|(k, start, out)| {
+        .zip(outs)
+        .enumerate()
+        .map(|(k, (start, out))| {
             let mut fallbacks = 0;
             let mut unit = |s: Vec3| {
                 s.try_normalize().unwrap_or_else(|| {
@@ -607,6 +619,7 @@ struct ChunkGroups {
     /// Fallback normals given in the chunk's range (groups and plain vertices).
     fallbacks: usize,
 }
+
 /// When the faces around a vertex form one closed, consistently wound fan (each
 /// face's next vertex is the following face's previous one, all the way round,
 /// and no previous vertex repeats), returns how many pairs of faces that follow
