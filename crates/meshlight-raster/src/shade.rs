@@ -8,7 +8,7 @@
 //! triangle, so the image does not depend on what the cache holds.
 
 use glam::{DVec3, Mat3, Vec3};
-use meshlight_shading::{Material, shade_unit};
+use meshlight_shading::{BATCH, Batch, BatchShader, Material, shade_unit};
 use rayon::prelude::*;
 
 use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
@@ -22,6 +22,9 @@ struct Context<'a> {
     use_colors: bool,
     /// The camera's backward direction.
     back: Vec3,
+    /// Gouraud and Phong: per vertex, its world-space position and its
+    /// normal carried by the normal matrix (not normalised).
+    world: Vec<[Vec3; 2]>,
 }
 
 /// One triangle, ready to shade any sample it covers.
@@ -31,11 +34,10 @@ struct Tri {
     /// `planes[i] · (x, y, 1)`, up to the common factor removed by normalising.
     /// Exact for any triangle, clipped or not.
     planes: [DVec3; 3],
-    /// Phong: object-space vertices (moved to world space after interpolating,
-    /// once per sample rather than three times per triangle).
+    /// Phong: world-space vertices.
     points: [Vec3; 3],
-    /// Phong: object-space vertex normals, flipped for a back face when
-    /// lighting is two-sided.
+    /// Phong: world-space vertex normals (not normalised), flipped for a back
+    /// face when lighting is two-sided.
     normals: [Vec3; 3],
     /// Vertex colours (ρ_a and ρ_d) when they are used.
     colors: Option<[Vec3; 3]>,
@@ -91,7 +93,7 @@ impl Context<'_> {
         let mut out = Tri {
             id,
             planes,
-            points: tri.map(|i| p[i]),
+            points: [Vec3::ZERO; 3],
             normals: [Vec3::ZERO; 3],
             colors,
             lit: [Vec3::ZERO; 3],
@@ -110,44 +112,51 @@ impl Context<'_> {
                 out.lit[0] = self.light(at, flip * self.world_normal(n), color);
             }
             ShadingMode::Gouraud => {
-                let normals = self.mesh.normals.unwrap_or_default();
                 for (k, &i) in tri.iter().enumerate() {
-                    let at = s.model.transform_point3(p[i]);
-                    let n = flip * self.world_normal(normals[i]);
+                    let [at, n] = self.world[i];
+                    let n = flip * n.normalize_or_zero();
                     out.lit[k] = self.light(at, n, colors.map(|c| c[k]));
                 }
             }
             ShadingMode::Phong => {
-                let normals = self.mesh.normals.unwrap_or_default();
-                out.normals = tri.map(|i| flip * normals[i]);
+                out.points = tri.map(|i| self.world[i][0]);
+                out.normals = tri.map(|i| flip * self.world[i][1]);
             }
         }
         out
     }
 
-    /// The linear colour of the sample at NDC `(px, py)` on triangle `t`.
+    /// The perspective-correct barycentric weights of NDC `(px, py)` on `t`.
+    #[inline]
+    fn barycentrics(t: &Tri, px: f64, py: f64) -> Vec3 {
+        let q = DVec3::new(px, py, 1.0);
+        let l = DVec3::new(t.planes[0].dot(q), t.planes[1].dot(q), t.planes[2].dot(q));
+        let sum = l.x + l.y + l.z;
+        if sum != 0.0 && sum.is_finite() {
+            (l / sum).as_vec3()
+        } else {
+            Vec3::splat(1.0 / 3.0)
+        }
+    }
+
+    /// Flat and Gouraud: the linear colour of the sample at NDC `(px, py)`
+    /// on triangle `t`.
     #[inline]
     fn eval(&self, t: &Tri, px: f64, py: f64) -> Vec3 {
         if self.settings.shading == ShadingMode::Flat {
             return t.lit[0];
         }
-        let q = DVec3::new(px, py, 1.0);
-        let l = DVec3::new(t.planes[0].dot(q), t.planes[1].dot(q), t.planes[2].dot(q));
-        let sum = l.x + l.y + l.z;
-        let b = if sum != 0.0 && sum.is_finite() {
-            (l / sum).as_vec3()
-        } else {
-            Vec3::splat(1.0 / 3.0)
-        };
+        let b = Self::barycentrics(t, px, py);
+        b.x * t.lit[0] + b.y * t.lit[1] + b.z * t.lit[2]
+    }
+
+    /// Phong: the sample's world point, normal and colour, for the batch.
+    #[inline]
+    fn surface(t: &Tri, px: f64, py: f64) -> (Vec3, Vec3, Vec3) {
+        let b = Self::barycentrics(t, px, py);
         let mix = |v: &[Vec3; 3]| b.x * v[0] + b.y * v[1] + b.z * v[2];
-        match self.settings.shading {
-            ShadingMode::Gouraud => mix(&t.lit),
-            _ => {
-                let at = self.settings.model.transform_point3(mix(&t.points));
-                let n = self.world_normal(mix(&t.normals));
-                self.light(at, n, t.colors.as_ref().map(mix))
-            }
-        }
+        let c = t.colors.as_ref().map_or(Vec3::ZERO, mix);
+        (mix(&t.points), mix(&t.normals), c)
     }
 }
 
@@ -161,17 +170,40 @@ const SETUPS: usize = 1024;
 /// rounds to 8 bits.
 pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Visibility) -> Image {
     let (w, h, s) = (settings.width, settings.height, settings.samples);
+    let normal_matrix = settings.normal_matrix();
+    // Each vertex is carried to world space once (the interpolation that
+    // follows commutes with these linear maps).
+    let world = match (settings.shading, mesh.normals) {
+        (ShadingMode::Gouraud | ShadingMode::Phong, Some(normals)) => mesh
+            .positions
+            .par_iter()
+            .zip(normals.par_iter())
+            .with_min_len(1 << 14)
+            .map(|(&p, &n)| [settings.model.transform_point3(p), normal_matrix * n])
+            .collect(),
+        _ => Vec::new(),
+    };
     let ctx = Context {
         mesh,
         settings,
         vis,
-        normal_matrix: settings.normal_matrix(),
+        normal_matrix,
         use_colors: settings.vertex_colors && mesh.colors.is_some(),
         back: settings.camera.backward(),
+        world,
     };
+    let shader = BatchShader::new(
+        &settings.lights,
+        &settings.material,
+        settings.specular,
+        &settings.camera,
+        ctx.use_colors,
+    );
+    let phong = settings.shading == ShadingMode::Phong;
     let inv_gamma = settings.inverse_gamma();
     let scale = 1.0 / (s * s) as f32;
     let sh = f64::from(vis.height);
+    let sw = vis.width as usize;
     // NDC x of sample column xs is (xs + 0.5) * dx - 1.
     let dx = 2.0 / f64::from(vis.width);
     let mut rgba = vec![0u8; w as usize * h as usize * 4];
@@ -180,31 +212,62 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
         .for_each_init(
             || {
                 let cache: Vec<Option<Tri>> = (0..SETUPS).map(|_| None).collect();
-                (vec![Vec3::ZERO; w as usize], cache)
+                let acc = vec![Vec3::ZERO; w as usize];
+                let samples = vec![Vec3::ZERO; sw];
+                (
+                    acc,
+                    samples,
+                    cache,
+                    Box::new(Batch::default()),
+                    [0u32; BATCH],
+                )
             },
-            |(acc, cache), (y, row)| {
+            |(acc, samples, cache, batch, slots), (y, row)| {
                 acc.fill(Vec3::ZERO);
                 for sy in 0..s {
                     let ys = y as u32 * s + sy;
                     let py = 1.0 - (f64::from(ys) + 0.5) / sh * 2.0;
-                    let ids = &vis.ids[ys as usize * vis.width as usize..][..vis.width as usize];
-                    // Each pixel's samples lie side by side in the row.
-                    for (x, (a, ids)) in
-                        acc.iter_mut().zip(ids.chunks_exact(s as usize)).enumerate()
-                    {
-                        let x0 = x * s as usize;
-                        for (k, &id) in ids.iter().enumerate() {
-                            *a += if id == EMPTY {
-                                settings.background
-                            } else {
-                                let slot = &mut cache[id as usize % SETUPS];
-                                let t = match slot {
-                                    Some(t) if t.id == id => t,
-                                    _ => slot.insert(ctx.setup(id)),
-                                };
-                                let px = ((x0 + k) as f64 + 0.5) * dx - 1.0;
-                                ctx.eval(t, px, py)
-                            };
+                    let ids = &vis.ids[ys as usize * sw..][..sw];
+                    // Phong samples wait in the batch and are shaded eight at
+                    // a time; the others are shaded on the spot.
+                    let flush = |batch: &mut Batch, slots: &[u32; BATCH], samples: &mut [Vec3]| {
+                        shader.shade(batch);
+                        for (k, &x) in slots[..batch.len].iter().enumerate() {
+                            samples[x as usize] = batch.result(k);
+                        }
+                        batch.len = 0;
+                    };
+                    batch.len = 0;
+                    for (xs, &id) in ids.iter().enumerate() {
+                        if id == EMPTY {
+                            samples[xs] = settings.background;
+                            continue;
+                        }
+                        let slot = &mut cache[id as usize % SETUPS];
+                        let t = match slot {
+                            Some(t) if t.id == id => t,
+                            _ => slot.insert(ctx.setup(id)),
+                        };
+                        let px = (xs as f64 + 0.5) * dx - 1.0;
+                        if phong {
+                            let (p, n, c) = Context::surface(t, px, py);
+                            slots[batch.len] = xs as u32;
+                            batch.push(p, n, c);
+                            if batch.len == BATCH {
+                                flush(batch, slots, samples);
+                            }
+                        } else {
+                            samples[xs] = ctx.eval(t, px, py);
+                        }
+                    }
+                    if batch.len > 0 {
+                        flush(batch, slots, samples);
+                    }
+                    // Each pixel's samples lie side by side in the row; they
+                    // are summed in order.
+                    for (a, v) in acc.iter_mut().zip(samples.chunks_exact(s as usize)) {
+                        for &v in v {
+                            *a += v;
                         }
                     }
                 }

@@ -14,14 +14,18 @@
 //! - [`Light`]: point, directional or spot, coloured I_s and I_a, optional
 //!   distance attenuation, in world or camera space.
 //! - [`light_terms`] / [`shade`]: the equation at one surface point.
+//! - [`BatchShader`]: the same equation for a [`Batch`] of points, eight at a
+//!   time (SIMD), for renderers.
 //! - [`Camera`]: perspective or orthographic, eye/target/up or orbit angles,
 //!   framed around a bounding sphere.
 
+mod batch;
 mod camera;
 mod light;
 mod material;
 mod model;
 
+pub use batch::{BATCH, Batch, BatchShader};
 pub use camera::{Camera, Projection, orbit_eye};
 pub use light::{Attenuation, Light, LightKind, Space};
 pub use material::Material;

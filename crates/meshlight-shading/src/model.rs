@@ -95,7 +95,7 @@ pub fn pow_exponent(x: f32, f: f32) -> f32 {
 /// vectors that are already unit length (lights carried to world space are)
 /// skip the square root.
 #[inline]
-fn unit(d: Vec3) -> Option<Vec3> {
+pub(crate) fn unit(d: Vec3) -> Option<Vec3> {
     let l2 = d.length_squared();
     if (l2 - 1.0).abs() <= 1e-6 {
         Some(d)
