@@ -4,6 +4,7 @@ use std::time::Instant;
 
 use glam::{Mat4, Vec3, Vec4};
 use rayon::prelude::*;
+use wide::{f32x4, i32x4};
 
 /// Sub-pixel precision of the fixed-point grid that triangles are snapped to.
 pub const SUBPIXEL_BITS: u32 = 8;
@@ -258,6 +259,21 @@ fn raster_triangle(
     ids: &mut [u32],
     depth: &mut [f32],
 ) {
+    raster_triangle_in(s, id, w, h, band, ids, depth, true);
+}
+
+/// [`raster_triangle`], with [`lanes`] for small triangles when `simd`.
+#[allow(clippy::too_many_arguments)]
+fn raster_triangle_in(
+    s: &Setup,
+    id: u32,
+    w: u32,
+    h: u32,
+    band: (u32, u32),
+    ids: &mut [u32],
+    depth: &mut [f32],
+    simd: bool,
+) {
     let Some((px0, px1, py0, py1)) = pixel_box(&s.x, &s.y, w, h) else {
         return;
     };
@@ -287,19 +303,40 @@ fn raster_triangle(
     // vertex 2 opposite edge 0.
     let (z0, z1, z2) = (s.z[0] * inv_area, s.z[1] * inv_area, s.z[2] * inv_area);
     let wu = w as usize;
+    let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
+    if simd && extent(&s.x) <= SMALL && extent(&s.y) <= SMALL {
+        let edges = Edges {
+            a: a.map(|v| v as i32),
+            row: row.map(|v| v as i32),
+            b: b.map(|v| v as i32),
+            bias: bias.map(|v| v as i32),
+            z: [z0, z1, z2],
+        };
+        lanes(
+            &edges,
+            id,
+            wu,
+            (px0, px1),
+            (py0 - band.0, py1 - band.0),
+            ids,
+            depth,
+        );
+        return;
+    }
     for py in py0..=py1 {
         let mut e = row;
         let base = (py - band.0) as usize * wu;
         for px in px0..=px1 {
-            if (e[0] | e[1] | e[2]) >= 0 {
-                let z = (e[1] - bias[1]) as f32 * z0
-                    + (e[2] - bias[2]) as f32 * z1
-                    + (e[0] - bias[0]) as f32 * z2;
-                let i = base + px as usize;
-                if (0.0..=1.0).contains(&z) && z < depth[i] {
-                    depth[i] = z;
-                    ids[i] = id;
-                }
+            // One branch for the three tests (tiny triangles make it a coin
+            // toss). The depth buffer starts at 1 and only goes down, so
+            // `z < depth` also keeps z <= 1.
+            let z = (e[1] - bias[1]) as f32 * z0
+                + (e[2] - bias[2]) as f32 * z1
+                + (e[0] - bias[0]) as f32 * z2;
+            let i = base + px as usize;
+            if ((e[0] | e[1] | e[2]) >= 0) & (z >= 0.0) & (z < depth[i]) {
+                depth[i] = z;
+                ids[i] = id;
             }
             for k in 0..3 {
                 e[k] += a[k] * SUB;
@@ -307,6 +344,90 @@ fn raster_triangle(
         }
         for k in 0..3 {
             row[k] += b[k] * SUB;
+        }
+    }
+}
+
+/// The largest side, in grid units, of a triangle that [`lanes`] rasterizes:
+/// its edge functions stay far inside the i32 range (|a|, |b| and the
+/// distances from the vertices are at most 2^14 + 4 pixels).
+const SMALL: i64 = 64 * SUB;
+
+/// A small triangle's edge functions in i32, for [`lanes`].
+struct Edges {
+    /// Per edge: the step per sample to the right (`a * SUB`, not yet
+    /// multiplied) and down, the value at the box's first sample (with the
+    /// bias), and the bias.
+    a: [i32; 3],
+    b: [i32; 3],
+    row: [i32; 3],
+    bias: [i32; 3],
+    /// The depth weights, by edge order as in [`raster_triangle`].
+    z: [f32; 3],
+}
+
+/// [`raster_triangle`]'s loop for a small triangle, four samples of a row at
+/// a time (SIMD lanes): the same edge functions (exact integers), the same
+/// depth arithmetic and the same strict test, so the same result.
+fn lanes(
+    t: &Edges,
+    id: u32,
+    w: usize,
+    (px0, px1): (u32, u32),
+    (r0, r1): (u32, u32),
+    ids: &mut [u32],
+    depth: &mut [f32],
+) {
+    let step = |k: usize| i32x4::splat(t.a[k] * SUB as i32);
+    let (sx, by) = ([step(0), step(1), step(2)], t.b.map(|b| b * SUB as i32));
+    let offsets = i32x4::from([0, 1, 2, 3]);
+    let first = |k: usize| i32x4::splat(t.row[k]) + offsets * sx[k];
+    let mut row = [first(0), first(1), first(2)];
+    let bias = t.bias.map(i32x4::splat);
+    let z = t.z.map(f32x4::splat);
+    let id4 = i32x4::splat(id as i32);
+    let len = ids.len();
+    for r in r0..=r1 {
+        let mut e = row;
+        let base = r as usize * w;
+        let mut x = px0 as usize;
+        while x <= px1 as usize {
+            let i = base + x;
+            // Lanes past the box's right side are outside the triangle, or
+            // outside the image (the box is clamped to it): masked off.
+            let inside = (e[0] | e[1] | e[2]).simd_gt(i32x4::splat(-1))
+                & offsets.simd_lt(i32x4::splat((px1 as usize - x) as i32 + 1));
+            let zs = f32x4::from_i32x4(e[1] - bias[1]) * z[0]
+                + f32x4::from_i32x4(e[2] - bias[2]) * z[1]
+                + f32x4::from_i32x4(e[0] - bias[0]) * z[2];
+            if i + 4 <= len {
+                let d = f32x4::from(<[f32; 4]>::try_from(&depth[i..i + 4]).unwrap_or_default());
+                let old: [u32; 4] = ids[i..i + 4].try_into().unwrap_or_default();
+                let win: i32x4 = bytemuck::cast(zs.simd_ge(f32x4::ZERO) & zs.simd_lt(d));
+                let win = win & inside;
+                let nd: f32x4 = bytemuck::cast(
+                    win.select(bytemuck::cast(zs), bytemuck::cast::<f32x4, i32x4>(d)),
+                );
+                let ni = win.select(id4, bytemuck::cast(old));
+                depth[i..i + 4].copy_from_slice(&nd.to_array());
+                ids[i..i + 4].copy_from_slice(&bytemuck::cast::<i32x4, [u32; 4]>(ni));
+            } else {
+                // The band's last samples: lane by lane.
+                let (inside, zs) = (inside.to_array(), zs.to_array());
+                for j in 0..len - i {
+                    if inside[j] != 0 && zs[j] >= 0.0 && zs[j] < depth[i + j] {
+                        depth[i + j] = zs[j];
+                        ids[i + j] = id;
+                    }
+                }
+            }
+            for k in 0..3 {
+                e[k] += sx[k] * i32x4::splat(4);
+            }
+            x += 4;
+        }
+        for k in 0..3 {
+            row[k] += i32x4::splat(by[k]);
         }
     }
 }
@@ -450,4 +571,67 @@ fn as_triangles(indices: &[u32]) -> &[[u32; 3]] {
     let (tris, rest) = indices.as_chunks::<3>();
     debug_assert!(rest.is_empty());
     tris
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (xorshift).
+    struct Rng(u64);
+
+    impl Rng {
+        fn below(&mut self, n: i64) -> i64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 % n as u64) as i64
+        }
+    }
+
+    #[test]
+    fn small_triangles_in_lanes_match_the_scalar_loop() {
+        // A 37-sample-wide band of 5 rows (so four-lane steps run past the
+        // row and off the band's end), with triangles from a pixel across to
+        // the largest that the lanes take, overlapping in depth.
+        let (w, h) = (37u32, 5u32);
+        let n = (w * h) as usize;
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut lanes_seen = 0;
+        for case in 0..400 {
+            let (mut ids_a, mut ids_b) = (vec![EMPTY; n], vec![EMPTY; n]);
+            let (mut depth_a, mut depth_b) = (vec![1.0f32; n], vec![1.0f32; n]);
+            for t in 0..12 {
+                let size = [2 * SUB, 6 * SUB, SMALL][case % 3];
+                let (cx, cy) = (rng.below(i64::from(w) * SUB), rng.below(i64::from(h) * SUB));
+                let x = [0; 3].map(|_| cx + rng.below(size) - size / 2);
+                let y = [0; 3].map(|_| cy + rng.below(size) - size / 2);
+                let z = [0; 3].map(|_| rng.below(1000) as f32 / 900.0 - 0.05);
+                let Some((s, _)) = orient(x, y, z) else {
+                    continue;
+                };
+                if extent_small(&s) {
+                    lanes_seen += 1;
+                }
+                let id = (case * 16 + t) as u32;
+                raster_triangle_in(&s, id, w, h, (0, h), &mut ids_a, &mut depth_a, true);
+                raster_triangle_in(&s, id, w, h, (0, h), &mut ids_b, &mut depth_b, false);
+            }
+            assert_eq!(ids_a, ids_b, "case {case}");
+            assert_eq!(
+                depth_a.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                depth_b.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                "case {case}"
+            );
+        }
+        assert!(
+            lanes_seen > 3000,
+            "only {lanes_seen} triangles took the lanes"
+        );
+    }
+
+    fn extent_small(s: &Setup) -> bool {
+        let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
+        extent(&s.x) <= SMALL && extent(&s.y) <= SMALL
+    }
 }
