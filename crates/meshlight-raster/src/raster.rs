@@ -248,23 +248,10 @@ fn clip_polygon(c: [Vec4; 3], out: &mut [Vec4; 9]) -> usize {
 }
 
 /// Rasterizes one snapped triangle into a band (rows `y0..y1` of the image,
-/// stored from row `y0`), writing `id` where it is strictly nearer.
+/// stored from row `y0`), writing `id` where it is strictly nearer; small
+/// triangles go through [`lanes`] when `simd` (the tests turn it off).
 #[allow(clippy::too_many_arguments)]
 fn raster_triangle(
-    s: &Setup,
-    id: u32,
-    w: u32,
-    h: u32,
-    band: (u32, u32),
-    ids: &mut [u32],
-    depth: &mut [f32],
-) {
-    raster_triangle_in(s, id, w, h, band, ids, depth, true);
-}
-
-/// [`raster_triangle`], with [`lanes`] for small triangles when `simd`.
-#[allow(clippy::too_many_arguments)]
-fn raster_triangle_in(
     s: &Setup,
     id: u32,
     w: u32,
@@ -535,7 +522,7 @@ pub fn visibility(
                     let t = &tris[(id & ID_MASK) as usize];
                     if entry & CLIPPED == 0 {
                         if let Some((s, _)) = setup_snapped(snapped(t)) {
-                            raster_triangle(&s, id, w, h, span, ids, depth);
+                            raster_triangle(&s, id, w, h, span, ids, depth, true);
                         }
                         continue;
                     }
@@ -543,7 +530,7 @@ pub fn visibility(
                     let m = clip_polygon(c, &mut poly);
                     for j in 1..m.saturating_sub(1) {
                         if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], wf, hf) {
-                            raster_triangle(&s, id, w, h, span, ids, depth);
+                            raster_triangle(&s, id, w, h, span, ids, depth, true);
                         }
                     }
                 }
@@ -614,8 +601,8 @@ mod tests {
                     lanes_seen += 1;
                 }
                 let id = (case * 16 + t) as u32;
-                raster_triangle_in(&s, id, w, h, (0, h), &mut ids_a, &mut depth_a, true);
-                raster_triangle_in(&s, id, w, h, (0, h), &mut ids_b, &mut depth_b, false);
+                raster_triangle(&s, id, w, h, (0, h), &mut ids_a, &mut depth_a, true);
+                raster_triangle(&s, id, w, h, (0, h), &mut ids_b, &mut depth_b, false);
             }
             assert_eq!(ids_a, ids_b, "case {case}");
             assert_eq!(
