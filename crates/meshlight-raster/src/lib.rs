@@ -160,6 +160,43 @@ pub fn encode_pixel(sum: Vec3, scale: f32, inv_gamma: f32) -> [u8; 4] {
     [q(c.x), q(c.y), q(c.z), 255]
 }
 
+/// [`encode_pixel`] for a row of pixels: `sums[i]` into `rgba[4 i..4 i + 4]`.
+/// The same bytes; without gamma, eight channels at a time (SIMD lanes).
+pub fn encode_row(sums: &[Vec3], scale: f32, inv_gamma: f32, rgba: &mut [u8]) {
+    let n = sums.len().min(rgba.len() / 4);
+    let (sums, rgba) = (&sums[..n], &mut rgba[..4 * n]);
+    // Eight pixels: 24 channels, three vectors.
+    let whole = if inv_gamma == 1.0 { n / 8 * 8 } else { 0 };
+    let flat: &[f32] = bytemuck::cast_slice(&sums[..whole]);
+    let (lo, hi, k) = (
+        wide::f32x8::ZERO,
+        wide::f32x8::ONE,
+        wide::f32x8::splat(scale),
+    );
+    for (c, px) in flat.chunks_exact(24).zip(rgba.chunks_exact_mut(32)) {
+        let mut bytes = [0u8; 24];
+        for (v, b) in c.chunks_exact(8).zip(bytes.chunks_exact_mut(8)) {
+            let v = wide::f32x8::from(<[f32; 8]>::try_from(v).unwrap_or_default());
+            // clamp as glam does (max, then min), then round half up: the
+            // values are in [0.5, 255.5], so truncating is `as u8`.
+            let q = (v * k).fast_max(lo).fast_min(hi) * wide::f32x8::splat(255.0)
+                + wide::f32x8::splat(0.5);
+            for (b, q) in b.iter_mut().zip(q.fast_trunc_int().to_array()) {
+                *b = q as u8;
+            }
+        }
+        for (p, c) in px.chunks_exact_mut(4).zip(bytes.chunks_exact(3)) {
+            p.copy_from_slice(&[c[0], c[1], c[2], 255]);
+        }
+    }
+    for (s, px) in sums[whole..]
+        .iter()
+        .zip(rgba[4 * whole..].chunks_exact_mut(4))
+    {
+        px.copy_from_slice(&encode_pixel(*s, scale, inv_gamma));
+    }
+}
+
 /// `c^inv_gamma` per channel. Not inlined on purpose: LLVM may evaluate an
 /// inlined `powf` (a pure intrinsic) on both sides of the `inv_gamma == 1`
 /// test and select the result, which put three `powf` calls on every pixel of
@@ -278,4 +315,53 @@ pub fn render_with_stats(
         ..vis.stats
     };
     Ok((image, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn encode_row_gives_encode_pixel_bytes() {
+        // Every 8-bit boundary and its neighbours, out-of-range values, NaN
+        // and infinities, in rows that are not a whole number of lanes.
+        let mut values: Vec<f32> = (0..=255)
+            .flat_map(|i| {
+                let v = (i as f32 + 0.5) / 255.0;
+                [
+                    v,
+                    f32::from_bits(v.to_bits() - 1),
+                    f32::from_bits(v.to_bits() + 1),
+                ]
+            })
+            .collect();
+        values.extend([
+            -1.0,
+            -0.0,
+            0.0,
+            1.0,
+            2.0,
+            f32::NAN,
+            f32::INFINITY,
+            -f32::INFINITY,
+        ]);
+        let sums: Vec<Vec3> = values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| Vec3::new(v, values[(i * 7 + 3) % values.len()], 1.0 - v))
+            .collect();
+        for (scale, inv_gamma) in [(1.0, 1.0), (0.25, 1.0), (1.0, 1.0 / 2.2)] {
+            for len in [sums.len(), 17, 8, 3] {
+                let mut row = vec![0u8; 4 * len];
+                encode_row(&sums[..len], scale, inv_gamma, &mut row);
+                for (i, s) in sums[..len].iter().enumerate() {
+                    assert_eq!(
+                        row[4 * i..4 * i + 4],
+                        encode_pixel(*s, scale, inv_gamma),
+                        "pixel {i} {s:?} scale {scale} gamma {inv_gamma}"
+                    );
+                }
+            }
+        }
+    }
 }

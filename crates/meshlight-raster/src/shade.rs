@@ -12,7 +12,7 @@ use meshlight_shading::{BATCH, Batch, BatchShader, Material, shade_unit};
 use rayon::prelude::*;
 
 use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
-use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_pixel};
+use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_row};
 
 struct Context<'a> {
     mesh: &'a RasterMesh<'a>,
@@ -271,9 +271,7 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                         }
                     }
                 }
-                for (px, a) in row.chunks_exact_mut(4).zip(acc.iter()) {
-                    px.copy_from_slice(&encode_pixel(*a, scale, inv_gamma));
-                }
+                encode_row(acc, scale, inv_gamma, row);
             },
         );
     Image {
