@@ -248,11 +248,12 @@ fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u32) {
 }
 
 /// Whether unnormalised face normal `nf` (squared length `lf > 0`) lies within
-/// the angle whose cosine is `cos` (`>= 0`) of direction `s`, without square roots.
+/// the angle whose cosine is `cos` (`>= 0`) of the unit vector `s` (zero: never),
+/// without square roots.
 #[inline]
 fn within_of(nf: Vec3, lf: f32, s: Vec3, cos: f32) -> bool {
     let d = nf.dot(s);
-    d > 0.0 && d * d >= cos * cos * lf * s.length_squared()
+    d > 0.0 && d * d >= cos * cos * lf
 }
 
 /// The vertices that might be split: those with a face (of non-zero area) more
@@ -387,6 +388,14 @@ pub fn crease_normals(
     // costs nothing): half as many again is plenty on real meshes; a mesh that
     // needs more moves them once.
     let mut sums = summed_normals(positions, faces, weighting, n + n / 2);
+    // The sums' directions, once: they are every unsplit vertex's normal, and
+    // the candidate test needs no lengths then. A sum without a direction stays
+    // zero (its vertex gets the fallback normal unless it is split).
+    sums.par_chunks_mut(1 << 15).for_each(|chunk| {
+        for s in chunk {
+            *s = s.try_normalize().unwrap_or(Vec3::ZERO);
+        }
+    });
     let (cands, cand_id) = candidates(positions, faces, &sums, cos_half);
 
     if cands.is_empty() {
@@ -395,10 +404,12 @@ pub fn crease_normals(
         let normals = sums
             .into_par_iter()
             .map(|s| {
-                s.try_normalize().unwrap_or_else(|| {
+                if s == Vec3::ZERO {
                     fallbacks.fetch_add(1, Ordering::Relaxed);
                     FALLBACK_NORMAL
-                })
+                } else {
+                    s
+                }
             })
             .collect();
         return Creased {
@@ -441,16 +452,23 @@ pub fn crease_normals(
         .zip(outs)
         .enumerate()
         .map(|(k, (start, out))| {
-            let mut fallbacks = 0;
+            let (mut fallbacks, mut fallbacks_here) = (0, 0);
             let mut unit = |s: Vec3| {
                 s.try_normalize().unwrap_or_else(|| {
                     fallbacks += 1;
                     FALLBACK_NORMAL
                 })
             };
+            // A direction found above, or the fallback.
+            let mut direction = |s: &mut Vec3| {
+                if *s == Vec3::ZERO {
+                    fallbacks_here += 1;
+                    *s = FALLBACK_NORMAL;
+                }
+            };
             for (i, s) in out.iter_mut().enumerate() {
                 if cand_id[start + i] == NOT_CANDIDATE {
-                    *s = unit(*s);
+                    direction(s);
                 }
             }
             let (lo, hi) = (k * CHUNK, ((k + 1) * CHUNK).min(cands.len()));
@@ -511,7 +529,7 @@ pub fn crease_normals(
                     // A closed fan broken at most once is one group: the vertex is
                     // not split, and its normal is its whole sum, as for the
                     // vertices that are not candidates.
-                    out[slot] = unit(out[slot]);
+                    direction(&mut out[slot]);
                     continue;
                 }
                 parent.clear();
@@ -565,7 +583,7 @@ pub fn crease_normals(
                     extra.sources.push(v);
                 }
             }
-            extra.fallbacks = fallbacks;
+            extra.fallbacks = fallbacks + fallbacks_here;
             extra
         })
         .collect();
