@@ -25,6 +25,9 @@ struct Context<'a> {
     /// Gouraud and Phong: per vertex, its world-space position and its
     /// normal carried by the normal matrix (not normalised).
     world: Vec<[Vec3; 2]>,
+    /// Gouraud: per vertex, the equation's colour with its own normal, and
+    /// (for two-sided lighting) with the flipped one.
+    lit: [Vec<Vec3>; 2],
 }
 
 /// One triangle, ready to shade any sample it covers.
@@ -112,11 +115,8 @@ impl Context<'_> {
                 out.lit[0] = self.light(at, flip * self.world_normal(n), color);
             }
             ShadingMode::Gouraud => {
-                for (k, &i) in tri.iter().enumerate() {
-                    let [at, n] = self.world[i];
-                    let n = flip * n.normalize_or_zero();
-                    out.lit[k] = self.light(at, n, colors.map(|c| c[k]));
-                }
+                let lit = &self.lit[usize::from(flip < 0.0)];
+                out.lit = tri.map(|i| lit[i]);
             }
             ShadingMode::Phong => {
                 out.points = tri.map(|i| self.world[i][0]);
@@ -160,6 +160,43 @@ impl Context<'_> {
     }
 }
 
+/// Gouraud: the equation at every vertex (its world point and normal, times
+/// `flip`), in batches: the same values as [`Context::light`] there.
+fn lit_vertices(
+    world: &[[Vec3; 2]],
+    colors: Option<&[[u8; 4]]>,
+    shader: &BatchShader,
+    flip: f32,
+) -> Vec<Vec3> {
+    const PER: usize = 64 * BATCH;
+    let mut out = vec![Vec3::ZERO; world.len()];
+    out.par_chunks_mut(PER)
+        .zip(world.par_chunks(PER))
+        .enumerate()
+        .for_each_init(
+            || Box::new(Batch::default()),
+            |batch, (k, (out, world))| {
+                for (j, (out, world)) in out.chunks_mut(BATCH).zip(world.chunks(BATCH)).enumerate()
+                {
+                    batch.len = 0;
+                    let first = k * PER + j * BATCH;
+                    for (i, &[p, n]) in world.iter().enumerate() {
+                        let c = colors.map_or(Vec3::ZERO, |cs| {
+                            let [r, g, b, _] = cs[first + i];
+                            Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
+                        });
+                        batch.push(p, flip * n, c);
+                    }
+                    shader.shade(batch);
+                    for (i, o) in out.iter_mut().enumerate() {
+                        *o = batch.result(i);
+                    }
+                }
+            },
+        );
+    out
+}
+
 /// How many triangle setups each thread keeps, by id: the rows a thread
 /// shades follow each other, and a small triangle that one row meets is met
 /// again by the next (at 871K triangles on 1080p, nearly every pixel sees a
@@ -183,22 +220,35 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
             .collect(),
         _ => Vec::new(),
     };
-    let ctx = Context {
-        mesh,
-        settings,
-        vis,
-        normal_matrix,
-        use_colors: settings.vertex_colors && mesh.colors.is_some(),
-        back: settings.camera.backward(),
-        world,
-    };
+    let use_colors = settings.vertex_colors && mesh.colors.is_some();
     let shader = BatchShader::new(
         &settings.lights,
         &settings.material,
         settings.specular,
         &settings.camera,
-        ctx.use_colors,
+        use_colors,
     );
+    let lit = if settings.shading == ShadingMode::Gouraud {
+        let colors = mesh.colors.filter(|_| use_colors);
+        let back = if settings.two_sided {
+            lit_vertices(&world, colors, &shader, -1.0)
+        } else {
+            Vec::new()
+        };
+        [lit_vertices(&world, colors, &shader, 1.0), back]
+    } else {
+        [Vec::new(), Vec::new()]
+    };
+    let ctx = Context {
+        mesh,
+        settings,
+        vis,
+        normal_matrix,
+        use_colors,
+        back: settings.camera.backward(),
+        world,
+        lit,
+    };
     let phong = settings.shading == ShadingMode::Phong;
     let inv_gamma = settings.inverse_gamma();
     let scale = 1.0 / (s * s) as f32;
