@@ -27,7 +27,7 @@ const CHUNK: usize = 1 << 14;
 /// rasterized directly; bigger ones are clipped to it first.
 const GUARD: f32 = 4.0;
 
-/// Which triangle each sample sees, and the clip-space vertices for shading.
+/// Which triangle each sample sees, and the transform to clip space.
 #[derive(Debug, Clone)]
 pub struct Visibility {
     /// Samples per row.
@@ -39,8 +39,10 @@ pub struct Visibility {
     pub ids: Vec<u32>,
     /// Per sample: its depth in [0, 1] (1 where empty).
     pub depth: Vec<f32>,
-    /// Per vertex: its clip-space position.
-    pub clip: Vec<Vec4>,
+    /// Object space to clip space: a vertex's clip-space position is
+    /// `mvp * p.extend(1)` (recomputed where needed rather than stored for
+    /// every vertex).
+    pub mvp: Mat4,
     /// How long the stages took.
     pub stats: Stats,
 }
@@ -431,17 +433,15 @@ pub fn visibility(
 ) -> Visibility {
     let t0 = Instant::now();
     let (wf, hf) = (w as f32, h as f32);
-    let (clip, screen): (Vec<Vec4>, Vec<ScreenVertex>) = positions
+    let screen: Vec<ScreenVertex> = positions
         .par_iter()
         .with_min_len(1 << 14)
-        .map(|&p| {
-            let c = mvp * p.extend(1.0);
-            (c, screen_vertex(c, wf, hf))
-        })
-        .unzip();
+        .map(|&p| screen_vertex(mvp * p.extend(1.0), wf, hf))
+        .collect();
     let bands = h.div_ceil(BAND) as usize;
     let tris: &[[u32; 3]] = as_triangles(indices);
-    let corners = |t: &[u32; 3]| t.map(|i| clip[i as usize]);
+    // Clip space again for the few triangles that need clipping.
+    let corners = |t: &[u32; 3]| t.map(|i| mvp * positions[i as usize].extend(1.0));
     let snapped = |t: &[u32; 3]| t.map(|i| screen[i as usize]);
 
     let vertex_ms = ms(t0);
@@ -542,7 +542,7 @@ pub fn visibility(
         height: h,
         ids,
         depth,
-        clip,
+        mvp,
         stats: Stats {
             vertex_ms,
             bin_ms,

@@ -22,9 +22,6 @@ struct Context<'a> {
     use_colors: bool,
     /// The camera's backward direction.
     back: Vec3,
-    /// Gouraud and Phong: per vertex, its world-space position and its
-    /// normal carried by the normal matrix (not normalised).
-    world: Vec<[Vec3; 2]>,
     /// Gouraud: per vertex, the equation's colour with its own normal, and
     /// (for two-sided lighting) with the flipped one.
     lit: [Vec<Vec3>; 2],
@@ -49,6 +46,14 @@ struct Tri {
 }
 
 impl Context<'_> {
+    /// Vertex `i`'s world-space position, and its normal carried by the
+    /// normal matrix (not normalised). The interpolation that follows
+    /// commutes with these linear maps.
+    fn world(&self, i: usize) -> [Vec3; 2] {
+        let n = self.mesh.normals.map_or(Vec3::ZERO, |n| n[i]);
+        world_vertex(self.settings, self.normal_matrix, self.mesh.positions[i], n)
+    }
+
     fn world_normal(&self, n: Vec3) -> Vec3 {
         (self.normal_matrix * n).normalize_or_zero()
     }
@@ -76,7 +81,7 @@ impl Context<'_> {
             idx[3 * t + 2] as usize,
         ];
         let c = tri.map(|i| {
-            let c = self.vis.clip[i];
+            let c = self.vis.mvp * self.mesh.positions[i].extend(1.0);
             DVec3::new(f64::from(c.x), f64::from(c.y), f64::from(c.w))
         });
         let planes = [c[1].cross(c[2]), c[2].cross(c[0]), c[0].cross(c[1])];
@@ -119,8 +124,9 @@ impl Context<'_> {
                 out.lit = tri.map(|i| lit[i]);
             }
             ShadingMode::Phong => {
-                out.points = tri.map(|i| self.world[i][0]);
-                out.normals = tri.map(|i| flip * self.world[i][1]);
+                let world = tri.map(|i| self.world(i));
+                out.points = world.map(|w| w[0]);
+                out.normals = world.map(|w| flip * w[1]);
             }
         }
         out
@@ -160,27 +166,40 @@ impl Context<'_> {
     }
 }
 
+/// A vertex in world space: its position, and its normal carried by the
+/// normal matrix (not normalised).
+#[inline]
+fn world_vertex(settings: &RenderSettings, normal_matrix: Mat3, p: Vec3, n: Vec3) -> [Vec3; 2] {
+    [settings.model.transform_point3(p), normal_matrix * n]
+}
+
 /// Gouraud: the equation at every vertex (its world point and normal, times
 /// `flip`), in batches: the same values as [`Context::light`] there.
 fn lit_vertices(
-    world: &[[Vec3; 2]],
+    mesh: &RasterMesh<'_>,
+    settings: &RenderSettings,
     colors: Option<&[[u8; 4]]>,
     shader: &BatchShader,
     flip: f32,
 ) -> Vec<Vec3> {
     const PER: usize = 64 * BATCH;
-    let mut out = vec![Vec3::ZERO; world.len()];
+    let normal_matrix = settings.normal_matrix();
+    let normals = mesh.normals.unwrap_or_default();
+    let mut out = vec![Vec3::ZERO; mesh.positions.len()];
     out.par_chunks_mut(PER)
-        .zip(world.par_chunks(PER))
+        .zip(mesh.positions.par_chunks(PER).zip(normals.par_chunks(PER)))
         .enumerate()
         .for_each_init(
             || Box::new(Batch::default()),
-            |batch, (k, (out, world))| {
-                for (j, (out, world)) in out.chunks_mut(BATCH).zip(world.chunks(BATCH)).enumerate()
-                {
+            |batch, (k, (out, (positions, normals)))| {
+                let vertices = out
+                    .chunks_mut(BATCH)
+                    .zip(positions.chunks(BATCH).zip(normals.chunks(BATCH)));
+                for (j, (out, (positions, normals))) in vertices.enumerate() {
                     batch.len = 0;
                     let first = k * PER + j * BATCH;
-                    for (i, &[p, n]) in world.iter().enumerate() {
+                    for (i, (&p, &n)) in positions.iter().zip(normals).enumerate() {
+                        let [p, n] = world_vertex(settings, normal_matrix, p, n);
                         let c = colors.map_or(Vec3::ZERO, |cs| {
                             let [r, g, b, _] = cs[first + i];
                             Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
@@ -208,18 +227,6 @@ const SETUPS: usize = 1024;
 pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Visibility) -> Image {
     let (w, h, s) = (settings.width, settings.height, settings.samples);
     let normal_matrix = settings.normal_matrix();
-    // Each vertex is carried to world space once (the interpolation that
-    // follows commutes with these linear maps).
-    let world = match (settings.shading, mesh.normals) {
-        (ShadingMode::Gouraud | ShadingMode::Phong, Some(normals)) => mesh
-            .positions
-            .par_iter()
-            .zip(normals.par_iter())
-            .with_min_len(1 << 14)
-            .map(|(&p, &n)| [settings.model.transform_point3(p), normal_matrix * n])
-            .collect(),
-        _ => Vec::new(),
-    };
     let use_colors = settings.vertex_colors && mesh.colors.is_some();
     let shader = BatchShader::new(
         &settings.lights,
@@ -231,11 +238,11 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
     let lit = if settings.shading == ShadingMode::Gouraud {
         let colors = mesh.colors.filter(|_| use_colors);
         let back = if settings.two_sided {
-            lit_vertices(&world, colors, &shader, -1.0)
+            lit_vertices(mesh, settings, colors, &shader, -1.0)
         } else {
             Vec::new()
         };
-        [lit_vertices(&world, colors, &shader, 1.0), back]
+        [lit_vertices(mesh, settings, colors, &shader, 1.0), back]
     } else {
         [Vec::new(), Vec::new()]
     };
@@ -246,7 +253,6 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
         normal_matrix,
         use_colors,
         back: settings.camera.backward(),
-        world,
         lit,
     };
     let phong = settings.shading == ShadingMode::Phong;
