@@ -16,9 +16,11 @@
 //!    barycentrics (homogeneous 2D, exact even for clipped triangles), in the
 //!    chosen mode: `flat` (the face's own normal), `gouraud` (the equation at the
 //!    vertices, colours interpolated) or `phong` (normals interpolated, the
-//!    equation per pixel). The equation is [`meshlight_shading::light_terms`].
+//!    equation per pixel). The equation is [`meshlight_shading::light_terms`],
+//!    evaluated eight points at a time by [`meshlight_shading::BatchShader`].
+//!    Small triangles are rasterized four samples at a time.
 //! 5. **Resolve**: supersamples are averaged, gamma applied and values rounded
-//!    to 8 bits.
+//!    to 8 bits ([`encode_row`]).
 //!
 //! The output depends only on the inputs: bands, bins and chunk sizes are fixed,
 //! so any thread count gives the same bytes.

@@ -6,6 +6,10 @@
 //! computed when a thread first meets it and kept in a small cache by id, for
 //! the rest of the row and the rows after it. A setup depends only on its
 //! triangle, so the image does not depend on what the cache holds.
+//!
+//! Phong samples wait in a [`Batch`] of 64 and are lit eight at a time by
+//! [`BatchShader`]; Gouraud lights every vertex that way once, before the
+//! rows. Both give exactly the values of the scalar equation.
 
 use glam::{DVec3, Mat3, Vec3};
 use meshlight_shading::{BATCH, Batch, BatchShader, Material, shade_unit};
