@@ -8,12 +8,13 @@
 //! triangle, so the image does not depend on what the cache holds.
 //!
 //! Phong samples wait in a [`Batch`] of 64 and are lit eight at a time by
-//! [`BatchShader`]; Gouraud lights every vertex that way once, before the
-//! rows. Both give exactly the values of the scalar equation.
+//! [`BatchShader`]; Gouraud lights the vertices of the visible triangles
+//! that way once, before the rows. Both give exactly the values of the scalar equation.
 
 use glam::{DVec3, Mat3, Vec3};
 use meshlight_shading::{BATCH, Batch, BatchShader, Material, shade_unit};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
 use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_row};
@@ -26,8 +27,8 @@ struct Context<'a> {
     use_colors: bool,
     /// The camera's backward direction.
     back: Vec3,
-    /// Gouraud: per vertex, the equation's colour with its own normal, and
-    /// (for two-sided lighting) with the flipped one.
+    /// Gouraud: per vertex of a visible triangle, the equation's colour with
+    /// its own normal, and (for two-sided lighting) with the flipped one.
     lit: [Vec<Vec3>; 2],
 }
 
@@ -177,46 +178,80 @@ fn world_vertex(settings: &RenderSettings, normal_matrix: Mat3, p: Vec3, n: Vec3
     [settings.model.transform_point3(p), normal_matrix * n]
 }
 
-/// Gouraud: the equation at every vertex (its world point and normal, times
-/// `flip`), in batches: the same values as [`Context::light`] there.
+/// Gouraud: which vertices a visible triangle uses, per side: bit 1 when a
+/// front face (or any face, for one-sided lighting) uses it, bit 2 when a
+/// back face lit from behind does.
+fn needed_vertices(mesh: &RasterMesh<'_>, vis: &Visibility, two_sided: bool) -> Vec<AtomicU8> {
+    let need: Vec<AtomicU8> = bytemuck::zeroed_vec(mesh.positions.len());
+    vis.ids.par_chunks(1 << 14).for_each(|ids| {
+        let mut last = EMPTY;
+        for &id in ids {
+            // Neighbouring samples mostly see the same triangle.
+            if id == EMPTY || id == last {
+                continue;
+            }
+            last = id;
+            let t = (id & ID_MASK) as usize;
+            let bit = if two_sided && id & BACK != 0 { 2 } else { 1 };
+            for &v in &mesh.indices[3 * t..3 * t + 3] {
+                let flag = &need[v as usize];
+                if flag.load(Ordering::Relaxed) & bit == 0 {
+                    flag.fetch_or(bit, Ordering::Relaxed);
+                }
+            }
+        }
+    });
+    need
+}
+
+/// Gouraud: the equation at the vertices that `need` marks with `bit` (their
+/// world point and normal, times `flip`), in batches: the same values as
+/// [`Context::light`] there. Other vertices are left at zero.
 fn lit_vertices(
     mesh: &RasterMesh<'_>,
     settings: &RenderSettings,
     colors: Option<&[[u8; 4]]>,
     shader: &BatchShader,
+    need: &[AtomicU8],
+    bit: u8,
     flip: f32,
 ) -> Vec<Vec3> {
-    const PER: usize = 64 * BATCH;
+    const PER: usize = 1 << 14;
     let normal_matrix = settings.normal_matrix();
     let normals = mesh.normals.unwrap_or_default();
     let mut out = vec![Vec3::ZERO; mesh.positions.len()];
-    out.par_chunks_mut(PER)
-        .zip(mesh.positions.par_chunks(PER).zip(normals.par_chunks(PER)))
-        .enumerate()
-        .for_each_init(
-            || Box::new(Batch::default()),
-            |batch, (k, (out, (positions, normals)))| {
-                let vertices = out
-                    .chunks_mut(BATCH)
-                    .zip(positions.chunks(BATCH).zip(normals.chunks(BATCH)));
-                for (j, (out, (positions, normals))) in vertices.enumerate() {
-                    batch.len = 0;
-                    let first = k * PER + j * BATCH;
-                    for (i, (&p, &n)) in positions.iter().zip(normals).enumerate() {
-                        let [p, n] = world_vertex(settings, normal_matrix, p, n);
-                        let c = colors.map_or(Vec3::ZERO, |cs| {
-                            let [r, g, b, _] = cs[first + i];
-                            Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
-                        });
-                        batch.push(p, flip * n, c);
-                    }
-                    shader.shade(batch);
-                    for (i, o) in out.iter_mut().enumerate() {
-                        *o = batch.result(i);
-                    }
+    out.par_chunks_mut(PER).enumerate().for_each_init(
+        || (Box::new(Batch::default()), [0u32; BATCH]),
+        |(batch, slots), (k, out)| {
+            let first = k * PER;
+            let flush = |batch: &mut Batch, slots: &[u32; BATCH], out: &mut [Vec3]| {
+                shader.shade(batch);
+                for (i, &v) in slots[..batch.len].iter().enumerate() {
+                    out[v as usize - first] = batch.result(i);
                 }
-            },
-        );
+                batch.len = 0;
+            };
+            batch.len = 0;
+            for v in first..first + out.len() {
+                if need[v].load(Ordering::Relaxed) & bit == 0 {
+                    continue;
+                }
+                let [p, n] = world_vertex(settings, normal_matrix, mesh.positions[v], normals[v]);
+                let c = colors.map_or(Vec3::ZERO, |cs| {
+                    let [r, g, b, _] = cs[v];
+                    Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
+                });
+                slots[batch.len] = v as u32;
+                batch.push(p, flip * n, c);
+                if batch.len == BATCH {
+                    flush(batch, slots, out);
+                }
+            }
+            if batch.len > 0 {
+                flush(batch, slots, out);
+            }
+        },
+    );
     out
 }
 
@@ -240,13 +275,16 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
         use_colors,
     );
     let lit = if settings.shading == ShadingMode::Gouraud {
+        // Only the vertices of visible triangles, on the sides they are seen.
         let colors = mesh.colors.filter(|_| use_colors);
+        let need = needed_vertices(mesh, vis, settings.two_sided);
+        let side = |bit, flip| lit_vertices(mesh, settings, colors, &shader, &need, bit, flip);
         let back = if settings.two_sided {
-            lit_vertices(mesh, settings, colors, &shader, -1.0)
+            side(2, -1.0)
         } else {
             Vec::new()
         };
-        [lit_vertices(mesh, settings, colors, &shader, 1.0), back]
+        [side(1, 1.0), back]
     } else {
         [Vec::new(), Vec::new()]
     };
