@@ -1,6 +1,9 @@
 //! In-process timings of the mesh stages on a PLY file (median of N runs):
 //! `cargo run --release -p meshlight-mesh --example mesh_bench -- FILE [RUNS]`.
 //! bench/bench_mesh.py runs it and prints it beside trimesh and Open3D.
+//! Environment: `MESH_BENCH_ONLY=STAGE` times one stage, `MESH_BENCH_MIN=1`
+//! prints the minimum instead of the median, `MESH_BENCH_ANGLE=DEGREES` moves
+//! the `crease` stage from 30 degrees.
 
 use std::time::Instant;
 
@@ -50,8 +53,13 @@ fn main() {
     let angle = time("angle", &mut || {
         std::hint::black_box(vertex_normals(p, faces, NormalWeighting::Angle));
     });
+    // MESH_BENCH_ANGLE=DEGREES times the `crease` stage at another angle.
+    let crease_deg: f32 = std::env::var("MESH_BENCH_ANGLE")
+        .ok()
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(30.0);
     let crease = time("crease", &mut || {
-        std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 30.0));
+        std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, crease_deg));
     });
     let crease60 = time("crease60", &mut || {
         std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 60.0));
@@ -66,7 +74,7 @@ fn main() {
     println!("stage\tms");
     println!("vertex_normals_area\t{area:.1}");
     println!("vertex_normals_angle\t{angle:.1}");
-    println!("crease_30\t{crease:.1}");
+    println!("crease_{crease_deg}\t{crease:.1}");
     println!("crease_60\t{crease60:.1}");
     println!("tessellate\t{:.1}", (tess - clone).max(0.0));
     println!("threads\t{}", rayon::current_num_threads());
