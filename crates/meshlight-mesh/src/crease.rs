@@ -606,23 +606,55 @@ pub fn crease_normals(
         grown.par_extend(sums.par_iter().copied());
         grown
     };
-    let mut new_vertex_sources: Vec<u32> = Vec::with_capacity(total - n);
-    for c in &per_chunk {
-        normals.extend_from_slice(&c.normals);
-        new_vertex_sources.extend_from_slice(&c.sources);
-    }
+    // The chunks' lists one after another, written side by side (at small
+    // angles most corners move, and these lists are the output's bulk).
+    let pieces = |f: fn(&ChunkGroups) -> &[Vec3]| per_chunk.iter().map(f).collect::<Vec<_>>();
+    concat_into(&mut normals, &pieces(|c| &c.normals), |_, v| v);
+    let mut new_vertex_sources: Vec<u32> = Vec::new();
+    let sources: Vec<&[u32]> = per_chunk.iter().map(|c| c.sources.as_slice()).collect();
+    concat_into(&mut new_vertex_sources, &sources, |_, v| v);
     // Corners in a split vertex's other groups move to the new vertices.
-    let moves: Vec<(u32, u32)> = per_chunk
-        .par_iter()
-        .zip(chunk_first.par_iter())
-        .flat_map_iter(|(c, &first)| c.moves.iter().map(move |&(corner, e)| (corner, first + e)))
-        .collect();
+    let mut moves: Vec<(u32, u32)> = Vec::new();
+    let chunk_moves: Vec<&[(u32, u32)]> = per_chunk.iter().map(|c| c.moves.as_slice()).collect();
+    concat_into(&mut moves, &chunk_moves, |k, (corner, e)| {
+        (corner, chunk_first[k] + e)
+    });
     Creased {
         normals,
         new_vertex_sources,
         moved_corners: moves,
         fallbacks,
     }
+}
+
+/// Appends the pieces to `out` one after another, each element through
+/// `f(piece number, element)`, on all cores, written in place.
+fn concat_into<T: Copy + Sync, U: Send>(
+    out: &mut Vec<U>,
+    pieces: &[&[T]],
+    f: impl Fn(usize, T) -> U + Sync + Send,
+) {
+    let mut starts = Vec::with_capacity(pieces.len() + 1);
+    let mut total = 0;
+    for p in pieces {
+        starts.push(total);
+        total += p.len();
+    }
+    starts.push(total);
+    // Each worker takes a run of consecutive positions: it finds its piece
+    // once and then steps through the pieces.
+    let items = (0..total).into_par_iter().with_min_len(1 << 14).map_init(
+        || None,
+        |at: &mut Option<usize>, i| {
+            let mut k = at.unwrap_or_else(|| starts.partition_point(|&s| s <= i) - 1);
+            while i >= starts[k + 1] {
+                k += 1;
+            }
+            *at = Some(k);
+            f(k, pieces[k][i - starts[k]])
+        },
+    );
+    out.par_extend(items);
 }
 
 /// What one chunk of candidates adds beyond the input vertices.
