@@ -729,3 +729,30 @@ fn union(parent: &mut [usize], a: usize, b: usize) {
         parent[hi] = lo;
     }
 }
+
+#[cfg(test)]
+mod concat_tests {
+    use super::concat_into;
+
+    #[test]
+    fn concat_into_keeps_order_across_empty_pieces_and_splits() {
+        let (a, b, c): (Vec<u32>, Vec<u32>, Vec<u32>) = (vec![1, 2], vec![3], vec![4, 5, 6]);
+        let pieces: Vec<&[u32]> = vec![&a, &[], &b, &[], &[], &c];
+        let mut out = vec![7u32];
+        concat_into(&mut out, &pieces, |k, v| k as u32 * 100 + v);
+        assert_eq!(out, [7, 1, 2, 203, 504, 505, 506]);
+        // Many pieces of uneven lengths, enough for several parallel runs.
+        let long: Vec<Vec<u32>> = (0..300u32)
+            .map(|k| (0..(k * 37) % 1000).map(|i| k * 1000 + i).collect())
+            .collect();
+        let pieces: Vec<&[u32]> = long.iter().map(Vec::as_slice).collect();
+        let mut out = Vec::new();
+        concat_into(&mut out, &pieces, |k, v| (k as u32, v));
+        let want: Vec<(u32, u32)> = long
+            .iter()
+            .enumerate()
+            .flat_map(|(k, p)| p.iter().map(move |&v| (k as u32, v)))
+            .collect();
+        assert_eq!(out, want);
+    }
+}
