@@ -608,14 +608,14 @@ pub fn crease_normals(
     };
     // The chunks' lists one after another, written side by side (at small
     // angles most corners move, and these lists are the output's bulk).
-    let pieces = |f: fn(&ChunkGroups) -> &[Vec3]| per_chunk.iter().map(f).collect::<Vec<_>>();
-    concat_into(&mut normals, &pieces(|c| &c.normals), |_, v| v);
-    let mut new_vertex_sources: Vec<u32> = Vec::new();
-    let sources: Vec<&[u32]> = per_chunk.iter().map(|c| c.sources.as_slice()).collect();
-    concat_into(&mut new_vertex_sources, &sources, |_, v| v);
+    let chunk_normals: Vec<&[Vec3]> = per_chunk.iter().map(|c| c.normals.as_slice()).collect();
+    concat_into(&mut normals, &chunk_normals, |_, v| v);
+    let chunk_sources: Vec<&[u32]> = per_chunk.iter().map(|c| c.sources.as_slice()).collect();
+    let mut new_vertex_sources = Vec::new();
+    concat_into(&mut new_vertex_sources, &chunk_sources, |_, v| v);
     // Corners in a split vertex's other groups move to the new vertices.
-    let mut moves: Vec<(u32, u32)> = Vec::new();
     let chunk_moves: Vec<&[(u32, u32)]> = per_chunk.iter().map(|c| c.moves.as_slice()).collect();
+    let mut moves = Vec::new();
     concat_into(&mut moves, &chunk_moves, |k, (corner, e)| {
         (corner, chunk_first[k] + e)
     });

@@ -344,9 +344,9 @@ const SMALL: i64 = 64 * SUB;
 
 /// A small triangle's edge functions in i32, for [`lanes`].
 struct Edges {
-    /// Per edge: the step per sample to the right (`a * SUB`, not yet
-    /// multiplied) and down, the value at the box's first sample (with the
-    /// bias), and the bias.
+    /// Per edge: the change per grid unit to the right and down (one sample
+    /// is `SUB` units), the value at the box's first sample (with the bias),
+    /// and the bias.
     a: [i32; 3],
     b: [i32; 3],
     row: [i32; 3],

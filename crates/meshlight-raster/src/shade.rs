@@ -96,11 +96,11 @@ impl Context<'_> {
             1.0
         };
         let p = self.mesh.positions;
+        // Gouraud's colours are in its lit vertices already.
         let colors = match self.mesh.colors {
-            Some(cols) if self.use_colors => Some(tri.map(|i| {
-                let [r, g, b, _] = cols[i];
-                Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
-            })),
+            Some(cols) if self.use_colors && s.shading != ShadingMode::Gouraud => {
+                Some(tri.map(|i| unit_color(cols[i])))
+            }
             _ => None,
         };
         let mut out = Tri {
@@ -171,6 +171,12 @@ impl Context<'_> {
     }
 }
 
+/// A vertex colour as ρ_a and ρ_d use it: `byte / 255`.
+#[inline]
+fn unit_color([r, g, b, _]: [u8; 4]) -> Vec3 {
+    Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
+}
+
 /// A vertex in world space: its position, and its normal carried by the
 /// normal matrix (not normalised).
 #[inline]
@@ -237,10 +243,7 @@ fn lit_vertices(
                     continue;
                 }
                 let [p, n] = world_vertex(settings, normal_matrix, mesh.positions[v], normals[v]);
-                let c = colors.map_or(Vec3::ZERO, |cs| {
-                    let [r, g, b, _] = cs[v];
-                    Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
-                });
+                let c = colors.map_or(Vec3::ZERO, |cs| unit_color(cs[v]));
                 slots[batch.len] = v as u32;
                 batch.push(p, flip * n, c);
                 if batch.len == BATCH {
