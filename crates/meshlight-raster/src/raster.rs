@@ -369,6 +369,8 @@ fn lanes(
 ) {
     let step = |k: usize| i32x4::splat(t.a[k] * SUB as i32);
     let (sx, by) = ([step(0), step(1), step(2)], t.b.map(|b| b * SUB as i32));
+    // Four samples on, once per triangle (an i32 lane multiply is slow on SSE2).
+    let sx4 = sx.map(|s| s * i32x4::splat(4));
     let offsets = i32x4::from([0, 1, 2, 3]);
     let first = |k: usize| i32x4::splat(t.row[k]) + offsets * sx[k];
     let mut row = [first(0), first(1), first(2)];
@@ -411,7 +413,7 @@ fn lanes(
                 }
             }
             for k in 0..3 {
-                e[k] += sx[k] * i32x4::splat(4);
+                e[k] += sx4[k];
             }
             x += 4;
         }
