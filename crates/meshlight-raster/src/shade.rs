@@ -171,6 +171,22 @@ impl Context<'_> {
     }
 }
 
+/// Shades the waiting points and writes point `i`'s colour to
+/// `out[slots[i] - base]`; the batch is left empty.
+fn flush(
+    shader: &BatchShader,
+    batch: &mut Batch,
+    slots: &[u32; BATCH],
+    out: &mut [Vec3],
+    base: usize,
+) {
+    shader.shade(batch);
+    for (i, &at) in slots[..batch.len].iter().enumerate() {
+        out[at as usize - base] = batch.result(i);
+    }
+    batch.len = 0;
+}
+
 /// A vertex colour as ρ_a and ρ_d use it: `byte / 255`.
 #[inline]
 fn unit_color([r, g, b, _]: [u8; 4]) -> Vec3 {
@@ -230,13 +246,6 @@ fn lit_vertices(
         || (Box::new(Batch::default()), [0u32; BATCH]),
         |(batch, slots), (k, out)| {
             let first = k * PER;
-            let flush = |batch: &mut Batch, slots: &[u32; BATCH], out: &mut [Vec3]| {
-                shader.shade(batch);
-                for (i, &v) in slots[..batch.len].iter().enumerate() {
-                    out[v as usize - first] = batch.result(i);
-                }
-                batch.len = 0;
-            };
             batch.len = 0;
             for v in first..first + out.len() {
                 if need[v].load(Ordering::Relaxed) & bit == 0 {
@@ -247,11 +256,11 @@ fn lit_vertices(
                 slots[batch.len] = v as u32;
                 batch.push(p, flip * n, c);
                 if batch.len == BATCH {
-                    flush(batch, slots, out);
+                    flush(shader, batch, slots, out, first);
                 }
             }
             if batch.len > 0 {
-                flush(batch, slots, out);
+                flush(shader, batch, slots, out, first);
             }
         },
     );
@@ -331,13 +340,6 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                     let ids = &vis.ids[ys as usize * sw..][..sw];
                     // Phong samples wait in the batch and are shaded eight at
                     // a time; the others are shaded on the spot.
-                    let flush = |batch: &mut Batch, slots: &[u32; BATCH], samples: &mut [Vec3]| {
-                        shader.shade(batch);
-                        for (k, &x) in slots[..batch.len].iter().enumerate() {
-                            samples[x as usize] = batch.result(k);
-                        }
-                        batch.len = 0;
-                    };
                     batch.len = 0;
                     for (xs, &id) in ids.iter().enumerate() {
                         if id == EMPTY {
@@ -355,14 +357,14 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                             slots[batch.len] = xs as u32;
                             batch.push(p, n, c);
                             if batch.len == BATCH {
-                                flush(batch, slots, samples);
+                                flush(&shader, batch, slots, samples, 0);
                             }
                         } else {
                             samples[xs] = ctx.eval(t, px, py);
                         }
                     }
                     if batch.len > 0 {
-                        flush(batch, slots, samples);
+                        flush(&shader, batch, slots, samples, 0);
                     }
                     // Each pixel's samples lie side by side in the row; they
                     // are summed in order.
