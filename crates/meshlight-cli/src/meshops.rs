@@ -5,8 +5,8 @@ use std::time::Instant;
 use anyhow::Context;
 use glam::Vec3;
 use meshlight_mesh::{
-    Creased, NormalWeighting, PolyMesh, TessellationReport, VertexAttributes, crease_normals,
-    tessellate, vertex_normals,
+    NormalWeighting, PolyMesh, TessellationReport, VertexAttributes, crease_normals, tessellate,
+    vertex_normals,
 };
 use meshlight_ply::{
     Column, ElementData, ElementDef, Header, ListColumn, ListLengths, PlyData, PlyMesh,
@@ -114,7 +114,7 @@ pub fn convert(
             "smooth with crease"
         };
         report.fallbacks = creased.fallbacks;
-        mesh = split(mesh, creased)?;
+        mesh = mesh.split(creased);
     }
     report.split_vertices = mesh.positions().len() - vertices_before;
     if args.normals != NormalsMode::None || had_normals {
@@ -133,38 +133,6 @@ pub fn convert(
         to_ply(header, positions, offsets, indices, attributes)?,
         report,
     ))
-}
-
-/// Applies a crease split: the input's vertices stay, each new vertex copies
-/// its source vertex's data, and the moved corners are patched in place.
-pub fn split(mesh: PolyMesh, c: Creased) -> anyhow::Result<PolyMesh> {
-    let (mut positions, offsets, mut indices, attributes) = mesh.into_parts();
-    let sources = &c.new_vertex_sources;
-    fn extend<T: Copy>(v: &mut Vec<T>, sources: &[u32]) {
-        v.reserve_exact(sources.len());
-        for &s in sources {
-            v.push(v[s as usize]);
-        }
-    }
-    extend(&mut positions, sources);
-    let colors = attributes.colors.map(|mut col| {
-        extend(&mut col, sources);
-        col
-    });
-    let uvs = attributes.uvs.map(|mut uv| {
-        extend(&mut uv, sources);
-        uv
-    });
-    c.apply(&mut indices);
-    let new_attributes = VertexAttributes {
-        normals: Some(c.normals),
-        colors,
-        uvs,
-    };
-    Ok(match offsets {
-        Some(o) => PolyMesh::from_buffers(positions, o, indices, new_attributes)?,
-        None => PolyMesh::from_triangles(positions, indices, new_attributes)?,
-    })
 }
 
 fn scalar(name: &str, ty: ScalarType) -> PropertyDef {

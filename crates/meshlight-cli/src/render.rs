@@ -6,9 +6,11 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use glam::{Mat4, Vec3};
+use std::borrow::Cow;
+
 use meshlight_mesh::{
-    NormalWeighting, PolyMesh, Sphere, TessellationReport, TriMesh, crease_normals, face_normals,
-    tessellate, vertex_normals,
+    CreaseSetup, NormalWeighting, PolyMesh, Sphere, TessellationReport, TriMesh, crease_normals,
+    face_normals, tessellate, vertex_normals,
 };
 use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode};
 use meshlight_scene::{ProjectionKind, Scene, ShadingKind, WeightingKind};
@@ -34,7 +36,7 @@ pub struct PrepareReport {
     pub tessellation: TessellationReport,
 }
 
-fn weighting(w: WeightingKind) -> NormalWeighting {
+pub(crate) fn weighting(w: WeightingKind) -> NormalWeighting {
     match w {
         WeightingKind::Area => NormalWeighting::Area,
         WeightingKind::Angle => NormalWeighting::Angle,
@@ -46,33 +48,73 @@ fn weighting(w: WeightingKind) -> NormalWeighting {
 /// flat-shading data and tessellation.
 pub fn prepare(mesh: PolyMesh, scene: &Scene, timings: &mut Timings) -> anyhow::Result<Prepared> {
     let flat_only = scene.render.shading == ShadingKind::Flat;
-    prepare_with(mesh, scene, !flat_only, flat_only, timings)
+    prepare_with(
+        Cow::Owned(mesh),
+        scene,
+        !flat_only,
+        flat_only,
+        Reuse::default(),
+        timings,
+    )
+}
+
+/// What preparing the same polygons again (new normals settings) can take
+/// from before.
+#[derive(Default, Clone, Copy)]
+pub struct Reuse<'a> {
+    /// Crease normals through this setup, when its weighting is the scene's.
+    pub crease: Option<&'a CreaseSetup>,
+    /// The bounding sphere, which new normals never change.
+    pub sphere: Option<Sphere>,
+}
+
+/// Whether preparing `mesh` for smooth shading in `scene` splits vertices at
+/// creases (so a [`CreaseSetup`] would serve it).
+#[must_use]
+pub fn splits_creases(mesh: &PolyMesh, scene: &Scene) -> bool {
+    (scene.normals.recompute || mesh.attributes.normals.is_none()) && scene.normals.crease < 180.0
 }
 
 /// [`prepare`] for any shading mode: vertex normals when `smooth`, the
-/// polygons' flat normals and points when `flat` (a viewer wants both).
+/// polygons' flat normals and points when `flat` (a viewer wants both). A
+/// borrowed mesh (a viewer keeps its polygons to recompute from) is copied
+/// once; an owned one is reused. `reuse` carries what an earlier prepare of the
+/// same polygons found (a slider's later angles); the result is the same
+/// with or without it.
 ///
 /// # Errors
-/// When splitting vertices at creases fails.
+/// None at present; the signature leaves room for the steps to fail.
 pub fn prepare_with(
-    mut mesh: PolyMesh,
+    mesh: Cow<'_, PolyMesh>,
     scene: &Scene,
     smooth: bool,
     flat: bool,
+    reuse: Reuse<'_>,
     timings: &mut Timings,
 ) -> anyhow::Result<Prepared> {
     let t = Instant::now();
-    let has_file_normals = mesh.attributes.normals.is_some();
-    if smooth && (scene.normals.recompute || !has_file_normals) {
-        let w = weighting(scene.normals.weighting);
-        if scene.normals.crease >= 180.0 {
-            mesh.attributes.normals =
-                Some(vertex_normals(mesh.positions(), mesh.faces(), w).normals);
-        } else {
-            let c = crease_normals(mesh.positions(), mesh.faces(), w, scene.normals.crease);
-            mesh = crate::meshops::split(mesh, c)?;
+    let w = weighting(scene.normals.weighting);
+    // Normals computed here are unit already; the file's are normalised below.
+    let computed = smooth && (scene.normals.recompute || mesh.attributes.normals.is_none());
+    let mesh = if !computed {
+        mesh.into_owned()
+    } else if scene.normals.crease >= 180.0 {
+        let normals = vertex_normals(mesh.positions(), mesh.faces(), w).normals;
+        let mut mesh = mesh.into_owned();
+        mesh.attributes.normals = Some(normals);
+        mesh
+    } else {
+        let c = match reuse.crease {
+            Some(s) if s.weighting() == w => {
+                s.normals(mesh.positions(), mesh.faces(), scene.normals.crease)
+            }
+            _ => crease_normals(mesh.positions(), mesh.faces(), w, scene.normals.crease),
+        };
+        match mesh {
+            Cow::Owned(m) => m.split(c),
+            Cow::Borrowed(m) => m.split_copy(c),
         }
-    }
+    };
     timings.add("normals_ms", t);
     // Flat shading uses each polygon's own normal and centroid.
     let polygon_flat = (flat && !mesh.is_all_triangles()).then(|| {
@@ -110,14 +152,22 @@ pub fn prepare_with(
     } else {
         // File normals may be unnormalised; the raster wants unit ones.
         tri.attributes.normals.take().map(|n| {
+            if computed {
+                return n;
+            }
             n.into_par_iter()
                 .map(|v| v.try_normalize().unwrap_or(Vec3::Z))
                 .collect()
         })
     };
-    let sphere = Sphere::around(&tri.positions).unwrap_or(Sphere {
-        center: Vec3::ZERO,
-        radius: 1.0,
+    // Splitting and tessellating add no positions, only copies: the sphere of
+    // the polygons' positions is the sphere of these (Ritter's pass keeps each
+    // point it has seen inside, so the copies at the end never grow it).
+    let sphere = reuse.sphere.unwrap_or_else(|| {
+        Sphere::around(&tri.positions).unwrap_or(Sphere {
+            center: Vec3::ZERO,
+            radius: 1.0,
+        })
     });
     Ok(Prepared {
         report: PrepareReport { tessellation },

@@ -3,11 +3,15 @@
 //! bench/bench_mesh.py runs it and prints it beside trimesh and Open3D.
 //! Environment: `MESH_BENCH_ONLY=STAGE` times one stage, `MESH_BENCH_MIN=1`
 //! prints the minimum instead of the median, `MESH_BENCH_ANGLE=DEGREES` moves
-//! the `crease` stage from 30 degrees.
+//! the `crease` and `slider` stages from 30 degrees. `setup` is
+//! [`CreaseSetup::new`], `slider` a new angle on a setup made before, and
+//! `slider_mesh` that with the split mesh copied out (a viewer's recompute).
 
 use std::time::Instant;
 
-use meshlight_mesh::{NormalWeighting, PolyMesh, crease_normals, tessellate, vertex_normals};
+use meshlight_mesh::{
+    CreaseSetup, NormalWeighting, PolyMesh, crease_normals, tessellate, vertex_normals,
+};
 
 /// The binary's allocator, so the timings are the ones `meshlight` gets.
 #[global_allocator]
@@ -61,8 +65,29 @@ fn main() {
     let crease = time("crease", &mut || {
         std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, crease_deg));
     });
+    // A slider: the angle-independent part once, then each new angle.
+    let setup_ms = time("setup", &mut || {
+        std::hint::black_box(CreaseSetup::new(p, faces, NormalWeighting::Area));
+    });
+    let setup = (only.is_none() || matches!(only.as_deref(), Some("slider" | "slider_mesh")))
+        .then(|| CreaseSetup::new(p, faces, NormalWeighting::Area));
+    let slider = time("slider", &mut || {
+        if let Some(s) = &setup {
+            std::hint::black_box(s.normals(p, faces, crease_deg));
+        }
+    });
+    // What a viewer's slider does with them: the split mesh, copied from the kept one.
+    let slider_mesh = time("slider_mesh", &mut || {
+        if let Some(s) = &setup {
+            std::hint::black_box(mesh.split_copy(s.normals(p, faces, crease_deg)));
+        }
+    });
+    drop(setup);
     let crease60 = time("crease60", &mut || {
         std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 60.0));
+    });
+    let sphere = time("sphere", &mut || {
+        std::hint::black_box(meshlight_mesh::Sphere::around(p));
     });
     let tess = time("tess", &mut || {
         std::hint::black_box(tessellate(mesh.clone()));
@@ -75,7 +100,11 @@ fn main() {
     println!("vertex_normals_area\t{area:.1}");
     println!("vertex_normals_angle\t{angle:.1}");
     println!("crease_{crease_deg}\t{crease:.1}");
+    println!("crease_setup\t{setup_ms:.1}");
+    println!("crease_slider_{crease_deg}\t{slider:.1}");
+    println!("slider_mesh_{crease_deg}\t{slider_mesh:.1}");
     println!("crease_60\t{crease60:.1}");
+    println!("bounding_sphere\t{sphere:.1}");
     println!("tessellate\t{:.1}", (tess - clone).max(0.0));
     println!("threads\t{}", rayon::current_num_threads());
 }

@@ -73,21 +73,37 @@ impl Sphere {
     #[must_use]
     pub fn around(points: &[Vec3]) -> Option<Sphere> {
         let first = *points.first()?;
+        // The point farthest from `from` (the last of equals), on all cores:
+        // a plain loop per block, then the blocks in order.
         let far = |from: Vec3| {
             points
-                .par_iter()
-                .copied()
-                .max_by(|a, b| {
-                    a.distance_squared(from)
-                        .total_cmp(&b.distance_squared(from))
+                .par_chunks(1 << 14)
+                .map(|block| {
+                    let mut best = (f32::NEG_INFINITY, from);
+                    for &p in block {
+                        let d = p.distance_squared(from);
+                        if d >= best.0 {
+                            best = (d, p);
+                        }
+                    }
+                    best
                 })
-                .unwrap_or(from)
+                .reduce(
+                    || (f32::NEG_INFINITY, from),
+                    |a, b| if b.0 >= a.0 { b } else { a },
+                )
+                .1
         };
         let a = far(first);
         let b = far(a);
         let mut center = (a + b) * 0.5;
         let mut radius = a.distance(b) * 0.5;
         for &p in points {
+            // Most points are well inside: a squared test (with a margin far
+            // above rounding) skips their square roots.
+            if p.distance_squared(center) <= radius * radius * (1.0 - 1e-5) {
+                continue;
+            }
             let d = p.distance(center);
             if d > radius {
                 let grow = (d - radius) * 0.5;

@@ -98,13 +98,13 @@ fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
 /// Marks a vertex that is not a candidate, in the candidate numbers.
 const NOT_CANDIDATE: u32 = u32::MAX;
 
-/// Builds the candidate → corner map: a parallel counting sort. `key[v]` is the
+/// Builds the candidate → corner map: a parallel counting sort. `key(v)` is the
 /// candidate number of vertex `v` (or [`NOT_CANDIDATE`]), and `m` the number of
-/// candidates. Each thread counts the corners of its own range of the index
+/// candidates (every vertex is its own candidate for the whole vertex → corner map). Each thread counts the corners of its own range of the index
 /// buffer, the counts give every (candidate, thread) pair its slots, and each
 /// thread writes its corners there, so the corners of each candidate stay in
 /// index-buffer order (deterministic).
-fn adjacency(indices: &[u32], key: &[u32], m: usize) -> Adjacency {
+fn adjacency(indices: &[u32], key: impl Fn(u32) -> u32 + Sync, m: usize) -> Adjacency {
     let parts = rayon::current_num_threads()
         .clamp(1, 16)
         .min(indices.len().div_ceil(1 << 16).max(1));
@@ -122,7 +122,7 @@ fn adjacency(indices: &[u32], key: &[u32], m: usize) -> Adjacency {
         .map(|&(a, b)| {
             let mut c = vec![0u32; m];
             for &v in &indices[a..b] {
-                let k = key[v as usize];
+                let k = key(v);
                 if k != NOT_CANDIDATE {
                     c[k as usize] += 1;
                 }
@@ -181,7 +181,7 @@ fn adjacency(indices: &[u32], key: &[u32], m: usize) -> Adjacency {
         .zip(ranges.par_iter())
         .for_each(|(next, &(a, b))| {
             for (c, &v) in indices[a..b].iter().enumerate() {
-                let k = key[v as usize];
+                let k = key(v);
                 if k == NOT_CANDIDATE {
                     continue;
                 }
@@ -247,13 +247,16 @@ fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u32) {
     (idx[r.start + (k + m - 1) % m], idx[r.start + (k + 1) % m])
 }
 
-/// Whether unnormalised face normal `nf` (squared length `lf > 0`) lies within
-/// the angle whose cosine is `cos` (`>= 0`) of the unit vector `s` (zero: never),
-/// without square roots.
+/// How close unnormalised face normal `nf` (squared length `lf > 0`) lies to
+/// the unit vector `s`, without square roots: the squared cosine of the angle
+/// between them when that is under 90 degrees, else -1 (and -1 for a zero `s`).
+/// The face lies within the angle whose cosine is `cos >= 0` of `s` exactly when
+/// this is at least `cos * cos`. [`crease_normals`] and [`CreaseSetup`] both
+/// decide with it, so they pick the same vertices.
 #[inline]
-fn within_of(nf: Vec3, lf: f32, s: Vec3, cos: f32) -> bool {
+fn closeness(nf: Vec3, lf: f32, s: Vec3) -> f32 {
     let d = nf.dot(s);
-    d > 0.0 && d * d >= cos * cos * lf
+    if d > 0.0 { d * d / lf } else { -1.0 }
 }
 
 /// The vertices that might be split: those with a face (of non-zero area) more
@@ -267,6 +270,7 @@ fn candidates(
     sums: &[Vec3],
     cos_half: f32,
 ) -> (Vec<u32>, Vec<u32>) {
+    let close = cos_half * cos_half;
     let flags: Vec<AtomicU8> = bytemuck::zeroed_vec(sums.len());
     const FACES: usize = 1 << 14;
     let mark = |f: usize| {
@@ -278,7 +282,7 @@ fn candidates(
         }
         for &v in face {
             let flag = &flags[v as usize];
-            if flag.load(Ordering::Relaxed) == 0 && !within_of(nf, lf, sums[v as usize], cos_half) {
+            if flag.load(Ordering::Relaxed) == 0 && closeness(nf, lf, sums[v as usize]) < close {
                 flag.store(1, Ordering::Relaxed);
             }
         }
@@ -294,9 +298,7 @@ fn candidates(
                 }
                 for v in [a, b, c] {
                     // A vertex already marked needs no test.
-                    if flags[v].load(Ordering::Relaxed) == 0
-                        && !within_of(nf, lf, sums[v], cos_half)
-                    {
+                    if flags[v].load(Ordering::Relaxed) == 0 && closeness(nf, lf, sums[v]) < close {
                         flags[v].store(1, Ordering::Relaxed);
                     }
                 }
@@ -345,6 +347,58 @@ fn candidates(
     (cands, ids)
 }
 
+/// The cosines of the crease angle and of its half, for an angle in degrees.
+/// Faces of one plane stay joined even at 0 degrees.
+fn crease_cosines(crease_degrees: f32) -> (f32, f32) {
+    let cos_crease = crease_degrees
+        .clamp(0.0, 180.0)
+        .to_radians()
+        .cos()
+        .min(1.0 - 1e-6);
+    (cos_crease, (cos_crease.acos() * 0.5).cos())
+}
+
+/// Every vertex's weighted sum of face normals, as a direction (zero where the
+/// sum has none), in a vector with room for half as many vertices again.
+fn unit_sums(positions: &[Vec3], faces: FaceList<'_>, weighting: NormalWeighting) -> Vec<Vec3> {
+    let n = positions.len();
+    // Room for the split vertices' normals after the sums (untouched memory
+    // costs nothing): half as many again is plenty on real meshes; a mesh that
+    // needs more moves them once.
+    let mut sums = summed_normals(positions, faces, weighting, n + n / 2);
+    // The sums' directions, once: they are every unsplit vertex's normal, and
+    // the candidate test needs no lengths then. A sum without a direction stays
+    // zero (its vertex gets the fallback normal unless it is split).
+    sums.par_chunks_mut(1 << 15).for_each(|chunk| {
+        for s in chunk {
+            *s = s.try_normalize().unwrap_or(Vec3::ZERO);
+        }
+    });
+    sums
+}
+
+/// Nothing splits: the smooth normals, on the same vertices.
+fn unsplit(sums: Vec<Vec3>) -> Creased {
+    let fallbacks = AtomicUsize::new(0);
+    let normals = sums
+        .into_par_iter()
+        .map(|s| {
+            if s == Vec3::ZERO {
+                fallbacks.fetch_add(1, Ordering::Relaxed);
+                FALLBACK_NORMAL
+            } else {
+                s
+            }
+        })
+        .collect();
+    Creased {
+        normals,
+        new_vertex_sources: Vec::new(),
+        moved_corners: Vec::new(),
+        fallbacks: fallbacks.into_inner(),
+    }
+}
+
 /// Vertex normals with vertices split where faces meet at more than `crease_degrees`.
 ///
 /// First every vertex gets its weighted sum of face normals, as in
@@ -352,6 +406,9 @@ fn candidates(
 /// half the angle of that sum is never split (its faces are pairwise within the
 /// angle) and takes the sum's direction; on a smooth scan that is nearly every
 /// vertex. Only the others are grouped face by face, over the edges they share.
+///
+/// For many angles on one mesh (a slider), [`CreaseSetup`] does the part that
+/// does not depend on the angle once; its results are the same as this one's.
 #[must_use]
 pub fn crease_normals(
     positions: &[Vec3],
@@ -359,16 +416,68 @@ pub fn crease_normals(
     weighting: NormalWeighting,
     crease_degrees: f32,
 ) -> Creased {
+    let (_, cos_half) = crease_cosines(crease_degrees);
+    let sums = unit_sums(positions, faces, weighting);
+    let (cands, cand_id) = candidates(positions, faces, &sums, cos_half);
+    if cands.is_empty() {
+        return unsplit(sums);
+    }
+    // Polygon normals are computed once; triangle normals on the fly.
+    let fnormals = faces
+        .offsets()
+        .is_some()
+        .then(|| face_normals(positions, faces));
+    let adj = adjacency(faces.indices(), |v| cand_id[v as usize], cands.len());
+    let cface = corner_faces(faces);
+    let fans = Fans {
+        adj: &adj,
+        fnormals: fnormals.as_deref(),
+        cface: cface.as_deref(),
+    };
+    group(
+        positions,
+        faces,
+        weighting,
+        crease_degrees,
+        sums,
+        &cands,
+        |v| cand_id[v] != NOT_CANDIDATE,
+        |cand, _| cand,
+        fans,
+    )
+}
+
+/// What the grouping reads besides the mesh, none of it depending on the angle.
+#[derive(Clone, Copy)]
+struct Fans<'a> {
+    /// The corners around each vertex that may be grouped.
+    adj: &'a Adjacency,
+    /// Polygons' face normals (triangles' are computed on the fly).
+    fnormals: Option<&'a [Vec3]>,
+    /// Polygons' face of each corner.
+    cface: Option<&'a [u32]>,
+}
+
+/// Groups the faces around each candidate (`cands`, sorted; `is_cand(v)` says
+/// whether `v` is one, and `slot(k, v)` is candidate `k` = vertex `v`'s entry
+/// in `fans.adj`) and splits the candidates with more than one group. `sums`
+/// are [`unit_sums`]; they become the unsplit vertices' normals in place.
+#[allow(clippy::too_many_arguments)]
+fn group(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    weighting: NormalWeighting,
+    crease_degrees: f32,
+    mut sums: Vec<Vec3>,
+    cands: &[u32],
+    is_cand: impl Fn(usize) -> bool + Sync,
+    slot_of: impl Fn(usize, u32) -> usize + Sync,
+    fans: Fans<'_>,
+) -> Creased {
     let n = positions.len();
     let idx = faces.indices();
     let triangles = faces.offsets().is_none();
-    // Faces of one plane stay joined even at 0 degrees.
-    let cos_crease = crease_degrees
-        .clamp(0.0, 180.0)
-        .to_radians()
-        .cos()
-        .min(1.0 - 1e-6);
-    let cos_half = (cos_crease.acos() * 0.5).cos();
+    let (cos_crease, _) = crease_cosines(crease_degrees);
     // Whether two faces (normals and squared lengths) are joined: a face without
     // area joins anything; otherwise the angle is at most the crease, tested
     // without square roots: n_i.n_j >= cos * |n_i||n_j|, squared with the signs kept.
@@ -384,44 +493,7 @@ pub fn crease_normals(
             d >= 0.0 || d * d <= bound
         }
     };
-    // Room for the split vertices' normals after the sums (untouched memory
-    // costs nothing): half as many again is plenty on real meshes; a mesh that
-    // needs more moves them once.
-    let mut sums = summed_normals(positions, faces, weighting, n + n / 2);
-    // The sums' directions, once: they are every unsplit vertex's normal, and
-    // the candidate test needs no lengths then. A sum without a direction stays
-    // zero (its vertex gets the fallback normal unless it is split).
-    sums.par_chunks_mut(1 << 15).for_each(|chunk| {
-        for s in chunk {
-            *s = s.try_normalize().unwrap_or(Vec3::ZERO);
-        }
-    });
-    let (cands, cand_id) = candidates(positions, faces, &sums, cos_half);
-
-    if cands.is_empty() {
-        // Nothing splits: the smooth normals, on the same vertices.
-        let fallbacks = AtomicUsize::new(0);
-        let normals = sums
-            .into_par_iter()
-            .map(|s| {
-                if s == Vec3::ZERO {
-                    fallbacks.fetch_add(1, Ordering::Relaxed);
-                    FALLBACK_NORMAL
-                } else {
-                    s
-                }
-            })
-            .collect();
-        return Creased {
-            normals,
-            new_vertex_sources: Vec::new(),
-            moved_corners: Vec::new(),
-            fallbacks: fallbacks.into_inner(),
-        };
-    }
-    // Polygon normals are computed once; triangle normals on the fly.
-    let fnormals = (!triangles).then(|| face_normals(positions, faces));
-    let fnormal = |f: usize| match &fnormals {
+    let fnormal = |f: usize| match fans.fnormals {
         Some(ns) => ns[f],
         None => triangle_normal(
             positions[idx[3 * f] as usize],
@@ -429,9 +501,8 @@ pub fn crease_normals(
             positions[idx[3 * f + 2] as usize],
         ),
     };
-    let adj = adjacency(idx, &cand_id, cands.len());
-    let cface = corner_faces(faces);
-    let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
+    let adj = fans.adj;
+    let face_of = |c: usize| fans.cface.map_or(c / 3, |f| f[c] as usize);
 
     // The candidates are sorted, so each chunk of them owns a contiguous range of
     // vertices: chunk k owns cands[k * CHUNK] up to the next chunk's first
@@ -467,7 +538,7 @@ pub fn crease_normals(
                 }
             };
             for (i, s) in out.iter_mut().enumerate() {
-                if cand_id[start + i] == NOT_CANDIDATE {
+                if !is_cand(start + i) {
                     direction(s);
                 }
             }
@@ -483,8 +554,8 @@ pub fn crease_normals(
             let mut broken: Vec<bool> = Vec::new();
             let mut corners_here: Vec<u32> = Vec::new();
             for (cand, &v) in (lo..hi).zip(&cands[lo..hi]) {
-                let slots =
-                    &adj.corners[adj.offsets[cand] as usize..adj.offsets[cand + 1] as usize];
+                let a = slot_of(cand, v);
+                let slots = &adj.corners[adj.offsets[a] as usize..adj.offsets[a + 1] as usize];
                 corners_here.clear();
                 corners_here.extend(slots.iter().map(|c| c.load(Ordering::Relaxed)));
                 let cs = &corners_here[..];
@@ -624,6 +695,148 @@ pub fn crease_normals(
         new_vertex_sources,
         moved_corners: moves,
         fallbacks,
+    }
+}
+
+/// The part of [`crease_normals`] that does not depend on the angle, done once
+/// for a mesh and a weighting, so that each new angle (a viewer's slider) costs
+/// only the grouping of the vertices it may split.
+///
+/// It keeps every vertex's summed normal, the corners around every vertex, and
+/// how far each vertex's faces stray from its sum (which decides, for any
+/// angle, whether the vertex may split). For a triangle mesh that is about 7
+/// words per vertex and one per corner. [`normals`](Self::normals) gives the
+/// same result as [`crease_normals`] at every angle.
+///
+/// ```
+/// use glam::Vec3;
+/// use meshlight_mesh::{CreaseSetup, FaceList, NormalWeighting, crease_normals};
+/// // Two triangles folded 90 degrees along the edge 0-1.
+/// let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+/// let idx = [0, 1, 2, 1, 0, 3];
+/// let faces = FaceList::triangles(&idx);
+/// let setup = CreaseSetup::new(&p, faces, NormalWeighting::Area);
+/// for degrees in [0.0, 45.0, 89.0, 91.0, 180.0] {
+///     let c = setup.normals(&p, faces, degrees);
+///     assert_eq!(c, crease_normals(&p, faces, NormalWeighting::Area, degrees));
+///     // Below 90 degrees the edge's two vertices split.
+///     assert_eq!(c.new_vertex_sources.len(), if degrees < 90.0 { 2 } else { 0 });
+/// }
+/// ```
+pub struct CreaseSetup {
+    weighting: NormalWeighting,
+    corners: usize,
+    /// [`unit_sums`].
+    sums: Vec<Vec3>,
+    /// Per vertex, the least [`closeness`] of its faces (of non-zero area) to
+    /// its sum (+inf when it has none): it may split at the angles whose half
+    /// has a squared cosine above this.
+    least: Vec<f32>,
+    /// Every vertex's corners.
+    adj: Adjacency,
+    /// Polygons' face normals.
+    fnormals: Option<Vec<Vec3>>,
+    /// Polygons' face of each corner.
+    cface: Option<Vec<u32>>,
+}
+
+impl CreaseSetup {
+    /// Sums, spreads and corners for `weighting`, on all cores.
+    #[must_use]
+    pub fn new(positions: &[Vec3], faces: FaceList<'_>, weighting: NormalWeighting) -> Self {
+        let n = positions.len();
+        let idx = faces.indices();
+        let sums = unit_sums(positions, faces, weighting);
+        let fnormals = faces
+            .offsets()
+            .is_some()
+            .then(|| face_normals(positions, faces));
+        let cface = corner_faces(faces);
+        let adj = adjacency(idx, |v| v, n);
+        let fnormal = |f: usize| match &fnormals {
+            Some(ns) => ns[f],
+            None => triangle_normal(
+                positions[idx[3 * f] as usize],
+                positions[idx[3 * f + 1] as usize],
+                positions[idx[3 * f + 2] as usize],
+            ),
+        };
+        let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
+        let mut least = vec![f32::INFINITY; n];
+        least
+            .par_chunks_mut(1 << 14)
+            .enumerate()
+            .for_each(|(b, chunk)| {
+                for (i, l) in chunk.iter_mut().enumerate() {
+                    let v = b * (1 << 14) + i;
+                    let corners =
+                        &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
+                    for c in corners {
+                        let nf = fnormal(face_of(c.load(Ordering::Relaxed) as usize));
+                        let lf = nf.length_squared();
+                        if lf != 0.0 {
+                            *l = l.min(closeness(nf, lf, sums[v]));
+                        }
+                    }
+                }
+            });
+        CreaseSetup {
+            weighting,
+            corners: idx.len(),
+            sums,
+            least,
+            adj,
+            fnormals,
+            cface,
+        }
+    }
+
+    /// The weighting the sums were made with.
+    #[must_use]
+    pub fn weighting(&self) -> NormalWeighting {
+        self.weighting
+    }
+
+    /// [`crease_normals`] at `crease_degrees`, for the mesh this was made from.
+    ///
+    /// # Panics
+    /// When `positions` or `faces` are not the same size as that mesh's.
+    #[must_use]
+    pub fn normals(&self, positions: &[Vec3], faces: FaceList<'_>, crease_degrees: f32) -> Creased {
+        assert!(
+            positions.len() == self.sums.len() && faces.indices().len() == self.corners,
+            "CreaseSetup::normals: not the mesh the setup was made from"
+        );
+        let n = positions.len();
+        let (_, cos_half) = crease_cosines(crease_degrees);
+        let close = cos_half * cos_half;
+        let may_split = |v: usize| self.least[v] < close;
+        let cands: Vec<u32> = (0..n as u32)
+            .into_par_iter()
+            .filter(|&v| may_split(v as usize))
+            .collect();
+        // A copy of the sums (with room for the new vertices) becomes the normals.
+        let mut sums = Vec::with_capacity(n + n / 2);
+        sums.par_extend(self.sums.par_iter().copied());
+        if cands.is_empty() {
+            return unsplit(sums);
+        }
+        let fans = Fans {
+            adj: &self.adj,
+            fnormals: self.fnormals.as_deref(),
+            cface: self.cface.as_deref(),
+        };
+        group(
+            positions,
+            faces,
+            self.weighting,
+            crease_degrees,
+            sums,
+            &cands,
+            may_split,
+            |_, v| v as usize,
+            fans,
+        )
     }
 }
 

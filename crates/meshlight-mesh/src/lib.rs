@@ -47,7 +47,7 @@ mod tri;
 
 pub use bounds::{Aabb, Sphere};
 pub use closed::{Closure, closure};
-pub use crease::{Creased, crease_normals};
+pub use crease::{CreaseSetup, Creased, crease_normals};
 pub use error::MeshError;
 pub use faces::FaceList;
 pub use normals::{

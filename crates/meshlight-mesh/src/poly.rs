@@ -211,6 +211,65 @@ impl PolyMesh {
         self.face_offsets.is_none()
     }
 
+    /// The mesh split along creases: `c`'s new vertices appended, each a copy of
+    /// its source vertex's position, colour and texture coordinates; the moved
+    /// corners repointed to them; and `c`'s normals as the vertex normals. The
+    /// faces and face colours stay. The index buffer is patched in place.
+    ///
+    /// # Panics
+    /// When `c` was not computed for this mesh (its sizes do not fit).
+    #[must_use]
+    pub fn split(mut self, c: crate::Creased) -> PolyMesh {
+        let indices = std::mem::take(&mut self.face_indices);
+        self.split_into(c, indices)
+    }
+
+    /// [`split`](Self::split), keeping this mesh (a viewer recomputes from it):
+    /// every buffer is copied once, in parallel.
+    ///
+    /// # Panics
+    /// As [`split`](Self::split).
+    #[must_use]
+    pub fn split_copy(&self, c: crate::Creased) -> PolyMesh {
+        let mut indices = Vec::with_capacity(self.face_indices.len());
+        indices.par_extend(self.face_indices.par_iter().copied());
+        self.split_into(c, indices)
+    }
+
+    /// The split, with `indices` this mesh's index buffer (taken or copied).
+    fn split_into(&self, c: crate::Creased, mut indices: Vec<u32>) -> PolyMesh {
+        let n = self.positions.len();
+        let total = c.normals.len();
+        let sources = &c.new_vertex_sources;
+        assert!(
+            c.input_vertices() == n
+                && sources.par_iter().all(|&s| (s as usize) < n)
+                && c.moved_corners
+                    .par_iter()
+                    .all(|&(k, v)| (k as usize) < indices.len() && (v as usize) < total),
+            "PolyMesh::split: the creases of another mesh"
+        );
+        // The invariants hold: new vertices copy finite positions, and every
+        // index is an old one or a new vertex below `total`.
+        c.apply(&mut indices);
+        let attributes = VertexAttributes {
+            normals: Some(c.normals),
+            colors: self
+                .attributes
+                .colors
+                .as_deref()
+                .map(|v| extended(v, sources)),
+            uvs: self.attributes.uvs.as_deref().map(|v| extended(v, sources)),
+        };
+        PolyMesh {
+            positions: extended(&self.positions, sources),
+            face_offsets: self.face_offsets.clone(),
+            face_indices: indices,
+            attributes,
+            face_colors: self.face_colors.clone(),
+        }
+    }
+
     /// Takes the buffers back out: positions, offsets (`None` for triangles), indices, attributes.
     #[must_use]
     pub fn into_parts(self) -> (Vec<Vec3>, Option<Vec<u32>>, Vec<u32>, VertexAttributes) {
@@ -221,6 +280,17 @@ impl PolyMesh {
             self.attributes,
         )
     }
+}
+
+/// `v` followed by `v[s]` for each source `s`, in one fresh buffer, in parallel.
+fn extended<T: Copy + Send + Sync>(v: &[T], sources: &[u32]) -> Vec<T> {
+    let mut out = Vec::with_capacity(v.len() + sources.len());
+    out.par_extend(
+        v.par_iter()
+            .copied()
+            .chain(sources.par_iter().map(|&s| v[s as usize])),
+    );
+    out
 }
 
 /// Checks every index against `n`; `face_of(k)` names the face of index `k` for the error.

@@ -2,8 +2,8 @@
 
 use glam::Vec3;
 use meshlight_mesh::{
-    FALLBACK_NORMAL, FaceList, NormalWeighting, PolyMesh, VertexAttributes, crease_normals,
-    face_normal, flat_normals, newell, tessellate, triangle_normal, vertex_normals,
+    CreaseSetup, FALLBACK_NORMAL, FaceList, NormalWeighting, PolyMesh, VertexAttributes,
+    crease_normals, face_normal, flat_normals, newell, tessellate, triangle_normal, vertex_normals,
 };
 
 fn close(a: Vec3, b: Vec3, eps: f32) -> bool {
@@ -440,4 +440,134 @@ fn crease_normals_match_the_reference_across_many_work_chunks() {
     let (p, idx) = bumpy_sphere(300, 400, 0.02);
     let splits = check_crease(&p, &idx, 20.0);
     assert!(p.len() > 100_000 && splits > 20_000, "{splits} splits");
+}
+
+/// A setup made once gives, at every angle, exactly what `crease_normals`
+/// gives from scratch: on triangles and polygons, with every weighting,
+/// across several work chunks, and on degenerate and non-manifold faces.
+#[test]
+fn crease_setup_matches_crease_normals_at_every_angle() {
+    let (bp, bidx) = bumpy_sphere(120, 200, 0.05);
+    let sphere = uv_sphere(40, 60);
+    let cube = cube();
+    // A fan of four triangles closing round vertex 0, a second fan touching it
+    // at vertex 0 only (non-manifold), and faces without area.
+    let odd_p = vec![
+        Vec3::ZERO,
+        Vec3::X,
+        Vec3::Y,
+        -Vec3::X,
+        -Vec3::Y,
+        Vec3::new(0.0, 0.3, 1.0),
+        Vec3::new(0.3, 0.0, 1.0),
+        Vec3::new(5.0, 5.0, 5.0),
+    ];
+    let odd_idx = vec![
+        0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 1, 0, 5, 6, 0, 6, 5, 7, 7, 7, 1, 2, 1,
+    ];
+    let meshes: Vec<(&str, &[Vec3], FaceList<'_>)> = vec![
+        ("bumpy", &bp, FaceList::triangles(&bidx)),
+        ("sphere", sphere.positions(), sphere.faces()),
+        ("cube", cube.positions(), cube.faces()),
+        ("odd", &odd_p, FaceList::triangles(&odd_idx)),
+    ];
+    for (name, p, faces) in meshes {
+        for w in [
+            NormalWeighting::Area,
+            NormalWeighting::Angle,
+            NormalWeighting::Uniform,
+        ] {
+            let setup = CreaseSetup::new(p, faces, w);
+            assert_eq!(setup.weighting(), w);
+            let mut split_somewhere = false;
+            for degrees in [
+                0.0, 1.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 89.5, 90.0, 135.0, 179.0, 180.0,
+            ] {
+                let ours = setup.normals(p, faces, degrees);
+                split_somewhere |= !ours.new_vertex_sources.is_empty();
+                assert_eq!(
+                    ours,
+                    crease_normals(p, faces, w, degrees),
+                    "{name} {w:?} {degrees}"
+                );
+            }
+            assert!(split_somewhere, "{name} {w:?} never splits");
+        }
+    }
+}
+
+#[test]
+#[should_panic(expected = "not the mesh the setup was made from")]
+fn crease_setup_refuses_another_mesh() {
+    let cube = cube();
+    let setup = CreaseSetup::new(cube.positions(), cube.faces(), NormalWeighting::Area);
+    let sphere = uv_sphere(8, 8);
+    let _ = setup.normals(sphere.positions(), sphere.faces(), 30.0);
+}
+
+/// Splitting a mesh along its creases: new vertices copy their source's
+/// position, colour and texture coordinates, each face keeps its corners'
+/// positions, and the face colours stay; the copy and the move agree.
+#[test]
+fn split_copies_each_new_vertex_from_its_source() {
+    let c = cube();
+    let (p, o, idx, _) = c.into_parts();
+    let attributes = VertexAttributes {
+        colors: Some((0..8u8).map(|k| [k, 2 * k, 3 * k, 255]).collect()),
+        uvs: Some(
+            (0..8)
+                .map(|k| glam::Vec2::new(k as f32, -(k as f32)))
+                .collect(),
+        ),
+        ..VertexAttributes::default()
+    };
+    let mut c = PolyMesh::from_buffers(p, o.expect("quads"), idx, attributes).expect("cube");
+    c.face_colors = Some(vec![[9, 9, 9, 255]; 6]);
+    let creased = crease_normals(c.positions(), c.faces(), NormalWeighting::Area, 30.0);
+    let copied = c.split_copy(creased.clone());
+    let moved = c.clone().split(creased.clone());
+    assert_eq!(copied, moved);
+    let s = moved;
+    assert_eq!(s.positions().len(), 24);
+    assert_eq!(s.face_count(), 6);
+    assert_eq!(s.face_offsets(), c.face_offsets());
+    assert_eq!(s.face_colors, c.face_colors);
+    assert_eq!(s.attributes.normals.as_ref(), Some(&creased.normals));
+    let source = creased.source_vertex();
+    let (colors, uvs) = (
+        s.attributes.colors.as_ref().expect("colours"),
+        s.attributes.uvs.as_ref().expect("uvs"),
+    );
+    for v in 0..24 {
+        let from = source[v] as usize;
+        assert_eq!(s.positions()[v], c.positions()[from]);
+        assert_eq!(
+            colors[v],
+            c.attributes.colors.as_ref().expect("colours")[from]
+        );
+        assert_eq!(uvs[v], c.attributes.uvs.as_ref().expect("uvs")[from]);
+    }
+    // Every corner still sits where it sat, now on its own face's vertex.
+    for (k, (&a, &b)) in s.face_indices().iter().zip(c.face_indices()).enumerate() {
+        assert_eq!(
+            s.positions()[a as usize],
+            c.positions()[b as usize],
+            "corner {k}"
+        );
+    }
+    let used: std::collections::HashSet<u32> = s.face_indices().iter().copied().collect();
+    assert_eq!(used.len(), 24, "each of the 24 vertices serves one face");
+}
+
+#[test]
+#[should_panic(expected = "the creases of another mesh")]
+fn split_refuses_the_creases_of_another_mesh() {
+    let sphere = uv_sphere(8, 8);
+    let creased = crease_normals(
+        sphere.positions(),
+        sphere.faces(),
+        NormalWeighting::Area,
+        30.0,
+    );
+    let _ = cube().split(creased);
 }

@@ -10,11 +10,13 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::Context;
-use meshlight_mesh::PolyMesh;
+use std::borrow::Cow;
+
+use meshlight_mesh::{CreaseSetup, PolyMesh, Sphere};
 use meshlight_ply::{FileBytes, ReadOptions};
 use meshlight_scene::{NormalsSection, Scene};
 
-use crate::render::{self, Prepared};
+use crate::render::{self, Prepared, Reuse};
 use crate::timings::Timings;
 
 /// Where a mesh comes from.
@@ -69,6 +71,9 @@ pub struct Loaded {
     pub load_ms: f64,
     pub normals_ms: f64,
     pub normals: NormalsSection,
+    /// The angle-independent part of the crease normals, kept from the first
+    /// recompute on (each later angle then costs only the grouping).
+    pub crease: Option<Arc<CreaseSetup>>,
     /// Whether the polygons close a surface facing outwards (then the view
     /// skips back faces when the eye is outside the mesh: the same image, faster).
     pub closure: meshlight_mesh::Closure,
@@ -77,8 +82,14 @@ pub struct Loaded {
 /// What a finished job hands back.
 pub enum Done {
     Loaded(Box<anyhow::Result<Loaded>>),
-    /// Normals recomputed for these settings, for the mesh of this generation.
-    Normals(u64, NormalsSection, Box<anyhow::Result<(Prepared, f64)>>),
+    /// Normals recomputed for these settings, for the mesh of this generation,
+    /// with the crease setup used (to keep for the next angle).
+    Normals(
+        u64,
+        NormalsSection,
+        Box<anyhow::Result<(Prepared, f64)>>,
+        Option<Arc<CreaseSetup>>,
+    ),
     /// A wireframe edge list for the mesh of this generation.
     Wire(u64, Vec<u32>),
 }
@@ -131,16 +142,25 @@ impl Jobs {
         });
     }
 
-    /// Recomputes normals from the polygons with `scene.normals`.
-    pub fn normals(&mut self, generation: u64, poly: Arc<PolyMesh>, scene: &Scene) {
+    /// Recomputes normals from the polygons with `scene.normals`, through
+    /// `setup` when it fits (else a new one, made once for the weighting),
+    /// keeping the bounding `sphere` found before.
+    pub fn normals(
+        &mut self,
+        generation: u64,
+        poly: Arc<PolyMesh>,
+        scene: &Scene,
+        setup: Option<Arc<CreaseSetup>>,
+        sphere: Sphere,
+    ) {
         self.normals = true;
         let tx = self.tx.clone();
         let scene = scene.clone();
         std::thread::spawn(move || {
             let t = Instant::now();
-            let r = render::prepare_with((*poly).clone(), &scene, true, true, &mut Timings::new())
-                .map(|p| (p, t.elapsed().as_secs_f64() * 1000.0));
-            let _ = tx.send(Done::Normals(generation, scene.normals, Box::new(r)));
+            let (r, setup) = recompute(&poly, &scene, setup, Some(sphere));
+            let r = r.map(|p| (p, t.elapsed().as_secs_f64() * 1000.0));
+            let _ = tx.send(Done::Normals(generation, scene.normals, Box::new(r), setup));
         });
     }
 
@@ -153,6 +173,39 @@ impl Jobs {
             let _ = tx.send(Done::Wire(generation, edges));
         });
     }
+}
+
+/// The mesh prepared again for new normals settings, and the crease setup
+/// that served it (`setup` when its weighting fits, else a new one; when no
+/// crease is asked for, `setup` as it was). `sphere`: the one found before.
+pub fn recompute(
+    poly: &PolyMesh,
+    scene: &Scene,
+    setup: Option<Arc<CreaseSetup>>,
+    sphere: Option<Sphere>,
+) -> (anyhow::Result<Prepared>, Option<Arc<CreaseSetup>>) {
+    let w = render::weighting(scene.normals.weighting);
+    let setup = match setup {
+        Some(s) if s.weighting() == w => Some(s),
+        _ if render::splits_creases(poly, scene) => Some(Arc::new(CreaseSetup::new(
+            poly.positions(),
+            poly.faces(),
+            w,
+        ))),
+        s => s,
+    };
+    let r = render::prepare_with(
+        Cow::Borrowed(poly),
+        scene,
+        true,
+        true,
+        Reuse {
+            crease: setup.as_deref(),
+            sphere,
+        },
+        &mut Timings::new(),
+    );
+    (r, setup)
 }
 
 fn load(
@@ -185,8 +238,15 @@ fn load(
     let closure = meshlight_mesh::closure(poly.positions(), poly.faces());
     progress.stage("computing normals");
     let t = Instant::now();
-    let prepared = render::prepare_with(poly.clone(), scene, true, true, &mut Timings::new())
-        .with_context(|| format!("{name}: preparing the mesh"))?;
+    let prepared = render::prepare_with(
+        Cow::Borrowed(&poly),
+        scene,
+        true,
+        true,
+        Reuse::default(),
+        &mut Timings::new(),
+    )
+    .with_context(|| format!("{name}: preparing the mesh"))?;
     Ok(Loaded {
         name,
         poly: Arc::new(poly),
@@ -195,6 +255,112 @@ fn load(
         load_ms,
         normals_ms: t.elapsed().as_secs_f64() * 1000.0,
         normals: scene.normals.clone(),
+        crease: None,
         closure,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use glam::Vec3;
+    use meshlight_mesh::{PolyMesh, VertexAttributes};
+    use meshlight_scene::{Scene, WeightingKind};
+
+    use super::recompute;
+    use crate::render::{self, Prepared};
+    use crate::timings::Timings;
+
+    /// A lumpy closed surface (a sphere with ridges), triangles, with colours.
+    fn lumpy() -> PolyMesh {
+        let (rows, cols) = (30usize, 40usize);
+        let mut p = Vec::new();
+        for i in 0..=rows {
+            let t = std::f32::consts::PI * i as f32 / rows as f32;
+            for j in 0..cols {
+                let f = std::f32::consts::TAU * j as f32 / cols as f32;
+                let r = 1.0 + 0.15 * ((5.0 * f).sin() * (3.0 * t).cos()).signum();
+                p.push(Vec3::new(t.sin() * f.cos(), t.sin() * f.sin(), t.cos()) * r);
+            }
+        }
+        let at = |i: usize, j: usize| (i * cols + j % cols) as u32;
+        let mut idx = Vec::new();
+        for i in 0..rows {
+            for j in 0..cols {
+                idx.extend([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                idx.extend([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        let colors = (0..p.len()).map(|k| [k as u8, 0, 0, 255]).collect();
+        let attributes = VertexAttributes {
+            colors: Some(colors),
+            ..VertexAttributes::default()
+        };
+        PolyMesh::from_triangles(p, idx, attributes).expect("mesh")
+    }
+
+    fn fresh(poly: &PolyMesh, scene: &Scene) -> Prepared {
+        let owned = std::borrow::Cow::Owned(poly.clone());
+        render::prepare_with(
+            owned,
+            scene,
+            true,
+            true,
+            render::Reuse::default(),
+            &mut Timings::new(),
+        )
+        .expect("prepare")
+    }
+
+    fn same(a: &Prepared, b: &Prepared) -> bool {
+        a.tri.positions == b.tri.positions
+            && a.tri.indices == b.tri.indices
+            && a.tri.attributes.colors == b.tri.attributes.colors
+            && a.normals == b.normals
+            && a.sphere == b.sphere
+    }
+
+    /// A slider: each angle through the kept setup gives what a fresh prepare
+    /// gives, the setup is made once per weighting, and it is kept while the
+    /// angle is 180 (no crease).
+    #[test]
+    fn recompute_through_a_kept_setup_matches_a_fresh_prepare() {
+        let poly = lumpy();
+        let mut scene = Scene::default();
+        let mut setup = None;
+        let mut made = 0;
+        let sphere = fresh(&poly, &scene).sphere;
+        for (w, degrees) in [
+            (WeightingKind::Area, 60.0),
+            (WeightingKind::Area, 10.0),
+            (WeightingKind::Area, 180.0),
+            (WeightingKind::Area, 0.0),
+            (WeightingKind::Angle, 30.0),
+            (WeightingKind::Angle, 90.0),
+        ] {
+            scene.normals.weighting = w;
+            scene.normals.crease = degrees;
+            let before = setup.clone();
+            let (r, s) = recompute(&poly, &scene, setup, Some(sphere));
+            let s: Option<Arc<_>> = s;
+            if let (Some(a), Some(b)) = (&before, &s)
+                && !Arc::ptr_eq(a, b)
+            {
+                made += 1;
+            }
+            if before.is_none() && s.is_some() {
+                made += 1;
+            }
+            let ours = r.expect("recompute");
+            assert!(same(&ours, &fresh(&poly, &scene)), "{w:?} {degrees}");
+            let split = ours.tri.positions.len() > poly.positions().len();
+            // The ridges split at small angles; 180 never splits.
+            if degrees <= 10.0 || degrees >= 180.0 {
+                assert_eq!(split, degrees <= 10.0, "{w:?} {degrees}: splits");
+            }
+            setup = s;
+        }
+        assert_eq!(made, 2, "one setup per weighting");
+    }
 }

@@ -407,7 +407,7 @@ impl App {
                     }
                     Err(e) => self.message = Some(format!("{e:#}")),
                 },
-                Done::Normals(generation, normals, r) => {
+                Done::Normals(generation, normals, r, setup) => {
                     let Some(m) = &mut self.mesh else { continue };
                     if m.generation != generation {
                         continue;
@@ -419,6 +419,7 @@ impl App {
                             m.loaded.prepared = prepared;
                             m.loaded.normals = normals;
                             m.loaded.normals_ms = ms;
+                            m.loaded.crease = setup;
                             self.picked = None;
                         }
                         Err(e) => {
@@ -450,8 +451,13 @@ impl App {
             && !self.jobs.normals
             && m.loaded.normals != self.scene.normals
         {
-            self.jobs
-                .normals(m.generation, m.loaded.poly.clone(), &self.scene);
+            self.jobs.normals(
+                m.generation,
+                m.loaded.poly.clone(),
+                &self.scene,
+                m.loaded.crease.clone(),
+                m.loaded.prepared.sphere,
+            );
             changed = true;
         }
         changed
