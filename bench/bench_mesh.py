@@ -88,7 +88,10 @@ def main():
         ("", "Open3D compute_vertex_normals", open3d_normals(tris, args.runs)),
         ("", "trimesh vertex_normals (unit-face average)", trimesh_normals(tris, args.runs)),
         ("angle-weighted vertex normals, 7.2M triangles", "meshlight", ours["vertex_normals_angle"]),
-        ("crease 30 degrees (split + normals), 7.2M triangles", "meshlight", ours["crease_30"]),
+        ("crease 30 degrees (split + normals), 7.2M triangles", "meshlight, from scratch", ours["crease_30"]),
+        ("", "meshlight CreaseSetup (once per mesh)", ours["crease_setup"]),
+        ("", "meshlight slider: a new angle on the setup", ours["crease_slider_30"]),
+        ("", "  + the split mesh copied out (viewer)", ours["slider_mesh_30"]),
         ("tessellation, 3.6M quads -> 7.2M triangles", "meshlight", ours_quads["tessellate"]),
         ("area-weighted vertex normals, 3.6M quads", "meshlight", ours_quads["vertex_normals_area"]),
     ]
@@ -99,6 +102,8 @@ def main():
         print(f"{task:<52} {who:<44} {cell}")
     print(f"\nin-process, {args.runs} runs per cell, 2 cores; targets: normals <= 60 ms, crease < 250 ms, "
           "quad tessellation < 100 ms")
+    print("a slider's recompute is a new angle on a CreaseSetup made once (the viewer does this); "
+          "`crease_normals` from scratch is what `convert --crease` runs")
 
 
 if __name__ == "__main__":

@@ -247,16 +247,53 @@ fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u32) {
     (idx[r.start + (k + m - 1) % m], idx[r.start + (k + 1) % m])
 }
 
-/// How close unnormalised face normal `nf` (squared length `lf > 0`) lies to
-/// the unit vector `s`, without square roots: the squared cosine of the angle
-/// between them when that is under 90 degrees, else -1 (and -1 for a zero `s`).
-/// The face lies within the angle whose cosine is `cos >= 0` of `s` exactly when
-/// this is at least `cos * cos`. [`crease_normals`] and [`CreaseSetup`] both
-/// decide with it, so they pick the same vertices.
+/// Whether a face normal of squared length `lf` counts as one of a face with
+/// area in the crease decisions (a normal whose square is not a normal `f32`
+/// does not).
+#[inline]
+fn has_area(lf: f32) -> bool {
+    (f32::MIN_POSITIVE..=f32::MAX).contains(&lf)
+}
+
+/// Relative margin of the fast tests below: far above their rounding (a few
+/// units in the last place), so that a fast answer is always the exact one.
+const MARGIN: f32 = 1e-5;
+
+/// Products this small or big are left to the exact tests (no underflow or
+/// overflow can spoil the margin).
+const FAST_RANGE: std::ops::RangeInclusive<f32> = 1e-30..=1e30;
+
+/// How close unnormalised face normal `nf` (squared length `lf`, with
+/// [`has_area`]) lies to the unit vector `s`: the squared cosine of the angle
+/// between them when that is under 90 degrees, else -1 (and -1 for a zero
+/// `s`). The face lies within the angle whose cosine is `cos >= 0` of `s`
+/// exactly when this is at least `cos * cos`. [`crease_normals`] (through
+/// [`within`]) and [`CreaseSetup`] both decide with it, so they pick the same
+/// vertices.
 #[inline]
 fn closeness(nf: Vec3, lf: f32, s: Vec3) -> f32 {
     let d = nf.dot(s);
-    if d > 0.0 { d * d / lf } else { -1.0 }
+    if d > 0.0 { (d / lf) * d } else { -1.0 }
+}
+
+/// `closeness(nf, lf, s) >= close`, without a division unless the two are
+/// within rounding of each other.
+#[inline]
+fn within(nf: Vec3, lf: f32, s: Vec3, close: f32) -> bool {
+    let d = nf.dot(s);
+    if d <= 0.0 {
+        return -1.0 >= close;
+    }
+    let (p, r) = (d * d, close * lf);
+    if FAST_RANGE.contains(&p) && FAST_RANGE.contains(&r) {
+        if p > r * (1.0 + MARGIN) {
+            return true;
+        }
+        if p < r * (1.0 - MARGIN) {
+            return false;
+        }
+    }
+    closeness(nf, lf, s) >= close
 }
 
 /// The vertices that might be split: those with a face (of non-zero area) more
@@ -277,12 +314,12 @@ fn candidates(
         let face = faces.face(f);
         let nf = face_normal(positions, face);
         let lf = nf.length_squared();
-        if lf == 0.0 {
+        if !has_area(lf) {
             return;
         }
         for &v in face {
             let flag = &flags[v as usize];
-            if flag.load(Ordering::Relaxed) == 0 && closeness(nf, lf, sums[v as usize]) < close {
+            if flag.load(Ordering::Relaxed) == 0 && !within(nf, lf, sums[v as usize], close) {
                 flag.store(1, Ordering::Relaxed);
             }
         }
@@ -293,12 +330,12 @@ fn candidates(
                 let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
                 let nf = triangle_normal(positions[a], positions[b], positions[c]);
                 let lf = nf.length_squared();
-                if lf == 0.0 {
+                if !has_area(lf) {
                     continue;
                 }
                 for v in [a, b, c] {
                     // A vertex already marked needs no test.
-                    if flags[v].load(Ordering::Relaxed) == 0 && closeness(nf, lf, sums[v]) < close {
+                    if flags[v].load(Ordering::Relaxed) == 0 && !within(nf, lf, sums[v], close) {
                         flags[v].store(1, Ordering::Relaxed);
                     }
                 }
@@ -433,6 +470,7 @@ pub fn crease_normals(
         adj: &adj,
         fnormals: fnormals.as_deref(),
         cface: cface.as_deref(),
+        closed: None,
     };
     group(
         positions,
@@ -456,6 +494,114 @@ struct Fans<'a> {
     fnormals: Option<&'a [Vec3]>,
     /// Polygons' face of each corner.
     cface: Option<&'a [u32]>,
+    /// Closed fans' order and joints, aligned with `adj` (by vertex).
+    closed: Option<&'a ClosedFans>,
+}
+
+/// Per corner of a vertex: its face, the face's previous and next vertex, the
+/// face normal and its squared length.
+type Around = (usize, u32, u32, Vec3, f32);
+
+/// Fills `around` for the corners `cs` of one vertex.
+fn gather_around(
+    faces: FaceList<'_>,
+    cs: &[u32],
+    fnormal: &impl Fn(usize) -> Vec3,
+    face_of: &impl Fn(usize) -> usize,
+    around: &mut Vec<Around>,
+) {
+    let idx = faces.indices();
+    around.clear();
+    if faces.offsets().is_none() {
+        // (previous, next) corner of corner k in a triangle.
+        const PN: [(usize, usize); 3] = [(2, 1), (0, 2), (1, 0)];
+        around.extend(cs.iter().map(|&c| {
+            let (f, k) = (c as usize / 3, c as usize % 3);
+            let (pk, nk) = PN[k];
+            let fnorm = fnormal(f);
+            (
+                f,
+                idx[3 * f + pk],
+                idx[3 * f + nk],
+                fnorm,
+                fnorm.length_squared(),
+            )
+        }));
+    } else {
+        around.extend(cs.iter().map(|&c| {
+            let f = face_of(c as usize);
+            let (a, b) = neighbours(faces, f, c as usize);
+            let fnorm = fnormal(f);
+            (f, a, b, fnorm, fnorm.length_squared())
+        }));
+    }
+}
+
+/// How well two faces (unnormalised normals and their squared lengths) are
+/// joined, without square roots: the squared cosine of the angle between them,
+/// negated when the angle is over 90 degrees; +inf when either has no area (a
+/// face without area joins anything). They are joined at a crease whose
+/// cosine is `c` exactly when this is at least [`joint_bound`]`(c)`.
+/// [`crease_normals`] (through [`joined_at`]) and [`CreaseSetup`] both decide
+/// with it.
+#[inline]
+fn joint(ni: Vec3, li: f32, nj: Vec3, lj: f32) -> f32 {
+    if !has_area(li) || !has_area(lj) {
+        return f32::INFINITY;
+    }
+    let d = ni.dot(nj);
+    // One length at a time, so that big coordinates do not overflow.
+    let q = (d / li) * (d / lj);
+    if d >= 0.0 { q } else { -q }
+}
+
+/// The least [`joint`] of two faces joined at a crease of cosine `c`: the
+/// squared cosine with the cosine's sign.
+#[inline]
+fn joint_bound(c: f32) -> f32 {
+    c * c.abs()
+}
+
+/// Whether a stored [`joint`] breaks at `bound`: not `joint >= bound` (so
+/// that a NaN breaks, as in [`joined_at`]).
+#[inline]
+fn is_break(joint: f32, bound: f32) -> bool {
+    !matches!(
+        joint.partial_cmp(&bound),
+        Some(std::cmp::Ordering::Greater | std::cmp::Ordering::Equal)
+    )
+}
+
+/// `joint(ni, li, nj, lj) >= bound` (`bound` = [`joint_bound`]`(c)`), without
+/// a division unless the two are within rounding of each other.
+#[inline]
+fn joined_at(ni: Vec3, li: f32, nj: Vec3, lj: f32, c: f32, bound: f32) -> bool {
+    if !has_area(li) || !has_area(lj) {
+        return true;
+    }
+    let d = ni.dot(nj);
+    if d > 0.0 && c > 0.0 {
+        let (p, r) = (d * d, (c * c) * (li * lj));
+        if FAST_RANGE.contains(&p) && FAST_RANGE.contains(&r) {
+            if p > r * (1.0 + MARGIN) {
+                return true;
+            }
+            if p < r * (1.0 - MARGIN) {
+                return false;
+            }
+        }
+    }
+    joint(ni, li, nj, lj) >= bound
+}
+
+/// For a [`CreaseSetup`]: which vertices' faces form one closed fan (see
+/// [`closed_fan`]; fans of more than 255 faces are left to the general path),
+/// and for each of their corners, aligned with the vertex → corner map, the
+/// following face's place among the vertex's corners and the [`joint`] with it.
+struct ClosedFans {
+    closed: Vec<bool>,
+    next: Vec<u8>,
+    link: Vec<f32>,
 }
 
 /// Groups the faces around each candidate (`cands`, sorted; `is_cand(v)` says
@@ -476,23 +622,11 @@ fn group(
 ) -> Creased {
     let n = positions.len();
     let idx = faces.indices();
-    let triangles = faces.offsets().is_none();
     let (cos_crease, _) = crease_cosines(crease_degrees);
-    // Whether two faces (normals and squared lengths) are joined: a face without
-    // area joins anything; otherwise the angle is at most the crease, tested
-    // without square roots: n_i.n_j >= cos * |n_i||n_j|, squared with the signs kept.
-    let joined = move |ni: Vec3, li: f32, nj: Vec3, lj: f32| {
-        if li == 0.0 || lj == 0.0 {
-            return true;
-        }
-        let d = ni.dot(nj);
-        let bound = cos_crease * cos_crease * li * lj;
-        if cos_crease >= 0.0 {
-            d >= 0.0 && d * d >= bound
-        } else {
-            d >= 0.0 || d * d <= bound
-        }
-    };
+    // Whether two faces (normals and squared lengths) are joined (see `joint`).
+    let bound = joint_bound(cos_crease);
+    let joined =
+        move |ni: Vec3, li: f32, nj: Vec3, lj: f32| joined_at(ni, li, nj, lj, cos_crease, bound);
     let fnormal = |f: usize| match fans.fnormals {
         Some(ns) => ns[f],
         None => triangle_normal(
@@ -547,7 +681,7 @@ fn group(
             let mut parent: Vec<usize> = Vec::new();
             // Per corner of the vertex: face, previous and next vertex, face normal
             // and its squared length.
-            let mut around: Vec<(usize, u32, u32, Vec3, f32)> = Vec::new();
+            let mut around: Vec<Around> = Vec::new();
             let mut group_sums: Vec<Vec3> = Vec::new();
             let mut label: Vec<u32> = Vec::new();
             let mut next: Vec<usize> = Vec::new();
@@ -559,29 +693,36 @@ fn group(
                 corners_here.clear();
                 corners_here.extend(slots.iter().map(|c| c.load(Ordering::Relaxed)));
                 let cs = &corners_here[..];
-                around.clear();
-                if triangles {
-                    // (previous, next) corner of corner k in a triangle.
-                    const PN: [(usize, usize); 3] = [(2, 1), (0, 2), (1, 0)];
-                    around.extend(cs.iter().map(|&c| {
-                        let (f, k) = (c as usize / 3, c as usize % 3);
-                        let (pk, nk) = PN[k];
-                        let fnorm = fnormal(f);
-                        (
-                            f,
-                            idx[3 * f + pk],
-                            idx[3 * f + nk],
-                            fnorm,
-                            fnorm.length_squared(),
-                        )
-                    }));
-                } else {
-                    around.extend(cs.iter().map(|&c| {
-                        let f = face_of(c as usize);
-                        let (a, b) = neighbours(faces, f, c as usize);
-                        let fnorm = fnormal(f);
-                        (f, a, b, fnorm, fnorm.length_squared())
-                    }));
+                let slot = v as usize - start;
+                let fan = match fans.closed {
+                    Some(cf) if cf.closed[v as usize] => {
+                        // The fan's order and joints were found once: count the
+                        // breaks, and gather the faces only when it splits.
+                        let r = adj.offsets[a] as usize..adj.offsets[a + 1] as usize;
+                        let links = &cf.link[r.clone()];
+                        let breaks = links.iter().filter(|&&l| is_break(l, bound)).count();
+                        if breaks <= 1 {
+                            direction(&mut out[slot]);
+                            continue;
+                        }
+                        gather_around(faces, cs, &fnormal, &face_of, &mut around);
+                        next.clear();
+                        next.extend(cf.next[r].iter().map(|&j| usize::from(j)));
+                        broken.clear();
+                        broken.extend(links.iter().map(|&l| is_break(l, bound)));
+                        Some(breaks)
+                    }
+                    _ => {
+                        gather_around(faces, cs, &fnormal, &face_of, &mut around);
+                        closed_fan(&around, joined, &mut next, &mut broken)
+                    }
+                };
+                if matches!(fan, Some(0 | 1)) {
+                    // A closed fan broken at most once is one group: the vertex is
+                    // not split, and its normal is its whole sum, as for the
+                    // vertices that are not candidates.
+                    direction(&mut out[slot]);
+                    continue;
                 }
                 let corner_sum = |i: usize, c: u32| -> Vec3 {
                     let (f, fnorm) = (around[i].0, around[i].3);
@@ -594,15 +735,6 @@ fn group(
                         }
                     }
                 };
-                let slot = v as usize - start;
-                let fan = closed_fan(&around, joined, &mut next, &mut broken);
-                if matches!(fan, Some(0 | 1)) {
-                    // A closed fan broken at most once is one group: the vertex is
-                    // not split, and its normal is its whole sum, as for the
-                    // vertices that are not candidates.
-                    direction(&mut out[slot]);
-                    continue;
-                }
                 parent.clear();
                 parent.extend(0..cs.len());
                 if fan.is_some() {
@@ -702,11 +834,14 @@ fn group(
 /// for a mesh and a weighting, so that each new angle (a viewer's slider) costs
 /// only the grouping of the vertices it may split.
 ///
-/// It keeps every vertex's summed normal, the corners around every vertex, and
-/// how far each vertex's faces stray from its sum (which decides, for any
-/// angle, whether the vertex may split). For a triangle mesh that is about 7
-/// words per vertex and one per corner. [`normals`](Self::normals) gives the
-/// same result as [`crease_normals`] at every angle.
+/// It keeps every vertex's summed normal, the corners around every vertex, how
+/// far each vertex's faces stray from its sum (which decides, for any angle,
+/// whether the vertex may split), and for each vertex whose faces close a fan,
+/// their order and how well each joins the next. A new angle then only counts
+/// each candidate's breaks, and gathers faces only for the vertices that
+/// split. It takes about 21 bytes per vertex and 9 per corner (270 MB for the
+/// 7.2M-triangle scan). [`normals`](Self::normals) gives the same result as
+/// [`crease_normals`] at every angle: both decide with the same scalars.
 ///
 /// ```
 /// use glam::Vec3;
@@ -738,6 +873,8 @@ pub struct CreaseSetup {
     fnormals: Option<Vec<Vec3>>,
     /// Polygons' face of each corner.
     cface: Option<Vec<u32>>,
+    /// Closed fans' order and joints.
+    closed: ClosedFans,
 }
 
 impl CreaseSetup {
@@ -762,20 +899,56 @@ impl CreaseSetup {
             ),
         };
         let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
+        // One pass over every vertex's faces: the least closeness to its sum,
+        // and whether they form a closed fan, with its order and joints. Each
+        // block of vertices owns its run of corner slots.
+        const VERTS: usize = 1 << 12;
         let mut least = vec![f32::INFINITY; n];
+        let mut closed = vec![false; n];
+        let slots = adj.corners.len();
+        let (mut next, mut link) = (vec![0u8; slots], vec![0f32; slots]);
+        let runs = || {
+            (0..n.div_ceil(VERTS)).map(|b| {
+                let (v0, v1) = (b * VERTS, ((b + 1) * VERTS).min(n));
+                (adj.offsets[v1] - adj.offsets[v0]) as usize
+            })
+        };
+        let next_runs = split_lengths(&mut next, runs());
+        let link_runs = split_lengths(&mut link, runs());
         least
-            .par_chunks_mut(1 << 14)
+            .par_chunks_mut(VERTS)
+            .zip(closed.par_chunks_mut(VERTS))
+            .zip(next_runs.into_par_iter().zip(link_runs))
             .enumerate()
-            .for_each(|(b, chunk)| {
-                for (i, l) in chunk.iter_mut().enumerate() {
-                    let v = b * (1 << 14) + i;
-                    let corners =
-                        &adj.corners[adj.offsets[v] as usize..adj.offsets[v + 1] as usize];
-                    for c in corners {
-                        let nf = fnormal(face_of(c.load(Ordering::Relaxed) as usize));
-                        let lf = nf.length_squared();
-                        if lf != 0.0 {
+            .for_each(|(b, ((least, closed), (next_run, link_run)))| {
+                let (mut around, mut order, mut cs) = (Vec::new(), Vec::new(), Vec::new());
+                let base = adj.offsets[b * VERTS] as usize;
+                for (i, (l, c)) in least.iter_mut().zip(closed.iter_mut()).enumerate() {
+                    let v = b * VERTS + i;
+                    let r = adj.offsets[v] as usize..adj.offsets[v + 1] as usize;
+                    cs.clear();
+                    cs.extend(
+                        adj.corners[r.clone()]
+                            .iter()
+                            .map(|c| c.load(Ordering::Relaxed)),
+                    );
+                    gather_around(faces, &cs, &fnormal, &face_of, &mut around);
+                    for &(_, _, _, nf, lf) in &around {
+                        if has_area(lf) {
                             *l = l.min(closeness(nf, lf, sums[v]));
+                        }
+                    }
+                    *c = around.len() <= 256 && fan_order(&around, &mut order);
+                    if *c {
+                        let r = r.start - base..r.end - base;
+                        for ((k, &j), (nx, lk)) in order
+                            .iter()
+                            .enumerate()
+                            .zip(next_run[r.clone()].iter_mut().zip(&mut link_run[r]))
+                        {
+                            *nx = j as u8;
+                            let (a, z) = (around[k], around[j]);
+                            *lk = joint(a.3, a.4, z.3, z.4);
                         }
                     }
                 }
@@ -788,6 +961,7 @@ impl CreaseSetup {
             adj,
             fnormals,
             cface,
+            closed: ClosedFans { closed, next, link },
         }
     }
 
@@ -825,6 +999,7 @@ impl CreaseSetup {
             adj: &self.adj,
             fnormals: self.fnormals.as_deref(),
             cface: self.cface.as_deref(),
+            closed: Some(&self.closed),
         };
         group(
             positions,
@@ -892,39 +1067,53 @@ struct ChunkGroups {
 /// groups are the runs between the breaks (one group for zero or one break).
 /// `None` for any other vertex.
 fn closed_fan(
-    around: &[(usize, u32, u32, Vec3, f32)],
+    around: &[Around],
     joined: impl Fn(Vec3, f32, Vec3, f32) -> bool,
     next: &mut Vec<usize>,
     broken: &mut Vec<bool>,
 ) -> Option<usize> {
+    if !fan_order(around, next) {
+        return None;
+    }
+    broken.clear();
+    let mut breaks = 0;
+    for (i, &j) in next.iter().enumerate() {
+        let cut = !joined(around[i].3, around[i].4, around[j].3, around[j].4);
+        broken.push(cut);
+        breaks += usize::from(cut);
+    }
+    Some(breaks)
+}
+
+/// The order part of [`closed_fan`], which does not depend on the angle:
+/// whether the faces form one closed, consistently wound fan, with `next[i]`
+/// the face after face `i`.
+fn fan_order(around: &[Around], next: &mut Vec<usize>) -> bool {
     let k = around.len();
     if k < 3 {
-        return None;
+        return false;
     }
     for (i, &(_, a, _, _, _)) in around.iter().enumerate() {
         if around[..i].iter().any(|&(_, b, _, _, _)| b == a) {
-            return None;
+            return false;
         }
     }
     next.clear();
-    broken.clear();
-    let mut breaks = 0;
-    for &(_, _, b, ni, li) in around {
-        let j = around.iter().position(|&(_, a, _, _, _)| a == b)?;
+    for &(_, _, b, _, _) in around {
+        let Some(j) = around.iter().position(|&(_, a, _, _, _)| a == b) else {
+            return false;
+        };
         next.push(j);
-        let cut = !joined(ni, li, around[j].3, around[j].4);
-        broken.push(cut);
-        breaks += usize::from(cut);
     }
     // The orbit of face 0 must come back to it after exactly k steps.
     let mut cur = 0;
     for step in 1..=k {
         cur = next[cur];
         if cur == 0 {
-            return (step == k).then_some(breaks);
+            return step == k;
         }
     }
-    None
+    false
 }
 
 fn find(parent: &mut [usize], mut i: usize) -> usize {
@@ -967,5 +1156,73 @@ mod concat_tests {
             .flat_map(|(k, p)| p.iter().map(move |&v| (k as u32, v)))
             .collect();
         assert_eq!(out, want);
+    }
+}
+
+#[cfg(test)]
+mod predicate_tests {
+    use glam::{Quat, Vec3};
+
+    use super::{closeness, crease_cosines, joined_at, joint, joint_bound, within};
+
+    /// A small deterministic generator in [0, 1).
+    fn rng(seed: &mut u64) -> f32 {
+        *seed ^= *seed << 13;
+        *seed ^= *seed >> 7;
+        *seed ^= *seed << 17;
+        (*seed >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// The fast tests answer exactly as the exact scalars, also for faces
+    /// within rounding of the angle, at every scale and on both sides of 90.
+    #[test]
+    fn fast_tests_agree_with_the_exact_scalars() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15;
+        let mut near = 0;
+        for degrees in [
+            0.0f32, 1.0, 10.0, 30.0, 45.0, 60.0, 89.0, 90.0, 91.0, 135.0, 179.0, 180.0,
+        ] {
+            let (c, c_half) = crease_cosines(degrees);
+            let (bound, close) = (joint_bound(c), c_half * c_half);
+            for _ in 0..20_000 {
+                let axis = Vec3::new(rng(&mut seed), rng(&mut seed), rng(&mut seed)) - 0.5;
+                let Some(axis) = axis.try_normalize() else {
+                    continue;
+                };
+                let u = Vec3::new(rng(&mut seed), rng(&mut seed), rng(&mut seed)) - 0.5;
+                // An angle at the crease (or its half) give or take a few ulps.
+                let wobble = (rng(&mut seed) - 0.5) * 4e-6;
+                let half = rng(&mut seed) < 0.5;
+                let angle = if half { degrees * 0.5 } else { degrees }.to_radians() + wobble;
+                let scale = 10f32.powf(rng(&mut seed) * 16.0 - 8.0);
+                let ni = u * scale;
+                let nj = Quat::from_axis_angle(axis, angle) * u * scale * (0.5 + rng(&mut seed));
+                let (li, lj) = (ni.length_squared(), nj.length_squared());
+                assert_eq!(
+                    joined_at(ni, li, nj, lj, c, bound),
+                    joint(ni, li, nj, lj) >= bound,
+                    "{degrees}: {ni} {nj}"
+                );
+                if let Some(s) = nj.try_normalize()
+                    && super::has_area(li)
+                {
+                    let exact = closeness(ni, li, s) >= close;
+                    assert_eq!(within(ni, li, s, close), exact, "{degrees}: {ni} {s}");
+                    near += usize::from((closeness(ni, li, s) - close).abs() < 1e-5);
+                }
+            }
+        }
+        assert!(near > 100, "only {near} cases near the bound");
+    }
+
+    /// Faces without area join anything; opposite faces join only at 180.
+    #[test]
+    fn joints_of_degenerate_and_opposite_faces() {
+        let (c, _) = crease_cosines(0.0);
+        assert!(joined_at(Vec3::ZERO, 0.0, Vec3::X, 1.0, c, joint_bound(c)));
+        let (c, _) = crease_cosines(179.0);
+        assert!(!joined_at(Vec3::X, 1.0, -Vec3::X, 1.0, c, joint_bound(c)));
+        let (c, _) = crease_cosines(180.0);
+        assert!(joined_at(Vec3::X, 1.0, -Vec3::X, 1.0, c, joint_bound(c)));
     }
 }

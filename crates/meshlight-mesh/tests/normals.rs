@@ -465,7 +465,20 @@ fn crease_setup_matches_crease_normals_at_every_angle() {
     let odd_idx = vec![
         0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 1, 0, 5, 6, 0, 6, 5, 7, 7, 7, 1, 2, 1,
     ];
+    // A closed fan of 300 faces round an apex, with ridges: more faces than
+    // the setup's precomputed fans take.
+    let ring = 300u32;
+    let cone_p: Vec<Vec3> = std::iter::once(Vec3::Z)
+        .chain((0..ring).map(|i| {
+            let t = i as f32 / ring as f32 * std::f32::consts::TAU;
+            Vec3::new(t.cos(), t.sin(), if i % 50 < 25 { 0.0 } else { 0.6 })
+        }))
+        .collect();
+    let cone_idx: Vec<u32> = (0..ring)
+        .flat_map(|i| [0, 1 + i, 1 + (i + 1) % ring])
+        .collect();
     let meshes: Vec<(&str, &[Vec3], FaceList<'_>)> = vec![
+        ("cone", &cone_p, FaceList::triangles(&cone_idx)),
         ("bumpy", &bp, FaceList::triangles(&bidx)),
         ("sphere", sphere.positions(), sphere.faces()),
         ("cube", cube.positions(), cube.faces()),
