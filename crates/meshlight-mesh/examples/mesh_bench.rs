@@ -86,6 +86,9 @@ fn main() {
     let crease60 = time("crease60", &mut || {
         std::hint::black_box(crease_normals(p, faces, NormalWeighting::Area, 60.0));
     });
+    let closure = time("closure", &mut || {
+        std::hint::black_box(meshlight_mesh::closure(p, faces));
+    });
     let sphere = time("sphere", &mut || {
         std::hint::black_box(meshlight_mesh::Sphere::around(p));
     });
@@ -104,6 +107,7 @@ fn main() {
     println!("crease_slider_{crease_deg}\t{slider:.1}");
     println!("slider_mesh_{crease_deg}\t{slider_mesh:.1}");
     println!("crease_60\t{crease60:.1}");
+    println!("closure\t{closure:.1}");
     println!("bounding_sphere\t{sphere:.1}");
     println!("tessellate\t{:.1}", (tess - clone).max(0.0));
     println!("threads\t{}", rayon::current_num_threads());

@@ -1,8 +1,10 @@
 //! Whether a mesh is a closed surface seen from outside: every edge shared by
-//! exactly two faces that run it in opposite directions, and the faces
-//! pointing outwards (positive signed volume). From outside such a mesh no
-//! back face can be seen (a ray meets a front face first), so a renderer may
-//! skip them without changing the image.
+//! exactly two faces that run it in opposite directions, and the faces of
+//! every connected piece pointing outwards (positive signed volume). From
+//! outside such a mesh no back face can be seen (a ray meets a front face
+//! first), so a renderer may skip them without changing the image. One piece
+//! wound the other way (a mirrored part, common in exported scenes) shows its
+//! back faces from outside, whatever the total volume says.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -17,67 +19,188 @@ pub struct Closure {
     /// The enclosed volume, signed: positive when the faces point outwards
     /// (counter-clockwise seen from outside). Meaningful when `closed`.
     pub volume: f64,
+    /// Connected pieces (faces joined through shared vertices); counted only
+    /// when `closed`, else 0.
+    pub pieces: usize,
+    /// Pieces whose own signed volume is not positive (facing inwards, or
+    /// flat); counted only when `closed`.
+    pub inward_pieces: usize,
 }
 
 impl Closure {
     /// Closed and pointing outwards: back faces are never visible from outside.
     #[must_use]
     pub fn back_faces_hidden(&self) -> bool {
-        self.closed && self.volume > 0.0
+        self.closed && self.volume > 0.0 && self.pieces > 0 && self.inward_pieces == 0
     }
 }
 
 /// Checks the faces' edges (each polygon's, cyclically) and sums the signed
-/// volume (fans from each polygon's first corner). All cores; one sort of the
-/// edges.
+/// volume (fans from each polygon's first corner), in total and, for a closed
+/// mesh, per connected piece. All cores; one sort of the edges, beside one
+/// union-find pass over the faces.
 #[must_use]
 pub fn closure(positions: &[Vec3], faces: FaceList<'_>) -> Closure {
-    let count = faces.len();
-    // Per edge: (min << 33) | (max << 1) | (1 when it runs from max to min).
-    let mut keys: Vec<u64> = (0..count)
-        .into_par_iter()
-        .with_min_len(1 << 14)
-        .flat_map_iter(|f| {
+    let closed = edges_closed(positions.len(), faces);
+    let volume = || {
+        (0..faces.len())
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .map(|f| face_volume(positions, faces.face(f)))
+            .sum::<f64>()
+            / 6.0
+    };
+    if !closed {
+        return Closure {
+            closed,
+            volume: volume(),
+            pieces: 0,
+            inward_pieces: 0,
+        };
+    }
+    // The pieces (one pass on one core) beside the total volume.
+    let (volume, piece) = rayon::join(volume, || pieces(positions.len(), faces));
+    let (pieces, inward_pieces) = if piece.count <= 1 {
+        (piece.count, usize::from(piece.count == 1 && volume <= 0.0))
+    } else {
+        // Each piece's own volume (vertices are numbered by piece).
+        let mut sums = vec![0.0f64; piece.count];
+        for f in 0..faces.len() {
             let face = faces.face(f);
-            let n = face.len();
-            (0..n).map(move |k| {
-                let (a, b) = (face[k], face[(k + 1) % n]);
-                let (lo, hi) = (a.min(b), a.max(b));
-                (u64::from(lo) << 33) | (u64::from(hi) << 1) | u64::from(a > b)
-            })
-        })
-        .collect();
-    keys.par_sort_unstable();
-    let edge = |k: u64| k >> 1;
-    let closed = !keys.is_empty()
-        && keys.len().is_multiple_of(2)
-        && keys.par_chunks(2).enumerate().all(|(i, pair)| {
-            let (a, b) = (pair[0], pair[1]);
-            // A pair of one edge, once each way, not shared with a third face,
-            // and no degenerate edge.
-            let lo = (a >> 33) as u32;
-            let hi = ((a >> 1) & 0xffff_ffff) as u32;
-            edge(a) == edge(b)
-                && a & 1 == 0
-                && b & 1 == 1
-                && lo != hi
-                && keys.get(2 * i + 2).is_none_or(|&c| edge(c) != edge(a))
-        });
-    let volume = (0..count)
-        .into_par_iter()
-        .with_min_len(1 << 14)
-        .map(|f| {
-            let face = faces.face(f);
-            let p0 = positions[face[0] as usize].as_dvec3();
-            let mut v = 0.0;
-            for k in 1..face.len().saturating_sub(1) {
-                let p1 = positions[face[k] as usize].as_dvec3();
-                let p2 = positions[face[k + 1] as usize].as_dvec3();
-                v += p0.dot(p1.cross(p2));
+            sums[piece.of[face[0] as usize] as usize] += face_volume(positions, face);
+        }
+        (piece.count, sums.iter().filter(|&&v| v <= 0.0).count())
+    };
+    Closure {
+        closed,
+        volume,
+        pieces,
+        inward_pieces,
+    }
+}
+
+/// Six times the signed volume of the cone from the origin over `face`.
+#[inline]
+fn face_volume(positions: &[Vec3], face: &[u32]) -> f64 {
+    let p0 = positions[face[0] as usize].as_dvec3();
+    let mut v = 0.0;
+    for k in 1..face.len().saturating_sub(1) {
+        let p1 = positions[face[k] as usize].as_dvec3();
+        let p2 = positions[face[k + 1] as usize].as_dvec3();
+        v += p0.dot(p1.cross(p2));
+    }
+    v
+}
+
+/// The connected pieces: each vertex's piece number (0, 1, ... in order of
+/// their smallest vertex; vertices in no face get pieces of their own, which
+/// are not counted), and how many pieces have faces.
+struct Pieces {
+    of: Vec<u32>,
+    count: usize,
+}
+
+fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            let up = p[p[x as usize] as usize];
+            p[x as usize] = up;
+            x = up;
+        }
+        x
+    }
+    // Union by the smaller root, with path halving: one pass, in the faces'
+    // order (stored meshes keep neighbours close, so this stays in cache).
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    let mut used = vec![false; n];
+    let mut join = |face: &[u32]| {
+        let Some(&first) = face.first() else { return };
+        used[first as usize] = true;
+        for &v in &face[1..] {
+            used[v as usize] = true;
+            let (a, b) = (find(&mut parent, first), find(&mut parent, v));
+            if a != b {
+                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                parent[hi as usize] = lo;
             }
-            v
+        }
+    };
+    match faces.offsets() {
+        None => faces.indices().chunks_exact(3).for_each(&mut join),
+        Some(_) => (0..faces.len()).for_each(|f| join(faces.face(f))),
+    }
+    // Every link points to a smaller vertex, so one pass in order turns each
+    // link into the root, and a second numbers the roots (each the smallest
+    // vertex of its piece) and labels every vertex with its root's number.
+    for v in 0..n {
+        parent[v] = parent[parent[v] as usize];
+    }
+    let mut count = 0;
+    for v in 0..n {
+        let r = parent[v] as usize;
+        parent[v] = if r == v {
+            if used[v] {
+                count += 1;
+            }
+            (count.max(1) - 1) as u32
+        } else {
+            parent[r]
+        };
+    }
+    Pieces { of: parent, count }
+}
+
+/// Whether every edge is shared by two faces running it opposite ways. Each
+/// vertex gets the vertices its outgoing edges run to (a parallel counting
+/// sort, as for the crease). The mesh is closed when no edge runs from a
+/// vertex to itself, no vertex has two edges to the same vertex, every edge
+/// a -> b with a < b has exactly one edge b -> a, and there are as many edges
+/// running down as up (so every downward edge is one of those).
+fn edges_closed(n: usize, faces: FaceList<'_>) -> bool {
+    use std::sync::atomic::Ordering::Relaxed;
+    let idx = faces.indices();
+    if idx.is_empty() {
+        return false;
+    }
+    let cface = crate::crease::corner_faces(faces);
+    // The vertex that corner c's edge runs to: the next corner's.
+    let next = |c: usize| -> u32 {
+        let following = match &cface {
+            None => c - c % 3 + (c % 3 + 1) % 3,
+            Some(cf) => {
+                let r = faces.range(cf[c] as usize);
+                if c + 1 == r.end { r.start } else { c + 1 }
+            }
+        };
+        idx[following]
+    };
+    let out = crate::crease::adjacency(idx, |v| v, n, next);
+    let targets = |v: usize| &out.corners[out.offsets[v] as usize..out.offsets[v + 1] as usize];
+    // Per block of vertices: all good so far, and edges up minus edges down.
+    let (good, balance) = (0..n)
+        .into_par_iter()
+        .with_min_len(1 << 12)
+        .map(|a| {
+            let mine = targets(a);
+            let mut balance = 0i64;
+            for (i, b) in mine.iter().enumerate() {
+                let b = b.load(Relaxed);
+                let up = b as usize > a;
+                balance += if up { 1 } else { -1 };
+                let ok = b as usize != a
+                    && !mine[..i].iter().any(|o| o.load(Relaxed) == b)
+                    && (!up
+                        || targets(b as usize)
+                            .iter()
+                            .filter(|o| o.load(Relaxed) as usize == a)
+                            .count()
+                            == 1);
+                if !ok {
+                    return (false, 0);
+                }
+            }
+            (true, balance)
         })
-        .sum::<f64>()
-        / 6.0;
-    Closure { closed, volume }
+        .reduce(|| (true, 0), |x, y| (x.0 && y.0, x.1 + y.1));
+    good && balance == 0
 }

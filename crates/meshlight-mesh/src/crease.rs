@@ -82,10 +82,10 @@ impl Creased {
 
 /// Candidate vertex → incident corners (corner `c` is entry `c` of the index
 /// buffer), in CSR form over the candidates.
-struct Adjacency {
-    offsets: Vec<u32>,
+pub(crate) struct Adjacency {
+    pub(crate) offsets: Vec<u32>,
     /// Filled by relaxed stores in parallel; read with relaxed loads.
-    corners: Vec<AtomicU32>,
+    pub(crate) corners: Vec<AtomicU32>,
 }
 
 /// A zeroed vector of atomics.
@@ -103,8 +103,15 @@ const NOT_CANDIDATE: u32 = u32::MAX;
 /// candidates (every vertex is its own candidate for the whole vertex → corner map). Each thread counts the corners of its own range of the index
 /// buffer, the counts give every (candidate, thread) pair its slots, and each
 /// thread writes its corners there, so the corners of each candidate stay in
-/// index-buffer order (deterministic).
-fn adjacency(indices: &[u32], key: impl Fn(u32) -> u32 + Sync, m: usize) -> Adjacency {
+/// index-buffer order (deterministic). Each slot holds `value(corner)` (the
+/// corner itself for the crease; [`closure`](crate::closure) stores the
+/// vertex each corner's edge runs to).
+pub(crate) fn adjacency(
+    indices: &[u32],
+    key: impl Fn(u32) -> u32 + Sync,
+    m: usize,
+    value: impl Fn(usize) -> u32 + Sync,
+) -> Adjacency {
     let parts = rayon::current_num_threads()
         .clamp(1, 16)
         .min(indices.len().div_ceil(1 << 16).max(1));
@@ -186,7 +193,7 @@ fn adjacency(indices: &[u32], key: impl Fn(u32) -> u32 + Sync, m: usize) -> Adja
                     continue;
                 }
                 let slot = &mut next[k as usize];
-                corners[*slot as usize].store((a + c) as u32, Ordering::Relaxed);
+                corners[*slot as usize].store(value(a + c), Ordering::Relaxed);
                 *slot += 1;
             }
         });
@@ -233,7 +240,7 @@ fn expand_runs(offsets: &[u32]) -> Vec<u32> {
 }
 
 /// The face of every corner (for polygons; triangles use `c / 3`).
-fn corner_faces(faces: FaceList<'_>) -> Option<Vec<u32>> {
+pub(crate) fn corner_faces(faces: FaceList<'_>) -> Option<Vec<u32>> {
     faces.offsets().map(expand_runs)
 }
 
@@ -464,7 +471,12 @@ pub fn crease_normals(
         .offsets()
         .is_some()
         .then(|| face_normals(positions, faces));
-    let adj = adjacency(faces.indices(), |v| cand_id[v as usize], cands.len());
+    let adj = adjacency(
+        faces.indices(),
+        |v| cand_id[v as usize],
+        cands.len(),
+        |c| c as u32,
+    );
     let cface = corner_faces(faces);
     let fans = Fans {
         adj: &adj,
@@ -889,7 +901,7 @@ impl CreaseSetup {
             .is_some()
             .then(|| face_normals(positions, faces));
         let cface = corner_faces(faces);
-        let adj = adjacency(idx, |v| v, n);
+        let adj = adjacency(idx, |v| v, n, |c| c as u32);
         let fnormal = |f: usize| match &fnormals {
             Some(ns) => ns[f],
             None => triangle_normal(

@@ -29,6 +29,7 @@ fn a_cube_is_closed_outwards_with_volume_one() {
     let o = offsets(6, 4);
     let c = closure(&p, FaceList::polygons(&o, &q));
     assert!(c.closed && c.back_faces_hidden());
+    assert_eq!((c.pieces, c.inward_pieces), (1, 0));
     assert!((c.volume - 1.0).abs() < 1e-9, "{}", c.volume);
     // Fanned into triangles it is the same surface.
     let tris: Vec<u32> = q
@@ -50,6 +51,7 @@ fn open_flipped_inconsistent_and_non_manifold_meshes_are_not() {
     let o = offsets(6, 4);
     let c = closure(&p, FaceList::polygons(&o, &rev));
     assert!(c.closed && c.volume < 0.0 && !c.back_faces_hidden());
+    assert_eq!((c.pieces, c.inward_pieces), (1, 1));
     // One face reversed: its edges run the same way as their neighbours'.
     let mut one = q.clone();
     one[..4].reverse();
@@ -65,4 +67,129 @@ fn open_flipped_inconsistent_and_non_manifold_meshes_are_not() {
     assert!(!closure(&p, FaceList::polygons(&o, &degenerate)).closed);
     // Nothing at all.
     assert!(!closure(&p, FaceList::triangles(&[])).closed);
+}
+
+/// Two cubes apart, one wound inwards: the total volume is positive when the
+/// outward one is bigger, but the inward one shows its back faces from
+/// outside, so back faces are not hidden. Both outwards, they are.
+#[test]
+fn a_piece_wound_inwards_keeps_back_faces_visible_whatever_the_total() {
+    let (p, q) = cube();
+    let o = offsets(12, 4);
+    // Piece A: the unit cube; piece B: a cube three times as big, far away,
+    // on vertices 8..16.
+    let mut pts = p.clone();
+    pts.extend(p.iter().map(|v| *v * 3.0 + Vec3::new(10.0, 0.0, 0.0)));
+    let big: Vec<u32> = q.iter().map(|i| i + 8).collect();
+    let both_out: Vec<u32> = q.iter().copied().chain(big.iter().copied()).collect();
+    let c = closure(&pts, FaceList::polygons(&o, &both_out));
+    assert!(c.closed && c.back_faces_hidden(), "{c:?}");
+    assert_eq!((c.pieces, c.inward_pieces), (2, 0));
+    assert!((c.volume - 28.0).abs() < 1e-9);
+    // The small cube reversed: total 27 - 1 = 26 > 0, yet not hidden.
+    let small_in: Vec<u32> = q
+        .chunks(4)
+        .flat_map(|f| f.iter().rev().copied())
+        .chain(big.iter().copied())
+        .collect();
+    let c = closure(&pts, FaceList::polygons(&o, &small_in));
+    assert!(c.closed && c.volume > 0.0, "{c:?}");
+    assert_eq!((c.pieces, c.inward_pieces), (2, 1));
+    assert!(!c.back_faces_hidden());
+    // An unused vertex between the pieces changes nothing.
+    let mut gap = p.clone();
+    gap.push(Vec3::splat(-5.0));
+    gap.extend(p.iter().map(|v| *v * 3.0 + Vec3::new(10.0, 0.0, 0.0)));
+    let shifted: Vec<u32> = small_in
+        .iter()
+        .map(|&i| if i >= 8 { i + 1 } else { i })
+        .collect();
+    let c = closure(&gap, FaceList::polygons(&o, &shifted));
+    assert_eq!((c.pieces, c.inward_pieces), (2, 1));
+}
+
+/// Whether every edge is shared by exactly two faces that run it opposite
+/// ways, with a map of directed edges: the plain definition.
+fn reference_closed(faces: &[Vec<u32>]) -> bool {
+    let mut seen = std::collections::HashMap::new();
+    for f in faces {
+        for k in 0..f.len() {
+            let (a, b) = (f[k], f[(k + 1) % f.len()]);
+            if a == b {
+                return false;
+            }
+            *seen.entry((a, b)).or_insert(0) += 1;
+        }
+    }
+    !seen.is_empty()
+        && seen
+            .iter()
+            .all(|(&(a, b), &k)| k == 1 && seen.get(&(b, a)) == Some(&1))
+}
+
+/// A closed torus of quads and triangles, then faces removed, flipped,
+/// doubled, made degenerate or glued to a third face: `closed` agrees with
+/// the plain definition every time.
+#[test]
+fn closed_agrees_with_a_map_of_directed_edges() {
+    let (rows, cols) = (12u32, 17u32);
+    let at = |i: u32, j: u32| (i % rows) * cols + j % cols;
+    let p: Vec<Vec3> = (0..rows * cols)
+        .map(|k| {
+            let (i, j) = (k / cols, k % cols);
+            let (u, v) = (
+                i as f32 / rows as f32 * std::f32::consts::TAU,
+                j as f32 / cols as f32 * std::f32::consts::TAU,
+            );
+            Vec3::new(
+                (2.0 + v.cos()) * u.cos(),
+                (2.0 + v.cos()) * u.sin(),
+                v.sin(),
+            )
+        })
+        .collect();
+    let mut base: Vec<Vec<u32>> = Vec::new();
+    for i in 0..rows {
+        for j in 0..cols {
+            let q = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
+            if (i + j) % 3 == 0 {
+                base.push(vec![q[0], q[1], q[2]]);
+                base.push(vec![q[0], q[2], q[3]]);
+            } else {
+                base.push(q.to_vec());
+            }
+        }
+    }
+    let check = |faces: &[Vec<u32>], what: &str| {
+        let offsets: Vec<u32> = std::iter::once(0)
+            .chain(faces.iter().scan(0, |s, f| {
+                *s += f.len() as u32;
+                Some(*s)
+            }))
+            .collect();
+        let flat: Vec<u32> = faces.iter().flatten().copied().collect();
+        let c = closure(&p, FaceList::polygons(&offsets, &flat));
+        assert_eq!(c.closed, reference_closed(faces), "{what}");
+        c.closed
+    };
+    assert!(check(&base, "whole"));
+    let mut open = 0;
+    for k in (0..base.len()).step_by(7) {
+        let mut m = base.clone();
+        m.remove(k);
+        open += usize::from(!check(&m, "removed"));
+        let mut m = base.clone();
+        m[k].reverse();
+        open += usize::from(!check(&m, "flipped"));
+        let mut m = base.clone();
+        m.push(base[k].clone());
+        open += usize::from(!check(&m, "doubled"));
+        let mut m = base.clone();
+        m[k][1] = m[k][0];
+        open += usize::from(!check(&m, "degenerate"));
+        let mut m = base.clone();
+        m.push(vec![base[k][0], base[k][1], 0]);
+        check(&m, "a third face on an edge");
+    }
+    assert!(open > 100, "the broken meshes are open: {open}");
 }
