@@ -691,6 +691,12 @@ fn print_mesh_report(name: &str, r: &meshops::MeshReport) {
             r.normals, r.split_vertices
         );
     }
+    if !r.not_written.is_empty() {
+        eprintln!(
+            "note: {name}: the mesh written carries positions, normals, colours, texture coordinates, faces and face colours; not written: {} (convert without mesh options keeps everything)",
+            r.not_written.join(", ")
+        );
+    }
 }
 
 /// Reads the input with `read` (a reader of `meshlight_ply`), with a progress bar on a terminal.

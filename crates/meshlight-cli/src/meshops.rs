@@ -12,6 +12,7 @@ use meshlight_ply::{
     Column, ElementData, ElementDef, Header, ListColumn, ListLengths, PlyData, PlyMesh,
     PropertyData, PropertyDef, ScalarType,
 };
+use rayon::prelude::*;
 
 use crate::timings::Timings;
 
@@ -64,6 +65,10 @@ pub struct MeshReport {
     pub normals: &'static str,
     pub fallbacks: usize,
     pub split_vertices: usize,
+    /// What the input has that the written mesh does not carry (elements and
+    /// properties beyond positions, normals, colours, uvs, faces and face
+    /// colours), for a note.
+    pub not_written: Vec<String>,
 }
 
 /// Runs the mesh pipeline and builds the PLY data to write.
@@ -80,6 +85,7 @@ pub fn convert(
         normals: "none",
         fallbacks: 0,
         split_vertices: 0,
+        not_written: not_written(header),
     };
     // Normals are computed on the polygons (each polygon counts once at each
     // corner), then the mesh is tessellated; tessellation adds no vertices.
@@ -120,34 +126,149 @@ pub fn convert(
     if args.normals != NormalsMode::None || had_normals {
         timings.add("normals_ms", t);
     }
-    let (positions, offsets, indices, attributes) = if args.triangulate {
+    let face_colors = mesh.face_colors.take();
+    let (positions, offsets, indices, attributes, face_colors) = if args.triangulate {
         let t = Instant::now();
         let (tri, r) = tessellate(mesh);
         timings.add("tessellate_ms", t);
         report.tessellation = Some(r);
-        (tri.positions, None, tri.indices, tri.attributes)
+        // Each triangle takes its polygon's colour.
+        let face_colors = face_colors.map(|c| {
+            (0..tri.triangle_count())
+                .into_par_iter()
+                .map(|t| c[tri.source_of(t)])
+                .collect()
+        });
+        (
+            tri.positions,
+            None,
+            tri.indices,
+            tri.attributes,
+            face_colors,
+        )
     } else {
-        mesh.into_parts()
+        let (p, o, i, a) = mesh.into_parts();
+        (p, o, i, a, face_colors)
     };
-    Ok((
-        to_ply(header, positions, offsets, indices, attributes)?,
-        report,
-    ))
+    let mesh = MeshBuffers {
+        positions,
+        offsets,
+        indices,
+        attributes,
+        face_colors,
+    };
+    Ok((to_ply(header, mesh)?, report))
 }
 
 fn scalar(name: &str, ty: ScalarType) -> PropertyDef {
     PropertyDef::scalar(name, ty)
 }
 
-/// A mesh as PLY elements: `vertex` (x y z, then nx ny nz, red green blue alpha, u v
-/// when present) and `face` (`vertex_indices`).
-fn to_ply(
-    header: &Header,
+/// The names of the vertex properties the mesh reader takes (and the mesh
+/// pipeline writes back): positions, normals, one colour group and one
+/// texture-coordinate group, as `meshlight_ply::read_mesh` picks them.
+fn vertex_names_taken(props: &[&str]) -> Vec<&'static str> {
+    let mut taken = vec!["x", "y", "z", "nx", "ny", "nz"];
+    taken.extend(color_names_taken(props));
+    let uv_groups = [
+        ["u", "v"],
+        ["s", "t"],
+        ["texture_u", "texture_v"],
+        ["texture_s", "texture_t"],
+    ];
+    if let Some(g) = uv_groups
+        .iter()
+        .find(|g| g.iter().all(|n| props.contains(n)))
+    {
+        taken.extend(g);
+    }
+    taken
+}
+
+/// The colour group the reader takes: red green blue (alpha), plain or `diffuse_`.
+fn color_names_taken(props: &[&str]) -> Vec<&'static str> {
+    const GROUPS: [[&str; 4]; 2] = [
+        ["red", "green", "blue", "alpha"],
+        [
+            "diffuse_red",
+            "diffuse_green",
+            "diffuse_blue",
+            "diffuse_alpha",
+        ],
+    ];
+    GROUPS
+        .iter()
+        .find(|g| g[..3].iter().all(|n| props.contains(n)))
+        .map_or(Vec::new(), |g| g.to_vec())
+}
+
+/// What the mesh pipeline's output will not carry from the input: other
+/// elements, and vertex or face properties it does not read.
+pub fn not_written(header: &Header) -> Vec<String> {
+    // The elements the reader takes: the first of each list that is present.
+    let first = |names: &[&str]| {
+        names
+            .iter()
+            .find(|n| header.element_index(n).is_some())
+            .map(|n| (*n).to_owned())
+    };
+    let vertex = first(&["vertex", "point", "vertices", "points"]);
+    let face = first(&["face", "faces"]);
+    let mut out = Vec::new();
+    for e in &header.elements {
+        let props: Vec<&str> = e.properties.iter().map(|p| p.name.as_str()).collect();
+        let taken: Vec<&str> = if Some(&e.name) == vertex.as_ref() {
+            vertex_names_taken(&props)
+        } else if Some(&e.name) == face.as_ref() {
+            let mut t: Vec<&str> = ["vertex_indices", "vertex_index"]
+                .into_iter()
+                .find(|n| props.contains(n))
+                .into_iter()
+                .collect();
+            t.extend(color_names_taken(&props));
+            t
+        } else if e.name == "tristrips" {
+            // Triangle strips become faces.
+            continue;
+        } else {
+            out.push(format!(
+                "element {} ({} row{})",
+                e.name,
+                e.count,
+                if e.count == 1 { "" } else { "s" }
+            ));
+            continue;
+        };
+        out.extend(
+            props
+                .iter()
+                .filter(|p| !taken.contains(p))
+                .map(|p| format!("{}.{p}", e.name)),
+        );
+    }
+    out
+}
+
+/// What [`to_ply`] writes.
+struct MeshBuffers {
     positions: Vec<Vec3>,
     offsets: Option<Vec<u32>>,
     indices: Vec<u32>,
     attributes: VertexAttributes,
-) -> anyhow::Result<PlyData> {
+    face_colors: Option<Vec<[u8; 4]>>,
+}
+
+/// A mesh as PLY elements: `vertex` (x y z, then nx ny nz, red green blue alpha, u v
+/// when present) and `face` (`vertex_indices`, then red green blue, and alpha
+/// unless every face is opaque, when the faces have colours).
+fn to_ply(header: &Header, mesh: MeshBuffers) -> anyhow::Result<PlyData> {
+    let MeshBuffers {
+        positions,
+        offsets,
+        indices,
+        attributes,
+        face_colors,
+    } = mesh;
     let n = positions.len();
     anyhow::ensure!(
         i32::try_from(n).is_ok(),
@@ -231,6 +352,17 @@ fn to_ply(
         },
         properties: vec![PropertyData::List(list)],
     };
+    let mut face = face;
+    if let Some(colors) = &face_colors {
+        let opaque = colors.iter().all(|c| c[3] == 255);
+        let names = ["red", "green", "blue", "alpha"];
+        for (k, name) in names.iter().enumerate().take(if opaque { 3 } else { 4 }) {
+            face.def.properties.push(scalar(name, ScalarType::U8));
+            face.properties.push(PropertyData::Scalar(Column::U8(
+                colors.iter().map(|c| c[k]).collect(),
+            )));
+        }
+    }
     let mut h = Header::new(header.format);
     h.comments = header.comments.clone();
     h.obj_info = header.obj_info.clone();

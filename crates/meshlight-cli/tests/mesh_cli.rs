@@ -199,3 +199,61 @@ fn bad_crease_angles_are_usage_errors() {
     ]);
     assert_eq!(run.status.code(), Some(2));
 }
+
+/// Face colours survive the mesh pipeline: each triangle cut from a polygon
+/// takes the polygon's colour, and a crease split keeps every face's. What the
+/// pipeline does not write is named in a note, and it is not a failure.
+#[test]
+fn face_colours_are_kept_and_what_is_not_written_is_named() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let src = dir.path().join("coloured.ply");
+    std::fs::write(
+        &src,
+        "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n\
+         property float z\nproperty float confidence\nelement face 2\n\
+         property list uchar int vertex_indices\nproperty uchar red\nproperty uchar green\n\
+         property uchar blue\nproperty int flags\nelement camera 1\nproperty float f\nend_header\n\
+         0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n0.5 0.5 1 1\n\
+         4 0 1 2 3 10 20 30 7\n3 0 1 4 200 100 50 8\n1.5\n",
+    )
+    .expect("write");
+    let read_faces = |path: &std::path::Path| -> Vec<(usize, [u64; 3])> {
+        let text = std::fs::read_to_string(path).expect("read");
+        let body = text.split("end_header\n").nth(1).expect("body");
+        body.lines()
+            .filter(|l| l.split_whitespace().count() >= 7)
+            .map(|l| {
+                let f: Vec<u64> = l
+                    .split_whitespace()
+                    .map(|x| x.parse().expect("int"))
+                    .collect();
+                let k = f[0] as usize;
+                (k, [f[k + 1], f[k + 2], f[k + 3]])
+            })
+            .collect()
+    };
+    for args in [
+        vec!["--triangulate"],
+        vec!["--triangulate", "--crease", "30"],
+        vec!["--crease", "30"],
+    ] {
+        let out = dir.path().join("out.ply");
+        let mut all = vec!["convert", src.to_str().expect("utf-8")];
+        all.extend(&args);
+        all.extend(["--format", "ascii", out.to_str().expect("utf-8")]);
+        let run = meshlight(&all);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("not written: vertex.confidence, face.flags, element camera (1 row)"),
+            "{args:?}: {stderr}"
+        );
+        let faces = read_faces(&out);
+        let want: Vec<(usize, [u64; 3])> = if args.contains(&"--triangulate") {
+            vec![(3, [10, 20, 30]), (3, [10, 20, 30]), (3, [200, 100, 50])]
+        } else {
+            vec![(4, [10, 20, 30]), (3, [200, 100, 50])]
+        };
+        assert_eq!(faces, want, "{args:?}");
+    }
+}
