@@ -10,6 +10,10 @@
 //!   face_normals / flat_normals        cross product for triangles, Newell for polygons
 //!   vertex_normals(weighting)          smooth, shared vertices
 //!   crease_normals(weighting, angle)   vertices split along sharp edges
+//!   CreaseSetup::new(weighting)        the same for many angles (a slider):
+//!     .normals(angle)                  the angle-independent part done once
+//! PolyMesh::split / split_copy ─ apply a crease split (new vertices copy their source)
+//! closure ─ closed, every piece facing outwards (back faces never visible)
 //! Aabb / Sphere ─ unit_transform ─► fit any mesh into the unit view volume
 //! ```
 //!
