@@ -419,9 +419,9 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             let src = open(&input, timings)?;
             let mesh_job = triangulate || normals.is_some() || crease.is_some();
             let data = if mesh_job {
-                let (header, mesh, warnings) =
+                let (header, mesh, rest, warnings) =
                     read_with_progress(&src, strict, timings, |b, o| {
-                        meshlight_ply::read_mesh(b, o)
+                        meshlight_ply::read_mesh_with_rest(b, o)
                     })?;
                 print_warnings(&src.name, &warnings);
                 let args = meshops::MeshArgs {
@@ -430,7 +430,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     weighting: weighting.into(),
                     crease,
                 };
-                let (data, report) = meshops::convert(mesh, &header, args, timings)
+                let (data, report) = meshops::convert(mesh, &header, rest, args, timings)
                     .with_context(|| format!("{}: mesh", src.name))?;
                 print_mesh_report(&src.name, &report);
                 data
@@ -693,7 +693,7 @@ fn print_mesh_report(name: &str, r: &meshops::MeshReport) {
     }
     if !r.not_written.is_empty() {
         eprintln!(
-            "note: {name}: the mesh written carries positions, normals, colours, texture coordinates, faces and face colours; not written: {} (convert without mesh options keeps everything)",
+            "note: {name}: not written: {} (convert without mesh options keeps everything)",
             r.not_written.join(", ")
         );
     }

@@ -65,16 +65,22 @@ pub struct MeshReport {
     pub normals: &'static str,
     pub fallbacks: usize,
     pub split_vertices: usize,
-    /// What the input has that the written mesh does not carry (elements and
-    /// properties beyond positions, normals, colours, uvs, faces and face
-    /// colours), for a note.
+    /// What the input has that the written mesh cannot carry (a property
+    /// whose name the mesh's own would repeat, face data of another length
+    /// than the faces), for a note.
     pub not_written: Vec<String>,
 }
 
 /// Runs the mesh pipeline and builds the PLY data to write.
+///
+/// `rest` is what the mesh view did not take (`read_mesh_with_rest`): its
+/// vertex properties follow the vertices (a vertex split at a crease copies
+/// its source's values), its face properties the faces (each triangle takes
+/// its polygon's), and its other elements are written as they were.
 pub fn convert(
     ply: PlyMesh,
     header: &Header,
+    rest: PlyData,
     args: MeshArgs,
     timings: &mut Timings,
 ) -> anyhow::Result<(PlyData, MeshReport)> {
@@ -85,8 +91,9 @@ pub fn convert(
         normals: "none",
         fallbacks: 0,
         split_vertices: 0,
-        not_written: not_written(header),
+        not_written: Vec::new(),
     };
+    let mut rest = Rest::of(rest, &mesh, &mut report.not_written);
     // Normals are computed on the polygons (each polygon counts once at each
     // corner), then the mesh is tessellated; tessellation adds no vertices.
     let t = Instant::now();
@@ -120,6 +127,7 @@ pub fn convert(
             "smooth with crease"
         };
         report.fallbacks = creased.fallbacks;
+        rest.split(mesh.positions().len(), &creased.new_vertex_sources);
         mesh = mesh.split(creased);
     }
     report.split_vertices = mesh.positions().len() - vertices_before;
@@ -132,6 +140,7 @@ pub fn convert(
         let (tri, r) = tessellate(mesh);
         timings.add("tessellate_ms", t);
         report.tessellation = Some(r);
+        rest.tessellated(&tri);
         // Each triangle takes its polygon's colour.
         let face_colors = face_colors.map(|c| {
             (0..tri.triangle_count())
@@ -157,96 +166,94 @@ pub fn convert(
         attributes,
         face_colors,
     };
-    Ok((to_ply(header, mesh)?, report))
+    Ok((to_ply(header, mesh, rest, &mut report.not_written)?, report))
 }
 
 fn scalar(name: &str, ty: ScalarType) -> PropertyDef {
     PropertyDef::scalar(name, ty)
 }
 
-/// The names of the vertex properties the mesh reader takes (and the mesh
-/// pipeline writes back): positions, normals, one colour group and one
-/// texture-coordinate group, as `meshlight_ply::read_mesh` picks them.
-fn vertex_names_taken(props: &[&str]) -> Vec<&'static str> {
-    let mut taken = vec!["x", "y", "z", "nx", "ny", "nz"];
-    taken.extend(color_names_taken(props));
-    let uv_groups = [
-        ["u", "v"],
-        ["s", "t"],
-        ["texture_u", "texture_v"],
-        ["texture_s", "texture_t"],
-    ];
-    if let Some(g) = uv_groups
-        .iter()
-        .find(|g| g.iter().all(|n| props.contains(n)))
-    {
-        taken.extend(g);
+/// The input's data beyond the mesh, following the mesh through the pipeline.
+struct Rest {
+    /// Extra vertex properties, one row per vertex.
+    vertex: Vec<(PropertyDef, PropertyData)>,
+    /// Extra face properties, one row per face.
+    face: Vec<(PropertyDef, PropertyData)>,
+    /// Other elements, whole.
+    others: Vec<ElementData>,
+}
+
+impl Rest {
+    /// Sorts `rest` by element; face data that does not match the mesh's faces
+    /// (strips added faces, say) cannot follow them and goes to `dropped`.
+    fn of(rest: PlyData, mesh: &PolyMesh, dropped: &mut Vec<String>) -> Rest {
+        let mut out = Rest {
+            vertex: Vec::new(),
+            face: Vec::new(),
+            others: Vec::new(),
+        };
+        let vertex = ["vertex", "point", "vertices", "points"]
+            .into_iter()
+            .find(|n| rest.header.element_index(n).is_some());
+        let face = ["face", "faces"]
+            .into_iter()
+            .find(|n| rest.header.element_index(n).is_some());
+        for e in rest.elements {
+            let name = e.def.name.clone();
+            let (rows, dest) = if Some(name.as_str()) == vertex {
+                (mesh.positions().len(), &mut out.vertex)
+            } else if Some(name.as_str()) == face {
+                (mesh.face_count(), &mut out.face)
+            } else {
+                out.others.push(e);
+                continue;
+            };
+            for (def, data) in e.def.properties.into_iter().zip(e.properties) {
+                if data.rows() == rows {
+                    dest.push((def, data));
+                } else {
+                    dropped.push(format!(
+                        "{name}.{} ({} rows for {rows})",
+                        def.name,
+                        data.rows()
+                    ));
+                }
+            }
+        }
+        out
     }
-    taken
+
+    /// After a crease split: the new vertices copy their sources' rows.
+    fn split(&mut self, vertices: usize, sources: &[u32]) {
+        let rows = (0..vertices).chain(sources.iter().map(|&s| s as usize));
+        for (_, data) in &mut self.vertex {
+            *data = data.gather(rows.clone());
+        }
+    }
+
+    /// After tessellation: each triangle takes its polygon's rows.
+    fn tessellated(&mut self, tri: &meshlight_mesh::TriMesh) {
+        let rows = (0..tri.triangle_count()).map(|t| tri.source_of(t));
+        for (_, data) in &mut self.face {
+            *data = data.gather(rows.clone());
+        }
+    }
 }
 
-/// The colour group the reader takes: red green blue (alpha), plain or `diffuse_`.
-fn color_names_taken(props: &[&str]) -> Vec<&'static str> {
-    const GROUPS: [[&str; 4]; 2] = [
-        ["red", "green", "blue", "alpha"],
-        [
-            "diffuse_red",
-            "diffuse_green",
-            "diffuse_blue",
-            "diffuse_alpha",
-        ],
-    ];
-    GROUPS
-        .iter()
-        .find(|g| g[..3].iter().all(|n| props.contains(n)))
-        .map_or(Vec::new(), |g| g.to_vec())
-}
-
-/// What the mesh pipeline's output will not carry from the input: other
-/// elements, and vertex or face properties it does not read.
-pub fn not_written(header: &Header) -> Vec<String> {
-    // The elements the reader takes: the first of each list that is present.
-    let first = |names: &[&str]| {
-        names
-            .iter()
-            .find(|n| header.element_index(n).is_some())
-            .map(|n| (*n).to_owned())
-    };
-    let vertex = first(&["vertex", "point", "vertices", "points"]);
-    let face = first(&["face", "faces"]);
-    let mut out = Vec::new();
-    for e in &header.elements {
-        let props: Vec<&str> = e.properties.iter().map(|p| p.name.as_str()).collect();
-        let taken: Vec<&str> = if Some(&e.name) == vertex.as_ref() {
-            vertex_names_taken(&props)
-        } else if Some(&e.name) == face.as_ref() {
-            let mut t: Vec<&str> = ["vertex_indices", "vertex_index"]
-                .into_iter()
-                .find(|n| props.contains(n))
-                .into_iter()
-                .collect();
-            t.extend(color_names_taken(&props));
-            t
-        } else if e.name == "tristrips" {
-            // Triangle strips become faces.
-            continue;
-        } else {
-            out.push(format!(
-                "element {} ({} row{})",
-                e.name,
-                e.count,
-                if e.count == 1 { "" } else { "s" }
+/// Appends `extra` to an element, except a property whose name it already has
+/// (named in `dropped`).
+fn append(e: &mut ElementData, extra: Vec<(PropertyDef, PropertyData)>, dropped: &mut Vec<String>) {
+    for (def, data) in extra {
+        if e.def.property_index(&def.name).is_some() {
+            dropped.push(format!(
+                "{}.{} (the mesh writes its own)",
+                e.def.name, def.name
             ));
             continue;
-        };
-        out.extend(
-            props
-                .iter()
-                .filter(|p| !taken.contains(p))
-                .map(|p| format!("{}.{p}", e.name)),
-        );
+        }
+        e.def.properties.push(def);
+        e.properties.push(data);
     }
-    out
 }
 
 /// What [`to_ply`] writes.
@@ -261,7 +268,12 @@ struct MeshBuffers {
 /// A mesh as PLY elements: `vertex` (x y z, then nx ny nz, red green blue alpha, u v
 /// when present) and `face` (`vertex_indices`, then red green blue, and alpha
 /// unless every face is opaque, when the faces have colours).
-fn to_ply(header: &Header, mesh: MeshBuffers) -> anyhow::Result<PlyData> {
+fn to_ply(
+    header: &Header,
+    mesh: MeshBuffers,
+    rest: Rest,
+    dropped: &mut Vec<String>,
+) -> anyhow::Result<PlyData> {
     let MeshBuffers {
         positions,
         offsets,
@@ -363,13 +375,24 @@ fn to_ply(header: &Header, mesh: MeshBuffers) -> anyhow::Result<PlyData> {
             )));
         }
     }
+    let mut vertex = vertex;
+    append(&mut vertex, rest.vertex, dropped);
+    append(&mut face, rest.face, dropped);
+    let mut elements = vec![vertex, face];
+    for e in rest.others {
+        if e.def.name == "vertex" || e.def.name == "face" {
+            dropped.push(format!("element {} (the mesh writes its own)", e.def.name));
+        } else {
+            elements.push(e);
+        }
+    }
     let mut h = Header::new(header.format);
     h.comments = header.comments.clone();
     h.obj_info = header.obj_info.clone();
-    h.elements = vec![vertex.def.clone(), face.def.clone()];
+    h.elements = elements.iter().map(|e| e.def.clone()).collect();
     Ok(PlyData {
         header: h,
-        elements: vec![vertex, face],
+        elements,
         warnings: Vec::new(),
     })
 }

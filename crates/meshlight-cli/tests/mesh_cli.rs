@@ -200,60 +200,139 @@ fn bad_crease_angles_are_usage_errors() {
     assert_eq!(run.status.code(), Some(2));
 }
 
-/// Face colours survive the mesh pipeline: each triangle cut from a polygon
-/// takes the polygon's colour, and a crease split keeps every face's. What the
-/// pipeline does not write is named in a note, and it is not a failure.
+/// The mesh pipeline keeps what it does not use: vertex properties follow the
+/// vertices (a vertex split at a crease copies its source's), face properties
+/// and colours follow the faces (each triangle takes its polygon's), and other
+/// elements are written as they were.
 #[test]
-fn face_colours_are_kept_and_what_is_not_written_is_named() {
+fn the_mesh_pipeline_keeps_other_properties_and_elements() {
+    use meshlight_ply::{PlyData, PropertyData};
     let dir = tempfile::tempdir().expect("tempdir");
-    let src = dir.path().join("coloured.ply");
+    let src = dir.path().join("extras.ply");
+    // A pyramid: a quad base and four sides, with per-vertex confidence, per-face
+    // colours and flags, and a camera element.
     std::fs::write(
         &src,
         "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n\
-         property float z\nproperty float confidence\nelement face 2\n\
+         property float z\nproperty float confidence\nelement face 5\n\
          property list uchar int vertex_indices\nproperty uchar red\nproperty uchar green\n\
          property uchar blue\nproperty int flags\nelement camera 1\nproperty float f\nend_header\n\
-         0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n0.5 0.5 1 1\n\
-         4 0 1 2 3 10 20 30 7\n3 0 1 4 200 100 50 8\n1.5\n",
+         0 0 0 0.1\n1 0 0 0.2\n1 1 0 0.3\n0 1 0 0.4\n0.5 0.5 1 0.5\n\
+         4 0 3 2 1 10 20 30 7\n3 0 1 4 200 100 50 8\n3 1 2 4 1 2 3 9\n3 2 3 4 4 5 6 10\n\
+         3 3 0 4 7 8 9 11\n1.5\n",
     )
     .expect("write");
-    let read_faces = |path: &std::path::Path| -> Vec<(usize, [u64; 3])> {
-        let text = std::fs::read_to_string(path).expect("read");
-        let body = text.split("end_header\n").nth(1).expect("body");
-        body.lines()
-            .filter(|l| l.split_whitespace().count() >= 7)
-            .map(|l| {
-                let f: Vec<u64> = l
-                    .split_whitespace()
-                    .map(|x| x.parse().expect("int"))
-                    .collect();
-                let k = f[0] as usize;
-                (k, [f[k + 1], f[k + 2], f[k + 3]])
-            })
-            .collect()
+    let scalar = |d: &PlyData, e: &str, p: &str| -> Vec<f64> {
+        match d.element(e).and_then(|e| e.property(p)) {
+            Some(PropertyData::Scalar(c)) => (0..c.len()).map(|i| c.get_f64(i)).collect(),
+            other => panic!("{e}.{p}: {other:?}"),
+        }
     };
-    for args in [
-        vec!["--triangulate"],
-        vec!["--triangulate", "--crease", "30"],
-        vec!["--crease", "30"],
-    ] {
+    // The same file in binary, where x y z take the reader's fast path.
+    let bin = dir.path().join("extras_be.ply");
+    let run = meshlight(&[
+        "convert",
+        src.to_str().expect("utf-8"),
+        bin.to_str().expect("utf-8"),
+        "--format",
+        "binary-big-endian",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    for (input, args) in [&src, &bin].into_iter().flat_map(|i| {
+        [
+            vec!["--triangulate"],
+            vec!["--triangulate", "--normals", "flat"],
+            vec!["--crease", "30"],
+        ]
+        .map(|a| (i, a))
+    }) {
         let out = dir.path().join("out.ply");
-        let mut all = vec!["convert", src.to_str().expect("utf-8")];
+        let mut all = vec!["convert", input.to_str().expect("utf-8")];
         all.extend(&args);
-        all.extend(["--format", "ascii", out.to_str().expect("utf-8")]);
+        all.push(out.to_str().expect("utf-8"));
         let run = meshlight(&all);
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert!(run.status.success(), "{args:?}: {stderr}");
-        assert!(
-            stderr.contains("not written: vertex.confidence, face.flags, element camera (1 row)"),
-            "{args:?}: {stderr}"
-        );
-        let faces = read_faces(&out);
-        let want: Vec<(usize, [u64; 3])> = if args.contains(&"--triangulate") {
-            vec![(3, [10, 20, 30]), (3, [10, 20, 30]), (3, [200, 100, 50])]
+        assert!(!stderr.contains("not written"), "{args:?}: {stderr}");
+        let d = meshlight_ply::read_file(&out, &meshlight_ply::ReadOptions::new()).expect("read");
+        let (_, mesh, _, _) = meshlight_ply::read_mesh_with_rest(
+            &std::fs::read(&out).expect("bytes"),
+            &meshlight_ply::ReadOptions::new(),
+        )
+        .expect("mesh");
+        // Every vertex keeps the confidence of the input vertex at its position.
+        let conf = scalar(&d, "vertex", "confidence");
+        assert_eq!(conf.len(), mesh.positions.len(), "{args:?}");
+        let input = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.5, 0.5, 1.0],
+        ];
+        for (p, c) in mesh.positions.iter().zip(&conf) {
+            let k = input
+                .iter()
+                .position(|q| q == p)
+                .expect("an input position");
+            assert!(
+                (c - 0.1 * (k + 1) as f64).abs() < 1e-6,
+                "{args:?}: {p:?} {c}"
+            );
+        }
+        // Faces keep their flags and colours; the base's two triangles share them.
+        let flags = scalar(&d, "face", "flags");
+        let red = scalar(&d, "face", "red");
+        let want: Vec<f64> = if args.contains(&"--triangulate") {
+            vec![7.0, 7.0, 8.0, 9.0, 10.0, 11.0]
         } else {
-            vec![(4, [10, 20, 30]), (3, [200, 100, 50])]
+            vec![7.0, 8.0, 9.0, 10.0, 11.0]
         };
-        assert_eq!(faces, want, "{args:?}");
+        assert_eq!(flags, want, "{args:?}");
+        assert_eq!(red[0], 10.0);
+        assert_eq!(*red.last().expect("red"), 7.0);
+        assert_eq!(scalar(&d, "camera", "f"), [1.5]);
+        if args.contains(&"--crease") || args.contains(&"flat") {
+            assert!(mesh.positions.len() > 5, "{args:?}: the pyramid splits");
+        }
     }
+}
+
+/// A property the mesh writes itself (here a lone `u`, beside the `s t` pair
+/// the mesh takes as texture coordinates and writes as `u v`) cannot be kept
+/// under the same name: a note names it, and the file stays valid.
+#[test]
+fn a_property_the_mesh_writes_itself_is_named_not_repeated() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let src = dir.path().join("clash.ply");
+    std::fs::write(
+        &src,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+         property float z\nproperty float s\nproperty float t\nproperty float u\n\
+         element face 1\nproperty list uchar int vertex_indices\nend_header\n\
+         0 0 0 0 0 9\n1 0 0 1 0 9\n0 1 0 0 1 9\n3 0 1 2\n",
+    )
+    .expect("write");
+    let out = dir.path().join("out.ply");
+    let run = meshlight(&[
+        "convert",
+        src.to_str().expect("utf-8"),
+        "--triangulate",
+        out.to_str().expect("utf-8"),
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("not written: vertex.u (the mesh writes its own)"),
+        "{stderr}"
+    );
+    let v = info(&out);
+    assert_eq!(
+        property_names(&v, 0),
+        ["x", "y", "z", "nx", "ny", "nz", "u", "v"]
+    );
 }

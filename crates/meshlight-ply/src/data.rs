@@ -370,6 +370,65 @@ impl ListColumn {
     }
 }
 
+/// Builds the same variant of [`Column`] from each variant's values.
+macro_rules! map_column {
+    ($col:expr, $v:ident => $body:expr) => {
+        match $col {
+            Column::I8($v) => Column::I8($body),
+            Column::U8($v) => Column::U8($body),
+            Column::I16($v) => Column::I16($body),
+            Column::U16($v) => Column::U16($body),
+            Column::I32($v) => Column::I32($body),
+            Column::U32($v) => Column::U32($body),
+            Column::F32($v) => Column::F32($body),
+            Column::F64($v) => Column::F64($body),
+        }
+    };
+}
+
+impl Column {
+    /// The values at `rows`, in that order (a row may repeat).
+    ///
+    /// # Panics
+    /// If a row is out of range.
+    #[must_use]
+    pub fn gather(&self, rows: impl Iterator<Item = usize>) -> Column {
+        map_column!(self, v => rows.map(|r| v[r]).collect())
+    }
+}
+
+impl ListColumn {
+    /// The lists of `rows`, in that order (a row may repeat).
+    ///
+    /// # Panics
+    /// If a row is out of range.
+    #[must_use]
+    pub fn gather(&self, rows: impl Iterator<Item = usize> + Clone) -> ListColumn {
+        let mut offsets = vec![0u64];
+        for r in rows.clone() {
+            let last = offsets[offsets.len() - 1];
+            offsets.push(last + self.row_len(r) as u64);
+        }
+        let values = self.values.gather(rows.flat_map(|r| self.row_range(r)));
+        ListColumn::from_offsets(offsets, values)
+    }
+}
+
+impl PropertyData {
+    /// The rows `rows` of this property, in that order (a row may repeat):
+    /// an element's rows picked, reordered or copied.
+    ///
+    /// # Panics
+    /// If a row is out of range.
+    #[must_use]
+    pub fn gather(&self, rows: impl Iterator<Item = usize> + Clone) -> PropertyData {
+        match self {
+            PropertyData::Scalar(c) => PropertyData::Scalar(c.gather(rows)),
+            PropertyData::List(l) => PropertyData::List(l.gather(rows)),
+        }
+    }
+}
+
 /// The data of one property.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PropertyData {

@@ -19,11 +19,20 @@ use rayon::prelude::*;
 
 use crate::data::{Column, ElementData, ListColumn, ListLengths, PlyData, PropertyData, Scalar};
 use crate::error::{Error, ErrorKind, Location, Warning};
+use crate::header::ElementDef;
 use crate::header::Header;
 use crate::read::{Positions, ReadOptions, read_impl};
 
 /// Element names read as the vertex list, in order of preference.
 const VERTEX_ELEMENTS: [&str; 4] = ["vertex", "point", "vertices", "points"];
+
+/// Texture-coordinate property pairs, in the order the mesh view tries them.
+const UV_GROUPS: [[&str; 2]; 4] = [
+    ["u", "v"],
+    ["s", "t"],
+    ["texture_u", "texture_v"],
+    ["texture_s", "texture_t"],
+];
 use crate::with_column;
 
 /// The faces of a mesh.
@@ -181,6 +190,148 @@ pub fn read_mesh(
     let header = data.header.clone();
     let mesh = PlyMesh::build(data, positions)?;
     Ok((header, mesh, warnings))
+}
+
+/// [`read_mesh`], also returning the rest of the file: every element and
+/// property the mesh view does not take, in file order, as [`PlyData`]. The
+/// vertex element keeps what is not x y z, normals, its colour group or its
+/// texture-coordinate group; the face element what is not its index list or
+/// colour group; strips are taken whole (they become faces); other elements
+/// stay whole. A writer of the mesh can put them back.
+///
+/// # Errors
+/// As [`read_mesh`].
+pub fn read_mesh_with_rest(
+    bytes: &[u8],
+    options: &ReadOptions<'_>,
+) -> Result<(Header, PlyMesh, PlyData, Vec<Warning>), Error> {
+    let (mut data, positions) = read_impl(bytes, options, &VERTEX_ELEMENTS)?;
+    let warnings = std::mem::take(&mut data.warnings);
+    let header = data.header.clone();
+    let rest = split_rest(&mut data);
+    let mesh = PlyMesh::build(data, positions)?;
+    Ok((header, mesh, rest, warnings))
+}
+
+/// What the mesh view takes of an element.
+enum Taken {
+    /// These properties of the vertex or face element (the same choices as
+    /// [`PlyMesh::from_data`]).
+    Some(Vec<&'static str>),
+    /// All of it (strips).
+    All,
+    /// Nothing (any other element).
+    Nothing,
+}
+
+fn taken_names(header: &Header, e: &ElementDef) -> Taken {
+    let first = |names: &[&'static str]| {
+        names
+            .iter()
+            .copied()
+            .find(|n| header.element_index(n).is_some())
+    };
+    let has = |n: &str| e.property_index(n).is_some();
+    let colours = || -> Vec<&'static str> {
+        const GROUPS: [[&str; 4]; 2] = [
+            ["red", "green", "blue", "alpha"],
+            [
+                "diffuse_red",
+                "diffuse_green",
+                "diffuse_blue",
+                "diffuse_alpha",
+            ],
+        ];
+        GROUPS
+            .iter()
+            .find(|g| g[..3].iter().all(|n| has(n)))
+            .map_or(Vec::new(), |g| g.to_vec())
+    };
+    if Some(e.name.as_str()) == first(&VERTEX_ELEMENTS) {
+        let mut t = vec!["x", "y", "z"];
+        if ["nx", "ny", "nz"].iter().all(|n| has(n)) {
+            t.extend(["nx", "ny", "nz"]);
+        }
+        t.extend(colours());
+        if let Some(g) = UV_GROUPS.iter().find(|g| g.iter().all(|n| has(n))) {
+            t.extend(g);
+        }
+        Taken::Some(t)
+    } else if Some(e.name.as_str()) == first(&["face", "faces"]) {
+        let mut t: Vec<&'static str> = ["vertex_indices", "vertex_index"]
+            .into_iter()
+            .find(|n| has(n))
+            .into_iter()
+            .collect();
+        t.extend(colours());
+        Taken::Some(t)
+    } else if e.name == "tristrips" {
+        Taken::All
+    } else {
+        Taken::Nothing
+    }
+}
+
+/// Moves the properties and elements the mesh view does not take out of
+/// `data` (see [`read_mesh_with_rest`]). An element whose every property is
+/// left keeps copies in `data`, so that its row count is still known there.
+fn split_rest(data: &mut PlyData) -> PlyData {
+    let mut rest = PlyData {
+        header: Header::new(data.header.format),
+        elements: Vec::new(),
+        warnings: Vec::new(),
+    };
+    rest.header.comments = data.header.comments.clone();
+    rest.header.obj_info = data.header.obj_info.clone();
+    let header = data.header.clone();
+    let mut keep = Vec::with_capacity(data.elements.len());
+    for mut e in std::mem::take(&mut data.elements) {
+        let taken = match taken_names(&header, &e.def) {
+            Taken::All => {
+                keep.push(e);
+                continue;
+            }
+            Taken::Nothing => {
+                rest.elements.push(e);
+                continue;
+            }
+            Taken::Some(t) => t,
+        };
+        let left: Vec<usize> = (0..e.def.properties.len())
+            .filter(|&i| !taken.contains(&e.def.properties[i].name.as_str()))
+            .collect();
+        let mut part = ElementData {
+            def: ElementDef {
+                name: e.def.name.clone(),
+                count: e.def.count,
+                properties: left.iter().map(|&i| e.def.properties[i].clone()).collect(),
+            },
+            properties: Vec::with_capacity(left.len()),
+        };
+        if left.len() == e.def.properties.len() {
+            part.properties = e.properties.clone();
+        } else {
+            // Highest first, so the indices still to come stay valid.
+            let mut moved: Vec<PropertyData> = left
+                .iter()
+                .rev()
+                .map(|&i| {
+                    e.def.properties.remove(i);
+                    e.properties.remove(i)
+                })
+                .collect();
+            moved.reverse();
+            part.properties = moved;
+        }
+        if !part.def.properties.is_empty() {
+            rest.elements.push(part);
+        }
+        keep.push(e);
+    }
+    data.elements = keep;
+    data.header.elements = data.elements.iter().map(|e| e.def.clone()).collect();
+    rest.header.elements = rest.elements.iter().map(|e| e.def.clone()).collect();
+    rest
 }
 
 /// Rows of data an element holds: the length of its columns. An element with no
@@ -535,12 +686,7 @@ impl PlyMesh {
             };
             mesh.normals = vec_group(v, ["nx", "ny", "nz"])?;
             mesh.colors = colors(v)?;
-            for [a, b] in [
-                ["u", "v"],
-                ["s", "t"],
-                ["texture_u", "texture_v"],
-                ["texture_s", "texture_t"],
-            ] {
+            for [a, b] in UV_GROUPS {
                 if let Some(uv) = vec_group(v, [a, b])? {
                     mesh.uvs = Some(uv);
                     break;
