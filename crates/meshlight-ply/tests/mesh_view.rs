@@ -114,3 +114,73 @@ fn bounds_skip_non_finite_positions() {
     );
     assert_eq!(m.bounds(), Some(([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])));
 }
+
+/// `read_mesh_with_rest` gives the same mesh as `read_mesh`, and exactly what
+/// it did not take: the second uv pair, unknown vertex and face properties
+/// (scalars and lists), and whole other elements; strips are taken whole.
+#[test]
+fn the_rest_is_what_the_mesh_view_does_not_take() {
+    use meshlight_ply::{PropertyData, read_mesh_with_rest};
+    let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+         property float z\nproperty float nx\nproperty float ny\nproperty float nz\n\
+         property uchar red\nproperty uchar green\nproperty uchar blue\nproperty float u\n\
+         property float v\nproperty float s\nproperty float t\nproperty float quality\n\
+         element face 1\nproperty list uchar int vertex_indices\nproperty list uchar float texcoord\n\
+         property int tag\nelement tristrips 1\nproperty list int int vertex_indices\n\
+         element camera 2\nproperty float f\nend_header\n\
+         0 0 0 0 0 1 1 2 3 0.1 0.2 0.3 0.4 5\n1 0 0 0 0 1 4 5 6 0.5 0.6 0.7 0.8 6\n\
+         0 1 0 0 0 1 7 8 9 0.9 1.0 1.1 1.2 7\n\
+         3 0 1 2 6 0 0 1 0 0 1 42\n3 0 1 2\n2.5\n3.5\n";
+    let opts = ReadOptions::new().with_strict(true);
+    let (_, plain, _) = read_mesh(text.as_bytes(), &opts).expect("mesh");
+    let (_, m, rest, _) = read_mesh_with_rest(text.as_bytes(), &opts).expect("mesh");
+    assert_eq!(m, plain);
+    assert_eq!(
+        m.uvs.as_deref(),
+        Some(&[[0.1, 0.2], [0.5, 0.6], [0.9, 1.0]][..])
+    );
+    let names = |e: &str| -> Vec<String> {
+        rest.element(e)
+            .map(|e| e.def.properties.iter().map(|p| p.name.clone()).collect())
+            .unwrap_or_default()
+    };
+    assert_eq!(names("vertex"), ["s", "t", "quality"]);
+    assert_eq!(names("face"), ["texcoord", "tag"]);
+    assert_eq!(names("camera"), ["f"]);
+    assert!(rest.element("tristrips").is_none());
+    let order: Vec<&str> = rest
+        .header
+        .elements
+        .iter()
+        .map(|e| e.name.as_str())
+        .collect();
+    assert_eq!(order, ["vertex", "face", "camera"]);
+    match rest.element("vertex").and_then(|e| e.property("quality")) {
+        Some(PropertyData::Scalar(c)) => assert_eq!(c.to_f32_vec(), [5.0, 6.0, 7.0]),
+        other => panic!("{other:?}"),
+    }
+    // Rows picked, repeated and reordered, for scalars and lists alike.
+    let face = rest.element("face").expect("face");
+    match face
+        .property("texcoord")
+        .expect("texcoord")
+        .gather([0, 0].into_iter())
+    {
+        PropertyData::List(l) => {
+            assert_eq!(l.rows, 2);
+            assert_eq!(
+                l.values.to_f32_vec(),
+                [0.0, 0.0, 1.0, 0.0, 0.0, 1.0].repeat(2)
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    let quality = rest
+        .element("vertex")
+        .and_then(|e| e.property("quality"))
+        .expect("q");
+    match quality.gather([2, 0, 2].into_iter()) {
+        PropertyData::Scalar(c) => assert_eq!(c.to_f32_vec(), [7.0, 5.0, 7.0]),
+        other => panic!("{other:?}"),
+    }
+}
