@@ -99,9 +99,16 @@ impl Report {
                         "flipped": n.flipped,
                     })
                 });
+                let c = &a.surface;
+                let surface = json!({
+                    "closed": c.closed,
+                    "pieces": c.closed.then_some(c.pieces),
+                    "inward_pieces": c.closed.then_some(c.inward_pieces),
+                    "volume": c.closed.then_some(c.volume),
+                });
                 (
                     json!(t.dropped_faces()),
-                    json!({ "tessellation": tess, "normals_agreement": normals }),
+                    json!({ "tessellation": tess, "normals_agreement": normals, "surface": surface }),
                     Value::Null,
                 )
             }
@@ -249,6 +256,22 @@ impl Report {
                     "  tessellation: {} triangles ({} fans, {} ear-clipped polygons, {} slivers dropped)",
                     t.triangles, t.fans, t.ear_clipped, t.dropped_slivers
                 );
+                let c = &a.surface;
+                let _ = if c.closed {
+                    writeln!(
+                        s,
+                        "  surface: closed, {} piece{}, {} facing inwards, volume {:.6}",
+                        c.pieces,
+                        if c.pieces == 1 { "" } else { "s" },
+                        c.inward_pieces,
+                        c.volume
+                    )
+                } else {
+                    writeln!(
+                        s,
+                        "  surface: not closed (some edge is not shared by exactly two faces running it opposite ways)"
+                    )
+                };
                 if let Some(n) = &a.normals {
                     let _ = writeln!(
                         s,

@@ -401,6 +401,8 @@ fn to_ply(
 pub struct Analysis {
     pub tessellation: TessellationReport,
     pub normals: Option<NormalsAgreement>,
+    /// Closed (watertight, consistently wound), its pieces, and which way they face.
+    pub surface: meshlight_mesh::Closure,
 }
 
 /// How far the file's own normals are from recomputed area-weighted ones.
@@ -421,10 +423,12 @@ pub fn analyse(ply: PlyMesh) -> Result<Analysis, String> {
         let computed = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area);
         agreement(stored, &computed.normals)
     });
+    let surface = meshlight_mesh::closure(mesh.positions(), mesh.faces());
     let (_, tessellation) = tessellate(mesh);
     Ok(Analysis {
         tessellation,
         normals,
+        surface,
     })
 }
 

@@ -336,3 +336,62 @@ fn a_property_the_mesh_writes_itself_is_named_not_repeated() {
         ["x", "y", "z", "nx", "ny", "nz", "u", "v"]
     );
 }
+
+/// `info` says whether the surface is closed, how many pieces it has and
+/// whether any faces inwards: the lecture cube, the open bunny, and two cubes
+/// with the second one's faces reversed.
+#[test]
+fn info_reports_the_surface() {
+    let cube_info = info(&cube());
+    let surface = &cube_info["mesh"]["analysis"]["surface"];
+    assert_eq!(surface["closed"], true, "{surface}");
+    assert_eq!(surface["pieces"], 1);
+    assert_eq!(surface["inward_pieces"], 0);
+    assert!((surface["volume"].as_f64().expect("volume") - 8.0).abs() < 1e-9);
+    let bunny = info(&corpus("stanford/bun_zipper.ply"));
+    assert_eq!(bunny["mesh"]["analysis"]["surface"]["closed"], false);
+    assert_eq!(bunny["mesh"]["analysis"]["surface"]["pieces"], Value::Null);
+    // The cube twice, the copy moved away and turned inside out.
+    let text = std::fs::read_to_string(cube()).expect("cube");
+    let (head, body) = text.split_once("end_header\n").expect("header");
+    let lines: Vec<&str> = body.lines().collect();
+    let (verts, faces) = lines.split_at(8);
+    let mut out = head
+        .replace("element vertex 8", "element vertex 16")
+        .replace("element face 6", "element face 12");
+    out.push_str("end_header\n");
+    out.push_str(&(verts.join("\n") + "\n"));
+    for v in verts {
+        let p: Vec<f64> = v
+            .split_whitespace()
+            .map(|x| x.parse().expect("float"))
+            .collect();
+        out.push_str(&format!("{} {} {}\n", p[0] + 10.0, p[1], p[2]));
+    }
+    out.push_str(&(faces.join("\n") + "\n"));
+    for f in faces {
+        let idx: Vec<u32> = f
+            .split_whitespace()
+            .skip(1)
+            .map(|x| x.parse().expect("int"))
+            .collect();
+        let rev: Vec<String> = idx.iter().rev().map(|i| (i + 8).to_string()).collect();
+        out.push_str(&format!("{} {}\n", idx.len(), rev.join(" ")));
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let two = dir.path().join("two_cubes.ply");
+    std::fs::write(&two, out).expect("write");
+    let v = info(&two);
+    let surface = &v["mesh"]["analysis"]["surface"];
+    assert_eq!(surface["closed"], true, "{surface}");
+    assert_eq!(
+        (surface["pieces"].clone(), surface["inward_pieces"].clone()),
+        (2.into(), 1.into())
+    );
+    let text = meshlight(&["info", two.to_str().expect("utf-8")]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains("surface: closed, 2 pieces, 1 facing inwards"),
+        "{text}"
+    );
+}
