@@ -165,14 +165,8 @@ fn edges_closed(n: usize, faces: FaceList<'_>) -> bool {
     let cface = crate::crease::corner_faces(faces);
     // The vertex that corner c's edge runs to: the next corner's.
     let next = |c: usize| -> u32 {
-        let following = match &cface {
-            None => c - c % 3 + (c % 3 + 1) % 3,
-            Some(cf) => {
-                let r = faces.range(cf[c] as usize);
-                if c + 1 == r.end { r.start } else { c + 1 }
-            }
-        };
-        idx[following]
+        let face = cface.as_ref().map_or(c / 3, |f| f[c] as usize);
+        crate::crease::neighbours(faces, face, c).1
     };
     let out = crate::crease::adjacency(idx, |v| v, n, next);
     let targets = |v: usize| &out.corners[out.offsets[v] as usize..out.offsets[v + 1] as usize];

@@ -246,7 +246,7 @@ pub(crate) fn corner_faces(faces: FaceList<'_>) -> Option<Vec<u32>> {
 
 /// The two neighbours of corner `c` (its face's previous and next vertex).
 #[inline]
-fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u32) {
+pub(crate) fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u32) {
     let r = faces.range(face);
     let idx = faces.indices();
     let k = c - r.start;
@@ -510,6 +510,27 @@ struct Fans<'a> {
     closed: Option<&'a ClosedFans>,
 }
 
+impl Fans<'_> {
+    /// Face `f`'s unnormalised normal: kept for polygons, computed for triangles.
+    #[inline]
+    fn face_normal(&self, positions: &[Vec3], idx: &[u32], f: usize) -> Vec3 {
+        match self.fnormals {
+            Some(ns) => ns[f],
+            None => triangle_normal(
+                positions[idx[3 * f] as usize],
+                positions[idx[3 * f + 1] as usize],
+                positions[idx[3 * f + 2] as usize],
+            ),
+        }
+    }
+
+    /// The face of corner `c`.
+    #[inline]
+    fn face_of(&self, c: usize) -> usize {
+        self.cface.map_or(c / 3, |f| f[c] as usize)
+    }
+}
+
 /// Per corner of a vertex: its face, the face's previous and next vertex, the
 /// face normal and its squared length.
 type Around = (usize, u32, u32, Vec3, f32);
@@ -639,16 +660,9 @@ fn group(
     let bound = joint_bound(cos_crease);
     let joined =
         move |ni: Vec3, li: f32, nj: Vec3, lj: f32| joined_at(ni, li, nj, lj, cos_crease, bound);
-    let fnormal = |f: usize| match fans.fnormals {
-        Some(ns) => ns[f],
-        None => triangle_normal(
-            positions[idx[3 * f] as usize],
-            positions[idx[3 * f + 1] as usize],
-            positions[idx[3 * f + 2] as usize],
-        ),
-    };
+    let fnormal = |f: usize| fans.face_normal(positions, idx, f);
     let adj = fans.adj;
-    let face_of = |c: usize| fans.cface.map_or(c / 3, |f| f[c] as usize);
+    let face_of = |c: usize| fans.face_of(c);
 
     // The candidates are sorted, so each chunk of them owns a contiguous range of
     // vertices: chunk k owns cands[k * CHUNK] up to the next chunk's first
@@ -902,15 +916,14 @@ impl CreaseSetup {
             .then(|| face_normals(positions, faces));
         let cface = corner_faces(faces);
         let adj = adjacency(idx, |v| v, n, |c| c as u32);
-        let fnormal = |f: usize| match &fnormals {
-            Some(ns) => ns[f],
-            None => triangle_normal(
-                positions[idx[3 * f] as usize],
-                positions[idx[3 * f + 1] as usize],
-                positions[idx[3 * f + 2] as usize],
-            ),
+        let fans = Fans {
+            adj: &adj,
+            fnormals: fnormals.as_deref(),
+            cface: cface.as_deref(),
+            closed: None,
         };
-        let face_of = |c: usize| cface.as_ref().map_or(c / 3, |f| f[c] as usize);
+        let fnormal = |f: usize| fans.face_normal(positions, idx, f);
+        let face_of = |c: usize| fans.face_of(c);
         // One pass over every vertex's faces: the least closeness to its sum,
         // and whether they form a closed fan, with its order and joints. Each
         // block of vertices owns its run of corner slots.
