@@ -9,7 +9,7 @@ use meshlight_mesh::{
     vertex_normals,
 };
 use meshlight_ply::{
-    Column, ElementData, ElementDef, Header, ListColumn, ListLengths, PlyData, PlyMesh,
+    Column, ElementData, ElementDef, Header, ListColumn, ListLengths, MeshRest, PlyData, PlyMesh,
     PropertyData, PropertyDef, ScalarType,
 };
 use rayon::prelude::*;
@@ -80,7 +80,7 @@ pub struct MeshReport {
 pub fn convert(
     ply: PlyMesh,
     header: &Header,
-    rest: PlyData,
+    rest: MeshRest,
     args: MeshArgs,
     timings: &mut Timings,
 ) -> anyhow::Result<(PlyData, MeshReport)> {
@@ -184,43 +184,34 @@ struct Rest {
 }
 
 impl Rest {
-    /// Sorts `rest` by element; face data that does not match the mesh's faces
+    /// Takes `rest` apart; face data that does not match the mesh's faces
     /// (strips added faces, say) cannot follow them and goes to `dropped`.
-    fn of(rest: PlyData, mesh: &PolyMesh, dropped: &mut Vec<String>) -> Rest {
-        let mut out = Rest {
-            vertex: Vec::new(),
-            face: Vec::new(),
-            others: Vec::new(),
+    fn of(rest: MeshRest, mesh: &PolyMesh, dropped: &mut Vec<String>) -> Rest {
+        let columns = |e: Option<ElementData>, rows: usize, dropped: &mut Vec<String>| {
+            let Some(e) = e else { return Vec::new() };
+            let name = e.def.name;
+            e.def
+                .properties
+                .into_iter()
+                .zip(e.properties)
+                .filter(|(def, data)| {
+                    let fits = data.rows() == rows;
+                    if !fits {
+                        dropped.push(format!(
+                            "{name}.{} ({} rows for {rows})",
+                            def.name,
+                            data.rows()
+                        ));
+                    }
+                    fits
+                })
+                .collect()
         };
-        let vertex = ["vertex", "point", "vertices", "points"]
-            .into_iter()
-            .find(|n| rest.header.element_index(n).is_some());
-        let face = ["face", "faces"]
-            .into_iter()
-            .find(|n| rest.header.element_index(n).is_some());
-        for e in rest.elements {
-            let name = e.def.name.clone();
-            let (rows, dest) = if Some(name.as_str()) == vertex {
-                (mesh.positions().len(), &mut out.vertex)
-            } else if Some(name.as_str()) == face {
-                (mesh.face_count(), &mut out.face)
-            } else {
-                out.others.push(e);
-                continue;
-            };
-            for (def, data) in e.def.properties.into_iter().zip(e.properties) {
-                if data.rows() == rows {
-                    dest.push((def, data));
-                } else {
-                    dropped.push(format!(
-                        "{name}.{} ({} rows for {rows})",
-                        def.name,
-                        data.rows()
-                    ));
-                }
-            }
+        Rest {
+            vertex: columns(rest.vertex, mesh.positions().len(), dropped),
+            face: columns(rest.face, mesh.face_count(), dropped),
+            others: rest.others,
         }
-        out
     }
 
     /// After a crease split: the new vertices copy their sources' rows.

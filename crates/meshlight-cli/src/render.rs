@@ -68,11 +68,17 @@ pub struct Reuse<'a> {
     pub sphere: Option<Sphere>,
 }
 
+/// Whether preparing `mesh` for smooth shading in `scene` computes vertex
+/// normals (the file has none, or the scene asks for them).
+fn computes_normals(mesh: &PolyMesh, scene: &Scene) -> bool {
+    scene.normals.recompute || mesh.attributes.normals.is_none()
+}
+
 /// Whether preparing `mesh` for smooth shading in `scene` splits vertices at
 /// creases (so a [`CreaseSetup`] would serve it).
 #[must_use]
 pub fn splits_creases(mesh: &PolyMesh, scene: &Scene) -> bool {
-    (scene.normals.recompute || mesh.attributes.normals.is_none()) && scene.normals.crease < 180.0
+    computes_normals(mesh, scene) && scene.normals.crease < 180.0
 }
 
 /// [`prepare`] for any shading mode: vertex normals when `smooth`, the
@@ -95,7 +101,7 @@ pub fn prepare_with(
     let t = Instant::now();
     let w = weighting(scene.normals.weighting);
     // Normals computed here are unit already; the file's are normalised below.
-    let computed = smooth && (scene.normals.recompute || mesh.attributes.normals.is_none());
+    let computed = smooth && computes_normals(&mesh, scene);
     let mesh = if !computed {
         mesh.into_owned()
     } else if scene.normals.crease >= 180.0 {

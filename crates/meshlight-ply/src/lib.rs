@@ -54,7 +54,7 @@ pub use data::{
 };
 pub use error::{Error, ErrorDetail, ErrorKind, Location, Warning, WarningKind};
 pub use header::{ElementDef, Header, PropertyDef, PropertyType};
-pub use mesh::{Faces, PlyMesh, read_mesh, read_mesh_with_rest};
+pub use mesh::{Faces, MeshRest, PlyMesh, read_mesh, read_mesh_with_rest};
 pub use read::{FileBytes, Parallel, ReadOptions, read, read_file, read_header};
 pub use types::{Format, ScalarType};
 pub use write::{write, write_file};

@@ -192,19 +192,30 @@ pub fn read_mesh(
     Ok((header, mesh, warnings))
 }
 
+/// What the mesh view does not take from a file (see [`read_mesh_with_rest`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MeshRest {
+    /// The vertex element's other properties (one row per vertex), if any.
+    pub vertex: Option<ElementData>,
+    /// The face element's other properties (one row per face row), if any.
+    pub face: Option<ElementData>,
+    /// Every other element, whole, in file order.
+    pub others: Vec<ElementData>,
+}
+
 /// [`read_mesh`], also returning the rest of the file: every element and
-/// property the mesh view does not take, in file order, as [`PlyData`]. The
-/// vertex element keeps what is not x y z, normals, its colour group or its
-/// texture-coordinate group; the face element what is not its index list or
-/// colour group; strips are taken whole (they become faces); other elements
-/// stay whole. A writer of the mesh can put them back.
+/// property the mesh view does not take. The vertex element keeps what is not
+/// x y z, normals, its colour group or its texture-coordinate group; the face
+/// element what is not its index list or colour group; strips are taken whole
+/// (they become faces); other elements stay whole. A writer of the mesh can
+/// put them back.
 ///
 /// # Errors
 /// As [`read_mesh`].
 pub fn read_mesh_with_rest(
     bytes: &[u8],
     options: &ReadOptions<'_>,
-) -> Result<(Header, PlyMesh, PlyData, Vec<Warning>), Error> {
+) -> Result<(Header, PlyMesh, MeshRest, Vec<Warning>), Error> {
     let (mut data, positions) = read_impl(bytes, options, &VERTEX_ELEMENTS)?;
     let warnings = std::mem::take(&mut data.warnings);
     let header = data.header.clone();
@@ -215,9 +226,11 @@ pub fn read_mesh_with_rest(
 
 /// What the mesh view takes of an element.
 enum Taken {
-    /// These properties of the vertex or face element (the same choices as
+    /// These properties of the vertex element (the same choices as
     /// [`PlyMesh::from_data`]).
-    Some(Vec<&'static str>),
+    Vertex(Vec<&'static str>),
+    /// These properties of the face element.
+    Face(Vec<&'static str>),
     /// All of it (strips).
     All,
     /// Nothing (any other element).
@@ -256,7 +269,7 @@ fn taken_names(header: &Header, e: &ElementDef) -> Taken {
         if let Some(g) = UV_GROUPS.iter().find(|g| g.iter().all(|n| has(n))) {
             t.extend(g);
         }
-        Taken::Some(t)
+        Taken::Vertex(t)
     } else if Some(e.name.as_str()) == first(&["face", "faces"]) {
         let mut t: Vec<&'static str> = ["vertex_indices", "vertex_index"]
             .into_iter()
@@ -264,7 +277,7 @@ fn taken_names(header: &Header, e: &ElementDef) -> Taken {
             .into_iter()
             .collect();
         t.extend(colours());
-        Taken::Some(t)
+        Taken::Face(t)
     } else if e.name == "tristrips" {
         Taken::All
     } else {
@@ -275,27 +288,22 @@ fn taken_names(header: &Header, e: &ElementDef) -> Taken {
 /// Moves the properties and elements the mesh view does not take out of
 /// `data` (see [`read_mesh_with_rest`]). An element whose every property is
 /// left keeps copies in `data`, so that its row count is still known there.
-fn split_rest(data: &mut PlyData) -> PlyData {
-    let mut rest = PlyData {
-        header: Header::new(data.header.format),
-        elements: Vec::new(),
-        warnings: Vec::new(),
-    };
-    rest.header.comments = data.header.comments.clone();
-    rest.header.obj_info = data.header.obj_info.clone();
+fn split_rest(data: &mut PlyData) -> MeshRest {
+    let mut rest = MeshRest::default();
     let header = data.header.clone();
     let mut keep = Vec::with_capacity(data.elements.len());
     for mut e in std::mem::take(&mut data.elements) {
-        let taken = match taken_names(&header, &e.def) {
+        let (taken, slot) = match taken_names(&header, &e.def) {
             Taken::All => {
                 keep.push(e);
                 continue;
             }
             Taken::Nothing => {
-                rest.elements.push(e);
+                rest.others.push(e);
                 continue;
             }
-            Taken::Some(t) => t,
+            Taken::Vertex(t) => (t, &mut rest.vertex),
+            Taken::Face(t) => (t, &mut rest.face),
         };
         let left: Vec<usize> = (0..e.def.properties.len())
             .filter(|&i| !taken.contains(&e.def.properties[i].name.as_str()))
@@ -324,13 +332,12 @@ fn split_rest(data: &mut PlyData) -> PlyData {
             part.properties = moved;
         }
         if !part.def.properties.is_empty() {
-            rest.elements.push(part);
+            *slot = Some(part);
         }
         keep.push(e);
     }
     data.elements = keep;
     data.header.elements = data.elements.iter().map(|e| e.def.clone()).collect();
-    rest.header.elements = rest.elements.iter().map(|e| e.def.clone()).collect();
     rest
 }
 

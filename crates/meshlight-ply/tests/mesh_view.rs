@@ -139,28 +139,21 @@ fn the_rest_is_what_the_mesh_view_does_not_take() {
         m.uvs.as_deref(),
         Some(&[[0.1, 0.2], [0.5, 0.6], [0.9, 1.0]][..])
     );
-    let names = |e: &str| -> Vec<String> {
-        rest.element(e)
-            .map(|e| e.def.properties.iter().map(|p| p.name.clone()).collect())
+    let names = |e: Option<&meshlight_ply::ElementData>| -> Vec<String> {
+        e.map(|e| e.def.properties.iter().map(|p| p.name.clone()).collect())
             .unwrap_or_default()
     };
-    assert_eq!(names("vertex"), ["s", "t", "quality"]);
-    assert_eq!(names("face"), ["texcoord", "tag"]);
-    assert_eq!(names("camera"), ["f"]);
-    assert!(rest.element("tristrips").is_none());
-    let order: Vec<&str> = rest
-        .header
-        .elements
-        .iter()
-        .map(|e| e.name.as_str())
-        .collect();
-    assert_eq!(order, ["vertex", "face", "camera"]);
-    match rest.element("vertex").and_then(|e| e.property("quality")) {
+    assert_eq!(names(rest.vertex.as_ref()), ["s", "t", "quality"]);
+    assert_eq!(names(rest.face.as_ref()), ["texcoord", "tag"]);
+    let others: Vec<&str> = rest.others.iter().map(|e| e.def.name.as_str()).collect();
+    assert_eq!(others, ["camera"], "strips are taken whole");
+    assert_eq!(names(rest.others.first()), ["f"]);
+    match rest.vertex.as_ref().and_then(|e| e.property("quality")) {
         Some(PropertyData::Scalar(c)) => assert_eq!(c.to_f32_vec(), [5.0, 6.0, 7.0]),
         other => panic!("{other:?}"),
     }
     // Rows picked, repeated and reordered, for scalars and lists alike.
-    let face = rest.element("face").expect("face");
+    let face = rest.face.as_ref().expect("face");
     match face
         .property("texcoord")
         .expect("texcoord")
@@ -176,7 +169,8 @@ fn the_rest_is_what_the_mesh_view_does_not_take() {
         other => panic!("{other:?}"),
     }
     let quality = rest
-        .element("vertex")
+        .vertex
+        .as_ref()
         .and_then(|e| e.property("quality"))
         .expect("q");
     match quality.gather([2, 0, 2].into_iter()) {
