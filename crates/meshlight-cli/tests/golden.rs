@@ -10,7 +10,8 @@
 //!
 //! To regenerate after an intended change, run
 //! `MESHLIGHT_BLESS=1 cargo test -p meshlight-cli --test golden`, look at the
-//! new images, and commit them.
+//! new images, and commit them. A blessing run writes every image and then
+//! fails, so that it can never pass as a check.
 
 mod common;
 
@@ -26,15 +27,24 @@ fn golden_dir() -> PathBuf {
 }
 
 fn check(name: &str, mesh: &str, args: &[&str]) {
+    check_with_scene(name, mesh, None, args);
+}
+
+fn check_with_scene(name: &str, mesh: &str, scene: Option<&str>, args: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join(format!("{name}.png"));
     let input = corpus(mesh);
+    let scene_file = dir.path().join("scene.toml");
     let mut all = vec![
         "render",
         input.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
     ];
+    if let Some(text) = scene {
+        std::fs::write(&scene_file, text).unwrap();
+        all.extend(["--scene", scene_file.to_str().unwrap()]);
+    }
     all.extend_from_slice(args);
     let run = meshlight(&all);
     assert!(
@@ -45,7 +55,11 @@ fn check(name: &str, mesh: &str, args: &[&str]) {
     let golden = golden_dir().join(format!("{name}.png"));
     if std::env::var_os("MESHLIGHT_BLESS").is_some() {
         std::fs::copy(&out, &golden).unwrap();
-        return;
+        panic!(
+            "{name}: MESHLIGHT_BLESS is set, so {} was rewritten and nothing was checked; \
+             look at it, commit it, and run again without MESHLIGHT_BLESS",
+            golden.display()
+        );
     }
     let (a, b) = (read_png(&out), read_png(&golden));
     assert_eq!((a.0, a.1), (b.0, b.1), "{name}: size");
@@ -112,5 +126,37 @@ fn airplane_orthographic_supersampled() {
             "--gamma",
             "2.2",
         ],
+    );
+}
+
+#[test]
+fn bunny_point_and_spot_lights_phong_specular() {
+    // A warm point light with attenuation to the upper right, a narrow blue
+    // spot from the left with a cos^e falloff, a little ambient; Phong's
+    // mirror-vector highlight (not the default Blinn-Phong).
+    let scene = r#"
+[render]
+specular_model = "phong"
+
+[[light]]
+type = "point"
+position = [1.6, 1.4, 1.8]
+intensity = [1.0, 0.85, 0.6]
+ambient = 0.15
+attenuation = [1.0, 0.1, 0.02]
+
+[[light]]
+type = "spot"
+position = [-2.0, 0.5, 1.5]
+direction = [1.0, -0.2, -0.8]
+cutoff = 25.0
+exponent = 8.0
+intensity = [0.3, 0.5, 1.0]
+"#;
+    check_with_scene(
+        "bunny_point_spot_phong",
+        "stanford/bun_zipper.ply",
+        Some(scene),
+        &["--size", "160x120"],
     );
 }

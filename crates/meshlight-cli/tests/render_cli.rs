@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{corpus, mean_abs_diff, meshlight, read_png};
+use common::{assert_same_picture, corpus, meshlight, read_png};
 use serde_json::Value;
 
 fn pixel(img: &(u32, u32, Vec<u8>), x: u32, y: u32) -> [u8; 3] {
@@ -259,9 +259,7 @@ fn gpu_flag_renders_the_same_image_through_wgpu() {
         ok(&meshlight(&args));
     }
     let (a, b) = (read_png(&cpu), read_png(&gpu));
-    assert_eq!((a.0, a.1), (b.0, b.1));
-    let mean = mean_abs_diff(&a.2, &b.2);
-    assert!(mean <= 1.0, "mean difference {mean}/255");
+    assert_same_picture("render --gpu vs render", &b, &a, false);
     assert_ne!(
         pixel(&b, 60, 45),
         pixel(&b, 0, 0),

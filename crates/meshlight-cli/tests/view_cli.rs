@@ -8,7 +8,7 @@ mod common;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 
-use common::{corpus, mean_abs_diff, meshlight, read_png};
+use common::{assert_same_picture, corpus, mean_abs_diff, meshlight, read_png};
 
 /// An X server for one test, killed when dropped.
 struct Xvfb {
@@ -117,8 +117,7 @@ fn the_window_draws_the_mesh_and_saves_what_render_draws() {
         cpu.to_str().unwrap(),
     ]);
     assert!(r.status.success());
-    let mean = mean_abs_diff(&img.2, &read_png(&cpu).2);
-    assert!(mean <= 1.0, "window vs render: mean difference {mean}/255");
+    assert_same_picture("window vs render", &img, &read_png(&cpu), false);
 
     // A spotlight changes what the window shows.
     let scene = dir.path().join("spot.toml");
@@ -460,9 +459,7 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
     for (shot, scene) in [(&shot0, &s0), (&shot1, &s1), (&shot3, &s3)] {
         let img = read_png(shot);
         let cpu = render(scene, "cpu");
-        assert_eq!((img.0, img.1), (cpu.0, cpu.1));
-        let mean = mean_abs_diff(&img.2, &cpu.2);
-        assert!(mean <= 1.0, "window vs render of its scene: {mean}/255");
+        assert_same_picture("window vs render of its scene", &img, &cpu, true);
     }
     // The image changes when the light changes: without the spot it differs.
     let mut unlit = s1.clone();
@@ -546,8 +543,7 @@ fn a_closed_mesh_looks_the_same_with_its_back_faces_skipped() {
     ]);
     assert!(r.status.success());
     let (a, b) = (read_png(&shot), read_png(&cpu));
-    let mean = mean_abs_diff(&a.2, &b.2);
-    assert!(mean <= 1.0, "window vs render: {mean}/255");
+    assert_same_picture("window vs render", &a, &b, true);
 }
 
 /// Drops a file on the window as a file manager does (tests/xdnd_drop.py).

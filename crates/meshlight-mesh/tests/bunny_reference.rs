@@ -1,6 +1,7 @@
-//! Area-weighted vertex normals on the Stanford bunny against an independent
-//! reference: `reference_normals.py`, a plain numpy sum of cross products in
-//! float64. They must agree to within 1e-4.
+//! Vertex normals on the Stanford bunny, with each weighting, against an
+//! independent reference: `reference_normals.py`, plain numpy sums in
+//! float64 (cross products; unit normals times corner angles; unit normals).
+//! They must agree to within 1e-4.
 
 mod common;
 
@@ -10,11 +11,25 @@ use glam::Vec3;
 use meshlight_mesh::{FALLBACK_NORMAL, NormalWeighting, PolyMesh, vertex_normals};
 
 #[test]
-fn bunny_normals_match_the_numpy_reference() {
+fn bunny_area_normals_match_the_numpy_reference() {
+    check("area", NormalWeighting::Area);
+}
+
+#[test]
+fn bunny_angle_normals_match_the_numpy_reference() {
+    check("angle", NormalWeighting::Angle);
+}
+
+#[test]
+fn bunny_uniform_normals_match_the_numpy_reference() {
+    check("uniform", NormalWeighting::Uniform);
+}
+
+fn check(name: &str, weighting: NormalWeighting) {
     let corpus = common::corpus_dir();
     let bunny = corpus.join("stanford/bun_zipper.ply");
     assert!(bunny.is_file(), "missing {} (see .ci/run)", bunny.display());
-    let dir = std::env::temp_dir().join(format!("meshlight-ref-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("meshlight-ref-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let out = dir.join("normals.txt");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference_normals.py");
@@ -23,6 +38,7 @@ fn bunny_normals_match_the_numpy_reference() {
             script,
             bunny.to_str().expect("utf-8"),
             out.to_str().expect("utf-8"),
+            name,
         ])
         .status()
         .expect("python3 must be installed (with numpy; .ci/run installs it)");
@@ -44,7 +60,7 @@ fn bunny_normals_match_the_numpy_reference() {
     let (_, ply, _) =
         meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("read");
     let mesh = PolyMesh::from_ply(ply).expect("mesh");
-    let ours = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area);
+    let ours = vertex_normals(mesh.positions(), mesh.faces(), weighting);
     assert_eq!(ours.normals.len(), reference.len());
     let unused = reference.iter().filter(|r| **r == Vec3::ZERO).count();
     assert_eq!(
@@ -59,5 +75,8 @@ fn bunny_normals_match_the_numpy_reference() {
         }
         worst = worst.max((*a - *r).abs().max_element());
     }
-    assert!(worst <= 1e-4, "largest component difference {worst}");
+    assert!(
+        worst <= 1e-4,
+        "{name}: largest component difference {worst}"
+    );
 }

@@ -269,6 +269,48 @@ fn polygon_weighting_counts_each_face_once_per_corner() {
 }
 
 #[test]
+fn the_three_weightings_give_three_hand_worked_answers() {
+    // Vertex 0 at the origin is shared by two triangles:
+    // - 0 1 2, in the plane z = 0: cross product (0, 0, 1), corner angle 45 degrees;
+    // - 0 3 1, in the plane y = 0: cross product (0, 3, 0), corner angle 90 degrees.
+    // Area sums the cross products: (0, 3, 1)/sqrt(10). Uniform sums the
+    // unit normals: (0, 1, 1)/sqrt(2). Angle sums unit normals times angles:
+    // (0, pi/2, pi/4), that is (0, 2, 1)/sqrt(5).
+    let positions = [
+        Vec3::ZERO,
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(0.0, 0.0, 3.0),
+    ];
+    let faces = FaceList::triangles(&[0, 1, 2, 0, 3, 1]);
+    let at_origin = |w| vertex_normals(&positions, faces, w).normals[0];
+    let cases = [
+        (
+            NormalWeighting::Area,
+            Vec3::new(0.0, 3.0, 1.0) / 10f32.sqrt(),
+        ),
+        (
+            NormalWeighting::Uniform,
+            Vec3::new(0.0, 1.0, 1.0) / 2f32.sqrt(),
+        ),
+        (
+            NormalWeighting::Angle,
+            Vec3::new(0.0, 2.0, 1.0) / 5f32.sqrt(),
+        ),
+    ];
+    for (w, want) in cases {
+        let got = at_origin(w);
+        assert!(close(got, want, 1e-6), "{w:?}: {got}, want {want}");
+    }
+    // Vertex 1: corner angles 90 degrees in 0 1 2 and acos(1/sqrt(10)) in
+    // 0 3 1, so angle weighting gives (0, acos(1/sqrt(10)), pi/2), normalised.
+    let second = (1.0 / 10f32.sqrt()).acos();
+    let want = Vec3::new(0.0, second, std::f32::consts::FRAC_PI_2).normalize();
+    let got = vertex_normals(&positions, faces, NormalWeighting::Angle).normals[1];
+    assert!(close(got, want, 1e-6), "vertex 1: {got}, want {want}");
+}
+
+#[test]
 fn zero_length_vectors_never_become_nan() {
     // Vertex 3 is only in a degenerate face; vertex 4 in none.
     let p = vec![

@@ -157,6 +157,85 @@ fn analytic_sphere_directional_phong_and_blinn_phong() {
     assert_eq!(img.pixel(47, 47), [166, 166, 166, 255]);
 }
 
+/// The lecture's equation for one directional light, written out here from
+/// the formula and sharing no code with `meshlight-shading`:
+/// I = Ia ρa + Is ρd max(0, s·m) + Is ρsp max(0, r·v)^f, r = 2(s·m)m - s,
+/// the specular term only where s·m > 0.
+fn by_hand(s: Vec3, m: Vec3, v: Vec3, ia: f32, is: f32, mat: &Material) -> Vec3 {
+    let sm = s.x * m.x + s.y * m.y + s.z * m.z;
+    let mut i = ia * mat.ambient;
+    if sm > 0.0 {
+        i += is * mat.diffuse * sm;
+        let r = Vec3::new(
+            2.0 * sm * m.x - s.x,
+            2.0 * sm * m.y - s.y,
+            2.0 * sm * m.z - s.z,
+        );
+        let rv = r.x * v.x + r.y * v.y + r.z * v.z;
+        if rv > 0.0 {
+            i += is * mat.specular * rv.powf(mat.shininess);
+        }
+    }
+    i
+}
+
+#[test]
+fn side_lit_low_shininess_phong_reaches_the_rim() {
+    // A light from the right and a little in front (s.z > 0), f = 2. Near the
+    // right rim s.m is large but r.v = 2(s.m)m.z - s.z < 0, so the clamp on
+    // r.v decides those pixels (an even power would light them); on the left
+    // the light is behind the surface. Every pixel out to 0.99 of the radius
+    // is checked against the formula above.
+    let (p, idx) = sphere(128, 256);
+    let mesh = sphere_mesh(&p, &idx);
+    let s_dir = Vec3::new(1.0, 0.15, 0.25).normalize();
+    let light = Light {
+        ambient: Vec3::splat(0.1),
+        intensity: Vec3::splat(0.9),
+        ..Light::directional(-s_dir)
+    };
+    let mut s = settings(ortho_front(2.1), vec![light], 160);
+    s.specular = SpecularModel::Phong;
+    s.material = Material {
+        ambient: Vec3::splat(0.3),
+        diffuse: Vec3::splat(0.5),
+        specular: Vec3::splat(0.6),
+        shininess: 2.0,
+    };
+    let img = render(&mesh, &s).unwrap();
+    let (mut rim, mut clamped, mut checked) = (0, 0, 0);
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let wx = ((x as f32 + 0.5) / img.width as f32 - 0.5) * 2.1;
+            let wy = (0.5 - (y as f32 + 0.5) / img.height as f32) * 2.1;
+            let r2 = wx * wx + wy * wy;
+            if r2 > 0.99 * 0.99 {
+                continue;
+            }
+            let m = Vec3::new(wx, wy, (1.0 - r2).sqrt());
+            let want = q(by_hand(s_dir, m, Vec3::Z, 0.1, 0.9, &s.material));
+            let got = img.pixel(x, y);
+            assert!(
+                diff(got, want) <= 2,
+                "pixel ({x}, {y}) at {m}: got {got:?}, want {want:?}"
+            );
+            checked += 1;
+            if r2 > 0.9 {
+                rim += 1;
+                let sm = s_dir.dot(m);
+                if sm > 0.0 && (2.0 * sm * m - s_dir).dot(Vec3::Z) < 0.0 {
+                    clamped += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 15_000, "{checked} pixels checked");
+    assert!(
+        rim > 1_000 && clamped > 200,
+        "{rim} rim pixels, {clamped} clamped"
+    );
+}
+
 #[test]
 fn analytic_sphere_spotlight_cone() {
     let (p, idx) = sphere(96, 192);

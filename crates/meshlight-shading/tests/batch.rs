@@ -179,3 +179,62 @@ fn batch_results_are_lit_and_clamped() {
         "only ambient from behind: {back:?}"
     );
 }
+
+/// The batch shader on one point at the origin with normal +z, seen from
+/// `view` (a unit vector; the eye sits 5 units along it).
+fn batch_at_origin(light: Light, material: &Material, model: SpecularModel, view: Vec3) -> Vec3 {
+    let camera = Camera::looking_at(
+        5.0 * view,
+        Vec3::ZERO,
+        Vec3::Y,
+        Projection::Perspective {
+            fov_y_degrees: 40.0,
+        },
+        Vec3::ZERO,
+        1.0,
+    );
+    let shader = BatchShader::new(&[light], material, model, &camera, false);
+    let mut batch = Batch::default();
+    assert!(batch.push(Vec3::ZERO, Vec3::Z, Vec3::ZERO));
+    shader.shade(&mut batch);
+    batch.result(0)
+}
+
+fn tilted(degrees: f32) -> Vec3 {
+    let a = degrees.to_radians();
+    Vec3::new(a.sin(), 0.0, a.cos())
+}
+
+#[test]
+fn batch_clamps_the_specular_cosines_like_the_lecture() {
+    // Worked out by hand, not against the scalar code, so that one mutation
+    // made in both places still fails (see tests/model.rs for the angles).
+    let material = Material {
+        ambient: Vec3::ZERO,
+        diffuse: Vec3::splat(0.5),
+        specular: Vec3::splat(0.5),
+        shininess: 32.0,
+    };
+    // Phong, s and v 85 degrees from m on the same side: r.v = cos 170 < 0,
+    // so only the diffuse term 0.5 cos 85 remains (0.306 more without the clamp).
+    let s = tilted(85.0);
+    let got = batch_at_origin(Light::directional(-s), &material, SpecularModel::Phong, s);
+    let want = 0.5 * 85f32.to_radians().cos();
+    assert!(
+        (got - Vec3::splat(want)).abs().max_element() < 1e-6,
+        "{got}"
+    );
+    // Blinn-Phong, the light 100 degrees from m, v = m, f = 1: nothing at all
+    // (0.321 without the s.m > 0 guard).
+    let material = Material {
+        shininess: 1.0,
+        ..material
+    };
+    let got = batch_at_origin(
+        Light::directional(-tilted(100.0)),
+        &material,
+        SpecularModel::BlinnPhong,
+        Vec3::Z,
+    );
+    assert_eq!(got, Vec3::ZERO);
+}

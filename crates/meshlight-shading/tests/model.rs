@@ -85,29 +85,91 @@ fn phong_and_blinn_phong_follow_their_vectors() {
     assert!(close(t.specular, Vec3::splat(0.4 * cos15.powf(10.0)), 1e-6));
 }
 
+/// A material whose specular term is easy to follow by hand: ρ_sp = 0.5,
+/// no ambient.
+fn shiny(shininess: f32) -> Material {
+    Material {
+        ambient: Vec3::ZERO,
+        diffuse: Vec3::splat(0.5),
+        specular: Vec3::splat(0.5),
+        shininess,
+    }
+}
+
+/// `degrees` from +z in the xz plane, towards +x.
+fn tilted(degrees: f32) -> Vec3 {
+    let a = degrees.to_radians();
+    Vec3::new(a.sin(), 0.0, a.cos())
+}
+
 #[test]
 fn no_specular_from_behind_the_surface() {
-    // The light is below the surface, the viewer sees its mirror direction.
-    let light = Light::directional(Vec3::Z);
+    // Blinn-Phong: s is 100 degrees from m (the light is below the surface)
+    // and v = m. Then s.m = cos 100 < 0, so the light does not reach the
+    // surface and the specular term must be 0, although h = (s + v)/|s + v|
+    // lies 50 degrees from m with h.m = cos 50 > 0: dropping the s.m > 0
+    // guard gives 0.5 * cos 50 = 0.321 at f = 1.
+    let s = tilted(100.0);
+    let light = Light::directional(-s);
     let t = light_terms(
         &light,
         Vec3::ZERO,
         Vec3::Z,
-        -Vec3::Z,
-        &mat(),
+        Vec3::Z,
+        &shiny(1.0),
+        SpecularModel::BlinnPhong,
+    );
+    assert_eq!(t.diffuse, Vec3::ZERO);
+    assert_eq!(t.specular, Vec3::ZERO);
+    // Phong with the same light, the viewer on the mirror side: r.v > 0 but
+    // s.m < 0, so again nothing.
+    let t = light_terms(
+        &light,
+        Vec3::ZERO,
+        Vec3::Z,
+        tilted(-80.0),
+        &shiny(1.0),
         SpecularModel::Phong,
     );
     assert_eq!(t.diffuse, Vec3::ZERO);
     assert_eq!(t.specular, Vec3::ZERO);
+}
+
+#[test]
+fn phong_specular_is_zero_when_r_points_away_from_v() {
+    // s and v both 85 degrees from m on the same side: s.m = cos 85 > 0, so
+    // the light reaches the surface and the diffuse term is 0.5 cos 85; but
+    // r = 2(s.m)m - s is 85 degrees on the other side, 170 degrees from v,
+    // so r.v = cos 170 < 0 and the lecture's max(0, .) makes the specular
+    // term 0. Without the clamp an even exponent gives
+    // 0.5 * cos(170)^32 = 0.306.
+    let s = tilted(85.0);
+    let light = Light::directional(-s);
     let t = light_terms(
         &light,
         Vec3::ZERO,
         Vec3::Z,
-        Vec3::Z,
-        &mat(),
-        SpecularModel::BlinnPhong,
+        s,
+        &shiny(32.0),
+        SpecularModel::Phong,
+    );
+    let diffuse = 0.5 * 85f32.to_radians().cos();
+    assert!(
+        close(t.diffuse, Vec3::splat(diffuse), 1e-6),
+        "{}",
+        t.diffuse
     );
     assert_eq!(t.specular, Vec3::ZERO);
+    // The whole sum is the diffuse term alone.
+    let sum = shade(
+        &[light],
+        Vec3::ZERO,
+        Vec3::Z,
+        s,
+        &shiny(32.0),
+        SpecularModel::Phong,
+    );
+    assert!(close(sum, Vec3::splat(diffuse), 1e-6), "{sum}");
 }
 
 #[test]
