@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use meshlight_ply::{Header, PlyMesh, PropertyType, ReadOptions, Warning, read_mesh};
 use serde_json::{Value, json};
 
-use crate::meshops::{Analysis, analyse};
+use meshlight_pipeline::{Analysis, analyse};
 
 /// The mesh summary, from the loaded data.
 pub struct Summary {

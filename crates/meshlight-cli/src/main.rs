@@ -11,7 +11,6 @@ use meshlight_ply::{FileBytes, Format, ReadOptions};
 
 mod info;
 mod meshops;
-mod render;
 mod timings;
 mod view;
 
@@ -300,7 +299,7 @@ fn main() -> ExitCode {
     let result = run(cli.command, &mut timings);
     timings.finish();
     if let Some(style) = cli.timings {
-        timings.print(matches!(style, TimingsStyle::Json));
+        timings::print(&timings, matches!(style, TimingsStyle::Json));
     }
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -424,14 +423,15 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                         meshlight_ply::read_mesh_with_rest(b, o)
                     })?;
                 print_warnings(&src.name, &warnings);
-                let args = meshops::MeshArgs {
+                let args = meshlight_pipeline::MeshArgs {
                     triangulate,
-                    normals: normals.unwrap_or(meshops::NormalsMode::Keep),
+                    normals: normals.unwrap_or(meshops::NormalsMode::Keep).into(),
                     weighting: weighting.into(),
                     crease,
                 };
-                let (data, report) = meshops::convert(mesh, &header, rest, args, timings)
-                    .with_context(|| format!("{}: mesh", src.name))?;
+                let (data, report) =
+                    meshlight_pipeline::convert(mesh, &header, rest, args, timings)
+                        .with_context(|| format!("{}: mesh", src.name))?;
                 print_mesh_report(&src.name, &report);
                 data
             } else {
@@ -594,7 +594,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 bail!("--turntable needs at least 1 frame");
             }
             if print_scene && mesh.is_none() && example.is_none() {
-                print!("{}", render::effective(&sc, None).to_toml());
+                print!("{}", meshlight_pipeline::effective(&sc, None).to_toml());
                 return Ok(());
             }
             if let Some(out) = &output {
@@ -602,13 +602,13 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 if let Some(s) = &scene {
                     inputs.push(s.as_path());
                 }
-                render::check_output(out, &inputs)?;
+                check_output(out, &inputs)?;
             }
             let (_, prepared) = load_prepared(mesh, example, strict, &sc, timings)?;
             if print_scene {
                 print!(
                     "{}",
-                    render::effective(&sc, Some(prepared.sphere.radius)).to_toml()
+                    meshlight_pipeline::effective(&sc, Some(prepared.sphere.radius)).to_toml()
                 );
             }
             let Some(out) = output else {
@@ -622,7 +622,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 let flat = sc.render.shading == meshlight_scene::ShadingKind::Flat;
                 let mesh = meshlight_gpu::GpuMesh::upload(
                     renderer.device(),
-                    &render::raster_mesh(&prepared),
+                    &meshlight_pipeline::raster_mesh(&prepared),
                     flat,
                 )?;
                 timings.add("gpu_setup_ms", t);
@@ -635,7 +635,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 let t = Instant::now();
                 let image = match &gpu {
                     Some((renderer, mesh)) => {
-                        let settings = render::frame_settings(&prepared, &sc, az);
+                        let settings = meshlight_pipeline::frame_settings(&prepared, &sc, az);
                         let (image, stats) = renderer.render_with_stats(mesh, &settings)?;
                         timings.add("render_ms", t);
                         timings.add_ms("gpu_draw_ms", stats.draw_ms);
@@ -644,7 +644,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                         image
                     }
                     None => {
-                        let (image, stats) = render::render_frame(&prepared, &sc, az)?;
+                        let (image, stats) = meshlight_pipeline::render_frame(&prepared, &sc, az)?;
                         timings.add("render_ms", t);
                         timings.add_ms("render_vertex_ms", stats.vertex_ms);
                         timings.add_ms("render_bin_ms", stats.bin_ms);
@@ -654,12 +654,12 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     }
                 };
                 let path = if turntable.is_some() {
-                    render::frame_path(&out, k, frames)
+                    meshlight_pipeline::frame_path(&out, k, frames)
                 } else {
                     out.clone()
                 };
                 let t = Instant::now();
-                render::write_png(&image, &path)?;
+                meshlight_pipeline::write_png(&image, &path)?;
                 timings.add("encode_ms", t);
             }
             Ok(())
@@ -667,7 +667,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
     }
 }
 
-fn print_mesh_report(name: &str, r: &meshops::MeshReport) {
+fn print_mesh_report(name: &str, r: &meshlight_pipeline::MeshReport) {
     if let Some(t) = &r.tessellation {
         eprintln!(
             "note: {name}: {} faces -> {} triangles; {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area), {} zero-area slivers dropped",
@@ -749,7 +749,7 @@ fn load_prepared(
     strict: bool,
     sc: &meshlight_scene::Scene,
     timings: &mut Timings,
-) -> anyhow::Result<(String, render::Prepared)> {
+) -> anyhow::Result<(String, meshlight_pipeline::Prepared)> {
     let input = match (mesh, example) {
         (Some(path), _) => open(&path, timings)?,
         (None, Some(Example::Cube)) => Input {
@@ -768,7 +768,7 @@ fn load_prepared(
     let name = input.name.clone();
     drop(input);
     timings.add("load_ms", t);
-    let prepared = render::prepare(poly, sc, timings).context("preparing the mesh")?;
+    let prepared = meshlight_pipeline::prepare(poly, sc, timings).context("preparing the mesh")?;
     let tess = &prepared.report.tessellation;
     if tess.dropped_faces() > 0 {
         eprintln!(
@@ -787,4 +787,17 @@ fn same_file(a: &Path, b: &Path) -> bool {
         (Ok(x), Ok(y)) => x == y,
         _ => false,
     }
+}
+
+/// Checks that the output can be written before the work starts.
+fn check_output(out: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
+    for input in inputs {
+        if same_file(input, out) {
+            bail!(
+                "{}: refusing to overwrite an input file; choose another output path",
+                out.display()
+            );
+        }
+    }
+    Ok(())
 }

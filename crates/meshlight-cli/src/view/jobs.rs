@@ -16,8 +16,8 @@ use meshlight_mesh::{CreaseSetup, PolyMesh, Sphere};
 use meshlight_ply::{FileBytes, ReadOptions};
 use meshlight_scene::{NormalsSection, Scene};
 
-use crate::render::{self, Prepared, Reuse};
 use crate::timings::Timings;
+use meshlight_pipeline::{self as render, Prepared, Reuse};
 
 /// Where a mesh comes from.
 #[derive(Clone)]
@@ -205,7 +205,7 @@ pub fn recompute(
         },
         &mut Timings::new(),
     );
-    (r, setup)
+    (r.map_err(anyhow::Error::from), setup)
 }
 
 fn load(
@@ -269,8 +269,8 @@ mod tests {
     use meshlight_scene::{Scene, WeightingKind};
 
     use super::recompute;
-    use crate::render::{self, Prepared};
     use crate::timings::Timings;
+    use meshlight_pipeline::{self as render, Prepared};
 
     /// A lumpy closed surface (a sphere with ridges), triangles, with colours.
     fn lumpy() -> PolyMesh {

@@ -35,7 +35,7 @@ pub use jobs::Source;
 use jobs::{Done, Jobs, Loaded};
 use panel::{Actions, PanelInfo, UiState};
 
-use crate::render;
+use meshlight_pipeline as render;
 
 /// What `view` was asked to do.
 pub struct ViewArgs {

@@ -1,0 +1,66 @@
+//! The pipeline's errors.
+
+use std::path::PathBuf;
+
+/// What can go wrong between a file's bytes and an image on disk.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// The PLY bytes could not be read.
+    #[error(transparent)]
+    Ply(#[from] meshlight_ply::Error),
+    /// The PLY data does not make a mesh (an index out of range, a
+    /// non-finite position).
+    #[error("building the mesh")]
+    Mesh(#[source] meshlight_mesh::MeshError),
+    /// The scene's sizes or the mesh do not fit the rasterizer.
+    #[error(transparent)]
+    Render(#[from] meshlight_raster::RenderError),
+    /// The PNG encoder failed.
+    #[error("encoding the PNG")]
+    Encode(#[from] png::EncodingError),
+    /// A mesh with more vertices than a PLY `int` index can name.
+    #[error("too many vertices for int indices")]
+    TooManyVertices,
+    /// Writing an output file failed.
+    #[error("writing {}", path.display())]
+    Write {
+        /// The file that was to be written.
+        path: PathBuf,
+        /// The step that failed.
+        #[source]
+        source: WriteError,
+    },
+}
+
+/// The step of writing a file that failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WriteError {
+    /// The temporary file beside the output could not be created.
+    #[error("creating {}", path.display())]
+    Create {
+        /// The temporary file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The finished temporary file could not be renamed into place.
+    #[error("renaming {} to {}", from.display(), to.display())]
+    Rename {
+        /// The temporary file.
+        from: PathBuf,
+        /// The output.
+        to: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Writing the bytes failed.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// The PNG encoder failed.
+    #[error(transparent)]
+    Png(#[from] png::EncodingError),
+}

@@ -1,0 +1,153 @@
+//! Each frame's camera and rasterizer settings, and rendering it.
+
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Vec3};
+use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode};
+use meshlight_scene::{ProjectionKind, Scene};
+use meshlight_shading::{Camera, orbit_eye};
+
+use crate::{PipelineError, Prepared};
+
+/// The world-space frame of a mesh for a scene: its model transform and the
+/// centre and radius of its bounding sphere.
+#[must_use]
+pub fn world_frame(prepared: &Prepared, scene: &Scene) -> (Mat4, Vec3, f32) {
+    if scene.camera.fit {
+        (prepared.sphere.unit_transform(), Vec3::ZERO, 1.0)
+    } else {
+        (
+            Mat4::IDENTITY,
+            prepared.sphere.center,
+            prepared.sphere.radius,
+        )
+    }
+}
+
+/// The camera of a scene around a sphere, for an image of the given aspect.
+#[must_use]
+pub fn camera(scene: &Scene, center: Vec3, radius: f32, aspect: f32, azimuth: f32) -> Camera {
+    let c = &scene.camera;
+    let projection = scene.projection(2.0 * radius);
+    let up = Vec3::from_array(c.up);
+    let target = c.target.map_or(center, Vec3::from_array);
+    let eye = match (c.eye, c.distance) {
+        (Some(eye), _) => Some(Vec3::from_array(eye)),
+        (None, Some(d)) => Some(orbit_eye(target, d, azimuth, c.elevation)),
+        (None, None) => None,
+    };
+    match eye {
+        Some(eye) => Camera::looking_at(eye, target, up, projection, center, radius),
+        None => {
+            // Frame the sphere, widened to stay whole around another target.
+            let r = radius + (target - center).length();
+            let mut cam = Camera::framing(target, r, projection, azimuth, c.elevation, aspect);
+            if c.elevation.abs() < 89.999 {
+                cam.up = up;
+            }
+            let near_far = Camera::looking_at(cam.eye, target, cam.up, projection, center, radius);
+            cam.near = near_far.near;
+            cam.far = near_far.far;
+            cam
+        }
+    }
+}
+
+/// The rasterizer's settings for one frame of the prepared mesh.
+#[must_use]
+pub fn frame_settings(prepared: &Prepared, scene: &Scene, azimuth: f32) -> RenderSettings {
+    let (_, center, radius) = world_frame(prepared, scene);
+    let r = &scene.render;
+    let aspect = r.width as f32 / r.height as f32;
+    settings_for(
+        prepared,
+        scene,
+        camera(scene, center, radius, aspect, azimuth),
+    )
+}
+
+/// The rasterizer's settings for the scene seen through `cam`.
+#[must_use]
+pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSettings {
+    let (model, _, _) = world_frame(prepared, scene);
+    let r = &scene.render;
+    let to_world = cam.view().inverse();
+    let lights = scene
+        .light_sections()
+        .iter()
+        .map(|l| l.light().to_world(to_world))
+        .collect();
+    RenderSettings {
+        width: r.width,
+        height: r.height,
+        model,
+        camera: cam,
+        lights,
+        material: scene.material(),
+        vertex_colors: scene.material.vertex_colors,
+        shading: ShadingMode::from(r.shading),
+        specular: r.specular_model.into(),
+        background: r.background.vec(),
+        two_sided: r.two_sided,
+        cull: r.cull,
+        samples: r.samples,
+        gamma: r.gamma,
+    }
+}
+
+/// The prepared mesh as the rasterizers see it.
+#[must_use]
+pub fn raster_mesh(prepared: &Prepared) -> RasterMesh<'_> {
+    RasterMesh {
+        positions: &prepared.tri.positions,
+        indices: &prepared.tri.indices,
+        normals: prepared.normals.as_deref(),
+        colors: prepared.tri.attributes.colors.as_deref(),
+        flat_normals: prepared.flat.as_ref().map(|f| f.0.as_slice()),
+        flat_points: prepared.flat.as_ref().map(|f| f.1.as_slice()),
+    }
+}
+
+/// Renders one frame of the prepared mesh with the CPU rasterizer.
+///
+/// # Errors
+/// When the scene's sizes do not fit the rasterizer.
+pub fn render_frame(
+    prepared: &Prepared,
+    scene: &Scene,
+    azimuth: f32,
+) -> Result<(Image, meshlight_raster::Stats), PipelineError> {
+    let settings = frame_settings(prepared, scene, azimuth);
+    Ok(meshlight_raster::render_with_stats(
+        &raster_mesh(prepared),
+        &settings,
+    )?)
+}
+
+/// `OUT-000.png`, `OUT-001.png`, ... for frame `k` of a turntable.
+#[must_use]
+pub fn frame_path(out: &Path, k: u32, frames: u32) -> PathBuf {
+    let digits = frames.saturating_sub(1).to_string().len().max(3);
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "png".into());
+    out.with_file_name(format!("{stem}-{k:0digits$}.{ext}"))
+}
+
+/// Fills in what the scene leaves to the mesh, so a printed scene says exactly
+/// what was drawn: the lights, and the orthographic height.
+#[must_use]
+pub fn effective(scene: &Scene, radius: Option<f32>) -> Scene {
+    let mut s = scene.clone();
+    s.lights = Some(scene.light_sections());
+    if s.camera.projection == ProjectionKind::Orthographic && s.camera.ortho_height.is_none() {
+        let r = if s.camera.fit { Some(1.0) } else { radius };
+        s.camera.ortho_height = r.map(|r| 2.0 * r);
+    }
+    s
+}
