@@ -12,7 +12,6 @@ use meshlight_ply::{FileBytes, Format, ReadOptions};
 mod info;
 mod meshops;
 mod timings;
-mod view;
 
 use timings::Timings;
 
@@ -470,20 +469,21 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 None => None,
             };
             let source = match (mesh, example) {
-                (Some(path), _) => Some(view::Source::File(path)),
-                (None, Some(Example::Cube)) => {
-                    Some(view::Source::Static("example:cube".into(), EXAMPLE_CUBE))
-                }
+                (Some(path), _) => Some(meshlight_window::Source::File(path)),
+                (None, Some(Example::Cube)) => Some(meshlight_window::Source::Static(
+                    "example:cube".into(),
+                    EXAMPLE_CUBE,
+                )),
                 (None, None) => None,
             };
             let title = format!(
                 "meshlight - {}",
                 source
                     .as_ref()
-                    .map_or("drop a PLY file".into(), view::Source::name)
+                    .map_or("drop a PLY file".into(), meshlight_window::Source::name)
             );
             let t = Instant::now();
-            let report = view::run(view::ViewArgs {
+            let report = meshlight_window::run(meshlight_window::ViewArgs {
                 title,
                 source,
                 scene: sc,

@@ -364,7 +364,7 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
         )
     };
     let spot = glam::Vec3::from_array(s1.lights.as_ref().unwrap().last().unwrap().position);
-    let (hx, hy) = meshlight_view::project_to_pixel(&cam_of(&s1), spot, vw, vh);
+    let (hx, hy) = meshlight_viewer::project_to_pixel(&cam_of(&s1), spot, vw, vh);
     let x0 = 800.0 - vw;
     let at = |x: f32, y: f32| [(x0 + x).round().to_string(), y.round().to_string()];
     let [px, py] = at(hx, hy);
@@ -382,7 +382,7 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
         "dragging a light must not orbit"
     );
     let moved = glam::Vec3::from_array(s2.lights.as_ref().unwrap().last().unwrap().position);
-    let (mx, my) = meshlight_view::project_to_pixel(&cam_of(&s2), moved, vw, vh);
+    let (mx, my) = meshlight_viewer::project_to_pixel(&cam_of(&s2), moved, vw, vh);
     assert!(
         (mx - (hx + 60.0)).abs() < 2.0 && (my - hy).abs() < 2.0,
         "the light went from ({hx}, {hy}) to ({mx}, {my}), not 60 px right"

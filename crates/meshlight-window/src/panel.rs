@@ -5,9 +5,10 @@ use meshlight_scene::{
     WeightingKind,
 };
 use meshlight_shading::SpecularModel;
-use meshlight_view::{Inspection, OrbitMode};
+use meshlight_viewer::{Actions, Inspection, OrbitMode};
 
-/// What the panel edits.
+/// What the panel edits: a copy of the viewer's editable state, written
+/// back after the frame's widgets ran.
 pub struct UiState {
     pub scene: Scene,
     pub projection: ProjectionKind,
@@ -17,18 +18,6 @@ pub struct UiState {
     pub gizmos: bool,
     pub scene_path: String,
     pub mesh_path: String,
-}
-
-/// What the panel asked for this frame.
-#[derive(Default)]
-pub struct Actions {
-    pub save_scene: bool,
-    pub load_scene: bool,
-    pub open_mesh: bool,
-    pub add_spot: bool,
-    pub screenshot: bool,
-    pub dismiss_error: bool,
-    pub clear_inspector: bool,
 }
 
 /// What the panel shows.

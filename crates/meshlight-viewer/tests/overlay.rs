@@ -3,7 +3,7 @@
 
 use glam::{Mat4, Vec3};
 use meshlight_shading::{Camera, Light, Material, Projection, SpecularModel, shade_unit};
-use meshlight_view::{
+use meshlight_viewer::{
     drag_in_view_plane, inspect, light_gizmo, light_handle, normal_segments, project_to_pixel,
     spot_aim_handle, wire_edges,
 };

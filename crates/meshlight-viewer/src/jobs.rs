@@ -9,15 +9,29 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use anyhow::Context;
 use std::borrow::Cow;
 
 use meshlight_mesh::{CreaseSetup, PolyMesh, Sphere};
+use meshlight_pipeline::{PipelineError, Prepared, Reuse, Timings};
 use meshlight_ply::{FileBytes, ReadOptions};
 use meshlight_scene::{NormalsSection, Scene};
 
-use crate::timings::Timings;
-use meshlight_pipeline::{self as render, Prepared, Reuse};
+/// Why a load or a recompute failed.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// The file could not be read (the error names it).
+    #[error(transparent)]
+    Read(#[from] meshlight_ply::Error),
+    /// The mesh named `name` could not be built or prepared.
+    #[error("{name}")]
+    Mesh {
+        /// The mesh's display name.
+        name: String,
+        /// What failed.
+        #[source]
+        source: PipelineError,
+    },
+}
 
 /// Where a mesh comes from.
 #[derive(Clone)]
@@ -29,6 +43,8 @@ pub enum Source {
 }
 
 impl Source {
+    /// The name to show: the path, or the built-in's name.
+    #[must_use]
     pub fn name(&self) -> String {
         match self {
             Source::File(p) => p.display().to_string(),
@@ -40,8 +56,11 @@ impl Source {
 /// How far a load has got, shared with the loading thread.
 #[derive(Default)]
 pub struct Progress {
+    /// Bytes read so far.
     pub done: AtomicU64,
+    /// Bytes in all.
     pub total: AtomicU64,
+    /// What the load is doing now.
     pub stage: Mutex<&'static str>,
 }
 
@@ -53,6 +72,7 @@ impl Progress {
     }
 
     /// The fraction read, and what is being done.
+    #[must_use]
     pub fn now(&self) -> (f32, &'static str) {
         let total = self.total.load(Ordering::Relaxed).max(1);
         let done = self.done.load(Ordering::Relaxed);
@@ -63,13 +83,19 @@ impl Progress {
 
 /// A mesh read and prepared.
 pub struct Loaded {
+    /// The display name.
     pub name: String,
     /// The polygons as read, kept to recompute normals from.
     pub poly: Arc<PolyMesh>,
+    /// The mesh ready to draw in every shading mode.
     pub prepared: Prepared,
+    /// The reader's warnings, in words.
     pub warnings: Vec<String>,
+    /// Reading and building the mesh, milliseconds.
     pub load_ms: f64,
+    /// Preparing it (normals, tessellation), milliseconds.
     pub normals_ms: f64,
+    /// The normals settings `prepared` was made with.
     pub normals: NormalsSection,
     /// The angle-independent part of the crease normals, kept from the first
     /// recompute on (each later angle then costs only the grouping).
@@ -81,13 +107,14 @@ pub struct Loaded {
 
 /// What a finished job hands back.
 pub enum Done {
-    Loaded(Box<anyhow::Result<Loaded>>),
+    /// A mesh read and prepared, or why not.
+    Loaded(Box<Result<Loaded, JobError>>),
     /// Normals recomputed for these settings, for the mesh of this generation,
     /// with the crease setup used (to keep for the next angle).
     Normals(
         u64,
         NormalsSection,
-        Box<anyhow::Result<(Prepared, f64)>>,
+        Box<Result<(Prepared, f64), PipelineError>>,
         Option<Arc<CreaseSetup>>,
     ),
     /// A wireframe edge list for the mesh of this generation.
@@ -98,12 +125,23 @@ pub enum Done {
 pub struct Jobs {
     tx: Sender<Done>,
     rx: Receiver<Done>,
+    /// The load in flight: its name and progress.
     pub loading: Option<(String, Arc<Progress>)>,
+    /// Whether a normals recompute is in flight.
     pub normals: bool,
+    /// Whether a wireframe edge list is being built.
     pub wire: bool,
 }
 
+impl Default for Jobs {
+    fn default() -> Jobs {
+        Jobs::new()
+    }
+}
+
 impl Jobs {
+    /// No jobs.
+    #[must_use]
     pub fn new() -> Jobs {
         let (tx, rx) = channel();
         Jobs {
@@ -115,6 +153,8 @@ impl Jobs {
         }
     }
 
+    /// Whether any job is in flight.
+    #[must_use]
     pub fn pending(&self) -> bool {
         self.loading.is_some() || self.normals || self.wire
     }
@@ -169,7 +209,7 @@ impl Jobs {
         self.wire = true;
         let tx = self.tx.clone();
         std::thread::spawn(move || {
-            let edges = meshlight_view::wire_edges(&indices, source.as_deref().map(Vec::as_slice));
+            let edges = crate::wire_edges(&indices, source.as_deref().map(Vec::as_slice));
             let _ = tx.send(Done::Wire(generation, edges));
         });
     }
@@ -183,18 +223,17 @@ pub fn recompute(
     scene: &Scene,
     setup: Option<Arc<CreaseSetup>>,
     sphere: Option<Sphere>,
-) -> (anyhow::Result<Prepared>, Option<Arc<CreaseSetup>>) {
-    let w = render::weighting(scene.normals.weighting);
-    let setup = match setup {
-        Some(s) if s.weighting() == w => Some(s),
-        _ if render::splits_creases(poly, scene) => Some(Arc::new(CreaseSetup::new(
-            poly.positions(),
-            poly.faces(),
-            w,
-        ))),
-        s => s,
-    };
-    let r = render::prepare_with(
+) -> (Result<Prepared, PipelineError>, Option<Arc<CreaseSetup>>) {
+    let w = meshlight_pipeline::weighting(scene.normals.weighting);
+    let setup =
+        match setup {
+            Some(s) if s.weighting() == w => Some(s),
+            _ if meshlight_pipeline::splits_creases(poly, scene) => Some(Arc::new(
+                CreaseSetup::new(poly.positions(), poly.faces(), w),
+            )),
+            s => s,
+        };
+    let r = meshlight_pipeline::prepare_with(
         Cow::Borrowed(poly),
         scene,
         true,
@@ -205,7 +244,7 @@ pub fn recompute(
         },
         &mut Timings::new(),
     );
-    (r.map_err(anyhow::Error::from), setup)
+    (r, setup)
 }
 
 fn load(
@@ -213,7 +252,7 @@ fn load(
     scene: &Scene,
     strict: bool,
     progress: &Progress,
-) -> anyhow::Result<Loaded> {
+) -> Result<Loaded, JobError> {
     let t = Instant::now();
     let name = source.name();
     progress.stage("reading");
@@ -232,13 +271,16 @@ fn load(
         meshlight_ply::read_mesh(bytes, &opts).map_err(|e| e.with_path(&name))?;
     progress.done.store(bytes.len() as u64, Ordering::Relaxed);
     progress.stage("building the mesh");
-    let poly = PolyMesh::from_ply(ply).with_context(|| format!("{name}: building the mesh"))?;
+    let poly = PolyMesh::from_ply(ply).map_err(|e| JobError::Mesh {
+        name: name.clone(),
+        source: PipelineError::Mesh(e),
+    })?;
     let load_ms = t.elapsed().as_secs_f64() * 1000.0;
     progress.stage("checking the surface");
     let closure = meshlight_mesh::closure(poly.positions(), poly.faces());
     progress.stage("computing normals");
     let t = Instant::now();
-    let prepared = render::prepare_with(
+    let prepared = meshlight_pipeline::prepare_with(
         Cow::Borrowed(&poly),
         scene,
         true,
@@ -246,7 +288,10 @@ fn load(
         Reuse::default(),
         &mut Timings::new(),
     )
-    .with_context(|| format!("{name}: preparing the mesh"))?;
+    .map_err(|source| JobError::Mesh {
+        name: name.clone(),
+        source,
+    })?;
     Ok(Loaded {
         name,
         poly: Arc::new(poly),
@@ -268,9 +313,9 @@ mod tests {
     use meshlight_mesh::{PolyMesh, VertexAttributes};
     use meshlight_scene::{Scene, WeightingKind};
 
+    use meshlight_pipeline::{Prepared, Timings};
+
     use super::recompute;
-    use crate::timings::Timings;
-    use meshlight_pipeline::{self as render, Prepared};
 
     /// A lumpy closed surface (a sphere with ridges), triangles, with colours.
     fn lumpy() -> PolyMesh {
@@ -302,12 +347,12 @@ mod tests {
 
     fn fresh(poly: &PolyMesh, scene: &Scene) -> Prepared {
         let owned = std::borrow::Cow::Owned(poly.clone());
-        render::prepare_with(
+        meshlight_pipeline::prepare_with(
             owned,
             scene,
             true,
             true,
-            render::Reuse::default(),
+            meshlight_pipeline::Reuse::default(),
             &mut Timings::new(),
         )
         .expect("prepare")

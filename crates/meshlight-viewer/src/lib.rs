@@ -1,18 +1,45 @@
-//! What the interactive viewer computes, kept free of windows and GPUs so it
-//! can be tested: rays through pixels, picking the triangle under the cursor,
-//! and the camera controls (turntable or trackball orbit, pan, zoom towards
-//! the cursor).
+//! The interactive viewer without a window, GPU or widget toolkit, so that
+//! it can be tested and shared by every front end (the desktop window in
+//! `meshlight-window` today, a browser later):
+//!
+//! - [`Viewer`] (`state.rs`): the app's state: the scene being edited, the
+//!   mesh on show and its generation, the camera, the inspector's picked
+//!   point, the overlays' toggles, messages; what to draw
+//!   ([`Viewer::settings`]); finished jobs applied ([`Viewer::poll_jobs`]);
+//!   scenes saved and loaded;
+//! - input (`input.rs`): keys, the pointer (orbit, pan, light drags, clicks
+//!   and double clicks), the wheel, dropped files and the panel's
+//!   [`Actions`] as transitions, each handing back an [`Effect`] for the
+//!   front end (draw again, save a screenshot, quit);
+//! - what is drawn over the mesh from the state (`lighting.rs`): the light
+//!   gizmos and handles, and the lighting inspector at the picked point;
+//! - [`Jobs`] (`jobs.rs`): loading, normals recompute and wireframe edges on
+//!   threads, reporting through a channel that the front end polls;
+//! - rays through pixels, picking the triangle under the cursor, and the
+//!   camera controls (turntable or trackball orbit, pan, zoom towards the
+//!   cursor) (this file);
+//! - the overlays as world-space segments (`overlay.rs`) and the lighting
+//!   inspector (`inspect.rs`).
 //!
 //! Pixel coordinates follow the renderers: (0, 0) is the top-left corner of
 //! the image, pixel centres sit at half-integers, y grows downwards.
 
+pub mod input;
 pub mod inspect;
+pub mod jobs;
+mod lighting;
 pub mod overlay;
+pub mod state;
 
+pub use input::{Actions, Button, Effect, Key, Pointer};
 pub use inspect::{Inspection, LightAtPoint, inspect};
+pub use jobs::{Done, JobError, Jobs, Loaded, Progress, Source, recompute};
 pub use overlay::{
     Segment, drag_in_view_plane, light_gizmo, light_handle, normal_segments, spot_aim_handle,
     wire_edges,
+};
+pub use state::{
+    Current, DOUBLE_CLICK_MS, Handle, MAX_LIGHTS, Picked, Polled, Show, Viewer, error_chain,
 };
 
 use glam::{Mat4, Quat, Vec3};

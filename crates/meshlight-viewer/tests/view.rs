@@ -5,7 +5,7 @@ use glam::{Mat4, Vec3};
 use meshlight_raster::visibility;
 use meshlight_shading::orbit_eye;
 use meshlight_shading::{Camera, Projection};
-use meshlight_view::{Orbit, OrbitMode, pick, pixel_ray, project_to_pixel, ray_triangle};
+use meshlight_viewer::{Orbit, OrbitMode, pick, pixel_ray, project_to_pixel, ray_triangle};
 
 fn close(a: Vec3, b: Vec3, eps: f32) -> bool {
     (a - b).abs().max_element() <= eps
@@ -77,7 +77,7 @@ fn rays_go_through_their_pixels() {
 #[test]
 fn ray_triangle_hits_inside_and_misses_outside() {
     let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
-    let ray = |x: f32, y: f32| meshlight_view::Ray {
+    let ray = |x: f32, y: f32| meshlight_viewer::Ray {
         origin: Vec3::new(x, y, 2.0),
         dir: Vec3::NEG_Z,
     };
@@ -86,7 +86,7 @@ fn ray_triangle_hits_inside_and_misses_outside() {
     assert!(close(bary, Vec3::new(0.5, 0.25, 0.25), 1e-6));
     assert!(ray_triangle(&ray(0.8, 0.8), a, b, c).is_none());
     // Behind the origin.
-    let back = meshlight_view::Ray {
+    let back = meshlight_viewer::Ray {
         origin: Vec3::new(0.2, 0.2, -1.0),
         dir: Vec3::NEG_Z,
     };

@@ -1,0 +1,169 @@
+//! What the viewer draws over the mesh from its state: the light gizmos and
+//! their handles, and the lighting inspector at the picked point.
+
+use glam::{Mat3, Vec3};
+use meshlight_raster::RenderSettings;
+use meshlight_shading::Material;
+
+use crate::state::{Handle, Viewer};
+use crate::{Inspection, Segment, inspect, light_gizmo, light_handle, spot_aim_handle};
+
+fn lerp3(v: [Vec3; 3], b: Vec3) -> Vec3 {
+    v[0] * b.x + v[1] * b.y + v[2] * b.z
+}
+
+fn rgba(c: Vec3) -> [u8; 4] {
+    let c = c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
+    [c.x as u8, c.y as u8, c.z as u8, 255]
+}
+
+impl Viewer {
+    /// Each light's handles in the world, and the gizmo segments.
+    #[must_use]
+    pub fn gizmos(&self, settings: &RenderSettings) -> (Vec<(usize, Handle, Vec3)>, Vec<Segment>) {
+        let mut handles = Vec::new();
+        let mut segs = Vec::new();
+        let Some((_, center, radius)) = self.frame() else {
+            return (handles, segs);
+        };
+        for (i, l) in settings.lights.iter().enumerate() {
+            let bright = l.intensity / l.intensity.max_element().max(1e-6);
+            let mut color = rgba(bright * 0.6 + Vec3::splat(0.4));
+            if self.dragging.is_some_and(|(k, _)| k == i) {
+                color = [255, 255, 0, 255];
+            }
+            segs.extend(light_gizmo(l, center, radius, color));
+            handles.push((i, Handle::Position, light_handle(l, center, radius)));
+            if let Some(aim) = spot_aim_handle(l, radius) {
+                handles.push((i, Handle::Aim, aim));
+            }
+        }
+        (handles, segs)
+    }
+
+    /// The inspector's numbers at the picked point, and its vectors.
+    #[must_use]
+    pub fn inspection(&self, settings: &RenderSettings) -> Option<(Inspection, Vec<Segment>)> {
+        let p = self.picked?;
+        let m = self.mesh.as_ref()?;
+        let prepared = &m.loaded.prepared;
+        let tri = prepared.tri.triangles().get(p.triangle)?;
+        let idx = tri.map(|i| i as usize);
+        let pos = idx.map(|i| prepared.tri.positions[i]);
+        let model = settings.model;
+        let normal_matrix = Mat3::from_mat4(model).inverse().transpose();
+        let face = normal_matrix * (pos[1] - pos[0]).cross(pos[2] - pos[0]);
+        let flat = settings.shading == meshlight_raster::ShadingMode::Flat;
+        let (point, normal) = if flat {
+            let (n, c) = match &prepared.flat {
+                Some((n, c)) => (n[p.triangle], c[p.triangle]),
+                None => (
+                    (pos[1] - pos[0]).cross(pos[2] - pos[0]),
+                    (pos[0] + pos[1] + pos[2]) / 3.0,
+                ),
+            };
+            (model.transform_point3(c), normal_matrix * n)
+        } else {
+            let n = prepared.normals.as_ref()?;
+            (
+                model.transform_point3(lerp3(pos, p.bary)),
+                normal_matrix * lerp3(idx.map(|i| n[i]), p.bary),
+            )
+        };
+        let mut material: Material = settings.material;
+        if settings.vertex_colors
+            && let Some(cols) = &prepared.tri.attributes.colors
+        {
+            let c = idx.map(|i| {
+                let [r, g, b, _] = cols[i];
+                Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
+            });
+            let color = if flat {
+                (c[0] + c[1] + c[2]) / 3.0
+            } else {
+                lerp3(c, p.bary)
+            };
+            material = material.with_color(color);
+        }
+        let i = inspect(
+            point,
+            normal,
+            face,
+            &settings.camera,
+            &settings.lights,
+            &material,
+            settings.specular,
+            settings.two_sided,
+        );
+        let (_, _, radius) = self.frame()?;
+        let len = 0.35 * radius;
+        let mut segs = vec![
+            Segment {
+                a: point,
+                b: point + i.m * len,
+                color: [255, 255, 255, 255],
+            },
+            Segment {
+                a: point,
+                b: point + i.v * len,
+                color: [255, 220, 0, 255],
+            },
+        ];
+        for l in &i.lights {
+            if let Some(s) = l.s {
+                segs.push(Segment {
+                    a: point,
+                    b: point + s * len,
+                    color: [255, 120, 40, 255],
+                });
+                let other = match settings.specular {
+                    meshlight_shading::SpecularModel::Phong => l.r,
+                    meshlight_shading::SpecularModel::BlinnPhong => l.h,
+                };
+                segs.push(Segment {
+                    a: point,
+                    b: point + other * len * 0.8,
+                    color: [230, 80, 255, 255],
+                });
+            }
+        }
+        Some((i, segs))
+    }
+
+    /// The lighting inspector's numbers as TOML comments (a scene file
+    /// ignores them), so a saved view records the equation at the clicked point.
+    #[must_use]
+    pub fn inspector_comments(&self) -> String {
+        use std::fmt::Write;
+        let (Some(p), Some(s)) = (self.picked, self.settings()) else {
+            return String::new();
+        };
+        let Some((i, _)) = self.inspection(&s) else {
+            return String::new();
+        };
+        let v = |v: Vec3| format!("[{}, {}, {}]", v.x, v.y, v.z);
+        let mut out = String::from(
+            "\n# The lighting inspector at the clicked point (comments: not part of the scene).\n",
+        );
+        let _ = writeln!(out, "# pixel = [{}, {}]", p.pixel.0, p.pixel.1);
+        let _ = writeln!(out, "# point = {}", v(i.point));
+        let _ = writeln!(out, "# m = {}", v(i.m));
+        let _ = writeln!(out, "# v = {}", v(i.v));
+        for (k, l) in i.lights.iter().enumerate() {
+            let _ = writeln!(
+                out,
+                "# light {}: s = {}, s.m = {}, specular cosine = {}, ambient = {}, diffuse = {}, specular = {}",
+                k + 1,
+                l.s.map_or("none".into(), v),
+                l.s_dot_m,
+                l.specular_cos,
+                v(l.terms.ambient),
+                v(l.terms.diffuse),
+                v(l.terms.specular)
+            );
+        }
+        let _ = writeln!(out, "# sum = {}", v(i.sum));
+        let _ = writeln!(out, "# clamped = {}", v(i.clamped));
+        out
+    }
+}

@@ -1,0 +1,440 @@
+//! The viewer's state and its transitions, without a window, GPU or widget
+//! toolkit: the scene being edited, the mesh on show and its background
+//! jobs, the camera (orbit, projection, the 3-D view's rectangle), the
+//! pointer and what it is doing (orbiting, panning, dragging a light), the
+//! inspector's picked point, the overlays' toggles and the messages shown.
+//!
+//! A front end (the winit + egui window today, a browser later) turns its
+//! events into calls here ([`Viewer::key`], [`Viewer::cursor_moved`],
+//! [`Viewer::button`], [`Viewer::wheel`], [`Viewer::dropped`],
+//! [`Viewer::act`], in `input.rs`), draws what [`Viewer::settings`]
+//! describes, and carries out the [`Effect`](crate::Effect)s it is handed
+//! back (a screenshot, quitting), which need its GPU or event loop.
+
+use std::path::Path;
+
+use glam::{Mat4, Vec3};
+use meshlight_raster::RenderSettings;
+use meshlight_scene::{ProjectionKind, Scene, ShadingKind};
+use meshlight_shading::{Camera, Projection};
+
+use crate::input::Pointer;
+use crate::jobs::{Done, Jobs, Loaded, Source};
+use crate::{Hit, Orbit, pick, pixel_ray};
+
+/// The most lights a scene may have in the viewer (the GPU pipeline's limit).
+pub const MAX_LIGHTS: usize = 16;
+
+/// A click and the next one closer in time than this are a double click.
+pub const DOUBLE_CLICK_MS: f64 = 400.0;
+
+/// The mesh on show, and the generation its buffers belong to (each new mesh
+/// or new normals is a new generation, so results of older jobs are dropped).
+pub struct Current {
+    /// The mesh as loaded and prepared.
+    pub loaded: Loaded,
+    /// Its generation.
+    pub generation: u64,
+}
+
+/// A light handle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Handle {
+    /// A point or spot light's position, or where a directional light comes from.
+    Position,
+    /// A spot light's aim.
+    Aim,
+}
+
+/// A surface point picked for the inspector: a triangle and barycentrics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Picked {
+    /// The triangle.
+    pub triangle: usize,
+    /// Barycentric coordinates in it.
+    pub bary: Vec3,
+    /// The clicked pixel's centre in the 3-D view.
+    pub pixel: (f32, f32),
+}
+
+/// What is shown besides the shaded mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Show {
+    /// The wireframe.
+    pub wire: bool,
+    /// The normals.
+    pub normals: bool,
+    /// The light gizmos and their handles.
+    pub gizmos: bool,
+    /// The side panel.
+    pub panel: bool,
+    /// The help window.
+    pub help: bool,
+}
+
+/// What finished background jobs changed.
+#[derive(Default)]
+pub struct Polled {
+    /// Whether anything changed (draw again).
+    pub changed: bool,
+    /// A wireframe edge list for the mesh of this generation, to upload.
+    pub wire: Option<(u64, Vec<u32>)>,
+}
+
+/// The viewer's whole state.
+pub struct Viewer {
+    /// The scene being edited (its lights always listed in full).
+    pub scene: Scene,
+    /// The mesh on show.
+    pub mesh: Option<Current>,
+    generations: u64,
+    /// Background work: loading, normals, wireframe edges.
+    pub jobs: Jobs,
+    /// The camera's orbit.
+    pub orbit: Orbit,
+    /// The orbit that R returns to.
+    pub home: Orbit,
+    /// Perspective or orthographic.
+    pub projection_kind: ProjectionKind,
+    /// The orthographic view's height, world units.
+    pub ortho_height: f32,
+    /// The 3-D view's rectangle in the window, pixels: x, y, width, height.
+    pub viewport: [f32; 4],
+    /// The pointer.
+    pub pointer: Pointer,
+    /// The light handle being dragged.
+    pub dragging: Option<(usize, Handle)>,
+    /// The inspector's point.
+    pub picked: Option<Picked>,
+    /// The overlays and windows shown.
+    pub show: Show,
+    /// An error to show until dismissed.
+    pub message: Option<String>,
+    /// The last thing done, in words (saved a file, added a light).
+    pub status: String,
+    /// Where the panel saves and loads scenes.
+    pub scene_path: String,
+    /// The mesh path the panel opens.
+    pub mesh_path: String,
+    /// Treat every PLY warning as an error when loading.
+    pub strict: bool,
+    /// The window's title: `meshlight - NAME`.
+    pub title: String,
+    /// Screenshots saved so far (numbers the next one).
+    pub shots: u32,
+    /// The last mesh shown: reading it and preparing it, milliseconds.
+    pub loaded_ms: (f64, f64),
+}
+
+impl Viewer {
+    /// A viewer of `scene` with no mesh yet, its 3-D view the scene's size.
+    #[must_use]
+    pub fn new(scene: &Scene, title: String, strict: bool, panel: bool) -> Viewer {
+        let mut scene = scene.clone();
+        scene.lights = Some(scene.light_sections());
+        let (w, h) = (scene.render.width as f32, scene.render.height as f32);
+        Viewer {
+            projection_kind: scene.camera.projection,
+            scene,
+            mesh: None,
+            generations: 0,
+            jobs: Jobs::new(),
+            orbit: Orbit::from_angles(Vec3::ZERO, 3.0, 30.0, 20.0),
+            home: Orbit::from_angles(Vec3::ZERO, 3.0, 30.0, 20.0),
+            ortho_height: 2.0,
+            viewport: [0.0, 0.0, w, h],
+            pointer: Pointer::default(),
+            dragging: None,
+            picked: None,
+            show: Show {
+                wire: false,
+                normals: false,
+                gizmos: true,
+                panel,
+                help: false,
+            },
+            message: None,
+            status: String::new(),
+            scene_path: "meshlight-scene.toml".into(),
+            mesh_path: String::new(),
+            strict,
+            title,
+            shots: 0,
+            loaded_ms: (0.0, 0.0),
+        }
+    }
+
+    /// Starts loading a mesh in the background.
+    pub fn open(&mut self, source: Source) {
+        if let Source::File(p) = &source {
+            self.mesh_path = p.display().to_string();
+        }
+        self.jobs.load(source, &self.scene, self.strict);
+    }
+
+    /// Shows a mesh that is already loaded (as a finished load job would).
+    pub fn show_loaded(&mut self, loaded: Loaded) {
+        self.title = format!("meshlight - {}", loaded.name);
+        self.loaded_ms = (loaded.load_ms, loaded.normals_ms);
+        self.generations += 1;
+        self.mesh = Some(Current {
+            loaded,
+            generation: self.generations,
+        });
+        self.picked = None;
+        self.orbit_from_scene();
+        self.message = None;
+    }
+
+    /// Whether the view shows a mesh and no job is in flight.
+    #[must_use]
+    pub fn ready(&self) -> bool {
+        self.mesh.is_some() && !self.jobs.pending()
+    }
+
+    /// Whether the scene asks for flat shading.
+    #[must_use]
+    pub fn flat(&self) -> bool {
+        self.scene.render.shading == ShadingKind::Flat
+    }
+
+    /// The projection now.
+    #[must_use]
+    pub fn projection(&self) -> Projection {
+        match self.projection_kind {
+            ProjectionKind::Perspective => Projection::Perspective {
+                fov_y_degrees: self.scene.camera.fov_y,
+            },
+            ProjectionKind::Orthographic => Projection::Orthographic {
+                height: self.ortho_height,
+            },
+        }
+    }
+
+    /// The mesh's model transform, centre and radius in the world.
+    #[must_use]
+    pub fn frame(&self) -> Option<(Mat4, Vec3, f32)> {
+        self.mesh
+            .as_ref()
+            .map(|m| meshlight_pipeline::world_frame(&m.loaded.prepared, &self.scene))
+    }
+
+    /// The camera now.
+    #[must_use]
+    pub fn camera(&self) -> Camera {
+        let (_, center, radius) = self.frame().unwrap_or((Mat4::IDENTITY, Vec3::ZERO, 1.0));
+        self.orbit.camera(self.projection(), center, radius)
+    }
+
+    /// The scene as it is now: the 3-D view's size, the camera, mode and lights.
+    #[must_use]
+    pub fn scene_now(&self) -> Scene {
+        let mut s = self.scene.clone();
+        s.render.width = (self.viewport[2] as u32).max(1);
+        s.render.height = (self.viewport[3] as u32).max(1);
+        s.render.samples = 1;
+        s.camera.projection = self.projection_kind;
+        if self.projection_kind == ProjectionKind::Orthographic {
+            s.camera.ortho_height = Some(self.ortho_height);
+        }
+        let (az, el) = self.orbit.angles();
+        s.camera.azimuth = az;
+        s.camera.elevation = el;
+        s.camera.eye = Some(self.orbit.eye().to_array());
+        s.camera.up = self.orbit.up().to_array();
+        s.camera.distance = None;
+        s.camera.target = Some(self.orbit.target.to_array());
+        s.lights = Some(s.light_sections());
+        s
+    }
+
+    /// What to draw: the rasterizer's settings for the 3-D view, or `None`
+    /// without a mesh.
+    #[must_use]
+    pub fn settings(&self) -> Option<RenderSettings> {
+        let m = self.mesh.as_ref()?;
+        let mut s =
+            meshlight_pipeline::settings_for(&m.loaded.prepared, &self.scene, self.camera());
+        s.width = (self.viewport[2] as u32).max(1);
+        s.height = (self.viewport[3] as u32).max(1);
+        s.samples = 1;
+        // A closed surface facing outwards, seen from outside its bounding
+        // sphere: no back face can show, so skip them (half the triangles).
+        let (_, center, radius) = self.frame()?;
+        if m.loaded.closure.back_faces_hidden() && (s.camera.eye - center).length() > radius * 1.001
+        {
+            s.cull = true;
+        }
+        Some(s)
+    }
+
+    /// The cursor in the 3-D view's pixels.
+    #[must_use]
+    pub fn view_cursor(&self) -> (f32, f32) {
+        (
+            self.pointer.cursor.0 - self.viewport[0],
+            self.pointer.cursor.1 - self.viewport[1],
+        )
+    }
+
+    /// Whether the cursor is over the 3-D view.
+    #[must_use]
+    pub fn in_view(&self) -> bool {
+        let (x, y) = self.view_cursor();
+        x >= 0.0 && y >= 0.0 && x < self.viewport[2] && y < self.viewport[3]
+    }
+
+    /// The triangle at a point of the 3-D view (pixels), if the mesh is there.
+    #[must_use]
+    pub fn hit_at(&self, (x, y): (f32, f32)) -> Option<Hit> {
+        let m = self.mesh.as_ref()?;
+        let ray = pixel_ray(&self.camera(), x, y, self.viewport[2], self.viewport[3]);
+        let (model, _, _) = self.frame()?;
+        pick(
+            &ray,
+            &m.loaded.prepared.tri.positions,
+            &m.loaded.prepared.tri.indices,
+            model,
+        )
+    }
+
+    /// The orbit a scene's camera asks for, around the current mesh.
+    pub fn orbit_from_scene(&mut self) {
+        let (_, center, radius) = self.frame().unwrap_or((Mat4::IDENTITY, Vec3::ZERO, 1.0));
+        let (w, h) = (self.viewport[2].max(1.0), self.viewport[3].max(1.0));
+        let s = &self.scene;
+        let start = meshlight_pipeline::camera(s, center, radius, w / h, s.camera.azimuth);
+        let mode = self.orbit.mode;
+        let d = start.eye - start.target;
+        let mut orbit = Orbit::from_angles(
+            start.target,
+            d.length(),
+            d.x.atan2(d.z).to_degrees(),
+            (d.y / d.length().max(1e-20))
+                .clamp(-1.0, 1.0)
+                .asin()
+                .to_degrees(),
+        );
+        orbit.mode = mode;
+        self.orbit = orbit;
+        self.home = orbit;
+        self.projection_kind = s.camera.projection;
+        self.ortho_height = s.camera.ortho_height.unwrap_or(2.0 * radius);
+    }
+
+    /// Applies finished background jobs, and starts a normals recompute when
+    /// the scene's normals settings differ from the mesh's.
+    pub fn poll_jobs(&mut self) -> Polled {
+        let mut out = Polled::default();
+        while let Some(done) = self.jobs.poll() {
+            out.changed = true;
+            match done {
+                Done::Loaded(r) => match *r {
+                    Ok(loaded) => self.show_loaded(loaded),
+                    Err(e) => self.message = Some(error_chain(&e)),
+                },
+                Done::Normals(generation, normals, r, setup) => {
+                    let Some(m) = &mut self.mesh else { continue };
+                    if m.generation != generation {
+                        continue;
+                    }
+                    match *r {
+                        Ok((prepared, ms)) => {
+                            self.generations += 1;
+                            m.generation = self.generations;
+                            m.loaded.prepared = prepared;
+                            m.loaded.normals = normals;
+                            m.loaded.normals_ms = ms;
+                            m.loaded.crease = setup;
+                            self.picked = None;
+                        }
+                        Err(e) => {
+                            // Keep the old normals, and stop asking for these.
+                            m.loaded.normals = normals;
+                            self.message =
+                                Some(format!("recomputing normals: {}", error_chain(&e)));
+                        }
+                    }
+                }
+                Done::Wire(generation, edges) => {
+                    if self
+                        .mesh
+                        .as_ref()
+                        .is_some_and(|m| m.generation == generation)
+                    {
+                        out.wire = Some((generation, edges));
+                    }
+                }
+            }
+        }
+        // Normals settings that changed while a recompute ran (or just now).
+        if let Some(m) = &self.mesh
+            && !self.jobs.normals
+            && m.loaded.normals != self.scene.normals
+        {
+            self.jobs.normals(
+                m.generation,
+                m.loaded.poly.clone(),
+                &self.scene,
+                m.loaded.crease.clone(),
+                m.loaded.prepared.sphere,
+            );
+            out.changed = true;
+        }
+        out
+    }
+
+    /// Writes the scene as the window shows it (with the inspector's numbers
+    /// as comments), through a temporary file renamed into place.
+    ///
+    /// # Errors
+    /// When the path has no file name or the file cannot be written.
+    pub fn write_scene(&self, path: &Path) -> std::io::Result<()> {
+        let name = path
+            .file_name()
+            .ok_or_else(|| std::io::Error::other("the scene path has no file name"))?
+            .to_string_lossy();
+        let tmp = path.with_file_name(format!(".{name}.tmp"));
+        let mut text = self.scene_now().to_toml();
+        text.push_str(&self.inspector_comments());
+        std::fs::write(&tmp, text).map_err(|e| {
+            std::io::Error::new(e.kind(), format!("writing {}: {e}", tmp.display()))
+        })?;
+        std::fs::rename(&tmp, path).map_err(|e| {
+            std::io::Error::new(e.kind(), format!("renaming to {}: {e}", path.display()))
+        })
+    }
+
+    /// Loads a scene file, keeping the window's size; an error is shown.
+    pub fn load_scene(&mut self, path: &Path) {
+        let read = std::fs::read_to_string(path)
+            .map_err(|e| format!("reading {}: {e}", path.display()))
+            .and_then(|t| Scene::from_toml(&t).map_err(|e| format!("{}: {e}", path.display())));
+        match read {
+            Ok(mut s) => {
+                s.render.width = self.scene.render.width;
+                s.render.height = self.scene.render.height;
+                s.lights = Some(s.light_sections());
+                self.scene = s;
+                self.orbit_from_scene();
+                self.picked = None;
+                self.status = format!("loaded {}", path.display());
+                self.message = None;
+            }
+            Err(e) => self.message = Some(e),
+        }
+    }
+}
+
+/// An error and its causes, joined by ": " (as the command line prints them).
+#[must_use]
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        out.push_str(": ");
+        out.push_str(&c.to_string());
+        cause = c.source();
+    }
+    out
+}

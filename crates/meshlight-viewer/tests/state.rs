@@ -1,0 +1,352 @@
+//! The viewer's state and transitions, driven as a front end drives them but
+//! with no window: loading through the background jobs, keys, clicks and
+//! double clicks, light drags, the wheel, scenes saved and loaded, normals
+//! recomputed when the crease changes.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec3;
+use meshlight_scene::{LightType, ProjectionKind, Scene, ShadingKind, SpecularKind};
+use meshlight_viewer::{
+    Actions, Button, Effect, Handle, Key, MAX_LIGHTS, Source, Viewer, project_to_pixel,
+};
+
+const CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.ply");
+
+/// Polls the jobs until none is in flight (at most 20 s).
+fn settle(v: &mut Viewer) {
+    let start = Instant::now();
+    loop {
+        let _ = v.poll_jobs();
+        if !v.jobs.pending() {
+            // One more poll: a finished job may have queued a recompute.
+            let _ = v.poll_jobs();
+            if !v.jobs.pending() {
+                return;
+            }
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "jobs never finished"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A 200 x 150 viewer showing the lecture cube.
+fn cube_viewer() -> Viewer {
+    let mut scene = Scene::default();
+    scene.render.width = 200;
+    scene.render.height = 150;
+    let mut v = Viewer::new(&scene, "meshlight".into(), false, false);
+    v.open(Source::Static("example:cube".into(), CUBE));
+    assert!(v.jobs.pending());
+    settle(&mut v);
+    assert!(v.mesh.is_some(), "{:?}", v.message);
+    v
+}
+
+fn char_key(c: &str) -> Key {
+    Key::Char(c.into())
+}
+
+#[test]
+fn a_load_shows_the_mesh_framed_by_the_scenes_camera() {
+    let v = cube_viewer();
+    assert_eq!(v.title, "meshlight - example:cube");
+    assert!(v.ready());
+    let m = v.mesh.as_ref().unwrap();
+    // The default crease (60 degrees) splits the cube into 24 vertices.
+    assert_eq!(m.loaded.prepared.tri.positions.len(), 24);
+    assert!(m.loaded.closure.back_faces_hidden());
+    // The orbit starts where the scene's camera is: azimuth 30, elevation 20.
+    let (az, el) = v.orbit.angles();
+    assert!(
+        (az - 30.0).abs() < 1e-3 && (el - 20.0).abs() < 1e-3,
+        "{az} {el}"
+    );
+    // Closed and seen from outside: the view culls back faces.
+    let s = v.settings().expect("settings");
+    assert!(s.cull);
+    assert_eq!((s.width, s.height), (200, 150));
+}
+
+#[test]
+fn a_failed_load_is_a_message_and_no_mesh() {
+    let mut v = Viewer::new(&Scene::default(), "t".into(), false, true);
+    v.open(Source::Static(
+        "broken".into(),
+        b"ply\nformat ascii 1.0\nelement vertex 1\n",
+    ));
+    settle(&mut v);
+    assert!(v.mesh.is_none());
+    let m = v.message.as_deref().expect("a message");
+    assert!(m.contains("broken"), "{m}");
+    assert!(v.settings().is_none());
+}
+
+#[test]
+fn keys_switch_modes_and_toggles() {
+    let mut v = cube_viewer();
+    assert_eq!(v.scene.render.shading, ShadingKind::Phong);
+    for want in [ShadingKind::Flat, ShadingKind::Gouraud, ShadingKind::Phong] {
+        assert_eq!(v.key(&char_key("f")), Effect::Redraw);
+        assert_eq!(v.scene.render.shading, want);
+    }
+    assert_eq!(v.scene.render.specular_model, SpecularKind::BlinnPhong);
+    v.key(&char_key("B"));
+    assert_eq!(v.scene.render.specular_model, SpecularKind::Phong);
+    v.key(&char_key("o"));
+    assert_eq!(v.projection_kind, ProjectionKind::Orthographic);
+    assert!(matches!(
+        v.settings().unwrap().camera.projection,
+        meshlight_shading::Projection::Orthographic { .. }
+    ));
+    let before = v.show;
+    for k in ["w", "n", "g", "h", "l"] {
+        v.key(&char_key(k));
+    }
+    assert_eq!(
+        (
+            v.show.wire,
+            v.show.normals,
+            v.show.gizmos,
+            v.show.help,
+            v.show.panel
+        ),
+        (
+            !before.wire,
+            !before.normals,
+            !before.gizmos,
+            !before.help,
+            !before.panel
+        )
+    );
+    assert_eq!(v.key(&Key::Escape), Effect::Quit);
+    assert_eq!(v.key(&char_key("q")), Effect::None);
+    // Screenshots are numbered by what was saved.
+    let Effect::Screenshot(p) = v.key(&char_key("s")) else {
+        panic!("no screenshot")
+    };
+    assert_eq!(p.to_str(), Some("meshlight-screenshot-000.png"));
+    v.saved_screenshot(&p);
+    assert_eq!(
+        v.key(&Key::F12),
+        Effect::Screenshot("meshlight-screenshot-001.png".into())
+    );
+    assert_eq!(v.status, "saved meshlight-screenshot-000.png");
+}
+
+#[test]
+fn standard_views_and_reset() {
+    let mut v = cube_viewer();
+    v.key(&char_key("4"));
+    let (az, el) = v.orbit.angles();
+    assert!((az - 90.0).abs() < 1e-3 && el.abs() < 1e-3, "{az} {el}");
+    // From the right, the eye is on +x.
+    assert!(v.orbit.eye().x > 0.0 && v.orbit.eye().z.abs() < 1e-3);
+    v.orbit.drag(40.0, 10.0);
+    v.key(&char_key("r"));
+    assert_eq!(v.orbit.angles(), v.home.angles());
+}
+
+/// Puts the cursor at a point of the 3-D view and clicks (press, release).
+fn click_at(v: &mut Viewer, (x, y): (f32, f32), now_ms: f64) {
+    v.cursor_moved(x, y);
+    v.button(Button::Left, true, now_ms);
+    v.button(Button::Left, false, now_ms + 50.0);
+}
+
+#[test]
+fn a_click_inspects_a_double_click_centres_and_the_background_clears() {
+    let mut v = cube_viewer();
+    v.show.gizmos = false;
+    click_at(&mut v, (100.0, 75.0), 1000.0);
+    let p = v.picked.expect("the cube is under the centre");
+    assert_eq!(p.pixel, (100.5, 75.5));
+    let (i, segs) = v.inspection(&v.settings().unwrap()).expect("inspection");
+    assert_eq!(
+        segs.len(),
+        2 + 2 * i.lights.iter().filter(|l| l.s.is_some()).count()
+    );
+    // The point is on the fitted cube's surface: one coordinate at +-1/sqrt(3).
+    let (model, _, _) = v.frame().unwrap();
+    let on_file = model.inverse().transform_point3(i.point);
+    assert!(
+        (on_file.abs().max_element() - 1.0).abs() < 1e-4,
+        "{on_file}"
+    );
+    // A second click within the double-click time centres the view there.
+    let target = v.orbit.target;
+    click_at(&mut v, (100.0, 75.0), 1200.0);
+    assert!((v.orbit.target - target).length() > 1e-3);
+    assert!((v.orbit.target - i.point).length() < 1e-4);
+    // The same place 1.5 s later: a new single click, which inspects and
+    // does not move the view.
+    let target = v.orbit.target;
+    v.picked = None;
+    click_at(&mut v, (100.0, 75.0), 2700.0);
+    assert!(v.picked.is_some());
+    assert_eq!(v.orbit.target, target);
+    // Clicking the background, much later: the inspector clears.
+    click_at(&mut v, (2.0, 2.0), 5000.0);
+    assert!(v.picked.is_none());
+    assert_eq!(v.orbit.target, target);
+    // A press outside the 3-D view is not the view's.
+    v.viewport = [50.0, 0.0, 150.0, 150.0];
+    v.cursor_moved(10.0, 10.0);
+    assert_eq!(v.button(Button::Left, true, 9000.0), Effect::None);
+    assert!(!v.pointer.buttons[0]);
+}
+
+#[test]
+fn a_drag_orbits_and_is_not_a_click() {
+    let mut v = cube_viewer();
+    v.show.gizmos = false;
+    let before = v.orbit.angles();
+    v.cursor_moved(100.0, 75.0);
+    v.button(Button::Left, true, 0.0);
+    assert_eq!(v.cursor_moved(130.0, 75.0), Effect::Redraw);
+    v.button(Button::Left, false, 10.0);
+    assert!(v.picked.is_none(), "a drag does not inspect");
+    let after = v.orbit.angles();
+    assert!((after.0 - before.0).abs() > 1.0, "{before:?} -> {after:?}");
+    // Without a button, moving does nothing.
+    assert_eq!(v.cursor_moved(10.0, 10.0), Effect::None);
+}
+
+#[test]
+fn dragging_a_lights_handle_moves_the_light() {
+    let mut v = cube_viewer();
+    v.add_spot();
+    let i = v.scene.lights.as_ref().unwrap().len() - 1;
+    let s = v.settings().unwrap();
+    let (handles, _) = v.gizmos(&s);
+    let (_, _, at) = handles
+        .iter()
+        .find(|(k, h, _)| *k == i && *h == Handle::Position)
+        .copied()
+        .expect("the spot's handle");
+    let (x, y) = project_to_pixel(&s.camera, at, 200.0, 150.0);
+    assert!(
+        (0.0..200.0).contains(&x) && (0.0..150.0).contains(&y),
+        "in view"
+    );
+    let before = v.scene.lights.as_ref().unwrap()[i].position;
+    v.cursor_moved(x, y);
+    v.button(Button::Left, true, 0.0);
+    assert_eq!(v.dragging, Some((i, Handle::Position)));
+    v.cursor_moved(x + 20.0, y + 10.0);
+    v.button(Button::Left, false, 10.0);
+    assert_eq!(v.dragging, None);
+    assert!(v.picked.is_none(), "releasing a drag is not a click");
+    let after = v.scene.lights.as_ref().unwrap()[i].position;
+    assert_ne!(before, after);
+    // The handle followed the cursor.
+    let moved = v.gizmos(&v.settings().unwrap()).0[handles
+        .iter()
+        .position(|(k, h, _)| *k == i && *h == Handle::Position)
+        .unwrap()]
+    .2;
+    let (mx, my) = project_to_pixel(&v.settings().unwrap().camera, moved, 200.0, 150.0);
+    assert!(
+        (mx - x - 20.0).abs() < 0.5 && (my - y - 10.0).abs() < 0.5,
+        "{mx} {my}"
+    );
+}
+
+#[test]
+fn spot_lights_are_added_up_to_the_limit() {
+    let mut v = cube_viewer();
+    let start = v.scene.lights.as_ref().unwrap().len();
+    let effect = v.act(&Actions {
+        add_spot: true,
+        ..Actions::default()
+    });
+    assert_eq!(effect, Effect::Redraw);
+    let lights = v.scene.lights.as_ref().unwrap();
+    assert_eq!(lights.len(), start + 1);
+    let spot = lights.last().unwrap();
+    assert_eq!(spot.kind, LightType::Spot);
+    // Aimed at the orbit's target.
+    let aim = Vec3::from_array(spot.direction);
+    let to_target = (v.orbit.target - Vec3::from_array(spot.position)).normalize();
+    assert!((aim - to_target).length() < 1e-5);
+    while v.scene.lights.as_ref().unwrap().len() < MAX_LIGHTS {
+        v.add_spot();
+    }
+    v.add_spot();
+    assert_eq!(v.scene.lights.as_ref().unwrap().len(), MAX_LIGHTS);
+    assert_eq!(v.status, format!("at most {MAX_LIGHTS} lights"));
+    assert_eq!(v.act(&Actions::default()), Effect::None);
+}
+
+#[test]
+fn the_wheel_zooms_towards_the_cursor() {
+    let mut v = cube_viewer();
+    let d = v.orbit.distance;
+    v.cursor_moved(100.0, 75.0);
+    assert_eq!(v.wheel(2.0), Effect::Redraw);
+    assert!(v.orbit.distance < d * 0.8, "{} -> {}", d, v.orbit.distance);
+    v.cursor_moved(-5.0, 10.0);
+    assert_eq!(v.wheel(2.0), Effect::None, "outside the view");
+}
+
+#[test]
+fn a_saved_scene_loads_back_to_the_same_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("view.toml");
+    let mut v = cube_viewer();
+    v.key(&char_key("3"));
+    v.key(&char_key("f"));
+    v.show.gizmos = false;
+    click_at(&mut v, (100.0, 75.0), 0.0);
+    v.scene_path = path.display().to_string();
+    v.act(&Actions {
+        save_scene: true,
+        ..Actions::default()
+    });
+    assert_eq!(v.status, format!("saved {}", path.display()));
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("# The lighting inspector"), "{text}");
+    let saved = v.scene_now();
+    let mut w = cube_viewer();
+    w.dropped(path.clone());
+    assert!(w.message.is_none(), "{:?}", w.message);
+    assert_eq!(w.scene.render.shading, ShadingKind::Flat);
+    let (a, b) = (w.orbit.angles(), v.orbit.angles());
+    assert!(
+        (a.0 - b.0).abs() < 1e-3 && (a.1 - b.1).abs() < 1e-3,
+        "{a:?} {b:?}"
+    );
+    // The window keeps its own size.
+    assert_eq!((w.scene.render.width, w.scene.render.height), (200, 150));
+    assert_eq!(saved.render.width, 200);
+    // A broken scene is a message naming the file, and changes nothing.
+    std::fs::write(&path, "[camera]\nazimuth = \"left\"\n").unwrap();
+    w.load_scene(&path);
+    let m = w.message.clone().expect("message");
+    assert!(m.contains("view.toml"), "{m}");
+    assert_eq!(w.scene.render.shading, ShadingKind::Flat);
+}
+
+#[test]
+fn a_new_crease_recomputes_the_normals_in_the_background() {
+    let mut v = cube_viewer();
+    let generation = v.mesh.as_ref().unwrap().generation;
+    v.scene.normals.crease = 180.0;
+    let polled = v.poll_jobs();
+    assert!(polled.changed && v.jobs.normals, "a recompute starts");
+    settle(&mut v);
+    let m = v.mesh.as_ref().unwrap();
+    assert!(m.generation > generation);
+    assert_eq!(m.loaded.normals, v.scene.normals);
+    // Fully smooth: the 8 corners, each normal pointing out of its corner.
+    let p = &m.loaded.prepared;
+    assert_eq!(p.tri.positions.len(), 8);
+    for (q, n) in p.tri.positions.iter().zip(p.normals.as_ref().unwrap()) {
+        assert!((*n - q.normalize()).length() < 1e-5);
+    }
+    // Nothing more to do.
+    assert!(!v.poll_jobs().changed);
+}

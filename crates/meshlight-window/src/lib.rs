@@ -1,0 +1,460 @@
+//! `meshlight view`: a winit window drawing a [`meshlight_viewer::Viewer`]
+//! through the GPU pipeline, with an egui side panel beside the 3-D view.
+//!
+//! This crate is plumbing only. The viewer's state and every transition
+//! (keys, pointer, drops, panel actions, background jobs) live in
+//! `meshlight-viewer`; here winit's events are turned into calls on it
+//! (`lib.rs`), the GPU buffers follow it and frames are drawn (`gfx.rs`), and
+//! egui shows and edits it (`panel.rs`). See `panel::HELP` for the mouse and
+//! keys.
+
+mod gfx;
+mod panel;
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, anyhow};
+use meshlight_scene::{Scene, ShadingKind};
+use meshlight_viewer::{Button, Effect, Key, Viewer};
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::NamedKey;
+use winit::window::WindowId;
+
+use gfx::Gfx;
+use panel::{PanelInfo, UiState};
+
+pub use meshlight_viewer::Source;
+
+/// What `view` was asked to do.
+pub struct ViewArgs {
+    /// The window's title.
+    pub title: String,
+    /// The mesh to open (none: an empty window, waiting for a dropped file).
+    pub source: Option<Source>,
+    /// The scene to start from.
+    pub scene: Scene,
+    /// Save a screenshot after this many frames of the loaded mesh, then exit.
+    pub screenshot_after: Option<(u32, PathBuf)>,
+    /// Show the side panel at the start.
+    pub panel: bool,
+    /// Treat every PLY warning as an error.
+    pub strict: bool,
+}
+
+/// What happened in the window, for `--timings`.
+#[derive(Default)]
+pub struct ViewReport {
+    /// Frames drawn with a mesh.
+    pub frames: u32,
+    /// Their mean time, milliseconds (the first, which uploads the mesh, left out).
+    pub mean_frame_ms: f64,
+    /// The adapter, in words.
+    pub adapter: String,
+    /// Reading and building the last mesh, milliseconds.
+    pub load_ms: f64,
+    /// Preparing it, milliseconds.
+    pub normals_ms: f64,
+}
+
+/// The window around a viewer: the GPU side, egui, and the frame counters.
+struct App {
+    viewer: Viewer,
+    screenshot_after: Option<(u32, PathBuf)>,
+    gfx: Option<Gfx>,
+    egui: egui::Context,
+    /// The clock of the viewer's double clicks.
+    clock: Instant,
+    frames: u32,
+    frame_ms_total: f64,
+    last_frame_ms: f64,
+    fatal: Option<anyhow::Error>,
+}
+
+impl App {
+    fn redraw_later(&self) {
+        if let Some(g) = &self.gfx {
+            g.window.request_redraw();
+        }
+    }
+
+    fn window_size(&self) -> (f32, f32) {
+        match &self.gfx {
+            Some(g) => g.size(),
+            None => (
+                self.viewer.scene.render.width as f32,
+                self.viewer.scene.render.height as f32,
+            ),
+        }
+    }
+
+    /// Applies finished jobs (uploading a finished wireframe). Returns
+    /// whether anything changed.
+    fn poll_jobs(&mut self) -> bool {
+        let polled = self.viewer.poll_jobs();
+        if let (Some((generation, edges)), Some(g)) = (&polled.wire, &mut self.gfx) {
+            g.upload_wire(&mut self.viewer, *generation, edges);
+        }
+        polled.changed
+    }
+
+    /// Carries out what the viewer handed back.
+    fn apply(&mut self, event_loop: &ActiveEventLoop, effect: Effect) -> anyhow::Result<()> {
+        match effect {
+            Effect::None => return Ok(()),
+            Effect::Redraw => {}
+            Effect::Quit => event_loop.exit(),
+            Effect::Screenshot(path) => {
+                let g = self.gfx.as_mut().context("no window")?;
+                g.screenshot(&mut self.viewer, &path, true)?;
+            }
+        }
+        self.redraw_later();
+        Ok(())
+    }
+
+    fn redraw(&mut self) -> anyhow::Result<()> {
+        self.poll_jobs();
+        self.draw()?;
+        if let Some((after, path)) = &self.screenshot_after {
+            if self.viewer.ready() && self.frames >= *after {
+                let path = path.clone();
+                let g = self.gfx.as_mut().context("no window")?;
+                g.screenshot(&mut self.viewer, &path, false)?;
+            } else {
+                self.redraw_later();
+            }
+        }
+        Ok(())
+    }
+
+    /// One frame: the panel first (it decides the 3-D view's rectangle and
+    /// may change the scene), then the GPU buffers, then the drawing.
+    fn draw(&mut self) -> anyhow::Result<()> {
+        let t = Instant::now();
+        let raw = {
+            let g = self.gfx.as_mut().context("no window")?;
+            g.egui_state.take_egui_input(&g.window)
+        };
+        let v = &mut self.viewer;
+        let pre = v.settings();
+        let inspected = pre.as_ref().and_then(|s| v.inspection(s));
+        let mut st = UiState {
+            scene: v.scene.clone(),
+            projection: v.projection_kind,
+            orbit_mode: v.orbit.mode,
+            wire: v.show.wire,
+            normals: v.show.normals,
+            gizmos: v.show.gizmos,
+            scene_path: std::mem::take(&mut v.scene_path),
+            mesh_path: std::mem::take(&mut v.mesh_path),
+        };
+        let mut act = meshlight_viewer::Actions::default();
+        let ctx = self.egui.clone();
+        let mut central = None;
+        let mut out = {
+            let loading = v
+                .jobs
+                .loading
+                .as_ref()
+                .map(|(name, p)| (name.as_str(), p.now()));
+            let m = v.mesh.as_ref().map(|m| &m.loaded);
+            let g = self.gfx.as_ref().context("no window")?;
+            let info = PanelInfo {
+                name: m.map_or("(no mesh: drop a PLY file here)", |m| m.name.as_str()),
+                vertices: m.map_or(0, |m| m.prepared.tri.positions.len()),
+                triangles: m.map_or(0, |m| m.prepared.tri.triangle_count()),
+                dropped: m.map_or(0, |m| m.prepared.report.tessellation.dropped_faces()),
+                warnings: m.map_or(&[][..], |m| m.warnings.as_slice()),
+                load_ms: m.map_or(0.0, |m| m.load_ms),
+                normals_ms: m.map_or(0.0, |m| m.normals_ms),
+                has_file_normals: m.is_some_and(|m| m.poly.attributes.normals.is_some()),
+                closed: m.is_some_and(|m| m.closure.back_faces_hidden()),
+                frame_ms: self.last_frame_ms,
+                adapter: &g.adapter,
+                status: &v.status,
+                error: v.message.as_deref(),
+                loading: loading.map(|(n, (f, s))| (n, f, s)),
+                normals_busy: v.jobs.normals,
+                wire_busy: v.jobs.wire,
+                normals_stride: g.normals_stride(),
+                inspection: inspected.as_ref().map(|i| &i.0),
+                specular: v.scene.render.specular_model.into(),
+                dragging_light: v.dragging.map(|d| d.0),
+            };
+            let (show_panel, show_help) = (v.show.panel, v.show.help);
+            ctx.run_ui(raw, |ui| {
+                if show_panel {
+                    panel::panel(ui, &mut st, &info, &mut act);
+                }
+                panel::windows(ui.ctx(), &info, show_help, &mut act);
+                central = Some(ui.available_rect_before_wrap());
+            })
+        };
+        v.scene = st.scene;
+        v.projection_kind = st.projection;
+        v.orbit.mode = st.orbit_mode;
+        v.show.wire = st.wire;
+        v.show.normals = st.normals;
+        v.show.gizmos = st.gizmos;
+        v.scene_path = st.scene_path;
+        v.mesh_path = st.mesh_path;
+        let ppp = out.pixels_per_point;
+        let (ww, wh) = self.window_size();
+        let v = &mut self.viewer;
+        if let Some(r) = central {
+            let x0 = (r.min.x * ppp).round().clamp(0.0, ww - 1.0);
+            let y0 = (r.min.y * ppp).round().clamp(0.0, wh - 1.0);
+            let x1 = (r.max.x * ppp).round().clamp(x0 + 1.0, ww);
+            let y1 = (r.max.y * ppp).round().clamp(y0 + 1.0, wh);
+            v.viewport = [x0, y0, x1 - x0, y1 - y0];
+        }
+        let g = self.gfx.as_mut().context("no window")?;
+        if let Err(e) = g.sync(v) {
+            v.message = Some(format!("{e:#}"));
+            v.scene.render.shading = ShadingKind::Flat;
+            g.sync(v)?;
+        }
+        let mut on_top = Vec::new();
+        if let Some(s) = &v.settings()
+            && v.show.gizmos
+        {
+            on_top.extend(v.gizmos(s).1);
+        }
+        // The inspector's vectors, as the panel showed them this frame.
+        if let Some((_, segs)) = inspected {
+            on_top.extend(segs);
+        }
+        if !g.draw(v, &on_top, &self.egui, &mut out)? {
+            return Ok(());
+        }
+        let ms = t.elapsed().as_secs_f64() * 1000.0;
+        self.last_frame_ms = ms;
+        if v.mesh.is_some() {
+            // The first frame of a mesh includes its upload: not a frame time.
+            if self.frames > 0 {
+                self.frame_ms_total += ms;
+            }
+            self.frames += 1;
+        }
+        let (tris, verts) = v.mesh.as_ref().map_or((0, 0), |m| {
+            let t = &m.loaded.prepared.tri;
+            (t.triangle_count(), t.positions.len())
+        });
+        g.window.set_title(&format!(
+            "{} - {:.1} ms ({:.0} fps) - {} triangles, {} vertices",
+            v.title,
+            ms,
+            1000.0 / ms.max(1e-3),
+            tris,
+            verts
+        ));
+        match v.act(&act) {
+            Effect::Screenshot(path) => {
+                if let Err(e) = g.screenshot(v, &path, true) {
+                    v.message = Some(format!("screenshot: {e:#}"));
+                }
+                self.redraw_later();
+            }
+            Effect::None => {}
+            _ => self.redraw_later(),
+        }
+        Ok(())
+    }
+
+    fn now_ms(&self) -> f64 {
+        self.clock.elapsed().as_secs_f64() * 1000.0
+    }
+
+    fn handle(&mut self, event_loop: &ActiveEventLoop, event: WindowEvent) -> anyhow::Result<()> {
+        if let Some(g) = &mut self.gfx {
+            let r = g.egui_state.on_window_event(&g.window, &event);
+            // egui asks to repaint on every RedrawRequested too: heeding
+            // that would redraw forever, and an idle window must sleep.
+            if r.repaint && !matches!(event, WindowEvent::RedrawRequested) {
+                g.window.request_redraw();
+            }
+            let press_or_key = matches!(
+                event,
+                WindowEvent::MouseInput {
+                    state: ElementState::Pressed,
+                    ..
+                } | WindowEvent::MouseWheel { .. }
+                    | WindowEvent::KeyboardInput { .. }
+            );
+            if r.consumed && press_or_key {
+                return Ok(());
+            }
+        }
+        let effect = match event {
+            WindowEvent::CloseRequested => Effect::Quit,
+            WindowEvent::Resized(size) => {
+                if let Some(g) = &mut self.gfx {
+                    g.resize(size);
+                }
+                Effect::None
+            }
+            WindowEvent::RedrawRequested => {
+                self.redraw()?;
+                if self
+                    .screenshot_after
+                    .as_ref()
+                    .is_some_and(|(n, _)| self.frames >= *n && self.viewer.ready())
+                {
+                    event_loop.exit();
+                }
+                Effect::None
+            }
+            WindowEvent::DroppedFile(path) => self.viewer.dropped(path),
+            WindowEvent::CursorMoved { position, .. } => self
+                .viewer
+                .cursor_moved(position.x as f32, position.y as f32),
+            WindowEvent::MouseInput { state, button, .. } => {
+                let button = match button {
+                    MouseButton::Left => Button::Left,
+                    MouseButton::Right => Button::Right,
+                    MouseButton::Middle => Button::Middle,
+                    _ => return Ok(()),
+                };
+                let now = self.now_ms();
+                self.viewer
+                    .button(button, state == ElementState::Pressed, now)
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                self.viewer.wheel(steps)
+            }
+            // A held key does not repeat its action (a screenshot, a toggle).
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed && !event.repeat =>
+            {
+                let key = match &event.logical_key {
+                    winit::keyboard::Key::Named(NamedKey::Escape) => Key::Escape,
+                    winit::keyboard::Key::Named(NamedKey::F12) => Key::F12,
+                    winit::keyboard::Key::Character(c) => Key::Char(c.to_string()),
+                    _ => return Ok(()),
+                };
+                self.viewer.key(&key)
+            }
+            _ => Effect::None,
+        };
+        self.apply(event_loop, effect)
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.gfx.is_some() {
+            return;
+        }
+        let size = (
+            self.viewer.scene.render.width,
+            self.viewer.scene.render.height,
+        );
+        match Gfx::new(event_loop, &self.viewer.title, size, &self.egui) {
+            Ok(g) => {
+                self.viewer.viewport = [0.0, 0.0, g.config.width as f32, g.config.height as f32];
+                self.gfx = Some(g);
+            }
+            Err(e) => {
+                self.fatal = Some(e);
+                event_loop.exit();
+                return;
+            }
+        }
+        self.redraw_later();
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        if let Err(e) = self.handle(event_loop, event) {
+            if self.screenshot_after.is_some() {
+                // A test or a script: fail, do not wait for a person.
+                self.fatal = Some(e);
+                event_loop.exit();
+            } else {
+                self.viewer.message = Some(format!("{e:#}"));
+                self.redraw_later();
+            }
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        if self.poll_jobs() {
+            self.redraw_later();
+        }
+        let jobs = &self.viewer.jobs;
+        if self.screenshot_after.is_some() && self.viewer.message.is_some() && !jobs.pending() {
+            // A script: an error (a load that failed) ends it.
+            event_loop.exit();
+            return;
+        }
+        if jobs.pending() {
+            // Keep the progress bar and spinners moving, and look for results.
+            event_loop.set_control_flow(ControlFlow::WaitUntil(
+                Instant::now() + Duration::from_millis(50),
+            ));
+            if jobs.loading.is_some() {
+                self.redraw_later();
+            }
+        } else {
+            event_loop.set_control_flow(ControlFlow::Wait);
+        }
+    }
+}
+
+/// Opens the window and runs until it is closed (or the screenshot is saved).
+///
+/// # Errors
+/// When there is no display or GPU adapter, or (with `--screenshot-after`)
+/// when loading or drawing fails.
+pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
+    let event_loop = EventLoop::new().context("opening the display (is DISPLAY set?)")?;
+    event_loop.set_control_flow(ControlFlow::Wait);
+    let mut viewer = Viewer::new(&args.scene, args.title, args.strict, args.panel);
+    viewer.viewport = [0.0, 0.0, 1.0, 1.0];
+    if let Some(src) = args.source {
+        viewer.open(src);
+    }
+    let mut app = App {
+        viewer,
+        screenshot_after: args.screenshot_after,
+        gfx: None,
+        egui: {
+            let ctx = egui::Context::default();
+            // No animations: frames are deterministic (and tests repeatable).
+            ctx.all_styles_mut(|s| s.animation_time = 0.0);
+            ctx
+        },
+        clock: Instant::now(),
+        frames: 0,
+        frame_ms_total: 0.0,
+        last_frame_ms: 0.0,
+        fatal: None,
+    };
+    event_loop.run_app(&mut app)?;
+    if let Some(e) = app.fatal {
+        return Err(e);
+    }
+    if app.screenshot_after.is_some()
+        && let Some(m) = app.viewer.message
+    {
+        // The window showed an error (a load that failed): the script fails too.
+        return Err(anyhow!(m));
+    }
+    let (load_ms, normals_ms) = app.viewer.loaded_ms;
+    Ok(ViewReport {
+        frames: app.frames,
+        mean_frame_ms: app.frame_ms_total / f64::from(app.frames.saturating_sub(1).max(1)),
+        adapter: app
+            .gfx
+            .as_ref()
+            .map_or_else(String::new, |g| g.adapter.clone()),
+        load_ms,
+        normals_ms,
+    })
+}
