@@ -1,7 +1,11 @@
 #!/usr/bin/env python3
 """Render benchmark: `meshlight render` at 1920x1080 with per-pixel Blinn-Phong.
 
-    python3 bench/bench_render.py [--runs 5]
+    python3 bench/bench_render.py [--runs 5] [--bin OTHER_MESHLIGHT ...]
+
+With --bin, the named binaries are timed too (a build from another commit,
+to compare before and after a change in one run): their runs alternate with
+this checkout's, so the machine's drift falls on all of them alike.
 
 Inputs: the Stanford bunny from ../shared/corpus (69K triangles) and the 871K
 and 7.2M-triangle tori that ../shared/bench/genmesh.py writes into the
@@ -44,11 +48,11 @@ def ensure(path, args):
     return path
 
 
-def run(path, out):
+def run(path, out, binary=BIN):
     """One whole process: (wall ms, timings, peak RSS MiB of that process)."""
     t = time.perf_counter()
     p = subprocess.Popen(
-        [str(BIN), "render", str(path), "-o", str(out), "--size", "1920x1080",
+        [str(binary), "render", str(path), "-o", str(out), "--size", "1920x1080",
          "--shading", "phong", "--specular", "blinn-phong", "--timings", "json"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     err = p.stderr.read()
@@ -63,25 +67,35 @@ def run(path, out):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--bin", action="append", default=[],
+                    help="another meshlight binary to time beside this checkout's (repeatable)")
     args = ap.parse_args()
+    binaries = [("this checkout", BIN)] + [(b, Path(b)) for b in args.bin]
     subprocess.run(["cargo", "build", "--quiet", "--release", "--locked", "-p", "meshlight-cli"],
                    cwd=ROOT, check=True)
     out = DATA / "bench_render.png"
     DATA.mkdir(parents=True, exist_ok=True)
-    print("| mesh | render_ms | whole process ms | peak RSS MiB | llvmpipe render ms | f3d whole ms | stages (median ms) |")
-    print("|---|---|---|---|---|---|---|")
+    label = "| binary " if args.bin else ""
+    print(f"| mesh {label}| render_ms | whole process ms | peak RSS MiB | llvmpipe render ms | f3d whole ms | stages (median ms) |")
+    print("|---|" + ("---|" if args.bin else "") + "---|---|---|---|---|---|")
     for name, (path, gen) in INPUTS.items():
         path = ensure(path, gen)
-        results = [run(path, out) for _ in range(args.runs)]
-        rss = max(r[2] for r in results)
-        med = lambda k: statistics.median(r[1].get(k, 0.0) for r in results)
-        wall = statistics.median(r[0] for r in results)
-        stages = ", ".join(f"{k[:-3]} {med(k):.0f}" for k in
-                           ["load_ms", "normals_ms", "render_vertex_ms", "render_bin_ms",
-                            "render_raster_ms", "render_shade_ms", "encode_ms"])
-        llvm, f3d = ANCHORS[name]
-        print(f"| {name} | {med('render_ms'):.0f} | {wall:.0f} | {rss:.0f} | {llvm} | {f3d} | {stages} |")
-        sys.stdout.flush()
+        results = {b: [] for b, _ in binaries}
+        for _ in range(args.runs):
+            for b, binary in binaries:
+                results[b].append(run(path, out, binary))
+        for b, _ in binaries:
+            rs = results[b]
+            rss = max(r[2] for r in rs)
+            med = lambda k: statistics.median(r[1].get(k, 0.0) for r in rs)
+            wall = statistics.median(r[0] for r in rs)
+            stages = ", ".join(f"{k[:-3]} {med(k):.0f}" for k in
+                               ["load_ms", "normals_ms", "render_vertex_ms", "render_bin_ms",
+                                "render_raster_ms", "render_shade_ms", "encode_ms"])
+            llvm, f3d = ANCHORS[name]
+            cell = f"| {b} " if args.bin else ""
+            print(f"| {name} {cell}| {med('render_ms'):.0f} | {wall:.0f} | {rss:.0f} | {llvm} | {f3d} | {stages} |")
+            sys.stdout.flush()
 
 
 if __name__ == "__main__":
