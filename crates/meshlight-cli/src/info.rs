@@ -21,11 +21,28 @@ pub struct Summary {
     pub colors: bool,
     pub uvs: bool,
     pub face_colors: bool,
+    /// Vertices with a NaN or infinite coordinate (skipped when drawing).
+    pub non_finite: usize,
 }
 
 impl Summary {
+    /// A point cloud: vertices and no face or strip that uses them.
+    fn is_points(&self) -> bool {
+        self.faces == 0 && self.strip_triangles == 0
+    }
+
+    /// The vertices that can be drawn as points.
+    fn points(&self) -> usize {
+        self.vertices - self.non_finite
+    }
+
     fn of(m: &PlyMesh) -> Summary {
         Summary {
+            non_finite: m
+                .positions
+                .iter()
+                .filter(|p| !p.iter().all(|c| c.is_finite()))
+                .count(),
             vertices: m.positions.len(),
             faces: m.faces.len(),
             triangles: m.triangle_count(),
@@ -163,6 +180,9 @@ impl Report {
             "obj_info": self.header.obj_info,
             "warnings": warnings,
             "mesh": {
+                "kind": if self.mesh.is_points() { "points" } else { "mesh" },
+                "points": self.mesh.points(),
+                "non_finite_vertices": self.mesh.non_finite,
                 "vertices": self.mesh.vertices,
                 "faces": self.mesh.faces,
                 "triangles": self.mesh.triangles,
@@ -207,9 +227,26 @@ impl Report {
         let _ = writeln!(s, "warnings: {}", self.warnings.len());
         let m = &self.mesh;
         let _ = writeln!(s, "mesh:");
-        let _ = writeln!(s, "  vertices:   {}", m.vertices);
-        let _ = writeln!(s, "  faces:      {}", m.faces);
-        let _ = writeln!(s, "  triangles:  {} (after fan splitting)", m.triangles);
+        if m.is_points() {
+            let _ = writeln!(s, "  kind:       point cloud (no faces)");
+            let _ = writeln!(
+                s,
+                "  points:     {} ({} non-finite, skipped)",
+                m.points(),
+                m.non_finite
+            );
+        } else {
+            let _ = writeln!(s, "  vertices:   {}", m.vertices);
+            if m.non_finite > 0 {
+                let _ = writeln!(
+                    s,
+                    "  non-finite: {} vertices (skipped, with the faces that use them)",
+                    m.non_finite
+                );
+            }
+            let _ = writeln!(s, "  faces:      {}", m.faces);
+            let _ = writeln!(s, "  triangles:  {} (after fan splitting)", m.triangles);
+        }
         if m.strip_triangles > 0 {
             let _ = writeln!(s, "  strip triangles: {}", m.strip_triangles);
         }
@@ -242,6 +279,8 @@ impl Report {
             Err(e) => {
                 let _ = writeln!(s, "  mesh check: {e}");
             }
+            // A cloud has no faces to tessellate and no surface to close.
+            Ok(_) if m.is_points() => {}
             Ok(a) => {
                 let t = &a.tessellation;
                 let _ = writeln!(

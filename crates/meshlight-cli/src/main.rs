@@ -167,6 +167,13 @@ enum Command {
         /// Crease angle for computed normals, degrees (180 = fully smooth).
         #[arg(long, value_name = "DEGREES")]
         crease: Option<f32>,
+        /// Draw every vertex as a point (a file without faces is drawn as
+        /// points anyway).
+        #[arg(long)]
+        points: bool,
+        /// Points: the splat's diameter in pixels (default: from the point density).
+        #[arg(long, value_name = "PIXELS")]
+        point_size: Option<f32>,
         /// Print the complete effective scene as TOML on stdout (it can be fed
         /// back with --scene). Without -o, nothing is rendered.
         #[arg(long)]
@@ -515,6 +522,8 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             normals,
             weighting,
             crease,
+            points,
+            point_size,
             print_scene,
             turntable,
             strict,
@@ -587,6 +596,12 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     sc.normals.recompute = true;
                 }
             }
+            if points {
+                sc.render.primitive = meshlight_scene::PrimitiveKind::Points;
+            }
+            if let Some(p) = point_size {
+                sc.render.point_size = Some(p);
+            }
             if let Err((key, why)) = sc.validate() {
                 bail!("{key} {why} (from the flags or the scene file)");
             }
@@ -617,6 +632,14 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             let frames = turntable.unwrap_or(1);
             // The GPU path opens its device and uploads the mesh once.
             let gpu = if gpu {
+                if prepared.primitive == meshlight_pipeline::Primitive::Points {
+                    bail!(
+                        "render --gpu does not draw point clouds yet; render without --gpu draws them"
+                    );
+                }
+                if prepared.tri.triangle_count() == 0 {
+                    bail!("nothing to draw: every face of the mesh is degenerate");
+                }
                 let t = Instant::now();
                 let renderer = meshlight_gpu::GpuRenderer::new()?;
                 let flat = sc.render.shading == meshlight_scene::ShadingKind::Flat;
@@ -763,12 +786,23 @@ fn load_prepared(
         meshlight_ply::read_mesh(b, o)
     })?;
     print_warnings(&input.name, &warnings);
-    let poly = meshlight_mesh::PolyMesh::from_ply(ply)
+    let (poly, skipped) = meshlight_mesh::PolyMesh::from_ply_skipping_non_finite(ply)
         .with_context(|| format!("{}: building the mesh", input.name))?;
+    if skipped.vertices > 0 {
+        eprintln!(
+            "warning: {}: {} vertices with a non-finite position skipped, with the {} faces that use them",
+            input.name, skipped.vertices, skipped.faces
+        );
+    }
     let name = input.name.clone();
     drop(input);
     timings.add("load_ms", t);
-    let prepared = meshlight_pipeline::prepare(poly, sc, timings).context("preparing the mesh")?;
+    let prepared = meshlight_pipeline::prepare(poly, sc, timings).with_context(|| name.clone())?;
+    if prepared.primitive == meshlight_pipeline::Primitive::Points && prepared.normals.is_none() {
+        eprintln!(
+            "note: {name}: the points have no normals, so they are drawn unlit in their colour"
+        );
+    }
     let tess = &prepared.report.tessellation;
     if tess.dropped_faces() > 0 {
         eprintln!(

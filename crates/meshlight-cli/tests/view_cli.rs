@@ -596,3 +596,31 @@ fn dropped_files_open_meshes_and_load_scenes() {
     });
     assert!(child.wait().unwrap().success());
 }
+
+#[test]
+fn a_file_the_window_cannot_draw_is_a_clear_error_not_a_panic() {
+    // No vertices at all, and a point cloud (drawn by `render` only for now):
+    // the window says why, and a script ends with exit 1 and that reason.
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("never.png");
+    for (file, why) in [
+        ("trimesh/empty.ply", "nothing to draw"),
+        ("pyntcloud/sphere.ply", "does not draw point clouds yet"),
+    ] {
+        let path = corpus(file);
+        let run = view(
+            &x,
+            &[
+                path.to_str().unwrap(),
+                "--screenshot-after",
+                "2",
+                shot.to_str().unwrap(),
+            ],
+        );
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(1), "{file}: {err}");
+        assert!(err.contains(why), "{file}: {err}");
+        assert!(!shot.exists());
+    }
+}

@@ -2,6 +2,7 @@
 
 use glam::{Vec2, Vec3};
 use meshlight_ply::{Faces, PlyMesh};
+use rayon::prelude::*;
 
 use crate::error::MeshError;
 use crate::poly::{PolyMesh, VertexAttributes};
@@ -50,4 +51,144 @@ impl PolyMesh {
         poly.face_colors = face_colors.filter(|c| c.len() == poly.face_count());
         Ok(poly)
     }
+
+    /// [`PolyMesh::from_ply`] for real files: vertices with a NaN or
+    /// infinite coordinate are left out (an organised scan marks its missing
+    /// samples that way), with every face that uses one, and counted. The
+    /// other vertices keep their order; faces are renumbered.
+    ///
+    /// # Errors
+    /// As [`PolyMesh::from_buffers`], for anything but non-finite positions.
+    pub fn from_ply_skipping_non_finite(
+        mut mesh: PlyMesh,
+    ) -> Result<(PolyMesh, NonFinite), MeshError> {
+        let bad = mesh
+            .positions
+            .par_iter()
+            .filter(|p| !p.iter().all(|c| c.is_finite()))
+            .count();
+        if bad == 0 {
+            return Ok((PolyMesh::from_ply(mesh)?, NonFinite::default()));
+        }
+        let n = mesh.positions.len();
+        // New index of each vertex, or u32::MAX for a dropped one.
+        let mut remap = vec![u32::MAX; n];
+        let mut kept = Vec::with_capacity(n - bad);
+        for (i, p) in mesh.positions.iter().enumerate() {
+            if p.iter().all(|c| c.is_finite()) {
+                remap[i] = kept.len() as u32;
+                kept.push(i as u32);
+            }
+        }
+        let gather = |k: &[u32]| -> Vec<[f32; 3]> {
+            k.iter().map(|&i| mesh.positions[i as usize]).collect()
+        };
+        let positions = gather(&kept);
+        let normals = mesh
+            .normals
+            .as_ref()
+            .map(|v| kept.iter().map(|&i| v[i as usize]).collect());
+        let colors = mesh
+            .colors
+            .as_ref()
+            .map(|v| kept.iter().map(|&i| v[i as usize]).collect());
+        let uvs = mesh
+            .uvs
+            .as_ref()
+            .map(|v| kept.iter().map(|&i| v[i as usize]).collect());
+        // Faces: a face survives when all its indices do (an index past the
+        // vertex count is left for the checks to report).
+        let alive = |i: u32| (i as usize) >= n || remap[i as usize] != u32::MAX;
+        let renumber = |i: u32| {
+            if (i as usize) < n {
+                remap[i as usize]
+            } else {
+                i
+            }
+        };
+        let mut kept_faces = Vec::new();
+        let faces_before;
+        let faces = match std::mem::replace(
+            &mut mesh.faces,
+            Faces::Triangles {
+                indices: Vec::new(),
+            },
+        ) {
+            Faces::Triangles { indices } => {
+                faces_before = indices.len() / 3;
+                let mut out = Vec::with_capacity(indices.len());
+                for (f, t) in indices.chunks_exact(3).enumerate() {
+                    if t.iter().all(|&i| alive(i)) {
+                        out.extend(t.iter().map(|&i| renumber(i)));
+                        kept_faces.push(f as u32);
+                    }
+                }
+                Faces::Triangles { indices: out }
+            }
+            Faces::Polygons { offsets, indices } => {
+                faces_before = offsets.len().saturating_sub(1);
+                let mut out_offsets = vec![0u32];
+                let mut out = Vec::with_capacity(indices.len());
+                for (f, w) in offsets.windows(2).enumerate() {
+                    let face = &indices[w[0] as usize..w[1] as usize];
+                    if face.iter().all(|&i| alive(i)) {
+                        out.extend(face.iter().map(|&i| renumber(i)));
+                        out_offsets.push(out.len() as u32);
+                        kept_faces.push(f as u32);
+                    }
+                }
+                Faces::Polygons {
+                    offsets: out_offsets,
+                    indices: out,
+                }
+            }
+        };
+        let face_colors = mesh.face_colors.take().map(|c| {
+            kept_faces
+                .iter()
+                .filter_map(|&f| c.get(f as usize).copied())
+                .collect()
+        });
+        let strips_before = mesh.strip_triangles.len();
+        let strip_triangles: Vec<[u32; 3]> = mesh
+            .strip_triangles
+            .iter()
+            .filter(|t| t.iter().all(|&i| alive(i)))
+            .map(|t| t.map(renumber))
+            .collect();
+        let dropped_faces =
+            (faces_before - kept_faces.len()) + (strips_before - strip_triangles.len());
+        let poly = PolyMesh::from_ply(PlyMesh {
+            positions,
+            normals,
+            colors,
+            uvs,
+            faces,
+            strip_triangles,
+            face_colors,
+        })?;
+        Ok((
+            poly,
+            NonFinite {
+                vertices: bad,
+                faces: dropped_faces,
+                kept: Some(kept),
+                kept_faces: Some(kept_faces),
+            },
+        ))
+    }
+}
+
+/// What [`PolyMesh::from_ply_skipping_non_finite`] left out.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct NonFinite {
+    /// Vertices with a NaN or infinite coordinate.
+    pub vertices: usize,
+    /// Faces (and strip triangles) that used one of them.
+    pub faces: usize,
+    /// For each vertex kept, its index in the file; `None` when all were kept.
+    pub kept: Option<Vec<u32>>,
+    /// For each face kept, its index in the file's face element; `None` when
+    /// all were kept.
+    pub kept_faces: Option<Vec<u32>>,
 }

@@ -54,6 +54,8 @@ pub use closed::{Closure, closure};
 pub use crease::{CreaseSetup, Creased, crease_normals};
 pub use error::MeshError;
 pub use faces::FaceList;
+#[cfg(feature = "ply")]
+pub use from_ply::NonFinite;
 pub use normals::{
     FALLBACK_NORMAL, NormalWeighting, VertexNormals, face_normal, face_normals, flat_normals,
     newell, triangle_normal, vertex_normals,

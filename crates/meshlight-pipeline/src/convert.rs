@@ -403,12 +403,13 @@ pub struct NormalsAgreement {
 }
 
 /// Tessellates (moving, not copying, the buffers) to count degenerate faces, and
-/// compares stored normals with recomputed ones.
+/// compares stored normals with recomputed ones. Vertices with a non-finite
+/// position are left out, with the faces that use them.
 ///
 /// # Errors
 /// The mesh error, in words, when the PLY data does not make a mesh.
 pub fn analyse(ply: PlyMesh) -> Result<Analysis, String> {
-    let mesh = PolyMesh::from_ply(ply).map_err(|e| e.to_string())?;
+    let (mesh, _) = PolyMesh::from_ply_skipping_non_finite(ply).map_err(|e| e.to_string())?;
     let normals = mesh.attributes.normals.as_ref().map(|stored| {
         let computed = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area);
         agreement(stored, &computed.normals)

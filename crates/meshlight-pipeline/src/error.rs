@@ -16,6 +16,9 @@ pub enum PipelineError {
     /// The scene's sizes or the mesh do not fit the rasterizer.
     #[error(transparent)]
     Render(#[from] meshlight_raster::RenderError),
+    /// The file has nothing the scene can draw.
+    #[error("nothing to draw: {0}")]
+    NothingToDraw(String),
     /// The PNG encoder failed.
     #[error("encoding the PNG")]
     Encode(#[from] png::EncodingError),
@@ -60,6 +63,9 @@ pub enum WriteError {
     /// Writing the bytes failed.
     #[error(transparent)]
     Io(#[from] std::io::Error),
+    /// The file has nothing the scene can draw.
+    #[error("nothing to draw: {0}")]
+    NothingToDraw(String),
     /// The PNG encoder failed.
     #[error(transparent)]
     Png(#[from] png::EncodingError),

@@ -3,11 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
-use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode};
+use meshlight_raster::{Image, PointSize, RasterMesh, RasterPoints, RenderSettings, ShadingMode};
 use meshlight_scene::{ProjectionKind, Scene};
 use meshlight_shading::{Camera, orbit_eye};
 
-use crate::{PipelineError, Prepared};
+use crate::{PipelineError, Prepared, Primitive};
 
 /// The world-space frame of a mesh for a scene: its model transform and the
 /// centre and radius of its bounding sphere.
@@ -108,6 +108,49 @@ pub fn raster_mesh(prepared: &Prepared) -> RasterMesh<'_> {
     }
 }
 
+/// The prepared mesh's vertices as the point renderer sees them.
+#[must_use]
+pub fn raster_points(prepared: &Prepared) -> RasterPoints<'_> {
+    RasterPoints {
+        positions: &prepared.tri.positions,
+        normals: prepared.normals.as_deref(),
+        colors: prepared.tri.attributes.colors.as_deref(),
+    }
+}
+
+/// How big the splats of the prepared points are in a frame: the scene's
+/// `point_radius` (world units) or `point_size` (pixels), else a diameter
+/// from the point density: `2 sqrt(A / N)` pixels, clamped to [1, 32], where
+/// A is the area of the bounding sphere's projected disc in output pixels
+/// and N the number of points. N points spread evenly over the disc are
+/// `sqrt(A / N)` apart, so splats twice that wide close the gaps (also for
+/// a closed surface, whose front half holds about half the points).
+#[must_use]
+pub fn point_size(prepared: &Prepared, scene: &Scene, settings: &RenderSettings) -> PointSize {
+    let r = &scene.render;
+    if let Some(radius) = r.point_radius {
+        return PointSize::World(radius);
+    }
+    if let Some(d) = r.point_size {
+        return PointSize::Pixels(d);
+    }
+    let (w, h) = (settings.width as f32, settings.height as f32);
+    let cam = &settings.camera;
+    let center = settings.model.transform_point3(prepared.sphere.center);
+    let scale = settings.model.x_axis.truncate().length();
+    let clip = cam.view_projection(w / h) * center.extend(1.0);
+    let p11 = cam.projection_matrix(w / h).y_axis.y;
+    let disc = prepared.sphere.radius * scale * p11 * 0.5 * h / clip.w.max(1e-6);
+    let n = prepared.tri.positions.len().max(1) as f32;
+    let area = std::f32::consts::PI * disc * disc;
+    let d = 2.0 * (area / n).sqrt();
+    PointSize::Pixels(if d.is_finite() {
+        d.clamp(1.0, 32.0)
+    } else {
+        1.0
+    })
+}
+
 /// Renders one frame of the prepared mesh with the CPU rasterizer.
 ///
 /// # Errors
@@ -118,10 +161,29 @@ pub fn render_frame(
     azimuth: f32,
 ) -> Result<(Image, meshlight_raster::Stats), PipelineError> {
     let settings = frame_settings(prepared, scene, azimuth);
-    Ok(meshlight_raster::render_with_stats(
-        &raster_mesh(prepared),
-        &settings,
-    )?)
+    render_with(prepared, scene, &settings)
+}
+
+/// Renders the prepared mesh with these settings (triangles or points, as
+/// it was prepared) with the CPU rasterizer.
+///
+/// # Errors
+/// When the scene's sizes do not fit the rasterizer.
+pub fn render_with(
+    prepared: &Prepared,
+    scene: &Scene,
+    settings: &RenderSettings,
+) -> Result<(Image, meshlight_raster::Stats), PipelineError> {
+    Ok(match prepared.primitive {
+        Primitive::Triangles => {
+            meshlight_raster::render_with_stats(&raster_mesh(prepared), settings)?
+        }
+        Primitive::Points => meshlight_raster::render_points(
+            &raster_points(prepared),
+            settings,
+            point_size(prepared, scene, settings),
+        )?,
+    })
 }
 
 /// `OUT-000.png`, `OUT-001.png`, ... for frame `k` of a turntable.

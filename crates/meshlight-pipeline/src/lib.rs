@@ -21,7 +21,7 @@
 //! let cube = b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
 //! property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n\
 //! 0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
-//! let (poly, warnings) = read_poly(cube, &meshlight_ply::ReadOptions::new())?;
+//! let (poly, warnings, _non_finite) = read_poly(cube, &meshlight_ply::ReadOptions::new())?;
 //! assert!(warnings.is_empty());
 //! let mut scene = Scene::default();
 //! scene.render.width = 64;
@@ -46,11 +46,12 @@ pub use convert::{
 };
 pub use error::{PipelineError, WriteError};
 pub use frame::{
-    camera, effective, frame_path, frame_settings, raster_mesh, render_frame, settings_for,
-    world_frame,
+    camera, effective, frame_path, frame_settings, point_size, raster_mesh, raster_points,
+    render_frame, render_with, settings_for, world_frame,
 };
 pub use output::{encode_png, write_png};
 pub use prepare::{
-    PrepareReport, Prepared, Reuse, prepare, prepare_with, read_poly, splits_creases, weighting,
+    PrepareReport, Prepared, Primitive, Reuse, prepare, prepare_with, primitive, read_poly,
+    splits_creases, weighting,
 };
 pub use timings::Timings;

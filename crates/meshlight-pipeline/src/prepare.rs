@@ -7,16 +7,18 @@ use std::time::Instant;
 
 use glam::Vec3;
 use meshlight_mesh::{
-    CreaseSetup, NormalWeighting, PolyMesh, Sphere, TessellationReport, TriMesh, crease_normals,
-    face_normals, tessellate, vertex_normals,
+    CreaseSetup, NonFinite, NormalWeighting, PolyMesh, Sphere, TessellationReport, TriMesh,
+    crease_normals, face_normals, tessellate, vertex_normals,
 };
 use meshlight_ply::{ReadOptions, Warning};
-use meshlight_scene::{Scene, ShadingKind, WeightingKind};
+use meshlight_scene::{PrimitiveKind, Scene, ShadingKind, WeightingKind};
 use rayon::prelude::*;
 
 use crate::{PipelineError, Timings};
 
-/// Reads PLY bytes as a polygon mesh, with the reader's warnings.
+/// Reads PLY bytes as a polygon mesh, with the reader's warnings and what
+/// was left out for a non-finite position
+/// ([`PolyMesh::from_ply_skipping_non_finite`]).
 ///
 /// # Errors
 /// [`PipelineError::Ply`] when the bytes are not a PLY mesh the reader
@@ -25,10 +27,41 @@ use crate::{PipelineError, Timings};
 pub fn read_poly(
     bytes: &[u8],
     opts: &ReadOptions<'_>,
-) -> Result<(PolyMesh, Vec<Warning>), PipelineError> {
+) -> Result<(PolyMesh, Vec<Warning>, NonFinite), PipelineError> {
     let (_, ply, warnings) = meshlight_ply::read_mesh(bytes, opts)?;
-    let poly = PolyMesh::from_ply(ply).map_err(PipelineError::Mesh)?;
-    Ok((poly, warnings))
+    let (poly, skipped) =
+        PolyMesh::from_ply_skipping_non_finite(ply).map_err(PipelineError::Mesh)?;
+    Ok((poly, warnings, skipped))
+}
+
+/// What a prepared mesh is drawn as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Primitive {
+    /// Its triangles.
+    Triangles,
+    /// Its vertices, as round splats.
+    Points,
+}
+
+/// What the scene asks `mesh` to be drawn as: `auto` draws a mesh with no
+/// faces (a point cloud) as points.
+///
+/// # Errors
+/// [`PipelineError::NothingToDraw`] when there is no vertex, or triangles
+/// are asked of a mesh without faces.
+pub fn primitive(mesh: &PolyMesh, scene: &Scene) -> Result<Primitive, PipelineError> {
+    if mesh.positions().is_empty() {
+        return Err(PipelineError::NothingToDraw(
+            "the file has no vertex with a finite position".into(),
+        ));
+    }
+    match (scene.render.primitive, mesh.face_count()) {
+        (PrimitiveKind::Points, _) | (PrimitiveKind::Auto, 0) => Ok(Primitive::Points),
+        (PrimitiveKind::Triangles, 0) => Err(PipelineError::NothingToDraw(
+            "the file has no faces to draw as triangles (a point cloud: draw it as points)".into(),
+        )),
+        _ => Ok(Primitive::Triangles),
+    }
 }
 
 /// A mesh ready to draw any number of frames.
@@ -41,6 +74,8 @@ pub struct Prepared {
     pub flat: Option<(Vec<Vec3>, Vec<Vec3>)>,
     /// The mesh's bounding sphere, in file coordinates.
     pub sphere: Sphere,
+    /// Triangles or points.
+    pub primitive: Primitive,
     /// What preparing did.
     pub report: PrepareReport,
 }
@@ -65,13 +100,15 @@ pub fn weighting(w: WeightingKind) -> NormalWeighting {
 /// flat-shading data and tessellation.
 ///
 /// # Errors
-/// None at present; the signature leaves room for the steps to fail.
+/// [`PipelineError::NothingToDraw`], as [`primitive`].
 pub fn prepare(
     mesh: PolyMesh,
     scene: &Scene,
     timings: &mut Timings,
 ) -> Result<Prepared, PipelineError> {
-    let flat_only = scene.render.shading == ShadingKind::Flat;
+    // Points are lit with their own normals whatever the shading mode.
+    let flat_only = scene.render.shading == ShadingKind::Flat
+        && primitive(&mesh, scene)? == Primitive::Triangles;
     prepare_with(
         Cow::Owned(mesh),
         scene,
@@ -112,8 +149,12 @@ pub fn splits_creases(mesh: &PolyMesh, scene: &Scene) -> bool {
 /// same polygons found (a slider's later angles); the result is the same
 /// with or without it.
 ///
+/// Points (a mesh without faces, or `primitive = "points"`) keep the file's
+/// normals, or computed ones when the mesh has faces; a cloud without
+/// normals has none (it is drawn unlit).
+///
 /// # Errors
-/// None at present; the signature leaves room for the steps to fail.
+/// [`PipelineError::NothingToDraw`], as [`primitive`].
 pub fn prepare_with(
     mesh: Cow<'_, PolyMesh>,
     scene: &Scene,
@@ -124,8 +165,10 @@ pub fn prepare_with(
 ) -> Result<Prepared, PipelineError> {
     let t = Instant::now();
     let w = weighting(scene.normals.weighting);
+    let primitive = primitive(&mesh, scene)?;
     // Normals computed here are unit already; the file's are normalised below.
-    let computed = smooth && computes_normals(&mesh, scene);
+    // Without faces there is nothing to compute them from.
+    let computed = smooth && computes_normals(&mesh, scene) && mesh.face_count() > 0;
     let mesh = if !computed {
         mesh.into_owned()
     } else if scene.normals.crease >= 180.0 {
@@ -200,6 +243,7 @@ pub fn prepare_with(
         })
     });
     Ok(Prepared {
+        primitive,
         report: PrepareReport { tessellation },
         tri,
         normals,

@@ -12,7 +12,9 @@ use meshlight_scene::{ProjectionKind, Scene, ShadingKind};
 const CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.ply");
 
 fn cube_scene(f: impl FnOnce(&mut Scene)) -> meshlight_pipeline::Prepared {
-    let (poly, warnings) = read_poly(CUBE, &meshlight_ply::ReadOptions::new()).expect("cube");
+    let (poly, warnings, skipped) =
+        read_poly(CUBE, &meshlight_ply::ReadOptions::new()).expect("cube");
+    assert_eq!(skipped.vertices, 0);
     assert!(warnings.is_empty());
     let mut scene = Scene::default();
     f(&mut scene);

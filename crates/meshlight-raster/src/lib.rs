@@ -25,12 +25,14 @@
 //! The output depends only on the inputs: bands, bins and chunk sizes are fixed,
 //! so any thread count gives the same bytes.
 
+mod points;
 mod raster;
 mod shade;
 
 use glam::{Mat4, Vec3};
 use meshlight_shading::{Camera, Light, Material, SpecularModel};
 
+pub use points::{PointSize, RasterPoints, render_points};
 pub use raster::{SUBPIXEL_BITS, Stats, Visibility, visibility};
 
 /// How surfaces are shaded.
@@ -235,6 +237,11 @@ impl RenderSettings {
     }
 
     fn check(&self, mesh: &RasterMesh<'_>) -> Result<(), RenderError> {
+        self.check_size()?;
+        self.check_mesh(mesh)
+    }
+
+    pub(crate) fn check_size(&self) -> Result<(), RenderError> {
         if self.width == 0 || self.height == 0 || self.samples == 0 {
             return Err(RenderError::Size(format!(
                 "{}x{} with {} samples per axis: all must be at least 1",
@@ -250,6 +257,10 @@ impl RenderSettings {
                 "{sw}x{sh} samples: at most {MAX_SAMPLE_SIDE} per side"
             )));
         }
+        Ok(())
+    }
+
+    fn check_mesh(&self, mesh: &RasterMesh<'_>) -> Result<(), RenderError> {
         let n = mesh.positions.len();
         if !mesh.indices.len().is_multiple_of(3) {
             return Err(RenderError::Mesh(format!(

@@ -173,7 +173,7 @@ impl Context<'_> {
 
 /// Shades the waiting points and writes point `i`'s colour to
 /// `out[slots[i] - base]`; the batch is left empty.
-fn flush(
+pub(crate) fn flush(
     shader: &BatchShader,
     batch: &mut Batch,
     slots: &[u32; BATCH],
@@ -189,7 +189,7 @@ fn flush(
 
 /// A vertex colour as ρ_a and ρ_d use it: `byte / 255`.
 #[inline]
-fn unit_color([r, g, b, _]: [u8; 4]) -> Vec3 {
+pub(crate) fn unit_color([r, g, b, _]: [u8; 4]) -> Vec3 {
     Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
 }
 
@@ -275,17 +275,22 @@ const SETUPS: usize = 1024;
 
 /// Shades every sample, averages each pixel's samples, applies gamma and
 /// rounds to 8 bits.
-pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Visibility) -> Image {
-    let (w, h, s) = (settings.width, settings.height, settings.samples);
-    let normal_matrix = settings.normal_matrix();
-    let use_colors = settings.vertex_colors && mesh.colors.is_some();
-    let shader = BatchShader::new(
+/// The batch shader of a frame's lights, material, specular model and camera.
+pub(crate) fn batch_shader(settings: &RenderSettings, use_colors: bool) -> BatchShader {
+    BatchShader::new(
         &settings.lights,
         &settings.material,
         settings.specular,
         &settings.camera,
         use_colors,
-    );
+    )
+}
+
+pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Visibility) -> Image {
+    let (w, h, s) = (settings.width, settings.height, settings.samples);
+    let normal_matrix = settings.normal_matrix();
+    let use_colors = settings.vertex_colors && mesh.colors.is_some();
+    let shader = batch_shader(settings, use_colors);
     let lit = if settings.shading == ShadingMode::Gouraud {
         // Only the vertices of visible triangles, on the sides they are seen.
         let colors = mesh.colors.filter(|_| use_colors);

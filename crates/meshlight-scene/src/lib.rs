@@ -200,6 +200,29 @@ pub struct RenderSection {
     pub samples: u32,
     /// Output gamma (1 writes the equation's linear values).
     pub gamma: f32,
+    /// What to draw: "auto" (points when the file has no faces, else
+    /// triangles), "triangles" or "points" (every vertex as a splat).
+    pub primitive: PrimitiveKind,
+    /// Points: the splat's diameter in output pixels. Unset: from the point
+    /// density (see docs/scene.md).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub point_size: Option<f32>,
+    /// Points: the splat's radius in world units (perspective-correct: near
+    /// points are bigger). Takes precedence over `point_size`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub point_radius: Option<f32>,
+}
+
+/// What a mesh is drawn as, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PrimitiveKind {
+    /// Points when the file has no faces, else triangles.
+    Auto,
+    /// The faces, tessellated.
+    Triangles,
+    /// Every vertex as a round splat.
+    Points,
 }
 
 impl Default for RenderSection {
@@ -214,6 +237,9 @@ impl Default for RenderSection {
             cull: false,
             samples: 1,
             gamma: 1.0,
+            primitive: PrimitiveKind::Auto,
+            point_size: None,
+            point_radius: None,
         }
     }
 }
@@ -521,7 +547,17 @@ impl Scene {
         let c = &self.camera;
         let r = &self.render;
         let m = &self.material;
-        let checks: [(&str, bool, &str); 11] = [
+        let checks: [(&str, bool, &str); 13] = [
+            (
+                "render.point_size",
+                r.point_size.is_none_or(|p| p > 0.0 && p <= 256.0),
+                "must be a number of pixels above 0 and at most 256",
+            ),
+            (
+                "render.point_radius",
+                r.point_radius.is_none_or(|p| p > 0.0 && p.is_finite()),
+                "must be a positive number",
+            ),
             (
                 "camera.fov_y",
                 c.fov_y > 0.0 && c.fov_y < 180.0,

@@ -271,10 +271,11 @@ fn load(
         meshlight_ply::read_mesh(bytes, &opts).map_err(|e| e.with_path(&name))?;
     progress.done.store(bytes.len() as u64, Ordering::Relaxed);
     progress.stage("building the mesh");
-    let poly = PolyMesh::from_ply(ply).map_err(|e| JobError::Mesh {
-        name: name.clone(),
-        source: PipelineError::Mesh(e),
-    })?;
+    let (poly, skipped) =
+        PolyMesh::from_ply_skipping_non_finite(ply).map_err(|e| JobError::Mesh {
+            name: name.clone(),
+            source: PipelineError::Mesh(e),
+        })?;
     let load_ms = t.elapsed().as_secs_f64() * 1000.0;
     progress.stage("checking the surface");
     let closure = meshlight_mesh::closure(poly.positions(), poly.faces());
@@ -296,7 +297,16 @@ fn load(
         name,
         poly: Arc::new(poly),
         prepared,
-        warnings: warnings.iter().map(ToString::to_string).collect(),
+        warnings: warnings
+            .iter()
+            .map(ToString::to_string)
+            .chain((skipped.vertices > 0).then(|| {
+                format!(
+                    "{} vertices with a non-finite position skipped, with the {} faces that use them",
+                    skipped.vertices, skipped.faces
+                )
+            }))
+            .collect(),
         load_ms,
         normals_ms: t.elapsed().as_secs_f64() * 1000.0,
         normals: scene.normals.clone(),

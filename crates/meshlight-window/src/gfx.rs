@@ -186,6 +186,9 @@ impl Gfx {
             self.normal_lines = None;
         }
         let prepared = &m.loaded.prepared;
+        if let Some(why) = undrawable(prepared) {
+            return Err(anyhow!(why));
+        }
         let flat = viewer.flat();
         let slot = if flat {
             &mut self.flat
@@ -424,6 +427,17 @@ impl Gfx {
         }
         viewer.saved_screenshot(path);
         Ok(())
+    }
+}
+
+/// Why the window cannot draw a prepared mesh, if it cannot.
+pub fn undrawable(prepared: &meshlight_pipeline::Prepared) -> Option<&'static str> {
+    if prepared.primitive == meshlight_pipeline::Primitive::Points {
+        Some("the window does not draw point clouds yet; `meshlight render` draws them")
+    } else if prepared.tri.triangle_count() == 0 {
+        Some("nothing to draw: every face of the mesh is degenerate")
+    } else {
+        None
     }
 }
 

@@ -212,7 +212,17 @@ impl App {
             v.viewport = [x0, y0, x1 - x0, y1 - y0];
         }
         let g = self.gfx.as_mut().context("no window")?;
-        if let Err(e) = g.sync(v) {
+        let why = v
+            .mesh
+            .as_ref()
+            .and_then(|m| gfx::undrawable(&m.loaded.prepared));
+        if let Some(why) = why {
+            // Shown in the window over a clear view (a script ends with it
+            // as its error, see about_to_wait).
+            if v.message.is_none() {
+                v.message = Some(why.to_owned());
+            }
+        } else if let Err(e) = g.sync(v) {
             v.message = Some(format!("{e:#}"));
             v.scene.render.shading = ShadingKind::Flat;
             g.sync(v)?;

@@ -1,0 +1,230 @@
+//! Point clouds from the command line: every cloud of the corpus that loads
+//! draws something, files with nothing to draw are errors (never an empty
+//! picture, never a panic), non-finite vertices are skipped and counted.
+
+mod common;
+
+use common::{corpus, meshlight, read_png};
+
+fn corpus_dir() -> std::path::PathBuf {
+    corpus("MANIFEST.tsv").parent().unwrap().to_path_buf()
+}
+
+/// The corpus files MANIFEST.tsv marks `points-only`.
+fn clouds() -> Vec<String> {
+    let manifest = std::fs::read_to_string(corpus("MANIFEST.tsv")).unwrap();
+    manifest
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let cols: Vec<&str> = l.split('\t').collect();
+            (cols.len() > 7 && cols[7].split(',').any(|f| f == "points-only"))
+                .then(|| cols[0].to_owned())
+        })
+        .collect()
+}
+
+/// Pixels of a render that differ from its top-left (background) pixel.
+fn drawn(img: &(u32, u32, Vec<u8>)) -> usize {
+    let bg = &img.2[..3];
+    img.2.chunks_exact(3).filter(|p| *p != bg).count()
+}
+
+#[test]
+fn every_corpus_cloud_that_loads_draws_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cloud.png");
+    let (mut drew, mut nothing, mut refused) = (0, 0, 0);
+    let files = clouds();
+    assert!(files.len() >= 100, "{} points-only files", files.len());
+    for f in &files {
+        let path = corpus_dir().join(f);
+        let run = meshlight(&[
+            "render",
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "80x60",
+        ]);
+        let err = String::from_utf8_lossy(&run.stderr);
+        match run.status.code() {
+            Some(0) => {
+                let img = read_png(&out);
+                assert!(drawn(&img) > 0, "{f}: an empty picture");
+                drew += 1;
+            }
+            Some(1) if err.contains("nothing to draw") => nothing += 1,
+            Some(1) => refused += 1,
+            other => panic!("{f}: exit {other:?}: {err}"),
+        }
+        let _ = std::fs::remove_file(&out);
+    }
+    // The counts the point-cloud issue found in the corpus: 49 clouds load,
+    // 6 files have no vertices, the rest are malformed.
+    assert_eq!((drew, nothing), (49, 6), "{refused} refused");
+}
+
+#[test]
+fn nothing_to_draw_is_an_error_for_cpu_and_gpu() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("empty.png");
+    let empty = corpus("trimesh/empty.ply");
+    for gpu in [false, true] {
+        let mut args = vec![
+            "render",
+            empty.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        if gpu {
+            args.push("--gpu");
+        }
+        let run = meshlight(&args);
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(1), "gpu {gpu}: {err}");
+        assert!(
+            err.contains("empty.ply") && err.contains("nothing to draw"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    // info still describes it.
+    let run = meshlight(&["info", empty.to_str().unwrap(), "--json"]);
+    assert!(run.status.success());
+}
+
+#[test]
+fn info_tells_a_cloud_and_its_non_finite_points() {
+    let f = corpus("draco/float_inf_point_cloud.ply");
+    let run = meshlight(&["info", f.to_str().unwrap(), "--json"]);
+    assert!(run.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let m = &v["mesh"];
+    assert_eq!(m["kind"], "points");
+    assert_eq!(m["vertices"], 16);
+    assert_eq!(m["non_finite_vertices"], 3);
+    assert_eq!(m["points"], 13);
+    let run = meshlight(&["info", f.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        text.contains("points:     13 (3 non-finite, skipped)"),
+        "{text}"
+    );
+    assert!(
+        !text.contains("surface:") && !text.contains("tessellation:"),
+        "{text}"
+    );
+    // A mesh is a mesh.
+    let run = meshlight(&["info", "--example", "cube", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(v["mesh"]["kind"], "mesh");
+    assert_eq!(v["mesh"]["non_finite_vertices"], 0);
+}
+
+#[test]
+fn a_nan_vertex_is_skipped_with_its_faces_and_counted() {
+    // The lecture cube plus a NaN vertex that no face uses and one that a
+    // ninth triangle uses: both skipped, that face dropped, a warning says
+    // so, and the picture is the cube's.
+    let dir = tempfile::tempdir().unwrap();
+    let cube = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../testdata/ply/lecture_cube.ply"
+    ))
+    .unwrap();
+    let holed = cube
+        .replace("element vertex 8", "element vertex 10")
+        .replace("element face 6", "element face 7")
+        .replace("-1 1 -1\n", "-1 1 -1\nnan 0 0\n0 inf 0\n")
+        .trim_end()
+        .to_owned()
+        + "\n3 0 1 9\n";
+    let path = dir.path().join("holed.ply");
+    std::fs::write(&path, holed).unwrap();
+    let (a, b) = (dir.path().join("a.png"), dir.path().join("b.png"));
+    let run = meshlight(&[
+        "render",
+        path.to_str().unwrap(),
+        "-o",
+        a.to_str().unwrap(),
+        "--size",
+        "96x72",
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("2 vertices with a non-finite position skipped, with the 1 faces"),
+        "{err}"
+    );
+    let run = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "-o",
+        b.to_str().unwrap(),
+        "--size",
+        "96x72",
+    ]);
+    assert!(run.status.success());
+    assert_eq!(read_png(&a), read_png(&b), "the framing is the cube's");
+}
+
+#[test]
+fn any_mesh_can_be_drawn_as_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = corpus("stanford/bun_zipper.ply");
+    let (tri, pts) = (dir.path().join("t.png"), dir.path().join("p.png"));
+    for (out, extra) in [(&tri, None), (&pts, Some("--points"))] {
+        let mut args = vec![
+            "render",
+            bunny.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "120x90",
+        ];
+        args.extend(extra);
+        let run = meshlight(&args);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+    }
+    let (t, p) = (read_png(&tri), read_png(&pts));
+    assert_ne!(t, p);
+    // The splats from the density rule close the surface: nearly as many
+    // pixels as the triangles cover.
+    assert!(
+        drawn(&p) as f64 > 0.9 * drawn(&t) as f64,
+        "{} vs {}",
+        drawn(&p),
+        drawn(&t)
+    );
+    // A point size from the flag, and a scene that asks for triangles of a cloud.
+    let run = meshlight(&[
+        "render",
+        bunny.to_str().unwrap(),
+        "-o",
+        pts.to_str().unwrap(),
+        "--points",
+        "--point-size",
+        "0",
+    ]);
+    assert_eq!(run.status.code(), Some(1));
+    let scene = dir.path().join("tri.toml");
+    std::fs::write(&scene, "[render]\nprimitive = \"triangles\"\n").unwrap();
+    let cloud = corpus("pyntcloud/sphere.ply");
+    let run = meshlight(&[
+        "render",
+        cloud.to_str().unwrap(),
+        "-o",
+        pts.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{err}");
+    assert!(err.contains("no faces to draw as triangles"), "{err}");
+}
