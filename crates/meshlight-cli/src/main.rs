@@ -112,6 +112,9 @@ enum Command {
         /// a normal (0 = flat, 180 = fully smooth).
         #[arg(long, value_name = "DEGREES")]
         crease: Option<f32>,
+        /// With --normals estimate: neighbours per point (3 to 64).
+        #[arg(long, value_name = "N", default_value_t = 16, value_parser = clap::value_parser!(u32).range(3..=64))]
+        neighbours: u32,
     },
     /// Render a mesh to PNG with the CPU rasterizer (no GPU or display needed).
     ///
@@ -167,6 +170,9 @@ enum Command {
         /// Crease angle for computed normals, degrees (180 = fully smooth).
         #[arg(long, value_name = "DEGREES")]
         crease: Option<f32>,
+        /// With --normals estimate: neighbours per point (3 to 64).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(3..=64))]
+        neighbours: Option<u32>,
         /// Draw every vertex as a point (a file without faces is drawn as
         /// points anyway).
         #[arg(long)]
@@ -409,6 +415,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             normals,
             weighting,
             crease,
+            neighbours,
         } => {
             if same_file(&input, &output) {
                 bail!(
@@ -431,7 +438,9 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 print_warnings(&src.name, &warnings);
                 let args = meshlight_pipeline::MeshArgs {
                     triangulate,
-                    normals: normals.unwrap_or(meshops::NormalsMode::Keep).into(),
+                    normals: normals
+                        .unwrap_or(meshops::NormalsMode::Keep)
+                        .choice(neighbours),
                     weighting: weighting.into(),
                     crease,
                 };
@@ -522,6 +531,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             normals,
             weighting,
             crease,
+            neighbours,
             points,
             point_size,
             print_scene,
@@ -576,6 +586,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     sc.normals.recompute = true;
                     sc.normals.crease = 0.0;
                 }
+                Some(meshops::NormalsMode::Estimate) => sc.normals.estimate = true,
                 Some(meshops::NormalsMode::None) => {
                     bail!(
                         "render needs normals for Gouraud and Phong; for none, use --shading flat"
@@ -595,6 +606,9 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     // Asking for a crease means computing normals.
                     sc.normals.recompute = true;
                 }
+            }
+            if let Some(k) = neighbours {
+                sc.normals.neighbours = k;
             }
             if points {
                 sc.render.primitive = meshlight_scene::PrimitiveKind::Points;
@@ -691,6 +705,12 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
 }
 
 fn print_mesh_report(name: &str, r: &meshlight_pipeline::MeshReport) {
+    if r.non_finite.0 > 0 {
+        eprintln!(
+            "warning: {name}: {} vertices with a non-finite position skipped, with the {} faces that use them",
+            r.non_finite.0, r.non_finite.1
+        );
+    }
     if let Some(t) = &r.tessellation {
         eprintln!(
             "note: {name}: {} faces -> {} triangles; {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area), {} zero-area slivers dropped",

@@ -14,15 +14,23 @@ pub enum NormalsMode {
     Flat,
     /// No normals.
     None,
+    /// Estimated from each vertex's nearest neighbours (PCA, consistently
+    /// oriented): for point clouds (see --neighbours).
+    Estimate,
 }
 
-impl From<NormalsMode> for NormalsChoice {
-    fn from(n: NormalsMode) -> NormalsChoice {
-        match n {
+impl NormalsMode {
+    /// The pipeline's choice; estimation with `neighbours` per point.
+    pub fn choice(self, neighbours: u32) -> NormalsChoice {
+        match self {
             NormalsMode::Keep => NormalsChoice::Keep,
             NormalsMode::Smooth => NormalsChoice::Smooth,
             NormalsMode::Flat => NormalsChoice::Flat,
             NormalsMode::None => NormalsChoice::None,
+            NormalsMode::Estimate => NormalsChoice::Estimate(meshlight_mesh::EstimateOptions {
+                neighbours: neighbours as usize,
+                ..meshlight_mesh::EstimateOptions::default()
+            }),
         }
     }
 }

@@ -228,3 +228,107 @@ fn any_mesh_can_be_drawn_as_points() {
     assert_eq!(run.status.code(), Some(1), "{err}");
     assert!(err.contains("no faces to draw as triangles"), "{err}");
 }
+
+#[test]
+fn estimated_normals_light_a_cloud_and_convert_writes_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let scan = corpus("stanford/bunny_chin_rangescan.ply");
+    // convert: nx ny nz added, the range_grid element kept, no face element.
+    let out = dir.path().join("chin.ply");
+    let run = meshlight(&[
+        "convert",
+        scan.to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--normals",
+        "estimate",
+        "--neighbours",
+        "12",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let run = meshlight(&["info", out.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let names: Vec<&str> = v["elements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["vertex", "range_grid"]);
+    assert_eq!(v["elements"][1]["count"], 204_800);
+    assert_eq!(v["mesh"]["normals"], true);
+    assert_eq!(v["mesh"]["points"], 37_738);
+    let bytes = std::fs::read(&out).unwrap();
+    let (_, ply, _) = meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).unwrap();
+    let normals = ply.normals.unwrap();
+    assert!(normals.iter().all(|n| {
+        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        (l - 1.0).abs() < 1e-4
+    }));
+    // The range_grid's values came through unchanged.
+    let original = std::fs::read(&scan).unwrap();
+    let a = meshlight_ply::read(&original, &meshlight_ply::ReadOptions::new()).unwrap();
+    let b = meshlight_ply::read(&bytes, &meshlight_ply::ReadOptions::new()).unwrap();
+    assert_eq!(a.elements[1], b.elements[1]);
+
+    // render: lit by the estimates (shades of grey), against the flat
+    // silhouette of the unlit cloud; --timings names the three stages.
+    let (lit, unlit) = (dir.path().join("lit.png"), dir.path().join("unlit.png"));
+    let run = meshlight(&[
+        "render",
+        scan.to_str().unwrap(),
+        "-o",
+        lit.to_str().unwrap(),
+        "--size",
+        "160x120",
+        "--normals",
+        "estimate",
+        "--timings=json",
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    let timings: serde_json::Value = serde_json::from_str(err.lines().last().unwrap()).unwrap();
+    for stage in [
+        "normals_knn_ms",
+        "normals_pca_ms",
+        "normals_orient_ms",
+        "normals_ms",
+    ] {
+        assert!(timings[stage].as_f64().is_some(), "{stage}: {err}");
+    }
+    let run = meshlight(&[
+        "render",
+        scan.to_str().unwrap(),
+        "-o",
+        unlit.to_str().unwrap(),
+        "--size",
+        "160x120",
+    ]);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("drawn unlit"));
+    let shades = |img: &(u32, u32, Vec<u8>)| {
+        img.2
+            .chunks_exact(3)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
+    };
+    let (l, u) = (read_png(&lit), read_png(&unlit));
+    assert!(shades(&u) <= 3, "unlit: one colour and the background");
+    assert!(shades(&l) > 100, "lit: {} shades", shades(&l));
+    // The same pixels are covered either way.
+    assert_eq!(drawn(&l), drawn(&u));
+    // Out-of-range settings are refused.
+    let run = meshlight(&[
+        "render",
+        scan.to_str().unwrap(),
+        "-o",
+        lit.to_str().unwrap(),
+        "--normals",
+        "estimate",
+        "--neighbours",
+        "2",
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+}

@@ -41,6 +41,7 @@ mod bounds;
 mod closed;
 mod crease;
 mod error;
+mod estimate;
 mod faces;
 #[cfg(feature = "ply")]
 mod from_ply;
@@ -53,6 +54,7 @@ pub use bounds::{Aabb, Sphere};
 pub use closed::{Closure, closure};
 pub use crease::{CreaseSetup, Creased, crease_normals};
 pub use error::MeshError;
+pub use estimate::{EstimateOptions, Estimated, estimate_normals};
 pub use faces::FaceList;
 #[cfg(feature = "ply")]
 pub use from_ply::NonFinite;

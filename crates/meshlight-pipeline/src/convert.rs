@@ -5,8 +5,8 @@ use std::time::Instant;
 
 use glam::Vec3;
 use meshlight_mesh::{
-    NormalWeighting, PolyMesh, TessellationReport, VertexAttributes, crease_normals, tessellate,
-    vertex_normals,
+    EstimateOptions, NormalWeighting, PolyMesh, TessellationReport, VertexAttributes,
+    crease_normals, estimate_normals, tessellate, vertex_normals,
 };
 use meshlight_ply::{
     Column, ElementData, ElementDef, Header, ListColumn, ListLengths, MeshRest, PlyData, PlyMesh,
@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use crate::{PipelineError, Timings};
 
 /// Which normals `convert` writes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum NormalsChoice {
     /// The file's own normals; computed smooth ones when it has none.
     Keep,
@@ -27,6 +27,9 @@ pub enum NormalsChoice {
     Flat,
     /// No normals.
     None,
+    /// Estimated from each vertex's neighbours (PCA, consistently
+    /// oriented): for point clouds, and scans with broken faces.
+    Estimate(EstimateOptions),
 }
 
 /// What the mesh pipeline of `convert` should do.
@@ -52,6 +55,8 @@ pub struct MeshReport {
     pub fallbacks: usize,
     /// Vertices added by splitting along creases.
     pub split_vertices: usize,
+    /// Vertices with a non-finite position left out, and the faces that used them.
+    pub non_finite: (usize, usize),
     /// What the input has that the written mesh cannot carry (a property
     /// whose name the mesh's own would repeat, face data of another length
     /// than the faces), for a note.
@@ -75,7 +80,8 @@ pub fn convert(
     args: MeshArgs,
     timings: &mut Timings,
 ) -> Result<(PlyData, MeshReport), PipelineError> {
-    let mut mesh = PolyMesh::from_ply(ply).map_err(PipelineError::Mesh)?;
+    let (mut mesh, skipped) =
+        PolyMesh::from_ply_skipping_non_finite(ply).map_err(PipelineError::Mesh)?;
     let had_normals = mesh.attributes.normals.is_some();
     let mut report = MeshReport {
         tessellation: None,
@@ -83,8 +89,18 @@ pub fn convert(
         fallbacks: 0,
         split_vertices: 0,
         not_written: Vec::new(),
+        non_finite: (skipped.vertices, skipped.faces),
     };
-    let mut rest = Rest::of(rest, &mesh, &mut report.not_written);
+    // The file's rows, before non-finite vertices and their faces were left out.
+    let mut rest = Rest::of(
+        rest,
+        mesh.positions().len() + skipped.vertices,
+        mesh.face_count() + skipped.faces,
+        &mut report.not_written,
+    );
+    if let Some(kept) = &skipped.kept {
+        rest.keep(kept, skipped.kept_faces.as_deref().unwrap_or(&[]));
+    }
     // Normals are computed on the polygons (each polygon counts once at each
     // corner), then the mesh is tessellated; tessellation adds no vertices.
     let t = Instant::now();
@@ -99,6 +115,16 @@ pub fn convert(
             None
         }
         NormalsChoice::Flat => Some(0.0),
+        NormalsChoice::Estimate(opts) => {
+            let est = estimate_normals(mesh.positions(), &opts);
+            timings.add_ms("normals_knn_ms", est.knn_ms);
+            timings.add_ms("normals_pca_ms", est.pca_ms);
+            timings.add_ms("normals_orient_ms", est.orient_ms);
+            report.normals = "estimated from the neighbours";
+            report.fallbacks = est.fallbacks;
+            mesh.attributes.normals = Some(est.normals);
+            None
+        }
         NormalsChoice::Keep | NormalsChoice::Smooth => match args.crease {
             Some(c) if c < 180.0 => Some(c),
             _ => {
@@ -177,7 +203,7 @@ struct Rest {
 impl Rest {
     /// Takes `rest` apart; face data that does not match the mesh's faces
     /// (strips added faces, say) cannot follow them and goes to `dropped`.
-    fn of(rest: MeshRest, mesh: &PolyMesh, dropped: &mut Vec<String>) -> Rest {
+    fn of(rest: MeshRest, vertices: usize, faces: usize, dropped: &mut Vec<String>) -> Rest {
         let columns = |e: Option<ElementData>, rows: usize, dropped: &mut Vec<String>| {
             let Some(e) = e else { return Vec::new() };
             let name = e.def.name;
@@ -199,9 +225,20 @@ impl Rest {
                 .collect()
         };
         Rest {
-            vertex: columns(rest.vertex, mesh.positions().len(), dropped),
-            face: columns(rest.face, mesh.face_count(), dropped),
+            vertex: columns(rest.vertex, vertices, dropped),
+            face: columns(rest.face, faces, dropped),
             others: rest.others,
+        }
+    }
+
+    /// After non-finite vertices and their faces were left out: the rows of
+    /// those kept.
+    fn keep(&mut self, vertices: &[u32], faces: &[u32]) {
+        for (_, data) in &mut self.vertex {
+            *data = data.gather(vertices.iter().map(|&v| v as usize));
+        }
+        for (_, data) in &mut self.face {
+            *data = data.gather(faces.iter().map(|&f| f as usize));
         }
     }
 
@@ -359,7 +396,12 @@ fn to_ply(
     let mut vertex = vertex;
     append(&mut vertex, rest.vertex, dropped);
     append(&mut face, rest.face, dropped);
-    let mut elements = vec![vertex, face];
+    // A point cloud stays one: no face element the file did not have.
+    let had_faces = header.elements.iter().any(|e| e.name == "face");
+    let mut elements = vec![vertex];
+    if had_faces || face.def.count > 0 {
+        elements.push(face);
+    }
     for e in rest.others {
         if e.def.name == "vertex" || e.def.name == "face" {
             dropped.push(format!("element {} (the mesh writes its own)", e.def.name));

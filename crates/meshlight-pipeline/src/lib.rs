@@ -51,7 +51,7 @@ pub use frame::{
 };
 pub use output::{encode_png, write_png};
 pub use prepare::{
-    PrepareReport, Prepared, Primitive, Reuse, prepare, prepare_with, primitive, read_poly,
-    splits_creases, weighting,
+    PrepareReport, Prepared, Primitive, Reuse, estimate_options, prepare, prepare_with, primitive,
+    read_poly, splits_creases, weighting,
 };
 pub use timings::Timings;

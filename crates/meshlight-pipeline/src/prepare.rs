@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use glam::Vec3;
 use meshlight_mesh::{
-    CreaseSetup, NonFinite, NormalWeighting, PolyMesh, Sphere, TessellationReport, TriMesh,
-    crease_normals, face_normals, tessellate, vertex_normals,
+    CreaseSetup, EstimateOptions, NonFinite, NormalWeighting, PolyMesh, Sphere, TessellationReport,
+    TriMesh, crease_normals, estimate_normals, face_normals, tessellate, vertex_normals,
 };
 use meshlight_ply::{ReadOptions, Warning};
 use meshlight_scene::{PrimitiveKind, Scene, ShadingKind, WeightingKind};
@@ -132,7 +132,18 @@ pub struct Reuse<'a> {
 /// Whether preparing `mesh` for smooth shading in `scene` computes vertex
 /// normals (the file has none, or the scene asks for them).
 fn computes_normals(mesh: &PolyMesh, scene: &Scene) -> bool {
-    scene.normals.recompute || mesh.attributes.normals.is_none()
+    !scene.normals.estimate && (scene.normals.recompute || mesh.attributes.normals.is_none())
+}
+
+/// The estimation settings of the scene's `[normals]`.
+#[must_use]
+pub fn estimate_options(scene: &Scene) -> EstimateOptions {
+    let n = &scene.normals;
+    EstimateOptions {
+        neighbours: n.neighbours as usize,
+        radius: n.radius,
+        viewpoint: n.viewpoint.map(Vec3::from_array),
+    }
 }
 
 /// Whether preparing `mesh` for smooth shading in `scene` splits vertices at
@@ -166,6 +177,19 @@ pub fn prepare_with(
     let t = Instant::now();
     let w = weighting(scene.normals.weighting);
     let primitive = primitive(&mesh, scene)?;
+    // Estimated normals replace the file's; they come from the vertices
+    // alone (a cloud, or a scan whose faces are broken).
+    let mesh = if smooth && scene.normals.estimate {
+        let est = estimate_normals(mesh.positions(), &estimate_options(scene));
+        timings.add_ms("normals_knn_ms", est.knn_ms);
+        timings.add_ms("normals_pca_ms", est.pca_ms);
+        timings.add_ms("normals_orient_ms", est.orient_ms);
+        let mut m = mesh.into_owned();
+        m.attributes.normals = Some(est.normals);
+        Cow::Owned(m)
+    } else {
+        mesh
+    };
     // Normals computed here are unit already; the file's are normalised below.
     // Without faces there is nothing to compute them from.
     let computed = smooth && computes_normals(&mesh, scene) && mesh.face_count() > 0;

@@ -296,6 +296,19 @@ pub struct NormalsSection {
     /// Crease angle in degrees for computed normals: faces meeting at a sharper
     /// angle do not share a normal (180 = fully smooth).
     pub crease: f32,
+    /// Estimate vertex normals from each vertex's nearest neighbours (PCA,
+    /// consistently oriented) instead of the faces: for point clouds, and
+    /// scans with broken faces. Replaces the file's normals.
+    pub estimate: bool,
+    /// Estimation: neighbours per point (3 to 64).
+    pub neighbours: u32,
+    /// Estimation: only neighbours closer than this (world units) count.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f32>,
+    /// Estimation: orient the normals towards this point (a scanner's
+    /// position, in file coordinates) instead of away from the centroid.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub viewpoint: Option<[f32; 3]>,
 }
 
 impl Default for NormalsSection {
@@ -304,6 +317,10 @@ impl Default for NormalsSection {
             recompute: false,
             weighting: WeightingKind::Area,
             crease: DEFAULT_CREASE,
+            estimate: false,
+            neighbours: 16,
+            radius: None,
+            viewpoint: None,
         }
     }
 }
@@ -547,7 +564,23 @@ impl Scene {
         let c = &self.camera;
         let r = &self.render;
         let m = &self.material;
-        let checks: [(&str, bool, &str); 13] = [
+        let n = &self.normals;
+        let checks: [(&str, bool, &str); 16] = [
+            (
+                "normals.neighbours",
+                (3..=64).contains(&n.neighbours),
+                "must be 3 to 64",
+            ),
+            (
+                "normals.radius",
+                n.radius.is_none_or(|r| r > 0.0 && r.is_finite()),
+                "must be a positive number",
+            ),
+            (
+                "normals.viewpoint",
+                n.viewpoint.is_none_or(|v| v.iter().all(|c| c.is_finite())),
+                "must be three finite numbers",
+            ),
             (
                 "render.point_size",
                 r.point_size.is_none_or(|p| p > 0.0 && p <= 256.0),

@@ -146,6 +146,10 @@ fn the_example_in_the_scene_docs_parses() {
         d.camera.target = Some([0.0; 3]);
         d.camera.distance = Some(3.0);
         d.camera.ortho_height = Some(2.0);
+        d.render.point_size = Some(2.0);
+        d.render.point_radius = Some(0.01);
+        d.normals.radius = Some(0.1);
+        d.normals.viewpoint = Some([0.0, 0.0, 5.0]);
         d.to_toml()
     };
     for line in doc.lines().filter(|l| l.starts_with("| `")) {
@@ -154,5 +158,32 @@ fn the_example_in_the_scene_docs_parses() {
             printed.lines().any(|l| l.starts_with(&format!("{key} ="))),
             "documented key {key} is not in the scene:\n{printed}"
         );
+    }
+}
+
+#[test]
+fn point_and_estimation_keys_are_checked() {
+    let s = Scene::from_toml(
+        "[render]\nprimitive = \"points\"\npoint_size = 3.5\n[normals]\nestimate = true\nneighbours = 24\nviewpoint = [0.0, 1.0, 2.0]\n",
+    )
+    .unwrap();
+    assert_eq!(s.render.primitive, meshlight_scene::PrimitiveKind::Points);
+    assert_eq!(s.render.point_size, Some(3.5));
+    assert!(s.normals.estimate);
+    assert_eq!(s.normals.neighbours, 24);
+    assert_eq!(s.normals.viewpoint, Some([0.0, 1.0, 2.0]));
+    // The printed scene reads back the same.
+    assert_eq!(Scene::from_toml(&s.to_toml()).unwrap(), s);
+    for (text, key) in [
+        ("[render]\npoint_size = 0.0\n", "render.point_size"),
+        ("[render]\npoint_size = 300.0\n", "render.point_size"),
+        ("[render]\npoint_radius = -1.0\n", "render.point_radius"),
+        ("[render]\nprimitive = \"lines\"\n", "render.primitive"),
+        ("[normals]\nneighbours = 2\n", "normals.neighbours"),
+        ("[normals]\nneighbours = 65\n", "normals.neighbours"),
+        ("[normals]\nradius = 0.0\n", "normals.radius"),
+    ] {
+        let e = err(text);
+        assert!(e.contains(key), "{text}: {e}");
     }
 }

@@ -1,0 +1,629 @@
+//! Normals of a point cloud: the k nearest neighbours of every point (a
+//! uniform grid), the smallest principal axis of their covariance (PCA), and
+//! a consistent orientation by propagation over the neighbour graph along a
+//! minimum spanning tree of 1 - |n_i . n_j| (Hoppe et al. 1992, "Surface
+//! reconstruction from unorganized points"). The global sign makes most
+//! normals point away from the centroid, or towards a viewpoint (a
+//! scanner's position) when one is given.
+
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+
+/// How [`estimate_normals`] works.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimateOptions {
+    /// Neighbours per point (the point itself not counted), at least 3.
+    pub neighbours: usize,
+    /// Only neighbours closer than this (world units) count, when given.
+    pub radius: Option<f32>,
+    /// Orient normals towards this point (a scanner's position) instead of
+    /// away from the centroid.
+    pub viewpoint: Option<Vec3>,
+}
+
+impl Default for EstimateOptions {
+    fn default() -> EstimateOptions {
+        EstimateOptions {
+            neighbours: 16,
+            radius: None,
+            viewpoint: None,
+        }
+    }
+}
+
+/// Estimated normals and where the time went.
+#[derive(Debug, Clone, Default)]
+pub struct Estimated {
+    /// One unit normal per point (+z for a point with fewer than two
+    /// neighbours, or none that span a plane).
+    pub normals: Vec<Vec3>,
+    /// Points whose neighbourhood gave no plane (they got +z).
+    pub fallbacks: usize,
+    /// Finding the neighbours, ms.
+    pub knn_ms: f64,
+    /// The principal axes, ms.
+    pub pca_ms: f64,
+    /// The orientation, ms.
+    pub orient_ms: f64,
+}
+
+fn ms(t: std::time::Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1000.0
+}
+
+/// Estimates a unit normal for every point (all finite) from its
+/// neighbours, consistently oriented. The result does not depend on the
+/// thread count.
+#[must_use]
+pub fn estimate_normals(points: &[Vec3], opts: &EstimateOptions) -> Estimated {
+    let n = points.len();
+    if n == 0 {
+        return Estimated::default();
+    }
+    let k = opts.neighbours.clamp(3, 64);
+    let t = std::time::Instant::now();
+    let grid = Grid::new(points, k);
+    // Everything below runs in the grid's order (points sorted by cell), so
+    // neighbours sit near each other in memory; the normals are put back in
+    // the points' order at the end.
+    let sorted: Vec<Vec3> = grid.order.par_iter().map(|&i| points[i as usize]).collect();
+    let neighbours = grid.knn_sorted(&sorted, k, opts.radius);
+    let knn_ms = ms(t);
+
+    let t = std::time::Instant::now();
+    let fits: Vec<Option<(Vec3, f32)>> = (0..n)
+        .into_par_iter()
+        .map(|i| plane_normal(&sorted, i, &neighbours[i * k..(i + 1) * k]))
+        .collect();
+    let fallbacks = fits.iter().filter(|f| f.is_none()).count();
+    let mut in_grid: Vec<Vec3> = fits.iter().map(|f| f.map_or(Vec3::Z, |f| f.0)).collect();
+    let pca_ms = ms(t);
+
+    let t = std::time::Instant::now();
+    orient(&sorted, &mut in_grid, &neighbours, k, opts.viewpoint);
+    let mut normals = vec![Vec3::Z; n];
+    for (at, &i) in grid.order.iter().enumerate() {
+        normals[i as usize] = in_grid[at];
+    }
+    let orient_ms = ms(t);
+    Estimated {
+        normals,
+        fallbacks,
+        knn_ms,
+        pca_ms,
+        orient_ms,
+    }
+}
+
+/// The unit normal of the plane through point `i` and its neighbours (the
+/// covariance's smallest eigenvector), and that eigenvalue's share of the
+/// spread; `None` when they do not span a plane.
+fn plane_normal(points: &[Vec3], i: usize, nb: &[u32]) -> Option<(Vec3, f32)> {
+    let count = 1 + nb.iter().filter(|&&j| j != u32::MAX).count();
+    if count < 3 {
+        return None;
+    }
+    let at = |j: u32| points[j as usize].as_dvec3();
+    let mut mean = points[i].as_dvec3();
+    for &j in nb.iter().filter(|&&j| j != u32::MAX) {
+        mean += at(j);
+    }
+    mean /= count as f64;
+    let mut c = [0.0f64; 6]; // xx xy xz yy yz zz
+    let mut add = |p: DVec3| {
+        let d = p - mean;
+        c[0] += d.x * d.x;
+        c[1] += d.x * d.y;
+        c[2] += d.x * d.z;
+        c[3] += d.y * d.y;
+        c[4] += d.y * d.z;
+        c[5] += d.z * d.z;
+    };
+    add(points[i].as_dvec3());
+    for &j in nb.iter().filter(|&&j| j != u32::MAX) {
+        add(at(j));
+    }
+    smallest_eigenvector(c)
+}
+
+/// The unit eigenvector of the smallest eigenvalue of a symmetric 3 x 3
+/// matrix (xx xy xz yy yz zz), and that eigenvalue over the trace.
+fn smallest_eigenvector(c: [f64; 6]) -> Option<(Vec3, f32)> {
+    let [a, b, d, e, f, g] = c; // [[a b d] [b e f] [d f g]]
+    let trace = a + e + g;
+    if trace.is_nan() || trace <= 0.0 {
+        return None;
+    }
+    // Scale to a trace of 3 for conditioning.
+    let s = 3.0 / trace;
+    let (a, b, d, e, f, g) = (a * s, b * s, d * s, e * s, f * s, g * s);
+    let q = (a + e + g) / 3.0;
+    let p1 = b * b + d * d + f * f;
+    let p2 = (a - q).powi(2) + (e - q).powi(2) + (g - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if p < 1e-12 {
+        // A multiple of the identity: no preferred plane.
+        return None;
+    }
+    // B = (A - qI) / p; r = det(B) / 2; eigenvalues q + 2p cos(...).
+    let (ba, bb, bd, be, bf, bg) = ((a - q) / p, b / p, d / p, (e - q) / p, f / p, (g - q) / p);
+    let det = ba * (be * bg - bf * bf) - bb * (bb * bg - bf * bd) + bd * (bb * bf - be * bd);
+    let r = (det / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    // The rows of A - smallest I span the plane normal to the eigenvector:
+    // take the longest cross product of two of them.
+    let r0 = DVec3::new(a - smallest, b, d);
+    let r1 = DVec3::new(b, e - smallest, f);
+    let r2 = DVec3::new(d, f, g - smallest);
+    let candidates = [r0.cross(r1), r0.cross(r2), r1.cross(r2)];
+    let best = candidates
+        .iter()
+        .copied()
+        .max_by(|x, y| x.length_squared().total_cmp(&y.length_squared()))?;
+    let len = best.length();
+    if len.is_nan() || len <= 1e-12 {
+        return None;
+    }
+    Some(((best / len).as_vec3(), (smallest / 3.0) as f32))
+}
+
+/// The farthest ring of cells searched for neighbours.
+const MAX_RING: u32 = 6;
+
+/// A uniform grid over the points: cells of one size, the points sorted by
+/// cell.
+struct Grid {
+    origin: Vec3,
+    cell: f32,
+    dims: [u32; 3],
+    /// Point indices, cell after cell.
+    order: Vec<u32>,
+    /// Sorted (cell key, first position in `order`) of the occupied cells.
+    cells: Vec<(u64, u32)>,
+}
+
+impl Grid {
+    fn new(points: &[Vec3], k: usize) -> Grid {
+        let (lo, hi) = points
+            .par_iter()
+            .fold(
+                || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+            )
+            .reduce(
+                || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                |a, b| (a.0.min(b.0), a.1.max(b.1)),
+            );
+        let extent = (hi - lo).max(Vec3::splat(1e-6));
+        let n = points.len() as f32;
+        // A first guess fills the box's volume evenly; scans are surfaces, so
+        // measure how full the occupied cells are and resize once, as for a
+        // surface (points per cell grow with the cell's area), to about k / 2
+        // points per occupied cell.
+        let mut cell = (extent.x * extent.y * extent.z / n * (k as f32 / 2.0)).cbrt();
+        for _ in 0..2 {
+            let occupied = Grid::build(points, lo, cell, extent).cells.len().max(1) as f32;
+            let per = n / occupied;
+            cell *= ((k as f32 / 2.0) / per).sqrt().clamp(0.25, 4.0);
+        }
+        Grid::build(points, lo, cell, extent)
+    }
+
+    fn build(points: &[Vec3], origin: Vec3, cell: f32, extent: Vec3) -> Grid {
+        let cell = cell.max(extent.max_element() / 1e6).max(f32::MIN_POSITIVE);
+        let dims = (extent / cell).floor().as_uvec3() + 1;
+        let dims = [dims.x, dims.y, dims.z];
+        let mut keyed: Vec<(u64, u32)> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| (key(cell_of(*p, origin, cell, dims), dims), i as u32))
+            .collect();
+        keyed.par_sort_unstable();
+        let order: Vec<u32> = keyed.iter().map(|k| k.1).collect();
+        let mut cells = Vec::new();
+        for (at, (k, _)) in keyed.iter().enumerate() {
+            if cells.last().is_none_or(|c: &(u64, u32)| c.0 != *k) {
+                cells.push((*k, at as u32));
+            }
+        }
+        Grid {
+            origin,
+            cell,
+            dims,
+            order,
+            cells,
+        }
+    }
+
+    /// The positions (in the grid's order) of one cell's points.
+    fn cell_points(&self, c: [u32; 3]) -> std::ops::Range<u32> {
+        let k = key(c, self.dims);
+        match self.cells.binary_search_by(|e| e.0.cmp(&k)) {
+            Ok(at) => {
+                let start = self.cells[at].1;
+                let end = self
+                    .cells
+                    .get(at + 1)
+                    .map_or(self.order.len() as u32, |e| e.1);
+                start..end
+            }
+            Err(_) => 0..0,
+        }
+    }
+
+    /// The k nearest other points of every point of `sorted` (the points in
+    /// the grid's order), as positions in that order (`u32::MAX` where fewer
+    /// are found; nearest first, ties by position), within `radius` when
+    /// given.
+    ///
+    /// Cell by cell (in parallel): the points of the 27 cells around a cell
+    /// are the first candidates of each of its points; a point whose k-th
+    /// candidate is farther than the nearest face of that 3 x 3 x 3 block
+    /// (or that has fewer than k) searches the next rings of cells on its own.
+    fn knn_sorted(&self, sorted: &[Vec3], k: usize, radius: Option<f32>) -> Vec<u32> {
+        let n = sorted.len();
+        let limit = radius.map_or(f32::INFINITY, |r| r * r);
+        let mut out = vec![u32::MAX; n * k];
+        let bounds: Vec<(usize, usize)> = (0..self.cells.len())
+            .map(|c| {
+                let start = self.cells[c].1 as usize;
+                let end = self.cells.get(c + 1).map_or(n, |e| e.1 as usize);
+                (start, end)
+            })
+            .collect();
+        // Hand each cell its slice of the output.
+        let mut slices: Vec<&mut [u32]> = Vec::with_capacity(bounds.len());
+        let mut rest: &mut [u32] = &mut out;
+        for &(start, end) in &bounds {
+            let (a, b) = rest.split_at_mut((end - start) * k);
+            slices.push(a);
+            rest = b;
+        }
+        slices
+            .into_par_iter()
+            .zip(bounds.par_iter().enumerate())
+            .for_each_init(
+                || (Vec::new(), Vec::new(), Vec::new()),
+                |(candidates, near, best): &mut (Vec<u32>, Vec<Vec3>, Vec<(f32, u32)>),
+                 (out, (cell, &(start, end)))| {
+                    let c = self.unkey(self.cells[cell].0);
+                    candidates.clear();
+                    for ring in 0..=1 {
+                        self.visit_ring(c, ring, |j| candidates.push(j));
+                    }
+                    // Their positions side by side, for the distance loop.
+                    near.clear();
+                    near.extend(candidates.iter().map(|&j| sorted[j as usize]));
+                    // The block's faces, in world units.
+                    let lo = self.origin
+                        + Vec3::new(c[0] as f32 - 1.0, c[1] as f32 - 1.0, c[2] as f32 - 1.0)
+                            * self.cell;
+                    let hi = lo + Vec3::splat(3.0 * self.cell);
+                    for (slot, i) in out.chunks_exact_mut(k).zip(start as u32..end as u32) {
+                        let p = sorted[i as usize];
+                        // All distances, then the k smallest (a selection, not
+                        // an insertion per candidate), in order.
+                        best.clear();
+                        best.extend(
+                            candidates
+                                .iter()
+                                .zip(near.iter())
+                                .map(|(&j, q)| (q.distance_squared(p), j))
+                                .filter(|&(d, j)| j != i && d <= limit),
+                        );
+                        let order = |a: &(f32, u32), b: &(f32, u32)| {
+                            a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+                        };
+                        if best.len() > k {
+                            best.select_nth_unstable_by(k - 1, order);
+                            best.truncate(k);
+                        }
+                        best.sort_unstable_by(order);
+                        let gap = (p - lo).min(hi - p).min_element().max(0.0);
+                        let settled = best.len() == k && best[k - 1].0 <= gap * gap;
+
+                        if !settled && gap * gap < limit {
+                            for ring in 2..=MAX_RING {
+                                self.visit_ring(c, ring, |j| {
+                                    consider(
+                                        best,
+                                        k,
+                                        j,
+                                        i,
+                                        sorted[j as usize].distance_squared(p),
+                                        limit,
+                                    );
+                                });
+                                let gap = gap + (ring - 1) as f32 * self.cell;
+                                if (best.len() == k && best[k - 1].0 <= gap * gap)
+                                    || gap * gap >= limit
+                                {
+                                    break;
+                                }
+                            }
+                        }
+                        for (s, b) in slot.iter_mut().zip(best.iter()) {
+                            *s = b.1;
+                        }
+                    }
+                },
+            );
+        out
+    }
+
+    /// A cell's coordinates from its key.
+    fn unkey(&self, key: u64) -> [u32; 3] {
+        let [dx, dy, _] = self.dims.map(u64::from);
+        [
+            (key % dx) as u32,
+            ((key / dx) % dy) as u32,
+            (key / dx / dy) as u32,
+        ]
+    }
+
+    /// Calls `f` with every point in the cells at Chebyshev distance `ring`
+    /// from cell `c`.
+    fn visit_ring(&self, c: [u32; 3], ring: u32, mut f: impl FnMut(u32)) {
+        let r = i64::from(ring);
+        let [cx, cy, cz] = c.map(i64::from);
+        let [dx, dy, dz] = self.dims.map(i64::from);
+        let mut cell = |x: i64, y: i64, z: i64| {
+            for j in self.cell_points([x as u32, y as u32, z as u32]) {
+                f(j);
+            }
+        };
+        for z in (cz - r).max(0)..=(cz + r).min(dz - 1) {
+            for y in (cy - r).max(0)..=(cy + r).min(dy - 1) {
+                if (z - cz).abs() == r || (y - cy).abs() == r {
+                    for x in (cx - r).max(0)..=(cx + r).min(dx - 1) {
+                        cell(x, y, z);
+                    }
+                } else {
+                    if cx - r >= 0 {
+                        cell(cx - r, y, z);
+                    }
+                    if r > 0 && cx + r < dx {
+                        cell(cx + r, y, z);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Offers point `j` at squared distance `d` to point `i`'s sorted best `k`.
+#[inline]
+fn consider(best: &mut Vec<(f32, u32)>, k: usize, j: u32, i: u32, d: f32, limit: f32) {
+    if j == i || d > limit {
+        return;
+    }
+    let e = (d, j);
+    if best.len() == k {
+        let last = best[k - 1];
+        if e.0 > last.0 || (e.0 == last.0 && e.1 >= last.1) {
+            return;
+        }
+        best.pop();
+    }
+    let at = best.partition_point(|b| b.0 < e.0 || (b.0 == e.0 && b.1 < e.1));
+    best.insert(at, e);
+}
+
+fn cell_of(p: Vec3, origin: Vec3, cell: f32, dims: [u32; 3]) -> [u32; 3] {
+    let c = ((p - origin) / cell).floor();
+    [
+        (c.x.max(0.0) as u32).min(dims[0] - 1),
+        (c.y.max(0.0) as u32).min(dims[1] - 1),
+        (c.z.max(0.0) as u32).min(dims[2] - 1),
+    ]
+}
+
+fn key(c: [u32; 3], dims: [u32; 3]) -> u64 {
+    (u64::from(c[2]) * u64::from(dims[1]) + u64::from(c[1])) * u64::from(dims[0]) + u64::from(c[0])
+}
+
+/// Orients the normals consistently: from a seed per connected part of the
+/// (symmetrised) neighbour graph, along a minimum spanning tree of
+/// 1 - |n_i . n_j| (built with a bucketed queue, so near-ties may pick
+/// another edge of the same weight), each normal flipped to agree with the
+/// one it was reached from. Then each part's sign: most normals away from
+/// the centroid, or towards the viewpoint.
+fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoint: Option<Vec3>) {
+    let n = points.len();
+    // Symmetric adjacency: i's neighbours and those who have i as one (CSR).
+    let mut degree = vec![0u32; n + 1];
+    for (i, nb) in knn.chunks_exact(k).enumerate() {
+        for &j in nb.iter().filter(|&&j| j != u32::MAX) {
+            degree[i] += 1;
+            degree[j as usize] += 1;
+        }
+    }
+    let mut offsets = vec![0u32; n + 1];
+    for i in 0..n {
+        offsets[i + 1] = offsets[i] + degree[i];
+    }
+    let mut fill = offsets.clone();
+    let mut adj = vec![0u32; offsets[n] as usize];
+    for (i, nb) in knn.chunks_exact(k).enumerate() {
+        for &j in nb.iter().filter(|&&j| j != u32::MAX) {
+            adj[fill[i] as usize] = j;
+            fill[i] += 1;
+            adj[fill[j as usize] as usize] = i as u32;
+            fill[j as usize] += 1;
+        }
+    }
+    const BUCKETS: usize = 1024;
+    let mut buckets: Vec<Vec<(u32, u32)>> = vec![Vec::new(); BUCKETS];
+    let mut done = vec![false; n];
+    // The lightest edge offered to each point so far (lazy Prim: a point is
+    // queued again only through a lighter edge).
+    let mut best = vec![BUCKETS; n];
+    let mut part = vec![u32::MAX; n];
+    let mut parts = 0u32;
+    let centroid = points.iter().fold(DVec3::ZERO, |a, p| a + p.as_dvec3()) / n as f64;
+    let centroid = centroid.as_vec3();
+    // Seeds: the point farthest from the centroid (its normal points away
+    // from it, or towards the viewpoint), part after part.
+    let distance: Vec<f32> = points
+        .par_iter()
+        .map(|p| p.distance_squared(centroid))
+        .collect();
+    let mut by_distance: Vec<u32> = (0..n as u32).collect();
+    by_distance.par_sort_unstable_by(|&a, &b| {
+        distance[b as usize]
+            .total_cmp(&distance[a as usize])
+            .then(a.cmp(&b))
+    });
+    for &seed in &by_distance {
+        let seed = seed as usize;
+        if done[seed] {
+            continue;
+        }
+        let want = match viewpoint {
+            Some(v) => v - points[seed],
+            None => points[seed] - centroid,
+        };
+        if normals[seed].dot(want) < 0.0 {
+            normals[seed] = -normals[seed];
+        }
+        let mut lowest = 0;
+        let queue = |buckets: &mut Vec<Vec<(u32, u32)>>,
+                     best: &mut [usize],
+                     lowest: &mut usize,
+                     from: usize,
+                     normals: &[Vec3],
+                     done: &[bool]| {
+            for &j in &adj[offsets[from] as usize..offsets[from + 1] as usize] {
+                if done[j as usize] {
+                    continue;
+                }
+                let w = 1.0 - normals[from].dot(normals[j as usize]).abs();
+                let b = (w.clamp(0.0, 1.0) * (BUCKETS - 1) as f32) as usize;
+                if b < best[j as usize] {
+                    best[j as usize] = b;
+                    buckets[b].push((j, from as u32));
+                    *lowest = (*lowest).min(b);
+                }
+            }
+        };
+        done[seed] = true;
+        part[seed] = parts;
+        queue(&mut buckets, &mut best, &mut lowest, seed, normals, &done);
+        while lowest < BUCKETS {
+            let Some((j, from)) = buckets[lowest].pop() else {
+                lowest += 1;
+                continue;
+            };
+            let j = j as usize;
+            if done[j] {
+                continue;
+            }
+            if normals[j].dot(normals[from as usize]) < 0.0 {
+                normals[j] = -normals[j];
+            }
+            done[j] = true;
+            part[j] = parts;
+            queue(&mut buckets, &mut best, &mut lowest, j, normals, &done);
+        }
+        parts += 1;
+    }
+    // Each part's global sign by vote.
+    let mut votes = vec![0i64; parts as usize];
+    for i in 0..n {
+        let want = match viewpoint {
+            Some(v) => v - points[i],
+            None => points[i] - centroid,
+        };
+        votes[part[i] as usize] += if normals[i].dot(want) >= 0.0 { 1 } else { -1 };
+    }
+    for i in 0..n {
+        if votes[part[i] as usize] < 0 {
+            normals[i] = -normals[i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_smallest_eigenvector_of_known_matrices() {
+        // diag(3, 1, 0.1): the smallest is z.
+        let (v, share) = smallest_eigenvector([3.0, 0.0, 0.0, 1.0, 0.0, 0.1]).unwrap();
+        assert!((v.abs() - Vec3::Z).length() < 1e-6, "{v}");
+        assert!((share - 0.1 / 4.1).abs() < 1e-6);
+        // A plane's scatter rotated: points in the plane x + y = 0 have
+        // covariance with the smallest axis (1, 1, 0)/sqrt 2.
+        let u = DVec3::new(1.0, -1.0, 0.0).normalize();
+        let w = DVec3::Z;
+        let mut c = [0.0; 6];
+        for (s, t) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 2.0), (0.0, -2.0), (0.5, 0.5)] {
+            let p = u * s + w * t;
+            c[0] += p.x * p.x;
+            c[1] += p.x * p.y;
+            c[2] += p.x * p.z;
+            c[3] += p.y * p.y;
+            c[4] += p.y * p.z;
+            c[5] += p.z * p.z;
+        }
+        let (v, share) = smallest_eigenvector(c).unwrap();
+        let want = Vec3::new(1.0, 1.0, 0.0).normalize();
+        assert!(v.dot(want).abs() > 1.0 - 1e-6, "{v}");
+        assert!(share.abs() < 1e-9);
+        // No plane: the identity, or nothing.
+        assert!(smallest_eigenvector([1.0, 0.0, 0.0, 1.0, 0.0, 1.0]).is_none());
+        assert!(smallest_eigenvector([0.0; 6]).is_none());
+    }
+
+    #[test]
+    fn knn_matches_brute_force() {
+        // A noisy grid with duplicates and an outlier.
+        let mut pts: Vec<Vec3> = (0..900)
+            .map(|i| {
+                let (x, y) = ((i % 30) as f32, (i / 30) as f32);
+                Vec3::new(x * 0.1, y * 0.1, ((i * 7919) % 13) as f32 * 0.003)
+            })
+            .collect();
+        pts.push(pts[17]);
+        // An outlier far out: it keeps what the nearby rings hold (nothing),
+        // and is nobody's neighbour.
+        pts.push(Vec3::new(40.0, 40.0, 40.0));
+        let outlier = pts.len() - 1;
+        for k in [3, 8, 16] {
+            let grid = Grid::new(&pts, k);
+            let sorted: Vec<Vec3> = grid.order.iter().map(|&i| pts[i as usize]).collect();
+            let in_grid = grid.knn_sorted(&sorted, k, None);
+            // Back to the points' numbering.
+            let mut got = vec![u32::MAX; pts.len() * k];
+            for (at, &i) in grid.order.iter().enumerate() {
+                for (s, &j) in got[i as usize * k..][..k]
+                    .iter_mut()
+                    .zip(&in_grid[at * k..][..k])
+                {
+                    *s = if j == u32::MAX {
+                        j
+                    } else {
+                        grid.order[j as usize]
+                    };
+                }
+            }
+            assert!(got[outlier * k..].iter().all(|&j| j == u32::MAX));
+            for i in 0..outlier {
+                let mut all: Vec<(f32, u32)> = (0..outlier as u32)
+                    .filter(|&j| j as usize != i)
+                    .map(|j| (pts[j as usize].distance_squared(pts[i]), j))
+                    .collect();
+                all.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                // The same distances (ties may be broken by another order).
+                let want: Vec<f32> = all[..k].iter().map(|a| a.0).collect();
+                let ours: Vec<f32> = got[i * k..(i + 1) * k]
+                    .iter()
+                    .map(|&j| pts[j as usize].distance_squared(pts[i]))
+                    .collect();
+                assert_eq!(ours, want, "point {i}, k {k}");
+            }
+        }
+    }
+}
