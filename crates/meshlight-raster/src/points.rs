@@ -54,13 +54,17 @@ const CHUNK: usize = 1 << 15;
 const NONE: u32 = u32::MAX;
 
 /// A projected point: its centre in sample coordinates, radius in samples, depth.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct Splat {
     x: f32,
     y: f32,
     r: f32,
     z: f32,
 }
+
+/// One chunk's binned splats: per band `b`, the entries
+/// `flat[starts[b]..starts[b + 1]]` (point index and splat), in point order.
+type ChunkBins = (Vec<u32>, Vec<(u32, Splat)>);
 
 /// Renders the points. The result is the same for any thread count.
 ///
@@ -92,49 +96,79 @@ pub fn render_points(
         PointSize::Pixels(d) => 0.5 * d * s as f32,
         PointSize::World(r) => r * model_scale * p11 * 0.5 * sh as f32 / w,
     };
-    let splats: Vec<Option<Splat>> = points
-        .positions
-        .par_iter()
-        .map(|p| {
-            let c = vp * model.transform_point3(*p).extend(1.0);
-            if c.w <= 0.0 || c.z < 0.0 || c.z > c.w {
-                return None;
-            }
-            let inv = 1.0 / c.w;
-            let splat = Splat {
-                x: (c.x * inv + 1.0) * 0.5 * sw as f32,
-                y: (1.0 - c.y * inv) * 0.5 * sh as f32,
-                r: radius(c.w),
-                z: c.z * inv,
-            };
-            let inside = splat.x + splat.r >= 0.0
-                && splat.y + splat.r >= 0.0
-                && splat.x - splat.r <= sw as f32
-                && splat.y - splat.r <= sh as f32;
-            (inside && splat.r.is_finite()).then_some(splat)
-        })
-        .collect();
+    // Projecting is cheaper than storing: the binning pass projects each
+    // point, and the band that draws it projects it again.
+    let project = |p: Vec3| -> Option<Splat> {
+        let c = vp * model.transform_point3(p).extend(1.0);
+        if c.w <= 0.0 || c.z < 0.0 || c.z > c.w {
+            return None;
+        }
+        let inv = 1.0 / c.w;
+        let splat = Splat {
+            x: (c.x * inv + 1.0) * 0.5 * sw as f32,
+            y: (1.0 - c.y * inv) * 0.5 * sh as f32,
+            r: radius(c.w),
+            z: c.z * inv,
+        };
+        let inside = splat.x + splat.r >= 0.0
+            && splat.y + splat.r >= 0.0
+            && splat.x - splat.r <= sw as f32
+            && splat.y - splat.r <= sh as f32;
+        (inside && splat.r.is_finite()).then_some(splat)
+    };
     let vertex_ms = t.elapsed().as_secs_f64() * 1000.0;
 
     let t = std::time::Instant::now();
     let bands = sh.div_ceil(BAND) as usize;
-    let bins: Vec<Vec<Vec<u32>>> = splats
+    // Each band's entries hold the projected splat itself, so a band reads
+    // its points in one sweep instead of fetching positions from all over.
+    // Per chunk: project once into a scratch list, count per band, then
+    // place each entry in one flat buffer (no growing vectors).
+    let bins: Vec<ChunkBins> = points
+        .positions
         .par_chunks(CHUNK)
         .enumerate()
-        .map(|(c, chunk)| {
-            let mut bins = vec![Vec::new(); bands];
-            for (k, sp) in chunk.iter().enumerate() {
-                let Some((lo, hi)) = sp.as_ref().and_then(|sp| rows(sp, sh)) else {
-                    continue;
-                };
-                for b in (lo / BAND)..=(hi / BAND) {
-                    bins[b as usize].push((c * CHUNK + k) as u32);
+        .map_init(
+            Vec::new,
+            |scratch: &mut Vec<(u32, Splat, u32, u32)>, (c, chunk)| {
+                scratch.clear();
+                let mut starts = vec![0u32; bands + 1];
+                for (k, p) in chunk.iter().enumerate() {
+                    let Some(sp) = project(*p) else { continue };
+                    let Some((lo, hi)) = rows(&sp, sh) else {
+                        continue;
+                    };
+                    let (b0, b1) = (lo / BAND, hi / BAND);
+                    for b in b0..=b1 {
+                        starts[b as usize + 1] += 1;
+                    }
+                    scratch.push(((c * CHUNK + k) as u32, sp, b0, b1));
                 }
-            }
-            bins
-        })
+                for b in 0..bands {
+                    starts[b + 1] += starts[b];
+                }
+                let mut fill = starts.clone();
+                let dummy = (
+                    0,
+                    Splat {
+                        x: 0.0,
+                        y: 0.0,
+                        r: 0.0,
+                        z: 0.0,
+                    },
+                );
+                let mut flat = vec![dummy; starts[bands] as usize];
+                for &(i, sp, b0, b1) in scratch.iter() {
+                    for b in b0..=b1 {
+                        flat[fill[b as usize] as usize] = (i, sp);
+                        fill[b as usize] += 1;
+                    }
+                }
+                (starts, flat)
+            },
+        )
         .collect();
-    let binned = bins.iter().flatten().map(Vec::len).sum();
+    let binned = bins.iter().map(|b| b.1.len()).sum();
     let bin_ms = t.elapsed().as_secs_f64() * 1000.0;
 
     let t = std::time::Instant::now();
@@ -147,10 +181,8 @@ pub fn render_points(
             let y0 = b as u32 * BAND;
             let y1 = (y0 + BAND).min(sh);
             for chunk in &bins {
-                for &i in &chunk[b] {
-                    let Some(sp) = splats[i as usize] else {
-                        continue;
-                    };
+                let (starts, flat) = chunk;
+                for &(i, sp) in &flat[starts[b] as usize..starts[b + 1] as usize] {
                     let Some((lo, hi)) = rows(&sp, sh) else {
                         continue;
                     };
@@ -185,14 +217,29 @@ pub fn render_points(
     ))
 }
 
+/// `x.floor()` without a libm call (the default x86-64 target has no
+/// rounding instruction), for |x| below 2^31.
+#[inline]
+fn floor(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// `x.ceil()`, as [`floor`].
+#[inline]
+fn ceil(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t < x { t + 1.0 } else { t }
+}
+
 /// The sample rows whose centres a splat covers (inclusive), if any: those
 /// within its radius, and always the row its centre falls in.
 fn rows(sp: &Splat, sh: u32) -> Option<(u32, u32)> {
-    let mut lo = (sp.y - sp.r - 0.5).ceil();
-    let mut hi = (sp.y + sp.r - 0.5).floor();
+    let mut lo = ceil(sp.y - sp.r - 0.5);
+    let mut hi = floor(sp.y + sp.r - 0.5);
     if sp.y >= 0.0 && sp.y < sh as f32 {
-        lo = lo.min(sp.y.floor());
-        hi = hi.max(sp.y.floor());
+        lo = lo.min(floor(sp.y));
+        hi = hi.max(floor(sp.y));
     }
     let (lo, hi) = (lo.max(0.0), hi.min(sh as f32 - 1.0));
     (lo <= hi).then_some((lo as u32, hi as u32))
@@ -202,12 +249,12 @@ fn rows(sp: &Splat, sh: u32) -> Option<(u32, u32)> {
 fn columns(sp: &Splat, y: u32, sw: u32) -> (u32, u32) {
     let dy = y as f32 + 0.5 - sp.y;
     let half = (sp.r * sp.r - dy * dy).max(0.0).sqrt();
-    let mut x0 = (sp.x - half - 0.5).ceil().max(0.0);
-    let mut x1 = (sp.x + half - 0.5).floor().min(sw as f32 - 1.0) + 1.0;
+    let mut x0 = ceil(sp.x - half - 0.5).max(0.0);
+    let mut x1 = floor(sp.x + half - 0.5).min(sw as f32 - 1.0) + 1.0;
     // The sample the centre falls in is always covered: a splat smaller than
     // a sample still shows.
-    if y as f32 == sp.y.floor() && sp.x >= 0.0 && sp.x < sw as f32 {
-        let own = sp.x.floor();
+    if y as f32 == floor(sp.y) && sp.x >= 0.0 && sp.x < sw as f32 {
+        let own = floor(sp.x);
         x0 = x0.min(own);
         x1 = x1.max(own + 1.0);
     }
