@@ -646,22 +646,25 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             let frames = turntable.unwrap_or(1);
             // The GPU path opens its device and uploads the mesh once.
             let gpu = if gpu {
-                if prepared.primitive == meshlight_pipeline::Primitive::Points {
-                    bail!(
-                        "render --gpu does not draw point clouds yet; render without --gpu draws them"
-                    );
-                }
-                if prepared.tri.triangle_count() == 0 {
+                let points = prepared.primitive == meshlight_pipeline::Primitive::Points;
+                if !points && prepared.tri.triangle_count() == 0 {
                     bail!("nothing to draw: every face of the mesh is degenerate");
                 }
                 let t = Instant::now();
                 let renderer = meshlight_gpu::GpuRenderer::new()?;
                 let flat = sc.render.shading == meshlight_scene::ShadingKind::Flat;
-                let mesh = meshlight_gpu::GpuMesh::upload(
-                    renderer.device(),
-                    &meshlight_pipeline::raster_mesh(&prepared),
-                    flat,
-                )?;
+                let mesh = if points {
+                    meshlight_gpu::GpuMesh::upload_points(
+                        renderer.device(),
+                        &meshlight_pipeline::raster_points(&prepared),
+                    )?
+                } else {
+                    meshlight_gpu::GpuMesh::upload(
+                        renderer.device(),
+                        &meshlight_pipeline::raster_mesh(&prepared),
+                        flat,
+                    )?
+                };
                 timings.add("gpu_setup_ms", t);
                 Some((renderer, mesh))
             } else {
@@ -673,7 +676,19 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 let image = match &gpu {
                     Some((renderer, mesh)) => {
                         let settings = meshlight_pipeline::frame_settings(&prepared, &sc, az);
-                        let (image, stats) = renderer.render_with_stats(mesh, &settings)?;
+                        let (image, stats) = if prepared.primitive
+                            == meshlight_pipeline::Primitive::Points
+                        {
+                            let size = meshlight_pipeline::point_size(&prepared, &sc, &settings);
+                            renderer.render_points(
+                                mesh,
+                                &settings,
+                                &meshlight_gpu::Overlay::default(),
+                                size,
+                            )?
+                        } else {
+                            renderer.render_with_stats(mesh, &settings)?
+                        };
                         timings.add("render_ms", t);
                         timings.add_ms("gpu_draw_ms", stats.draw_ms);
                         timings.add_ms("gpu_readback_ms", stats.readback_ms);

@@ -599,28 +599,72 @@ fn dropped_files_open_meshes_and_load_scenes() {
 
 #[test]
 fn a_file_the_window_cannot_draw_is_a_clear_error_not_a_panic() {
-    // No vertices at all, and a point cloud (drawn by `render` only for now):
-    // the window says why, and a script ends with exit 1 and that reason.
+    // No vertices at all: the window says why, and a script ends with exit 1
+    // and that reason.
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("never.png");
-    for (file, why) in [
-        ("trimesh/empty.ply", "nothing to draw"),
-        ("pyntcloud/sphere.ply", "does not draw point clouds yet"),
+    let path = corpus("trimesh/empty.ply");
+    let run = view(
+        &x,
+        &[
+            path.to_str().unwrap(),
+            "--screenshot-after",
+            "2",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{err}");
+    assert!(err.contains("nothing to draw"), "{err}");
+    assert!(!shot.exists());
+}
+
+#[test]
+fn the_window_draws_point_clouds_as_render_does() {
+    // A coloured cloud drawn unlit, and the bunny's vertices lit as points
+    // (the same splats on the GPU as on the CPU).
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("points.toml");
+    std::fs::write(&scene, "[render]\nprimitive = \"points\"\n").unwrap();
+    for (file, with_scene) in [
+        ("loaders_gl/ripple_bin.ply", false),
+        ("stanford/bun_zipper.ply", true),
     ] {
         let path = corpus(file);
-        let run = view(
-            &x,
-            &[
-                path.to_str().unwrap(),
-                "--screenshot-after",
-                "2",
-                shot.to_str().unwrap(),
-            ],
+        let (shot, cpu) = (dir.path().join("shot.png"), dir.path().join("cpu.png"));
+        let mut args = vec![
+            path.to_str().unwrap(),
+            "--size",
+            "200x150",
+            "--no-panel",
+            "--screenshot-after",
+            "2",
+            shot.to_str().unwrap(),
+        ];
+        let mut render_args = vec![
+            "render",
+            path.to_str().unwrap(),
+            "--size",
+            "200x150",
+            "-o",
+            cpu.to_str().unwrap(),
+        ];
+        if with_scene {
+            args.extend(["--scene", scene.to_str().unwrap()]);
+            render_args.extend(["--scene", scene.to_str().unwrap()]);
+        }
+        let run = view(&x, &args);
+        assert!(
+            run.status.success(),
+            "{file}: {}",
+            String::from_utf8_lossy(&run.stderr)
         );
-        let err = String::from_utf8_lossy(&run.stderr);
-        assert_eq!(run.status.code(), Some(1), "{file}: {err}");
-        assert!(err.contains(why), "{file}: {err}");
-        assert!(!shot.exists());
+        assert!(meshlight(&render_args).status.success());
+        let (a, b) = (read_png(&shot), read_png(&cpu));
+        let distinct: std::collections::BTreeSet<&[u8]> = a.2.chunks_exact(3).collect();
+        assert!(distinct.len() > 20, "{file}: {} colours", distinct.len());
+        assert_same_picture(file, &a, &b, true);
     }
 }

@@ -10,7 +10,7 @@
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
-use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode, encode_pixel};
+use meshlight_raster::{Image, PointSize, RasterMesh, RenderSettings, ShadingMode, encode_pixel};
 use meshlight_shading::{LightKind, Projection, SpecularModel};
 use rayon::prelude::*;
 use wgpu::util::DeviceExt;
@@ -110,6 +110,11 @@ struct Globals {
     counts: [u32; 4],
     /// x: 1/gamma, y: 1 when the shader applies it.
     output: [f32; 4],
+    /// Points: radius (pixels, or world units when y is 1), the projection's
+    /// y scale times the model's scale, 1 when lit.
+    points: [f32; 4],
+    /// The viewport: x, y, width, height.
+    viewport: [f32; 4],
     lights: [GpuLight; MAX_LIGHTS],
 }
 
@@ -204,6 +209,8 @@ pub struct GpuMesh {
     vertex_count: u32,
     flat: bool,
     colors: bool,
+    /// A point cloud (drawn as instanced splats): whether it has normals.
+    points: Option<bool>,
 }
 
 impl Pipelines {
@@ -268,7 +275,12 @@ impl Pipelines {
         } else {
             (std::mem::size_of::<SmoothVertex>(), &smooth_attributes[..])
         };
-        let mode = ["flat", "gouraud", "phong"][usize::from(key.mode.min(2))];
+        let mode = ["flat", "gouraud", "phong", "points"][usize::from(key.mode.min(3))];
+        let step_mode = if key.mode == 3 {
+            wgpu::VertexStepMode::Instance
+        } else {
+            wgpu::VertexStepMode::Vertex
+        };
         let (vs, fs) = (format!("vs_{mode}"), format!("fs_{mode}"));
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mesh"),
@@ -279,14 +291,14 @@ impl Pipelines {
                 compilation_options: Default::default(),
                 buffers: &[Some(wgpu::VertexBufferLayout {
                     array_stride: stride as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
+                    step_mode,
                     attributes,
                 })],
             },
             primitive: wgpu::PrimitiveState {
                 topology: wgpu::PrimitiveTopology::TriangleList,
                 front_face: wgpu::FrontFace::Ccw,
-                cull_mode: key.cull.then_some(wgpu::Face::Back),
+                cull_mode: (key.cull && key.mode != 3).then_some(wgpu::Face::Back),
                 ..Default::default()
             },
             depth_stencil: Some(wgpu::DepthStencilState {
@@ -335,19 +347,88 @@ impl Pipelines {
         viewport: [f32; 4],
         overlay: &Overlay<'_>,
     ) -> Result<(), GpuError> {
+        self.encode_with(
+            device, encoder, color, depth, mesh, s, viewport, overlay, None,
+        )
+    }
+
+    /// [`Pipelines::encode`] for a point cloud ([`GpuMesh::upload_points`]):
+    /// splats of `size` (pixels of the target, or a world radius).
+    ///
+    /// # Errors
+    /// As [`Pipelines::encode`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn encode_points(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        color: &wgpu::TextureView,
+        depth: &wgpu::TextureView,
+        mesh: &GpuMesh,
+        s: &RenderSettings,
+        viewport: [f32; 4],
+        overlay: &Overlay<'_>,
+        size: PointSize,
+    ) -> Result<(), GpuError> {
+        self.encode_with(
+            device,
+            encoder,
+            color,
+            depth,
+            mesh,
+            s,
+            viewport,
+            overlay,
+            Some(size),
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn encode_with(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        color: &wgpu::TextureView,
+        depth: &wgpu::TextureView,
+        mesh: &GpuMesh,
+        s: &RenderSettings,
+        viewport: [f32; 4],
+        overlay: &Overlay<'_>,
+        size: Option<PointSize>,
+    ) -> Result<(), GpuError> {
         let aspect = viewport[2] / viewport[3].max(1.0);
+        if mesh.points.is_some() != size.is_some() {
+            return Err(GpuError::Unsupported(
+                "points are drawn with encode_points, meshes with encode".into(),
+            ));
+        }
         if s.lights.len() > MAX_LIGHTS {
             return Err(GpuError::Unsupported(format!(
                 "{} lights (at most {MAX_LIGHTS})",
                 s.lights.len()
             )));
         }
-        if (s.shading == ShadingMode::Flat) != mesh.flat {
+        if mesh.points.is_none() && (s.shading == ShadingMode::Flat) != mesh.flat {
             return Err(GpuError::Unsupported(
                 "the mesh was uploaded for another shading mode".into(),
             ));
         }
         let mut globals = globals(s, aspect, mesh.colors);
+        globals.viewport = viewport;
+        if let (Some(size), Some(lit)) = (size, mesh.points) {
+            let p11 = s.camera.projection_matrix(aspect).y_axis.y;
+            let scale = s.model.x_axis.truncate().length();
+            let samples = viewport[3] / s.height.max(1) as f32;
+            globals.points = match size {
+                PointSize::Pixels(d) => [
+                    0.5 * d * samples,
+                    0.0,
+                    p11 * scale,
+                    f32::from(u8::from(lit)),
+                ],
+                PointSize::World(r) => [r, 1.0, p11 * scale, f32::from(u8::from(lit))],
+            };
+        }
         if self.gamma_in_shader && s.gamma > 0.0 && s.gamma.is_finite() && s.gamma != 1.0 {
             globals.output = [1.0 / s.gamma, 1.0, 0.0, 0.0];
         }
@@ -379,10 +460,11 @@ impl Pipelines {
             vertex_colors: globals.flags[3] != 0,
             orthographic: globals.eye[3] != 0.0,
             shader_gamma: globals.output[1] != 0.0,
-            mode: match s.shading {
-                ShadingMode::Flat => 0,
-                ShadingMode::Gouraud => 1,
-                ShadingMode::Phong => 2,
+            mode: match (mesh.points, s.shading) {
+                (Some(_), _) => 3,
+                (None, ShadingMode::Flat) => 0,
+                (None, ShadingMode::Gouraud) => 1,
+                (None, ShadingMode::Phong) => 2,
             },
             cull: s.cull,
         };
@@ -426,8 +508,12 @@ impl Pipelines {
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        if mesh.points.is_some() {
+            pass.draw(0..6, 0..mesh.vertex_count);
+        } else {
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        }
         self.overlay.draw(
             device,
             &mut pass,
@@ -536,6 +622,31 @@ impl GpuRenderer {
         s: &RenderSettings,
         overlay: &Overlay<'_>,
     ) -> Result<(Image, GpuStats), GpuError> {
+        self.render_inner(mesh, s, overlay, None)
+    }
+
+    /// Renders a point cloud ([`GpuMesh::upload_points`]) with splats of
+    /// `size`, like `meshlight_raster::render_points`.
+    ///
+    /// # Errors
+    /// As [`GpuRenderer::render`].
+    pub fn render_points(
+        &self,
+        mesh: &GpuMesh,
+        s: &RenderSettings,
+        overlay: &Overlay<'_>,
+        size: PointSize,
+    ) -> Result<(Image, GpuStats), GpuError> {
+        self.render_inner(mesh, s, overlay, Some(size))
+    }
+
+    fn render_inner(
+        &self,
+        mesh: &GpuMesh,
+        s: &RenderSettings,
+        overlay: &Overlay<'_>,
+        size: Option<PointSize>,
+    ) -> Result<(Image, GpuStats), GpuError> {
         let samples = s.samples.max(1);
         let (w, h) = (s.width * samples, s.height * samples);
         let limit = self.device.limits().max_texture_dimension_2d;
@@ -580,7 +691,7 @@ impl GpuRenderer {
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        self.pipelines.encode(
+        self.pipelines.encode_with(
             &self.device,
             &mut encoder,
             &color_view,
@@ -589,6 +700,7 @@ impl GpuRenderer {
             s,
             [0.0, 0.0, w as f32, h as f32],
             overlay,
+            size,
         )?;
         // The draw is timed on its own (submitted and waited for), then the copy.
         let t = std::time::Instant::now();
@@ -752,6 +864,8 @@ fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
         ],
         counts: [s.lights.len() as u32, 0, 0, 0],
         output: [1.0, 0.0, 0.0, 0.0],
+        points: [0.0; 4],
+        viewport: [0.0; 4],
         lights,
     }
 }
@@ -820,6 +934,44 @@ impl GpuMesh {
             vertex_count: u32::try_from(vertex_count).map_err(|_| too_many())?,
             flat,
             colors: mesh.colors.is_some(),
+            points: None,
+        })
+    }
+
+    /// Copies a point cloud to the device, once: one instance per point
+    /// (28 bytes: position, normal, colour), drawn as splats by
+    /// [`Pipelines::encode_points`].
+    ///
+    /// # Errors
+    /// [`GpuError::Unsupported`] when there are no points or the buffers
+    /// exceed the device's limits.
+    pub fn upload_points(
+        device: &wgpu::Device,
+        points: &meshlight_raster::RasterPoints<'_>,
+    ) -> Result<GpuMesh, GpuError> {
+        let p = points.positions;
+        if p.is_empty() {
+            return Err(GpuError::Unsupported("no points".into()));
+        }
+        let count = u32::try_from(p.len())
+            .map_err(|_| GpuError::Unsupported("more than 2^32 points".into()))?;
+        let v: Vec<SmoothVertex> = (0..p.len())
+            .into_par_iter()
+            .map(|i| SmoothVertex {
+                position: p[i].to_array(),
+                normal: points.normals.map_or([0.0; 3], |n| n[i].to_array()),
+                color: points.colors.map_or([255; 4], |c| c[i]),
+            })
+            .collect();
+        let vertices = make_buffer(device, bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
+        Ok(GpuMesh {
+            vertices,
+            indices: index_buffer(device, &[0, 0, 0])?,
+            index_count: 0,
+            vertex_count: count,
+            flat: false,
+            colors: points.colors.is_some(),
+            points: Some(points.normals.is_some()),
         })
     }
 

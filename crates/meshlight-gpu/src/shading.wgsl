@@ -37,6 +37,12 @@ struct Globals {
     counts: vec4<u32>,
     // x: 1/gamma; y: 1 when the shader applies it (a window), 0 when the CPU does
     output: vec4<f32>,
+    // Points: x: the splat's radius in target pixels, or in world units when
+    // y is 1; z: the projection's y scale times the model's scale; w: 1 when
+    // the points have normals (else they are drawn unlit)
+    points: vec4<f32>,
+    // The viewport: x, y, width, height in target pixels
+    viewport: vec4<f32>,
     lights: array<Light, 16>,
 }
 
@@ -320,4 +326,70 @@ fn fs_flat(in: FlatOut, @builtin(front_facing) front: bool) -> @location(0) vec4
         n = -n;
     }
     return output(shade_unit(in.point, n, view_vector(in.point), material(in.color)));
+}
+
+// Points: each an instanced quad around its centre, a disc of pixel centres
+// within the radius (and always the pixel the centre falls in), one colour:
+// the equation at the point with its normal (flipped towards the eye when
+// two-sided), or its colour unlit. Mirrors meshlight-raster's render_points.
+struct PointIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+}
+
+struct PointOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) lit: vec3<f32>,
+    // xy: the centre in target pixels; z: the radius in pixels
+    @location(1) @interpolate(flat) centre: vec3<f32>,
+}
+
+@vertex
+fn vs_points(in: PointIn, @builtin(vertex_index) corner: u32) -> PointOut {
+    var out: PointOut;
+    let c = g.mvp * vec4<f32>(in.position, 1.0);
+    var r = g.points.x;
+    if (g.points.y != 0.0) {
+        r = g.points.x * g.points.z * 0.5 * g.viewport.w / c.w;
+    }
+    let ndc = c.xy / c.w;
+    out.centre = vec3<f32>(
+        g.viewport.x + (ndc.x + 1.0) * 0.5 * g.viewport.z,
+        g.viewport.y + (1.0 - ndc.y) * 0.5 * g.viewport.w,
+        r,
+    );
+    // The quad reaches at least a pixel beyond the centre, so the pixel it
+    // falls in is always drawn.
+    let h = max(r, 1.0) + 0.5;
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    let k = corners[corner % 6u];
+    let offset = vec2<f32>(k.x * h * 2.0 / g.viewport.z, k.y * h * 2.0 / g.viewport.w);
+    out.clip = vec4<f32>(c.xy + offset * c.w, c.z, c.w);
+    let color = in.color.rgb;
+    if (g.points.w == 0.0) {
+        out.lit = material(color).diffuse;
+        return out;
+    }
+    let world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+    var n = world_normal(in.normal);
+    let v = view_vector(world);
+    if (TWO_SIDED && dot(n, v) < 0.0) {
+        n = -n;
+    }
+    out.lit = shade_unit(world, n, v, material(color));
+    return out;
+}
+
+@fragment
+fn fs_points(in: PointOut) -> @location(0) vec4<f32> {
+    let d = in.clip.xy - in.centre.xy;
+    let own = all(floor(in.clip.xy) == floor(in.centre.xy));
+    if (dot(d, d) > in.centre.z * in.centre.z && !own) {
+        discard;
+    }
+    return output(in.lit);
 }

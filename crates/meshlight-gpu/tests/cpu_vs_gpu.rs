@@ -349,3 +349,103 @@ fn flat_shading_draws_indexed_triangles_with_a_vertex_per_face() {
         "mean {mean:.3}/255, max {worst}/255"
     );
 }
+
+/// `n` points spread evenly over the unit sphere (a Fibonacci lattice).
+fn sphere_cloud(n: usize) -> Vec<Vec3> {
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    (0..n)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+            let r = (1.0 - y * y).sqrt();
+            let t = golden * i as f32;
+            Vec3::new(r * t.cos(), y, r * t.sin())
+        })
+        .collect()
+}
+
+#[test]
+fn point_clouds_agree() {
+    // Splats through both renderers: lit with exact normals (both specular
+    // models, perspective and orthographic, supersampled once), unlit in
+    // vertex colours, and a world-radius size. The point issue's tolerance:
+    // a mean of at most 2/255; away from the splats' edges at most 8/255.
+    use meshlight_raster::{PointSize, RasterPoints, render_points};
+    let gpu = GpuRenderer::new().expect("a wgpu adapter (CI installs Mesa's lavapipe)");
+    let p = sphere_cloud(40_000);
+    let colors: Vec<[u8; 4]> = p
+        .iter()
+        .map(|q| {
+            let c = (*q * 0.5 + 0.5) * 255.0;
+            [c.x as u8, c.y as u8, c.z as u8, 255]
+        })
+        .collect();
+    let persp = Projection::Perspective {
+        fov_y_degrees: 40.0,
+    };
+    let ortho = Projection::Orthographic { height: 2.2 };
+    let cases = [
+        (
+            "lit",
+            Some(&p[..]),
+            None,
+            SpecularModel::BlinnPhong,
+            persp,
+            PointSize::Pixels(2.0),
+            1,
+        ),
+        (
+            "lit phong",
+            Some(&p[..]),
+            Some(&colors[..]),
+            SpecularModel::Phong,
+            ortho,
+            PointSize::Pixels(3.0),
+            2,
+        ),
+        (
+            "unlit",
+            None,
+            Some(&colors[..]),
+            SpecularModel::BlinnPhong,
+            persp,
+            PointSize::Pixels(2.5),
+            1,
+        ),
+        (
+            "world",
+            Some(&p[..]),
+            None,
+            SpecularModel::BlinnPhong,
+            persp,
+            PointSize::World(0.012),
+            1,
+        ),
+    ];
+    let mut report = Vec::new();
+    for (name, normals, cols, specular, projection, size, samples) in cases {
+        let pts = RasterPoints {
+            positions: &p,
+            normals,
+            colors: cols,
+        };
+        let mut s = settings(ShadingMode::Phong, specular, projection);
+        s.samples = samples;
+        let (cpu, _) = render_points(&pts, &s, size).unwrap();
+        let mesh = GpuMesh::upload_points(gpu.device(), &pts).unwrap();
+        let (on_gpu, _) = gpu
+            .render_points(&mesh, &s, &meshlight_gpu::Overlay::default(), size)
+            .unwrap();
+        let bg = (s.background * 255.0 + 0.5).as_uvec3();
+        let (mean, worst) = compare(&cpu, &on_gpu, [bg.x as u8, bg.y as u8, bg.z as u8], false);
+        report.push(format!("{name}: mean {mean:.3}/255, max {worst}/255"));
+        // Not blank.
+        let drawn = cpu
+            .rgba
+            .chunks_exact(4)
+            .filter(|px| px[..3] != [bg.x as u8, bg.y as u8, bg.z as u8])
+            .count();
+        assert!(drawn > 3000, "{name}: {drawn} pixels drawn");
+        assert!(mean <= 2.0 && worst <= 8, "{}", report.join("\n"));
+    }
+    eprintln!("{}", report.join("\n"));
+}

@@ -189,6 +189,14 @@ impl Gfx {
         if let Some(why) = undrawable(prepared) {
             return Err(anyhow!(why));
         }
+        if prepared.primitive == meshlight_pipeline::Primitive::Points {
+            // Points take every shading mode alike: one buffer.
+            if self.smooth.is_none() {
+                let cloud = meshlight_pipeline::raster_points(prepared);
+                self.smooth = Some(GpuMesh::upload_points(&self.device, &cloud)?);
+            }
+            return Ok(());
+        }
         let flat = viewer.flat();
         let slot = if flat {
             &mut self.flat
@@ -297,7 +305,8 @@ impl Gfx {
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         let depth = &self.depth.as_ref().context("no depth buffer")?.1;
-        let mesh = if viewer.flat() {
+        let splat = point_size_of(viewer);
+        let mesh = if viewer.flat() && splat.is_none() {
             self.flat.as_ref()
         } else {
             self.smooth.as_ref()
@@ -307,16 +316,29 @@ impl Gfx {
             (Some(mesh), Some(s)) => {
                 let mut overlay = self.overlay(viewer.show.wire, viewer.show.normals, s.background);
                 overlay.on_top.push(&top);
-                self.pipelines.encode(
-                    &self.device,
-                    &mut encoder,
-                    &view,
-                    depth,
-                    mesh,
-                    &s,
-                    viewer.viewport,
-                    &overlay,
-                )?;
+                match splat {
+                    Some(splat) => self.pipelines.encode_points(
+                        &self.device,
+                        &mut encoder,
+                        &view,
+                        depth,
+                        mesh,
+                        &s,
+                        viewer.viewport,
+                        &overlay,
+                        splat,
+                    )?,
+                    None => self.pipelines.encode(
+                        &self.device,
+                        &mut encoder,
+                        &view,
+                        depth,
+                        mesh,
+                        &s,
+                        viewer.viewport,
+                        &overlay,
+                    )?,
+                }
             }
             _ => {
                 let b = viewer.scene.render.background.vec();
@@ -411,7 +433,8 @@ impl Gfx {
     ) -> anyhow::Result<()> {
         self.sync(viewer)?;
         let settings = viewer.settings().context("no mesh to screenshot")?;
-        let flat = settings.shading == meshlight_raster::ShadingMode::Flat;
+        let size = point_size_of(viewer);
+        let flat = settings.shading == meshlight_raster::ShadingMode::Flat && size.is_none();
         let mesh = if flat {
             self.flat.as_ref()
         } else {
@@ -419,7 +442,12 @@ impl Gfx {
         }
         .context("no mesh uploaded")?;
         let overlay = self.overlay(viewer.show.wire, viewer.show.normals, settings.background);
-        let (image, _) = self.offscreen.render_overlaid(mesh, &settings, &overlay)?;
+        let (image, _) = match size {
+            Some(size) => self
+                .offscreen
+                .render_points(mesh, &settings, &overlay, size)?,
+            None => self.offscreen.render_overlaid(mesh, &settings, &overlay)?,
+        };
         meshlight_pipeline::write_png(&image, path)?;
         if with_scene {
             let scene = path.with_extension("toml");
@@ -430,10 +458,25 @@ impl Gfx {
     }
 }
 
+/// The splat size of the viewer's mesh when it is drawn as points.
+fn point_size_of(viewer: &Viewer) -> Option<meshlight_raster::PointSize> {
+    let m = viewer.mesh.as_ref()?;
+    let prepared = &m.loaded.prepared;
+    if prepared.primitive != meshlight_pipeline::Primitive::Points {
+        return None;
+    }
+    let settings = viewer.settings()?;
+    Some(meshlight_pipeline::point_size(
+        prepared,
+        &viewer.scene,
+        &settings,
+    ))
+}
+
 /// Why the window cannot draw a prepared mesh, if it cannot.
 pub fn undrawable(prepared: &meshlight_pipeline::Prepared) -> Option<&'static str> {
     if prepared.primitive == meshlight_pipeline::Primitive::Points {
-        Some("the window does not draw point clouds yet; `meshlight render` draws them")
+        None
     } else if prepared.tri.triangle_count() == 0 {
         Some("nothing to draw: every face of the mesh is degenerate")
     } else {
