@@ -98,6 +98,47 @@ pub struct Hit {
     pub point: Vec3,
 }
 
+/// The point drawn at image point `(x, y)` of a `width` x `height` view: of
+/// the points whose splat (radius `radius` pixels, at least 1.5) covers it,
+/// the nearest the eye (ties: the lower index), as the splat renderers
+/// decide. The hit's `triangle` is the point's index, `bary` is (1, 0, 0).
+#[must_use]
+#[allow(clippy::too_many_arguments)]
+pub fn pick_point(
+    camera: &Camera,
+    positions: &[Vec3],
+    model: Mat4,
+    (x, y): (f32, f32),
+    width: f32,
+    height: f32,
+    radius: f32,
+) -> Option<Hit> {
+    let vp = camera.view_projection(width / height);
+    let r2 = radius.max(1.5).powi(2);
+    let best = positions
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, p)| {
+            let world = model.transform_point3(*p);
+            let c = vp * world.extend(1.0);
+            if c.w <= 0.0 || c.z < 0.0 || c.z > c.w {
+                return None;
+            }
+            let px = (c.x / c.w + 1.0) * 0.5 * width;
+            let py = (1.0 - c.y / c.w) * 0.5 * height;
+            let d2 = (px - x).powi(2) + (py - y).powi(2);
+            (d2 <= r2).then_some((c.z / c.w, i, world))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))?;
+    let (_, i, point) = best;
+    Some(Hit {
+        t: (point - camera.eye).length(),
+        triangle: i,
+        bary: Vec3::X,
+        point,
+    })
+}
+
 /// Möller-Trumbore: the distance and barycentrics where `ray` crosses the
 /// triangle (either side), if it does in front of the origin.
 #[inline]

@@ -47,6 +47,9 @@ impl Viewer {
         let p = self.picked?;
         let m = self.mesh.as_ref()?;
         let prepared = &m.loaded.prepared;
+        if prepared.primitive == meshlight_pipeline::Primitive::Points {
+            return self.inspect_point(settings, p.triangle);
+        }
         let tri = prepared.tri.triangles().get(p.triangle)?;
         let idx = tri.map(|i| i as usize);
         let pos = idx.map(|i| prepared.tri.positions[i]);
@@ -96,37 +99,7 @@ impl Viewer {
             settings.two_sided,
         );
         let (_, _, radius) = self.frame()?;
-        let len = 0.35 * radius;
-        let mut segs = vec![
-            Segment {
-                a: point,
-                b: point + i.m * len,
-                color: [255, 255, 255, 255],
-            },
-            Segment {
-                a: point,
-                b: point + i.v * len,
-                color: [255, 220, 0, 255],
-            },
-        ];
-        for l in &i.lights {
-            if let Some(s) = l.s {
-                segs.push(Segment {
-                    a: point,
-                    b: point + s * len,
-                    color: [255, 120, 40, 255],
-                });
-                let other = match settings.specular {
-                    meshlight_shading::SpecularModel::Phong => l.r,
-                    meshlight_shading::SpecularModel::BlinnPhong => l.h,
-                };
-                segs.push(Segment {
-                    a: point,
-                    b: point + other * len * 0.8,
-                    color: [230, 80, 255, 255],
-                });
-            }
-        }
+        let segs = vectors(&i, point, 0.35 * radius, settings.specular);
         Some((i, segs))
     }
 
@@ -166,4 +139,84 @@ impl Viewer {
         let _ = writeln!(out, "# clamped = {}", v(i.clamped));
         out
     }
+
+    /// The inspector at point `i` of a cloud: its position, normal and colour
+    /// (none for an unlit cloud: there is no equation to show).
+    fn inspect_point(
+        &self,
+        settings: &RenderSettings,
+        i: usize,
+    ) -> Option<(Inspection, Vec<Segment>)> {
+        let prepared = &self.mesh.as_ref()?.loaded.prepared;
+        let n = prepared.normals.as_ref()?.get(i).copied()?;
+        let model = settings.model;
+        let normal_matrix = Mat3::from_mat4(model).inverse().transpose();
+        let point = model.transform_point3(prepared.tri.positions[i]);
+        let mut normal = normal_matrix * n;
+        if settings.two_sided && normal.dot(settings.camera.view_vector(point)) < 0.0 {
+            normal = -normal;
+        }
+        let mut material: Material = settings.material;
+        if settings.vertex_colors
+            && let Some(cols) = &prepared.tri.attributes.colors
+        {
+            let [r, g, b, _] = cols[i];
+            material =
+                material.with_color(Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0);
+        }
+        let found = inspect(
+            point,
+            normal,
+            normal,
+            &settings.camera,
+            &settings.lights,
+            &material,
+            settings.specular,
+            settings.two_sided,
+        );
+        let (_, _, radius) = self.frame()?;
+        let segs = vectors(&found, point, 0.35 * radius, settings.specular);
+        Some((found, segs))
+    }
+}
+
+/// The inspector's vectors from the point: m, v, and each reaching light's s
+/// and r (Phong) or h (Blinn-Phong), `len` long.
+fn vectors(
+    i: &Inspection,
+    point: Vec3,
+    len: f32,
+    specular: meshlight_shading::SpecularModel,
+) -> Vec<Segment> {
+    let mut segs = vec![
+        Segment {
+            a: point,
+            b: point + i.m * len,
+            color: [255, 255, 255, 255],
+        },
+        Segment {
+            a: point,
+            b: point + i.v * len,
+            color: [255, 220, 0, 255],
+        },
+    ];
+    for l in &i.lights {
+        if let Some(s) = l.s {
+            segs.push(Segment {
+                a: point,
+                b: point + s * len,
+                color: [255, 120, 40, 255],
+            });
+            let other = match specular {
+                meshlight_shading::SpecularModel::Phong => l.r,
+                meshlight_shading::SpecularModel::BlinnPhong => l.h,
+            };
+            segs.push(Segment {
+                a: point,
+                b: point + other * len * 0.8,
+                color: [230, 80, 255, 255],
+            });
+        }
+    }
+    segs
 }

@@ -288,6 +288,24 @@ impl Viewer {
     #[must_use]
     pub fn hit_at(&self, (x, y): (f32, f32)) -> Option<Hit> {
         let m = self.mesh.as_ref()?;
+        if m.loaded.prepared.primitive == meshlight_pipeline::Primitive::Points {
+            let s = self.settings()?;
+            let radius = match meshlight_pipeline::point_size(&m.loaded.prepared, &self.scene, &s) {
+                meshlight_raster::PointSize::Pixels(d) => d / 2.0,
+                // The pick allows a pixel and a half either way.
+                meshlight_raster::PointSize::World(_) => 1.5,
+            };
+            let (model, _, _) = self.frame()?;
+            return crate::pick_point(
+                &s.camera,
+                &m.loaded.prepared.tri.positions,
+                model,
+                (x, y),
+                self.viewport[2],
+                self.viewport[3],
+                radius,
+            );
+        }
         let ray = pixel_ray(&self.camera(), x, y, self.viewport[2], self.viewport[3]);
         let (model, _, _) = self.frame()?;
         pick(

@@ -350,3 +350,99 @@ fn a_new_crease_recomputes_the_normals_in_the_background() {
     // Nothing more to do.
     assert!(!v.poll_jobs().changed);
 }
+
+/// A PLY cloud of `n` points on the unit sphere (a Fibonacci lattice), with
+/// exact normals when `normals`.
+fn sphere_cloud_ply(n: usize, normals: bool) -> &'static [u8] {
+    use std::fmt::Write;
+    let mut s = format!(
+        "ply\nformat ascii 1.0\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\n"
+    );
+    if normals {
+        s.push_str("property float nx\nproperty float ny\nproperty float nz\n");
+    }
+    s.push_str("end_header\n");
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    for i in 0..n {
+        let y = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+        let r = (1.0 - y * y).sqrt();
+        let t = golden * i as f32;
+        let (x, z) = (r * t.cos(), r * t.sin());
+        let _ = if normals {
+            writeln!(s, "{x} {y} {z} {x} {y} {z}")
+        } else {
+            writeln!(s, "{x} {y} {z}")
+        };
+    }
+    Box::leak(s.into_bytes().into_boxed_slice())
+}
+
+fn cloud_viewer(normals: bool) -> Viewer {
+    let mut scene = Scene::default();
+    scene.render.width = 200;
+    scene.render.height = 150;
+    let mut v = Viewer::new(&scene, "meshlight".into(), false, false);
+    v.open(Source::Static(
+        "cloud".into(),
+        sphere_cloud_ply(20_000, normals),
+    ));
+    settle(&mut v);
+    assert!(v.mesh.is_some(), "{:?}", v.message);
+    v.show.gizmos = false;
+    v
+}
+
+#[test]
+fn a_click_on_a_cloud_picks_the_nearest_point_and_inspects_it() {
+    let mut v = cloud_viewer(true);
+    let m = v.mesh.as_ref().unwrap();
+    assert_eq!(
+        m.loaded.prepared.primitive,
+        meshlight_pipeline::Primitive::Points
+    );
+    click_at(&mut v, (100.0, 75.0), 0.0);
+    let p = v.picked.expect("a point under the centre");
+    let (model, _, _) = v.frame().unwrap();
+    let point =
+        model.transform_point3(v.mesh.as_ref().unwrap().loaded.prepared.tri.positions[p.triangle]);
+    // On the near side of the (fitted) sphere: facing the eye.
+    let eye = v.orbit.eye();
+    assert!(point.dot(eye) > 0.0, "{point} seen from {eye}");
+    // The nearest of the points under the cursor: none under it is nearer.
+    let (i, _) = v
+        .inspection(&v.settings().unwrap())
+        .expect("lit: the equation there");
+    assert!((i.point - point).length() < 1e-5);
+    assert!(i.lights.iter().any(|l| l.s.is_some()));
+    // The background clears it.
+    click_at(&mut v, (2.0, 2.0), 5000.0);
+    assert!(v.picked.is_none());
+}
+
+#[test]
+fn estimating_normals_lights_a_cloud_in_the_background() {
+    let mut v = cloud_viewer(false);
+    assert!(v.mesh.as_ref().unwrap().loaded.prepared.normals.is_none());
+    click_at(&mut v, (100.0, 75.0), 0.0);
+    assert!(v.picked.is_some());
+    assert!(
+        v.inspection(&v.settings().unwrap()).is_none(),
+        "unlit: no equation"
+    );
+    v.scene.normals.estimate = true;
+    v.scene.normals.neighbours = 12;
+    assert!(v.poll_jobs().changed);
+    settle(&mut v);
+    let m = v.mesh.as_ref().unwrap();
+    let (p, n) = (
+        &m.loaded.prepared.tri.positions,
+        m.loaded.prepared.normals.as_ref().expect("estimated"),
+    );
+    // A sphere: the estimates point outwards, along the positions.
+    let good = p
+        .iter()
+        .zip(n)
+        .filter(|(p, n)| p.normalize().dot(**n) > 0.98)
+        .count();
+    assert!(good as f64 > 0.98 * p.len() as f64, "{good} of {}", p.len());
+}

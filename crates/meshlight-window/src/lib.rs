@@ -183,6 +183,20 @@ impl App {
                 inspection: inspected.as_ref().map(|i| &i.0),
                 specular: v.scene.render.specular_model.into(),
                 dragging_light: v.dragging.map(|d| d.0),
+                points: m
+                    .is_some_and(|m| m.prepared.primitive == meshlight_pipeline::Primitive::Points),
+                auto_point_size: match (m, &pre) {
+                    (Some(m), Some(s)) => {
+                        let mut auto = v.scene.clone();
+                        auto.render.point_size = None;
+                        auto.render.point_radius = None;
+                        match meshlight_pipeline::point_size(&m.prepared, &auto, s) {
+                            meshlight_raster::PointSize::Pixels(d) => d,
+                            meshlight_raster::PointSize::World(_) => 0.0,
+                        }
+                    }
+                    _ => 0.0,
+                },
             };
             let (show_panel, show_help) = (v.show.panel, v.show.help);
             ctx.run_ui(raw, |ui| {

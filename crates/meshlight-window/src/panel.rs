@@ -42,6 +42,10 @@ pub struct PanelInfo<'a> {
     pub inspection: Option<&'a Inspection>,
     pub specular: SpecularModel,
     pub dragging_light: Option<usize>,
+    /// The mesh is drawn as points (a cloud, or `primitive = "points"`).
+    pub points: bool,
+    /// The splat diameter the density rule gives now, in pixels.
+    pub auto_point_size: f32,
 }
 
 pub const HELP: &str = "Left drag: orbit (T: turntable / trackball)\n\
@@ -162,10 +166,14 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 // below does not move with the file name.
                 ui.add(egui::Label::new(info.name).truncate())
                     .on_hover_text(info.name);
-                ui.label(format!(
-                    "{} vertices, {} triangles",
-                    info.vertices, info.triangles
-                ));
+                if info.points {
+                    ui.label(format!("{} points", info.vertices));
+                } else {
+                    ui.label(format!(
+                        "{} vertices, {} triangles",
+                        info.vertices, info.triangles
+                    ));
+                }
                 // One line either way, so the layout below does not move.
                 ui.label(format!(
                     "{} degenerate faces dropped{}",
@@ -212,7 +220,11 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                     );
                 });
                 ui.checkbox(&mut r.two_sided, "two-sided lighting");
-                ui.checkbox(&mut r.cull, "cull back faces");
+                if info.points {
+                    point_size(ui, &mut r.point_size, info.auto_point_size);
+                } else {
+                    ui.checkbox(&mut r.cull, "cull back faces");
+                }
                 rgb(ui, "background", &mut r.background);
                 ui.horizontal(|ui| {
                     ui.radio_value(
@@ -231,9 +243,12 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                     ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
                 });
                 ui.horizontal(|ui| {
-                    ui.checkbox(&mut st.wire, "wireframe");
-                    if info.wire_busy {
-                        ui.spinner();
+                    // A cloud has no edges.
+                    if !info.points {
+                        ui.checkbox(&mut st.wire, "wireframe");
+                        if info.wire_busy {
+                            ui.spinner();
+                        }
                     }
                     ui.checkbox(&mut st.normals, "normals");
                     ui.checkbox(&mut st.gizmos, "lights");
@@ -244,22 +259,26 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 ui.separator();
                 ui.heading("Normals");
                 let n = &mut st.scene.normals;
-                if info.has_file_normals {
-                    ui.checkbox(&mut n.recompute, "recompute (ignore the file's normals)");
+                if info.points {
+                    estimate(ui, n, info);
+                } else {
+                    if info.has_file_normals {
+                        ui.checkbox(&mut n.recompute, "recompute (ignore the file's normals)");
+                    }
+                    ui.add_enabled_ui(n.recompute || !info.has_file_normals, |ui| {
+                        ui.horizontal(|ui| {
+                            ui.radio_value(&mut n.weighting, WeightingKind::Area, "area");
+                            ui.radio_value(&mut n.weighting, WeightingKind::Angle, "angle");
+                            ui.radio_value(&mut n.weighting, WeightingKind::Uniform, "uniform");
+                        });
+                        ui.horizontal(|ui| {
+                            ui.add(egui::Slider::new(&mut n.crease, 0.0..=180.0).text("crease °"));
+                            if info.normals_busy {
+                                ui.spinner();
+                            }
+                        });
+                    });
                 }
-                ui.add_enabled_ui(n.recompute || !info.has_file_normals, |ui| {
-                    ui.horizontal(|ui| {
-                        ui.radio_value(&mut n.weighting, WeightingKind::Area, "area");
-                        ui.radio_value(&mut n.weighting, WeightingKind::Angle, "angle");
-                        ui.radio_value(&mut n.weighting, WeightingKind::Uniform, "uniform");
-                    });
-                    ui.horizontal(|ui| {
-                        ui.add(egui::Slider::new(&mut n.crease, 0.0..=180.0).text("crease °"));
-                        if info.normals_busy {
-                            ui.spinner();
-                        }
-                    });
-                });
                 ui.separator();
                 ui.heading("Material");
                 let m = &mut st.scene.material;
@@ -291,6 +310,43 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 }
             });
         });
+}
+
+/// Points: the splat size, automatic (the density rule) or set in pixels.
+fn point_size(ui: &mut egui::Ui, size: &mut Option<f32>, auto: f32) {
+    let mut automatic = size.is_none();
+    ui.horizontal(|ui| {
+        if ui
+            .checkbox(
+                &mut automatic,
+                format!("point size from the density ({auto:.1} px)"),
+            )
+            .changed()
+        {
+            *size = if automatic { None } else { Some(auto.max(1.0)) };
+        }
+    });
+    if let Some(px) = size {
+        ui.add(egui::Slider::new(px, 1.0..=32.0).text("point size px"));
+    }
+}
+
+/// Points: normals estimated from the neighbours (on a thread; the buffers
+/// swap when they are ready), or the file's, or none (unlit).
+fn estimate(ui: &mut egui::Ui, n: &mut meshlight_scene::NormalsSection, info: &PanelInfo<'_>) {
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut n.estimate, "estimate normals (PCA of the neighbours)");
+        if info.normals_busy {
+            ui.spinner();
+        }
+    });
+    ui.add_enabled(
+        n.estimate,
+        egui::Slider::new(&mut n.neighbours, 3..=64).text("neighbours k"),
+    );
+    if !n.estimate && !info.has_file_normals {
+        ui.label("no normals: the points are drawn unlit");
+    }
 }
 
 fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut Actions) {
