@@ -168,22 +168,23 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                     .on_hover_text(info.name);
                 if info.points {
                     ui.label(format!("{} points", info.vertices));
+                    ui.label("a point cloud: drawn as splats");
                 } else {
                     ui.label(format!(
                         "{} vertices, {} triangles",
                         info.vertices, info.triangles
                     ));
+                    // One line either way, so the layout below does not move.
+                    ui.label(format!(
+                        "{} degenerate faces dropped{}",
+                        info.dropped,
+                        if info.closed { "; closed surface" } else { "" }
+                    ))
+                    .on_hover_text(
+                        "A closed surface facing outwards: seen from outside, its back \
+                         faces are skipped (the same image, faster).",
+                    );
                 }
-                // One line either way, so the layout below does not move.
-                ui.label(format!(
-                    "{} degenerate faces dropped{}",
-                    info.dropped,
-                    if info.closed { "; closed surface" } else { "" }
-                ))
-                .on_hover_text(
-                    "A closed surface facing outwards: seen from outside, its back \
-                     faces are skipped (the same image, faster).",
-                );
                 ui.label(format!(
                     "loaded in {:.0} ms, normals {:.0} ms",
                     info.load_ms, info.normals_ms
