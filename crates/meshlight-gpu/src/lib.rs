@@ -509,7 +509,7 @@ impl Pipelines {
         pass.set_bind_group(0, &bind, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         if mesh.points.is_some() {
-            pass.draw(0..6, 0..mesh.vertex_count);
+            pass.draw(0..3, 0..mesh.vertex_count);
         } else {
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
@@ -939,7 +939,8 @@ impl GpuMesh {
     }
 
     /// Copies a point cloud to the device, once: one instance per point
-    /// (28 bytes: position, normal, colour), drawn as splats by
+    /// (28 bytes: position, normal, colour; three vertices each, a triangle
+    /// around its disc), drawn as splats by
     /// [`Pipelines::encode_points`].
     ///
     /// # Errors

@@ -340,9 +340,14 @@ struct PointIn {
 
 struct PointOut {
     @builtin(position) clip: vec4<f32>,
-    @location(0) @interpolate(flat) lit: vec3<f32>,
     // xy: the centre in target pixels; z: the radius in pixels
-    @location(1) @interpolate(flat) centre: vec3<f32>,
+    @location(0) @interpolate(flat) centre: vec3<f32>,
+    // The point in world space, its normal (world space, not normalised)
+    // and colour: the fragment evaluates the equation once per covered
+    // pixel, where the vertex shader would for all three corners.
+    @location(1) @interpolate(flat) world: vec3<f32>,
+    @location(2) @interpolate(flat) normal: vec3<f32>,
+    @location(3) @interpolate(flat) color: vec3<f32>,
 }
 
 @vertex
@@ -359,28 +364,18 @@ fn vs_points(in: PointIn, @builtin(vertex_index) corner: u32) -> PointOut {
         g.viewport.y + (1.0 - ndc.y) * 0.5 * g.viewport.w,
         r,
     );
-    // The quad reaches at least a pixel beyond the centre, so the pixel it
-    // falls in is always drawn.
+    // One triangle around the disc (its incircle has radius h), reaching at
+    // least a pixel beyond the centre, so the pixel it falls in is drawn.
     let h = max(r, 1.0) + 0.5;
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    var corners = array<vec2<f32>, 3>(
+        vec2<f32>(0.0, 2.0), vec2<f32>(-1.7320508, -1.0), vec2<f32>(1.7320508, -1.0),
     );
-    let k = corners[corner % 6u];
+    let k = corners[corner % 3u];
     let offset = vec2<f32>(k.x * h * 2.0 / g.viewport.z, k.y * h * 2.0 / g.viewport.w);
     out.clip = vec4<f32>(c.xy + offset * c.w, c.z, c.w);
-    let color = in.color.rgb;
-    if (g.points.w == 0.0) {
-        out.lit = material(color).diffuse;
-        return out;
-    }
-    let world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
-    var n = world_normal(in.normal);
-    let v = view_vector(world);
-    if (TWO_SIDED && dot(n, v) < 0.0) {
-        n = -n;
-    }
-    out.lit = shade_unit(world, n, v, material(color));
+    out.world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+    out.normal = in.normal;
+    out.color = in.color.rgb;
     return out;
 }
 
@@ -391,5 +386,13 @@ fn fs_points(in: PointOut) -> @location(0) vec4<f32> {
     if (dot(d, d) > in.centre.z * in.centre.z && !own) {
         discard;
     }
-    return output(in.lit);
+    if (g.points.w == 0.0) {
+        return output(clamp(material(in.color).diffuse, vec3<f32>(0.0), vec3<f32>(1.0)));
+    }
+    var n = world_normal(in.normal);
+    let v = view_vector(in.world);
+    if (TWO_SIDED && dot(n, v) < 0.0) {
+        n = -n;
+    }
+    return output(shade_unit(in.world, n, v, material(in.color)));
 }
