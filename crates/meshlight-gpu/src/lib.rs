@@ -352,39 +352,14 @@ impl Pipelines {
         )
     }
 
-    /// [`Pipelines::encode`] for a point cloud ([`GpuMesh::upload_points`]):
-    /// splats of `size` (pixels of the target, or a world radius).
+    /// [`Pipelines::encode`] for a mesh (`size: None`) or a point cloud
+    /// ([`GpuMesh::upload_points`]) with splats of `size` (pixels of the
+    /// target, or a world radius).
     ///
     /// # Errors
-    /// As [`Pipelines::encode`].
+    /// As [`Pipelines::encode`], and when `size` does not match what `mesh` is.
     #[allow(clippy::too_many_arguments)]
-    pub fn encode_points(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        color: &wgpu::TextureView,
-        depth: &wgpu::TextureView,
-        mesh: &GpuMesh,
-        s: &RenderSettings,
-        viewport: [f32; 4],
-        overlay: &Overlay<'_>,
-        size: PointSize,
-    ) -> Result<(), GpuError> {
-        self.encode_with(
-            device,
-            encoder,
-            color,
-            depth,
-            mesh,
-            s,
-            viewport,
-            overlay,
-            Some(size),
-        )
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn encode_with(
+    pub fn encode_with(
         &self,
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
@@ -399,7 +374,7 @@ impl Pipelines {
         let aspect = viewport[2] / viewport[3].max(1.0);
         if mesh.points.is_some() != size.is_some() {
             return Err(GpuError::Unsupported(
-                "points are drawn with encode_points, meshes with encode".into(),
+                "a point cloud needs a point size, a mesh none".into(),
             ));
         }
         if s.lights.len() > MAX_LIGHTS {
@@ -941,7 +916,7 @@ impl GpuMesh {
     /// Copies a point cloud to the device, once: one instance per point
     /// (28 bytes: position, normal, colour; three vertices each, a triangle
     /// around its disc), drawn as splats by
-    /// [`Pipelines::encode_points`].
+    /// [`Pipelines::encode_with`].
     ///
     /// # Errors
     /// [`GpuError::Unsupported`] when there are no points or the buffers

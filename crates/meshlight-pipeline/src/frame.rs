@@ -134,6 +134,13 @@ pub fn point_size(prepared: &Prepared, scene: &Scene, settings: &RenderSettings)
     if let Some(d) = r.point_size {
         return PointSize::Pixels(d);
     }
+    PointSize::Pixels(density_point_size(prepared, settings))
+}
+
+/// The splat diameter in output pixels that [`point_size`] gives when the
+/// scene sets none (the density rule).
+#[must_use]
+pub fn density_point_size(prepared: &Prepared, settings: &RenderSettings) -> f32 {
     let (w, h) = (settings.width as f32, settings.height as f32);
     let cam = &settings.camera;
     let center = settings.model.transform_point3(prepared.sphere.center);
@@ -144,11 +151,11 @@ pub fn point_size(prepared: &Prepared, scene: &Scene, settings: &RenderSettings)
     let n = prepared.tri.positions.len().max(1) as f32;
     let area = std::f32::consts::PI * disc * disc;
     let d = 2.0 * (area / n).sqrt();
-    PointSize::Pixels(if d.is_finite() {
+    if d.is_finite() {
         d.clamp(1.0, 32.0)
     } else {
         1.0
-    })
+    }
 }
 
 /// Renders one frame of the prepared mesh with the CPU rasterizer.

@@ -46,8 +46,8 @@ pub use convert::{
 };
 pub use error::{PipelineError, WriteError};
 pub use frame::{
-    camera, effective, frame_path, frame_settings, point_size, raster_mesh, raster_points,
-    render_frame, render_with, settings_for, world_frame,
+    camera, density_point_size, effective, frame_path, frame_settings, point_size, raster_mesh,
+    raster_points, render_frame, render_with, settings_for, world_frame,
 };
 pub use output::{encode_png, write_png};
 pub use prepare::{

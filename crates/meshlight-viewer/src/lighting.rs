@@ -77,10 +77,7 @@ impl Viewer {
         if settings.vertex_colors
             && let Some(cols) = &prepared.tri.attributes.colors
         {
-            let c = idx.map(|i| {
-                let [r, g, b, _] = cols[i];
-                Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
-            });
+            let c = idx.map(|i| unit_color(cols[i]));
             let color = if flat {
                 (c[0] + c[1] + c[2]) / 3.0
             } else {
@@ -88,19 +85,32 @@ impl Viewer {
             };
             material = material.with_color(color);
         }
-        let i = inspect(
+        self.inspect_at(settings, point, normal, face, &material)
+    }
+
+    /// The inspector's numbers at a world point with its normal, face normal
+    /// and material, and its vectors.
+    fn inspect_at(
+        &self,
+        settings: &RenderSettings,
+        point: Vec3,
+        normal: Vec3,
+        face: Vec3,
+        material: &Material,
+    ) -> Option<(Inspection, Vec<Segment>)> {
+        let found = inspect(
             point,
             normal,
             face,
             &settings.camera,
             &settings.lights,
-            &material,
+            material,
             settings.specular,
             settings.two_sided,
         );
         let (_, _, radius) = self.frame()?;
-        let segs = vectors(&i, point, 0.35 * radius, settings.specular);
-        Some((i, segs))
+        let segs = vectors(&found, point, 0.35 * radius, settings.specular);
+        Some((found, segs))
     }
 
     /// The lighting inspector's numbers as TOML comments (a scene file
@@ -160,24 +170,15 @@ impl Viewer {
         if settings.vertex_colors
             && let Some(cols) = &prepared.tri.attributes.colors
         {
-            let [r, g, b, _] = cols[i];
-            material =
-                material.with_color(Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0);
+            material = material.with_color(unit_color(cols[i]));
         }
-        let found = inspect(
-            point,
-            normal,
-            normal,
-            &settings.camera,
-            &settings.lights,
-            &material,
-            settings.specular,
-            settings.two_sided,
-        );
-        let (_, _, radius) = self.frame()?;
-        let segs = vectors(&found, point, 0.35 * radius, settings.specular);
-        Some((found, segs))
+        self.inspect_at(settings, point, normal, normal, &material)
     }
+}
+
+/// A byte colour as the equation's `value / 255`.
+fn unit_color([r, g, b, _]: [u8; 4]) -> Vec3 {
+    Vec3::new(f32::from(r), f32::from(g), f32::from(b)) / 255.0
 }
 
 /// The inspector's vectors from the point: m, v, and each reaching light's s

@@ -316,29 +316,17 @@ impl Gfx {
             (Some(mesh), Some(s)) => {
                 let mut overlay = self.overlay(viewer.show.wire, viewer.show.normals, s.background);
                 overlay.on_top.push(&top);
-                match splat {
-                    Some(splat) => self.pipelines.encode_points(
-                        &self.device,
-                        &mut encoder,
-                        &view,
-                        depth,
-                        mesh,
-                        &s,
-                        viewer.viewport,
-                        &overlay,
-                        splat,
-                    )?,
-                    None => self.pipelines.encode(
-                        &self.device,
-                        &mut encoder,
-                        &view,
-                        depth,
-                        mesh,
-                        &s,
-                        viewer.viewport,
-                        &overlay,
-                    )?,
-                }
+                self.pipelines.encode_with(
+                    &self.device,
+                    &mut encoder,
+                    &view,
+                    depth,
+                    mesh,
+                    &s,
+                    viewer.viewport,
+                    &overlay,
+                    splat,
+                )?;
             }
             _ => {
                 let b = viewer.scene.render.background.vec();

@@ -186,15 +186,7 @@ impl App {
                 points: m
                     .is_some_and(|m| m.prepared.primitive == meshlight_pipeline::Primitive::Points),
                 auto_point_size: match (m, &pre) {
-                    (Some(m), Some(s)) => {
-                        let mut auto = v.scene.clone();
-                        auto.render.point_size = None;
-                        auto.render.point_radius = None;
-                        match meshlight_pipeline::point_size(&m.prepared, &auto, s) {
-                            meshlight_raster::PointSize::Pixels(d) => d,
-                            meshlight_raster::PointSize::World(_) => 0.0,
-                        }
-                    }
+                    (Some(m), Some(s)) => meshlight_pipeline::density_point_size(&m.prepared, s),
                     _ => 0.0,
                 },
             };
