@@ -3,11 +3,16 @@
 //! and fill lights, fitted and framed at azimuth 30, elevation 20):
 //! `cargo run --release -p meshlight-raster --example render_bench -- FILE [RUNS] [WxH]`.
 //! Prints the minimum and median of each stage over the runs. Normals are
-//! smooth (area-weighted, no crease), computed once before the runs.
+//! smooth (area-weighted, no crease), computed once before the runs. A
+//! file without faces is drawn as a point cloud of 1-pixel splats
+//! (`RENDER_BENCH_POINT_SIZE` sets another diameter).
 
 use glam::Vec3;
 use meshlight_mesh::{NormalWeighting, PolyMesh, Sphere, tessellate, vertex_normals};
-use meshlight_raster::{RasterMesh, RenderSettings, ShadingMode, render_with_stats};
+use meshlight_raster::{
+    PointSize, RasterMesh, RasterPoints, RenderSettings, ShadingMode, render_points,
+    render_with_stats,
+};
 use meshlight_shading::{Camera, Light, LightKind, Material, Projection, Space, SpecularModel};
 
 /// The binary's allocator, so the timings are the ones `meshlight` gets.
@@ -35,6 +40,10 @@ fn main() {
             Some((w.parse().ok()?, h.parse().ok()?))
         })
         .unwrap_or((1920u32, 1080u32));
+    let point_size: f32 = std::env::var("RENDER_BENCH_POINT_SIZE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1.0);
     let bytes = std::fs::read(&path).expect("read");
     let (_, ply, _) =
         meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("parse");
@@ -94,7 +103,18 @@ fn main() {
     let mut binned = 0;
     for _ in 0..runs {
         let t = std::time::Instant::now();
-        let (image, s) = render_with_stats(&raster, &settings).expect("render");
+        // A cloud (no faces) is drawn as 1-pixel splats, unlit when it has
+        // no normals: what `meshlight render` does with it at this size.
+        let (image, s) = if tri.indices.is_empty() {
+            let points = RasterPoints {
+                positions: &tri.positions,
+                normals: tri.attributes.normals.as_deref(),
+                colors: tri.attributes.colors.as_deref(),
+            };
+            render_points(&points, &settings, PointSize::Pixels(point_size)).expect("render")
+        } else {
+            render_with_stats(&raster, &settings).expect("render")
+        };
         let total = t.elapsed().as_secs_f64() * 1000.0;
         binned = s.binned;
         rows.push([s.vertex_ms, s.bin_ms, s.raster_ms, s.shade_ms, total]);

@@ -3,22 +3,32 @@
 //! [`BatchShader`] as meshes), or drawn unlit in its colour when it has no
 //! normal.
 //!
-//! 1. **Project** (all cores): each point to sample coordinates, its depth
-//!    in [0, 1] and its splat radius in samples. Points behind the eye or
-//!    outside the depth range are dropped.
-//! 2. **Bin** (all cores): each chunk of points lists, per band of rows, the
-//!    points whose splat reaches it; a band reads the chunks in order.
-//! 3. **Visibility** (one thread per band): a sample takes the nearest splat
-//!    that covers its centre; equal depths keep the lower point index. So the
-//!    result does not depend on the order bands or chunks run in, and the
-//!    bytes are the same for any thread count.
-//! 4. **Shading and resolve** (one thread per row): each covered sample is
+//! 1. **Project** (all cores, 64 points at a time as arrays the compiler
+//!    vectorizes): each point to sample coordinates, its depth in [0, 1] and
+//!    its splat radius in samples. Points behind the eye, outside the depth
+//!    range or off screen are dropped.
+//! 2. **Visibility** (same pass): every sample holds one 64-bit key, the
+//!    depth above and the point index below (`key_of`), and keeps the
+//!    smallest key of the splats that cover its centre: the nearest, and at
+//!    equal depths the lower index. A minimum does not depend on the order
+//!    points arrive in, so chunks draw straight into the shared buffer and
+//!    the bytes are the same for any thread count. A splat of at most half a
+//!    sample covers only the sample its centre falls in; those slots are
+//!    prefetched a batch ahead, as a cloud in no particular order misses
+//!    the cache at every point.
+//! 3. **Shading and resolve** (one thread per row): each covered sample is
 //!    shaded with its point's position, normal and colour, supersamples are
 //!    averaged and encoded like a mesh's ([`encode_row`]).
+//!
+//! Measured on 10M points in random order at 1920x1080 (2 cores): binning
+//! by bands of rows and rasterizing each band took 650 ms; one shared key
+//! buffer, 260 ms; with the prefetch, 190 ms; with the vectorized
+//! projection, 130 ms, of which most is waiting on memory.
 
 use glam::{Vec3, Vec4Swizzles};
 use meshlight_shading::{BATCH, Batch};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::shade::{flush, unit_color};
 use crate::{Image, RenderError, RenderSettings, Stats, encode_row};
@@ -46,25 +56,23 @@ pub enum PointSize {
     World(f32),
 }
 
-/// Rows of samples per band.
-const BAND: u32 = 32;
-/// Points per binning chunk.
+/// Points per parallel chunk.
 const CHUNK: usize = 1 << 15;
+/// Points projected together, as arrays the compiler can vectorize, and
+/// whose slots are prefetched together.
+const BATCH_POINTS: usize = 64;
+/// Splats up to this radius in samples get their rows prefetched.
+const PREFETCH_RADIUS: f32 = 8.0;
 /// No point.
 const NONE: u32 = u32::MAX;
 
-/// A projected point: its centre in sample coordinates, radius in samples, depth.
+/// A projected splat: its centre in sample coordinates and radius in samples.
 #[derive(Clone, Copy, Debug)]
 struct Splat {
     x: f32,
     y: f32,
     r: f32,
-    z: f32,
 }
-
-/// One chunk's binned splats: per band `b`, the entries
-/// `flat[starts[b]..starts[b + 1]]` (point index and splat), in point order.
-type ChunkBins = (Vec<u32>, Vec<(u32, Splat)>);
 
 /// Renders the points. The result is the same for any thread count.
 ///
@@ -92,119 +100,46 @@ pub fn render_points(
     // scale (the fit is uniform).
     let p11 = settings.camera.projection_matrix(aspect).y_axis.y;
     let model_scale = settings.model.x_axis.xyz().length();
-    let radius = |w: f32| match size {
-        PointSize::Pixels(d) => 0.5 * d * s as f32,
-        PointSize::World(r) => r * model_scale * p11 * 0.5 * sh as f32 / w,
-    };
-    // Projecting is cheaper than storing: the binning pass projects each
-    // point, and the band that draws it projects it again.
-    let project = |p: Vec3| -> Option<Splat> {
-        let c = vp * model.transform_point3(p).extend(1.0);
-        if c.w <= 0.0 || c.z < 0.0 || c.z > c.w {
-            return None;
-        }
-        let inv = 1.0 / c.w;
-        let splat = Splat {
-            x: (c.x * inv + 1.0) * 0.5 * sw as f32,
-            y: (1.0 - c.y * inv) * 0.5 * sh as f32,
-            r: radius(c.w),
-            z: c.z * inv,
-        };
-        let inside = splat.x + splat.r >= 0.0
-            && splat.y + splat.r >= 0.0
-            && splat.x - splat.r <= sw as f32
-            && splat.y - splat.r <= sh as f32;
-        (inside && splat.r.is_finite()).then_some(splat)
+    let projector = Projector {
+        model: model.to_cols_array(),
+        vp: vp.to_cols_array(),
+        width: sw as f32,
+        height: sh as f32,
+        radius: match size {
+            PointSize::Pixels(d) => Radius::Samples(0.5 * d * s as f32),
+            PointSize::World(r) => Radius::OverW(r * model_scale * p11 * 0.5 * sh as f32),
+        },
     };
     let vertex_ms = t.elapsed().as_secs_f64() * 1000.0;
 
     let t = std::time::Instant::now();
-    let bands = sh.div_ceil(BAND) as usize;
-    // Each band's entries hold the projected splat itself, so a band reads
-    // its points in one sweep instead of fetching positions from all over.
-    // Per chunk: project once into a scratch list, count per band, then
-    // place each entry in one flat buffer (no growing vectors).
-    let bins: Vec<ChunkBins> = points
-        .positions
-        .par_chunks(CHUNK)
-        .enumerate()
-        .map_init(
-            Vec::new,
-            |scratch: &mut Vec<(u32, Splat, u32, u32)>, (c, chunk)| {
-                scratch.clear();
-                let mut starts = vec![0u32; bands + 1];
-                for (k, p) in chunk.iter().enumerate() {
-                    let Some(sp) = project(*p) else { continue };
-                    let Some((lo, hi)) = rows(&sp, sh) else {
-                        continue;
-                    };
-                    let (b0, b1) = (lo / BAND, hi / BAND);
-                    for b in b0..=b1 {
-                        starts[b as usize + 1] += 1;
-                    }
-                    scratch.push(((c * CHUNK + k) as u32, sp, b0, b1));
-                }
-                for b in 0..bands {
-                    starts[b + 1] += starts[b];
-                }
-                let mut fill = starts.clone();
-                let dummy = (
-                    0,
-                    Splat {
-                        x: 0.0,
-                        y: 0.0,
-                        r: 0.0,
-                        z: 0.0,
-                    },
-                );
-                let mut flat = vec![dummy; starts[bands] as usize];
-                for &(i, sp, b0, b1) in scratch.iter() {
-                    for b in b0..=b1 {
-                        flat[fill[b as usize] as usize] = (i, sp);
-                        fill[b as usize] += 1;
-                    }
-                }
-                (starts, flat)
-            },
-        )
+    // One visibility key per sample (see `key_of`): the smallest wins, which
+    // does not depend on the order points arrive in, so chunks draw straight
+    // into the shared buffer and the bytes are the same for any thread count.
+    let keys: Vec<AtomicU64> = (0..sw as usize * sh as usize)
+        .into_par_iter()
+        .map(|_| AtomicU64::new(u64::MAX))
         .collect();
-    let binned = bins.iter().map(|b| b.1.len()).sum();
     let bin_ms = t.elapsed().as_secs_f64() * 1000.0;
 
     let t = std::time::Instant::now();
-    let mut ids = vec![NONE; sw as usize * sh as usize];
-    let mut depth = vec![f32::INFINITY; sw as usize * sh as usize];
-    ids.par_chunks_mut(sw as usize * BAND as usize)
-        .zip(depth.par_chunks_mut(sw as usize * BAND as usize))
+    let binned: usize = points
+        .positions
+        .par_chunks(CHUNK)
         .enumerate()
-        .for_each(|(b, (ids, depth))| {
-            let y0 = b as u32 * BAND;
-            let y1 = (y0 + BAND).min(sh);
-            for chunk in &bins {
-                let (starts, flat) = chunk;
-                for &(i, sp) in &flat[starts[b] as usize..starts[b + 1] as usize] {
-                    let Some((lo, hi)) = rows(&sp, sh) else {
-                        continue;
-                    };
-                    let (lo, hi) = (lo.max(y0), hi.min(y1 - 1));
-                    for y in lo..=hi {
-                        let (x0, x1) = columns(&sp, y, sw);
-                        let row = (y - y0) as usize * sw as usize;
-                        for x in x0..x1 {
-                            let k = row + x as usize;
-                            if sp.z < depth[k] || (sp.z == depth[k] && i < ids[k]) {
-                                depth[k] = sp.z;
-                                ids[k] = i;
-                            }
-                        }
-                    }
-                }
+        .map_init(Box::<Projected>::default, |batch, (c, chunk)| {
+            let mut drawn = 0;
+            for (b, points) in chunk.chunks(BATCH_POINTS).enumerate() {
+                let first = (c * CHUNK + b * BATCH_POINTS) as u32;
+                drawn += draw_batch(&projector, points, first, &keys, sw, sh, batch);
             }
-        });
+            drawn
+        })
+        .sum();
     let raster_ms = t.elapsed().as_secs_f64() * 1000.0;
 
     let t = std::time::Instant::now();
-    let image = shade(points, settings, &ids, sw);
+    let image = shade(points, settings, &keys, sw);
     Ok((
         image,
         Stats {
@@ -215,6 +150,190 @@ pub fn render_points(
             binned,
         },
     ))
+}
+
+/// The splat's radius in samples.
+#[derive(Clone, Copy)]
+enum Radius {
+    /// The same for every point.
+    Samples(f32),
+    /// This over the point's clip w (a radius in world units).
+    OverW(f32),
+}
+
+/// What projecting a point needs: the model and view-projection matrices
+/// (column-major), applied one after the other like `transform_point3`
+/// and `Mat4 * Vec4`, in the same order of operations.
+struct Projector {
+    model: [f32; 16],
+    vp: [f32; 16],
+    width: f32,
+    height: f32,
+    radius: Radius,
+}
+
+/// One batch of projected points, as arrays.
+struct Projected {
+    x: [f32; BATCH_POINTS],
+    y: [f32; BATCH_POINTS],
+    z: [f32; BATCH_POINTS],
+    r: [f32; BATCH_POINTS],
+    ok: [bool; BATCH_POINTS],
+    /// Single-sample splats: key and sample, prefetched.
+    small: [(u64, usize); BATCH_POINTS],
+    /// Bigger splats: key and place in the batch.
+    big: [(u64, u8); BATCH_POINTS],
+}
+
+impl Default for Projected {
+    fn default() -> Self {
+        Self {
+            x: [0.0; BATCH_POINTS],
+            y: [0.0; BATCH_POINTS],
+            z: [0.0; BATCH_POINTS],
+            r: [0.0; BATCH_POINTS],
+            ok: [false; BATCH_POINTS],
+            small: [(0, 0); BATCH_POINTS],
+            big: [(0, 0); BATCH_POINTS],
+        }
+    }
+}
+
+/// Projects a batch of points (first index `first`) and depth-tests their
+/// splats into `keys`; returns how many were in view.
+fn draw_batch(
+    pr: &Projector,
+    points: &[Vec3],
+    first: u32,
+    keys: &[AtomicU64],
+    sw: u32,
+    sh: u32,
+    out: &mut Projected,
+) -> usize {
+    let m = &pr.model;
+    let v = &pr.vp;
+    // Straight-line arithmetic over arrays, without branches: a point
+    // behind the eye, outside the depth range or off screen is masked.
+    for (j, p) in points.iter().enumerate() {
+        let wx = m[0] * p.x + m[4] * p.y + m[8] * p.z + m[12];
+        let wy = m[1] * p.x + m[5] * p.y + m[9] * p.z + m[13];
+        let wz = m[2] * p.x + m[6] * p.y + m[10] * p.z + m[14];
+        let cx = v[0] * wx + v[4] * wy + v[8] * wz + v[12];
+        let cy = v[1] * wx + v[5] * wy + v[9] * wz + v[13];
+        let cz = v[2] * wx + v[6] * wy + v[10] * wz + v[14];
+        let cw = v[3] * wx + v[7] * wy + v[11] * wz + v[15];
+        let inv = 1.0 / cw;
+        let x = (cx * inv + 1.0) * 0.5 * pr.width;
+        let y = (1.0 - cy * inv) * 0.5 * pr.height;
+        let r = match pr.radius {
+            Radius::Samples(r) => r,
+            Radius::OverW(k) => k / cw,
+        };
+        out.x[j] = x;
+        out.y[j] = y;
+        out.z[j] = cz * inv;
+        out.r[j] = r;
+        out.ok[j] = (cw > 0.0)
+            & (cz >= 0.0)
+            & (cz <= cw)
+            & (x + r >= 0.0)
+            & (y + r >= 0.0)
+            & (x - r <= pr.width)
+            & (y - r <= pr.height)
+            & r.is_finite();
+    }
+    let mut drawn = 0;
+    let (mut small, mut big) = (0, 0);
+    for j in 0..points.len() {
+        if !out.ok[j] {
+            continue;
+        }
+        drawn += 1;
+        let key = key_of(out.z[j], first + j as u32);
+        let (x, y, r) = (out.x[j], out.y[j], out.r[j]);
+        if r <= 0.5 {
+            // It covers the one sample its centre falls in, if any.
+            if x >= 0.0 && x < pr.width && y >= 0.0 && y < pr.height {
+                let at = y as usize * sw as usize + x as usize;
+                prefetch(&keys[at]);
+                out.small[small] = (key, at);
+                small += 1;
+            }
+            continue;
+        }
+        // A bigger splat: its rows' cache lines around the centre column
+        // (a line holds eight samples) are asked for now, when it is small
+        // enough for that to be most of its footprint.
+        if r <= PREFETCH_RADIUS
+            && let Some((lo, hi)) = rows(&Splat { x, y, r }, sh)
+        {
+            let col = (x.max(0.0) as usize).min(sw as usize - 1);
+            for row in lo..=hi {
+                prefetch(&keys[row as usize * sw as usize + col]);
+            }
+        }
+        out.big[big] = (key, j as u8);
+        big += 1;
+    }
+    for &(key, at) in &out.small[..small] {
+        depth_test(&keys[at], key);
+    }
+    for &(key, j) in &out.big[..big] {
+        let j = usize::from(j);
+        let sp = Splat {
+            x: out.x[j],
+            y: out.y[j],
+            r: out.r[j],
+        };
+        let Some((lo, hi)) = rows(&sp, sh) else {
+            continue;
+        };
+        for y in lo..=hi {
+            let (x0, x1) = columns(&sp, y, sw);
+            let row = y as usize * sw as usize;
+            for slot in &keys[row + x0 as usize..row + x1 as usize] {
+                depth_test(slot, key);
+            }
+        }
+    }
+    drawn
+}
+
+/// A splat's visibility key: its depth above, its point index below, so
+/// the smallest key is the nearest splat and, at equal depths, the lower
+/// index. Depths are in [0, 1], where the bits of an `f32` order like its
+/// value.
+#[inline]
+fn key_of(z: f32, i: u32) -> u64 {
+    let z = if z > 0.0 { z.to_bits() } else { 0 };
+    (u64::from(z) << 32) | u64::from(i)
+}
+
+/// Keeps the smaller key. A plain load first: most splats of a dense cloud
+/// are hidden, and they never lock the cache line.
+#[inline]
+fn depth_test(slot: &AtomicU64, key: u64) {
+    if key < slot.load(Ordering::Relaxed) {
+        slot.fetch_min(key, Ordering::Relaxed);
+    }
+}
+
+/// Asks for a slot's cache line ahead of its depth test. The one `unsafe`
+/// of the rasterizer (see its measurement in the module's notes).
+#[inline]
+#[allow(unsafe_code)]
+fn prefetch<T>(slot: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: SSE is part of the x86-64 baseline, and a prefetch is a hint
+    // that never faults or reads into the program; the address comes from a
+    // live reference anyway.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            std::ptr::from_ref(slot).cast(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = slot;
 }
 
 /// `x.floor()` without a libm call (the default x86-64 target has no
@@ -265,7 +384,12 @@ fn columns(sp: &Splat, y: u32, sw: u32) -> (u32, u32) {
 }
 
 /// Shades every covered sample with its point and resolves the image.
-fn shade(points: &RasterPoints<'_>, settings: &RenderSettings, ids: &[u32], sw: u32) -> Image {
+fn shade(
+    points: &RasterPoints<'_>,
+    settings: &RenderSettings,
+    keys: &[AtomicU64],
+    sw: u32,
+) -> Image {
     let (w, h, s) = (settings.width, settings.height, settings.samples);
     let use_colors = settings.vertex_colors && points.colors.is_some();
     let shader = crate::shade::batch_shader(settings, use_colors);
@@ -295,9 +419,24 @@ fn shade(points: &RasterPoints<'_>, settings: &RenderSettings, ids: &[u32], sw: 
                 acc.fill(Vec3::ZERO);
                 for sy in 0..s {
                     let ys = y as u32 * s + sy;
-                    let line = &ids[ys as usize * sw as usize..][..sw as usize];
+                    let line = &keys[ys as usize * sw as usize..][..sw as usize];
+                    // The row's points are anywhere in the arrays: ask for
+                    // their attributes before the loop that reads them.
+                    for key in line {
+                        let i = key.load(Ordering::Relaxed) as u32 as usize;
+                        if i != NONE as usize {
+                            if let Some(c) = points.colors.filter(|_| use_colors) {
+                                prefetch(&c[i]);
+                            }
+                            if let Some(n) = points.normals {
+                                prefetch(&n[i]);
+                                prefetch(&points.positions[i]);
+                            }
+                        }
+                    }
                     batch.len = 0;
-                    for (xs, &id) in line.iter().enumerate() {
+                    for (xs, key) in line.iter().enumerate() {
+                        let id = key.load(Ordering::Relaxed) as u32;
                         if id == NONE {
                             samples[xs] = settings.background;
                             continue;
