@@ -168,6 +168,10 @@ fn smallest_eigenvector(c: [f64; 6]) -> Option<(Vec3, f32)> {
     Some(((best / len).as_vec3(), (smallest / 3.0) as f32))
 }
 
+/// One thread's buffers for the neighbour search: a cell's candidates,
+/// their positions, one point's best and the candidates as keys.
+type Scratch = (Vec<u32>, Vec<Vec3>, Vec<(f32, u32)>, Vec<u64>);
+
 /// The farthest ring of cells searched for neighbours.
 const MAX_RING: u32 = 6;
 
@@ -236,20 +240,14 @@ impl Grid {
         }
     }
 
-    /// The positions (in the grid's order) of one cell's points.
-    fn cell_points(&self, c: [u32; 3]) -> std::ops::Range<u32> {
-        let k = key(c, self.dims);
-        match self.cells.binary_search_by(|e| e.0.cmp(&k)) {
-            Ok(at) => {
-                let start = self.cells[at].1;
-                let end = self
-                    .cells
-                    .get(at + 1)
-                    .map_or(self.order.len() as u32, |e| e.1);
-                start..end
-            }
-            Err(_) => 0..0,
-        }
+    /// The positions (in the grid's order) of the points of cells x0..=x1 of
+    /// row (y, z).
+    fn row_points(&self, x0: u32, x1: u32, y: u32, z: u32) -> std::ops::Range<u32> {
+        let (lo, hi) = (key([x0, y, z], self.dims), key([x1, y, z], self.dims));
+        let a = self.cells.partition_point(|e| e.0 < lo);
+        let b = a + self.cells[a..].partition_point(|e| e.0 <= hi);
+        let at = |c: usize| self.cells.get(c).map_or(self.order.len() as u32, |e| e.1);
+        at(a)..at(b)
     }
 
     /// The k nearest other points of every point of `sorted` (the points in
@@ -284,9 +282,8 @@ impl Grid {
             .into_par_iter()
             .zip(bounds.par_iter().enumerate())
             .for_each_init(
-                || (Vec::new(), Vec::new(), Vec::new()),
-                |(candidates, near, best): &mut (Vec<u32>, Vec<Vec3>, Vec<(f32, u32)>),
-                 (out, (cell, &(start, end)))| {
+                || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+                |(candidates, near, best, keyed): &mut Scratch, (out, (cell, &(start, end)))| {
                     let c = self.unkey(self.cells[cell].0);
                     candidates.clear();
                     for ring in 0..=1 {
@@ -300,26 +297,47 @@ impl Grid {
                         + Vec3::new(c[0] as f32 - 1.0, c[1] as f32 - 1.0, c[2] as f32 - 1.0)
                             * self.cell;
                     let hi = lo + Vec3::splat(3.0 * self.cell);
+                    let mut previous = f32::INFINITY;
                     for (slot, i) in out.chunks_exact_mut(k).zip(start as u32..end as u32) {
                         let p = sorted[i as usize];
-                        // All distances, then the k smallest (a selection, not
-                        // an insertion per candidate), in order.
+                        // The k smallest of the candidates' distances (a
+                        // selection, not an insertion per candidate), each
+                        // candidate one integer: the squared distance's bits
+                        // above its position (a distance is never negative,
+                        // so its bits order like its value), nearest first
+                        // and ties by position, in integer compares.
+                        //
+                        // The previous point of the cell is close by, so
+                        // twice its k-th squared distance is a bound that
+                        // most candidates fail: the selection runs over the
+                        // few within it, and over all when fewer than k are.
+                        // Either way the result is the exact k nearest.
+                        let select = |keyed: &mut Vec<u64>, bound: f32| {
+                            keyed.clear();
+                            keyed.extend(
+                                candidates
+                                    .iter()
+                                    .zip(near.iter())
+                                    .map(|(&j, q)| (q.distance_squared(p), j))
+                                    .filter(|&(d, j)| j != i && d <= limit && d <= bound)
+                                    .map(|(d, j)| (u64::from(d.to_bits()) << 32) | u64::from(j)),
+                            );
+                        };
+                        select(keyed, 2.0 * previous);
+                        if keyed.len() < k && previous.is_finite() {
+                            select(keyed, f32::INFINITY);
+                        }
+                        if keyed.len() > k {
+                            keyed.select_nth_unstable(k - 1);
+                            keyed.truncate(k);
+                        }
+                        keyed.sort_unstable();
                         best.clear();
                         best.extend(
-                            candidates
+                            keyed
                                 .iter()
-                                .zip(near.iter())
-                                .map(|(&j, q)| (q.distance_squared(p), j))
-                                .filter(|&(d, j)| j != i && d <= limit),
+                                .map(|&e| (f32::from_bits((e >> 32) as u32), e as u32)),
                         );
-                        let order = |a: &(f32, u32), b: &(f32, u32)| {
-                            a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
-                        };
-                        if best.len() > k {
-                            best.select_nth_unstable_by(k - 1, order);
-                            best.truncate(k);
-                        }
-                        best.sort_unstable_by(order);
                         let gap = (p - lo).min(hi - p).min_element().max(0.0);
                         let settled = best.len() == k && best[k - 1].0 <= gap * gap;
 
@@ -343,6 +361,11 @@ impl Grid {
                                 }
                             }
                         }
+                        previous = if best.len() == k {
+                            best[k - 1].0
+                        } else {
+                            f32::INFINITY
+                        };
                         for (s, b) in slot.iter_mut().zip(best.iter()) {
                             *s = b.1;
                         }
@@ -368,23 +391,21 @@ impl Grid {
         let r = i64::from(ring);
         let [cx, cy, cz] = c.map(i64::from);
         let [dx, dy, dz] = self.dims.map(i64::from);
-        let mut cell = |x: i64, y: i64, z: i64| {
-            for j in self.cell_points([x as u32, y as u32, z as u32]) {
-                f(j);
-            }
-        };
         for z in (cz - r).max(0)..=(cz + r).min(dz - 1) {
             for y in (cy - r).max(0)..=(cy + r).min(dy - 1) {
+                // A row of cells has consecutive keys, so their points are
+                // one run of the order: a whole row on the ring's faces, its
+                // two ends inside.
+                let run =
+                    |x0: i64, x1: i64| self.row_points(x0 as u32, x1 as u32, y as u32, z as u32);
                 if (z - cz).abs() == r || (y - cy).abs() == r {
-                    for x in (cx - r).max(0)..=(cx + r).min(dx - 1) {
-                        cell(x, y, z);
-                    }
+                    run((cx - r).max(0), (cx + r).min(dx - 1)).for_each(&mut f);
                 } else {
                     if cx - r >= 0 {
-                        cell(cx - r, y, z);
+                        run(cx - r, cx - r).for_each(&mut f);
                     }
                     if r > 0 && cx + r < dx {
-                        cell(cx + r, y, z);
+                        run(cx + r, cx + r).for_each(&mut f);
                     }
                 }
             }
@@ -429,53 +450,67 @@ fn key(c: [u32; 3], dims: [u32; 3]) -> u64 {
 /// another edge of the same weight), each normal flipped to agree with the
 /// one it was reached from. Then each part's sign: most normals away from
 /// the centroid, or towards the viewpoint.
+///
+/// The graph is each point's k nearest (`knn`, `u32::MAX` for none) plus
+/// the reverse of every edge that is not mutual, found in parallel and
+/// sorted, so a point reaches everyone who lists it.
 fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoint: Option<Vec3>) {
     let n = points.len();
-    // Symmetric adjacency: i's neighbours and those who have i as one (CSR).
-    let mut degree = vec![0u32; n + 1];
-    for (i, nb) in knn.chunks_exact(k).enumerate() {
-        for &j in nb.iter().filter(|&&j| j != u32::MAX) {
-            degree[i] += 1;
-            degree[j as usize] += 1;
-        }
-    }
-    let mut offsets = vec![0u32; n + 1];
-    for i in 0..n {
-        offsets[i + 1] = offsets[i] + degree[i];
-    }
-    let mut fill = offsets.clone();
-    let mut adj = vec![0u32; offsets[n] as usize];
-    for (i, nb) in knn.chunks_exact(k).enumerate() {
-        for &j in nb.iter().filter(|&&j| j != u32::MAX) {
-            adj[fill[i] as usize] = j;
-            fill[i] += 1;
-            adj[fill[j as usize] as usize] = i as u32;
-            fill[j as usize] += 1;
-        }
-    }
+    let (rev_offsets, rev) = reverse_edges(knn, k);
     const BUCKETS: usize = 1024;
     let mut buckets: Vec<Vec<(u32, u32)>> = vec![Vec::new(); BUCKETS];
     let mut done = vec![false; n];
     // The lightest edge offered to each point so far (lazy Prim: a point is
     // queued again only through a lighter edge).
-    let mut best = vec![BUCKETS; n];
+    let mut best = vec![BUCKETS as u16; n];
     let mut part = vec![u32::MAX; n];
     let mut parts = 0u32;
-    let centroid = points.iter().fold(DVec3::ZERO, |a, p| a + p.as_dvec3()) / n as f64;
+    let centroid = points
+        .par_iter()
+        .fold(|| DVec3::ZERO, |a, p| a + p.as_dvec3())
+        .reduce(|| DVec3::ZERO, |a, b| a + b)
+        / n as f64;
     let centroid = centroid.as_vec3();
     // Seeds: the point farthest from the centroid (its normal points away
-    // from it, or towards the viewpoint), part after part.
-    let distance: Vec<f32> = points
-        .par_iter()
-        .map(|p| p.distance_squared(centroid))
-        .collect();
-    let mut by_distance: Vec<u32> = (0..n as u32).collect();
-    by_distance.par_sort_unstable_by(|&a, &b| {
-        distance[b as usize]
-            .total_cmp(&distance[a as usize])
-            .then(a.cmp(&b))
-    });
-    for &seed in &by_distance {
+    // from it, or towards the viewpoint), part after part: first the
+    // farthest of all, then the farthest of those no part has reached yet.
+    let farthest = |ids: &[u32]| -> Vec<u32> {
+        let mut ids = ids.to_vec();
+        ids.par_sort_unstable_by(|&a, &b| {
+            let (da, db) = (
+                points[a as usize].distance_squared(centroid),
+                points[b as usize].distance_squared(centroid),
+            );
+            db.total_cmp(&da).then(a.cmp(&b))
+        });
+        ids
+    };
+    let first = (0..n as u32)
+        .into_par_iter()
+        .max_by(|&a, &b| {
+            let (da, db) = (
+                points[a as usize].distance_squared(centroid),
+                points[b as usize].distance_squared(centroid),
+            );
+            da.total_cmp(&db).then(b.cmp(&a))
+        })
+        .unwrap_or(0);
+    let mut seeds = vec![first];
+    let mut rest_sorted = false;
+    let mut at = 0;
+    loop {
+        let Some(&seed) = seeds.get(at) else {
+            if rest_sorted {
+                break;
+            }
+            // Whatever the first part did not reach, farthest first.
+            let left: Vec<u32> = (0..n as u32).filter(|&i| !done[i as usize]).collect();
+            seeds = farthest(&left);
+            rest_sorted = true;
+            at = 0;
+            continue;
+        };
+        at += 1;
         let seed = seed as usize;
         if done[seed] {
             continue;
@@ -489,21 +524,26 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
         }
         let mut lowest = 0;
         let queue = |buckets: &mut Vec<Vec<(u32, u32)>>,
-                     best: &mut [usize],
+                     best: &mut [u16],
                      lowest: &mut usize,
                      from: usize,
                      normals: &[Vec3],
                      done: &[bool]| {
-            for &j in &adj[offsets[from] as usize..offsets[from + 1] as usize] {
+            let nf = normals[from];
+            let forward = knn[from * k..(from + 1) * k]
+                .iter()
+                .take_while(|&&j| j != u32::MAX);
+            let backward = &rev[rev_offsets[from] as usize..rev_offsets[from + 1] as usize];
+            for &j in forward.chain(backward) {
                 if done[j as usize] {
                     continue;
                 }
-                let w = 1.0 - normals[from].dot(normals[j as usize]).abs();
-                let b = (w.clamp(0.0, 1.0) * (BUCKETS - 1) as f32) as usize;
+                let w = 1.0 - nf.dot(normals[j as usize]).abs();
+                let b = (w.clamp(0.0, 1.0) * (BUCKETS - 1) as f32) as u16;
                 if b < best[j as usize] {
                     best[j as usize] = b;
-                    buckets[b].push((j, from as u32));
-                    *lowest = (*lowest).min(b);
+                    buckets[usize::from(b)].push((j, from as u32));
+                    *lowest = (*lowest).min(usize::from(b));
                 }
             }
         };
@@ -537,11 +577,47 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
         };
         votes[part[i] as usize] += if normals[i].dot(want) >= 0.0 { 1 } else { -1 };
     }
-    for i in 0..n {
-        if votes[part[i] as usize] < 0 {
-            normals[i] = -normals[i];
-        }
+    normals
+        .par_iter_mut()
+        .zip(part.par_iter())
+        .for_each(|(nm, &p)| {
+            if votes[p as usize] < 0 {
+                *nm = -*nm;
+            }
+        });
+}
+
+/// The edges i -> j of the k-nearest graph whose reverse is not in it (j
+/// does not list i), as lists per j: offsets (n + 1) and the i's, sorted.
+fn reverse_edges(knn: &[u32], k: usize) -> (Vec<u32>, Vec<u32>) {
+    let n = knn.len() / k;
+    // A whole list at once (u32::MAX never equals an index): the compiler
+    // compares it in vectors.
+    let lists = |j: usize, i: u32| {
+        knn[j * k..(j + 1) * k]
+            .iter()
+            .fold(false, |f, &x| f | (x == i))
+    };
+    let mut pairs: Vec<u64> = knn
+        .par_chunks(k)
+        .enumerate()
+        .flat_map_iter(|(i, nb)| {
+            nb.iter()
+                .take_while(|&&j| j != u32::MAX)
+                .filter(move |&&j| !lists(j as usize, i as u32))
+                .map(move |&j| (u64::from(j) << 32) | i as u64)
+        })
+        .collect();
+    pairs.par_sort_unstable();
+    let mut offsets = vec![0u32; n + 1];
+    for &e in &pairs {
+        offsets[(e >> 32) as usize + 1] += 1;
     }
+    for j in 0..n {
+        offsets[j + 1] += offsets[j];
+    }
+    let rev = pairs.into_par_iter().map(|e| e as u32).collect();
+    (offsets, rev)
 }
 
 #[cfg(test)]
@@ -625,5 +701,38 @@ mod tests {
                 assert_eq!(ours, want, "point {i}, k {k}");
             }
         }
+    }
+
+    /// Two tight clusters far apart and a point between them that lists
+    /// three of the first cluster while nobody lists it. Only the reverse
+    /// of its edges lets the first cluster's part reach it; on its own its
+    /// vote would keep its flipped normal.
+    #[test]
+    fn a_point_nobody_lists_is_reached_through_the_reverse_edges() {
+        let mut points = Vec::new();
+        for c in [-10.0f32, 10.0] {
+            for (dx, dy) in [(0.0, 0.0), (0.1, 0.0), (0.0, 0.1), (0.1, 0.1)] {
+                points.push(Vec3::new(c + dx, dy, 0.0));
+            }
+        }
+        points.push(Vec3::new(0.0, 0.0, -1.0));
+        let mut knn = Vec::new();
+        for i in 0..8u32 {
+            let base = i / 4 * 4;
+            knn.extend((base..base + 4).filter(|&j| j != i));
+        }
+        knn.extend([0, 1, 2]);
+        let (offsets, rev) = reverse_edges(&knn, 3);
+        assert_eq!(
+            rev,
+            [8, 8, 8],
+            "the reverse of 8's three edges, nothing else"
+        );
+        assert_eq!(offsets[..4], [0, 1, 2, 3]);
+        assert!(offsets[4..].iter().all(|&o| o == 3));
+        let mut normals = vec![Vec3::Z; 9];
+        normals[8] = -Vec3::Z;
+        orient(&points, &mut normals, &knn, 3, None);
+        assert!(normals.iter().all(|&n| n == Vec3::Z), "{normals:?}");
     }
 }
