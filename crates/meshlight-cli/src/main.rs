@@ -100,17 +100,18 @@ enum Command {
         /// Write a triangle mesh: polygons are tessellated, degenerate faces dropped.
         #[arg(long)]
         triangulate: bool,
-        /// Which normals to write (keep: the file's, else smooth ones). Giving
-        /// --normals, --weighting or --crease writes the mesh (vertex and face
-        /// elements) instead of copying every element.
+        /// Which normals to write (keep: the file's, else smooth ones; with
+        /// --weighting or --crease and no --normals: smooth, recomputed, as in
+        /// render). Giving --normals, --weighting or --crease writes the mesh
+        /// (vertex and face elements) instead of copying every element.
         #[arg(long, value_enum)]
         normals: Option<meshops::NormalsMode>,
-        /// How face normals are weighted into vertex normals.
-        #[arg(long, value_enum, default_value = "area")]
-        weighting: meshops::WeightingArg,
+        /// How face normals are weighted into vertex normals [default: area].
+        #[arg(long, value_enum)]
+        weighting: Option<meshops::WeightingArg>,
         /// Crease angle in degrees: faces meeting at a sharper angle do not share
         /// a normal (0 = flat, 180 = fully smooth).
-        #[arg(long, value_name = "DEGREES")]
+        #[arg(long, value_name = "DEGREES", value_parser = parse_angle)]
         crease: Option<f32>,
         /// With --normals estimate: neighbours per point (3 to 64).
         #[arg(long, value_name = "N", default_value_t = 16, value_parser = clap::value_parser!(u32).range(3..=64))]
@@ -146,29 +147,30 @@ enum Command {
         #[arg(long, value_enum)]
         projection: Option<ProjectionArg>,
         /// Orbit angle around +y, degrees (0 looks from +z).
-        #[arg(long, allow_negative_numbers = true, value_name = "DEG")]
+        #[arg(long, allow_negative_numbers = true, value_name = "DEG", value_parser = parse_finite)]
         azimuth: Option<f32>,
         /// Orbit angle above the horizon, degrees.
-        #[arg(long, allow_negative_numbers = true, value_name = "DEG")]
+        #[arg(long, allow_negative_numbers = true, value_name = "DEG", value_parser = parse_finite)]
         elevation: Option<f32>,
         /// Background colour, linear RGB in [0, 1], as R,G,B.
         #[arg(long, value_parser = parse_rgb, value_name = "R,G,B")]
         background: Option<[f32; 3]>,
         /// Supersampling factor per axis (anti-aliasing).
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=16))]
         samples: Option<u32>,
         /// Output gamma (1 writes the equation's linear values).
-        #[arg(long)]
+        #[arg(long, value_parser = parse_positive)]
         gamma: Option<f32>,
         /// Vertex normals: keep the file's (computed when it has none), smooth
-        /// (always computed), or flat (computed with a crease of 0).
+        /// (always computed), flat (computed with a crease of 0), none (each
+        /// face lit with its own normal: flat shading), or estimate.
         #[arg(long, value_enum)]
         normals: Option<meshops::NormalsMode>,
         /// How face normals are weighted into computed vertex normals.
         #[arg(long, value_enum)]
         weighting: Option<meshops::WeightingArg>,
         /// Crease angle for computed normals, degrees (180 = fully smooth).
-        #[arg(long, value_name = "DEGREES")]
+        #[arg(long, value_name = "DEGREES", value_parser = parse_angle)]
         crease: Option<f32>,
         /// With --normals estimate: neighbours per point (3 to 64).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(3..=64))]
@@ -178,14 +180,14 @@ enum Command {
         #[arg(long)]
         points: bool,
         /// Points: the splat's diameter in pixels (default: from the point density).
-        #[arg(long, value_name = "PIXELS")]
+        #[arg(long, value_name = "PIXELS", value_parser = parse_point_size)]
         point_size: Option<f32>,
         /// Print the complete effective scene as TOML on stdout (it can be fed
         /// back with --scene). Without -o, nothing is rendered.
         #[arg(long)]
         print_scene: bool,
         /// Write N frames orbiting the mesh: OUT-000.png ...
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
         turntable: Option<u32>,
         /// Treat every PLY warning as an error.
         #[arg(long)]
@@ -264,6 +266,47 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((num(w)?, num(h)?))
 }
 
+/// A number, for the range parsers below.
+fn parse_number(s: &str) -> Result<f32, String> {
+    s.trim()
+        .parse::<f32>()
+        .map_err(|_| format!("expected a number, got {s:?}"))
+}
+
+/// A finite number (an angle): out-of-range flag values are usage errors,
+/// exit 2, like every other flag clap refuses.
+fn parse_finite(s: &str) -> Result<f32, String> {
+    let v = parse_number(s)?;
+    v.is_finite()
+        .then_some(v)
+        .ok_or_else(|| format!("must be a finite number, got {s:?}"))
+}
+
+/// An angle of 0 to 180 degrees (a crease).
+fn parse_angle(s: &str) -> Result<f32, String> {
+    let v = parse_number(s)?;
+    (0.0..=180.0)
+        .contains(&v)
+        .then_some(v)
+        .ok_or_else(|| format!("must be 0 to 180 degrees, got {s:?}"))
+}
+
+/// A positive finite number (gamma).
+fn parse_positive(s: &str) -> Result<f32, String> {
+    let v = parse_number(s)?;
+    (v > 0.0 && v.is_finite())
+        .then_some(v)
+        .ok_or_else(|| format!("must be a positive number, got {s:?}"))
+}
+
+/// A splat diameter: above 0 and at most 256 pixels (the scene's rule).
+fn parse_point_size(s: &str) -> Result<f32, String> {
+    let v = parse_number(s)?;
+    (v > 0.0 && v <= 256.0)
+        .then_some(v)
+        .ok_or_else(|| format!("must be a number of pixels above 0 and at most 256, got {s:?}"))
+}
+
 fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
     let parts: Vec<&str> = s.split(',').collect();
     let [r, g, b] = parts.as_slice() else {
@@ -317,9 +360,39 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            // 0 ok, 1 bad input or failed work, 2 usage (as clap's own).
+            ExitCode::from(if e.is::<Usage>() { 2 } else { 1 })
         }
     }
+}
+
+/// A usage error found after parsing (flags that do not go together):
+/// exit 2, like the ones clap finds.
+#[derive(Debug)]
+struct Usage(String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// `-o -`: the output is stdout.
+fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// Writes bytes to stdout (`-o -`), all of them or an error.
+fn write_stdout(
+    write: impl FnOnce(&mut dyn std::io::Write) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    use std::io::Write;
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, stdout.lock());
+    write(&mut out)?;
+    out.flush().context("writing to stdout")
 }
 
 /// Input bytes with a display name.
@@ -423,13 +496,16 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     output.display()
                 );
             }
-            if let Some(c) = crease
-                && !(0.0..=180.0).contains(&c)
-            {
-                bail!("--crease must be between 0 and 180 degrees, got {c}");
-            }
             let src = open(&input, timings)?;
-            let mesh_job = triangulate || normals.is_some() || crease.is_some();
+            let mesh_job =
+                triangulate || normals.is_some() || crease.is_some() || weighting.is_some();
+            // Asking for a weighting or a crease means computing normals,
+            // here as in render.
+            let normals = normals.unwrap_or(if crease.is_some() || weighting.is_some() {
+                meshops::NormalsMode::Smooth
+            } else {
+                meshops::NormalsMode::Keep
+            });
             let data = if mesh_job {
                 let (header, mesh, rest, warnings) =
                     read_with_progress(&src, strict, timings, |b, o| {
@@ -438,10 +514,8 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 print_warnings(&src.name, &warnings);
                 let args = meshlight_pipeline::MeshArgs {
                     triangulate,
-                    normals: normals
-                        .unwrap_or(meshops::NormalsMode::Keep)
-                        .choice(neighbours),
-                    weighting: weighting.into(),
+                    normals: normals.choice(neighbours),
+                    weighting: weighting.unwrap_or(meshops::WeightingArg::Area).into(),
                     crease,
                 };
                 let (data, report) =
@@ -456,8 +530,20 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             };
             let format = format.map_or(data.header.format, Format::from);
             let t = Instant::now();
-            meshlight_ply::write_file(&data, format, &output)
-                .with_context(|| format!("writing {}", output.display()))?;
+            if is_stdout(&output) {
+                if format != Format::Ascii && std::io::stdout().is_terminal() {
+                    return Err(Usage(
+                        "refusing to write a binary PLY to a terminal: redirect stdout, name a file or give --format ascii".into(),
+                    )
+                    .into());
+                }
+                write_stdout(|w| {
+                    meshlight_ply::write(&data, format, w).context("writing to stdout")
+                })?;
+            } else {
+                meshlight_ply::write_file(&data, format, &output)
+                    .with_context(|| format!("writing {}", output.display()))?;
+            }
             timings.add("write_ms", t);
             Ok(())
         }
@@ -492,6 +578,12 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 )),
                 (None, None) => None,
             };
+            if shot.is_some() && source.is_none() {
+                return Err(Usage(
+                    "--screenshot-after needs a mesh to draw: give a MESH or --example cube".into(),
+                )
+                .into());
+            }
             let title = format!(
                 "meshlight - {}",
                 source
@@ -588,9 +680,14 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 }
                 Some(meshops::NormalsMode::Estimate) => sc.normals.estimate = true,
                 Some(meshops::NormalsMode::None) => {
-                    bail!(
-                        "render needs normals for Gouraud and Phong; for none, use --shading flat"
-                    )
+                    // No vertex normals: each face is lit with its own.
+                    if shading.is_some_and(|s| !matches!(s, ShadingArg::Flat)) {
+                        return Err(Usage(
+                            "--normals none leaves Gouraud and Phong shading no vertex normals to interpolate: use --shading flat, or other --normals".into(),
+                        )
+                        .into());
+                    }
+                    sc.render.shading = meshlight_scene::ShadingKind::Flat;
                 }
             }
             if let Some(w) = weighting {
@@ -599,6 +696,10 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     meshops::WeightingArg::Angle => WeightingKind::Angle,
                     meshops::WeightingArg::Uniform => WeightingKind::Uniform,
                 };
+                if normals.is_none() {
+                    // Asking for a weighting means computing normals.
+                    sc.normals.recompute = true;
+                }
             }
             if let Some(c) = crease {
                 sc.normals.crease = c;
@@ -619,14 +720,24 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             if let Err((key, why)) = sc.validate() {
                 bail!("{key} {why} (from the flags or the scene file)");
             }
-            if let Some(0) = turntable {
-                bail!("--turntable needs at least 1 frame");
-            }
             if print_scene && mesh.is_none() && example.is_none() {
                 print!("{}", meshlight_pipeline::effective(&sc, None).to_toml());
                 return Ok(());
             }
-            if let Some(out) = &output {
+            if let Some(out) = output.as_deref().filter(|o| is_stdout(o)) {
+                let why = if turntable.is_some() {
+                    Some("--turntable writes numbered files (OUT-000.png ...); give -o a file name")
+                } else if print_scene {
+                    Some("--print-scene prints the scene on stdout; -o - cannot share it")
+                } else if std::io::stdout().is_terminal() {
+                    Some("refusing to write a PNG to a terminal: redirect stdout or name a file")
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    return Err(Usage(format!("-o {}: {why}", out.display())).into());
+                }
+            } else if let Some(out) = &output {
                 let mut inputs: Vec<&Path> = mesh.iter().map(PathBuf::as_path).collect();
                 if let Some(s) = &scene {
                     inputs.push(s.as_path());
@@ -711,7 +822,12 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     out.clone()
                 };
                 let t = Instant::now();
-                meshlight_pipeline::write_png(&image, &path)?;
+                if is_stdout(&path) {
+                    let png = meshlight_pipeline::encode_png(&image).context("encoding the PNG")?;
+                    write_stdout(|w| w.write_all(&png).context("writing to stdout"))?;
+                } else {
+                    meshlight_pipeline::write_png(&image, &path)?;
+                }
                 timings.add("encode_ms", t);
             }
             Ok(())

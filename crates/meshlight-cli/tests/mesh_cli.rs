@@ -188,7 +188,7 @@ fn bad_crease_angles_are_usage_errors() {
         "--crease",
         "200",
     ]);
-    assert_eq!(run.status.code(), Some(1));
+    assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("--crease"));
     let run = meshlight(&[
         "convert",

@@ -212,7 +212,8 @@ fn any_mesh_can_be_drawn_as_points() {
         "--point-size",
         "0",
     ]);
-    assert_eq!(run.status.code(), Some(1));
+    // A flag value out of range is a usage error.
+    assert_eq!(run.status.code(), Some(2));
     let scene = dir.path().join("tri.toml");
     std::fs::write(&scene, "[render]\nprimitive = \"triangles\"\n").unwrap();
     let cloud = corpus("pyntcloud/sphere.ply");

@@ -1,7 +1,7 @@
 //! PNG encoding, in one place for every front end.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use meshlight_raster::Image;
 
@@ -33,45 +33,31 @@ fn encode_into(image: &Image, out: &mut impl Write) -> Result<(), png::EncodingE
     writer.finish()
 }
 
-/// Writes an image as [`encode_png`]'s bytes through a temporary file beside
-/// `path`, renamed into place: a failed write never leaves half a file.
+/// Writes an image as [`encode_png`]'s bytes by the rules of
+/// [`meshlight_ply::output`]: through a temporary file beside `path`,
+/// renamed into place, so a failed write never leaves half a file; a
+/// device or FIFO is written straight through, and a symbolic link keeps
+/// pointing at the file it names.
 ///
 /// # Errors
 /// [`PipelineError::Write`] with the step that failed.
 pub fn write_png(image: &Image, path: &Path) -> Result<(), PipelineError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "image.png".into());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| -> Result<(), WriteError> {
-        let file = std::fs::File::create(&tmp).map_err(|source| WriteError::Create {
-            path: tmp.clone(),
-            source,
-        })?;
-        let mut out = std::io::BufWriter::new(file);
-        encode_into(image, &mut out)?;
-        out.flush()?;
-        out.into_inner()
-            .map_err(std::io::IntoInnerError::into_error)?
-            .sync_all()
-            .ok();
-        std::fs::rename(&tmp, path).map_err(|source| WriteError::Rename {
-            from: tmp.clone(),
-            to: path.to_path_buf(),
-            source,
-        })
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(|source| PipelineError::Write {
+    use meshlight_ply::output::{OutputSource, OutputStep, write_output};
+    write_output(path, |w| encode_into(image, w)).map_err(|e| PipelineError::Write {
         path: path.to_path_buf(),
-        source,
+        source: match (e.step, e.source) {
+            (_, OutputSource::Produce(png)) => WriteError::Png(png),
+            (OutputStep::Rename, OutputSource::Io(source)) => WriteError::Rename {
+                from: e.path,
+                to: path.to_path_buf(),
+                source,
+            },
+            (OutputStep::Write, OutputSource::Io(source)) => WriteError::Io(source),
+            (_, OutputSource::Io(source)) => WriteError::Create {
+                path: e.path,
+                source,
+            },
+        },
     })
 }
 

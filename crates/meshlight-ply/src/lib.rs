@@ -45,6 +45,7 @@ mod data;
 mod error;
 mod header;
 mod mesh;
+pub mod output;
 mod read;
 mod types;
 mod write;

@@ -5,7 +5,7 @@
 //! round trips are value-exact.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::data::{ElementData, ListColumn, PlyData, PropertyData, Scalar};
 use crate::error::{Error, ErrorKind, Location};
@@ -229,51 +229,20 @@ fn ascii_row(e: &ElementData, row: usize, out: &mut Vec<u8>) -> Result<(), Error
     Ok(())
 }
 
-/// A temporary file beside `path`, removed on drop unless it was renamed into place.
-struct TempFile {
-    path: PathBuf,
-    done: bool,
-}
-
-impl Drop for TempFile {
-    fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_file(&self.path);
-        }
-    }
-}
-
-/// Writes `data` to `path` through a temporary file that is renamed into place,
-/// so a failed write never leaves a partial file behind.
+/// Writes `data` to `path` by the rules of [`crate::output`]: through a
+/// temporary file renamed into place, so a failed write never leaves a
+/// partial file behind; a device or FIFO is written straight through, and a
+/// symbolic link keeps pointing at the file it names.
 ///
 /// # Errors
 /// As [`write()`]; errors name `path`.
 pub fn write_file(data: &PlyData, format: Format, path: &Path) -> Result<(), Error> {
-    let with_path = |e: Error| e.with_path(path);
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| with_path(invalid("output path has no file name".into())))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".tmp-{}", std::process::id()));
-    let mut tmp = TempFile {
-        path: dir.join(tmp_name),
-        done: false,
-    };
-    let file = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp.path)
-        .map_err(|e| Error::io(&e, &tmp.path))?;
-    let mut w = std::io::BufWriter::with_capacity(FLUSH_BYTES, file);
-    write(data, format, &mut w).map_err(with_path)?;
-    let file = w.into_inner().map_err(|e| Error::io(e.error(), path))?;
-    file.sync_all().map_err(|e| Error::io(&e, path))?;
-    std::fs::rename(&tmp.path, path).map_err(|e| Error::io(&e, path))?;
-    tmp.done = true;
-    Ok(())
+    use crate::output::{OutputSource, write_output};
+    if path.file_name().is_none() {
+        return Err(invalid("output path has no file name".into()).with_path(path));
+    }
+    write_output(path, |w| write(data, format, w)).map_err(|e| match e.source {
+        OutputSource::Produce(err) => err.with_path(path),
+        OutputSource::Io(err) => Error::io(&err, &e.path),
+    })
 }

@@ -565,7 +565,7 @@ impl Scene {
         let r = &self.render;
         let m = &self.material;
         let n = &self.normals;
-        let checks: [(&str, bool, &str); 16] = [
+        let checks: [(&str, bool, &str); 17] = [
             (
                 "normals.neighbours",
                 (3..=64).contains(&n.neighbours),
@@ -642,8 +642,13 @@ impl Scene {
                 "must be 0 to 180 degrees",
             ),
             (
+                "camera.azimuth",
+                c.azimuth.is_finite(),
+                "must be a finite number",
+            ),
+            (
                 "camera.elevation",
-                c.elevation.is_finite() && c.azimuth.is_finite(),
+                c.elevation.is_finite(),
                 "must be a finite number",
             ),
         ];

@@ -150,10 +150,22 @@ impl Viewer {
         self.status = format!("added spot light {}", lights.len());
     }
 
-    /// The path of the next numbered screenshot.
+    /// The path of the next numbered screenshot in the working directory:
+    /// the first number from the session's count on whose PNG and scene
+    /// file both do not exist yet, so an earlier session's pair is never
+    /// overwritten.
     #[must_use]
     pub fn next_screenshot(&self) -> PathBuf {
-        PathBuf::from(format!("meshlight-screenshot-{:03}.png", self.shots))
+        self.next_screenshot_in(Path::new(""))
+    }
+
+    /// [`Viewer::next_screenshot`] in another directory.
+    #[must_use]
+    pub fn next_screenshot_in(&self, dir: &Path) -> PathBuf {
+        (self.shots..)
+            .map(|k| dir.join(format!("meshlight-screenshot-{k:03}.png")))
+            .find(|p| !p.exists() && !p.with_extension("toml").exists())
+            .unwrap_or_else(|| dir.join("meshlight-screenshot.png"))
     }
 
     /// Records a saved screenshot.

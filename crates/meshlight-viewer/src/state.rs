@@ -403,23 +403,24 @@ impl Viewer {
     }
 
     /// Writes the scene as the window shows it (with the inspector's numbers
-    /// as comments), through a temporary file renamed into place.
+    /// as comments), by the rules of [`meshlight_ply::output`] (a temporary
+    /// file renamed into place).
     ///
     /// # Errors
     /// When the path has no file name or the file cannot be written.
     pub fn write_scene(&self, path: &Path) -> std::io::Result<()> {
-        let name = path
-            .file_name()
-            .ok_or_else(|| std::io::Error::other("the scene path has no file name"))?
-            .to_string_lossy();
-        let tmp = path.with_file_name(format!(".{name}.tmp"));
+        use std::io::Write;
+        if path.file_name().is_none() {
+            return Err(std::io::Error::other("the scene path has no file name"));
+        }
         let mut text = self.scene_now().to_toml();
         text.push_str(&self.inspector_comments());
-        std::fs::write(&tmp, text).map_err(|e| {
-            std::io::Error::new(e.kind(), format!("writing {}: {e}", tmp.display()))
-        })?;
-        std::fs::rename(&tmp, path).map_err(|e| {
-            std::io::Error::new(e.kind(), format!("renaming to {}: {e}", path.display()))
+        meshlight_ply::output::write_output(path, |w| w.write_all(text.as_bytes())).map_err(|e| {
+            let why = match e.source {
+                meshlight_ply::output::OutputSource::Io(err)
+                | meshlight_ply::output::OutputSource::Produce(err) => err,
+            };
+            std::io::Error::new(why.kind(), format!("writing {}: {why}", e.path.display()))
         })
     }
 

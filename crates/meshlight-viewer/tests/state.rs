@@ -138,6 +138,35 @@ fn keys_switch_modes_and_toggles() {
 }
 
 #[test]
+fn screenshots_take_the_next_free_number_and_never_overwrite() {
+    let mut v = cube_viewer();
+    let dir = tempfile::tempdir().unwrap();
+    let at = |k: u32, ext: &str| {
+        dir.path()
+            .join(format!("meshlight-screenshot-{k:03}.{ext}"))
+    };
+    assert_eq!(v.next_screenshot_in(dir.path()), at(0, "png"));
+    // An earlier session's pair, and a scene file whose PNG is gone.
+    std::fs::write(at(0, "png"), b"earlier").unwrap();
+    std::fs::write(at(0, "toml"), b"earlier").unwrap();
+    std::fs::write(at(1, "toml"), b"earlier").unwrap();
+    let next = v.next_screenshot_in(dir.path());
+    assert_eq!(next, at(2, "png"));
+    v.saved_screenshot(&next);
+    std::fs::write(&next, b"this session").unwrap();
+    assert_eq!(v.next_screenshot_in(dir.path()), at(3, "png"));
+    assert_eq!(std::fs::read(at(0, "png")).unwrap(), b"earlier");
+    // The scene beside it is written in full, with no temporary left.
+    v.write_scene(&at(2, "toml")).unwrap();
+    assert!(
+        std::fs::read_to_string(at(2, "toml"))
+            .unwrap()
+            .contains("[camera]")
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 5);
+}
+
+#[test]
 fn standard_views_and_reset() {
     let mut v = cube_viewer();
     v.key(&char_key("4"));

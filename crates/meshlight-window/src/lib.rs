@@ -456,10 +456,9 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
     if let Some(e) = app.fatal {
         return Err(e);
     }
-    if app.screenshot_after.is_some()
-        && let Some(m) = app.viewer.message
-    {
-        // The window showed an error (a load that failed): the script fails too.
+    if let Some(m) = app.viewer.message {
+        // The window closed on an error (a load that failed): the command
+        // fails, closed by a person or by a --screenshot-after script.
         return Err(anyhow!(m));
     }
     let (load_ms, normals_ms) = app.viewer.loaded_ms;

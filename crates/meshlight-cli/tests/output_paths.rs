@@ -1,0 +1,221 @@
+//! Where `render` and `convert` put their bytes (`-o -`, devices, FIFOs,
+//! symbolic links) and the exit-code rule: 0 ok, 1 bad input or failed
+//! work, 2 usage, flag values out of range included.
+
+mod common;
+
+use std::os::unix::fs::{FileTypeExt, symlink};
+use std::process::{Command, Stdio};
+
+use common::meshlight;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_meshlight"))
+}
+
+/// Asserts the command succeeded, showing its stderr when not.
+fn assert_ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// What a path is, without following a link.
+fn kind(path: impl AsRef<std::path::Path>) -> std::fs::FileType {
+    std::fs::symlink_metadata(path).unwrap().file_type()
+}
+
+/// Starts reading a FIFO on a thread, which reports over a channel: if the
+/// FIFO were replaced, its open would wait forever, and the caller fails on
+/// its timeout instead.
+fn read_fifo(fifo: &std::path::Path) -> std::sync::mpsc::Receiver<Vec<u8>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let fifo = fifo.to_path_buf();
+    std::thread::spawn(move || tx.send(std::fs::read(fifo).unwrap()));
+    rx
+}
+
+const CUBE: [&str; 5] = ["render", "--example", "cube", "--size", "40x30"];
+
+/// The bytes `render` writes to a plain file, for comparison.
+fn cube_png(dir: &std::path::Path) -> Vec<u8> {
+    let path = dir.join("plain.png");
+    let out = meshlight(&[&CUBE[..], &["-o", path.to_str().unwrap()]].concat());
+    assert_ok(&out);
+    std::fs::read(path).unwrap()
+}
+
+#[test]
+fn dash_writes_the_png_to_stdout_and_nothing_named_dash() {
+    let dir = tempfile::tempdir().unwrap();
+    let want = cube_png(dir.path());
+    let out = bin()
+        .args(CUBE)
+        .args(["-o", "-"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    assert_eq!(out.stdout, want);
+    assert!(!dir.path().join("-").exists());
+}
+
+#[test]
+fn dev_stdout_is_written_through_not_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let want = cube_png(dir.path());
+    // /dev/stdout is a link to the process's stdout: here a pipe.
+    let out = bin()
+        .args(CUBE)
+        .args(["-o", "/dev/stdout"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    assert_eq!(out.stdout, want);
+    assert!(kind("/dev/stdout").is_symlink());
+}
+
+#[test]
+fn a_fifo_gets_the_bytes_and_stays_a_fifo() {
+    let dir = tempfile::tempdir().unwrap();
+    let want = cube_png(dir.path());
+    let fifo = dir.path().join("pipe.png");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let rx = read_fifo(&fifo);
+    let out = meshlight(&[&CUBE[..], &["-o", fifo.to_str().unwrap()]].concat());
+    assert_ok(&out);
+    assert_eq!(
+        rx.recv_timeout(std::time::Duration::from_secs(20))
+            .expect("the FIFO got the bytes"),
+        want
+    );
+    assert!(kind(&fifo).is_fifo());
+}
+
+#[test]
+fn a_symlink_keeps_pointing_at_its_file_which_gets_the_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let want = cube_png(dir.path());
+    std::fs::create_dir(dir.path().join("images")).unwrap();
+    let target = dir.path().join("images/cube.png");
+    std::fs::write(&target, b"old bytes").unwrap();
+    let link = dir.path().join("latest.png");
+    symlink("images/cube.png", &link).unwrap();
+    let out = meshlight(&[&CUBE[..], &["-o", link.to_str().unwrap()]].concat());
+    assert_ok(&out);
+    assert!(kind(&link).is_symlink());
+    assert_eq!(std::fs::read(&target).unwrap(), want);
+    // No temporary left beside either.
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("images"))
+            .unwrap()
+            .count(),
+        1
+    );
+}
+
+#[test]
+fn convert_dash_writes_the_file_to_stdout_and_leaves_the_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.ply");
+    let bytes = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+    std::fs::write(&input, bytes).unwrap();
+    let file = dir.path().join("out.ply");
+    let out = meshlight(&[
+        "convert",
+        input.to_str().unwrap(),
+        file.to_str().unwrap(),
+        "--format",
+        "binary-little-endian",
+    ]);
+    assert_ok(&out);
+    let out_dash = bin()
+        .args([
+            "convert",
+            input.to_str().unwrap(),
+            "-",
+            "--format",
+            "binary-little-endian",
+        ])
+        .current_dir(dir.path())
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    assert_ok(&out_dash);
+    assert_eq!(out_dash.stdout, std::fs::read(&file).unwrap());
+    assert!(!dir.path().join("-").exists());
+    assert_eq!(std::fs::read_to_string(&input).unwrap(), bytes);
+}
+
+#[test]
+fn a_turntable_to_stdout_is_a_usage_error() {
+    let out = meshlight(&[&CUBE[..], &["-o", "-", "--turntable", "3"]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--turntable"), "{err}");
+}
+
+#[test]
+fn flag_values_out_of_range_are_usage_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("x.png");
+    let png = png.to_str().unwrap();
+    for (flag, value) in [
+        ("--samples", "0"),
+        ("--samples", "17"),
+        ("--gamma", "0"),
+        ("--gamma", "inf"),
+        ("--crease", "200"),
+        ("--crease", "-1"),
+        ("--turntable", "0"),
+        ("--azimuth", "nan"),
+        ("--elevation", "inf"),
+        ("--point-size", "0"),
+        ("--size", "0x8"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let out = meshlight(&[&CUBE[..3], &["-o", png, &arg]].concat());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(flag), "{flag} {value}: {err}");
+        assert!(!std::path::Path::new(png).exists());
+    }
+    let out = meshlight(&["convert", "in.ply", "out.ply", "--crease", "181"]);
+    assert_eq!(out.status.code(), Some(2));
+    // Bad input stays exit 1.
+    let missing = dir.path().join("missing.ply");
+    let out = meshlight(&["render", missing.to_str().unwrap(), "-o", png]);
+    assert_eq!(out.status.code(), Some(1));
+}
+
+#[test]
+fn a_scene_azimuth_that_is_not_finite_is_blamed_on_the_azimuth() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, "[camera]\nazimuth = nan\n").unwrap();
+    let png = dir.path().join("x.png");
+    let out = meshlight(
+        &[
+            &CUBE[..3],
+            &[
+                "-o",
+                png.to_str().unwrap(),
+                "--scene",
+                scene.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("camera.azimuth"), "{err}");
+}

@@ -1,0 +1,128 @@
+//! Small traps a new user hits: options that did nothing, an option that
+//! always failed, a script that waited forever.
+
+mod common;
+
+use common::{meshlight, read_png};
+
+/// One triangle in the z = 0 plane whose file normals are wrong (+x).
+const WRONG_NORMALS: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 1 0 0\n1 0 0 1 0 0\n0 1 0 1 0 0\n3 0 1 2\n";
+
+/// The nx ny nz of every vertex of an ascii PLY with x y z nx ny nz.
+fn normals_of(text: &str) -> Vec<[f32; 3]> {
+    let body = text.split("end_header\n").nth(1).expect("a header");
+    let count: usize = text
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .expect("vertex element")
+        .trim()
+        .parse()
+        .unwrap();
+    body.lines()
+        .take(count)
+        .map(|l| {
+            let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[3], v[4], v[5]]
+        })
+        .collect()
+}
+
+#[test]
+fn convert_weighting_and_crease_recompute_normals_as_render_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("wrong.ply");
+    std::fs::write(&input, WRONG_NORMALS).unwrap();
+    let out = dir.path().join("out.ply");
+    let (i, o) = (input.to_str().unwrap(), out.to_str().unwrap());
+    // Nothing asked: the file's normals are kept.
+    let run = meshlight(&["convert", i, o, "--triangulate", "--format", "ascii"]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let kept = normals_of(&std::fs::read_to_string(&out).unwrap());
+    assert!(kept.iter().all(|n| *n == [1.0, 0.0, 0.0]), "{kept:?}");
+    for flags in [["--weighting", "angle"], ["--crease", "30"]] {
+        let run = meshlight(&[&["convert", i, o, "--format", "ascii"][..], &flags].concat());
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let n = normals_of(&std::fs::read_to_string(&out).unwrap());
+        assert_eq!(n.len(), 3);
+        for v in n {
+            assert!(
+                v[0].abs() < 1e-6 && v[1].abs() < 1e-6 && (v[2] - 1.0).abs() < 1e-6,
+                "{flags:?}: {v:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn render_normals_none_lights_each_face_with_its_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let (none, flat) = (dir.path().join("none.png"), dir.path().join("flat.png"));
+    let cube = ["render", "--example", "cube", "--size", "60x45"];
+    let run = meshlight(
+        &[
+            &cube[..],
+            &["-o", none.to_str().unwrap(), "--normals", "none"],
+        ]
+        .concat(),
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let run = meshlight(
+        &[
+            &cube[..],
+            &["-o", flat.to_str().unwrap(), "--shading", "flat"],
+        ]
+        .concat(),
+    );
+    assert!(run.status.success());
+    assert_eq!(read_png(&none), read_png(&flat));
+    // Asking for interpolation with nothing to interpolate is a usage error.
+    let run = meshlight(
+        &[
+            &cube[..],
+            &[
+                "-o",
+                none.to_str().unwrap(),
+                "--normals",
+                "none",
+                "--shading",
+                "phong",
+            ],
+        ]
+        .concat(),
+    );
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--shading flat"));
+}
+
+#[test]
+fn a_screenshot_script_without_a_mesh_fails_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("shot.png");
+    // No display is needed: it fails before opening a window.
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_meshlight"))
+        .args(["view", "--screenshot-after", "3", shot.to_str().unwrap()])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--screenshot-after"));
+    assert!(!shot.exists());
+}
