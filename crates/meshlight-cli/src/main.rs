@@ -349,6 +349,7 @@ fn args() -> Vec<std::ffi::OsString> {
 }
 
 fn main() -> ExitCode {
+    quiet_vulkan_layers();
     let cli = Cli::parse_from(args());
     let mut timings = Timings::new();
     let result = run(cli.command, &mut timings);
@@ -362,6 +363,24 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             // 0 ok, 1 bad input or failed work, 2 usage (as clap's own).
             ExitCode::from(if e.is::<Usage>() { 2 } else { 1 })
+        }
+    }
+}
+
+/// Mesa's Vulkan device-select layer connects to Wayland while it lists the
+/// GPUs, and libwayland prints "error: XDG_RUNTIME_DIR is invalid or not
+/// set" when there is no session, though nothing failed (twice, for a
+/// successful `render --gpu`). Without a Wayland session the layer has
+/// nothing to choose by, so it is switched off (`NODEVICE_SELECT=1`),
+/// unless the user set that variable.
+fn quiet_vulkan_layers() {
+    let unset = |v: &str| std::env::var_os(v).is_none();
+    if unset("XDG_RUNTIME_DIR") && unset("WAYLAND_DISPLAY") && unset("NODEVICE_SELECT") {
+        // SAFETY: the first thing main does, before any thread exists, so
+        // nothing reads the environment at the same time.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var("NODEVICE_SELECT", "1");
         }
     }
 }

@@ -126,3 +126,29 @@ fn a_screenshot_script_without_a_mesh_fails_at_once() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("--screenshot-after"));
     assert!(!shot.exists());
 }
+
+#[test]
+fn a_gpu_render_without_a_session_says_no_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("gpu.png");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_meshlight"))
+        .args([
+            "render",
+            "--example",
+            "cube",
+            "--size",
+            "40x30",
+            "--gpu",
+            "-o",
+        ])
+        .arg(&png)
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(!err.contains("error"), "a successful render says: {err}");
+    assert!(png.exists());
+}
