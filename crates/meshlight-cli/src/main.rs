@@ -128,7 +128,9 @@ enum Command {
         /// Use a built-in example mesh instead of a file.
         #[arg(long, value_enum, conflicts_with = "mesh")]
         example: Option<Example>,
-        /// The PNG to write (with --turntable N: OUT-000.png, OUT-001.png, ...).
+        /// The image to write, PNG or JPEG by its extension (.png, .jpg,
+        /// .jpeg; `-` is a PNG on stdout; with --turntable N: OUT-000.png,
+        /// OUT-001.png, ...).
         #[arg(short = 'o', long = "output", required_unless_present = "print_scene")]
         output: Option<PathBuf>,
         /// A TOML scene file: camera, material, render settings, lights.
@@ -585,7 +587,11 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     let frames: u32 = v[0].parse().ok().filter(|&n| n > 0).with_context(|| {
                         format!("--screenshot-after: {:?} is not a frame count", v[0])
                     })?;
-                    Some((frames, PathBuf::from(&v[1])))
+                    let path = PathBuf::from(&v[1]);
+                    if let Err(why) = meshlight_pipeline::ImageFormat::for_path(&path) {
+                        return Err(Usage(why).into());
+                    }
+                    Some((frames, path))
                 }
                 None => None,
             };
@@ -743,6 +749,14 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 print!("{}", meshlight_pipeline::effective(&sc, None).to_toml());
                 return Ok(());
             }
+            let image_format = match output
+                .as_deref()
+                .map(meshlight_pipeline::ImageFormat::for_path)
+            {
+                Some(Err(why)) => return Err(Usage(why).into()),
+                Some(Ok(f)) => f,
+                None => meshlight_pipeline::ImageFormat::Png,
+            };
             if let Some(out) = output.as_deref().filter(|o| is_stdout(o)) {
                 let why = if turntable.is_some() {
                     Some("--turntable writes numbered files (OUT-000.png ...); give -o a file name")
@@ -842,10 +856,11 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 };
                 let t = Instant::now();
                 if is_stdout(&path) {
-                    let png = meshlight_pipeline::encode_png(&image).context("encoding the PNG")?;
-                    write_stdout(|w| w.write_all(&png).context("writing to stdout"))?;
+                    let bytes = meshlight_pipeline::encode_image(&image, image_format)
+                        .context("encoding the image")?;
+                    write_stdout(|w| w.write_all(&bytes).context("writing to stdout"))?;
                 } else {
-                    meshlight_pipeline::write_png(&image, &path)?;
+                    meshlight_pipeline::write_image(&image, &path, image_format)?;
                 }
                 timings.add("encode_ms", t);
             }

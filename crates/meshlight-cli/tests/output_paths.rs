@@ -219,3 +219,24 @@ fn a_scene_azimuth_that_is_not_finite_is_blamed_on_the_azimuth() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("camera.azimuth"), "{err}");
 }
+
+#[test]
+fn the_extension_picks_the_image_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = cube_png(dir.path());
+    for name in ["cube.jpg", "CUBE.JPEG"] {
+        let path = dir.path().join(name);
+        let out = meshlight(&[&CUBE[..], &["-o", path.to_str().unwrap()]].concat());
+        assert_ok(&out);
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..3], [0xff, 0xd8, 0xff], "{name} is a JPEG");
+        assert_ne!(bytes, png);
+    }
+    // An unknown extension is a usage error that names the known ones.
+    let path = dir.path().join("cube.bmp");
+    let out = meshlight(&[&CUBE[..], &["-o", path.to_str().unwrap()]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(".png") && err.contains(".jpg"), "{err}");
+    assert!(!path.exists());
+}

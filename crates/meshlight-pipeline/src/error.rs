@@ -69,4 +69,7 @@ pub enum WriteError {
     /// The PNG encoder failed.
     #[error(transparent)]
     Png(#[from] png::EncodingError),
+    /// The JPEG encoder failed.
+    #[error(transparent)]
+    Jpeg(#[from] jpeg_encoder::EncodingError),
 }

@@ -1,4 +1,4 @@
-//! PNG encoding, in one place for every front end.
+//! Image encoding (PNG and JPEG), in one place for every front end.
 
 use std::io::Write;
 use std::path::Path;
@@ -33,20 +33,95 @@ fn encode_into(image: &Image, out: &mut impl Write) -> Result<(), png::EncodingE
     writer.finish()
 }
 
-/// Writes an image as [`encode_png`]'s bytes by the rules of
-/// [`meshlight_ply::output`]: through a temporary file beside `path`,
-/// renamed into place, so a failed write never leaves half a file; a
-/// device or FIFO is written straight through, and a symbolic link keeps
-/// pointing at the file it names.
+/// An image file's format, chosen by the output's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// 8-bit RGB PNG ([`encode_png`]): `.png`, or no extension.
+    Png,
+    /// Baseline JPEG at quality [`JPEG_QUALITY`]: `.jpg` or `.jpeg`.
+    Jpeg,
+}
+
+/// The JPEG quality `render` writes (of 100).
+pub const JPEG_QUALITY: u8 = 92;
+
+impl ImageFormat {
+    /// The format for an output path, by its extension (any case); a path
+    /// without one (or `-`, stdout) is PNG.
+    ///
+    /// # Errors
+    /// An unknown extension, with the known ones, for a usage error.
+    pub fn for_path(path: &Path) -> Result<ImageFormat, String> {
+        let Some(ext) = path.extension() else {
+            return Ok(ImageFormat::Png);
+        };
+        match ext.to_string_lossy().to_ascii_lowercase().as_str() {
+            "png" => Ok(ImageFormat::Png),
+            "jpg" | "jpeg" => Ok(ImageFormat::Jpeg),
+            other => Err(format!(
+                "{}: unknown image extension .{other}; known: .png, .jpg, .jpeg",
+                path.display()
+            )),
+        }
+    }
+}
+
+/// Encodes an image in a format.
+///
+/// # Errors
+/// When the encoder fails (an image whose size does not match its pixels).
+pub fn encode_image(image: &Image, format: ImageFormat) -> Result<Vec<u8>, WriteError> {
+    let mut out = Vec::with_capacity(image.rgba.len() / 2 + 1024);
+    encode_as(image, format, &mut out)?;
+    Ok(out)
+}
+
+fn encode_as(image: &Image, format: ImageFormat, out: &mut impl Write) -> Result<(), WriteError> {
+    match format {
+        ImageFormat::Png => Ok(encode_into(image, out)?),
+        ImageFormat::Jpeg => {
+            let rgb: Vec<u8> = image
+                .rgba
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect();
+            let (w, h) = (
+                u16::try_from(image.width).map_err(|_| jpeg_too_big())?,
+                u16::try_from(image.height).map_err(|_| jpeg_too_big())?,
+            );
+            let enc = jpeg_encoder::Encoder::new(out, JPEG_QUALITY);
+            Ok(enc.encode(&rgb, w, h, jpeg_encoder::ColorType::Rgb)?)
+        }
+    }
+}
+
+fn jpeg_too_big() -> WriteError {
+    WriteError::Io(std::io::Error::other(
+        "JPEG images are at most 65535 pixels wide and high",
+    ))
+}
+
+/// Writes an image as [`encode_png`]'s bytes; see [`write_image`].
 ///
 /// # Errors
 /// [`PipelineError::Write`] with the step that failed.
 pub fn write_png(image: &Image, path: &Path) -> Result<(), PipelineError> {
+    write_image(image, path, ImageFormat::Png)
+}
+
+/// Writes an image in a format by the rules of [`meshlight_ply::output`]:
+/// through a temporary file beside `path`, renamed into place, so a failed
+/// write never leaves half a file; a device or FIFO is written straight
+/// through, and a symbolic link keeps pointing at the file it names.
+///
+/// # Errors
+/// [`PipelineError::Write`] with the step that failed.
+pub fn write_image(image: &Image, path: &Path, format: ImageFormat) -> Result<(), PipelineError> {
     use meshlight_ply::output::{OutputSource, OutputStep, write_output};
-    write_output(path, |w| encode_into(image, w)).map_err(|e| PipelineError::Write {
+    write_output(path, |w| encode_as(image, format, w)).map_err(|e| PipelineError::Write {
         path: path.to_path_buf(),
         source: match (e.step, e.source) {
-            (_, OutputSource::Produce(png)) => WriteError::Png(png),
+            (_, OutputSource::Produce(err)) => err,
             (OutputStep::Rename, OutputSource::Io(source)) => WriteError::Rename {
                 from: e.path,
                 to: path.to_path_buf(),
@@ -121,5 +196,59 @@ mod tests {
         let missing = dir.path().join("no/such/out.png");
         let err = write_png(&image(), &missing).expect_err("no directory");
         assert!(err.to_string().contains("out.png"), "{err}");
+    }
+
+    #[test]
+    fn the_extension_picks_the_format_and_an_unknown_one_is_refused() {
+        for (path, want) in [
+            ("a.png", ImageFormat::Png),
+            ("a.PNG", ImageFormat::Png),
+            ("a", ImageFormat::Png),
+            ("-", ImageFormat::Png),
+            ("a.jpg", ImageFormat::Jpeg),
+            ("dir.v2/a.JPEG", ImageFormat::Jpeg),
+        ] {
+            assert_eq!(ImageFormat::for_path(Path::new(path)), Ok(want), "{path}");
+        }
+        let err = ImageFormat::for_path(Path::new("a.bmp")).unwrap_err();
+        assert!(
+            err.contains(".bmp") && err.contains(".png") && err.contains(".jpg"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn jpeg_holds_the_picture_within_its_loss() {
+        // A smooth 64 x 48 gradient: JPEG keeps it to a few levels.
+        let (w, h) = (64u32, 48u32);
+        let rgba: Vec<u8> = (0..w * h)
+            .flat_map(|i| {
+                let (x, y) = (i % w, i / w);
+                [(x * 4) as u8, (y * 5) as u8, 128, 255]
+            })
+            .collect();
+        let img = Image {
+            width: w,
+            height: h,
+            rgba,
+        };
+        let bytes = encode_image(&img, ImageFormat::Jpeg).expect("encode");
+        assert_eq!(&bytes[..2], [0xff, 0xd8], "a JPEG's start of image");
+        let mut dec = jpeg_decoder::Decoder::new(std::io::Cursor::new(&bytes));
+        let rgb = dec.decode().expect("decode");
+        let info = dec.info().expect("info");
+        assert_eq!((u32::from(info.width), u32::from(info.height)), (w, h));
+        let want: Vec<u8> = img
+            .rgba
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        let mean = rgb
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| f64::from(a.abs_diff(*b)))
+            .sum::<f64>()
+            / want.len() as f64;
+        assert!(mean < 2.0, "mean difference {mean}");
     }
 }

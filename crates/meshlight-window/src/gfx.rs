@@ -436,7 +436,10 @@ impl Gfx {
                 .render_points(mesh, &settings, &overlay, size)?,
             None => self.offscreen.render_overlaid(mesh, &settings, &overlay)?,
         };
-        meshlight_pipeline::write_png(&image, path)?;
+        // PNG or JPEG by the extension (the CLI refuses an unknown one).
+        let format = meshlight_pipeline::ImageFormat::for_path(path)
+            .unwrap_or(meshlight_pipeline::ImageFormat::Png);
+        meshlight_pipeline::write_image(&image, path, format)?;
         if with_scene {
             let scene = path.with_extension("toml");
             viewer.write_scene(&scene)?;
