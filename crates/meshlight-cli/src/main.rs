@@ -318,8 +318,8 @@ fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
         v.trim()
             .parse::<f32>()
             .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("{v:?} is not a number"))
+            .filter(|x| (0.0..=1.0).contains(x))
+            .ok_or_else(|| format!("{v:?} is not a number from 0 to 1"))
     };
     Ok([num(r)?, num(g)?, num(b)?])
 }

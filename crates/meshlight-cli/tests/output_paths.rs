@@ -181,6 +181,7 @@ fn flag_values_out_of_range_are_usage_errors() {
         ("--elevation", "inf"),
         ("--point-size", "0"),
         ("--size", "0x8"),
+        ("--background", "0,1.5,0"),
     ] {
         let arg = format!("{flag}={value}");
         let out = meshlight(&[&CUBE[..3], &["-o", png, &arg]].concat());

@@ -208,18 +208,21 @@ fn bad_scenes_and_flags_are_clear_errors() {
         "big",
     ]);
     assert_eq!(run.status.code(), Some(2));
-    // The input is never overwritten.
-    let input = dir.path().join("in.ply");
-    std::fs::copy(corpus("stanford/bun_zipper.ply"), &input).unwrap();
-    let before = std::fs::read(&input).unwrap();
-    let run = meshlight(&[
-        "render",
-        input.to_str().unwrap(),
-        "-o",
-        input.to_str().unwrap(),
-    ]);
-    assert_eq!(run.status.code(), Some(1));
-    assert_eq!(std::fs::read(&input).unwrap(), before);
+    // The input is never overwritten: as a .ply output it is no image
+    // format (a usage error); named like an image, it is refused.
+    for (name, code) in [("in.ply", 2), ("in.png", 1)] {
+        let input = dir.path().join(name);
+        std::fs::copy(corpus("stanford/bun_zipper.ply"), &input).unwrap();
+        let before = std::fs::read(&input).unwrap();
+        let run = meshlight(&[
+            "render",
+            input.to_str().unwrap(),
+            "-o",
+            input.to_str().unwrap(),
+        ]);
+        assert_eq!(run.status.code(), Some(code), "{name}");
+        assert_eq!(std::fs::read(&input).unwrap(), before);
+    }
 }
 
 #[test]

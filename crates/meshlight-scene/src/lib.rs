@@ -657,7 +657,36 @@ impl Scene {
                 return Err((key.to_owned(), why.to_owned()));
             }
         }
+        let vector_ok = |v: [f32; 3]| {
+            v.iter().all(|c| c.is_finite()) && v.iter().map(|c| c * c).sum::<f32>() > 0.0
+        };
+        if !vector_ok(c.up) {
+            return Err((
+                "camera.up".into(),
+                "must be three finite numbers, not all 0".into(),
+            ));
+        }
+        if !r.background.0.iter().all(|v| (0.0..=1.0).contains(v)) {
+            return Err((
+                "render.background".into(),
+                "must be three numbers from 0 to 1".into(),
+            ));
+        }
         for (i, l) in self.lights.iter().flatten().enumerate() {
+            // A zero or NaN direction would light nothing, silently.
+            if matches!(l.kind, LightType::Directional | LightType::Spot) && !vector_ok(l.direction)
+            {
+                return Err((
+                    format!("light[{i}].direction"),
+                    "must be three finite numbers, not all 0".into(),
+                ));
+            }
+            if !l.position.iter().all(|v| v.is_finite()) {
+                return Err((
+                    format!("light[{i}].position"),
+                    "must be three finite numbers".into(),
+                ));
+            }
             if !(0.0..=180.0).contains(&l.cutoff) {
                 return Err((
                     format!("light[{i}].cutoff"),
@@ -700,11 +729,25 @@ impl Scene {
 /// after parsing (best effort).
 fn find_key_line(text: &str, key: &str) -> Option<usize> {
     let last = key.rsplit('.').next()?;
+    // A light's key is looked for after its own `[[light]]` header.
+    let skip = match key.strip_prefix("light[").and_then(|k| k.split_once(']')) {
+        Some((i, _)) => {
+            let i: usize = i.parse().ok()?;
+            text.lines()
+                .enumerate()
+                .filter(|(_, l)| l.trim() == "[[light]]")
+                .nth(i)?
+                .0
+        }
+        None => 0,
+    };
     text.lines()
-        .position(|l| {
+        .enumerate()
+        .skip(skip)
+        .find(|(_, l)| {
             let l = l.trim_start();
             l.strip_prefix(last)
                 .is_some_and(|rest| rest.trim_start().starts_with('='))
         })
-        .map(|i| i + 1)
+        .map(|(i, _)| i + 1)
 }

@@ -124,6 +124,54 @@ fn errors_name_the_key_and_the_line() {
 }
 
 #[test]
+fn values_that_would_draw_silently_wrong_are_errors_with_key_and_line() {
+    for (text, key, line) in [
+        ("[camera]\nazimuth = nan\n", "camera.azimuth", 2),
+        (
+            "[camera]\nelevation = 10\nazimuth = inf\n",
+            "camera.azimuth",
+            3,
+        ),
+        ("[camera]\nup = [0, 0, 0]\n", "camera.up", 2),
+        ("[camera]\nup = [0, nan, 1]\n", "camera.up", 2),
+        (
+            "[render]\nbackground = [0.1, 1.5, 0]\n",
+            "render.background",
+            2,
+        ),
+        (
+            "[render]\nbackground = [-0.1, 0, 0]\n",
+            "render.background",
+            2,
+        ),
+        // The second light's direction, on its own line, not the first's.
+        (
+            "[[light]]\ndirection = [0, 0, -1]\n[[light]]\ntype = \"spot\"\ndirection = [0, 0, 0]\n",
+            "light[1].direction",
+            5,
+        ),
+        (
+            "[[light]]\ndirection = [nan, 0, -1]\n",
+            "light[0].direction",
+            2,
+        ),
+        (
+            "[[light]]\ntype = \"point\"\nposition = [0, inf, 0]\n",
+            "light[0].position",
+            3,
+        ),
+    ] {
+        let e = err(text);
+        assert!(
+            e.contains(key) && e.contains(&format!("line {line}")),
+            "{text:?}: {e}"
+        );
+    }
+    // A point light has no direction to check.
+    Scene::from_toml("[[light]]\ntype = \"point\"\ndirection = [0, 0, 0]\n").unwrap();
+}
+
+#[test]
 fn the_example_in_the_scene_docs_parses() {
     let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/scene.md"))
         .expect("docs/scene.md");
