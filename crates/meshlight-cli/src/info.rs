@@ -162,6 +162,14 @@ impl Report {
                     "line": w.location.line,
                     "offset": w.location.offset,
                     "occurrences": w.occurrences,
+                    // The first places it happened (up to 10).
+                    "places": w.places.iter().map(|l| json!({
+                        "line": l.line,
+                        "offset": l.offset,
+                        "element": l.element,
+                        "row": l.row,
+                        "property": l.property,
+                    })).collect::<Vec<_>>(),
                 })
             })
             .collect();

@@ -152,3 +152,28 @@ fn a_gpu_render_without_a_session_says_no_error() {
     assert!(!err.contains("error"), "a successful render says: {err}");
     assert!(png.exists());
 }
+
+#[test]
+fn info_json_lists_the_first_ten_places_of_a_repeated_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("blank.ply");
+    // Twelve blank body lines: six after each of the first two rows.
+    let blanks = "\n".repeat(6);
+    let text = format!(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n{blanks}1 0 0\n{blanks}0 1 0\n"
+    );
+    std::fs::write(&file, text).unwrap();
+    let run = meshlight(&["info", "--json", file.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let w = &v["warnings"][0];
+    assert_eq!(w["occurrences"], 12);
+    let lines: Vec<u64> = w["places"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["line"].as_u64().unwrap())
+        .collect();
+    // Lines 9-14 after row 0 (line 8), 16-21 after row 1 (line 15): the first ten.
+    assert_eq!(lines, [9, 10, 11, 12, 13, 14, 16, 17, 18, 19]);
+}

@@ -370,6 +370,13 @@ pub struct Warning {
     pub location: Location,
     /// How many times it happened in the file.
     pub occurrences: u64,
+    /// Where it happened, first place first, up to [`Warning::PLACES`].
+    pub places: Vec<Location>,
+}
+
+impl Warning {
+    /// How many places a warning keeps.
+    pub const PLACES: usize = 10;
 }
 
 impl fmt::Display for Warning {
@@ -406,9 +413,13 @@ impl Warnings {
             |w: &&mut Warning| std::mem::discriminant(&w.kind) == std::mem::discriminant(&kind);
         if let Some(w) = self.list.iter_mut().find(same) {
             w.occurrences += 1;
+            if w.places.len() < Warning::PLACES {
+                w.places.push(location);
+            }
         } else {
             self.list.push(Warning {
                 kind,
+                places: vec![location.clone()],
                 location,
                 occurrences: 1,
             });
