@@ -164,7 +164,11 @@ fn info_json_lists_the_first_ten_places_of_a_repeated_warning() {
     );
     std::fs::write(&file, text).unwrap();
     let run = meshlight(&["info", "--json", file.to_str().unwrap()]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     let w = &v["warnings"][0];
     assert_eq!(w["occurrences"], 12);
