@@ -18,12 +18,18 @@ pub fn encode_png(image: &Image) -> Result<Vec<u8>, png::EncodingError> {
     Ok(out)
 }
 
-fn encode_into(image: &Image, out: &mut impl Write) -> Result<(), png::EncodingError> {
-    let rgb: Vec<u8> = image
+/// The image's RGB bytes, its alpha (always opaque) left out: what both
+/// encoders take.
+fn rgb_of(image: &Image) -> Vec<u8> {
+    image
         .rgba
         .chunks_exact(4)
         .flat_map(|p| [p[0], p[1], p[2]])
-        .collect();
+        .collect()
+}
+
+fn encode_into(image: &Image, out: &mut impl Write) -> Result<(), png::EncodingError> {
+    let rgb = rgb_of(image);
     let mut enc = png::Encoder::new(out, image.width, image.height);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
@@ -80,11 +86,7 @@ fn encode_as(image: &Image, format: ImageFormat, out: &mut impl Write) -> Result
     match format {
         ImageFormat::Png => Ok(encode_into(image, out)?),
         ImageFormat::Jpeg => {
-            let rgb: Vec<u8> = image
-                .rgba
-                .chunks_exact(4)
-                .flat_map(|p| [p[0], p[1], p[2]])
-                .collect();
+            let rgb = rgb_of(image);
             let (w, h) = (
                 u16::try_from(image.width).map_err(|_| jpeg_too_big())?,
                 u16::try_from(image.height).map_err(|_| jpeg_too_big())?,
@@ -169,11 +171,7 @@ mod tests {
         assert_eq!((info.width, info.height), (3, 2));
         assert_eq!(info.color_type, png::ColorType::Rgb);
         assert_eq!(info.bit_depth, png::BitDepth::Eight);
-        let want: Vec<u8> = img
-            .rgba
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect();
+        let want = rgb_of(&img);
         assert_eq!(rgb, want);
     }
 
@@ -238,11 +236,7 @@ mod tests {
         let rgb = dec.decode().expect("decode");
         let info = dec.info().expect("info");
         assert_eq!((u32::from(info.width), u32::from(info.height)), (w, h));
-        let want: Vec<u8> = img
-            .rgba
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect();
+        let want = rgb_of(&img);
         let mean = rgb
             .iter()
             .zip(&want)
