@@ -123,9 +123,23 @@ impl Report {
                     "inward_pieces": c.closed.then_some(c.inward_pieces),
                     "volume": c.closed.then_some(c.volume),
                 });
+                let o = &a.orientation;
+                let orientation = json!({
+                    "pieces": o.pieces,
+                    "flipped_faces": o.flipped_faces,
+                    "inconsistent_pieces": o.inconsistent_pieces,
+                    "non_manifold_pieces": o.non_manifold_pieces,
+                    "normals_disagree": o.normals_disagree,
+                });
                 (
                     json!(t.dropped_faces()),
-                    json!({ "tessellation": tess, "normals_agreement": normals, "surface": surface }),
+                    json!({
+                        "tessellation": tess,
+                        "normals_agreement": normals,
+                        "surface": surface,
+                        "orientation": orientation,
+                        "unreferenced_vertices": a.unreferenced_vertices,
+                    }),
                     Value::Null,
                 )
             }
@@ -319,6 +333,24 @@ impl Report {
                         "  surface: not closed (some edge is not shared by exactly two faces running it opposite ways)"
                     )
                 };
+                let o = &a.orientation;
+                let _ = writeln!(
+                    s,
+                    "  orientation: {} piece{}; orient auto flips {} faces; {} non-orientable, {} with non-manifold edges, {} whose normals point against the winding",
+                    o.pieces,
+                    if o.pieces == 1 { "" } else { "s" },
+                    o.flipped_faces,
+                    o.inconsistent_pieces,
+                    o.non_manifold_pieces,
+                    o.normals_disagree
+                );
+                if a.unreferenced_vertices > 0 {
+                    let _ = writeln!(
+                        s,
+                        "  unreferenced: {} vertices no face uses (left out of the framing)",
+                        a.unreferenced_vertices
+                    );
+                }
                 if let Some(n) = &a.normals {
                     let _ = writeln!(
                         s,

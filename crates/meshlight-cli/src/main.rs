@@ -116,6 +116,11 @@ enum Command {
         /// With --normals estimate: neighbours per point (3 to 64).
         #[arg(long, value_name = "N", default_value_t = 16, value_parser = clap::value_parser!(u32).range(3..=64))]
         neighbours: u32,
+        /// auto: make the winding consistent in every piece and turn each
+        /// closed piece outwards (open ones follow the file's normals), and
+        /// write the mesh so; keep [default]: the file's winding.
+        #[arg(long, value_enum)]
+        orient: Option<OrientArg>,
     },
     /// Render a mesh to PNG with the CPU rasterizer (no GPU or display needed).
     ///
@@ -148,7 +153,8 @@ enum Command {
         /// Projection.
         #[arg(long, value_enum)]
         projection: Option<ProjectionArg>,
-        /// Orbit angle around +y, degrees (0 looks from +z).
+        /// Orbit angle around the up axis, degrees (0 looks from +z when +y
+        /// is up, from -y when +z is).
         #[arg(long, allow_negative_numbers = true, value_name = "DEG", value_parser = parse_finite)]
         azimuth: Option<f32>,
         /// Orbit angle above the horizon, degrees.
@@ -184,6 +190,15 @@ enum Command {
         /// Points: the splat's diameter in pixels (default: from the point density).
         #[arg(long, value_name = "PIXELS", value_parser = parse_point_size)]
         point_size: Option<f32>,
+        /// Orientation at load: auto [default] makes the winding consistent
+        /// in every piece and turns each piece outwards; keep draws the
+        /// file's winding as it is.
+        #[arg(long, value_enum)]
+        orient: Option<OrientArg>,
+        /// Which axis of the file points up: +x, -x, +y, -y, +z or -z (Z-up
+        /// is what most scanners and CAD tools write). The orbit turns around it.
+        #[arg(long, value_parser = parse_up, value_name = "AXIS", allow_hyphen_values = true)]
+        up: Option<[f32; 3]>,
         /// Print the complete effective scene as TOML on stdout (it can be fed
         /// back with --scene). Without -o, nothing is rendered.
         #[arg(long)]
@@ -204,7 +219,7 @@ enum Command {
     /// Left drag orbits (T: turntable/trackball), or moves a light's handle;
     /// right or middle drag pans, the wheel zooms to the cursor, a click
     /// inspects the lighting at a point, a double click centres there. R
-    /// resets, 1-6 standard views, F flat/Gouraud/Phong, B Phong/Blinn-Phong,
+    /// resets, 1-6 standard views, U the up axis, F flat/Gouraud/Phong, B Phong/Blinn-Phong,
     /// W wireframe, N normals, G light gizmos, A adds a spot light, O
     /// orthographic, L the panel, H help, S or F12 screenshot (with its scene
     /// as TOML), Esc quits. Drop a PLY file on the window to open it, or a
@@ -228,6 +243,15 @@ enum Command {
         /// Start with the side panel hidden (L shows it): the 3-D view fills the window.
         #[arg(long)]
         no_panel: bool,
+        /// Orientation at load: auto [default] makes the winding consistent
+        /// in every piece and turns each piece outwards; keep draws the
+        /// file's winding as it is.
+        #[arg(long, value_enum)]
+        orient: Option<OrientArg>,
+        /// Which axis of the file points up: +x, -x, +y, -y, +z or -z (Z-up
+        /// is what most scanners and CAD tools write). The orbit turns around it.
+        #[arg(long, value_parser = parse_up, value_name = "AXIS", allow_hyphen_values = true)]
+        up: Option<[f32; 3]>,
         /// Treat every PLY warning as an error.
         #[arg(long)]
         strict: bool,
@@ -246,6 +270,27 @@ enum SpecularArg {
     Phong,
     #[value(name = "blinn-phong", alias = "blinn")]
     BlinnPhong,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum OrientArg {
+    Auto,
+    Keep,
+}
+
+impl From<OrientArg> for meshlight_scene::OrientKind {
+    fn from(o: OrientArg) -> meshlight_scene::OrientKind {
+        match o {
+            OrientArg::Auto => meshlight_scene::OrientKind::Auto,
+            OrientArg::Keep => meshlight_scene::OrientKind::Keep,
+        }
+    }
+}
+
+/// An up axis: +x, -x, +y, -y, +z or -z.
+fn parse_up(s: &str) -> Result<[f32; 3], String> {
+    meshlight_scene::up_axis(s)
+        .ok_or_else(|| format!("expected one of +x, -x, +y, -y, +z, -z, got {s:?}"))
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -510,7 +555,9 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             weighting,
             crease,
             neighbours,
+            orient,
         } => {
+            let orient = orient == Some(OrientArg::Auto);
             if same_file(&input, &output) {
                 bail!(
                     "{}: refusing to overwrite the input file; choose another output path",
@@ -518,8 +565,11 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 );
             }
             let src = open(&input, timings)?;
-            let mesh_job =
-                triangulate || normals.is_some() || crease.is_some() || weighting.is_some();
+            let mesh_job = triangulate
+                || normals.is_some()
+                || crease.is_some()
+                || weighting.is_some()
+                || orient;
             // Asking for a weighting or a crease means computing normals,
             // here as in render.
             let normals = normals.unwrap_or(if crease.is_some() || weighting.is_some() {
@@ -538,6 +588,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                     normals: normals.choice(neighbours),
                     weighting: weighting.unwrap_or(meshops::WeightingArg::Area).into(),
                     crease,
+                    orient,
                 };
                 let (data, report) =
                     meshlight_pipeline::convert(mesh, &header, rest, args, timings)
@@ -576,8 +627,16 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             screenshot_after,
             no_panel,
             strict,
+            orient,
+            up,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
+            if let Some(o) = orient {
+                sc.normals.orient = o.into();
+            }
+            if let Some(u) = up {
+                sc.camera.up = u;
+            }
             if let Some((w, h)) = size {
                 sc.render.width = w;
                 sc.render.height = h;
@@ -655,8 +714,16 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             turntable,
             strict,
             gpu,
+            orient,
+            up,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
+            if let Some(o) = orient {
+                sc.normals.orient = o.into();
+            }
+            if let Some(u) = up {
+                sc.camera.up = u;
+            }
             use meshlight_scene::{ProjectionKind, ShadingKind, SpecularKind, WeightingKind};
             if let Some((w, h)) = size {
                 sc.render.width = w;
@@ -870,6 +937,16 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
 }
 
 fn print_mesh_report(name: &str, r: &meshlight_pipeline::MeshReport) {
+    if let Some(o) = &r.orientation {
+        eprintln!(
+            "note: {name}: oriented {} pieces: {} faces flipped, {} non-orientable pieces left as they are, {} with non-manifold edges, {} whose normals point against their winding",
+            o.pieces,
+            o.flipped_faces,
+            o.inconsistent_pieces,
+            o.non_manifold_pieces,
+            o.normals_disagree
+        );
+    }
     if r.non_finite.0 > 0 {
         eprintln!(
             "warning: {name}: {} vertices with a non-finite position skipped, with the {} faces that use them",
@@ -987,6 +1064,14 @@ fn load_prepared(
         eprintln!(
             "note: {name}: the points have no normals, so they are drawn unlit in their colour"
         );
+    }
+    if let Some(note) = prepared
+        .report
+        .orientation
+        .as_ref()
+        .and_then(meshlight_pipeline::orientation_note)
+    {
+        eprintln!("note: {name}: {note}");
     }
     let tess = &prepared.report.tessellation;
     if tess.dropped_faces() > 0 {

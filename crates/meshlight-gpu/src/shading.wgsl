@@ -195,6 +195,16 @@ fn view_vector(p: vec3<f32>) -> vec3<f32> {
     return u.xyz;
 }
 
+// Mirrors the rasterizer's towards_eye: a back face's normal is turned
+// round only when it faces away from the eye (its winding may be wrong
+// where its normal is right).
+fn towards_eye(n: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+    if (dot(n, v) < 0.0) {
+        return -n;
+    }
+    return n;
+}
+
 // Mirrors the rasterizer's world_normal: the normal matrix, then normalised (zero stays zero).
 fn world_normal(n: vec3<f32>) -> vec3<f32> {
     let w = (g.normal_matrix * vec4<f32>(n, 0.0)).xyz;
@@ -261,10 +271,11 @@ fn fs_phong(in: PhongOut, @builtin(front_facing) front: bool) -> @location(0) ve
     } else {
         n = vec3<f32>(0.0);
     }
+    let v = view_vector(in.world);
     if (TWO_SIDED && !front) {
-        n = -n;
+        n = towards_eye(n, v);
     }
-    return output(shade_unit(in.world, n, view_vector(in.world), material(in.color)));
+    return output(shade_unit(in.world, n, v, material(in.color)));
 }
 
 struct GouraudOut {
@@ -274,7 +285,8 @@ struct GouraudOut {
 }
 
 // Gouraud: the equation at each vertex, for either side (the fragment picks
-// the side it sees), colours interpolated, like ShadingMode::Gouraud.
+// the side it sees; the back side's normal turned towards the eye),
+// colours interpolated, like ShadingMode::Gouraud.
 @vertex
 fn vs_gouraud(in: VIn) -> GouraudOut {
     var out: GouraudOut;
@@ -286,7 +298,7 @@ fn vs_gouraud(in: VIn) -> GouraudOut {
     out.lit_front = shade_unit(world, n, v, mat);
     out.lit_back = out.lit_front;
     if (TWO_SIDED) {
-        out.lit_back = shade_unit(world, -n, v, mat);
+        out.lit_back = shade_unit(world, towards_eye(n, v), v, mat);
     }
     return out;
 }
@@ -322,10 +334,11 @@ fn vs_flat(in: FlatIn) -> FlatOut {
 @fragment
 fn fs_flat(in: FlatOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     var n = world_normal(in.normal);
+    let v = view_vector(in.point);
     if (TWO_SIDED && !front) {
-        n = -n;
+        n = towards_eye(n, v);
     }
-    return output(shade_unit(in.point, n, view_vector(in.point), material(in.color)));
+    return output(shade_unit(in.point, n, v, material(in.color)));
 }
 
 // Points: each an instanced quad around its centre, a disc of pixel centres

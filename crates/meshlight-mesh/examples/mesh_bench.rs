@@ -89,6 +89,13 @@ fn main() {
     let closure = time("closure", &mut || {
         std::hint::black_box(meshlight_mesh::closure(p, faces));
     });
+    let orient = time("orient", &mut || {
+        std::hint::black_box(meshlight_mesh::plan_orientation(
+            p,
+            faces,
+            mesh.attributes.normals.as_deref(),
+        ));
+    });
     let sphere = time("sphere", &mut || {
         std::hint::black_box(meshlight_mesh::Sphere::around(p));
     });
@@ -108,6 +115,7 @@ fn main() {
     println!("slider_mesh_{crease_deg}\t{slider_mesh:.1}");
     println!("crease_60\t{crease60:.1}");
     println!("closure\t{closure:.1}");
+    println!("orient_plan\t{orient:.1}");
     println!("bounding_sphere\t{sphere:.1}");
     println!("tessellate\t{:.1}", (tess - clone).max(0.0));
     println!("threads\t{}", rayon::current_num_threads());

@@ -118,6 +118,24 @@ impl Sphere {
         })
     }
 
+    /// [`Sphere::around`] the vertices that `indices` use: a stray vertex no
+    /// face references (left behind by an editor, or far away) neither moves
+    /// nor grows the sphere. When every vertex is used, this is
+    /// `Sphere::around(points)` exactly. `None` when no vertex is used.
+    #[must_use]
+    pub fn around_referenced(points: &[Vec3], indices: &[u32]) -> Option<Sphere> {
+        let used = crate::used_vertices(points.len(), indices);
+        if used.par_iter().all(|&u| u) {
+            return Sphere::around(points);
+        }
+        let kept: Vec<Vec3> = points
+            .par_iter()
+            .zip(used.par_iter())
+            .filter_map(|(p, &u)| u.then_some(*p))
+            .collect();
+        Sphere::around(&kept)
+    }
+
     /// The transform that maps this sphere onto the unit sphere at the origin
     /// (and so the mesh into the [-1, 1] view volume). Identity scale for a point.
     #[must_use]
@@ -129,4 +147,21 @@ impl Sphere {
         };
         Mat4::from_scale(Vec3::splat(s)) * Mat4::from_translation(-self.center)
     }
+}
+
+/// Which vertices `indices` use (an index past `n` is ignored), on all cores.
+#[must_use]
+pub fn used_vertices(n: usize, indices: &[u32]) -> Vec<bool> {
+    use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
+    let used: Vec<AtomicU8> = bytemuck::zeroed_vec(n);
+    indices.par_chunks(1 << 14).for_each(|c| {
+        for &i in c {
+            if let Some(u) = used.get(i as usize)
+                && u.load(Relaxed) == 0
+            {
+                u.store(1, Relaxed);
+            }
+        }
+    });
+    used.into_iter().map(|u| u.into_inner() != 0).collect()
 }

@@ -81,7 +81,7 @@ pub fn closure(positions: &[Vec3], faces: FaceList<'_>) -> Closure {
 
 /// Six times the signed volume of the cone from the origin over `face`.
 #[inline]
-fn face_volume(positions: &[Vec3], face: &[u32]) -> f64 {
+pub(crate) fn face_volume(positions: &[Vec3], face: &[u32]) -> f64 {
     let p0 = positions[face[0] as usize].as_dvec3();
     let mut v = 0.0;
     for k in 1..face.len().saturating_sub(1) {
@@ -95,12 +95,12 @@ fn face_volume(positions: &[Vec3], face: &[u32]) -> f64 {
 /// The connected pieces: each vertex's piece number (0, 1, ... in order of
 /// their smallest vertex; vertices in no face get pieces of their own, which
 /// are not counted), and how many pieces have faces.
-struct Pieces {
-    of: Vec<u32>,
-    count: usize,
+pub(crate) struct Pieces {
+    pub(crate) of: Vec<u32>,
+    pub(crate) count: usize,
 }
 
-fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
+pub(crate) fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
             let up = p[p[x as usize] as usize];

@@ -14,6 +14,7 @@
 //!     .normals(angle)                  the angle-independent part done once
 //! PolyMesh::split / split_copy ─ apply a crease split (new vertices copy their source)
 //! closure ─ closed, every piece facing outwards (back faces never visible)
+//! plan_orientation / PolyMesh::orient ─ consistent winding per piece, pieces facing out
 //! Aabb / Sphere ─ unit_transform ─► fit any mesh into the unit view volume
 //! ```
 //!
@@ -46,11 +47,12 @@ mod faces;
 #[cfg(feature = "ply")]
 mod from_ply;
 mod normals;
+mod orient;
 mod poly;
 mod tessellate;
 mod tri;
 
-pub use bounds::{Aabb, Sphere};
+pub use bounds::{Aabb, Sphere, used_vertices};
 pub use closed::{Closure, closure};
 pub use crease::{CreaseSetup, Creased, crease_normals};
 pub use error::MeshError;
@@ -62,6 +64,7 @@ pub use normals::{
     FALLBACK_NORMAL, NormalWeighting, VertexNormals, face_normal, face_normals, flat_normals,
     newell, triangle_normal, vertex_normals,
 };
+pub use orient::{OrientPlan, Orientation, plan_orientation};
 pub use poly::{PolyMesh, VertexAttributes};
 pub use tessellate::{TessellationReport, tessellate};
 pub use tri::TriMesh;

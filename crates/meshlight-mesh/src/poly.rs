@@ -63,6 +63,19 @@ pub struct PolyMesh {
 }
 
 impl PolyMesh {
+    /// Makes the winding consistent in every edge-connected piece and turns
+    /// each piece outwards (see [`plan_orientation`](crate::plan_orientation)),
+    /// in place. Returns the plan that was applied.
+    pub fn orient(&mut self) -> crate::OrientPlan {
+        let plan = crate::plan_orientation(
+            &self.positions,
+            self.faces(),
+            self.attributes.normals.as_deref(),
+        );
+        plan.apply(self.face_offsets.as_deref(), &mut self.face_indices);
+        plan
+    }
+
     /// Builds a mesh from CSR buffers, checking every invariant.
     ///
     /// # Errors

@@ -43,6 +43,9 @@ pub struct MeshArgs {
     pub weighting: NormalWeighting,
     /// Split computed normals where faces meet at more than this many degrees.
     pub crease: Option<f32>,
+    /// Orient the faces first ([`PolyMesh::orient`]): a consistent winding
+    /// in every piece, each piece facing outwards.
+    pub orient: bool,
 }
 
 /// What the mesh pipeline did, for the user.
@@ -61,6 +64,8 @@ pub struct MeshReport {
     /// whose name the mesh's own would repeat, face data of another length
     /// than the faces), for a note.
     pub not_written: Vec<String>,
+    /// What orienting did, when it was asked for.
+    pub orientation: Option<meshlight_mesh::Orientation>,
 }
 
 /// Runs the mesh pipeline and builds the PLY data to write.
@@ -90,6 +95,7 @@ pub fn convert(
         split_vertices: 0,
         not_written: Vec::new(),
         non_finite: (skipped.vertices, skipped.faces),
+        orientation: None,
     };
     // The file's rows, before non-finite vertices and their faces were left out.
     let mut rest = Rest::of(
@@ -100,6 +106,11 @@ pub fn convert(
     );
     if let Some(kept) = &skipped.kept {
         rest.keep(kept, skipped.kept_faces.as_deref().unwrap_or(&[]));
+    }
+    if args.orient && mesh.face_count() > 0 {
+        let t = Instant::now();
+        report.orientation = Some(mesh.orient().report);
+        timings.add("orient_ms", t);
     }
     // Normals are computed on the polygons (each polygon counts once at each
     // corner), then the mesh is tessellated; tessellation adds no vertices.
@@ -428,6 +439,11 @@ pub struct Analysis {
     pub normals: Option<NormalsAgreement>,
     /// Closed (watertight, consistently wound), its pieces, and which way they face.
     pub surface: meshlight_mesh::Closure,
+    /// What orienting at load (`orient = "auto"`, the default for render
+    /// and view) does to the file's faces.
+    pub orientation: meshlight_mesh::Orientation,
+    /// Vertices (with a finite position) that no face uses.
+    pub unreferenced_vertices: usize,
 }
 
 /// How far the file's own normals are from recomputed area-weighted ones.
@@ -457,11 +473,27 @@ pub fn analyse(ply: PlyMesh) -> Result<Analysis, String> {
         agreement(stored, &computed.normals)
     });
     let surface = meshlight_mesh::closure(mesh.positions(), mesh.faces());
+    let orientation = meshlight_mesh::plan_orientation(
+        mesh.positions(),
+        mesh.faces(),
+        mesh.attributes.normals.as_deref(),
+    )
+    .report;
+    let unreferenced_vertices = if mesh.face_count() == 0 {
+        0
+    } else {
+        meshlight_mesh::used_vertices(mesh.positions().len(), mesh.face_indices())
+            .iter()
+            .filter(|&&u| !u)
+            .count()
+    };
     let (_, tessellation) = tessellate(mesh);
     Ok(Analysis {
         tessellation,
         normals,
         surface,
+        orientation,
+        unreferenced_vertices,
     })
 }
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3};
 use meshlight_raster::{Image, PointSize, RasterMesh, RasterPoints, RenderSettings, ShadingMode};
 use meshlight_scene::{ProjectionKind, Scene};
-use meshlight_shading::{Camera, orbit_eye};
+use meshlight_shading::{Camera, orbit_eye, up_frame};
 
 use crate::{PipelineError, Prepared, Primitive};
 
@@ -25,15 +25,27 @@ pub fn world_frame(prepared: &Prepared, scene: &Scene) -> (Mat4, Vec3, f32) {
 }
 
 /// The camera of a scene around a sphere, for an image of the given aspect.
+/// An orbit (azimuth, elevation) turns around the scene's up axis: the
+/// y-up orbit is turned by [`up_frame`].
 #[must_use]
 pub fn camera(scene: &Scene, center: Vec3, radius: f32, aspect: f32, azimuth: f32) -> Camera {
     let c = &scene.camera;
     let projection = scene.projection(2.0 * radius);
     let up = Vec3::from_array(c.up);
+    let frame = up_frame(up);
+    // Turns a point of the y-up orbit about the target (nothing to do for +y,
+    // which keeps its bytes).
+    let turn = |target: Vec3, p: Vec3| {
+        if frame == glam::Quat::IDENTITY {
+            p
+        } else {
+            target + frame * (p - target)
+        }
+    };
     let target = c.target.map_or(center, Vec3::from_array);
     let eye = match (c.eye, c.distance) {
         (Some(eye), _) => Some(Vec3::from_array(eye)),
-        (None, Some(d)) => Some(orbit_eye(target, d, azimuth, c.elevation)),
+        (None, Some(d)) => Some(turn(target, orbit_eye(target, d, azimuth, c.elevation))),
         (None, None) => None,
     };
     match eye {
@@ -42,9 +54,14 @@ pub fn camera(scene: &Scene, center: Vec3, radius: f32, aspect: f32, azimuth: f3
             // Frame the sphere, widened to stay whole around another target.
             let r = radius + (target - center).length();
             let mut cam = Camera::framing(target, r, projection, azimuth, c.elevation, aspect);
-            if c.elevation.abs() < 89.999 {
-                cam.up = up;
-            }
+            cam.eye = turn(target, cam.eye);
+            cam.up = if c.elevation.abs() < 89.999 {
+                up
+            } else if frame == glam::Quat::IDENTITY {
+                cam.up
+            } else {
+                frame * cam.up
+            };
             let near_far = Camera::looking_at(cam.eye, target, cam.up, projection, center, radius);
             cam.near = near_far.near;
             cam.far = near_far.far;

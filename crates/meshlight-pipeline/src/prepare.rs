@@ -7,11 +7,12 @@ use std::time::Instant;
 
 use glam::Vec3;
 use meshlight_mesh::{
-    CreaseSetup, EstimateOptions, NonFinite, NormalWeighting, PolyMesh, Sphere, TessellationReport,
-    TriMesh, crease_normals, estimate_normals, face_normals, tessellate, vertex_normals,
+    CreaseSetup, EstimateOptions, NonFinite, NormalWeighting, OrientPlan, Orientation, PolyMesh,
+    Sphere, TessellationReport, TriMesh, crease_normals, estimate_normals, face_normals,
+    tessellate, vertex_normals,
 };
 use meshlight_ply::{ReadOptions, Warning};
-use meshlight_scene::{PrimitiveKind, Scene, ShadingKind, WeightingKind};
+use meshlight_scene::{OrientKind, PrimitiveKind, Scene, ShadingKind, WeightingKind};
 use rayon::prelude::*;
 
 use crate::{PipelineError, Timings};
@@ -84,6 +85,53 @@ pub struct Prepared {
 pub struct PrepareReport {
     /// Faces in, triangles out, and the degenerate faces dropped.
     pub tessellation: TessellationReport,
+    /// What orienting the faces did ([`orient`]), when the scene asked for
+    /// it and the mesh has faces.
+    pub orientation: Option<Orientation>,
+    /// Triangles drawn wound the other way because the file's (or the
+    /// estimated) normals point against their winding: the normals decide
+    /// which side is lit. Such a mesh is never culled.
+    pub turned_triangles: usize,
+}
+
+/// What orienting did, in words, when it changed or found something.
+#[must_use]
+pub fn orientation_note(o: &Orientation) -> Option<String> {
+    let mut parts = Vec::new();
+    if o.flipped_faces > 0 {
+        parts.push(format!(
+            "{} of the faces turned to agree with their neighbours and face outwards",
+            o.flipped_faces
+        ));
+    }
+    if o.inconsistent_pieces > 0 {
+        parts.push(format!(
+            "{} pieces cannot be wound consistently (non-orientable) and were left as they are",
+            o.inconsistent_pieces
+        ));
+    }
+    if o.normals_disagree > 0 {
+        parts.push(format!(
+            "the file's normals point against the winding in {} pieces (the normals decide what is lit)",
+            o.normals_disagree
+        ));
+    }
+    (!parts.is_empty()).then(|| parts.join("; "))
+}
+
+/// Orients `mesh` in place as the scene's `[normals] orient` asks: with
+/// "auto" (the default), a consistent winding in every piece and each piece
+/// facing outwards ([`PolyMesh::orient`]). Returns the plan applied (its
+/// closure is the oriented surface's), or `None` for "keep" or a mesh
+/// without faces.
+pub fn orient(mesh: &mut PolyMesh, scene: &Scene, timings: &mut Timings) -> Option<OrientPlan> {
+    if scene.normals.orient == OrientKind::Keep || mesh.face_count() == 0 {
+        return None;
+    }
+    let t = Instant::now();
+    let plan = mesh.orient();
+    timings.add("orient_ms", t);
+    Some(plan)
 }
 
 /// The mesh crate's weighting for the scene's.
@@ -96,27 +144,30 @@ pub fn weighting(w: WeightingKind) -> NormalWeighting {
     }
 }
 
-/// Normals (the file's, or computed with the scene's weighting and crease),
-/// flat-shading data and tessellation.
+/// Orientation ([`orient`]), normals (the file's, or computed with the
+/// scene's weighting and crease), flat-shading data and tessellation.
 ///
 /// # Errors
 /// [`PipelineError::NothingToDraw`], as [`primitive`].
 pub fn prepare(
-    mesh: PolyMesh,
+    mut mesh: PolyMesh,
     scene: &Scene,
     timings: &mut Timings,
 ) -> Result<Prepared, PipelineError> {
+    let orientation = orient(&mut mesh, scene, timings).map(|p| p.report);
     // Points are lit with their own normals whatever the shading mode.
     let flat_only = scene.render.shading == ShadingKind::Flat
         && primitive(&mesh, scene)? == Primitive::Triangles;
-    prepare_with(
+    let mut prepared = prepare_with(
         Cow::Owned(mesh),
         scene,
         !flat_only,
         flat_only,
         Reuse::default(),
         timings,
-    )
+    )?;
+    prepared.report.orientation = orientation;
+    Ok(prepared)
 }
 
 /// What preparing the same polygons again (new normals settings) can take
@@ -153,7 +204,8 @@ pub fn splits_creases(mesh: &PolyMesh, scene: &Scene) -> bool {
     computes_normals(mesh, scene) && scene.normals.crease < 180.0
 }
 
-/// [`prepare`] for any shading mode: vertex normals when `smooth`, the
+/// [`prepare`] for any shading mode, without orienting (a viewer orients
+/// the polygons it keeps once, with [`orient`]): vertex normals when `smooth`, the
 /// polygons' flat normals and points when `flat` (a viewer wants both). A
 /// borrowed mesh (a viewer keeps its polygons to recompute from) is copied
 /// once; an owned one is reused. `reuse` carries what an earlier prepare of the
@@ -257,21 +309,94 @@ pub fn prepare_with(
                 .collect()
         })
     };
+    // The file's (or estimated) normals decide which side of a triangle is
+    // lit: a triangle whose winding disagrees with them is drawn wound the
+    // other way, so both renderers light it from the side they point to.
+    let mut flat = flat;
+    let turned = match (&normals, computed, primitive) {
+        (Some(n), false, Primitive::Triangles) => {
+            turn_to_normals(&mut tri, n, flat.as_mut().map(|f| &mut f.0))
+        }
+        _ => 0,
+    };
+    let report = PrepareReport {
+        tessellation,
+        orientation: None,
+        turned_triangles: turned,
+    };
+    Ok(finish(tri, normals, flat, primitive, report, reuse))
+}
+
+/// Reverses every triangle whose (area-weighted) normal points against the
+/// sum of its corners' `normals`, and its flat normal with it. Returns how
+/// many were turned.
+fn turn_to_normals(tri: &mut TriMesh, normals: &[Vec3], flat: Option<&mut Vec<Vec3>>) -> usize {
+    let p = &tri.positions;
+    let against: Vec<bool> = tri
+        .indices
+        .par_chunks_exact(3)
+        .map(|t| {
+            let [a, b, c] = [t[0], t[1], t[2]].map(|i| i as usize);
+            let face = (p[b] - p[a]).cross(p[c] - p[a]);
+            face.dot(normals[a] + normals[b] + normals[c]) < 0.0
+        })
+        .collect();
+    let turned = against.par_iter().filter(|&&x| x).count();
+    if turned == 0 {
+        return 0;
+    }
+    tri.indices
+        .par_chunks_exact_mut(3)
+        .zip(against.par_iter())
+        .for_each(|(t, &x)| {
+            if x {
+                t.swap(1, 2);
+            }
+        });
+    if let Some(f) = flat {
+        f.par_iter_mut()
+            .zip(against.par_iter())
+            .for_each(|(n, &x)| {
+                if x {
+                    *n = -*n;
+                }
+            });
+    }
+    turned
+}
+
+/// The sphere, and the prepared mesh.
+fn finish(
+    tri: TriMesh,
+    normals: Option<Vec<Vec3>>,
+    flat: Option<(Vec<Vec3>, Vec<Vec3>)>,
+    primitive: Primitive,
+    report: PrepareReport,
+    reuse: Reuse<'_>,
+) -> Prepared {
     // Splitting and tessellating add no positions, only copies: the sphere of
     // the polygons' positions is the sphere of these (Ritter's pass keeps each
     // point it has seen inside, so the copies at the end never grow it).
+    // Triangles are framed by the vertices they use: a stray vertex that no
+    // face references changes nothing in the picture.
     let sphere = reuse.sphere.unwrap_or_else(|| {
-        Sphere::around(&tri.positions).unwrap_or(Sphere {
+        match primitive {
+            Primitive::Triangles if tri.triangle_count() > 0 => {
+                Sphere::around_referenced(&tri.positions, &tri.indices)
+            }
+            _ => Sphere::around(&tri.positions),
+        }
+        .unwrap_or(Sphere {
             center: Vec3::ZERO,
             radius: 1.0,
         })
     });
-    Ok(Prepared {
+    Prepared {
         primitive,
-        report: PrepareReport { tessellation },
+        report,
         tri,
         normals,
         flat,
         sphere,
-    })
+    }
 }

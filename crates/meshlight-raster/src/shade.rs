@@ -41,9 +41,12 @@ struct Tri {
     planes: [DVec3; 3],
     /// Phong: world-space vertices.
     points: [Vec3; 3],
-    /// Phong: world-space vertex normals (not normalised), flipped for a back
-    /// face when lighting is two-sided.
+    /// Phong: world-space vertex normals (not normalised), as the file has
+    /// them.
     normals: [Vec3; 3],
+    /// A back face (by its winding) lit two-sided: each sample's normal is
+    /// turned towards the eye when it faces away ([`towards_eye`]).
+    back: bool,
     /// Vertex colours (ρ_a and ρ_d) when they are used.
     colors: Option<[Vec3; 3]>,
     /// Flat: the face's colour. Gouraud: the vertices' colours.
@@ -90,11 +93,7 @@ impl Context<'_> {
             DVec3::new(f64::from(c.x), f64::from(c.y), f64::from(c.w))
         });
         let planes = [c[1].cross(c[2]), c[2].cross(c[0]), c[0].cross(c[1])];
-        let flip = if s.two_sided && id & BACK != 0 {
-            -1.0
-        } else {
-            1.0
-        };
+        let back = s.two_sided && id & BACK != 0;
         let p = self.mesh.positions;
         // Gouraud's colours are in its lit vertices already.
         let colors = match self.mesh.colors {
@@ -108,6 +107,7 @@ impl Context<'_> {
             planes,
             points: [Vec3::ZERO; 3],
             normals: [Vec3::ZERO; 3],
+            back,
             colors,
             lit: [Vec3::ZERO; 3],
         };
@@ -122,16 +122,20 @@ impl Context<'_> {
                     None => (p[tri[0]] + p[tri[1]] + p[tri[2]]) / 3.0,
                 });
                 let color = colors.map(|c| (c[0] + c[1] + c[2]) / 3.0);
-                out.lit[0] = self.light(at, flip * self.world_normal(n), color);
+                let mut n = self.world_normal(n);
+                if back {
+                    n = towards_eye(&s.camera, self.back, at, n);
+                }
+                out.lit[0] = self.light(at, n, color);
             }
             ShadingMode::Gouraud => {
-                let lit = &self.lit[usize::from(flip < 0.0)];
+                let lit = &self.lit[usize::from(back)];
                 out.lit = tri.map(|i| lit[i]);
             }
             ShadingMode::Phong => {
                 let world = tri.map(|i| self.world(i));
                 out.points = world.map(|w| w[0]);
-                out.normals = world.map(|w| flip * w[1]);
+                out.normals = world.map(|w| w[1]);
             }
         }
         out
@@ -187,6 +191,26 @@ pub(crate) fn flush(
     batch.len = 0;
 }
 
+/// Two-sided lighting of a back face: the normal `n` at world point `p`,
+/// turned round when it faces away from the eye (the view vector `v` of
+/// [`Camera::view_vector_with`]), kept when it faces the eye. A back face
+/// is one by its winding, and the winding may be wrong where the normals
+/// are right (a file wound clockwise): then the normals decide what is lit,
+/// and a normal that faces the eye is never turned away from it.
+#[inline]
+pub(crate) fn towards_eye(
+    camera: &meshlight_shading::Camera,
+    back: Vec3,
+    p: Vec3,
+    n: Vec3,
+) -> Vec3 {
+    if n.dot(camera.view_vector_with(p, back)) < 0.0 {
+        -n
+    } else {
+        n
+    }
+}
+
 /// A vertex colour as ρ_a and ρ_d use it: `byte / 255`.
 #[inline]
 pub(crate) fn unit_color([r, g, b, _]: [u8; 4]) -> Vec3 {
@@ -227,7 +251,8 @@ fn needed_vertices(mesh: &RasterMesh<'_>, vis: &Visibility, two_sided: bool) -> 
 }
 
 /// Gouraud: the equation at the vertices that `need` marks with `bit` (their
-/// world point and normal, times `flip`), in batches: the same values as
+/// world point and normal; for the back side, the normal turned towards the
+/// eye by [`towards_eye`]), in batches: the same values as
 /// [`Context::light`] there. Other vertices are left at zero.
 fn lit_vertices(
     mesh: &RasterMesh<'_>,
@@ -236,11 +261,12 @@ fn lit_vertices(
     shader: &BatchShader,
     need: &[AtomicU8],
     bit: u8,
-    flip: f32,
+    back_side: bool,
 ) -> Vec<Vec3> {
     const PER: usize = 1 << 14;
     let normal_matrix = settings.normal_matrix();
     let normals = mesh.normals.unwrap_or_default();
+    let backward = settings.camera.backward();
     let mut out = vec![Vec3::ZERO; mesh.positions.len()];
     out.par_chunks_mut(PER).enumerate().for_each_init(
         || (Box::new(Batch::default()), [0u32; BATCH]),
@@ -251,10 +277,14 @@ fn lit_vertices(
                 if need[v].load(Ordering::Relaxed) & bit == 0 {
                     continue;
                 }
-                let [p, n] = world_vertex(settings, normal_matrix, mesh.positions[v], normals[v]);
+                let [p, mut n] =
+                    world_vertex(settings, normal_matrix, mesh.positions[v], normals[v]);
+                if back_side {
+                    n = towards_eye(&settings.camera, backward, p, n);
+                }
                 let c = colors.map_or(Vec3::ZERO, |cs| unit_color(cs[v]));
                 slots[batch.len] = v as u32;
-                batch.push(p, flip * n, c);
+                batch.push(p, n, c);
                 if batch.len == BATCH {
                     flush(shader, batch, slots, out, first);
                 }
@@ -295,13 +325,13 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
         // Only the vertices of visible triangles, on the sides they are seen.
         let colors = mesh.colors.filter(|_| use_colors);
         let need = needed_vertices(mesh, vis, settings.two_sided);
-        let side = |bit, flip| lit_vertices(mesh, settings, colors, &shader, &need, bit, flip);
+        let side = |bit, back| lit_vertices(mesh, settings, colors, &shader, &need, bit, back);
         let back = if settings.two_sided {
-            side(2, -1.0)
+            side(2, true)
         } else {
             Vec::new()
         };
-        [side(1, 1.0), back]
+        [side(1, false), back]
     } else {
         [Vec::new(), Vec::new()]
     };
@@ -358,7 +388,10 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                         };
                         let px = (xs as f64 + 0.5) * dx - 1.0;
                         if phong {
-                            let (p, n, c) = Context::surface(t, px, py);
+                            let (p, mut n, c) = Context::surface(t, px, py);
+                            if t.back {
+                                n = towards_eye(&settings.camera, ctx.back, p, n);
+                            }
                             slots[batch.len] = xs as u32;
                             batch.push(p, n, c);
                             if batch.len == BATCH {

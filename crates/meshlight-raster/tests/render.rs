@@ -609,3 +609,41 @@ fn bad_sizes_and_meshes_are_errors() {
     };
     assert!(render(&m, &s).is_err());
 }
+
+#[test]
+fn two_sided_lighting_never_turns_a_normal_that_faces_the_eye_away() {
+    // The sphere wound clockwise seen from outside (every visible triangle
+    // is a back face by its winding) with its right, outward normals: the
+    // normals decide what is lit, so it shades as the analytic sphere.
+    let (p, idx) = sphere(96, 192);
+    let cw: Vec<u32> = idx
+        .chunks_exact(3)
+        .flat_map(|t| [t[0], t[2], t[1]])
+        .collect();
+    let mesh = sphere_mesh(&p, &cw);
+    let light = Light {
+        ambient: Vec3::splat(0.1),
+        ..Light::directional(Vec3::new(-0.4, -0.5, -1.0))
+    };
+    let s = settings(ortho_front(2.2), vec![light], 96);
+    let img = render(&mesh, &s).unwrap();
+    let n = check_sphere(&img, &s, |_| false);
+    assert!(n > 4000, "{n} pixels checked");
+    // Gouraud: the vertices it sees face the eye, so they are lit as the
+    // correctly wound sphere's are: the same bytes inside the disc.
+    let mut g = s.clone();
+    g.shading = ShadingMode::Gouraud;
+    let want = render(&sphere_mesh(&p, &idx), &g).unwrap();
+    let got = render(&mesh, &g).unwrap();
+    let mut same = 0;
+    for y in 0..96 {
+        for x in 0..96 {
+            let (wx, wy) = ((x as f32 + 0.5) / 96.0 - 0.5, 0.5 - (y as f32 + 0.5) / 96.0);
+            if (wx * wx + wy * wy) * 2.2 * 2.2 < 0.9 {
+                assert_eq!(got.pixel(x, y), want.pixel(x, y), "({x}, {y})");
+                same += 1;
+            }
+        }
+    }
+    assert!(same > 4000);
+}

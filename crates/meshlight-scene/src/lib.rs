@@ -69,17 +69,8 @@ impl<'de> Deserialize<'de> for Rgb {
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<Rgb, E> {
                 Ok(Rgb::grey(v as f32))
             }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Rgb, A::Error> {
-                let mut out = [0f32; 3];
-                for (k, slot) in out.iter_mut().enumerate() {
-                    *slot = seq
-                        .next_element()?
-                        .ok_or_else(|| de::Error::invalid_length(k, &self))?;
-                }
-                if seq.next_element::<f32>()?.is_some() {
-                    return Err(de::Error::invalid_length(4, &self));
-                }
-                Ok(Rgb(out))
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Rgb, A::Error> {
+                three(seq, &self).map(Rgb)
             }
         }
         d.deserialize_any(V)
@@ -106,7 +97,10 @@ pub struct CameraSection {
     /// What it looks at; unset, the centre of the mesh's bounding sphere.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub target: Option<[f32; 3]>,
-    /// Which way is up.
+    /// Which way is up: a vector, or an axis `"+x"`, `"-x"`, `"+y"`, `"-y"`,
+    /// `"+z"`, `"-z"`. The orbit turns around it and elevation rises
+    /// towards it.
+    #[serde(deserialize_with = "up_vector")]
     pub up: [f32; 3],
     /// Orbit: degrees around +y (0 looks from +z).
     pub azimuth: f32,
@@ -132,6 +126,62 @@ impl Default for CameraSection {
             distance: None,
         }
     }
+}
+
+/// The unit vector of an axis name: `+x`, `-x`, `+y`, `-y`, `+z` or `-z`
+/// (the sign may be left out for `+`, and case does not matter).
+#[must_use]
+pub fn up_axis(name: &str) -> Option<[f32; 3]> {
+    let name = name.trim().to_ascii_lowercase();
+    let (sign, axis) = match name.as_bytes() {
+        [b'+', a] | [a] => (1.0, *a),
+        [b'-', a] => (-1.0, *a),
+        _ => return None,
+    };
+    let k = match axis {
+        b'x' => 0,
+        b'y' => 1,
+        b'z' => 2,
+        _ => return None,
+    };
+    let mut v = [0.0; 3];
+    v[k] = sign;
+    Some(v)
+}
+
+/// Exactly three numbers from a sequence.
+fn three<'de, A: SeqAccess<'de>>(
+    mut seq: A,
+    expected: &dyn de::Expected,
+) -> Result<[f32; 3], A::Error> {
+    let mut out = [0f32; 3];
+    for (k, slot) in out.iter_mut().enumerate() {
+        *slot = seq
+            .next_element()?
+            .ok_or_else(|| de::Error::invalid_length(k, expected))?;
+    }
+    if seq.next_element::<f32>()?.is_some() {
+        return Err(de::Error::invalid_length(4, expected));
+    }
+    Ok(out)
+}
+
+/// `[camera] up`: three numbers, or an axis name ([`up_axis`]).
+fn up_vector<'de, D: Deserializer<'de>>(d: D) -> Result<[f32; 3], D::Error> {
+    struct V;
+    impl<'de> Visitor<'de> for V {
+        type Value = [f32; 3];
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("an array of three numbers, or one of \"+x\", \"-x\", \"+y\", \"-y\", \"+z\", \"-z\"")
+        }
+        fn visit_str<E: de::Error>(self, v: &str) -> Result<[f32; 3], E> {
+            up_axis(v).ok_or_else(|| de::Error::invalid_value(de::Unexpected::Str(v), &self))
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<[f32; 3], A::Error> {
+            three(seq, &self)
+        }
+    }
+    d.deserialize_any(V)
 }
 
 /// Default orbit azimuth, degrees: a three-quarter view.
@@ -296,6 +346,10 @@ pub struct NormalsSection {
     /// Crease angle in degrees for computed normals: faces meeting at a sharper
     /// angle do not share a normal (180 = fully smooth).
     pub crease: f32,
+    /// "auto": make each piece's winding consistent and turn it outwards
+    /// when the mesh is loaded (see `meshlight_mesh::plan_orientation`);
+    /// "keep": the file's winding as it is.
+    pub orient: OrientKind,
     /// Estimate vertex normals from each vertex's nearest neighbours (PCA,
     /// consistently oriented) instead of the faces: for point clouds, and
     /// scans with broken faces. Replaces the file's normals.
@@ -315,6 +369,7 @@ impl Default for NormalsSection {
     fn default() -> NormalsSection {
         NormalsSection {
             recompute: false,
+            orient: OrientKind::Auto,
             weighting: WeightingKind::Area,
             crease: DEFAULT_CREASE,
             estimate: false,
@@ -328,6 +383,16 @@ impl Default for NormalsSection {
 /// The default crease angle, degrees: sharp enough to keep a cube's edges,
 /// loose enough that scans stay smooth.
 pub const DEFAULT_CREASE: f32 = 60.0;
+
+/// Orientation at load, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OrientKind {
+    /// Consistent winding, pieces facing outwards.
+    Auto,
+    /// The file's winding.
+    Keep,
+}
 
 /// Vertex normal weightings, as written in a file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

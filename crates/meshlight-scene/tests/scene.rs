@@ -235,3 +235,28 @@ fn point_and_estimation_keys_are_checked() {
         assert!(e.contains(key), "{text}: {e}");
     }
 }
+
+#[test]
+fn up_takes_an_axis_name_or_a_vector_and_orient_a_mode() {
+    for (text, want) in [
+        ("\"+z\"", [0.0, 0.0, 1.0]),
+        ("\"-y\"", [0.0, -1.0, 0.0]),
+        ("\"X\"", [1.0, 0.0, 0.0]),
+        ("[0, 0, -1]", [0.0, 0.0, -1.0]),
+    ] {
+        let s = Scene::from_toml(&format!("[camera]\nup = {text}\n")).unwrap();
+        assert_eq!(s.camera.up, want, "{text}");
+    }
+    let e = Scene::from_toml("[camera]\nup = \"+w\"\n").unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("camera.up"), "{e}");
+    assert_eq!(e.line, Some(2));
+    assert_eq!(
+        Scene::default().normals.orient,
+        meshlight_scene::OrientKind::Auto
+    );
+    let s = Scene::from_toml("[normals]\norient = \"keep\"\n").unwrap();
+    assert_eq!(s.normals.orient, meshlight_scene::OrientKind::Keep);
+    assert!(Scene::from_toml("[normals]\norient = \"flip\"\n").is_err());
+    // A printed scene reads back the same.
+    assert_eq!(Scene::from_toml(&s.to_toml()).unwrap(), s);
+}

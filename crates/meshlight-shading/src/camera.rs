@@ -2,7 +2,7 @@
 //! Projections map depth to [0, 1] (the wgpu and Direct3D convention), so the
 //! CPU rasterizer and the GPU pipeline use the same matrices.
 
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Quat, Vec3};
 
 /// How the view volume is projected.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,6 +34,37 @@ pub struct Camera {
     pub near: f32,
     /// Far plane distance (larger than `near`).
     pub far: f32,
+}
+
+/// The rotation that takes the y-up orbit frame (azimuth around +y, 0 on
+/// +z) to one whose up is `up`, so that orbits, turntables and fits work
+/// the same for any up axis. The six axes get fixed quarter and half turns
+/// that keep the usual front views: +z up looks from -y at azimuth 0 (CAD's
+/// front view), -y up turns half around z (the file's x mirrored, z kept),
+/// +x and -x up turn a quarter around z. Any other vector turns along the
+/// shortest arc. Identity for +y (and for a zero or non-finite vector).
+#[must_use]
+pub fn up_frame(up: Vec3) -> Quat {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    let Some(u) = up.try_normalize() else {
+        return Quat::IDENTITY;
+    };
+    let near = |a: Vec3| u.dot(a) > 1.0 - 1e-6;
+    if near(Vec3::Y) {
+        Quat::IDENTITY
+    } else if near(Vec3::NEG_Y) {
+        Quat::from_rotation_z(PI)
+    } else if near(Vec3::Z) {
+        Quat::from_rotation_x(FRAC_PI_2)
+    } else if near(Vec3::NEG_Z) {
+        Quat::from_rotation_x(-FRAC_PI_2)
+    } else if near(Vec3::X) {
+        Quat::from_rotation_z(-FRAC_PI_2)
+    } else if near(Vec3::NEG_X) {
+        Quat::from_rotation_z(FRAC_PI_2)
+    } else {
+        Quat::from_rotation_arc(Vec3::Y, u)
+    }
 }
 
 /// The eye of an orbit around `target`: `azimuth` degrees around +y (0 puts

@@ -26,7 +26,7 @@ mod material;
 mod model;
 
 pub use batch::{BATCH, Batch, BatchShader};
-pub use camera::{Camera, Projection, orbit_eye};
+pub use camera::{Camera, Projection, orbit_eye, up_frame};
 pub use light::{Attenuation, Light, LightKind, Space};
 pub use material::Material;
 pub use model::{

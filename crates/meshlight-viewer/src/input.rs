@@ -12,9 +12,7 @@ use meshlight_shading::Projection;
 
 use crate::jobs::Source;
 use crate::state::{DOUBLE_CLICK_MS, Handle, MAX_LIGHTS, Picked, Viewer, error_chain};
-use crate::{
-    Orbit, OrbitMode, drag_in_view_plane, light_handle, project_to_pixel, spot_aim_handle,
-};
+use crate::{OrbitMode, drag_in_view_plane, light_handle, project_to_pixel, spot_aim_handle};
 
 /// A mouse button.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -177,7 +175,7 @@ impl Viewer {
     /// Turns the home orbit to these angles (the standard views).
     pub fn reset_to(&mut self, azimuth: f32, elevation: f32) {
         let mut o = self.home;
-        o.rotation = Orbit::from_angles(o.target, o.distance, azimuth, elevation).rotation;
+        o.set_angles(azimuth, elevation);
         o.mode = self.orbit.mode;
         self.orbit = o;
     }
@@ -233,6 +231,7 @@ impl Viewer {
                 "s" | "S" => return Effect::Screenshot(self.next_screenshot()),
                 "h" | "H" => self.show.help = !self.show.help,
                 "l" | "L" => self.show.panel = !self.show.panel,
+                "u" | "U" => self.cycle_up(),
                 _ => return Effect::None,
             },
         }

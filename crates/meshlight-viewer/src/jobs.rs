@@ -271,17 +271,24 @@ fn load(
         meshlight_ply::read_mesh(bytes, &opts).map_err(|e| e.with_path(&name))?;
     progress.done.store(bytes.len() as u64, Ordering::Relaxed);
     progress.stage("building the mesh");
-    let (poly, skipped) =
+    let (mut poly, skipped) =
         PolyMesh::from_ply_skipping_non_finite(ply).map_err(|e| JobError::Mesh {
             name: name.clone(),
             source: PipelineError::Mesh(e),
         })?;
     let load_ms = t.elapsed().as_secs_f64() * 1000.0;
     progress.stage("checking the surface");
-    let closure = meshlight_mesh::closure(poly.positions(), poly.faces());
+    // Orienting finds the closure of the oriented surface in the same edge
+    // pass; with "keep", the file's surface is checked as it is.
+    let plan = meshlight_pipeline::orient(&mut poly, scene, &mut Timings::new());
+    let orientation = plan.as_ref().map(|p| p.report);
+    let closure = plan.map_or_else(
+        || meshlight_mesh::closure(poly.positions(), poly.faces()),
+        |p| p.closure,
+    );
     progress.stage("computing normals");
     let t = Instant::now();
-    let prepared = meshlight_pipeline::prepare_with(
+    let mut prepared = meshlight_pipeline::prepare_with(
         Cow::Borrowed(&poly),
         scene,
         true,
@@ -293,6 +300,7 @@ fn load(
         name: name.clone(),
         source,
     })?;
+    prepared.report.orientation = orientation;
     Ok(Loaded {
         name,
         poly: Arc::new(poly),
@@ -306,6 +314,7 @@ fn load(
                     skipped.vertices, skipped.faces
                 )
             }))
+            .chain(orientation.and_then(|o| meshlight_pipeline::orientation_note(&o)))
             .collect(),
         load_ms,
         normals_ms: t.elapsed().as_secs_f64() * 1000.0,

@@ -224,6 +224,13 @@ pub struct Orbit {
     pub mode: OrbitMode,
     /// Degrees of rotation per pixel of drag.
     pub degrees_per_pixel: f32,
+    /// The world's up frame (`meshlight_shading::up_frame` of `world_up`):
+    /// turntable angles are measured in it.
+    pub frame: Quat,
+    /// The world's up axis, as the scene gives it: a turntable camera is
+    /// built with it, as `render` builds one from a scene's eye and up, so
+    /// both give the same view matrix.
+    pub world_up: Vec3,
 }
 
 impl Orbit {
@@ -239,7 +246,29 @@ impl Orbit {
             rotation,
             mode: OrbitMode::Turntable,
             degrees_per_pixel: 0.4,
+            frame: Quat::IDENTITY,
+            world_up: Vec3::Y,
         }
+    }
+
+    /// The same angles around another up axis.
+    #[must_use]
+    pub fn with_up(mut self, up: Vec3) -> Orbit {
+        let (az, el) = self.angles();
+        self.frame = meshlight_shading::up_frame(up);
+        self.world_up = up;
+        self.set_angles(az, el);
+        self
+    }
+
+    /// Turns the orbit to these turntable angles, in its up frame.
+    pub fn set_angles(&mut self, azimuth: f32, elevation: f32) {
+        let r = Orbit::from_angles(self.target, self.distance, azimuth, elevation).rotation;
+        self.rotation = if self.frame == Quat::IDENTITY {
+            r
+        } else {
+            (self.frame * r).normalize()
+        };
     }
 
     /// Where the eye is.
@@ -255,22 +284,22 @@ impl Orbit {
     }
 
     /// A camera for this orbit whose near and far planes enclose the sphere.
+    /// A turntable (which never rolls) takes the world's up, a trackball
+    /// its own.
     #[must_use]
     pub fn camera(&self, projection: Projection, center: Vec3, radius: f32) -> Camera {
-        Camera::looking_at(
-            self.eye(),
-            self.target,
-            self.up(),
-            projection,
-            center,
-            radius,
-        )
+        let up = match self.mode {
+            OrbitMode::Turntable => self.world_up,
+            _ => self.up(),
+        };
+        Camera::looking_at(self.eye(), self.target, up, projection, center, radius)
     }
 
-    /// Azimuth and elevation of the eye (turntable terms), degrees.
+    /// Azimuth and elevation of the eye (turntable terms, in the up
+    /// frame), degrees.
     #[must_use]
     pub fn angles(&self) -> (f32, f32) {
-        let d = self.rotation * Vec3::Z;
+        let d = self.frame.inverse() * (self.rotation * Vec3::Z);
         (
             d.x.atan2(d.z).to_degrees(),
             d.y.clamp(-1.0, 1.0).asin().to_degrees(),
@@ -285,7 +314,7 @@ impl Orbit {
                 let (az, el) = self.angles();
                 let az = az - dx * k.to_degrees();
                 let el = (el + dy * k.to_degrees()).clamp(-89.9, 89.9);
-                self.rotation = Orbit::from_angles(self.target, self.distance, az, el).rotation;
+                self.set_angles(az, el);
             }
             OrbitMode::Trackball => {
                 // Dragging right turns the object right: the camera turns the

@@ -241,7 +241,14 @@ impl Viewer {
         s.camera.azimuth = az;
         s.camera.elevation = el;
         s.camera.eye = Some(self.orbit.eye().to_array());
-        s.camera.up = self.orbit.up().to_array();
+        // A turntable keeps the world's up (its camera is built from it, see
+        // `Orbit::camera`, as render builds one from the scene's eye and up),
+        // so loading the scene again orbits the same axis; a trackball may
+        // roll, so it keeps the camera's own up.
+        s.camera.up = match self.orbit.mode {
+            crate::OrbitMode::Turntable => self.orbit.world_up.to_array(),
+            crate::OrbitMode::Trackball => self.orbit.up().to_array(),
+        };
         s.camera.distance = None;
         s.camera.target = Some(self.orbit.target.to_array());
         s.lights = Some(s.light_sections());
@@ -260,8 +267,12 @@ impl Viewer {
         s.samples = 1;
         // A closed surface facing outwards, seen from outside its bounding
         // sphere: no back face can show, so skip them (half the triangles).
+        // Not when triangles were turned to follow the file's normals: their
+        // winding no longer says which side faces out.
         let (_, center, radius) = self.frame()?;
-        if m.loaded.closure.back_faces_hidden() && (s.camera.eye - center).length() > radius * 1.001
+        if m.loaded.closure.back_faces_hidden()
+            && m.loaded.prepared.report.turned_triangles == 0
+            && (s.camera.eye - center).length() > radius * 1.001
         {
             s.cull = true;
         }
@@ -316,6 +327,48 @@ impl Viewer {
         )
     }
 
+    /// The up axes `U` steps through, in order.
+    pub const UP_AXES: [(&'static str, [f32; 3]); 6] = [
+        ("+y", [0.0, 1.0, 0.0]),
+        ("+z", [0.0, 0.0, 1.0]),
+        ("+x", [1.0, 0.0, 0.0]),
+        ("-y", [0.0, -1.0, 0.0]),
+        ("-z", [0.0, 0.0, -1.0]),
+        ("-x", [-1.0, 0.0, 0.0]),
+    ];
+
+    /// The name of the scene's up axis (`+z`, ...), or `None` for another vector.
+    #[must_use]
+    pub fn up_name(&self) -> Option<&'static str> {
+        Viewer::UP_AXES
+            .iter()
+            .find(|(_, v)| *v == self.scene.camera.up)
+            .map(|(n, _)| *n)
+    }
+
+    /// Makes `up` the world's up axis: the scene keeps it (a saved scene
+    /// says so), and the view and the home view keep their turntable angles
+    /// around the new axis, so the model turns upright.
+    pub fn set_up(&mut self, up: [f32; 3]) {
+        self.scene.camera.up = up;
+        let u = Vec3::from_array(up);
+        self.orbit = self.orbit.with_up(u);
+        self.home = self.home.with_up(u);
+        self.status = match self.up_name() {
+            Some(n) => format!("up: {n}"),
+            None => format!("up: {up:?}"),
+        };
+    }
+
+    /// The next up axis after the scene's (`U`): +y, +z, +x, -y, -z, -x.
+    pub fn cycle_up(&mut self) {
+        let k = Viewer::UP_AXES
+            .iter()
+            .position(|(_, v)| *v == self.scene.camera.up)
+            .map_or(0, |k| (k + 1) % Viewer::UP_AXES.len());
+        self.set_up(Viewer::UP_AXES[k].1);
+    }
+
     /// The orbit a scene's camera asks for, around the current mesh.
     pub fn orbit_from_scene(&mut self) {
         let (_, center, radius) = self.frame().unwrap_or((Mat4::IDENTITY, Vec3::ZERO, 1.0));
@@ -323,7 +376,9 @@ impl Viewer {
         let s = &self.scene;
         let start = meshlight_pipeline::camera(s, center, radius, w / h, s.camera.azimuth);
         let mode = self.orbit.mode;
-        let d = start.eye - start.target;
+        let frame = meshlight_shading::up_frame(Vec3::from_array(s.camera.up));
+        // The eye's direction in the up frame gives the turntable angles.
+        let d = frame.inverse() * (start.eye - start.target);
         let mut orbit = Orbit::from_angles(
             start.target,
             d.length(),
@@ -333,6 +388,12 @@ impl Viewer {
                 .asin()
                 .to_degrees(),
         );
+        if frame != glam::Quat::IDENTITY {
+            let (az, el) = orbit.angles();
+            orbit.frame = frame;
+            orbit.world_up = Vec3::from_array(s.camera.up);
+            orbit.set_angles(az, el);
+        }
         orbit.mode = mode;
         self.orbit = orbit;
         self.home = orbit;

@@ -475,3 +475,38 @@ fn estimating_normals_lights_a_cloud_in_the_background() {
         .count();
     assert!(good as f64 > 0.98 * p.len() as f64, "{good} of {}", p.len());
 }
+
+#[test]
+fn u_cycles_the_up_axis_and_the_view_turns_with_it() {
+    let mut v = cube_viewer();
+    let before = v.camera();
+    assert_eq!(v.up_name(), Some("+y"));
+    assert_eq!(v.key(&char_key("u")), Effect::Redraw);
+    assert_eq!(v.scene.camera.up, [0.0, 0.0, 1.0]);
+    assert_eq!(v.up_name(), Some("+z"));
+    // The same turntable angles, now around +z: the camera's up is +z's
+    // part across the view, and the eye sits 20 degrees above the xy plane.
+    let (az, el) = v.orbit.angles();
+    assert!(
+        (az - 30.0).abs() < 1e-3 && (el - 20.0).abs() < 1e-3,
+        "{az} {el}"
+    );
+    let cam = v.camera();
+    let d = (cam.eye - cam.target).normalize();
+    assert!((d.z - 20f32.to_radians().sin()).abs() < 1e-4, "{d}");
+    assert!(cam.view().inverse().transform_vector3(Vec3::Y).z > 0.9);
+    assert!((cam.eye - before.eye).length() > 0.5);
+    // A drag to the side turns around +z: the eye's height stays.
+    v.orbit.drag(50.0, 0.0);
+    let e = v.camera();
+    let d2 = (e.eye - e.target).normalize();
+    assert!((d2.z - d.z).abs() < 1e-4 && (d2 - d).length() > 0.1);
+    // A saved scene keeps the choice, and loads back to the same view.
+    let saved = v.scene_now();
+    assert_eq!(saved.camera.up, [0.0, 0.0, 1.0]);
+    // Five more presses come back to +y.
+    for _ in 0..5 {
+        v.key(&char_key("U"));
+    }
+    assert_eq!(v.up_name(), Some("+y"));
+}

@@ -199,7 +199,12 @@ impl App {
                 central = Some(ui.available_rect_before_wrap());
             })
         };
+        let up = st.scene.camera.up;
+        let up_changed = up != v.scene.camera.up;
         v.scene = st.scene;
+        if up_changed {
+            v.set_up(up);
+        }
         v.projection_kind = st.projection;
         v.orbit.mode = st.orbit_mode;
         v.show.wire = st.wire;

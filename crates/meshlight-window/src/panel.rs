@@ -54,13 +54,35 @@ Click: inspect the lighting at that point (click the background to clear)\n\
 Right or middle drag: pan\n\
 Wheel: zoom towards the cursor\n\
 Double click: centre on the point\n\
-R: reset    1-6: front, back, left, right, top, bottom\n\
+R: reset    1-6: front, back, left, right, top, bottom    U: up axis\n\
 F: flat / Gouraud / Phong    B: Phong / Blinn-Phong\n\
 W: wireframe    N: normals    G: light gizmos\n\
 O: orthographic    A: add a spot light    L: panel    H: this help\n\
 S or F12: screenshot (PNG, and the scene as TOML beside it)\n\
 Drop a PLY file to open it, or a .toml scene to load it\n\
 Esc: quit";
+
+/// The up axis (U cycles it too): one of the six, shown as the vector when
+/// a scene set another.
+fn up_axis(ui: &mut egui::Ui, up: &mut [f32; 3]) {
+    let axes = meshlight_viewer::Viewer::UP_AXES;
+    let name = axes
+        .iter()
+        .find(|(_, v)| v == up)
+        .map_or_else(|| format!("{up:?}"), |(n, _)| (*n).to_owned());
+    // On the orbit's row, so the rows below keep their places.
+    ui.label("up");
+    egui::ComboBox::from_id_salt("up axis")
+        .width(48.0)
+        .selected_text(name)
+        .show_ui(ui, |ui| {
+            for (n, v) in axes {
+                ui.selectable_value(up, v, n);
+            }
+        })
+        .response
+        .on_hover_text("the file's up axis (U cycles it)");
+}
 
 fn rgb(ui: &mut egui::Ui, label: &str, c: &mut Rgb) {
     ui.horizontal(|ui| {
@@ -242,6 +264,7 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 ui.horizontal(|ui| {
                     ui.radio_value(&mut st.orbit_mode, OrbitMode::Turntable, "turntable");
                     ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
+                    up_axis(ui, &mut st.scene.camera.up);
                 });
                 ui.horizontal(|ui| {
                     // A cloud has no edges.

@@ -1,0 +1,641 @@
+//! Orientation at load: a consistent winding inside every edge-connected
+//! piece, then each piece turned to face outwards.
+//!
+//! 1. Every edge a-b is looked up among the corners of a and of b. An edge
+//!    that exactly two faces use joins them; when both run it the same way
+//!    (a -> b twice), one of them must flip. An edge used once is a border,
+//!    one used three or more times is non-manifold and joins nothing.
+//! 2. A union-find over the faces with a parity bit (flip relative to the
+//!    piece's root) joins the faces across those edges. A join that finds
+//!    the two faces already in one piece with the other parity proves the
+//!    piece non-orientable (a Moebius strip): it is left as it is.
+//! 3. In each orientable piece the faces whose parity is in the minority
+//!    flip, so the file's own majority winding is kept. Then a closed piece
+//!    (no border, no non-manifold edge) flips as a whole when its signed
+//!    volume is negative; an open piece flips when the file's vertex normals
+//!    vote against its winding (the sum over its faces of the face normal
+//!    dotted with the corners' normals), and is left as it is otherwise.
+//!
+//! The same pass tells whether the surface is closed, for culling
+//! ([`Closure`]), so a loader that orients needs no second edge pass.
+
+use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::closed::{Closure, face_volume};
+use crate::faces::FaceList;
+
+/// What orienting did (or would do) to a mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Orientation {
+    /// Edge-connected pieces (faces joined through edges that exactly two
+    /// faces share).
+    pub pieces: usize,
+    /// Faces whose winding is reversed.
+    pub flipped_faces: usize,
+    /// Pieces that cannot be wound consistently (non-orientable), left as
+    /// they were.
+    pub inconsistent_pieces: usize,
+    /// Pieces with an edge that three or more faces share; the faces on each
+    /// side of such an edge are oriented as separate pieces.
+    pub non_manifold_pieces: usize,
+    /// Pieces whose file normals still point against their winding (a closed
+    /// piece with inward normals): the normals decide what is lit.
+    pub normals_disagree: usize,
+}
+
+/// The plan for a mesh: which faces flip, what that means, and the surface
+/// after the flips.
+#[derive(Debug, Clone)]
+pub struct OrientPlan {
+    /// What orienting does.
+    pub report: Orientation,
+    /// Per face: reverse its winding (empty when no face flips).
+    pub flip: Vec<bool>,
+    /// The surface after the flips.
+    pub closure: Closure,
+}
+
+impl OrientPlan {
+    /// Reverses the winding of every face the plan flips. `offsets` are the
+    /// faces' CSR offsets (`None` for triangles), as the plan was made for.
+    pub fn apply(&self, offsets: Option<&[u32]>, indices: &mut [u32]) {
+        if self.flip.is_empty() {
+            return;
+        }
+        match offsets {
+            None => indices
+                .par_chunks_exact_mut(3)
+                .zip(self.flip.par_iter())
+                .for_each(|(t, &f)| {
+                    if f {
+                        t.swap(1, 2);
+                    }
+                }),
+            Some(offsets) => {
+                // Reversing all but the first corner keeps the face's first
+                // vertex, as the triangles' swap does.
+                for (w, &f) in offsets.windows(2).zip(&self.flip) {
+                    if f {
+                        indices[w[0] as usize + 1..w[1] as usize].reverse();
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Marks a corner whose edge no other face uses (a border), or that runs
+/// from a vertex to itself.
+const BORDER: u32 = u32::MAX;
+/// Marks a corner whose edge three or more faces use.
+const NON_MANIFOLD: u32 = u32::MAX - 1;
+/// Set on a partner that runs the edge the same way (one of the two flips).
+const SAME: u32 = 1 << 31;
+
+/// Plans the orientation of `faces`: see the module's description. `normals`
+/// are the file's vertex normals (the vote for open pieces), when it has
+/// them. All cores for the edge pass; one core for the union-find.
+#[must_use]
+pub fn plan_orientation(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    normals: Option<&[Vec3]>,
+) -> OrientPlan {
+    let corners = faces.indices().len();
+    if faces.is_empty() || corners >= (SAME - 2) as usize {
+        return OrientPlan {
+            report: Orientation::default(),
+            flip: Vec::new(),
+            closure: crate::closure(positions, faces),
+        };
+    }
+    if let Some(plan) = consistent_plan(positions, faces, normals) {
+        return plan;
+    }
+    match faces.offsets() {
+        None => plan_with(
+            positions,
+            faces,
+            normals,
+            |c| c / 3,
+            |c| if c % 3 == 2 { c - 2 } else { c + 1 },
+        ),
+        Some(offsets) => {
+            let cface = crate::crease::corner_faces(faces).unwrap_or_default();
+            plan_with(
+                positions,
+                faces,
+                normals,
+                |c| cface[c] as usize,
+                |c| {
+                    let f = cface[c] as usize;
+                    if c + 1 == offsets[f + 1] as usize {
+                        offsets[f] as usize
+                    } else {
+                        c + 1
+                    }
+                },
+            )
+        }
+    }
+}
+
+/// The common case in one edge pass, as cheap as the closure check: when no
+/// vertex has two edges running to the same vertex (and none runs to
+/// itself), no edge is used twice the same way, so every edge is shared by
+/// at most two faces running it opposite ways: the winding is consistent
+/// already, and only whole pieces may turn. Pieces are then the faces
+/// joined through shared vertices (the closure check's), which differ from
+/// the edge-connected ones only where pieces touch at a single vertex. A
+/// piece is closed when every edge out of its vertices has its reverse.
+/// `None` when some edge is used twice the same way (the full plan runs).
+fn consistent_plan(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    normals: Option<&[Vec3]>,
+) -> Option<OrientPlan> {
+    let idx = faces.indices();
+    let n = positions.len();
+    let cface = crate::crease::corner_faces(faces);
+    let next = |c: usize| -> u32 {
+        let face = cface.as_ref().map_or(c / 3, |f| f[c] as usize);
+        crate::crease::neighbours(faces, face, c).1
+    };
+    let out = crate::crease::adjacency(idx, |v| v, n, next);
+    drop(cface);
+    let targets = |v: usize| &out.corners[out.offsets[v] as usize..out.offsets[v + 1] as usize];
+    // Per vertex: its edges out minus twice those running up to a vertex
+    // that has the reverse edge: a piece's sum is 0 exactly when every
+    // edge of it has its reverse. i64::MIN marks a repeated edge.
+    let (edges, pieces) = rayon::join(
+        || {
+            (0..n)
+                .into_par_iter()
+                .with_min_len(1 << 12)
+                .map(|a| {
+                    let mine = targets(a);
+                    let mut open = 0i64;
+                    for (i, b) in mine.iter().enumerate() {
+                        let b = b.load(Relaxed);
+                        if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b) {
+                            return None;
+                        }
+                        open += 1;
+                        if b as usize > a
+                            && targets(b as usize)
+                                .iter()
+                                .any(|o| o.load(Relaxed) as usize == a)
+                        {
+                            open -= 2;
+                        }
+                    }
+                    Some(open)
+                })
+                .collect::<Option<Vec<i64>>>()
+        },
+        || crate::closed::pieces(n, faces),
+    );
+    let edges = edges?;
+    drop(out);
+    let count = pieces.count;
+    let of = &pieces.of;
+    // Per piece: volume, the normals' vote, faces, open edges; faces summed
+    // by runs of one piece, on all cores.
+    #[derive(Clone, Copy, Default)]
+    struct Sums {
+        faces: u32,
+        volume: f64,
+        vote: f64,
+        open: i64,
+    }
+    let runs: Vec<Vec<(u32, Sums)>> = (0..faces.len())
+        .into_par_iter()
+        .with_min_len(1 << 14)
+        .fold(Vec::new, |mut runs: Vec<(u32, Sums)>, f| {
+            let face = faces.face(f);
+            let piece = of[face[0] as usize];
+            let mut s = Sums {
+                faces: 1,
+                volume: face_volume(positions, face),
+                ..Sums::default()
+            };
+            if let Some(nv) = normals {
+                s.vote = vote(positions, nv, face);
+            }
+            match runs.last_mut() {
+                Some((p, acc)) if *p == piece => {
+                    acc.faces += 1;
+                    acc.volume += s.volume;
+                    acc.vote += s.vote;
+                }
+                _ => runs.push((piece, s)),
+            }
+            runs
+        })
+        .collect();
+    let mut sums = vec![Sums::default(); count.max(1)];
+    for (p, s) in runs.into_iter().flatten() {
+        let t = &mut sums[p as usize];
+        t.faces += s.faces;
+        t.volume += s.volume;
+        t.vote += s.vote;
+    }
+    for (v, e) in edges.iter().enumerate() {
+        if *e != 0 {
+            sums[of[v] as usize].open += e;
+        }
+    }
+    sums.truncate(count);
+    let mut report = Orientation {
+        pieces: count,
+        ..Orientation::default()
+    };
+    let mut volume = 0.0;
+    let mut inward = 0;
+    let closed = sums.iter().all(|s| s.open == 0);
+    let turn: Vec<bool> = sums
+        .iter()
+        .map(|s| {
+            let t = if s.open == 0 {
+                s.volume < 0.0
+            } else {
+                normals.is_some() && s.vote < 0.0
+            };
+            let sign = if t { -1.0 } else { 1.0 };
+            volume += sign * s.volume;
+            inward += usize::from(s.open == 0 && sign * s.volume <= 0.0);
+            report.normals_disagree += usize::from(normals.is_some() && sign * s.vote < 0.0);
+            if t {
+                report.flipped_faces += s.faces as usize;
+            }
+            t
+        })
+        .collect();
+    let flip = if report.flipped_faces == 0 {
+        Vec::new()
+    } else {
+        (0..faces.len())
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .map(|f| turn[of[faces.face(f)[0] as usize] as usize])
+            .collect()
+    };
+    Some(OrientPlan {
+        report,
+        flip,
+        closure: Closure {
+            closed,
+            volume: volume / 6.0,
+            pieces: if closed { count } else { 0 },
+            inward_pieces: if closed { inward } else { 0 },
+        },
+    })
+}
+
+/// The file normals' vote on a face's winding: its (area-weighted) normal
+/// dotted with the sum of its corners' normals; 0 when that is not finite.
+fn vote(positions: &[Vec3], normals: &[Vec3], face: &[u32]) -> f64 {
+    let fnorm = crate::normals::face_normal(positions, face);
+    let sum: Vec3 = face.iter().map(|&v| normals[v as usize]).sum();
+    let d = f64::from(fnorm.dot(sum));
+    if d.is_finite() { d } else { 0.0 }
+}
+
+/// One piece's sums, relative to its root's winding.
+#[derive(Clone, Copy, Default)]
+struct PieceSums {
+    faces: u32,
+    /// Faces whose parity is odd (they flip when the root keeps its winding).
+    odd: u32,
+    /// Six times the signed volume.
+    volume: f64,
+    /// The normals' vote.
+    vote: f64,
+    /// A border or non-manifold edge.
+    open: bool,
+    non_manifold: bool,
+    /// Non-orientable.
+    bad: bool,
+}
+
+impl PieceSums {
+    fn add(&mut self, o: &PieceSums) {
+        self.faces += o.faces;
+        self.odd += o.odd;
+        self.volume += o.volume;
+        self.vote += o.vote;
+        self.open |= o.open;
+        self.non_manifold |= o.non_manifold;
+        self.bad |= o.bad;
+    }
+}
+
+fn plan_with(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    normals: Option<&[Vec3]>,
+    face_of: impl Fn(usize) -> usize + Sync,
+    next: impl Fn(usize) -> usize + Sync,
+) -> OrientPlan {
+    let idx = faces.indices();
+    let n = positions.len();
+    let nf = faces.len();
+    // Vertex -> the corners at it. The vertex each corner's edge runs to is
+    // looked up in the index buffer (a table of them would cost as much to
+    // allocate as the lookups do).
+    let adj = crate::crease::adjacency(idx, |v| v, n, |c| c as u32);
+    let slots = adj.corners.len();
+    let corner = |s: usize| adj.corners[s].load(Relaxed) as usize;
+    let to = |s: usize| idx[next(corner(s))] as usize;
+    let list = |v: usize| adj.offsets[v] as usize..adj.offsets[v + 1] as usize;
+    // Each slot's partner: the one other corner on its edge (SAME when it
+    // runs the edge the same way), BORDER or NON_MANIFOLD.
+    let partner: Vec<AtomicU32> = bytemuck::zeroed_vec(slots);
+    (0..n).into_par_iter().with_min_len(1 << 12).for_each(|a| {
+        let here = list(a);
+        // The targets of this vertex's corners, looked up once.
+        let mut targets = [0u32; 32];
+        let local = here.len() <= targets.len();
+        if local {
+            for (k, s) in here.clone().enumerate() {
+                targets[k] = to(s) as u32;
+            }
+        }
+        let target = |k: usize, s: usize| {
+            if local { targets[k] as usize } else { to(s) }
+        };
+        for (k, s) in here.clone().enumerate() {
+            let b = target(k, s);
+            let mut uses = 1u32;
+            let mut found = BORDER;
+            if b != a {
+                for (k2, s2) in here.clone().enumerate() {
+                    if s2 != s && target(k2, s2) == b {
+                        uses += 1;
+                        found = corner(s2) as u32 | SAME;
+                    }
+                }
+                for s2 in list(b) {
+                    if to(s2) == a {
+                        uses += 1;
+                        found = corner(s2) as u32;
+                    }
+                }
+            }
+            let p = match uses {
+                1 => BORDER,
+                2 => found,
+                _ => NON_MANIFOLD,
+            };
+            partner[s].store(p, Relaxed);
+        }
+    });
+    // The union-find with parity: link[f] = parent << 1 | parity (the
+    // face's winding relative to its parent's). Roots are always the
+    // smallest face of their piece, so every link points down.
+    let mut link: Vec<u32> = (0..nf as u32).map(|f| f << 1).collect();
+    let mut conflict = vec![false; nf];
+    let mut edge_of = vec![0u8; nf]; // bit 0: open, bit 1: non-manifold
+    fn find(link: &mut [u32], x: usize) -> (usize, u32) {
+        let (mut r, mut p) = (x, 0u32);
+        while (link[r] >> 1) as usize != r {
+            p ^= link[r] & 1;
+            r = (link[r] >> 1) as usize;
+        }
+        // Compress: point every face on the path at the root.
+        let (mut y, mut py) = (x, p);
+        while y != r {
+            let up = (link[y] >> 1) as usize;
+            let pu = py ^ (link[y] & 1);
+            link[y] = ((r as u32) << 1) | py;
+            y = up;
+            py = pu;
+        }
+        (r, p)
+    }
+    for (s, p) in partner.iter().enumerate() {
+        let f = face_of(corner(s));
+        let p = p.load(Relaxed);
+        if p == BORDER || p == NON_MANIFOLD {
+            edge_of[f] |= if p == BORDER { 1 } else { 3 };
+            continue;
+        }
+        let g = face_of((p & !SAME) as usize);
+        if g <= f {
+            // Each edge once (from its larger face's side); a face that
+            // uses one edge twice joins nothing.
+            continue;
+        }
+        let rel = u32::from(p & SAME != 0);
+        let (rf, pf) = find(&mut link, f);
+        let (rg, pg) = find(&mut link, g);
+        if rf == rg {
+            if pf ^ pg != rel {
+                conflict[rf] = true;
+            }
+        } else {
+            let (lo, hi) = if rf < rg { (rf, rg) } else { (rg, rf) };
+            link[hi] = ((lo as u32) << 1) | (pf ^ pg ^ rel);
+        }
+    }
+    drop(partner);
+    drop(adj);
+    // Every link points down, so one pass in order gives each face its
+    // root's parity; roots are numbered as pieces, and `link` becomes
+    // piece << 1 | parity.
+    let mut pieces = 0u32;
+    let mut root_piece = vec![0u32; 0];
+    for f in 0..nf {
+        let up = (link[f] >> 1) as usize;
+        if up == f {
+            link[f] = pieces << 1;
+            root_piece.push(f as u32);
+            pieces += 1;
+        } else {
+            // `up` was visited: its entry is its piece and parity now.
+            let (piece, pu) = (link[up] >> 1, link[up] & 1);
+            link[f] = (piece << 1) | (pu ^ (link[f] & 1));
+        }
+    }
+    let pieces = pieces as usize;
+    // Per piece: faces, odd faces, volume, vote, open; summed by runs of
+    // faces in one piece, on all cores.
+    let runs: Vec<Vec<(u32, PieceSums)>> = (0..nf)
+        .into_par_iter()
+        .with_min_len(1 << 14)
+        .fold(Vec::new, |mut runs: Vec<(u32, PieceSums)>, f| {
+            let piece = link[f] >> 1;
+            let odd = link[f] & 1;
+            let face = faces.face(f);
+            let sign = if odd == 1 { -1.0 } else { 1.0 };
+            let mut s = PieceSums {
+                faces: 1,
+                odd,
+                volume: sign * face_volume(positions, face),
+                open: edge_of[f] & 1 != 0,
+                non_manifold: edge_of[f] & 2 != 0,
+                ..PieceSums::default()
+            };
+            if let Some(nv) = normals {
+                s.vote = sign * vote(positions, nv, face);
+            }
+            match runs.last_mut() {
+                Some((p, acc)) if *p == piece => acc.add(&s),
+                _ => runs.push((piece, s)),
+            }
+            runs
+        })
+        .collect();
+    let mut sums = vec![PieceSums::default(); pieces];
+    for (p, s) in runs.into_iter().flatten() {
+        sums[p as usize].add(&s);
+    }
+    for (p, &r) in root_piece.iter().enumerate() {
+        sums[p].bad |= conflict[r as usize];
+    }
+    drop(conflict);
+    // Each piece's choice: flip it relative to its root or not.
+    let mut report = Orientation {
+        pieces,
+        ..Orientation::default()
+    };
+    let mut total_volume = 0.0;
+    let mut closed = true;
+    let mut inward = 0usize;
+    let turn: Vec<bool> = sums
+        .iter()
+        .map(|s| {
+            report.non_manifold_pieces += usize::from(s.non_manifold);
+            closed &= !s.open && !s.bad;
+            if s.bad {
+                report.inconsistent_pieces += 1;
+                // Left as it is: the parities mean nothing.
+                let raw_vote = s.vote;
+                report.normals_disagree += usize::from(raw_vote < 0.0 && normals.is_some());
+                total_volume += s.volume;
+                return false;
+            }
+            // Keep the winding of most of its faces ...
+            let mut t = 2 * s.odd > s.faces;
+            let sign = |t: bool| if t { -1.0 } else { 1.0 };
+            // ... then face outwards, or follow the normals.
+            if !s.open {
+                if s.volume * sign(t) < 0.0 {
+                    t = !t;
+                }
+            } else if normals.is_some() && s.vote * sign(t) < 0.0 {
+                t = !t;
+            }
+            let volume = s.volume * sign(t);
+            total_volume += volume;
+            inward += usize::from(!s.open && volume <= 0.0);
+            report.normals_disagree += usize::from(normals.is_some() && s.vote * sign(t) < 0.0);
+            report.flipped_faces += if t { s.faces - s.odd } else { s.odd } as usize;
+            t
+        })
+        .collect();
+    let flip = if report.flipped_faces == 0 {
+        Vec::new()
+    } else {
+        (0..nf)
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .map(|f| {
+                let piece = (link[f] >> 1) as usize;
+                !sums[piece].bad && ((link[f] & 1 == 1) != turn[piece])
+            })
+            .collect()
+    };
+    // A bad piece keeps faces that disagree; a border or a non-manifold edge
+    // opens the surface. Volume and pieces as `closure` counts them.
+    let closure = Closure {
+        closed,
+        volume: total_volume / 6.0,
+        pieces: if closed { pieces } else { 0 },
+        inward_pieces: if closed { inward } else { 0 },
+    };
+    OrientPlan {
+        report,
+        flip,
+        closure,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The full plan, whichever path `plan_orientation` would take.
+    fn full(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>) -> OrientPlan {
+        plan_with(
+            positions,
+            faces,
+            normals,
+            |c| c / 3,
+            |c| if c % 3 == 2 { c - 2 } else { c + 1 },
+        )
+    }
+
+    /// An octahedron (closed, 8 faces) wound outwards, and a square of two
+    /// triangles beside it (open), wound to face -z.
+    fn scene() -> (Vec<Vec3>, Vec<u32>) {
+        let p = vec![
+            Vec3::X,
+            Vec3::NEG_X,
+            Vec3::Y,
+            Vec3::NEG_Y,
+            Vec3::Z,
+            Vec3::NEG_Z,
+            Vec3::new(3.0, 0.0, 0.0),
+            Vec3::new(4.0, 0.0, 0.0),
+            Vec3::new(4.0, 1.0, 0.0),
+            Vec3::new(3.0, 1.0, 0.0),
+        ];
+        let mut t = Vec::new();
+        for (a, b) in [(0, 2), (2, 1), (1, 3), (3, 0)] {
+            t.extend_from_slice(&[a, b, 4, b, a, 5]);
+        }
+        t.extend_from_slice(&[6, 8, 7, 6, 9, 8]);
+        (p, t)
+    }
+
+    #[test]
+    fn the_one_pass_plan_agrees_with_the_full_one() {
+        let (p, t) = scene();
+        let up = vec![Vec3::Z; p.len()];
+        let down = vec![-Vec3::Z; p.len()];
+        let mut inward = t.clone();
+        for f in 0..8 {
+            inward.swap(3 * f + 1, 3 * f + 2);
+        }
+        for faces in [&t, &inward] {
+            for normals in [None, Some(&up[..]), Some(&down[..])] {
+                let fl = FaceList::triangles(faces);
+                let fast = consistent_plan(&p, fl, normals).expect("consistent");
+                let slow = full(&p, fl, normals);
+                assert_eq!(fast.flip, slow.flip);
+                assert_eq!(fast.report, slow.report);
+                assert_eq!(fast.closure.closed, slow.closure.closed);
+                assert!((fast.closure.volume - slow.closure.volume).abs() < 1e-9);
+            }
+        }
+        // The octahedron turned inwards flips whole; the square follows the
+        // normals (up: it flips; down or none: it stays).
+        let fl = FaceList::triangles(&inward);
+        let plan = consistent_plan(&p, fl, Some(&up)).unwrap();
+        assert_eq!(plan.report.flipped_faces, 10);
+        let plan = consistent_plan(&p, fl, None).unwrap();
+        assert_eq!(plan.report.flipped_faces, 8);
+        assert!(!plan.closure.closed);
+        // Alone, the octahedron is closed.
+        let plan = consistent_plan(&p, FaceList::triangles(&inward[..24]), None).unwrap();
+        assert!(plan.closure.back_faces_hidden());
+        // One face flipped: the one pass declines.
+        let mut one = t.clone();
+        one.swap(1, 2);
+        assert!(consistent_plan(&p, FaceList::triangles(&one), None).is_none());
+    }
+}
