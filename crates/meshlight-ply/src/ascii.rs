@@ -284,11 +284,20 @@ pub(crate) fn decode(
     parallel: Parallel,
 ) -> Result<Vec<ElementData>, Error> {
     let (body, header) = (parsed.body_offset, &parsed.header);
-    let split = match parallel {
-        Parallel::Auto => bytes.len() - body >= PARALLEL_BYTES && rayon::current_num_threads() > 1,
-        Parallel::Always => true,
-        Parallel::Never => false,
-    };
+    // Rows of an element without properties still take a line each; only
+    // the sequential driver walks them.
+    let empty_rows = header
+        .elements
+        .iter()
+        .any(|e| e.properties.is_empty() && e.count > 0);
+    let split = !empty_rows
+        && match parallel {
+            Parallel::Auto => {
+                bytes.len() - body >= PARALLEL_BYTES && rayon::current_num_threads() > 1
+            }
+            Parallel::Always => true,
+            Parallel::Never => false,
+        };
     if split
         && let Some(elements) =
             decode_parallel(bytes, body, header, parsed.line_end, progress, parallel)
@@ -340,6 +349,35 @@ fn decode_sequential(
     let mut elements = Vec::with_capacity(header.elements.len());
     for def in &header.elements {
         if def.properties.is_empty() {
+            // Each row is a line with nothing on it: a value there is extra
+            // (as plyfile says of the first such row). Every row consumes at
+            // least a line end, so a lying count stops at the end of the file.
+            for row in 0..def.count {
+                if pos >= bytes.len() {
+                    return Err(Error::new(
+                        ErrorKind::UnexpectedEof {
+                            expected: format!("{} rows, found {row}", def.count),
+                        },
+                        row_location(def, pos, line_no + 1, row, None),
+                    ));
+                }
+                let (end, next, _) = crate::header::next_line(bytes, pos, false);
+                line_no += 1;
+                let line = &bytes[pos..end];
+                if let Some(at) = line.iter().position(|&b| b != b' ' && b != b'\t') {
+                    let len = line[at..]
+                        .iter()
+                        .position(|&b| b == b' ' || b == b'\t')
+                        .unwrap_or(line.len() - at);
+                    return Err(Error::new(
+                        ErrorKind::ExtraTokens {
+                            found: show_token(&line[at..at + len]),
+                        },
+                        row_location(def, pos + at, line_no, row, None),
+                    ));
+                }
+                pos = next;
+            }
             elements.push(ElementData {
                 def: def.clone(),
                 properties: Vec::new(),

@@ -258,3 +258,29 @@ fn big_quirky_bodies_match_the_clean_parse() {
         }
     }
 }
+
+#[test]
+fn every_row_of_an_element_without_properties_takes_a_line() {
+    // Three empty rows, then the next element's row.
+    let ok = b"ply\nformat ascii 1.0\nelement marker 3\nelement vertex 1\nproperty float x\nend_header\n\n\n\n7\n";
+    for parallel in [Parallel::Never, Parallel::Always] {
+        let data = read(ok, &lenient().with_parallel(parallel)).unwrap();
+        assert!(data.warnings.is_empty(), "{:?}", data.warnings);
+        assert!(data.elements[0].properties.is_empty());
+        let PropertyData::Scalar(c) = &data.elements[1].properties[0] else {
+            panic!("x is a scalar")
+        };
+        assert_eq!(c.get_f64(0), 7.0);
+    }
+    // A value on such a row is extra: the first row's, with its line.
+    let bad = b"ply\nformat ascii 1.0\nelement vertex 3\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n1 2\n\n\n";
+    let e = read(bad, &lenient()).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::ExtraTokens { .. }), "{e}");
+    assert_eq!(e.location.line, Some(7));
+    assert_eq!(e.location.row, Some(0));
+    assert_eq!(e.location.element.as_deref(), Some("vertex"));
+    // Too few lines for the rows is the end of the file, not a silent pass.
+    let short = b"ply\nformat ascii 1.0\nelement marker 3\nend_header\n\n";
+    let e = read(short, &lenient()).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::UnexpectedEof { .. }), "{e}");
+}

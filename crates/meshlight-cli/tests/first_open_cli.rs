@@ -1,0 +1,177 @@
+//! Issue 15 from the command line: `--orient`, `--up`, `convert --orient
+//! auto`, and what `info` says about winding and stray vertices.
+
+mod common;
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use common::{meshlight, read_png};
+
+/// A closed torus of `nu` x `nv` quads as triangles, counter-clockwise seen
+/// from outside; `flip(f)` reverses face f.
+fn torus_ply(nu: u32, nv: u32, flip: impl Fn(usize) -> bool, stray: bool) -> String {
+    let mut v = Vec::new();
+    for i in 0..nu {
+        let u = i as f32 / nu as f32 * std::f32::consts::TAU;
+        for j in 0..nv {
+            let w = j as f32 / nv as f32 * std::f32::consts::TAU;
+            let r = 1.0 + 0.4 * w.cos();
+            v.push([r * u.cos(), r * u.sin(), 0.4 * w.sin()]);
+        }
+    }
+    if stray {
+        v.push([1e6, 1e6, 1e6]);
+    }
+    let at = |i: u32, j: u32| (i % nu) * nv + (j % nv);
+    let mut f = Vec::new();
+    for i in 0..nu {
+        for j in 0..nv {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            f.push([a, b, c]);
+            f.push([a, c, d]);
+        }
+    }
+    let mut s = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        v.len(),
+        f.len()
+    );
+    for p in &v {
+        let _ = writeln!(s, "{} {} {}", p[0], p[1], p[2]);
+    }
+    for (k, t) in f.iter().enumerate() {
+        let t = if flip(k) { [t[0], t[2], t[1]] } else { *t };
+        let _ = writeln!(s, "3 {} {} {}", t[0], t[1], t[2]);
+    }
+    s
+}
+
+fn render(dir: &Path, input: &Path, name: &str, extra: &[&str]) -> Vec<u8> {
+    let out = dir.join(format!("{name}.png"));
+    let mut args = vec![
+        "render",
+        input.to_str().unwrap(),
+        "--size",
+        "120x90",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let r = meshlight(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    read_png(&out).2
+}
+
+fn max_diff(a: &[u8], b: &[u8]) -> u8 {
+    a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap()
+}
+
+#[test]
+fn orient_auto_fixes_a_messy_winding_and_convert_writes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.ply");
+    let messy = dir.path().join("messy.ply");
+    std::fs::write(&good, torus_ply(32, 16, |_| false, false)).unwrap();
+    // Every third face reversed.
+    std::fs::write(&messy, torus_ply(32, 16, |f| f % 3 == 1, true)).unwrap();
+    let want = render(dir.path(), &good, "good", &[]);
+    let got = render(dir.path(), &messy, "messy", &[]);
+    assert!(max_diff(&want, &got) <= 2);
+    let kept = render(dir.path(), &messy, "kept", &["--orient", "keep"]);
+    assert!(max_diff(&want, &kept) > 20);
+    // render says what it did, on stderr, as a note.
+    let out = dir.path().join("n.png");
+    let r = meshlight(&[
+        "render",
+        messy.to_str().unwrap(),
+        "--size",
+        "32x24",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("note:") && err.contains("341 of the faces turned"),
+        "{err}"
+    );
+    assert!(!err.contains("error"), "{err}");
+    // info reports it, and the stray vertex.
+    let r = meshlight(&["info", "--json", messy.to_str().unwrap()]);
+    assert!(r.status.success());
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let a = &j["mesh"]["analysis"];
+    assert_eq!(a["orientation"]["pieces"], 1);
+    assert_eq!(a["orientation"]["flipped_faces"], 341);
+    assert_eq!(a["orientation"]["inconsistent_pieces"], 0);
+    assert_eq!(a["unreferenced_vertices"], 1);
+    assert_eq!(a["surface"]["closed"], false);
+    // convert --orient auto writes the fixed winding: closed, outwards.
+    let fixed = dir.path().join("fixed.ply");
+    let r = meshlight(&[
+        "convert",
+        messy.to_str().unwrap(),
+        fixed.to_str().unwrap(),
+        "--orient",
+        "auto",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("341 faces flipped"), "{err}");
+    let r = meshlight(&["info", "--json", fixed.to_str().unwrap()]);
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let a = &j["mesh"]["analysis"];
+    assert_eq!(a["surface"]["closed"], true);
+    assert_eq!(a["surface"]["inward_pieces"], 0);
+    assert_eq!(a["orientation"]["flipped_faces"], 0);
+    // A plain convert keeps the file's winding.
+    let same = dir.path().join("same.ply");
+    let r = meshlight(&["convert", messy.to_str().unwrap(), same.to_str().unwrap()]);
+    assert!(r.status.success());
+    let r = meshlight(&["info", "--json", same.to_str().unwrap()]);
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(j["mesh"]["analysis"]["orientation"]["flipped_faces"], 341);
+}
+
+#[test]
+fn the_up_flag_turns_the_view_and_bad_axes_are_usage_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("t.ply");
+    std::fs::write(&input, torus_ply(32, 16, |_| false, false)).unwrap();
+    let y = render(dir.path(), &input, "y", &[]);
+    let z = render(dir.path(), &input, "z", &["--up", "+z"]);
+    assert!(max_diff(&y, &z) > 50);
+    // The flag and the scene key say the same.
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, "[camera]\nup = \"+z\"\n").unwrap();
+    let s = render(
+        dir.path(),
+        &input,
+        "s",
+        &["--scene", scene.to_str().unwrap()],
+    );
+    assert_eq!(s, z);
+    // -z is +z seen from below: another picture again.
+    let nz = render(dir.path(), &input, "nz", &["--up", "-z"]);
+    assert!(max_diff(&z, &nz) > 0);
+    for cmd in [
+        &[
+            "render",
+            input.to_str().unwrap(),
+            "--up",
+            "w",
+            "-o",
+            "x.png",
+        ][..],
+        &["view", input.to_str().unwrap(), "--up", "w"],
+    ] {
+        let r = meshlight(cmd);
+        assert_eq!(r.status.code(), Some(2), "{cmd:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains("+x, -x, +y, -y, +z, -z"), "{err}");
+    }
+    // --print-scene shows the choice.
+    let r = meshlight(&["render", "--print-scene", "--up", "-x"]);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(text.contains("up = [-1.0, 0.0, 0.0]"), "{text}");
+}
