@@ -96,6 +96,27 @@ fn main() {
             mesh.attributes.normals.as_deref(),
         ));
     });
+    // The same faces with every third triangle reversed: the full plan
+    // (union-find with parity) instead of the one consistent pass.
+    let messy: Option<Vec<u32>> = mesh.is_all_triangles().then(|| {
+        let mut t = mesh.face_indices().to_vec();
+        for (f, tri) in t.chunks_exact_mut(3).enumerate() {
+            if f % 3 == 1 {
+                tri.swap(1, 2);
+            }
+        }
+        t
+    });
+    let orient_messy = time("orient_messy", &mut || {
+        if let Some(t) = &messy {
+            std::hint::black_box(meshlight_mesh::plan_orientation(
+                p,
+                meshlight_mesh::FaceList::triangles(t),
+                None,
+            ));
+        }
+    });
+    drop(messy);
     let sphere = time("sphere", &mut || {
         std::hint::black_box(meshlight_mesh::Sphere::around(p));
     });
@@ -116,6 +137,7 @@ fn main() {
     println!("crease_60\t{crease60:.1}");
     println!("closure\t{closure:.1}");
     println!("orient_plan\t{orient:.1}");
+    println!("orient_plan_messy\t{orient_messy:.1}");
     println!("bounding_sphere\t{sphere:.1}");
     println!("tessellate\t{:.1}", (tess - clone).max(0.0));
     println!("threads\t{}", rayon::current_num_threads());
