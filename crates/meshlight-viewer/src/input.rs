@@ -61,6 +61,9 @@ pub struct Pointer {
     pub moved: f32,
     /// When (milliseconds on the front end's clock) and where the last click was.
     pub last_click: Option<(f64, (f32, f32))>,
+    /// The inspector's point before the last click, which a double click
+    /// (centring the view) puts back.
+    pub picked_before: Option<Picked>,
 }
 
 /// What the panel (or any front end's controls) asked for this frame.
@@ -166,10 +169,17 @@ impl Viewer {
             .unwrap_or_else(|| dir.join("meshlight-screenshot.png"))
     }
 
-    /// Records a saved screenshot.
+    /// Records a saved screenshot, and says where it went (the status line
+    /// and a notice over the view).
     pub fn saved_screenshot(&mut self, path: &Path) {
         self.shots += 1;
         self.status = format!("saved {}", path.display());
+        let scene = path.with_extension("toml");
+        self.notice = Some(if scene.exists() {
+            format!("saved {} and {}", path.display(), scene.display())
+        } else {
+            format!("saved {}", path.display())
+        });
     }
 
     /// Turns the home orbit to these angles (the standard views).
@@ -403,12 +413,33 @@ impl Viewer {
             if let Some(h) = hit {
                 self.orbit.center_on(h.point);
             }
+            // A double click centres; it does not inspect.
+            self.picked = self.pointer.picked_before;
         } else {
+            self.pointer.picked_before = self.picked;
             self.picked = hit.map(|h| Picked {
                 triangle: h.triangle,
                 bary: h.bary,
                 pixel,
             });
+            self.picked_at_ms = now_ms;
         }
+    }
+
+    /// Whether a front end shows the inspector at `now_ms`: a point is
+    /// picked, and longer ago than a double click takes, so that the
+    /// second click of a double click never lands on an inspector opened
+    /// by the first.
+    #[must_use]
+    pub fn inspector_shown(&self, now_ms: f64) -> bool {
+        self.picked.is_some() && now_ms - self.picked_at_ms >= DOUBLE_CLICK_MS
+    }
+
+    /// How many milliseconds from `now_ms` until the inspector shows, while
+    /// a pick waits for the double-click time to pass.
+    #[must_use]
+    pub fn inspector_due_in(&self, now_ms: f64) -> Option<f64> {
+        (self.picked.is_some() && !self.inspector_shown(now_ms))
+            .then(|| self.picked_at_ms + DOUBLE_CLICK_MS - now_ms)
     }
 }

@@ -106,12 +106,18 @@ pub struct Viewer {
     pub dragging: Option<(usize, Handle)>,
     /// The inspector's point.
     pub picked: Option<Picked>,
+    /// When it was picked, on the front end's clock (milliseconds; see
+    /// [`Viewer::inspector_shown`]).
+    pub picked_at_ms: f64,
     /// The overlays and windows shown.
     pub show: Show,
     /// An error to show until dismissed.
     pub message: Option<String>,
     /// The last thing done, in words (saved a file, added a light).
     pub status: String,
+    /// A short notice for the front end to show over the view for a few
+    /// seconds (a saved screenshot's path), taken by it when shown.
+    pub notice: Option<String>,
     /// Where the panel saves and loads scenes.
     pub scene_path: String,
     /// The mesh path the panel opens.
@@ -146,6 +152,7 @@ impl Viewer {
             pointer: Pointer::default(),
             dragging: None,
             picked: None,
+            picked_at_ms: f64::NEG_INFINITY,
             show: Show {
                 wire: false,
                 normals: false,
@@ -155,6 +162,7 @@ impl Viewer {
             },
             message: None,
             status: String::new(),
+            notice: None,
             scene_path: "meshlight-scene.toml".into(),
             mesh_path: String::new(),
             strict,

@@ -135,6 +135,11 @@ fn keys_switch_modes_and_toggles() {
         Effect::Screenshot("meshlight-screenshot-001.png".into())
     );
     assert_eq!(v.status, "saved meshlight-screenshot-000.png");
+    // And a notice over the view says so (the front end takes it to show).
+    assert_eq!(
+        v.notice.take().as_deref(),
+        Some("saved meshlight-screenshot-000.png")
+    );
 }
 
 #[test]
@@ -152,7 +157,13 @@ fn screenshots_take_the_next_free_number_and_never_overwrite() {
     std::fs::write(at(1, "toml"), b"earlier").unwrap();
     let next = v.next_screenshot_in(dir.path());
     assert_eq!(next, at(2, "png"));
+    std::fs::write(next.with_extension("toml"), b"its scene").unwrap();
     v.saved_screenshot(&next);
+    let notice = v.notice.clone().expect("a notice");
+    assert!(
+        notice.contains("meshlight-screenshot-002.png") && notice.contains("002.toml"),
+        "{notice}"
+    );
     std::fs::write(&next, b"this session").unwrap();
     assert_eq!(v.next_screenshot_in(dir.path()), at(3, "png"));
     assert_eq!(std::fs::read(at(0, "png")).unwrap(), b"earlier");
@@ -509,4 +520,32 @@ fn u_cycles_the_up_axis_and_the_view_turns_with_it() {
         v.key(&char_key("U"));
     }
     assert_eq!(v.up_name(), Some("+y"));
+}
+
+#[test]
+fn the_inspector_waits_out_the_double_click_time() {
+    let mut v = cube_viewer();
+    v.show.gizmos = false;
+    // On the right half, where the inspector window opens.
+    click_at(&mut v, (130.0, 80.0), 1000.0);
+    assert!(v.picked.is_some());
+    assert!(!v.inspector_shown(1100.0));
+    let due = v.inspector_due_in(1100.0).expect("waiting");
+    assert!((due - 350.0).abs() < 1e-9, "{due}");
+    // The second click of a double click reaches the view, centres it, and
+    // leaves the inspector as it was before the pair (none).
+    let target = v.orbit.target;
+    click_at(&mut v, (130.0, 80.0), 1250.0);
+    assert!((v.orbit.target - target).length() > 1e-3);
+    assert!(v.picked.is_none());
+    assert!(v.inspector_due_in(1300.0).is_none());
+    // A single click shows the inspector once the time has passed.
+    click_at(&mut v, (100.0, 75.0), 5000.0);
+    assert!(!v.inspector_shown(5100.0));
+    assert!(v.inspector_shown(5050.0 + 400.0));
+    // Then a double click elsewhere keeps that inspector.
+    let kept = v.picked;
+    click_at(&mut v, (130.0, 80.0), 8000.0);
+    click_at(&mut v, (130.0, 80.0), 8200.0);
+    assert_eq!(v.picked, kept);
 }

@@ -71,7 +71,14 @@ struct App {
     frame_ms_total: f64,
     last_frame_ms: f64,
     fatal: Option<anyhow::Error>,
+    /// A pick is waiting for its inspector to show.
+    inspector_waiting: bool,
+    /// The notice over the view and when it appeared.
+    notice: Option<(String, Instant)>,
 }
+
+/// How long a notice stays over the view.
+const NOTICE: Duration = Duration::from_secs(3);
 
 impl App {
     fn redraw_later(&self) {
@@ -138,9 +145,18 @@ impl App {
             let g = self.gfx.as_mut().context("no window")?;
             g.egui_state.take_egui_input(&g.window)
         };
+        let now = self.now_ms();
+        if let Some(n) = self.viewer.notice.take() {
+            self.notice = Some((n, Instant::now()));
+        }
+        let notice = self.notice.as_ref().map(|(n, _)| n.clone());
         let v = &mut self.viewer;
         let pre = v.settings();
-        let inspected = pre.as_ref().and_then(|s| v.inspection(s));
+        // Shown once the double-click time has passed (see about_to_wait).
+        let inspected = pre
+            .as_ref()
+            .filter(|_| v.inspector_shown(now))
+            .and_then(|s| v.inspection(s));
         let mut st = UiState {
             scene: v.scene.clone(),
             projection: v.projection_kind,
@@ -196,6 +212,9 @@ impl App {
                     panel::panel(ui, &mut st, &info, &mut act);
                 }
                 panel::windows(ui.ctx(), &info, show_help, &mut act);
+                if let Some(n) = &notice {
+                    panel::notice(ui.ctx(), n);
+                }
                 central = Some(ui.available_rect_before_wrap());
             })
         };
@@ -414,6 +433,24 @@ impl ApplicationHandler for App {
             event_loop.exit();
             return;
         }
+        // A notice goes after a few seconds.
+        let notice_left = self
+            .notice
+            .as_ref()
+            .map(|(_, t)| NOTICE.saturating_sub(t.elapsed()));
+        if notice_left == Some(Duration::ZERO) {
+            self.notice = None;
+            self.redraw_later();
+        }
+        // A pick waits out the double-click time before its inspector shows:
+        // wake then, and draw it.
+        let due = self.viewer.inspector_due_in(self.now_ms());
+        if due.is_some() {
+            self.inspector_waiting = true;
+        } else if std::mem::take(&mut self.inspector_waiting) {
+            self.redraw_later();
+        }
+        let jobs = &self.viewer.jobs;
         if jobs.pending() {
             // Keep the progress bar and spinners moving, and look for results.
             event_loop.set_control_flow(ControlFlow::WaitUntil(
@@ -422,6 +459,16 @@ impl ApplicationHandler for App {
             if jobs.loading.is_some() {
                 self.redraw_later();
             }
+        } else if due.is_some() || notice_left.is_some_and(|d| !d.is_zero()) {
+            let wait = [
+                due.map(|ms| Duration::from_secs_f64(ms.max(1.0) / 1000.0)),
+                notice_left.filter(|d| !d.is_zero()),
+            ]
+            .into_iter()
+            .flatten()
+            .min()
+            .unwrap_or(NOTICE);
+            event_loop.set_control_flow(ControlFlow::WaitUntil(Instant::now() + wait));
         } else {
             event_loop.set_control_flow(ControlFlow::Wait);
         }
@@ -452,6 +499,8 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
             ctx
         },
         clock: Instant::now(),
+        inspector_waiting: false,
+        notice: None,
         frames: 0,
         frame_ms_total: 0.0,
         last_frame_ms: 0.0,

@@ -172,6 +172,18 @@ pub fn windows(ctx: &egui::Context, info: &PanelInfo<'_>, help: bool, act: &mut 
     }
 }
 
+/// A short notice at the bottom of the view (a saved screenshot's path).
+pub fn notice(ctx: &egui::Context, text: &str) {
+    egui::Area::new(egui::Id::unique("notice"))
+        .anchor(egui::Align2::CENTER_BOTTOM, [0.0, -12.0])
+        .interactable(false)
+        .show(ctx, |ui| {
+            egui::Frame::popup(ui.style()).show(ui, |ui| {
+                ui.label(text);
+            });
+        });
+}
+
 /// The side panel's width, in points.
 pub const PANEL_WIDTH: f32 = 300.0;
 
