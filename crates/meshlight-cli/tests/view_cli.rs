@@ -71,6 +71,53 @@ fn view(x: &Xvfb, args: &[&str]) -> std::process::Output {
 }
 
 #[test]
+fn a_portrait_window_with_the_panel_frames_the_mesh_for_the_view_it_leaves() {
+    // 500 x 600 with the 300-point panel leaves a 200 x 600 view: the mesh
+    // is fitted to that, as render fits it to a 200 x 600 image.
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    // The built-in cube loads before the first frame lays the panel out:
+    // it was framed for the whole window, and cropped.
+    let shot = dir.path().join("shot.png");
+    let run = view(
+        &x,
+        &[
+            "--example",
+            "cube",
+            "--size",
+            "500x600",
+            "--screenshot-after",
+            "4",
+            shot.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let img = read_png(&shot);
+    assert_eq!((img.0, img.1), (200, 600));
+    let cpu = dir.path().join("cpu.png");
+    let r = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "--size",
+        "200x600",
+        "-o",
+        cpu.to_str().unwrap(),
+    ]);
+    assert!(r.status.success());
+    assert_same_picture(
+        "window with the panel vs render",
+        &img,
+        &read_png(&cpu),
+        true,
+    );
+}
+
+#[test]
 fn the_window_draws_the_mesh_and_saves_what_render_draws() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();

@@ -377,6 +377,21 @@ impl Viewer {
         self.set_up(Viewer::UP_AXES[k].1);
     }
 
+    /// Sets the 3-D view's rectangle (x, y, width, height in window pixels).
+    /// While the view is still the one a load or a scene framed (the orbit
+    /// untouched), a new size frames the mesh again for it, so the view
+    /// that the side panel leaves shows what `render` shows at that size.
+    pub fn set_viewport(&mut self, rect: [f32; 4]) {
+        let resized = rect[2] != self.viewport[2] || rect[3] != self.viewport[3];
+        self.viewport = rect;
+        if resized && self.mesh.is_some() && self.orbit == self.home {
+            let (projection, height) = (self.projection_kind, self.ortho_height);
+            self.orbit_from_scene();
+            self.projection_kind = projection;
+            self.ortho_height = height;
+        }
+    }
+
     /// The orbit a scene's camera asks for, around the current mesh.
     pub fn orbit_from_scene(&mut self) {
         let (_, center, radius) = self.frame().unwrap_or((Mat4::IDENTITY, Vec3::ZERO, 1.0));

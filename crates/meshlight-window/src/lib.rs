@@ -239,7 +239,7 @@ impl App {
             let y0 = (r.min.y * ppp).round().clamp(0.0, wh - 1.0);
             let x1 = (r.max.x * ppp).round().clamp(x0 + 1.0, ww);
             let y1 = (r.max.y * ppp).round().clamp(y0 + 1.0, wh);
-            v.viewport = [x0, y0, x1 - x0, y1 - y0];
+            v.set_viewport([x0, y0, x1 - x0, y1 - y0]);
         }
         let g = self.gfx.as_mut().context("no window")?;
         let why = v
@@ -398,7 +398,8 @@ impl ApplicationHandler for App {
         );
         match Gfx::new(event_loop, &self.viewer.title, size, &self.egui) {
             Ok(g) => {
-                self.viewer.viewport = [0.0, 0.0, g.config.width as f32, g.config.height as f32];
+                self.viewer
+                    .set_viewport([0.0, 0.0, g.config.width as f32, g.config.height as f32]);
                 self.gfx = Some(g);
             }
             Err(e) => {
