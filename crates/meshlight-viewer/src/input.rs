@@ -12,7 +12,10 @@ use meshlight_shading::Projection;
 
 use crate::jobs::Source;
 use crate::state::{DOUBLE_CLICK_MS, Handle, MAX_LIGHTS, Picked, Viewer, error_chain};
-use crate::{OrbitMode, drag_in_view_plane, light_handle, project_to_pixel, spot_aim_handle};
+use crate::{
+    OrbitMode, drag_in_view_plane, handle_reach, light_handle, light_handle_at, project_to_pixel,
+    spot_aim_handle,
+};
 
 /// A mouse button.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -278,8 +281,14 @@ impl Viewer {
             return;
         };
         let Some(l) = s.lights.get(i) else { return };
+        let aspect = s.width as f32 / s.height.max(1) as f32;
         let anchor = match handle {
-            Handle::Position => light_handle(l, center, radius),
+            Handle::Position => light_handle_at(
+                l,
+                center,
+                radius,
+                handle_reach(l, center, radius, &s.camera, aspect),
+            ),
             Handle::Aim => match spot_aim_handle(l, radius) {
                 Some(a) => a,
                 None => return,

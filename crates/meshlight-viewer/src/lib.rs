@@ -35,8 +35,8 @@ pub use input::{Actions, Button, Effect, Key, Pointer};
 pub use inspect::{Inspection, LightAtPoint, inspect};
 pub use jobs::{Done, JobError, Jobs, Loaded, Progress, Source, recompute};
 pub use overlay::{
-    Segment, drag_in_view_plane, light_gizmo, light_handle, normal_segments, spot_aim_handle,
-    wire_edges,
+    REACH, Segment, drag_in_view_plane, handle_reach, light_gizmo, light_gizmo_at, light_handle,
+    light_handle_at, normal_segments, spot_aim_handle, wire_edges,
 };
 pub use state::{
     Current, DOUBLE_CLICK_MS, Handle, MAX_LIGHTS, Picked, Polled, Show, Viewer, error_chain,

@@ -6,7 +6,9 @@ use meshlight_raster::RenderSettings;
 use meshlight_shading::Material;
 
 use crate::state::{Handle, Viewer};
-use crate::{Inspection, Segment, inspect, light_gizmo, light_handle, spot_aim_handle};
+use crate::{
+    Inspection, Segment, handle_reach, inspect, light_gizmo_at, light_handle_at, spot_aim_handle,
+};
 
 fn lerp3(v: [Vec3; 3], b: Vec3) -> Vec3 {
     v[0] * b.x + v[1] * b.y + v[2] * b.z
@@ -32,8 +34,15 @@ impl Viewer {
             if self.dragging.is_some_and(|(k, _)| k == i) {
                 color = [255, 255, 0, 255];
             }
-            segs.extend(light_gizmo(l, center, radius, color));
-            handles.push((i, Handle::Position, light_handle(l, center, radius)));
+            // A directional light's handle comes in until the view shows it.
+            let aspect = settings.width as f32 / settings.height.max(1) as f32;
+            let reach = handle_reach(l, center, radius, &settings.camera, aspect);
+            segs.extend(light_gizmo_at(l, center, radius, color, reach));
+            handles.push((
+                i,
+                Handle::Position,
+                light_handle_at(l, center, radius, reach),
+            ));
             if let Some(aim) = spot_aim_handle(l, radius) {
                 handles.push((i, Handle::Aim, aim));
             }

@@ -109,12 +109,45 @@ pub fn normal_segments(
 /// `1.6 radius` around `center`, on the side the light comes from.
 #[must_use]
 pub fn light_handle(light: &Light, center: Vec3, radius: f32) -> Vec3 {
+    light_handle_at(light, center, radius, REACH)
+}
+
+/// How far from the centre (in radii) a directional light's handle sits
+/// when the view leaves it room.
+pub const REACH: f32 = 1.6;
+
+/// [`light_handle`] with a directional light's handle `reach` radii from
+/// the centre (any point on that ray gives the light the same direction).
+#[must_use]
+pub fn light_handle_at(light: &Light, center: Vec3, radius: f32, reach: f32) -> Vec3 {
     match light.kind {
         LightKind::Point { position } | LightKind::Spot { position, .. } => position,
         LightKind::Directional { direction } => {
-            center - direction.normalize_or(Vec3::NEG_Z) * 1.6 * radius
+            center - direction.normalize_or(Vec3::NEG_Z) * reach * radius
         }
     }
+}
+
+/// The reach (radii from the centre, at most [`REACH`]) at which a
+/// directional light's handle shows inside the view of `camera` (within
+/// 85% of the image's half-width and half-height), so that it can be
+/// grabbed: a light from behind the camera would otherwise put it beside
+/// or behind the eye. Steps in by a tenth of a radius down to 0.3; when no
+/// reach is inside, [`REACH`]. Other lights: [`REACH`] (unused).
+#[must_use]
+pub fn handle_reach(light: &Light, center: Vec3, radius: f32, camera: &Camera, aspect: f32) -> f32 {
+    let LightKind::Directional { direction } = light.kind else {
+        return REACH;
+    };
+    let d = direction.normalize_or(Vec3::NEG_Z);
+    let vp = camera.view_projection(aspect);
+    (0..=13)
+        .map(|k| REACH - 0.1 * k as f32)
+        .find(|t| {
+            let c = vp * (center - d * t * radius).extend(1.0);
+            c.w > 0.0 && (c.x / c.w).abs() <= 0.85 && (c.y / c.w).abs() <= 0.85
+        })
+        .unwrap_or(REACH)
 }
 
 /// A spot light's second handle, on its axis: dragging it aims the spot.
@@ -144,6 +177,19 @@ fn basis(d: Vec3) -> (Vec3, Vec3) {
 /// at the cutoff.
 #[must_use]
 pub fn light_gizmo(light: &Light, center: Vec3, radius: f32, color: [u8; 4]) -> Vec<Segment> {
+    light_gizmo_at(light, center, radius, color, REACH)
+}
+
+/// [`light_gizmo`] with a directional light's handle (the arrow's tail)
+/// `reach` radii out ([`light_handle_at`]).
+#[must_use]
+pub fn light_gizmo_at(
+    light: &Light,
+    center: Vec3,
+    radius: f32,
+    color: [u8; 4],
+    reach: f32,
+) -> Vec<Segment> {
     let mut out = Vec::new();
     let mut seg = |a: Vec3, b: Vec3| out.push(Segment { a, b, color });
     let star = |seg: &mut dyn FnMut(Vec3, Vec3), p: Vec3| {
@@ -165,8 +211,9 @@ pub fn light_gizmo(light: &Light, center: Vec3, radius: f32, color: [u8; 4]) -> 
         LightKind::Point { position } => star(&mut seg, position),
         LightKind::Directional { direction } => {
             let d = direction.normalize_or(Vec3::NEG_Z);
-            let tail = light_handle(light, center, radius);
-            let head = center - d * 1.05 * radius;
+            let tail = light_handle_at(light, center, radius, reach);
+            // The head stays short of the tail when the tail comes in close.
+            let head = center - d * 1.05f32.min(reach - 0.2) * radius;
             seg(tail, head);
             let (u, w) = basis(d);
             let back = head - d * 0.12 * radius;

@@ -549,3 +549,39 @@ fn the_inspector_waits_out_the_double_click_time() {
     click_at(&mut v, (130.0, 80.0), 8200.0);
     assert_eq!(v.picked, kept);
 }
+
+#[test]
+fn the_default_lights_handles_start_where_they_can_be_grabbed() {
+    let v = cube_viewer();
+    let s = v.settings().unwrap();
+    let (w, h) = (v.viewport[2], v.viewport[3]);
+    let (handles, _) = v.gizmos(&s);
+    let (_, center, radius) = v.frame().unwrap();
+    let mut off_before = 0;
+    for (i, _, p) in &handles {
+        let (x, y) = project_to_pixel(&s.camera, *p, w, h);
+        assert!(
+            (0.0..w).contains(&x) && (0.0..h).contains(&y),
+            "light {i}'s handle at ({x}, {y}) in a {w} x {h} view"
+        );
+        // The light's direction is what its handle says.
+        let l = &s.lights[*i];
+        if let meshlight_shading::LightKind::Directional { direction } = l.kind {
+            assert!(((center - *p).normalize() - direction.normalize()).length() < 1e-4);
+            let old = meshlight_viewer::light_handle(l, center, radius);
+            let (ox, oy) = project_to_pixel(&s.camera, old, w, h);
+            let view_z = s.camera.view().transform_point3(old).z;
+            if !((0.0..w).contains(&ox) && (0.0..h).contains(&oy)) || view_z >= 0.0 {
+                off_before += 1;
+            }
+        }
+    }
+    // At the full reach, the key light's handle is beside the eye.
+    assert!(off_before >= 1);
+    // Grabbed where it is drawn, it moves.
+    let (i, _, p) = handles[0];
+    let (x, y) = project_to_pixel(&s.camera, p, w, h);
+    let mut v = v;
+    v.cursor_moved(x, y);
+    assert_eq!(v.handle_under_cursor().map(|(k, _)| k), Some(i));
+}
