@@ -449,6 +449,6 @@ impl Viewer {
     #[must_use]
     pub fn inspector_due_in(&self, now_ms: f64) -> Option<f64> {
         (self.picked.is_some() && !self.inspector_shown(now_ms))
-            .then(|| self.picked_at_ms + DOUBLE_CLICK_MS - now_ms)
+            .then_some(self.picked_at_ms + DOUBLE_CLICK_MS - now_ms)
     }
 }
