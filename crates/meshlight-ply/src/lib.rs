@@ -44,6 +44,7 @@ mod builder;
 mod data;
 mod error;
 mod header;
+mod locate;
 mod mesh;
 pub mod output;
 mod read;

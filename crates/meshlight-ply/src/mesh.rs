@@ -188,7 +188,7 @@ pub fn read_mesh(
     let (mut data, positions) = read_impl(bytes, options, &VERTEX_ELEMENTS)?;
     let warnings = std::mem::take(&mut data.warnings);
     let header = data.header.clone();
-    let mesh = PlyMesh::build(data, positions)?;
+    let mesh = PlyMesh::build(data, positions).map_err(|e| crate::locate::place(bytes, e))?;
     Ok((header, mesh, warnings))
 }
 
@@ -220,7 +220,7 @@ pub fn read_mesh_with_rest(
     let warnings = std::mem::take(&mut data.warnings);
     let header = data.header.clone();
     let rest = split_rest(&mut data);
-    let mesh = PlyMesh::build(data, positions)?;
+    let mesh = PlyMesh::build(data, positions).map_err(|e| crate::locate::place(bytes, e))?;
     Ok((header, mesh, rest, warnings))
 }
 

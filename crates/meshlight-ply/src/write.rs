@@ -84,11 +84,20 @@ pub fn write<W: Write>(data: &PlyData, format: Format, mut w: W) -> Result<(), E
     let mut buf = Vec::with_capacity(FLUSH_BYTES + 4096);
     write_header(&data.header, &data.elements, format, &mut buf);
     for e in &data.elements {
-        // Rows of an element with no properties take no bytes and no lines.
-        let rows = if e.def.properties.is_empty() {
-            0
-        } else {
-            e.def.count as usize
+        // Rows of an element with no properties take no bytes in binary,
+        // and an empty line each in ascii (as the reader reads them).
+        let rows = match (e.def.properties.is_empty(), format) {
+            (true, Format::Ascii) => {
+                if e.def.count > u64::from(u32::MAX) {
+                    return Err(invalid(format!(
+                        "element '{}' has no properties and {} rows: too many empty lines to write",
+                        e.def.name, e.def.count
+                    )));
+                }
+                e.def.count as usize
+            }
+            (true, _) => 0,
+            (false, _) => e.def.count as usize,
         };
         for row in 0..rows {
             match format {

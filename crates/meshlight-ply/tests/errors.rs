@@ -246,3 +246,57 @@ fn errors_through_the_path_api_name_the_file() {
     assert!(matches!(e.kind, ErrorKind::Io(_)));
     assert!(e.to_string().contains("missing.ply"));
 }
+
+#[test]
+fn a_face_index_out_of_range_names_its_line_row_and_byte() {
+    // Ascii, with a blank line among the rows (skipped, as the reader does).
+    let text = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n\n0 1 0\n3 0 1 2\n3 0 1 7\n";
+    let e = read_mesh(text, &ReadOptions::new()).unwrap_err();
+    assert!(
+        matches!(e.kind, ErrorKind::IndexOutOfRange { index: 7, .. }),
+        "{e}"
+    );
+    assert_eq!(e.location.line, Some(15), "{e}");
+    assert_eq!(e.location.row, Some(1));
+    assert_eq!(e.location.element.as_deref(), Some("face"));
+    let at = text.iter().rposition(|&b| b == b'7').unwrap();
+    assert_eq!(e.location.offset, at as u64, "{e}");
+    // Binary, both byte orders, with a scalar before the list.
+    for big in [false, true] {
+        let fmt = if big {
+            "binary_big_endian"
+        } else {
+            "binary_little_endian"
+        };
+        let mut b = format!(
+            "ply\nformat {fmt} 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty uchar flags\nproperty list uchar int vertex_indices\nend_header\n"
+        )
+        .into_bytes();
+        let head = b.len();
+        let put = |b: &mut Vec<u8>, v: i32| {
+            b.extend_from_slice(&if big {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            });
+        };
+        for _ in 0..9 {
+            b.extend_from_slice(&[0, 0, 0, 0]);
+        }
+        for face in [[0, 1, 2], [0, 9, 2]] {
+            b.extend_from_slice(&[1, 3]);
+            for v in face {
+                put(&mut b, v);
+            }
+        }
+        let e = read_mesh(&b, &ReadOptions::new()).unwrap_err();
+        assert!(
+            matches!(e.kind, ErrorKind::IndexOutOfRange { index: 9, .. }),
+            "{e}"
+        );
+        // The second face's second index: 36 bytes of vertices, one face
+        // of 14 bytes, then flags, count and the first index.
+        assert_eq!(e.location.offset, (head + 36 + 14 + 2 + 4) as u64, "{e}");
+        assert_eq!(e.location.line, None);
+    }
+}

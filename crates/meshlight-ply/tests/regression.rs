@@ -111,6 +111,12 @@ fn property_less_element_with_a_huge_count() {
     let bytes = b"ply\r\nformat ascii 1.0\r\nelement vertex 18446744073709551615\r\nproperWWW ty double l\r\n\
 element face 18446744073709551615\r\nend_header\r\n";
     check(bytes);
-    let (_, mesh, _) = read_mesh(bytes, &ReadOptions::new()).expect("reads, with warnings");
-    assert!(mesh.positions.is_empty() && mesh.faces.is_empty());
+    // Each row of an element without properties takes a line (issue 15):
+    // the missing lines are the end of the file, found at once, with no
+    // allocation by the count.
+    let e = read_mesh(bytes, &ReadOptions::new()).expect_err("no rows");
+    assert!(
+        matches!(e.kind, meshlight_ply::ErrorKind::UnexpectedEof { .. }),
+        "{e}"
+    );
 }
