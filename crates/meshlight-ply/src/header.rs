@@ -17,13 +17,47 @@ pub enum PropertyType {
     },
 }
 
-/// One `property` line.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// One `property` line. Two are equal when their names and types are (the
+/// spelling is how the file wrote them, not what they are).
+#[derive(Debug, Clone, Eq)]
 pub struct PropertyDef {
     /// The property name.
     pub name: String,
     /// Its type.
     pub ty: PropertyType,
+    /// How the file spelled its type names, so a writer can keep them.
+    pub spelling: Spelling,
+}
+
+impl PartialEq for PropertyDef {
+    fn eq(&self, o: &PropertyDef) -> bool {
+        self.name == o.name && self.ty == o.ty
+    }
+}
+
+/// Which of the two names of each type a `property` line used: the classic
+/// ones (`uchar`, `float`) or the sized ones (`uint8`, `float32`). For a
+/// scalar only `item` counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub struct Spelling {
+    /// The list count's type was written with its sized name.
+    pub count_sized: bool,
+    /// The (item) type was written with its sized name.
+    pub item_sized: bool,
+}
+
+/// Where a `comment` or `obj_info` line stood in the header, so a writer
+/// can put it back there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct NotePlace {
+    /// An `obj_info` line (else a `comment`).
+    pub obj_info: bool,
+    /// Its index in [`Header::comments`] or [`Header::obj_info`].
+    pub index: usize,
+    /// Elements declared before it.
+    pub elements: usize,
+    /// Properties of the last of those declared before it.
+    pub properties: usize,
 }
 
 impl PropertyDef {
@@ -33,6 +67,7 @@ impl PropertyDef {
         PropertyDef {
             name: name.to_owned(),
             ty: PropertyType::Scalar(ty),
+            spelling: Spelling::default(),
         }
     }
 
@@ -42,6 +77,7 @@ impl PropertyDef {
         PropertyDef {
             name: name.to_owned(),
             ty: PropertyType::List { count, item },
+            spelling: Spelling::default(),
         }
     }
 }
@@ -88,8 +124,9 @@ impl ElementDef {
     }
 }
 
-/// A parsed header.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// A parsed header. Two are equal when they declare the same format,
+/// elements and notes (where the notes stood and the line ends are layout).
+#[derive(Debug, Clone, Eq)]
 pub struct Header {
     /// The body encoding.
     pub format: Format,
@@ -99,6 +136,21 @@ pub struct Header {
     pub comments: Vec<String>,
     /// `obj_info` lines, without the keyword.
     pub obj_info: Vec<String>,
+    /// Where each comment and `obj_info` line stood, in file order (empty
+    /// for a header made in memory: the writer then puts them first).
+    pub note_places: Vec<NotePlace>,
+    /// The header's lines ended in CR LF (a writer keeps them, and ends
+    /// ascii rows so too).
+    pub crlf: bool,
+}
+
+impl PartialEq for Header {
+    fn eq(&self, o: &Header) -> bool {
+        self.format == o.format
+            && self.elements == o.elements
+            && self.comments == o.comments
+            && self.obj_info == o.obj_info
+    }
 }
 
 impl Header {
@@ -110,6 +162,8 @@ impl Header {
             elements: Vec::new(),
             comments: Vec::new(),
             obj_info: Vec::new(),
+            note_places: Vec::new(),
+            crlf: false,
         }
     }
 
@@ -277,6 +331,8 @@ pub(crate) fn parse_header(bytes: &[u8], warnings: &mut Warnings) -> Result<Pars
                 if format.is_none() {
                     p.warn(WarningKind::CommentBeforeFormat)?;
                 }
+                let place = note_place(&header, false, header.comments.len());
+                header.note_places.push(place);
                 header.comments.push(rest_after_keyword(body, 7));
             }
             b"obj_info" => {
@@ -285,6 +341,8 @@ pub(crate) fn parse_header(bytes: &[u8], warnings: &mut Warnings) -> Result<Pars
                 } else if !header.elements.is_empty() {
                     p.warn(WarningKind::ObjInfoAfterElement)?;
                 }
+                let place = note_place(&header, true, header.obj_info.len());
+                header.note_places.push(place);
                 header.obj_info.push(rest_after_keyword(body, 8));
             }
             b"format" => {
@@ -359,6 +417,7 @@ pub(crate) fn parse_header(bytes: &[u8], warnings: &mut Warnings) -> Result<Pars
                 if line_end == LineEnd::Eof {
                     p.warn(WarningKind::NoFinalNewline)?;
                 }
+                header.crlf = first_end == LineEnd::CrLf;
                 return Ok(ParsedHeader {
                     header,
                     body_offset,
@@ -405,11 +464,18 @@ fn parse_property<'b>(
     const SCALAR: &str = "'property <type> <name>'";
     const LIST: &str = "'property list <count type> <item type> <name>'";
     let first = toks.next().ok_or_else(|| p.syntax(SCALAR, body))?;
+    let sized = |t: &[u8]| t.last().is_some_and(u8::is_ascii_digit);
+    let mut spelling = Spelling::default();
     let (ty, shape) = if first == b"list" {
-        let count = parse_type(p, toks.next().ok_or_else(|| p.syntax(LIST, body))?)?;
-        let item = parse_type(p, toks.next().ok_or_else(|| p.syntax(LIST, body))?)?;
+        let c = toks.next().ok_or_else(|| p.syntax(LIST, body))?;
+        let count = parse_type(p, c)?;
+        let i = toks.next().ok_or_else(|| p.syntax(LIST, body))?;
+        let item = parse_type(p, i)?;
+        spelling.count_sized = sized(c);
+        spelling.item_sized = sized(i);
         (PropertyType::List { count, item }, LIST)
     } else {
+        spelling.item_sized = sized(first);
         (PropertyType::Scalar(parse_type(p, first)?), SCALAR)
     };
     let name = toks.next().ok_or_else(|| p.syntax(shape, body))?;
@@ -419,5 +485,16 @@ fn parse_property<'b>(
     Ok(PropertyDef {
         name: String::from_utf8_lossy(name).into_owned(),
         ty,
+        spelling,
     })
+}
+
+/// The place of a note line about to be added to `header`.
+fn note_place(header: &Header, obj_info: bool, index: usize) -> NotePlace {
+    NotePlace {
+        obj_info,
+        index,
+        elements: header.elements.len(),
+        properties: header.elements.last().map_or(0, |e| e.properties.len()),
+    }
 }

@@ -55,7 +55,7 @@ pub use data::{
     Column, ColumnVec, ElementData, ListColumn, ListLengths, PlyData, PropertyData, Scalar,
 };
 pub use error::{Error, ErrorDetail, ErrorKind, Location, Warning, WarningKind};
-pub use header::{ElementDef, Header, PropertyDef, PropertyType};
+pub use header::{ElementDef, Header, NotePlace, PropertyDef, PropertyType, Spelling};
 pub use mesh::{Faces, MeshRest, PlyMesh, read_mesh, read_mesh_with_rest};
 pub use read::{FileBytes, Parallel, ReadOptions, read, read_file, read_header};
 pub use types::{Format, ScalarType};

@@ -114,6 +114,22 @@ impl ScalarType {
         }
     }
 
+    /// The sized name (`uint8`, `float32`, ...), the other spelling the
+    /// format allows.
+    #[must_use]
+    pub fn sized_name(self) -> &'static str {
+        match self {
+            ScalarType::I8 => "int8",
+            ScalarType::U8 => "uint8",
+            ScalarType::I16 => "int16",
+            ScalarType::U16 => "uint16",
+            ScalarType::I32 => "int32",
+            ScalarType::U32 => "uint32",
+            ScalarType::F32 => "float32",
+            ScalarType::F64 => "float64",
+        }
+    }
+
     /// Size in bytes in a binary body.
     #[must_use]
     pub fn size(self) -> usize {

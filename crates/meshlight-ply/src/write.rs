@@ -9,7 +9,7 @@ use std::path::Path;
 
 use crate::data::{ElementData, ListColumn, PlyData, PropertyData, Scalar};
 use crate::error::{Error, ErrorKind, Location};
-use crate::header::{Header, PropertyType};
+use crate::header::{Header, NotePlace, PropertyType};
 use crate::types::{Format, ScalarType};
 use crate::{with_column, with_scalar_type};
 
@@ -25,27 +25,107 @@ fn io_err(e: &std::io::Error) -> Error {
 
 /// Writes the header text for `header` in `format`.
 fn write_header(header: &Header, elements: &[ElementData], format: Format, out: &mut Vec<u8>) {
+    let start = out.len();
+    write_header_lf(header, elements, format, out);
+    // A header read with CR LF line ends is written with them.
+    if header.crlf {
+        let lf = out.split_off(start);
+        for &b in &lf {
+            if b == b'\n' {
+                out.push(b'\r');
+            }
+            out.push(b);
+        }
+    }
+}
+
+fn write_header_lf(header: &Header, elements: &[ElementData], format: Format, out: &mut Vec<u8>) {
     out.extend_from_slice(b"ply\n");
     out.extend_from_slice(format!("format {} 1.0\n", format.keyword()).as_bytes());
-    for c in &header.comments {
-        out.extend_from_slice(format!("comment {}\n", single_line(c)).as_bytes());
-    }
-    for c in &header.obj_info {
-        out.extend_from_slice(format!("obj_info {}\n", single_line(c)).as_bytes());
-    }
-    for e in elements {
+    // Comments and obj_info go back where the file had them, when the
+    // places still describe these elements; otherwise first.
+    let places = note_places(header, elements);
+    let note = |out: &mut Vec<u8>, n: &NotePlace| {
+        let (key, text) = if n.obj_info {
+            ("obj_info", &header.obj_info[n.index])
+        } else {
+            ("comment", &header.comments[n.index])
+        };
+        out.extend_from_slice(format!("{key} {}\n", single_line(text)).as_bytes());
+    };
+    let notes_at = |out: &mut Vec<u8>, elements: usize, properties: usize| {
+        for n in places
+            .iter()
+            .filter(|n| n.elements == elements && n.properties == properties)
+        {
+            note(out, n);
+        }
+    };
+    notes_at(out, 0, 0);
+    for (k, e) in elements.iter().enumerate() {
         out.extend_from_slice(format!("element {} {}\n", e.def.name, e.def.count).as_bytes());
-        for p in &e.def.properties {
+        notes_at(out, k + 1, 0);
+        for (j, p) in e.def.properties.iter().enumerate() {
+            let name = |t: ScalarType, sized: bool| if sized { t.sized_name() } else { t.name() };
             let line = match p.ty {
-                PropertyType::Scalar(t) => format!("property {t} {}\n", p.name),
-                PropertyType::List { count, item } => {
-                    format!("property list {count} {item} {}\n", p.name)
+                PropertyType::Scalar(t) => {
+                    format!("property {} {}\n", name(t, p.spelling.item_sized), p.name)
                 }
+                PropertyType::List { count, item } => format!(
+                    "property list {} {} {}\n",
+                    name(count, p.spelling.count_sized),
+                    name(item, p.spelling.item_sized),
+                    p.name
+                ),
             };
             out.extend_from_slice(line.as_bytes());
+            notes_at(out, k + 1, j + 1);
         }
     }
     out.extend_from_slice(b"end_header\n");
+}
+
+/// The header's note places when they name every comment and obj_info
+/// line once and fit these elements (obj_info always before the
+/// elements); else all of them first, comments then obj_info.
+fn note_places(header: &Header, elements: &[ElementData]) -> Vec<NotePlace> {
+    let (nc, no) = (header.comments.len(), header.obj_info.len());
+    let p = &header.note_places;
+    let fits = |n: &NotePlace| {
+        n.elements <= elements.len()
+            && (n.elements == 0 && n.properties == 0
+                || n.elements > 0 && n.properties <= elements[n.elements - 1].def.properties.len())
+    };
+    let seen = |obj: bool, len: usize| {
+        let mut v: Vec<usize> = p
+            .iter()
+            .filter(|n| n.obj_info == obj)
+            .map(|n| n.index)
+            .collect();
+        v.sort_unstable();
+        v == (0..len).collect::<Vec<_>>()
+    };
+    if p.len() == nc + no && seen(false, nc) && seen(true, no) && p.iter().all(fits) {
+        // obj_info belongs before the elements (readers warn otherwise).
+        return p
+            .iter()
+            .map(|n| NotePlace {
+                elements: if n.obj_info { 0 } else { n.elements },
+                properties: if n.obj_info { 0 } else { n.properties },
+                ..*n
+            })
+            .collect();
+    }
+    let first = |obj_info: bool, index: usize| NotePlace {
+        obj_info,
+        index,
+        elements: 0,
+        properties: 0,
+    };
+    (0..nc)
+        .map(|i| first(false, i))
+        .chain((0..no).map(|i| first(true, i)))
+        .collect()
 }
 
 fn single_line(s: &str) -> String {
@@ -101,7 +181,7 @@ pub fn write<W: Write>(data: &PlyData, format: Format, mut w: W) -> Result<(), E
         };
         for row in 0..rows {
             match format {
-                Format::Ascii => ascii_row(e, row, &mut buf)?,
+                Format::Ascii => ascii_row(e, row, data.header.crlf, &mut buf)?,
                 Format::BinaryLittleEndian => binary_row(e, row, false, &mut buf)?,
                 Format::BinaryBigEndian => binary_row(e, row, true, &mut buf)?,
             }
@@ -205,7 +285,7 @@ macro_rules! ascii_float {
 }
 ascii_float!(f32, f64);
 
-fn ascii_row(e: &ElementData, row: usize, out: &mut Vec<u8>) -> Result<(), Error> {
+fn ascii_row(e: &ElementData, row: usize, crlf: bool, out: &mut Vec<u8>) -> Result<(), Error> {
     let mut first = true;
     let mut sep = |out: &mut Vec<u8>| {
         if !first {
@@ -233,6 +313,9 @@ fn ascii_row(e: &ElementData, row: usize, out: &mut Vec<u8>) -> Result<(), Error
                 )));
             }
         }
+    }
+    if crlf {
+        out.push(b'\r');
     }
     out.push(b'\n');
     Ok(())

@@ -105,6 +105,70 @@ fn corpus_files_round_trip_in_every_format() {
 }
 
 #[test]
+fn a_clean_binary_file_written_in_its_own_format_comes_back_byte_identical() {
+    // Every corpus file read without a warning: the header keeps its own
+    // comment places, type spellings and line ends (issue 18).
+    let dir = common::corpus_dir();
+    let manifest = std::fs::read_to_string(dir.join("MANIFEST.tsv")).expect("manifest");
+    let mut n = 0;
+    for line in manifest.lines().skip(1) {
+        let file = line.split('\t').next().expect("file column");
+        let bytes = std::fs::read(dir.join(file)).expect("file");
+        let Ok(data) = read(&bytes, &ReadOptions::new().with_strict(true)) else {
+            continue;
+        };
+        if data.header.format == Format::Ascii {
+            // Ascii: the header comes back line for line (the values are
+            // checked above).
+            let out = write_bytes(&data, Format::Ascii);
+            let head = |b: &[u8]| {
+                let end = b.windows(10).position(|w| w == b"end_header").expect("end");
+                b[..end].to_vec()
+            };
+            assert_eq!(
+                String::from_utf8_lossy(&head(&out)),
+                String::from_utf8_lossy(&head(&bytes)),
+                "{file}"
+            );
+            continue;
+        }
+        assert!(write_bytes(&data, data.header.format) == bytes, "{file}");
+        n += 1;
+    }
+    assert!(n >= 40, "only {n} binary files");
+}
+
+#[test]
+fn comments_spellings_and_line_ends_stay_where_the_file_had_them() {
+    let text = b"ply\r\nformat ascii 1.0\r\ncomment made by hand\r\nobj_info scanner 7\r\nelement vertex 1\r\ncomment inside vertex\r\nproperty float32 x\r\nproperty uint8 c\r\ncomment after c\r\nelement face 1\r\nproperty list uint8 int32 vertex_indices\r\nend_header\r\n1.5 7\r\n3 0 0 0\r\n";
+    let data = read(text, &ReadOptions::new()).expect("read");
+    assert!(data.warnings.is_empty(), "{:?}", data.warnings);
+    assert_eq!(write_bytes(&data, Format::Ascii), text.to_vec());
+    // As binary, the same header lines with the new format line.
+    let bin = write_bytes(&data, Format::BinaryLittleEndian);
+    let want = String::from_utf8_lossy(text)
+        .split("end_header")
+        .next()
+        .unwrap()
+        .replace("format ascii", "format binary_little_endian");
+    assert!(String::from_utf8_lossy(&bin).starts_with(&want));
+    // A header made in memory keeps the classic layout: notes first.
+    let mut h = data.header.clone();
+    h.note_places.clear();
+    let moved = PlyData {
+        header: h,
+        ..data.clone()
+    };
+    let out = String::from_utf8_lossy(&write_bytes(&moved, Format::Ascii)).into_owned();
+    assert!(
+        out.starts_with(
+            "ply\r\nformat ascii 1.0\r\ncomment made by hand\r\ncomment inside vertex\r\n"
+        ),
+        "{out}"
+    );
+}
+
+#[test]
 fn write_file_replaces_atomically_and_cleans_up_on_failure() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("out.ply");
