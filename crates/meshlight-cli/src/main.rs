@@ -982,6 +982,12 @@ fn print_mesh_report(name: &str, r: &meshlight_pipeline::MeshReport) {
             r.not_written.join(", ")
         );
     }
+    if !r.changed.is_empty() {
+        eprintln!(
+            "note: {name}: written differently from the file: {}",
+            r.changed.join("; ")
+        );
+    }
 }
 
 /// Reads the input with `read` (a reader of `meshlight_ply`), with a progress bar on a terminal.

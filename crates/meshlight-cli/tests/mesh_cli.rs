@@ -302,9 +302,10 @@ fn the_mesh_pipeline_keeps_other_properties_and_elements() {
     }
 }
 
-/// A property the mesh writes itself (here a lone `u`, beside the `s t` pair
-/// the mesh takes as texture coordinates and writes as `u v`) cannot be kept
-/// under the same name: a note names it, and the file stays valid.
+/// A property the mesh writes itself (here a lone `nx`, beside the normals
+/// the mesh computes and writes as `nx ny nz`) cannot be kept under the same
+/// name: a note names it, and the file stays valid. Texture coordinates
+/// keep the file's names (`s t`), so a lone `u` beside them is kept.
 #[test]
 fn a_property_the_mesh_writes_itself_is_named_not_repeated() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -312,9 +313,9 @@ fn a_property_the_mesh_writes_itself_is_named_not_repeated() {
     std::fs::write(
         &src,
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
-         property float z\nproperty float s\nproperty float t\nproperty float u\n\
+         property float z\nproperty float s\nproperty float t\nproperty float u\nproperty float nx\n\
          element face 1\nproperty list uchar int vertex_indices\nend_header\n\
-         0 0 0 0 0 9\n1 0 0 1 0 9\n0 1 0 0 1 9\n3 0 1 2\n",
+         0 0 0 0 0 9 5\n1 0 0 1 0 9 5\n0 1 0 0 1 9 5\n3 0 1 2\n",
     )
     .expect("write");
     let out = dir.path().join("out.ply");
@@ -327,13 +328,63 @@ fn a_property_the_mesh_writes_itself_is_named_not_repeated() {
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     assert!(
-        stderr.contains("not written: vertex.u (the mesh writes its own)"),
+        stderr.contains("not written: vertex.nx (the mesh writes its own)"),
         "{stderr}"
     );
     let v = info(&out);
     assert_eq!(
         property_names(&v, 0),
-        ["x", "y", "z", "nx", "ny", "nz", "u", "v"]
+        ["x", "y", "z", "nx", "ny", "nz", "s", "t", "u"]
+    );
+}
+
+/// The mesh pipeline keeps the file's names and types where the values
+/// allow (issue 18): `vertex_index`, `uint8` counts and `uint` indices,
+/// double coordinates, float `diffuse_` colours without alpha; and a note
+/// names what it could not keep.
+#[test]
+fn the_mesh_pipeline_keeps_the_files_names_and_types() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let src = dir.path().join("layout.ply");
+    std::fs::write(
+        &src,
+        "ply\nformat ascii 1.0\ncomment hand made\nelement vertex 3\nproperty double x\n\
+         property double y\nproperty double z\nproperty float diffuse_red\n\
+         property float diffuse_green\nproperty float diffuse_blue\nproperty float confidence\n\
+         element face 1\nproperty list uint8 uint vertex_index\nend_header\n\
+         0 0 0 1 0 0 0.5\n1 0 0 0 1 0 0.25\n0 1 0 0 0 1 1\n3 0 1 2\n",
+    )
+    .expect("write");
+    let out = dir.path().join("out.ply");
+    let run = meshlight(&[
+        "convert",
+        src.to_str().expect("utf-8"),
+        out.to_str().expect("utf-8"),
+        "--normals",
+        "smooth",
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    let text = std::fs::read_to_string(&out).expect("output");
+    let header = text.split("end_header").next().expect("header");
+    for line in [
+        "comment hand made",
+        "property double x",
+        "property float diffuse_red",
+        "property float confidence",
+        "property list uint8 uint vertex_index",
+    ] {
+        assert!(header.contains(line), "{line} in\n{header}");
+    }
+    assert!(
+        !header.contains("alpha") && !header.contains("vertex_indices"),
+        "{header}"
+    );
+    assert!(!header.contains("property uchar"), "{header}");
+    // Float colours come back from their 8-bit values: said in a note.
+    assert!(
+        stderr.contains("written differently from the file: vertex colours written as float"),
+        "{stderr}"
     );
 }
 

@@ -66,6 +66,10 @@ pub struct MeshReport {
     pub not_written: Vec<String>,
     /// What orienting did, when it was asked for.
     pub orientation: Option<meshlight_mesh::Orientation>,
+    /// Where the written mesh names or stores something differently from
+    /// the file (a type that cannot hold the values, float colours written
+    /// from their 8-bit values), in words, for a note.
+    pub changed: Vec<String>,
 }
 
 /// Runs the mesh pipeline and builds the PLY data to write.
@@ -96,6 +100,7 @@ pub fn convert(
         not_written: Vec::new(),
         non_finite: (skipped.vertices, skipped.faces),
         orientation: None,
+        changed: Vec::new(),
     };
     // The file's rows, before non-finite vertices and their faces were left out.
     let mut rest = Rest::of(
@@ -194,7 +199,14 @@ pub fn convert(
         attributes,
         face_colors,
     };
-    Ok((to_ply(header, mesh, rest, &mut report.not_written)?, report))
+    let data = to_ply(
+        header,
+        mesh,
+        rest,
+        &mut report.not_written,
+        &mut report.changed,
+    )?;
+    Ok((data, report))
 }
 
 fn scalar(name: &str, ty: ScalarType) -> PropertyDef {
@@ -295,14 +307,178 @@ struct MeshBuffers {
     face_colors: Option<Vec<[u8; 4]>>,
 }
 
-/// A mesh as PLY elements: `vertex` (x y z, then nx ny nz, red green blue alpha, u v
-/// when present) and `face` (`vertex_indices`, then red green blue, and alpha
-/// unless every face is opaque, when the faces have colours).
+/// A colour group as the file has it: `red green blue [alpha]` or the
+/// `diffuse_` ones, and their type.
+#[derive(Clone, Copy)]
+struct ColorLayout {
+    prefix: &'static str,
+    alpha: bool,
+    ty: ScalarType,
+}
+
+/// How the input names and types what the mesh pipeline writes back, so
+/// the output keeps it: element names, coordinate and normal types, the
+/// colour and texture-coordinate groups, the face list's name and types.
+struct FileLayout {
+    vertex: String,
+    position: ScalarType,
+    normal: ScalarType,
+    color: Option<ColorLayout>,
+    uv: [String; 2],
+    uv_ty: ScalarType,
+    face: String,
+    index_name: String,
+    index_types: Option<(ScalarType, ScalarType)>,
+    face_color: Option<ColorLayout>,
+}
+
+impl FileLayout {
+    fn of(header: &Header) -> FileLayout {
+        let element = |names: &[&str]| {
+            names
+                .iter()
+                .find_map(|n| header.elements.iter().find(|e| e.name == *n))
+        };
+        let vertex = element(&["vertex", "point", "vertices", "points"]);
+        let face = element(&["face", "faces"]);
+        let scalar_of = |e: Option<&ElementDef>, n: &str| {
+            e.and_then(|e| e.properties.iter().find(|p| p.name == n))
+                .and_then(|p| match p.ty {
+                    meshlight_ply::PropertyType::Scalar(t) => Some(t),
+                    meshlight_ply::PropertyType::List { .. } => None,
+                })
+        };
+        let color = |e: Option<&ElementDef>| {
+            ["", "diffuse_"].into_iter().find_map(|prefix| {
+                let ty = scalar_of(e, &format!("{prefix}red"))?;
+                scalar_of(e, &format!("{prefix}green"))?;
+                scalar_of(e, &format!("{prefix}blue"))?;
+                Some(ColorLayout {
+                    prefix,
+                    alpha: scalar_of(e, &format!("{prefix}alpha")).is_some(),
+                    ty,
+                })
+            })
+        };
+        let uv = [
+            ["u", "v"],
+            ["s", "t"],
+            ["texture_u", "texture_v"],
+            ["texture_s", "texture_t"],
+        ]
+        .into_iter()
+        .find(|g| g.iter().all(|n| scalar_of(vertex, n).is_some()))
+        .unwrap_or(["u", "v"]);
+        let index = face.and_then(|f| {
+            f.properties
+                .iter()
+                .find(|p| p.name == "vertex_indices" || p.name == "vertex_index")
+        });
+        FileLayout {
+            vertex: vertex.map_or("vertex".into(), |e| e.name.clone()),
+            position: scalar_of(vertex, "x").unwrap_or(ScalarType::F32),
+            normal: scalar_of(vertex, "nx").unwrap_or(ScalarType::F32),
+            color: color(vertex),
+            uv_ty: scalar_of(vertex, uv[0]).unwrap_or(ScalarType::F32),
+            uv: uv.map(str::to_owned),
+            face: face.map_or("face".into(), |e| e.name.clone()),
+            index_name: index.map_or("vertex_indices".into(), |p| p.name.clone()),
+            index_types: index.and_then(|p| match p.ty {
+                meshlight_ply::PropertyType::List { count, item } => Some((count, item)),
+                meshlight_ply::PropertyType::Scalar(_) => None,
+            }),
+            face_color: color(face),
+        }
+    }
+}
+
+/// Float columns of `k`-th components in the file's float type (f32 or
+/// f64); any other type is written as float, and said in `changed`.
+fn float_columns<const N: usize>(
+    names: [&str; N],
+    values: &[[f32; N]],
+    ty: ScalarType,
+    what: &str,
+    props: &mut Vec<PropertyDef>,
+    cols: &mut Vec<PropertyData>,
+    changed: &mut Vec<String>,
+) {
+    let ty = match ty {
+        ScalarType::F32 | ScalarType::F64 => ty,
+        other => {
+            changed.push(format!("{what} written as float (the file has {other})"));
+            ScalarType::F32
+        }
+    };
+    for (k, name) in names.iter().enumerate() {
+        props.push(scalar(name, ty));
+        cols.push(PropertyData::Scalar(if ty == ScalarType::F64 {
+            Column::F64(values.iter().map(|p| f64::from(p[k])).collect())
+        } else {
+            Column::F32(values.iter().map(|p| p[k]).collect())
+        }));
+    }
+}
+
+/// A colour group's columns from RGBA bytes, in the file's names and type:
+/// uchar exactly; float as byte / 255 (said in `changed`, since the file's
+/// floats were read to 8 bits); alpha only when the file has it, or when
+/// some colour is not opaque.
+fn color_columns(
+    colors: &[[u8; 4]],
+    layout: Option<ColorLayout>,
+    what: &str,
+    props: &mut Vec<PropertyDef>,
+    cols: &mut Vec<PropertyData>,
+    changed: &mut Vec<String>,
+) {
+    let l = layout.unwrap_or(ColorLayout {
+        prefix: "",
+        alpha: false,
+        ty: ScalarType::U8,
+    });
+    let alpha = l.alpha || colors.iter().any(|c| c[3] != 255);
+    let ty = match l.ty {
+        ScalarType::U8 => ScalarType::U8,
+        ScalarType::F32 | ScalarType::F64 => {
+            changed.push(format!(
+                "{what} colours written as {} from their 8-bit values (byte / 255)",
+                l.ty
+            ));
+            l.ty
+        }
+        other => {
+            changed.push(format!(
+                "{what} colours written as uchar (the file has {other})"
+            ));
+            ScalarType::U8
+        }
+    };
+    for (k, channel) in ["red", "green", "blue", "alpha"].iter().enumerate() {
+        if k == 3 && !alpha {
+            continue;
+        }
+        props.push(scalar(&format!("{}{channel}", l.prefix), ty));
+        let bytes = colors.iter().map(|c| c[k]);
+        cols.push(PropertyData::Scalar(match ty {
+            ScalarType::F32 => Column::F32(bytes.map(|b| f32::from(b) / 255.0).collect()),
+            ScalarType::F64 => Column::F64(bytes.map(|b| f64::from(b) / 255.0).collect()),
+            _ => Column::U8(bytes.collect()),
+        }));
+    }
+}
+
+/// A mesh as PLY elements, named and typed as the input has them where the
+/// values allow (see [`FileLayout`]): the vertex element (x y z, then
+/// normals, the colour group and the texture coordinates when present) and
+/// the face element (the index list, then the face colours). What cannot
+/// keep the file's form is said in `changed`.
 fn to_ply(
     header: &Header,
     mesh: MeshBuffers,
     rest: Rest,
     dropped: &mut Vec<String>,
+    changed: &mut Vec<String>,
 ) -> Result<PlyData, PipelineError> {
     let MeshBuffers {
         positions,
@@ -315,120 +491,180 @@ fn to_ply(
     if i32::try_from(n).is_err() {
         return Err(PipelineError::TooManyVertices);
     }
+    let layout = FileLayout::of(header);
     let mut props = Vec::new();
     let mut cols = Vec::new();
-    let axis3 = |names: [&str; 3],
-                 v: &[Vec3],
-                 props: &mut Vec<PropertyDef>,
-                 cols: &mut Vec<PropertyData>| {
-        for (k, name) in names.iter().enumerate() {
-            props.push(scalar(name, ScalarType::F32));
-            cols.push(PropertyData::Scalar(Column::F32(
-                v.iter().map(|p| p[k]).collect(),
-            )));
-        }
-    };
-    axis3(["x", "y", "z"], &positions, &mut props, &mut cols);
+    let p3: &[[f32; 3]] = bytemuck::cast_slice(&positions);
+    float_columns(
+        ["x", "y", "z"],
+        p3,
+        layout.position,
+        "x y z",
+        &mut props,
+        &mut cols,
+        changed,
+    );
     if let Some(normals) = &attributes.normals {
-        axis3(["nx", "ny", "nz"], normals, &mut props, &mut cols);
+        float_columns(
+            ["nx", "ny", "nz"],
+            bytemuck::cast_slice(normals),
+            layout.normal,
+            "nx ny nz",
+            &mut props,
+            &mut cols,
+            changed,
+        );
     }
     if let Some(colors) = &attributes.colors {
-        for (k, name) in ["red", "green", "blue", "alpha"].iter().enumerate() {
-            props.push(scalar(name, ScalarType::U8));
-            cols.push(PropertyData::Scalar(Column::U8(
-                colors.iter().map(|c| c[k]).collect(),
-            )));
-        }
+        color_columns(
+            colors,
+            layout.color,
+            "vertex",
+            &mut props,
+            &mut cols,
+            changed,
+        );
     }
     if let Some(uvs) = &attributes.uvs {
-        for (k, name) in ["u", "v"].iter().enumerate() {
-            props.push(scalar(name, ScalarType::F32));
-            cols.push(PropertyData::Scalar(Column::F32(
-                uvs.iter().map(|c| c[k]).collect(),
-            )));
-        }
+        let [u, v] = &layout.uv;
+        float_columns(
+            [u.as_str(), v.as_str()],
+            bytemuck::cast_slice(uvs),
+            layout.uv_ty,
+            "texture coordinates",
+            &mut props,
+            &mut cols,
+            changed,
+        );
     }
     let vertex = ElementData {
         def: ElementDef {
-            name: "vertex".into(),
+            name: layout.vertex.clone(),
             count: n as u64,
             properties: props,
         },
         properties: cols,
     };
-    let values = Column::I32(bytemuck::allocation::cast_vec(indices));
-    let (rows, list, max_len) = match offsets {
-        None => {
-            let rows = values.len() / 3;
-            (
-                rows,
-                ListColumn {
-                    lengths: ListLengths::Fixed(3),
-                    values,
-                    rows,
-                },
-                3,
-            )
-        }
+    let (rows, max_len) = match &offsets {
+        None => (indices.len() / 3, 3u64),
         Some(o) => {
             let max = o.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
-            let l = ListColumn::from_offsets(o.iter().map(|&x| u64::from(x)).collect(), values);
-            (l.rows, l, max)
+            (o.len() - 1, u64::from(max))
         }
     };
-    let count_type = if max_len <= 255 {
+    // The file's list types when they hold these faces; else uchar (or
+    // uint) counts and int indices, said in `changed`.
+    let fits = |t: ScalarType, v: u64| {
+        t.int_range()
+            .is_some_and(|(lo, hi)| lo <= 0 && v <= u64::try_from(hi).unwrap_or(0))
+    };
+    let default_count = if max_len <= 255 {
         ScalarType::U8
     } else {
         ScalarType::U32
     };
-    let face = ElementData {
+    let (count_type, item_type) = match layout.index_types {
+        Some((c, i)) => {
+            let c = if fits(c, max_len) {
+                c
+            } else {
+                changed.push(format!(
+                    "face list counts written as {default_count} (the file's {c} cannot hold {max_len})"
+                ));
+                default_count
+            };
+            let i = if fits(i, n.saturating_sub(1) as u64) {
+                i
+            } else {
+                changed.push(format!(
+                    "face indices written as int (the file's {i} cannot hold {})",
+                    n.saturating_sub(1)
+                ));
+                ScalarType::I32
+            };
+            (c, i)
+        }
+        None => (default_count, ScalarType::I32),
+    };
+    let values = index_column(indices, item_type);
+    let list = match offsets {
+        None => ListColumn {
+            lengths: ListLengths::Fixed(3),
+            values,
+            rows,
+        },
+        Some(o) => ListColumn::from_offsets(o.iter().map(|&x| u64::from(x)).collect(), values),
+    };
+    let mut face = ElementData {
         def: ElementDef {
-            name: "face".into(),
+            name: layout.face.clone(),
             count: rows as u64,
-            properties: vec![PropertyDef::list(
-                "vertex_indices",
-                count_type,
-                ScalarType::I32,
-            )],
+            properties: vec![PropertyDef::list(&layout.index_name, count_type, item_type)],
         },
         properties: vec![PropertyData::List(list)],
     };
-    let mut face = face;
     if let Some(colors) = &face_colors {
-        let opaque = colors.iter().all(|c| c[3] == 255);
-        let names = ["red", "green", "blue", "alpha"];
-        for (k, name) in names.iter().enumerate().take(if opaque { 3 } else { 4 }) {
-            face.def.properties.push(scalar(name, ScalarType::U8));
-            face.properties.push(PropertyData::Scalar(Column::U8(
-                colors.iter().map(|c| c[k]).collect(),
-            )));
-        }
+        let (mut p, mut c) = (Vec::new(), Vec::new());
+        color_columns(colors, layout.face_color, "face", &mut p, &mut c, changed);
+        face.def.properties.extend(p);
+        face.properties.extend(c);
     }
     let mut vertex = vertex;
     append(&mut vertex, rest.vertex, dropped);
     append(&mut face, rest.face, dropped);
     // A point cloud stays one: no face element the file did not have.
-    let had_faces = header.elements.iter().any(|e| e.name == "face");
+    let had_faces = header.elements.iter().any(|e| e.name == layout.face);
     let mut elements = vec![vertex];
     if had_faces || face.def.count > 0 {
         elements.push(face);
     }
     for e in rest.others {
-        if e.def.name == "vertex" || e.def.name == "face" {
+        if e.def.name == layout.vertex || e.def.name == layout.face {
             dropped.push(format!("element {} (the mesh writes its own)", e.def.name));
         } else {
             elements.push(e);
         }
     }
+    // A property written with the file's name and type keeps its spelling
+    // of the type (uint8, float32).
+    for e in &mut elements {
+        let Some(file) = header.elements.iter().find(|f| f.name == e.def.name) else {
+            continue;
+        };
+        for p in &mut e.def.properties {
+            if let Some(fp) = file
+                .properties
+                .iter()
+                .find(|f| f.name == p.name && f.ty == p.ty)
+            {
+                p.spelling = fp.spelling;
+            }
+        }
+    }
     let mut h = Header::new(header.format);
     h.comments = header.comments.clone();
     h.obj_info = header.obj_info.clone();
+    h.crlf = header.crlf;
     h.elements = elements.iter().map(|e| e.def.clone()).collect();
     Ok(PlyData {
         header: h,
         elements,
         warnings: Vec::new(),
     })
+}
+
+/// The face indices in the list's item type (each checked to fit by the
+/// caller).
+fn index_column(indices: Vec<u32>, ty: ScalarType) -> Column {
+    match ty {
+        ScalarType::U32 => Column::U32(indices),
+        ScalarType::I32 => Column::I32(bytemuck::allocation::cast_vec(indices)),
+        ScalarType::U16 => Column::U16(indices.iter().map(|&i| i as u16).collect()),
+        ScalarType::I16 => Column::I16(indices.iter().map(|&i| i as i16).collect()),
+        ScalarType::U8 => Column::U8(indices.iter().map(|&i| i as u8).collect()),
+        ScalarType::I8 => Column::I8(indices.iter().map(|&i| i as i8).collect()),
+        ScalarType::F32 | ScalarType::F64 => Column::I32(bytemuck::allocation::cast_vec(indices)),
+    }
 }
 
 /// Degenerate faces and the file's normals against recomputed ones, for `info`.
