@@ -554,6 +554,42 @@ fn a_file_that_fails_to_load_is_an_error_in_the_window_and_for_a_script() {
 }
 
 #[test]
+fn closing_the_window_on_a_failed_load_exits_1_and_on_a_good_one_0() {
+    // Interactive, no script: Esc quits. On the load's error the run has
+    // failed (exit 1, the error on stderr); on a mesh it has not.
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let runtime = tempfile::tempdir().unwrap();
+    let bad = corpus("malformed/plyodine_ply_ascii_entry_bad_float.ply");
+    for (args, code) in [
+        (vec![bad.to_str().unwrap()], 1),
+        (vec!["--example", "cube"], 0),
+    ] {
+        let mut child = spawn_view(&x, dir.path(), runtime.path(), &args);
+        let window = find_window(&x, &mut child);
+        // Let the load finish (or fail) before quitting.
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        xdo(&x, &["windowfocus", "--sync", &window]);
+        xdo(&x, &["key", "Escape"]);
+        wait_for("the window to close", || {
+            child.try_wait().unwrap().is_some()
+        });
+        let status = child.wait().unwrap();
+        let mut err = String::new();
+        if let Some(e) = child.stderr.as_mut() {
+            let _ = std::io::Read::read_to_string(e, &mut err);
+        }
+        assert_eq!(status.code(), Some(code), "{args:?}: {err}");
+        if code == 1 {
+            assert!(
+                err.contains("plyodine_ply_ascii_entry_bad_float.ply"),
+                "{err}"
+            );
+        }
+    }
+}
+
+#[test]
 fn a_closed_mesh_looks_the_same_with_its_back_faces_skipped() {
     // The example cube is closed and faces outwards, so the window skips its
     // back faces from outside; the image must not change.
