@@ -1,0 +1,202 @@
+"""The Python package against plyfile, the CLI and its own promises: arrays
+that are the Rust buffers, errors with their place, the same PNG bytes as
+`meshlight render`, the GIL released while rendering."""
+
+import gc
+import os
+import pathlib
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import meshlight
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+CORPUS = pathlib.Path(os.environ.get("MESHLIGHT_CORPUS", ROOT.parent / "shared" / "corpus"))
+BUNNY = CORPUS / "stanford" / "bun_zipper.ply"
+
+
+def cli():
+    """The `meshlight` binary the test command built."""
+    exe = os.environ.get("MESHLIGHT_BIN")
+    if exe:
+        return exe
+    for profile in ("debug", "release"):
+        p = ROOT / "target" / profile / "meshlight"
+        if p.exists():
+            return str(p)
+    pytest.fail("no meshlight binary: build it (cargo build -p meshlight-cli) or set MESHLIGHT_BIN")
+
+
+def test_the_corpus_is_there():
+    assert (CORPUS / "MANIFEST.tsv").is_file(), f"the PLY corpus is missing at {CORPUS}"
+
+
+def test_arrays_are_the_rust_buffers_read_only_and_outlive_the_mesh():
+    mesh = meshlight.read(BUNNY)
+    p, f = mesh.positions, mesh.faces
+    assert p.dtype == np.float32 and p.shape == (35947, 3)
+    assert f.dtype == np.uint32 and f.shape == (69451, 3)
+    # Not copies: numpy does not own them (the Rust buffer does), and every
+    # access is the same memory.
+    assert not p.flags.owndata and not f.flags.owndata
+    assert np.shares_memory(p, mesh.positions)
+    assert not p.flags.writeable
+    with pytest.raises(ValueError):
+        p[0, 0] = 1.0
+    want = p.copy()
+    del mesh
+    gc.collect()
+    assert np.array_equal(p, want)
+    assert f.max() < 35947
+
+
+def test_values_match_plyfile_bit_for_bit():
+    plyfile = pytest.importorskip("plyfile")
+    for name in ["stanford/bun_zipper.ply", "burkardt/cow.ply", "burkardt/airplane.ply"]:
+        ref = plyfile.PlyData.read(str(CORPUS / name))
+        v = ref["vertex"]
+        xyz = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float32)
+        mesh = meshlight.read(CORPUS / name)
+        assert np.array_equal(mesh.positions.view(np.uint32), xyz.view(np.uint32)), name
+        faces = ref["face"].data[ref["face"].data.dtype.names[0]]
+        if mesh.polygons is None:
+            assert np.array_equal(mesh.faces, np.stack(faces).astype(np.uint32)), name
+        else:
+            offsets, indices = mesh.polygons
+            assert np.array_equal(np.diff(offsets), [len(x) for x in faces]), name
+            assert np.array_equal(indices, np.concatenate(faces)), name
+
+
+def test_bytes_read_like_a_path():
+    a = meshlight.read(BUNNY.read_bytes())
+    b = meshlight.read(str(BUNNY))
+    assert np.array_equal(a.positions, b.positions)
+    assert np.array_equal(a.faces, b.faces)
+
+
+def test_a_bad_file_is_a_ply_error_with_its_place():
+    bad = CORPUS / "malformed" / "plyodine_ply_ascii_entry_bad_float.ply"
+    with pytest.raises(meshlight.PlyError) as e:
+        meshlight.read(bad)
+    err = e.value
+    assert isinstance(err, ValueError)
+    assert err.kind == "BadNumber"
+    assert err.line == 6
+    assert err.element == "vertex"
+    assert err.property == "l"
+    # The bad value, "z", right after the header.
+    data = bad.read_bytes()
+    assert err.byte_offset == data.index(b"end_header\r\n") + len(b"end_header\r\n")
+    assert data[err.byte_offset : err.byte_offset + 1] == b"z"
+    assert "plyodine_ply_ascii_entry_bad_float.ply" in str(err)
+
+
+def test_every_malformed_corpus_file_raises_and_nothing_crashes():
+    # In a subprocess, so that a crash would show as one.
+    code = (
+        "import meshlight, pathlib, sys\n"
+        f"d = pathlib.Path({str(CORPUS / 'malformed')!r})\n"
+        "n = 0\n"
+        "for f in sorted(d.glob('*.ply')):\n"
+        "    try:\n"
+        "        meshlight.read(f, strict=True)\n"
+        "    except (meshlight.PlyError, OSError):\n"
+        "        n += 1\n"
+        "print(n)\n"
+    )
+    r = subprocess.run([os.sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout) >= 70
+
+
+@pytest.mark.parametrize(
+    "name, flags, overrides",
+    [
+        ("stanford/bun_zipper.ply", ["--size", "160x120"], {"size": (160, 120)}),
+        (
+            "burkardt/cow.ply",
+            ["--size", "160x120", "--shading", "flat", "--azimuth", "-40"],
+            {"width": 160, "height": 120, "shading": "flat", "azimuth": -40},
+        ),
+        (
+            "burkardt/airplane.ply",
+            ["--size", "96x72", "--up", "+z", "--samples", "2", "--gamma", "2.2"],
+            {"size": (96, 72), "up": "+z", "samples": 2, "gamma": 2.2},
+        ),
+    ],
+)
+def test_render_png_is_the_clis_png_byte_for_byte(tmp_path, name, flags, overrides):
+    out = tmp_path / "cli.png"
+    subprocess.run([cli(), "render", str(CORPUS / name), *flags, "-o", str(out)], check=True)
+    mesh = meshlight.read(CORPUS / name)
+    assert meshlight.render_png(mesh, **overrides) == out.read_bytes()
+    img = meshlight.render(mesh, **overrides)
+    h, w = img.shape[:2]
+    assert img.dtype == np.uint8 and img.shape[2] == 4
+    assert (w, h) == tuple(overrides.get("size", (overrides.get("width"), overrides.get("height"))))
+
+
+def test_a_scene_file_and_the_same_dict_render_the_same(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[render]\nwidth = 120\nheight = 90\nshading = "gouraud"\n[camera]\nazimuth = 75.0\n')
+    mesh = meshlight.read(BUNNY)
+    a = meshlight.render(mesh, scene)
+    b = meshlight.render(
+        mesh, {"render": {"width": 120, "height": 90, "shading": "gouraud"}, "camera": {"azimuth": 75.0}}
+    )
+    assert np.array_equal(a, b)
+    # An override beats the scene.
+    c = meshlight.render(mesh, scene, azimuth=0.0)
+    assert c.shape == a.shape and not np.array_equal(a, c)
+    with pytest.raises(TypeError):
+        meshlight.render(mesh, colour="red")
+    with pytest.raises(ValueError):
+        meshlight.render(mesh, width=0)
+
+
+def test_from_arrays_converts_and_never_wraps_an_index():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float64)
+    m = meshlight.Mesh.from_arrays(pos, np.array([[0, 1, 2]], dtype=np.int64))
+    assert m.positions.dtype == np.float32 and m.faces.dtype == np.uint32
+    assert np.array_equal(m.positions, pos.astype(np.float32))
+    for bad in ([[0, 1, -1]], [[0, 1, 3]]):
+        with pytest.raises(IndexError):
+            meshlight.Mesh.from_arrays(pos, np.array(bad, dtype=np.int64))
+    with pytest.raises(TypeError):
+        meshlight.Mesh.from_arrays(pos, np.array([[0.0, 1.0, 2.0]]))
+    # A Fortran-ordered array is accepted (numpy makes it contiguous).
+    m = meshlight.Mesh.from_arrays(np.asfortranarray(pos), [[0, 1, 2]], colors=[[255, 0, 0]] * 3)
+    assert m.colors.shape == (3, 4) and m.colors[0].tolist() == [255, 0, 0, 255]
+    img = meshlight.render(m, size=(64, 48))
+    assert img.shape == (48, 64, 4)
+
+
+def test_a_render_releases_the_gil():
+    mesh = meshlight.read(BUNNY)
+    ticks = 0
+    done = threading.Event()
+
+    def count():
+        nonlocal ticks
+        while not done.is_set():
+            ticks += 1
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    start = time.perf_counter()
+    meshlight.render(mesh, size=(1600, 1200), samples=2)
+    took = time.perf_counter() - start
+    done.set()
+    t.join()
+    # The counter ran during the render: at least a tick per 10 ms of it.
+    assert took > 0.05 and ticks > took * 100 / 10, (ticks, took)
+
+
+def test_a_notebook_shows_the_mesh():
+    png = meshlight.read(BUNNY)._repr_png_()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
