@@ -118,7 +118,7 @@ enum Command {
         neighbours: u32,
         /// auto: make the winding consistent in every piece and turn each
         /// closed piece outwards (open ones follow the file's normals), and
-        /// write the mesh so; keep [default]: the file's winding.
+        /// write the mesh so; keep (the default): the file's winding.
         #[arg(long, value_enum)]
         orient: Option<OrientArg>,
     },
@@ -190,7 +190,7 @@ enum Command {
         /// Points: the splat's diameter in pixels (default: from the point density).
         #[arg(long, value_name = "PIXELS", value_parser = parse_point_size)]
         point_size: Option<f32>,
-        /// Orientation at load: auto [default] makes the winding consistent
+        /// Orientation at load: auto (the default) makes the winding consistent
         /// in every piece and turns each piece outwards; keep draws the
         /// file's winding as it is.
         #[arg(long, value_enum)]
@@ -243,7 +243,7 @@ enum Command {
         /// Start with the side panel hidden (L shows it): the 3-D view fills the window.
         #[arg(long)]
         no_panel: bool,
-        /// Orientation at load: auto [default] makes the winding consistent
+        /// Orientation at load: auto (the default) makes the winding consistent
         /// in every piece and turns each piece outwards; keep draws the
         /// file's winding as it is.
         #[arg(long, value_enum)]

@@ -153,6 +153,28 @@ impl Mesh {
         from_arrays(py, positions, faces, normals, colors)
     }
 
+    /// Pickling (Dask, Ray, multiprocessing): the arrays and what the file
+    /// said, rebuilt by `meshlight._meshlight._restore_mesh`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let restore = py
+            .import("meshlight._meshlight")?
+            .getattr("_restore_mesh")?;
+        let opt = |a: &Option<Py<PyArray2<f32>>>| a.as_ref().map(|a| a.clone_ref(py).into_any());
+        let args = (
+            self.positions.clone_ref(py),
+            self.faces.clone_ref(py),
+            self.polygons(py),
+            opt(&self.normals),
+            self.colors.as_ref().map(|a| a.clone_ref(py)),
+            opt(&self.uvs),
+            self.comments.clone(),
+            self.format.clone(),
+        )
+            .into_pyobject(py)?
+            .into_any();
+        Ok((restore, args))
+    }
+
     /// A notebook shows the mesh: the default scene at 480 x 360.
     fn _repr_png_<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         render_png(
@@ -260,6 +282,101 @@ fn tessellated(ply: &PlyMesh) -> Vec<u32> {
         Some(kept) => tri.indices.iter().map(|&i| kept[i as usize]).collect(),
         None => tri.indices,
     }
+}
+
+/// A mesh from a polygon mesh (its buffers moved): the polygons kept, the
+/// triangles tessellated from a copy of the faces.
+fn mesh_from_poly(py: Python<'_>, poly: PolyMesh, comments: Vec<String>) -> PyResult<Mesh> {
+    let triangles = py.detach(|| {
+        let faces = PolyMesh::from_buffers(
+            poly.positions().to_vec(),
+            poly.face_offsets().map_or_else(
+                || (0..=poly.face_count() as u32).map(|f| 3 * f).collect(),
+                <[u32]>::to_vec,
+            ),
+            poly.face_indices().to_vec(),
+            meshlight_mesh::VertexAttributes::default(),
+        );
+        faces.map(|f| meshlight_mesh::tessellate(f).0.indices)
+    });
+    let triangles = triangles.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let (positions, offsets, indices, attributes) = poly.into_parts();
+    let v3 =
+        |v: Vec<glam::Vec3>| -> Vec<f32> { v.into_iter().flat_map(|p| p.to_array()).collect() };
+    Ok(Mesh {
+        positions: owned(py, v3(positions), 3)?.unbind(),
+        faces: owned(py, triangles, 3)?.unbind(),
+        polygons: offsets.map(|o| {
+            (
+                o.into_pyarray(py).into_any().unbind(),
+                indices.into_pyarray(py).into_any().unbind(),
+            )
+        }),
+        normals: attributes
+            .normals
+            .map(|n| owned(py, v3(n), 3).map(Bound::unbind))
+            .transpose()?,
+        colors: attributes
+            .colors
+            .map(|c| owned(py, c.into_iter().flatten().collect(), 4).map(Bound::unbind))
+            .transpose()?,
+        uvs: attributes
+            .uvs
+            .map(|u| {
+                owned(py, u.into_iter().flat_map(|p| p.to_array()).collect(), 2).map(Bound::unbind)
+            })
+            .transpose()?,
+        comments,
+        warnings: Vec::new(),
+        format: "binary_little_endian".into(),
+    })
+}
+
+/// `meshlight.vertex_normals(mesh, weighting="area", crease=None)`.
+#[pyfunction]
+#[pyo3(signature = (mesh, weighting = "area", crease = None))]
+fn vertex_normals(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weighting: &str,
+    crease: Option<f32>,
+) -> PyResult<Mesh> {
+    let w = match weighting {
+        "area" => meshlight_mesh::NormalWeighting::Area,
+        "angle" => meshlight_mesh::NormalWeighting::Angle,
+        "uniform" => meshlight_mesh::NormalWeighting::Uniform,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "weighting must be \"area\", \"angle\" or \"uniform\", not {other:?}"
+            )));
+        }
+    };
+    if let Some(c) = crease
+        && !(0.0..=180.0).contains(&c)
+    {
+        return Err(PyValueError::new_err(format!(
+            "crease must be 0 to 180 degrees, not {c}"
+        )));
+    }
+    let mut ply = to_ply(py, mesh)?;
+    ply.normals = None;
+    let poly = py.detach(|| -> Result<PolyMesh, String> {
+        let (mut poly, _) =
+            PolyMesh::from_ply_skipping_non_finite(ply).map_err(|e| e.to_string())?;
+        match crease.filter(|&c| c < 180.0) {
+            None => {
+                let n = meshlight_mesh::vertex_normals(poly.positions(), poly.faces(), w);
+                poly.attributes.normals = Some(n.normals);
+                Ok(poly)
+            }
+            Some(c) => {
+                let creased = meshlight_mesh::crease_normals(poly.positions(), poly.faces(), w, c);
+                Ok(poly.split(creased))
+            }
+        }
+    });
+    let poly = poly.map_err(PyValueError::new_err)?;
+    mesh_from_poly(py, poly, mesh.comments.clone())
 }
 
 /// `meshlight.read(path_or_bytes, *, strict=False)`.
@@ -529,6 +646,115 @@ fn from_arrays<'py>(
     })
 }
 
+/// Rebuilds a pickled mesh (see `Mesh.__reduce__`); the arrays are made
+/// read-only again.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (positions, faces, polygons, normals, colors, uvs, comments, format))]
+fn _restore_mesh(
+    py: Python<'_>,
+    positions: Bound<'_, PyArray2<f32>>,
+    faces: Bound<'_, PyArray2<u32>>,
+    polygons: Option<(Py<PyAny>, Py<PyAny>)>,
+    normals: Option<Bound<'_, PyArray2<f32>>>,
+    colors: Option<Bound<'_, PyArray2<u8>>>,
+    uvs: Option<Bound<'_, PyArray2<f32>>>,
+    comments: Vec<String>,
+    format: String,
+) -> PyResult<Mesh> {
+    let frozen = |a: &Bound<'_, PyAny>| -> PyResult<()> {
+        let kw = PyDict::new(py);
+        kw.set_item("write", false)?;
+        a.call_method("setflags", (), Some(&kw))?;
+        Ok(())
+    };
+    frozen(positions.as_any())?;
+    frozen(faces.as_any())?;
+    for a in [normals.as_ref(), uvs.as_ref()].into_iter().flatten() {
+        frozen(a.as_any())?;
+    }
+    if let Some(c) = &colors {
+        frozen(c.as_any())?;
+    }
+    Ok(Mesh {
+        positions: positions.unbind(),
+        faces: faces.unbind(),
+        polygons,
+        normals: normals.map(Bound::unbind),
+        colors: colors.map(Bound::unbind),
+        uvs: uvs.map(Bound::unbind),
+        comments,
+        warnings: Vec::new(),
+        format,
+    })
+}
+
+/// A column as a numpy array (moved).
+fn column(py: Python<'_>, c: meshlight_ply::Column) -> Py<PyAny> {
+    use meshlight_ply::Column as C;
+    match c {
+        C::I8(v) => v.into_pyarray(py).into_any().unbind(),
+        C::U8(v) => v.into_pyarray(py).into_any().unbind(),
+        C::I16(v) => v.into_pyarray(py).into_any().unbind(),
+        C::U16(v) => v.into_pyarray(py).into_any().unbind(),
+        C::I32(v) => v.into_pyarray(py).into_any().unbind(),
+        C::U32(v) => v.into_pyarray(py).into_any().unbind(),
+        C::F32(v) => v.into_pyarray(py).into_any().unbind(),
+        C::F64(v) => v.into_pyarray(py).into_any().unbind(),
+    }
+}
+
+/// `meshlight.read_elements(path_or_bytes, *, strict=False)`: every element
+/// and property as numpy arrays in the file's own types, with no mesh
+/// interpretation. A list whose rows all have n items is an (rows, n)
+/// array; other lists are (offsets, values), offsets with rows + 1 entries.
+#[pyfunction]
+#[pyo3(signature = (source, *, strict = false))]
+fn read_elements<'py>(
+    py: Python<'py>,
+    source: &Bound<'py, PyAny>,
+    strict: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let opts = ReadOptions::new().with_strict(strict);
+    let data = if let Ok(b) = source.cast::<PyBytes>() {
+        let bytes = b.as_bytes();
+        py.detach(|| meshlight_ply::read(bytes, &opts))
+            .map_err(|e| ply_error(py, &e))?
+    } else {
+        let path: PathBuf = source.extract().map_err(|_| {
+            PyTypeError::new_err("read_elements() takes a path (str or PathLike) or bytes")
+        })?;
+        let file = meshlight_ply::FileBytes::open(&path)
+            .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+        py.detach(|| meshlight_ply::read(&file, &opts))
+            .map_err(|e| ply_error(py, &e.with_path(&path)))?
+    };
+    let out = PyDict::new(py);
+    for e in data.elements {
+        let props = PyDict::new(py);
+        for (def, values) in e.def.properties.iter().zip(e.properties) {
+            let v: Py<PyAny> = match values {
+                meshlight_ply::PropertyData::Scalar(c) => column(py, c),
+                meshlight_ply::PropertyData::List(l) => match l.lengths {
+                    meshlight_ply::ListLengths::Fixed(n) => column(py, l.values)
+                        .bind(py)
+                        .call_method1("reshape", ((l.rows, n),))?
+                        .unbind(),
+                    meshlight_ply::ListLengths::Offsets(o) => {
+                        (o.into_pyarray(py), column(py, l.values))
+                            .into_pyobject(py)?
+                            .into_any()
+                            .unbind()
+                    }
+                },
+            };
+            props.set_item(&def.name, v)?;
+        }
+        out.set_item(&e.def.name, props)?;
+    }
+    Ok(out)
+}
+
 /// Sets the size of the thread pool every call uses (once, before the
 /// first call that uses it).
 #[pyfunction]
@@ -547,5 +773,8 @@ fn _meshlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_rgba, m)?)?;
     m.add_function(wrap_pyfunction!(render_png, m)?)?;
     m.add_function(wrap_pyfunction!(set_num_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(vertex_normals, m)?)?;
+    m.add_function(wrap_pyfunction!(read_elements, m)?)?;
+    m.add_function(wrap_pyfunction!(_restore_mesh, m)?)?;
     Ok(())
 }

@@ -200,3 +200,88 @@ def test_a_render_releases_the_gil():
 def test_a_notebook_shows_the_mesh():
     png = meshlight.read(BUNNY)._repr_png_()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_mesh_pickles_and_renders_the_same():
+    import pickle
+
+    for name in ("burkardt/cow.ply", "blender/burkardt_reexport_cube.ply", "draco/cube_quads.ply"):
+        mesh = meshlight.read(CORPUS / name)
+        back = pickle.loads(pickle.dumps(mesh))
+        for attr in ("positions", "faces", "normals", "colors", "uvs", "comments"):
+            a, b = getattr(mesh, attr), getattr(back, attr)
+            assert (a is None and b is None) or np.array_equal(a, b), (name, attr)
+        assert not back.positions.flags.writeable
+        if name.endswith("quads.ply"):
+            assert mesh.polygons is not None
+        if mesh.polygons is None:
+            assert back.polygons is None
+        else:
+            assert all(np.array_equal(x, y) for x, y in zip(mesh.polygons, back.polygons))
+        assert meshlight.render_png(back, size=(64, 48)) == meshlight.render_png(mesh, size=(64, 48))
+
+
+def numpy_area_normals(p, f):
+    """The lecture's area weighting: each face adds its cross product to its
+    three vertices, then each sum is normalised."""
+    p = p.astype(np.float64)
+    n = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+    acc = np.zeros_like(p)
+    for k in range(3):
+        np.add.at(acc, f[:, k], n)
+    with np.errstate(invalid="ignore"):  # unused vertices: 0 / 0
+        return acc / np.linalg.norm(acc, axis=1, keepdims=True)
+
+
+def test_vertex_normals_match_a_numpy_reference_and_a_crease_splits():
+    mesh = meshlight.read(BUNNY)
+    used = np.zeros(len(mesh.positions), bool)
+    used[mesh.faces.ravel()] = True
+    out = meshlight.vertex_normals(mesh)
+    assert out.normals.dtype == np.float32 and out.normals.shape == mesh.positions.shape
+    want = numpy_area_normals(mesh.positions, mesh.faces.astype(np.int64))
+    err = np.abs(out.normals[used] - want[used]).max()
+    assert err < 1e-5, err
+    # A cube of triangles: a 30 degree crease gives every corner one vertex
+    # per side it touches (24), each with its side's axis normal.
+    c = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], np.float32)
+    quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
+    tris = [[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads]
+    cube = meshlight.Mesh.from_arrays(c, tris)
+    smooth = meshlight.vertex_normals(cube)
+    assert smooth.positions.shape == (8, 3)
+    sharp = meshlight.vertex_normals(cube, crease=30)
+    assert sharp.positions.shape == (24, 3)
+    assert np.allclose(np.abs(sharp.normals).max(axis=1), 1.0)
+    with pytest.raises(ValueError):
+        meshlight.vertex_normals(cube, weighting="mass")
+
+
+def test_read_elements_equals_plyfile_property_by_property():
+    plyfile = pytest.importorskip("plyfile")
+    names = [
+        "stanford/bun_zipper.ply",
+        "burkardt/cow.ply",
+        "blender/burkardt_reexport_cube.ply",
+    ]
+    for name in names:
+        ref = plyfile.PlyData.read(str(CORPUS / name))
+        got = meshlight.read_elements(CORPUS / name)
+        assert list(got) == [e.name for e in ref.elements], name
+        for e in ref.elements:
+            for prop in e.properties:
+                want = e.data[prop.name]
+                have = got[e.name][prop.name]
+                if isinstance(prop, plyfile.PlyListProperty):
+                    rows = [np.asarray(r) for r in want]
+                    if isinstance(have, tuple):
+                        offsets, values = have
+                        assert np.array_equal(np.diff(offsets), [len(r) for r in rows])
+                        assert np.array_equal(values, np.concatenate(rows)), (name, prop.name)
+                    else:
+                        assert np.array_equal(have, np.stack(rows)), (name, prop.name)
+                else:
+                    w = np.ascontiguousarray(want).astype(want.dtype.newbyteorder("="))
+                    assert have.dtype == w.dtype, (name, prop.name, have.dtype, w.dtype)
+                    # Floats bit for bit.
+                    assert np.array_equal(have.view(np.uint8), w.view(np.uint8)), (name, prop.name)

@@ -15,10 +15,26 @@ import json
 import os
 from typing import Any, Mapping, Optional, Union
 
-from ._meshlight import Mesh, PlyError, read, set_num_threads
+from ._meshlight import (
+    Mesh,
+    PlyError,
+    read,
+    read_elements,
+    set_num_threads,
+    vertex_normals,
+)
 from . import _meshlight
 
-__all__ = ["Mesh", "PlyError", "read", "render", "render_png", "set_num_threads"]
+__all__ = [
+    "Mesh",
+    "PlyError",
+    "read",
+    "read_elements",
+    "render",
+    "render_png",
+    "set_num_threads",
+    "vertex_normals",
+]
 
 SceneLike = Union[str, "os.PathLike[str]", Mapping[str, Any], None]
 
