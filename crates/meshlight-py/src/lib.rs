@@ -199,10 +199,18 @@ impl Mesh {
 fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) -> PyResult<Mesh> {
     let opts = ReadOptions::new().with_strict(strict);
     let read = py.detach(|| {
-        let (header, ply, warnings) = meshlight_ply::read_mesh(bytes, &opts)?;
-        // The triangles: tessellated as render tessellates them, on the
-        // finite vertices (the indices stay the file's).
-        let triangles = tessellated(&ply);
+        let (header, mut ply, warnings) = meshlight_ply::read_mesh(bytes, &opts)?;
+        // A triangle file's faces are its index buffer, moved (with any
+        // strips' triangles after them); polygons are tessellated as render
+        // tessellates them, in the file's vertex numbers.
+        let triangles = match &mut ply.faces {
+            Faces::Triangles { indices } => {
+                let mut t = std::mem::take(indices);
+                t.extend(ply.strip_triangles.iter().flatten());
+                t
+            }
+            Faces::Polygons { .. } => tessellated(&ply),
+        };
         Ok::<_, meshlight_ply::Error>((header, ply, warnings, triangles))
     });
     let (header, ply, warnings, triangles) = match read {
@@ -223,7 +231,8 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
         faces,
         ..
     } = ply;
-    let flat = |v: Vec<[f32; 3]>| v.into_iter().flatten().collect::<Vec<f32>>();
+    // Rows of N values as one flat buffer: the same allocation, no copy.
+    let flat = |v: Vec<[f32; 3]>| bytemuck::allocation::cast_vec::<[f32; 3], f32>(v);
     let polygons = match faces {
         Faces::Triangles { .. } => None,
         Faces::Polygons { offsets, indices } => Some((
@@ -239,10 +248,14 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
             .map(|n| owned(py, flat(n), 3).map(Bound::unbind))
             .transpose()?,
         colors: colors
-            .map(|c| owned(py, c.into_iter().flatten().collect(), 4).map(Bound::unbind))
+            .map(|c| {
+                owned(py, bytemuck::allocation::cast_vec::<[u8; 4], u8>(c), 4).map(Bound::unbind)
+            })
             .transpose()?,
         uvs: uvs
-            .map(|u| owned(py, u.into_iter().flatten().collect(), 2).map(Bound::unbind))
+            .map(|u| {
+                owned(py, bytemuck::allocation::cast_vec::<[f32; 2], f32>(u), 2).map(Bound::unbind)
+            })
             .transpose()?,
         comments: header.comments.clone(),
         warnings: warnings
