@@ -177,24 +177,27 @@ def test_from_arrays_converts_and_never_wraps_an_index():
 
 def test_a_render_releases_the_gil():
     mesh = meshlight.read(BUNNY)
-    ticks = 0
+    stamps = []
     done = threading.Event()
 
     def count():
-        nonlocal ticks
         while not done.is_set():
-            ticks += 1
+            stamps.append(time.perf_counter())
             time.sleep(0.001)
 
     t = threading.Thread(target=count)
     t.start()
+    time.sleep(0.05)
     start = time.perf_counter()
     meshlight.render(mesh, size=(1600, 1200), samples=2)
-    took = time.perf_counter() - start
+    end = time.perf_counter()
     done.set()
     t.join()
-    # The counter ran during the render: at least a tick per 10 ms of it.
-    assert took > 0.05 and ticks > took * 100 / 10, (ticks, took)
+    # The other thread ran while the render did: ticks inside the render's
+    # middle 80% (with the GIL held there would be none).
+    took = end - start
+    inside = [x for x in stamps if start + 0.1 * took < x < end - 0.1 * took]
+    assert took > 0.05 and len(inside) > took * 100 / 10, (len(inside), took)
 
 
 def test_a_notebook_shows_the_mesh():
