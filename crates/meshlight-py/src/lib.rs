@@ -768,6 +768,82 @@ fn read_elements<'py>(
     Ok(out)
 }
 
+/// One file of a batch: read, prepared and rendered as `meshlight render`
+/// does, written to `out` (atomically); the error in words otherwise.
+fn render_one(path: &std::path::Path, out: &std::path::Path, scene: &Scene) -> Result<(), String> {
+    let file =
+        meshlight_ply::FileBytes::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let named = |e: PipelineError| format!("{}: {e}", path.display());
+    let (poly, _, _) =
+        meshlight_pipeline::read_poly(&file, &ReadOptions::new()).map_err(|e| match e {
+            PipelineError::Ply(p) => p.with_path(path).to_string(),
+            other => named(other),
+        })?;
+    let prepared = meshlight_pipeline::prepare(poly, scene, &mut Timings::new()).map_err(named)?;
+    let (image, _) =
+        meshlight_pipeline::render_frame(&prepared, scene, scene.camera.azimuth).map_err(named)?;
+    meshlight_pipeline::write_png(&image, out).map_err(named)
+}
+
+/// `render_files(paths, out_dir, ...)`: a batch wholly in Rust, the files
+/// on all cores. Each file's PNG is `out_dir/STEM.png` (`STEM-K.png` for
+/// the K-th input whose stem an earlier one has). One record per file, in
+/// order: `path`, `out`, `ok`, `ms`, `error`; a bad file is recorded and
+/// the batch goes on.
+#[pyfunction]
+#[pyo3(signature = (paths, out_dir, scene_toml = None, scene_json = None, overrides = None))]
+fn render_files_impl<'py>(
+    py: Python<'py>,
+    paths: Vec<PathBuf>,
+    out_dir: PathBuf,
+    scene_toml: Option<&str>,
+    scene_json: Option<&str>,
+    overrides: Option<&str>,
+) -> PyResult<Bound<'py, PyList>> {
+    use rayon::prelude::*;
+    let scene = parse_scene(scene_toml, scene_json, overrides)?;
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| PyOSError::new_err(format!("{}: {e}", out_dir.display())))?;
+    let mut seen = std::collections::HashSet::new();
+    let outs: Vec<PathBuf> = paths
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let stem = p
+                .file_stem()
+                .map_or_else(|| "mesh".into(), |s| s.to_string_lossy().into_owned());
+            let name = if seen.insert(stem.clone()) {
+                format!("{stem}.png")
+            } else {
+                format!("{stem}-{k}.png")
+            };
+            out_dir.join(name)
+        })
+        .collect();
+    let records: Vec<(f64, Result<(), String>)> = py.detach(|| {
+        paths
+            .par_iter()
+            .zip(outs.par_iter())
+            .map(|(p, out)| {
+                let t = std::time::Instant::now();
+                let r = render_one(p, out, &scene);
+                (t.elapsed().as_secs_f64() * 1000.0, r)
+            })
+            .collect()
+    });
+    let list = PyList::empty(py);
+    for ((p, out), (ms, r)) in paths.iter().zip(&outs).zip(records) {
+        let d = PyDict::new(py);
+        d.set_item("path", p.display().to_string())?;
+        d.set_item("out", out.display().to_string())?;
+        d.set_item("ok", r.is_ok())?;
+        d.set_item("ms", ms)?;
+        d.set_item("error", r.err())?;
+        list.append(d)?;
+    }
+    Ok(list)
+}
+
 /// Sets the size of the thread pool every call uses (once, before the
 /// first call that uses it).
 #[pyfunction]
@@ -789,5 +865,6 @@ fn _meshlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vertex_normals, m)?)?;
     m.add_function(wrap_pyfunction!(read_elements, m)?)?;
     m.add_function(wrap_pyfunction!(_restore_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(render_files_impl, m)?)?;
     Ok(())
 }

@@ -288,3 +288,20 @@ def test_read_elements_equals_plyfile_property_by_property():
                     assert have.dtype == w.dtype, (name, prop.name, have.dtype, w.dtype)
                     # Floats bit for bit.
                     assert np.array_equal(have.view(np.uint8), w.view(np.uint8)), (name, prop.name)
+
+
+def test_render_files_renders_a_batch_and_records_a_bad_file(tmp_path):
+    good = [CORPUS / "stanford/bun_zipper.ply", CORPUS / "burkardt/cow.ply", CORPUS / "draco/cube_quads.ply"]
+    bad = CORPUS / "malformed" / "plyodine_ply_ascii_entry_bad_float.ply"
+    paths = good[:2] + [bad] + good[2:] + [good[0]]
+    records = meshlight.render_files(paths, tmp_path / "out", size=(96, 72))
+    assert [r["ok"] for r in records] == [True, True, False, True, True]
+    assert "line 6" in records[2]["error"] and records[2]["path"] == str(bad)
+    # The same stem twice: the second gets its index.
+    assert records[4]["out"].endswith("bun_zipper-4.png")
+    for r, p in zip(records, paths):
+        if r["ok"]:
+            assert r["ms"] > 0
+            png = pathlib.Path(r["out"]).read_bytes()
+            assert png == meshlight.render_png(meshlight.read(p), size=(96, 72))
+    assert not (tmp_path / "out" / "plyodine_ply_ascii_entry_bad_float.png").exists()

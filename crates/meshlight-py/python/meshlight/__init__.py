@@ -31,6 +31,7 @@ __all__ = [
     "read",
     "read_elements",
     "render",
+    "render_files",
     "render_png",
     "set_num_threads",
     "vertex_normals",
@@ -80,3 +81,19 @@ def render_png(mesh: Mesh, scene: SceneLike = None, **overrides: Any) -> bytes:
     """:func:`render`, encoded as the CLI encodes its PNG: the same scene
     gives the same bytes as ``meshlight render FILE -o OUT.png``."""
     return _meshlight.render_png(mesh, *_scene_args(scene, overrides))
+
+
+def render_files(paths, out_dir, scene: SceneLike = None, size=None, threads=None, **overrides: Any) -> list:
+    """Renders many PLY files to PNGs in ``out_dir``, wholly in Rust and on
+    all cores (the GIL released). Returns one record per file, in order:
+    ``{"path", "out", "ok", "ms", "error"}``; a bad file is recorded and the
+    batch goes on. ``size=(w, h)`` and the overrides are as for
+    :func:`render`. ``threads`` is not used yet (the pool is
+    :func:`set_num_threads`'s).
+
+    >>> meshlight.render_files(["a.ply", "b.ply"], "thumbs", size=(256, 256))  # doctest: +SKIP
+    """
+    if size is not None:
+        overrides = dict(overrides, size=size)
+    toml, js, extra = _scene_args(scene, overrides)
+    return _meshlight.render_files_impl([os.fspath(p) for p in paths], os.fspath(out_dir), toml, js, extra)

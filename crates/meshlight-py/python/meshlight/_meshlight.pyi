@@ -69,3 +69,10 @@ def _restore_mesh(
     comments: list[str],
     format: str,
 ) -> Mesh: ...
+def render_files_impl(
+    paths: list[str],
+    out_dir: str,
+    scene_toml: Optional[str] = None,
+    scene_json: Optional[str] = None,
+    overrides: Optional[str] = None,
+) -> list[dict[str, Any]]: ...
