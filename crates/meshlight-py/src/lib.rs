@@ -64,27 +64,16 @@ fn owned<'py, T: numpy::Element>(
 ) -> PyResult<Bound<'py, PyArray2<T>>> {
     let rows = data.len() / cols.max(1);
     let a = data.into_pyarray(py).reshape([rows, cols])?;
-    a.call_method(
-        "setflags",
-        (),
-        Some(&[("write", false)].into_py_dict_bound(py)?),
-    )?;
+    read_only(a.as_any())?;
     Ok(a)
 }
 
-/// `[("write", false)]` as keyword arguments.
-trait KwArgs {
-    fn into_py_dict_bound<'py>(self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>>;
-}
-
-impl KwArgs for &[(&str, bool)] {
-    fn into_py_dict_bound<'py>(self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for (k, v) in self {
-            d.set_item(k, v)?;
-        }
-        Ok(d)
-    }
+/// Marks a numpy array read-only (`a.setflags(write=False)`).
+fn read_only(a: &Bound<'_, PyAny>) -> PyResult<()> {
+    let kw = PyDict::new(a.py());
+    kw.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kw))?;
+    Ok(())
 }
 
 /// A mesh: its arrays, and what the file said.
@@ -522,14 +511,19 @@ fn render_image(
 ) -> PyResult<meshlight_raster::Image> {
     let scene = parse_scene(toml, json, overrides)?;
     let ply = to_ply(py, mesh)?;
-    py.detach(|| -> Result<meshlight_raster::Image, PipelineError> {
+    py.detach(|| {
         let (poly, _) = PolyMesh::from_ply_skipping_non_finite(ply).map_err(PipelineError::Mesh)?;
-        let mut t = Timings::new();
-        let prepared = meshlight_pipeline::prepare(poly, &scene, &mut t)?;
-        let (image, _) = meshlight_pipeline::render_frame(&prepared, &scene, scene.camera.azimuth)?;
-        Ok(image)
+        render_poly(poly, &scene)
     })
     .map_err(|e| pipeline_error(py, e))
+}
+
+/// What `meshlight render` does with a mesh it has read: prepared for the
+/// scene and drawn by the CPU rasterizer at the scene's azimuth.
+fn render_poly(poly: PolyMesh, scene: &Scene) -> Result<meshlight_raster::Image, PipelineError> {
+    let prepared = meshlight_pipeline::prepare(poly, scene, &mut Timings::new())?;
+    let (image, _) = meshlight_pipeline::render_frame(&prepared, scene, scene.camera.azimuth)?;
+    Ok(image)
 }
 
 /// `render(mesh, scene_toml=None, scene_json=None) -> ndarray (H, W, 4) uint8`.
@@ -665,7 +659,6 @@ fn from_arrays<'py>(
 #[allow(clippy::too_many_arguments)]
 #[pyo3(signature = (positions, faces, polygons, normals, colors, uvs, comments, format))]
 fn _restore_mesh(
-    py: Python<'_>,
     positions: Bound<'_, PyArray2<f32>>,
     faces: Bound<'_, PyArray2<u32>>,
     polygons: Option<(Py<PyAny>, Py<PyAny>)>,
@@ -675,19 +668,13 @@ fn _restore_mesh(
     comments: Vec<String>,
     format: String,
 ) -> PyResult<Mesh> {
-    let frozen = |a: &Bound<'_, PyAny>| -> PyResult<()> {
-        let kw = PyDict::new(py);
-        kw.set_item("write", false)?;
-        a.call_method("setflags", (), Some(&kw))?;
-        Ok(())
-    };
-    frozen(positions.as_any())?;
-    frozen(faces.as_any())?;
+    read_only(positions.as_any())?;
+    read_only(faces.as_any())?;
     for a in [normals.as_ref(), uvs.as_ref()].into_iter().flatten() {
-        frozen(a.as_any())?;
+        read_only(a.as_any())?;
     }
     if let Some(c) = &colors {
-        frozen(c.as_any())?;
+        read_only(c.as_any())?;
     }
     Ok(Mesh {
         positions: positions.unbind(),
@@ -779,9 +766,7 @@ fn render_one(path: &std::path::Path, out: &std::path::Path, scene: &Scene) -> R
             PipelineError::Ply(p) => p.with_path(path).to_string(),
             other => named(other),
         })?;
-    let prepared = meshlight_pipeline::prepare(poly, scene, &mut Timings::new()).map_err(named)?;
-    let (image, _) =
-        meshlight_pipeline::render_frame(&prepared, scene, scene.camera.azimuth).map_err(named)?;
+    let image = render_poly(poly, scene).map_err(named)?;
     meshlight_pipeline::write_png(&image, out).map_err(named)
 }
 
