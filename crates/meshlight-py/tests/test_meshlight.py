@@ -305,3 +305,61 @@ def test_render_files_renders_a_batch_and_records_a_bad_file(tmp_path):
             png = pathlib.Path(r["out"]).read_bytes()
             assert png == meshlight.render_png(meshlight.read(p), size=(96, 72))
     assert not (tmp_path / "out" / "plyodine_ply_ascii_entry_bad_float.png").exists()
+
+
+def test_estimate_normals_on_a_sphere_cloud_with_nan_rows():
+    # Points on a unit sphere: the exact outward normal is the point itself.
+    # At least 98% of the estimates within 10 degrees, sign included; the
+    # NaN rows (an organised scan's missing samples) get NaN normals and
+    # disturb nothing.
+    rng = np.random.default_rng(7)
+    p = rng.normal(size=(20000, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    p = p.astype(np.float32)
+    p[rng.random(len(p)) < 0.02] = np.nan
+    finite = np.isfinite(p).all(axis=1)
+    cloud = meshlight.Mesh.from_arrays(p, np.zeros((0, 3), np.uint32))
+    est = meshlight.estimate_normals(cloud)
+    assert np.shares_memory(est.positions, cloud.positions)
+    assert cloud.normals is None  # a new mesh; the input is unchanged
+    assert np.isnan(est.normals[~finite]).all() and (~finite).sum() > 300
+    cos = (est.normals[finite] * p[finite]).sum(axis=1)
+    share = (cos > np.cos(np.radians(10))).mean()
+    assert share >= 0.98, share
+    # Towards a viewpoint at the centre, every normal faces inwards.
+    inward = meshlight.estimate_normals(cloud, viewpoint=(0.0, 0.0, 0.0))
+    assert ((inward.normals[finite] * p[finite]).sum(axis=1) < -np.cos(np.radians(10))).mean() >= 0.98
+    with pytest.raises(ValueError):
+        meshlight.estimate_normals(cloud, neighbours=2)
+    with pytest.raises(ValueError):
+        meshlight.estimate_normals(cloud, radius=-1.0)
+
+
+def test_estimate_normals_equals_the_clis(tmp_path):
+    # The same normals as `meshlight convert --normals estimate`: the same
+    # estimate, the same points, the same order.
+    genmesh = ROOT.parent / "shared" / "bench" / "genmesh.py"
+    src, out = tmp_path / "cloud.ply", tmp_path / "est.ply"
+    subprocess.run(
+        [os.sys.executable, str(genmesh), "cloud", "--points", "5000", "--out", str(src)], check=True,
+        capture_output=True,
+    )
+    subprocess.run([cli(), "convert", str(src), str(out), "--normals", "estimate"], check=True,
+                   capture_output=True)
+    want = meshlight.read(out).normals
+    got = meshlight.estimate_normals(meshlight.read(src)).normals
+    assert np.array_equal(got, want)
+
+
+def test_the_stubs_match_the_module():
+    # The hand-written _meshlight.pyi (and the typed package) against what
+    # the built module really has.
+    pytest.importorskip("mypy")
+    r = subprocess.run(
+        [os.sys.executable, "-m", "mypy.stubtest", "meshlight"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=str(ROOT / "target"),
+    )
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -7,17 +7,28 @@ the ``meshlight`` command.
 >>> mesh.positions.dtype, mesh.faces.shape      # doctest: +SKIP
 (dtype('float32'), (69451, 3))
 >>> png = meshlight.render_png(mesh, width=320, height=240)   # doctest: +SKIP
+
+Every call that reads, computes or renders releases the GIL and runs in
+meshlight's own thread pool: its size is :func:`set_num_threads`'s, else
+``MESHLIGHT_NUM_THREADS``, else ``RAYON_NUM_THREADS``, else
+``OMP_NUM_THREADS`` (the cap Dask and Ray set), else the CPUs the process may
+use. The pool is rebuilt in a ``fork()``ed child, so multiprocessing's fork
+start method and DataLoader workers do not hang.
 """
 
 from __future__ import annotations
 
 import json
 import os
-from typing import Any, Mapping, Optional, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
 
 from ._meshlight import (
     Mesh,
     PlyError,
+    estimate_normals,
+    get_num_threads,
     read,
     read_elements,
     set_num_threads,
@@ -28,6 +39,8 @@ from . import _meshlight
 __all__ = [
     "Mesh",
     "PlyError",
+    "estimate_normals",
+    "get_num_threads",
     "read",
     "read_elements",
     "render",
@@ -35,9 +48,11 @@ __all__ = [
     "render_png",
     "set_num_threads",
     "vertex_normals",
+    "write",
 ]
 
 SceneLike = Union[str, "os.PathLike[str]", Mapping[str, Any], None]
+PathLike = Union[str, "os.PathLike[str]"]
 
 
 def _scene_args(scene: SceneLike, overrides: Mapping[str, Any]) -> tuple:
@@ -59,7 +74,7 @@ def _scene_args(scene: SceneLike, overrides: Mapping[str, Any]) -> tuple:
     return toml, js, (json.dumps(extra) if extra else None)
 
 
-def render(mesh: Mesh, scene: SceneLike = None, **overrides: Any):
+def render(mesh: Mesh, scene: SceneLike = None, **overrides: Any) -> np.ndarray:
     """Renders ``mesh`` on the CPU and returns an (H, W, 4) uint8 array.
 
     ``scene`` is a path to a TOML scene file (docs/scene.md), a dict with the
@@ -79,21 +94,311 @@ def render(mesh: Mesh, scene: SceneLike = None, **overrides: Any):
 
 def render_png(mesh: Mesh, scene: SceneLike = None, **overrides: Any) -> bytes:
     """:func:`render`, encoded as the CLI encodes its PNG: the same scene
-    gives the same bytes as ``meshlight render FILE -o OUT.png``."""
+    gives the same bytes as ``meshlight render FILE -o OUT.png``.
+
+    >>> open("bunny.png", "wb").write(meshlight.render_png(mesh, azimuth=30))  # doctest: +SKIP
+    """
     return _meshlight.render_png(mesh, *_scene_args(scene, overrides))
 
 
-def render_files(paths, out_dir, scene: SceneLike = None, size=None, threads=None, **overrides: Any) -> list:
-    """Renders many PLY files to PNGs in ``out_dir``, wholly in Rust and on
-    all cores (the GIL released). Returns one record per file, in order:
-    ``{"path", "out", "ok", "ms", "error"}``; a bad file is recorded and the
-    batch goes on. ``size=(w, h)`` and the overrides are as for
-    :func:`render`. ``threads`` is not used yet (the pool is
-    :func:`set_num_threads`'s).
+def _out_names(paths: Sequence[str], out_dir: str) -> List[str]:
+    """Each input's PNG: ``out_dir/STEM.png``, or ``STEM-K.png`` for the
+    K-th input whose stem an earlier one has."""
+    seen = set()
+    outs = []
+    for k, p in enumerate(paths):
+        stem = os.path.splitext(os.path.basename(p))[0] or "mesh"
+        name = f"{stem}.png" if stem not in seen else f"{stem}-{k}.png"
+        seen.add(stem)
+        outs.append(os.path.join(out_dir, name))
+    return outs
 
-    >>> meshlight.render_files(["a.ply", "b.ply"], "thumbs", size=(256, 256))  # doctest: +SKIP
+
+def render_files(
+    paths: Sequence[PathLike],
+    out_dir: PathLike,
+    scene: SceneLike = None,
+    size: Optional[Tuple[int, int]] = None,
+    threads: Optional[int] = None,
+    **overrides: Any,
+) -> List[Dict[str, Any]]:
+    """Renders many PLY files to PNGs in ``out_dir``, wholly in Rust (the
+    GIL released), the files spread over the thread pool, or over
+    ``threads`` threads made for this call. Each file's PNG is
+    ``out_dir/STEM.png`` (``STEM-K.png`` for the K-th input whose stem an
+    earlier one has), the same bytes as :func:`render_png`. Returns one
+    record per file, in order: ``{"path", "out", "ok", "ms", "error"}``; a
+    bad file is recorded and the batch goes on. ``size=(w, h)`` and the
+    overrides are as for :func:`render`.
+
+    >>> recs = meshlight.render_files(["a.ply", "b.ply"], "thumbs", size=(256, 256))  # doctest: +SKIP
+    >>> [r["ok"] for r in recs]                                                       # doctest: +SKIP
+    [True, False]
     """
     if size is not None:
         overrides = dict(overrides, size=size)
     toml, js, extra = _scene_args(scene, overrides)
-    return _meshlight.render_files_impl([os.fspath(p) for p in paths], os.fspath(out_dir), toml, js, extra)
+    paths = [os.fspath(p) for p in paths]
+    outs = _out_names(paths, os.fspath(out_dir))
+    return _meshlight.render_files_impl(paths, outs, toml, js, extra, threads)
+
+
+# ---- elements and writing ------------------------------------------------
+
+_NUMPY = {
+    "char": np.int8,
+    "uchar": np.uint8,
+    "short": np.int16,
+    "ushort": np.uint16,
+    "int": np.int32,
+    "uint": np.uint32,
+    "float": np.float32,
+    "double": np.float64,
+}
+_SIZED = {
+    "int8": "char",
+    "uint8": "uchar",
+    "int16": "short",
+    "uint16": "ushort",
+    "int32": "int",
+    "uint32": "uint",
+    "float32": "float",
+    "float64": "double",
+}
+_OF_DTYPE = {np.dtype(t): name for name, t in _NUMPY.items()}
+_FORMATS = {
+    "ascii": "ascii",
+    "binary": "binary_little_endian",
+    "binary_little_endian": "binary_little_endian",
+    "binary_big_endian": "binary_big_endian",
+}
+
+
+def _classic(name: str) -> str:
+    return _SIZED.get(name, name)
+
+
+def _declared(header: Optional[str]) -> Dict[str, Dict[str, Tuple[str, Optional[str]]]]:
+    """What a header declares: element -> property -> (item type, count
+    type or None), in the spelling the file used."""
+    out: Dict[str, Dict[str, Tuple[str, Optional[str]]]] = {}
+    current: Optional[Dict[str, Tuple[str, Optional[str]]]] = None
+    for line in (header or "").splitlines():
+        words = line.split()
+        if len(words) >= 3 and words[0] == "element":
+            current = out.setdefault(words[1], {})
+        elif current is not None and len(words) >= 3 and words[0] == "property":
+            if words[1] == "list" and len(words) >= 5:
+                current[words[4]] = (words[3], words[2])
+            else:
+                current[words[2]] = (words[1], None)
+    return out
+
+
+def _fits(a: np.ndarray, t: np.dtype) -> bool:
+    if a.size == 0:
+        return True
+    info = np.iinfo(t)
+    return bool(a.min() >= info.min and a.max() <= info.max)
+
+
+def _ply_type(a: np.ndarray, hint: Optional[str], where: str) -> str:
+    """The PLY type a property's values are written in: the declared one
+    (``hint``) when it holds them, else the array's own."""
+    kind = a.dtype.kind
+    if hint is not None and _classic(hint) in _NUMPY:
+        t = np.dtype(_NUMPY[_classic(hint)])
+        if kind == "f" and t.kind == "f":
+            return hint
+        if kind in "iub" and t.kind in "iu" and _fits(a, t):
+            return hint
+        if kind in "iub" and t.kind == "f":
+            return hint
+    if a.dtype in _OF_DTYPE:
+        return _OF_DTYPE[a.dtype]
+    if kind == "b":
+        return "uchar"
+    if kind == "f" and a.dtype.itemsize < 4:
+        return "float"
+    if kind in "iu":
+        for name in ("int", "uint") if kind == "i" else ("uint",):
+            if _fits(a, np.dtype(_NUMPY[name])):
+                return name
+        raise ValueError(f"{where}: no PLY type holds values from {a.min()} to {a.max()} ({a.dtype})")
+    raise TypeError(f"{where}: PLY has no type for dtype {a.dtype}")
+
+
+def _count_type(longest: int, hint: Optional[str]) -> str:
+    if hint is not None and _classic(hint) in _NUMPY:
+        t = np.dtype(_NUMPY[_classic(hint)])
+        if t.kind in "iu" and longest <= int(np.iinfo(t).max):  # type: ignore[type-var]
+            return hint
+    return "uchar" if longest <= 255 else "int"
+
+
+def _property_spec(name: str, value: Any, hints: Mapping[str, Tuple[str, Optional[str]]], where: str):
+    """(rows, spec) of one property for the writer: a scalar column (rows,),
+    a fixed-length list (rows, n), a list as (offsets, values), or a
+    sequence of sequences (as plyfile holds lists)."""
+    item_hint, count_hint = hints.get(name, (None, None))
+    if isinstance(value, tuple) and len(value) == 2:
+        offsets = np.ascontiguousarray(value[0]).astype(np.uint64, copy=False)
+        values = np.asarray(value[1])
+        if offsets.ndim != 1 or offsets.size == 0 or offsets[0] != 0 or offsets[-1] != values.size:
+            raise ValueError(f"{where}: a list as (offsets, values) needs offsets from 0 to len(values)")
+        lengths = np.diff(offsets.astype(np.int64))
+        if (lengths < 0).any():
+            raise ValueError(f"{where}: list offsets must not decrease")
+        ty = _ply_type(values, item_hint, where)
+        longest = int(lengths.max()) if lengths.size else 0
+        vals = np.ascontiguousarray(values.reshape(-1), dtype=_NUMPY[_classic(ty)])
+        return offsets.size - 1, (name, ty, _count_type(longest, count_hint), vals, offsets, None)
+    a = np.asarray(value)
+    if a.dtype == object:
+        rows = [np.asarray(r).reshape(-1) for r in a]
+        lengths = np.array([r.size for r in rows], dtype=np.uint64)
+        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.uint64)
+        values = np.concatenate(rows) if rows else np.zeros(0, np.int32)
+        return _property_spec(name, (offsets, values), hints, where)
+    if a.ndim == 1:
+        ty = _ply_type(a, item_hint, where)
+        return a.shape[0], (name, ty, None, np.ascontiguousarray(a, dtype=_NUMPY[_classic(ty)]), None, None)
+    if a.ndim == 2:
+        ty = _ply_type(a, item_hint, where)
+        vals = np.ascontiguousarray(a.reshape(-1), dtype=_NUMPY[_classic(ty)])
+        return a.shape[0], (name, ty, _count_type(a.shape[1], count_hint), vals, None, a.shape[1])
+    raise ValueError(f"{where}: a property is (rows,), (rows, n) or (offsets, values), not shape {a.shape}")
+
+
+def _mesh_elements(mesh: Mesh) -> Dict[str, Dict[str, Any]]:
+    """A mesh's arrays as elements: vertex (x y z, normals, colours, texture
+    coordinates, then its other properties), face (the index list, colours,
+    others), then the file's other elements. Names follow the file's header
+    where it has one (``diffuse_red``, ``vertex_index``, ``s t``)."""
+    declared = _declared(mesh.header)
+    vdecl = declared.get("vertex", {})
+    fdecl = declared.get("face", {})
+    v: Dict[str, Any] = {}
+    p = mesh.positions
+    v["x"], v["y"], v["z"] = p[:, 0], p[:, 1], p[:, 2]
+    if mesh.normals is not None:
+        n = mesh.normals
+        v["nx"], v["ny"], v["nz"] = n[:, 0], n[:, 1], n[:, 2]
+    if mesh.colors is not None:
+        c = mesh.colors
+        prefix = "diffuse_" if "diffuse_red" in vdecl else ""
+        names = ["red", "green", "blue"]
+        if (prefix + "alpha") in vdecl or (c[:, 3] != 255).any():
+            names.append("alpha")
+        floats = (prefix + "red") in vdecl and _classic(vdecl[prefix + "red"][0]) in ("float", "double")
+        for k, name in enumerate(names):
+            v[prefix + name] = c[:, k] / np.float32(255.0) if floats else c[:, k]
+    if mesh.uvs is not None:
+        pair = ("u", "v")
+        for cand in (("s", "t"), ("texture_u", "texture_v"), ("texture_s", "texture_t")):
+            if cand[0] in vdecl:
+                pair = cand
+        v[pair[0]], v[pair[1]] = mesh.uvs[:, 0], mesh.uvs[:, 1]
+    v.update(mesh.vertex)
+    f: Dict[str, Any] = {}
+    index_name = "vertex_indices"
+    for name in ("vertex_index", "vertex_indices"):
+        if name in fdecl:
+            index_name = name
+    f[index_name] = mesh.polygons if mesh.polygons is not None else mesh.faces
+    rows = mesh.polygons[0].size - 1 if mesh.polygons is not None else mesh.faces.shape[0]
+    if mesh.face_colors is not None and mesh.face_colors.shape[0] == rows:
+        fc = mesh.face_colors
+        f["red"], f["green"], f["blue"] = fc[:, 0], fc[:, 1], fc[:, 2]
+        if (fc[:, 3] != 255).any():
+            f["alpha"] = fc[:, 3]
+    for name, value in mesh.face.items():
+        n = value[0].size - 1 if isinstance(value, tuple) else np.asarray(value).shape[0]
+        if n == rows:
+            f[name] = value
+    out: Dict[str, Dict[str, Any]] = {"vertex": v}
+    if rows or "face" in declared:
+        out["face"] = f
+    out.update(mesh._others)
+    return out
+
+
+def _take_rows(props: Mapping[str, Any], rows: np.ndarray) -> Dict[str, Any]:
+    """The given rows of each property (scalars, (rows, n) lists, and
+    (offsets, values) lists), for properties that follow vertices or faces
+    that were dropped or split."""
+    rows = np.asarray(rows, dtype=np.intp)
+    out: Dict[str, Any] = {}
+    for name, value in props.items():
+        if isinstance(value, tuple):
+            offsets, values = (np.asarray(x) for x in value)
+            starts = offsets[:-1].astype(np.intp)[rows]
+            lengths = np.diff(offsets.astype(np.intp))[rows]
+            new = np.concatenate([[0], np.cumsum(lengths)]).astype(offsets.dtype)
+            at = np.repeat(starts - new[:-1].astype(np.intp), lengths) + np.arange(int(new[-1]))
+            out[name] = (new, values[at])
+        else:
+            out[name] = np.asarray(value)[rows]
+    return out
+
+
+def write(
+    path: PathLike,
+    data: Union[Mesh, Mapping[str, Mapping[str, Any]]],
+    format: str = "binary_little_endian",
+    *,
+    comments: Optional[Sequence[str]] = None,
+    obj_info: Optional[Sequence[str]] = None,
+) -> None:
+    """Writes a :class:`Mesh`, or elements shaped as :func:`read_elements`
+    returns them (``{element: {property: array}}``), as a PLY file.
+
+    ``format`` is ``"binary_little_endian"`` (or ``"binary"``),
+    ``"binary_big_endian"`` or ``"ascii"``. The file is written to a
+    temporary name beside ``path`` and renamed into place, so a failed write
+    leaves nothing half-written, and an existing file is replaced whole.
+
+    Each property is written in its array's dtype; a mesh's properties keep
+    the types its file declared where those hold the values (a ``double x``
+    stays double, ``uint8`` stays spelt so). A list is an (rows, n) array, an
+    (offsets, values) pair, or an object array of sequences (plyfile's
+    form). A mesh's polygons are written as polygons, its other elements
+    whole.
+
+    >>> meshlight.write("clean.ply", meshlight.vertex_normals(mesh))   # doctest: +SKIP
+    >>> meshlight.write("pts.ply", {"vertex": {"x": xs, "y": ys, "z": zs}}, format="ascii")  # doctest: +SKIP
+    """
+    if format not in _FORMATS:
+        raise ValueError(f"format must be one of {sorted(_FORMATS)}, not {format!r}")
+    elements: Mapping[str, Mapping[str, Any]]
+    if isinstance(data, Mesh):
+        elements = _mesh_elements(data)
+        declared = _declared(data.header)
+        comments = data.comments if comments is None else comments
+        obj_info = data.obj_info if obj_info is None else obj_info
+    elif isinstance(data, Mapping):
+        elements = data
+        declared = {}
+    else:
+        raise TypeError(f"write() takes a Mesh or a dict of elements, not {type(data).__name__}")
+    specs = []
+    for ename, props in elements.items():
+        if not isinstance(props, Mapping):
+            raise TypeError(f"element {ename!r}: properties must be a dict of arrays")
+        rows = None
+        plist = []
+        for pname, value in props.items():
+            where = f"element {ename!r}, property {pname!r}"
+            n, spec = _property_spec(str(pname), value, declared.get(ename, {}), where)
+            if rows is not None and n != rows:
+                raise ValueError(f"{where}: {n} rows, but the element's other properties have {rows}")
+            rows = n
+            plist.append(spec)
+        specs.append((str(ename), int(rows or 0), plist))
+    _meshlight.write_elements(
+        os.fspath(path),
+        _FORMATS[format],
+        specs,
+        [str(c) for c in comments or []],
+        [str(c) for c in obj_info or []],
+    )

@@ -1,0 +1,891 @@
+//! `meshlight.Mesh`: what `read` returns and `from_arrays` builds, and the
+//! calls that make new meshes from one (normals).
+
+use std::path::PathBuf;
+
+use meshlight_mesh::PolyMesh;
+use meshlight_ply::{Faces, PlyMesh, ReadOptions};
+use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyIndexError, PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyBytes, PyDict, PyList, PyString};
+
+use crate::elements::element_dict;
+use crate::{compute, owned, ply_error, read_only, variant_name};
+
+/// A mesh: its arrays, and what the file said.
+#[pyclass(module = "meshlight._meshlight", frozen)]
+pub struct Mesh {
+    /// (N, 3) float32.
+    #[pyo3(get)]
+    pub positions: Py<PyArray2<f32>>,
+    /// (F, 3) uint32 triangles (polygons tessellated).
+    #[pyo3(get)]
+    pub faces: Py<PyArray2<u32>>,
+    /// (offsets, indices) of the file's polygons, when some face is not a
+    /// triangle.
+    pub polygons: Option<(Py<PyAny>, Py<PyAny>)>,
+    #[pyo3(get)]
+    pub normals: Option<Py<PyArray2<f32>>>,
+    /// (N, 4) uint8.
+    #[pyo3(get)]
+    pub colors: Option<Py<PyArray2<u8>>>,
+    #[pyo3(get)]
+    pub uvs: Option<Py<PyArray2<f32>>>,
+    /// (rows of the face element, 4) uint8.
+    #[pyo3(get)]
+    pub face_colors: Option<Py<PyArray2<u8>>>,
+    /// The vertex element's other properties, name to array.
+    pub vertex: Py<PyDict>,
+    /// The face element's other properties, name to array (one row per
+    /// face of the file).
+    pub face: Py<PyDict>,
+    /// The file's other elements, whole: name to {property: array}.
+    pub others: Py<PyDict>,
+    #[pyo3(get)]
+    pub comments: Vec<String>,
+    #[pyo3(get)]
+    pub obj_info: Vec<String>,
+    /// The file's header as it was written, up to and including
+    /// `end_header`.
+    #[pyo3(get)]
+    pub header: Option<String>,
+    /// One per warning kind: kind, message, line, byte_offset, occurrences.
+    pub warnings: Vec<(String, String, Option<u64>, u64, u64)>,
+    #[pyo3(get)]
+    pub format: String,
+    /// Where the mesh was read from (bytes or a path), for `elements`.
+    pub source: Option<Py<PyAny>>,
+    /// The file's size and modification time when it was read.
+    pub stamp: Option<(u64, u128)>,
+    pub elements: PyOnceLock<Py<PyAny>>,
+}
+
+impl Mesh {
+    /// A mesh of arrays and nothing else.
+    fn bare(py: Python<'_>, positions: Py<PyArray2<f32>>, faces: Py<PyArray2<u32>>) -> Mesh {
+        Mesh {
+            positions,
+            faces,
+            polygons: None,
+            normals: None,
+            colors: None,
+            uvs: None,
+            face_colors: None,
+            vertex: PyDict::new(py).unbind(),
+            face: PyDict::new(py).unbind(),
+            others: PyDict::new(py).unbind(),
+            comments: Vec::new(),
+            obj_info: Vec::new(),
+            header: None,
+            warnings: Vec::new(),
+            format: "binary_little_endian".into(),
+            source: None,
+            stamp: None,
+            elements: PyOnceLock::new(),
+        }
+    }
+
+    /// This mesh with other normals: every other array shared.
+    fn with_normals(&self, py: Python<'_>, normals: Py<PyArray2<f32>>) -> Mesh {
+        let opt = |a: &Option<Py<PyArray2<f32>>>| a.as_ref().map(|a| a.clone_ref(py));
+        Mesh {
+            positions: self.positions.clone_ref(py),
+            faces: self.faces.clone_ref(py),
+            polygons: self.polygons(py),
+            normals: Some(normals),
+            colors: self.colors.as_ref().map(|a| a.clone_ref(py)),
+            uvs: opt(&self.uvs),
+            face_colors: self.face_colors.as_ref().map(|a| a.clone_ref(py)),
+            vertex: self.vertex.clone_ref(py),
+            face: self.face.clone_ref(py),
+            others: self.others.clone_ref(py),
+            comments: self.comments.clone(),
+            obj_info: self.obj_info.clone(),
+            header: self.header.clone(),
+            warnings: Vec::new(),
+            format: self.format.clone(),
+            source: None,
+            stamp: None,
+            elements: PyOnceLock::new(),
+        }
+    }
+
+    fn vertex_count(&self, py: Python<'_>) -> usize {
+        self.positions.bind(py).shape()[0]
+    }
+}
+
+/// A read-only view of a dict.
+fn proxy<'py>(py: Python<'py>, d: &Py<PyDict>) -> PyResult<Bound<'py, PyAny>> {
+    py.import("types")?
+        .getattr("MappingProxyType")?
+        .call1((d.bind(py),))
+}
+
+#[pymethods]
+impl Mesh {
+    /// The file's polygons as (offsets, indices), when it has n-gons.
+    #[getter]
+    fn polygons(&self, py: Python<'_>) -> Option<(Py<PyAny>, Py<PyAny>)> {
+        self.polygons
+            .as_ref()
+            .map(|(o, i)| (o.clone_ref(py), i.clone_ref(py)))
+    }
+
+    /// The vertex element's properties that `positions`, `normals`,
+    /// `colors` and `uvs` do not hold (confidence, intensity, ...), name to
+    /// array in the file's own dtype; lists as for `read_elements`.
+    #[getter]
+    fn vertex<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        proxy(py, &self.vertex)
+    }
+
+    /// The face element's properties besides its index list and colours,
+    /// one row per face of the file.
+    #[getter]
+    fn face<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        proxy(py, &self.face)
+    }
+
+    /// The file's elements other than vertex and face, whole.
+    #[getter]
+    fn _others<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        proxy(py, &self.others)
+    }
+
+    /// Where the mesh was read from: the path or the bytes.
+    #[getter]
+    fn _source(&self, py: Python<'_>) -> Option<Py<PyAny>> {
+        self.source.as_ref().map(|s| s.clone_ref(py))
+    }
+
+    /// Every element and property, shaped as `read_elements` returns
+    /// them. For a mesh read from a file, the file's own values, read
+    /// again on first use (an error if the file has changed since); for a
+    /// mesh made in memory, its arrays.
+    #[getter]
+    fn elements<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let me = slf.get();
+        let e = me.elements.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
+            match &me.source {
+                Some(s) => {
+                    let s = s.bind(py);
+                    if let (Ok(path), Some(stamp)) = (s.extract::<PathBuf>(), me.stamp)
+                        && stamp_of(&path) != Some(stamp)
+                    {
+                        return Err(PyOSError::new_err(format!(
+                            "{}: the file has changed since it was read",
+                            path.display()
+                        )));
+                    }
+                    Ok(crate::elements::read_elements(py, s, false)?
+                        .into_any()
+                        .unbind())
+                }
+                None => Ok(py
+                    .import("meshlight")?
+                    .getattr("_mesh_elements")?
+                    .call1((slf,))?
+                    .unbind()),
+            }
+        })?;
+        Ok(e.bind(py).clone())
+    }
+
+    /// The reader's warnings: dicts with `kind`, `message`, `line`,
+    /// `byte_offset` and `occurrences`.
+    #[getter]
+    fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for (kind, message, line, offset, n) in &self.warnings {
+            let d = PyDict::new(py);
+            d.set_item("kind", kind)?;
+            d.set_item("message", message)?;
+            d.set_item("line", line)?;
+            d.set_item("byte_offset", offset)?;
+            d.set_item("occurrences", n)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// `Mesh.from_arrays(positions, faces, normals=None, colors=None,
+    /// **vertex_properties)`.
+    ///
+    /// Builds a mesh from arrays of any numeric dtype and layout: positions
+    /// (N, 3) to float32, faces (F, 3) of integers to uint32 after checking
+    /// that every index is in range (an int64 -1 must not wrap), normals (N, 3),
+    /// colours (N, 3 or 4) to uint8; other vertex properties (N,) or (N, k) in
+    /// their own dtype. Converted by numpy, which copies only when the dtype or
+    /// layout differs.
+    #[staticmethod]
+    #[pyo3(signature = (positions, faces, normals = None, colors = None, **vertex_properties))]
+    fn from_arrays<'py>(
+        py: Python<'py>,
+        positions: &Bound<'py, PyAny>,
+        faces: &Bound<'py, PyAny>,
+        normals: Option<&Bound<'py, PyAny>>,
+        colors: Option<&Bound<'py, PyAny>>,
+        vertex_properties: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Mesh> {
+        let np = py.import("numpy")?;
+        let positions = contiguous(positions, "float32")?;
+        let shape: Vec<usize> = positions.getattr("shape")?.extract()?;
+        if shape.len() != 2 || shape[1] != 3 {
+            return Err(PyValueError::new_err(format!(
+                "positions must be (N, 3), not {shape:?}"
+            )));
+        }
+        let n = shape[0];
+        let f = np.call_method1("asarray", (faces,))?;
+        let kind: String = f.getattr("dtype")?.getattr("kind")?.extract()?;
+        let fshape: Vec<usize> = f.getattr("shape")?.extract()?;
+        let empty = fshape.iter().product::<usize>() == 0;
+        if kind != "i" && kind != "u" && !empty {
+            return Err(PyTypeError::new_err(format!(
+                "faces must be integers, not dtype kind {kind:?}"
+            )));
+        }
+        let f = if empty {
+            np.call_method1("zeros", ((0, 3), "uint32"))?
+        } else {
+            f
+        };
+        let fshape: Vec<usize> = f.getattr("shape")?.extract()?;
+        if fshape.len() != 2 || fshape[1] != 3 {
+            return Err(PyValueError::new_err(format!(
+                "faces must be (F, 3), not {fshape:?}"
+            )));
+        }
+        if fshape[0] > 0 {
+            let lo: i128 = f.call_method0("min")?.extract()?;
+            let hi: i128 = f.call_method0("max")?.extract()?;
+            if lo < 0 || hi >= n as i128 {
+                let bad = if lo < 0 { lo } else { hi };
+                return Err(PyIndexError::new_err(format!(
+                    "face index {bad} is out of range: the mesh has {n} vertices"
+                )));
+            }
+        }
+        // Arrays of the caller's that already are contiguous float32 / uint32
+        // are kept (read-only views of them), not copied.
+        let keep = |a: Bound<'py, PyAny>| -> PyResult<Bound<'py, PyAny>> {
+            let v = a.call_method0("view")?;
+            read_only(&v)?;
+            Ok(v)
+        };
+        let positions = keep(positions)?.cast_into::<PyArray2<f32>>()?;
+        let faces = keep(contiguous(&f, "uint32")?)?.cast_into::<PyArray2<u32>>()?;
+        let mut mesh = Mesh::bare(py, positions.unbind(), faces.unbind());
+        if let Some(a) = normals {
+            let a = contiguous(a, "float32")?;
+            let s: Vec<usize> = a.getattr("shape")?.extract()?;
+            if s != [n, 3] {
+                return Err(PyValueError::new_err(format!(
+                    "normals must be (N, 3) = ({n}, 3), not {s:?}"
+                )));
+            }
+            mesh.normals = Some(keep(a)?.cast_into::<PyArray2<f32>>()?.unbind());
+        }
+        if let Some(a) = colors {
+            let a = contiguous(a, "uint8")?;
+            let s: Vec<usize> = a.getattr("shape")?.extract()?;
+            let a = match s.as_slice() {
+                [rows, 4] if *rows == n => a,
+                [rows, 3] if *rows == n => {
+                    // Opaque: alpha 255 after each RGB.
+                    let alpha = np.call_method1("full", ((n, 1), 255u8, "uint8"))?;
+                    np.call_method1("hstack", ((a, alpha),))?
+                }
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "colors must be (N, 3) or (N, 4) with N = {n}, not {s:?}"
+                    )));
+                }
+            };
+            mesh.colors = Some(keep(a)?.cast_into::<PyArray2<u8>>()?.unbind());
+        }
+        if let Some(props) = vertex_properties {
+            let out = PyDict::new(py);
+            for (name, a) in props.iter() {
+                let name: String = name.extract()?;
+                if name.is_empty() || name.chars().any(char::is_whitespace) {
+                    return Err(PyValueError::new_err(format!(
+                        "vertex property name {name:?} must be one word"
+                    )));
+                }
+                if matches!(
+                    name.as_str(),
+                    "x" | "y" | "z" | "nx" | "ny" | "nz" | "red" | "green" | "blue" | "alpha"
+                ) {
+                    return Err(PyValueError::new_err(format!(
+                        "vertex property {name:?} is one of positions, normals or colors: pass it there"
+                    )));
+                }
+                let a = np.call_method1("ascontiguousarray", (a,))?;
+                let kind: String = a.getattr("dtype")?.getattr("kind")?.extract()?;
+                if !matches!(kind.as_str(), "i" | "u" | "f" | "b") {
+                    return Err(PyTypeError::new_err(format!(
+                        "vertex property {name:?} must be numeric, not dtype kind {kind:?}"
+                    )));
+                }
+                let s: Vec<usize> = a.getattr("shape")?.extract()?;
+                if s.is_empty() || s.len() > 2 || s[0] != n {
+                    return Err(PyValueError::new_err(format!(
+                        "vertex property {name:?} must have one row per vertex ({n}), not shape {s:?}"
+                    )));
+                }
+                out.set_item(name, keep(a)?)?;
+            }
+            mesh.vertex = out.unbind();
+        }
+        Ok(mesh)
+    }
+
+    /// Pickling (Dask, Ray, multiprocessing): the arrays and what the file
+    /// said, rebuilt by `meshlight._meshlight._restore_mesh`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let restore = py
+            .import("meshlight._meshlight")?
+            .getattr("_restore_mesh")?;
+        let opt = |a: &Option<Py<PyArray2<f32>>>| a.as_ref().map(|a| a.clone_ref(py).into_any());
+        let opt8 = |a: &Option<Py<PyArray2<u8>>>| a.as_ref().map(|a| a.clone_ref(py).into_any());
+        let arrays = (
+            self.positions.clone_ref(py),
+            self.faces.clone_ref(py),
+            self.polygons(py),
+            opt(&self.normals),
+            opt8(&self.colors),
+            opt(&self.uvs),
+            opt8(&self.face_colors),
+        );
+        let rest = (
+            self.vertex.clone_ref(py),
+            self.face.clone_ref(py),
+            self.others.clone_ref(py),
+        );
+        let said = (
+            self.comments.clone(),
+            self.obj_info.clone(),
+            self.header.clone(),
+            self.format.clone(),
+            self._source(py),
+            self.stamp,
+        );
+        let args = (arrays, rest, said).into_pyobject(py)?.into_any();
+        Ok((restore, args))
+    }
+
+    /// A notebook shows the mesh: the default scene at 480 x 360.
+    fn _repr_png_<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        crate::render::render_png(
+            py,
+            self,
+            None,
+            None,
+            Some(r#"{"width": 480, "height": 360}"#),
+        )
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let f = self.faces.bind(py).shape()[0];
+        if f == 0 {
+            format!("<meshlight.Mesh: {} points>", self.vertex_count(py))
+        } else {
+            format!(
+                "<meshlight.Mesh: {} vertices, {f} triangles>",
+                self.vertex_count(py),
+            )
+        }
+    }
+}
+
+/// A file's size and modification time (ns).
+fn stamp_of(path: &std::path::Path) -> Option<(u64, u128)> {
+    let m = std::fs::metadata(path).ok()?;
+    let t = m
+        .modified()
+        .ok()?
+        .duration_since(std::time::UNIX_EPOCH)
+        .ok()?;
+    Some((m.len(), t.as_nanos()))
+}
+
+/// The header's text: the bytes up to and including the `end_header` line.
+fn header_text(bytes: &[u8]) -> Option<String> {
+    let at = bytes.windows(10).position(|w| w == b"end_header")?;
+    let end = bytes[at..]
+        .iter()
+        .position(|&b| b == b'\n')
+        .map_or(bytes.len(), |k| at + k + 1);
+    Some(String::from_utf8_lossy(&bytes[..end]).into_owned())
+}
+
+/// Reads PLY bytes into a mesh: the arrays are the reader's buffers.
+fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) -> PyResult<Mesh> {
+    let opts = ReadOptions::new().with_strict(strict);
+    let read = compute(py, None, || {
+        let (header, mut ply, rest, warnings) = meshlight_ply::read_mesh_with_rest(bytes, &opts)?;
+        // A triangle file's faces are its index buffer, moved (with any
+        // strips' triangles after them); polygons are tessellated as render
+        // tessellates them, in the file's vertex numbers.
+        let triangles = match &mut ply.faces {
+            Faces::Triangles { indices } => {
+                let mut t = std::mem::take(indices);
+                t.extend(ply.strip_triangles.iter().flatten());
+                t
+            }
+            Faces::Polygons { .. } => tessellated(&ply),
+        };
+        Ok::<_, meshlight_ply::Error>((header, ply, rest, warnings, triangles))
+    })?;
+    let (header, ply, rest, warnings, triangles) = match read {
+        Ok(r) => r,
+        Err(e) => {
+            let e = match name {
+                Some(n) => e.with_path(n),
+                None => e,
+            };
+            return Err(ply_error(py, &e));
+        }
+    };
+    let PlyMesh {
+        positions,
+        normals,
+        colors,
+        uvs,
+        faces,
+        face_colors,
+        ..
+    } = ply;
+    // Rows of N values as one flat buffer: the same allocation, no copy.
+    let flat = |v: Vec<[f32; 3]>| bytemuck::allocation::cast_vec::<[f32; 3], f32>(v);
+    let flat4 = |v: Vec<[u8; 4]>| bytemuck::allocation::cast_vec::<[u8; 4], u8>(v);
+    let polygons = match faces {
+        Faces::Triangles { .. } => None,
+        Faces::Polygons { offsets, indices } => Some((
+            offsets.into_pyarray(py).into_any().unbind(),
+            indices.into_pyarray(py).into_any().unbind(),
+        )),
+    };
+    let dict_of = |e: Option<meshlight_ply::ElementData>| -> PyResult<Py<PyDict>> {
+        match e {
+            Some(e) => Ok(element_dict(py, e)?.unbind()),
+            None => Ok(PyDict::new(py).unbind()),
+        }
+    };
+    let others = PyDict::new(py);
+    for e in rest.others {
+        let name = e.def.name.clone();
+        others.set_item(name, element_dict(py, e)?)?;
+    }
+    let mut mesh = Mesh::bare(
+        py,
+        owned(py, flat(positions), 3)?.unbind(),
+        owned(py, triangles, 3)?.unbind(),
+    );
+    mesh.polygons = polygons;
+    mesh.normals = normals
+        .map(|n| owned(py, flat(n), 3).map(Bound::unbind))
+        .transpose()?;
+    mesh.colors = colors
+        .map(|c| owned(py, flat4(c), 4).map(Bound::unbind))
+        .transpose()?;
+    mesh.uvs = uvs
+        .map(|u| {
+            owned(py, bytemuck::allocation::cast_vec::<[f32; 2], f32>(u), 2).map(Bound::unbind)
+        })
+        .transpose()?;
+    mesh.face_colors = face_colors
+        .map(|c| owned(py, flat4(c), 4).map(Bound::unbind))
+        .transpose()?;
+    mesh.vertex = dict_of(rest.vertex)?;
+    mesh.face = dict_of(rest.face)?;
+    mesh.others = others.unbind();
+    mesh.comments.clone_from(&header.comments);
+    mesh.obj_info.clone_from(&header.obj_info);
+    mesh.header = header_text(bytes);
+    mesh.warnings = warnings
+        .iter()
+        .map(|w| {
+            (
+                variant_name(&format!("{:?}", w.kind)),
+                w.kind.to_string(),
+                w.location.line,
+                w.location.offset,
+                w.occurrences,
+            )
+        })
+        .collect();
+    mesh.format = header.format.keyword().to_owned();
+    Ok(mesh)
+}
+
+/// The file's faces as triangles, with the file's vertex numbers: the
+/// tessellation `render` uses (fans, ear clipping, degenerate faces
+/// dropped), of the vertices with a finite position.
+fn tessellated(ply: &PlyMesh) -> Vec<u32> {
+    let copy = PlyMesh {
+        positions: ply.positions.clone(),
+        normals: None,
+        colors: None,
+        uvs: None,
+        faces: ply.faces.clone(),
+        strip_triangles: ply.strip_triangles.clone(),
+        face_colors: None,
+    };
+    let Ok((poly, skipped)) = PolyMesh::from_ply_skipping_non_finite(copy) else {
+        return Vec::new();
+    };
+    let (tri, _) = meshlight_mesh::tessellate(poly);
+    match skipped.kept {
+        // Back to the file's numbering.
+        Some(kept) => tri.indices.iter().map(|&i| kept[i as usize]).collect(),
+        None => tri.indices,
+    }
+}
+
+/// `read(path_or_bytes, *, strict=False)`.
+#[pyfunction]
+#[pyo3(signature = (source, *, strict = false))]
+pub fn read(py: Python<'_>, source: &Bound<'_, PyAny>, strict: bool) -> PyResult<Mesh> {
+    if let Ok(b) = source.cast::<PyBytes>() {
+        let mut mesh = read_bytes(py, b.as_bytes(), strict, None)?;
+        mesh.source = Some(b.clone().into_any().unbind());
+        return Ok(mesh);
+    }
+    let path: PathBuf = source
+        .extract()
+        .map_err(|_| PyTypeError::new_err("read() takes a path (str or PathLike) or bytes"))?;
+    let stamp = stamp_of(&path);
+    let file = meshlight_ply::FileBytes::open(&path)
+        .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+    let name = path.display().to_string();
+    let mut mesh = read_bytes(py, &file, strict, Some(&name))?;
+    mesh.source = Some(
+        PyString::new(py, &path.to_string_lossy())
+            .into_any()
+            .unbind(),
+    );
+    mesh.stamp = stamp;
+    Ok(mesh)
+}
+
+/// The mesh as the pipeline's PLY mesh (its arrays copied: the pipeline
+/// consumes what it prepares).
+pub fn to_ply(py: Python<'_>, mesh: &Mesh) -> PyResult<PlyMesh> {
+    let rows3 = |a: &Py<PyArray2<f32>>| -> PyResult<Vec<[f32; 3]>> {
+        let r: PyReadonlyArray2<'_, f32> = a.bind(py).readonly();
+        Ok(bytemuck::cast_slice(r.as_slice()?).to_vec())
+    };
+    let rows4 = |a: &Py<PyArray2<u8>>| -> PyResult<Vec<[u8; 4]>> {
+        let r: PyReadonlyArray2<'_, u8> = a.bind(py).readonly();
+        Ok(bytemuck::cast_slice(r.as_slice()?).to_vec())
+    };
+    let faces = match &mesh.polygons {
+        Some((o, i)) => Faces::Polygons {
+            offsets: o.bind(py).extract::<Vec<u32>>()?,
+            indices: i.bind(py).extract::<Vec<u32>>()?,
+        },
+        None => {
+            let f: PyReadonlyArray2<'_, u32> = mesh.faces.bind(py).readonly();
+            Faces::Triangles {
+                indices: f.as_slice()?.to_vec(),
+            }
+        }
+    };
+    let face_rows = faces.len();
+    Ok(PlyMesh {
+        positions: rows3(&mesh.positions)?,
+        normals: mesh.normals.as_ref().map(rows3).transpose()?,
+        colors: mesh.colors.as_ref().map(rows4).transpose()?,
+        uvs: mesh
+            .uvs
+            .as_ref()
+            .map(|u| -> PyResult<Vec<[f32; 2]>> {
+                let r: PyReadonlyArray2<'_, f32> = u.bind(py).readonly();
+                Ok(bytemuck::cast_slice(r.as_slice()?).to_vec())
+            })
+            .transpose()?,
+        faces,
+        strip_triangles: Vec::new(),
+        // Face colours follow the file's faces; a mesh whose polygons were
+        // dropped has triangles of its own, and none.
+        face_colors: mesh
+            .face_colors
+            .as_ref()
+            .map(rows4)
+            .transpose()?
+            .filter(|c| c.len() == face_rows),
+    })
+}
+
+/// Rows of a dict's arrays (`meshlight._take_rows`), for properties that
+/// follow vertices or faces that were dropped or split.
+fn take_rows(py: Python<'_>, d: &Py<PyDict>, rows: Option<Vec<u32>>) -> PyResult<Py<PyDict>> {
+    match rows {
+        None => Ok(d.clone_ref(py)),
+        Some(rows) => Ok(py
+            .import("meshlight")?
+            .getattr("_take_rows")?
+            .call1((d.bind(py), rows.into_pyarray(py)))?
+            .cast_into::<PyDict>()?
+            .unbind()),
+    }
+}
+
+/// `vertex_normals(mesh, weighting="area", crease=None)`: a new mesh with
+/// computed normals. A crease splits vertices; the vertex properties follow
+/// (a split vertex copies its source's values).
+#[pyfunction]
+#[pyo3(signature = (mesh, weighting = "area", crease = None))]
+pub fn vertex_normals(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weighting: &str,
+    crease: Option<f32>,
+) -> PyResult<Mesh> {
+    let w = match weighting {
+        "area" => meshlight_mesh::NormalWeighting::Area,
+        "angle" => meshlight_mesh::NormalWeighting::Angle,
+        "uniform" => meshlight_mesh::NormalWeighting::Uniform,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "weighting must be \"area\", \"angle\" or \"uniform\", not {other:?}"
+            )));
+        }
+    };
+    if let Some(c) = crease
+        && !(0.0..=180.0).contains(&c)
+    {
+        return Err(PyValueError::new_err(format!(
+            "crease must be 0 to 180 degrees, not {c}"
+        )));
+    }
+    let mut ply = to_ply(py, mesh)?;
+    ply.normals = None;
+    let made = compute(py, None, || -> Result<_, String> {
+        let (mut poly, skipped) =
+            PolyMesh::from_ply_skipping_non_finite(ply).map_err(|e| e.to_string())?;
+        let kept_vertices = poly.positions().len();
+        let mut split_sources = None;
+        match crease.filter(|&c| c < 180.0) {
+            None => {
+                let n = meshlight_mesh::vertex_normals(poly.positions(), poly.faces(), w);
+                poly.attributes.normals = Some(n.normals);
+            }
+            Some(c) => {
+                let creased = meshlight_mesh::crease_normals(poly.positions(), poly.faces(), w, c);
+                split_sources = Some(creased.new_vertex_sources.clone());
+                poly = poly.split(creased);
+            }
+        }
+        // Each vertex's row in the input, when they differ.
+        let rows = match (&skipped.kept, &split_sources) {
+            (None, None) => None,
+            (kept, split) => {
+                let new = split.as_deref().unwrap_or(&[]);
+                let at = |i: u32| kept.as_ref().map_or(i, |k| k[i as usize]);
+                Some(
+                    (0..kept_vertices as u32)
+                        .chain(new.iter().copied())
+                        .map(at)
+                        .collect::<Vec<u32>>(),
+                )
+            }
+        };
+        let tri = poly_triangles(&poly).map_err(|e| e.to_string())?;
+        Ok((poly, tri, rows, skipped.kept_faces))
+    })?;
+    let (poly, triangles, rows, kept_faces) = made.map_err(PyValueError::new_err)?;
+    let (positions, offsets, indices, attributes) = poly.into_parts();
+    let v3 = |v: Vec<glam::Vec3>| bytemuck::allocation::cast_vec::<glam::Vec3, f32>(v);
+    let mut out = Mesh::bare(
+        py,
+        owned(py, v3(positions), 3)?.unbind(),
+        owned(py, triangles, 3)?.unbind(),
+    );
+    out.polygons = offsets.map(|o| {
+        (
+            o.into_pyarray(py).into_any().unbind(),
+            indices.into_pyarray(py).into_any().unbind(),
+        )
+    });
+    out.normals = attributes
+        .normals
+        .map(|n| owned(py, v3(n), 3).map(Bound::unbind))
+        .transpose()?;
+    out.colors = attributes
+        .colors
+        .map(|c| owned(py, bytemuck::allocation::cast_vec::<[u8; 4], u8>(c), 4).map(Bound::unbind))
+        .transpose()?;
+    out.uvs = attributes
+        .uvs
+        .map(|u| {
+            owned(py, bytemuck::allocation::cast_vec::<glam::Vec2, f32>(u), 2).map(Bound::unbind)
+        })
+        .transpose()?;
+    out.vertex = take_rows(py, &mesh.vertex, rows)?;
+    out.face = take_rows(py, &mesh.face, kept_faces.clone())?;
+    if let Some(fc) = &mesh.face_colors {
+        let d = PyDict::new(py);
+        d.set_item("c", fc.bind(py))?;
+        let d = take_rows(py, &d.unbind(), kept_faces)?;
+        let c = d.bind(py).get_item("c")?;
+        out.face_colors = c
+            .map(|c| c.cast_into::<PyArray2<u8>>())
+            .transpose()?
+            .map(Bound::unbind);
+    }
+    out.others = mesh.others.clone_ref(py);
+    out.comments.clone_from(&mesh.comments);
+    out.obj_info.clone_from(&mesh.obj_info);
+    out.header.clone_from(&mesh.header);
+    out.format.clone_from(&mesh.format);
+    Ok(out)
+}
+
+/// The triangles of a polygon mesh, tessellated as `render` does.
+fn poly_triangles(poly: &PolyMesh) -> Result<Vec<u32>, meshlight_mesh::MeshError> {
+    if poly.face_offsets().is_none() {
+        return Ok(poly.face_indices().to_vec());
+    }
+    let faces = PolyMesh::from_buffers(
+        poly.positions().to_vec(),
+        poly.face_offsets().map_or_else(Vec::new, <[u32]>::to_vec),
+        poly.face_indices().to_vec(),
+        meshlight_mesh::VertexAttributes::default(),
+    )?;
+    Ok(meshlight_mesh::tessellate(faces).0.indices)
+}
+
+/// `estimate_normals(mesh, neighbours=16, radius=None, viewpoint=None)`:
+/// the same mesh with normals estimated from each point's neighbours (PCA,
+/// consistently oriented; see `meshlight convert --normals estimate`). A
+/// point with a non-finite position gets a NaN normal and is no one's
+/// neighbour.
+#[pyfunction]
+#[pyo3(signature = (mesh, neighbours = 16, radius = None, viewpoint = None))]
+pub fn estimate_normals(
+    py: Python<'_>,
+    mesh: &Mesh,
+    neighbours: usize,
+    radius: Option<f32>,
+    viewpoint: Option<[f32; 3]>,
+) -> PyResult<Mesh> {
+    if neighbours < 3 {
+        return Err(PyValueError::new_err(format!(
+            "neighbours must be at least 3, not {neighbours}"
+        )));
+    }
+    if let Some(r) = radius
+        && !(r > 0.0 && r.is_finite())
+    {
+        return Err(PyValueError::new_err(format!(
+            "radius must be a positive length, not {r}"
+        )));
+    }
+    let opts = meshlight_mesh::EstimateOptions {
+        neighbours,
+        radius,
+        viewpoint: viewpoint.map(glam::Vec3::from_array),
+    };
+    let positions: PyReadonlyArray2<'_, f32> = mesh.positions.bind(py).readonly();
+    let rows: &[[f32; 3]] = bytemuck::cast_slice(positions.as_slice()?);
+    let normals = compute(py, None, || {
+        let finite: Vec<u32> = (0..rows.len() as u32)
+            .filter(|&i| rows[i as usize].iter().all(|c| c.is_finite()))
+            .collect();
+        let all = finite.len() == rows.len();
+        let points: Vec<glam::Vec3> = if all {
+            rows.iter().map(|p| glam::Vec3::from_array(*p)).collect()
+        } else {
+            finite
+                .iter()
+                .map(|&i| glam::Vec3::from_array(rows[i as usize]))
+                .collect()
+        };
+        let est = meshlight_mesh::estimate_normals(&points, &opts).normals;
+        if all {
+            bytemuck::allocation::cast_vec::<glam::Vec3, f32>(est)
+        } else {
+            let mut out = vec![f32::NAN; rows.len() * 3];
+            for (&i, n) in finite.iter().zip(est) {
+                out[3 * i as usize..3 * i as usize + 3].copy_from_slice(&n.to_array());
+            }
+            out
+        }
+    })?;
+    drop(positions);
+    let normals = owned(py, normals, 3)?.unbind();
+    Ok(mesh.with_normals(py, normals))
+}
+
+/// A numpy array of `a` in `dtype`, C-contiguous (copied only when it is
+/// not already so).
+fn contiguous<'py>(a: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'py, PyAny>> {
+    let py = a.py();
+    let np = py.import("numpy")?;
+    let kw = PyDict::new(py);
+    kw.set_item("dtype", np.getattr(dtype)?)?;
+    np.call_method("ascontiguousarray", (a,), Some(&kw))
+}
+
+type Arrays<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray2<u32>>,
+    Option<(Py<PyAny>, Py<PyAny>)>,
+    Option<Bound<'py, PyArray2<f32>>>,
+    Option<Bound<'py, PyArray2<u8>>>,
+    Option<Bound<'py, PyArray2<f32>>>,
+    Option<Bound<'py, PyArray2<u8>>>,
+);
+type Said = (
+    Vec<String>,
+    Vec<String>,
+    Option<String>,
+    String,
+    Option<Py<PyAny>>,
+    Option<(u64, u128)>,
+);
+
+/// Rebuilds a pickled mesh (see `Mesh.__reduce__`); the arrays are made
+/// read-only again.
+#[pyfunction]
+pub fn _restore_mesh<'py>(
+    py: Python<'py>,
+    arrays: Arrays<'py>,
+    rest: (Py<PyDict>, Py<PyDict>, Py<PyDict>),
+    said: Said,
+) -> PyResult<Mesh> {
+    let (positions, faces, polygons, normals, colors, uvs, face_colors) = arrays;
+    read_only(positions.as_any())?;
+    read_only(faces.as_any())?;
+    for a in [normals.as_ref(), uvs.as_ref()].into_iter().flatten() {
+        read_only(a.as_any())?;
+    }
+    for a in [colors.as_ref(), face_colors.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        read_only(a.as_any())?;
+    }
+    let mut mesh = Mesh::bare(py, positions.unbind(), faces.unbind());
+    mesh.polygons = polygons;
+    mesh.normals = normals.map(Bound::unbind);
+    mesh.colors = colors.map(Bound::unbind);
+    mesh.uvs = uvs.map(Bound::unbind);
+    mesh.face_colors = face_colors.map(Bound::unbind);
+    (mesh.vertex, mesh.face, mesh.others) = rest;
+    let (comments, obj_info, header, format, source, stamp) = said;
+    mesh.comments = comments;
+    mesh.obj_info = obj_info;
+    mesh.header = header;
+    mesh.format = format;
+    mesh.source = source;
+    mesh.stamp = stamp;
+    Ok(mesh)
+}

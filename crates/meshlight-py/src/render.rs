@@ -1,0 +1,202 @@
+//! Headless rendering: one mesh to an array or PNG bytes, and a batch of
+//! files to PNGs, through the same pipeline as `meshlight render`.
+
+use std::path::PathBuf;
+
+use meshlight_mesh::PolyMesh;
+use meshlight_pipeline::{PipelineError, Timings};
+use meshlight_ply::ReadOptions;
+use meshlight_scene::Scene;
+use numpy::{IntoPyArray, PyArray3, PyArrayMethods};
+use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList};
+
+use crate::mesh::{Mesh, to_ply};
+use crate::{compute, pipeline_error};
+
+/// A scene from TOML text or JSON text (a dict's keys), then the
+/// overrides (JSON of the keyword arguments, named as the CLI's flags),
+/// validated.
+fn parse_scene(toml: Option<&str>, json: Option<&str>, overrides: Option<&str>) -> PyResult<Scene> {
+    let bad = |m: String| PyValueError::new_err(m);
+    let scene = match (toml, json) {
+        (Some(t), _) => Scene::from_toml(t).map_err(|e| bad(format!("scene: {e}")))?,
+        (None, Some(j)) => serde_json::from_str(j).map_err(|e| bad(format!("scene: {e}")))?,
+        (None, None) => Scene::default(),
+    };
+    let scene = match overrides {
+        None => scene,
+        Some(o) => {
+            let o: serde_json::Map<String, serde_json::Value> =
+                serde_json::from_str(o).map_err(|e| bad(format!("overrides: {e}")))?;
+            let mut v = serde_json::to_value(&scene).map_err(|e| bad(e.to_string()))?;
+            for (key, value) in o {
+                let (section, field, value) = match key.as_str() {
+                    "width" | "height" | "samples" | "gamma" | "background" | "point_size"
+                    | "shading" => ("render", key.as_str(), value),
+                    "specular" => ("render", "specular_model", value),
+                    "points" => (
+                        "render",
+                        "primitive",
+                        serde_json::Value::from(if value.as_bool() == Some(true) {
+                            "points"
+                        } else {
+                            "auto"
+                        }),
+                    ),
+                    "azimuth" | "elevation" | "projection" | "up" | "fov_y" => {
+                        ("camera", key.as_str(), value)
+                    }
+                    "orient" | "crease" | "weighting" => ("normals", key.as_str(), value),
+                    _ => {
+                        return Err(PyTypeError::new_err(format!(
+                            "unknown override {key:?}: width, height, size, shading, specular, projection, azimuth, elevation, fov_y, background, samples, gamma, up, orient, crease, weighting, points, point_size"
+                        )));
+                    }
+                };
+                v[section][field] = value;
+            }
+            serde_json::from_value(v).map_err(|e| bad(format!("overrides: {e}")))?
+        }
+    };
+    scene
+        .validate()
+        .map_err(|(k, m)| bad(format!("scene: {k} {m}")))?;
+    Ok(scene)
+}
+
+/// Renders a mesh with a scene (TOML text or JSON of a dict) with the
+/// flags' overrides applied by the Python side: the CLI's pipeline, on the
+/// CPU.
+fn render_image(
+    py: Python<'_>,
+    mesh: &Mesh,
+    toml: Option<&str>,
+    json: Option<&str>,
+    overrides: Option<&str>,
+) -> PyResult<meshlight_raster::Image> {
+    let scene = parse_scene(toml, json, overrides)?;
+    let ply = to_ply(py, mesh)?;
+    compute(py, None, || {
+        let (poly, _) = PolyMesh::from_ply_skipping_non_finite(ply).map_err(PipelineError::Mesh)?;
+        render_poly(poly, &scene)
+    })?
+    .map_err(|e| pipeline_error(py, e))
+}
+
+/// What `meshlight render` does with a mesh it has read: prepared for the
+/// scene and drawn by the CPU rasterizer at the scene's azimuth.
+fn render_poly(poly: PolyMesh, scene: &Scene) -> Result<meshlight_raster::Image, PipelineError> {
+    let prepared = meshlight_pipeline::prepare(poly, scene, &mut Timings::new())?;
+    let (image, _) = meshlight_pipeline::render_frame(&prepared, scene, scene.camera.azimuth)?;
+    Ok(image)
+}
+
+/// `render(mesh, scene_toml=None, scene_json=None) -> ndarray (H, W, 4) uint8`.
+#[pyfunction]
+#[pyo3(signature = (mesh, scene_toml = None, scene_json = None, overrides = None))]
+pub fn render_rgba<'py>(
+    py: Python<'py>,
+    mesh: &Mesh,
+    scene_toml: Option<&str>,
+    scene_json: Option<&str>,
+    overrides: Option<&str>,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let image = render_image(py, mesh, scene_toml, scene_json, overrides)?;
+    let (w, h) = (image.width as usize, image.height as usize);
+    let a = image.rgba.into_pyarray(py).reshape([h, w, 4])?;
+    Ok(a)
+}
+
+/// The same render as PNG bytes, encoded as the CLI encodes them.
+#[pyfunction]
+#[pyo3(signature = (mesh, scene_toml = None, scene_json = None, overrides = None))]
+pub fn render_png<'py>(
+    py: Python<'py>,
+    mesh: &Mesh,
+    scene_toml: Option<&str>,
+    scene_json: Option<&str>,
+    overrides: Option<&str>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let image = render_image(py, mesh, scene_toml, scene_json, overrides)?;
+    let png = compute(py, None, || meshlight_pipeline::encode_png(&image))?
+        .map_err(|e| PyValueError::new_err(format!("encoding the PNG: {e}")))?;
+    Ok(PyBytes::new(py, &png))
+}
+
+/// One file of a batch: read, prepared and rendered as `meshlight render`
+/// does, written to `out` (atomically); the error in words otherwise.
+fn render_one(path: &std::path::Path, out: &std::path::Path, scene: &Scene) -> Result<(), String> {
+    let file =
+        meshlight_ply::FileBytes::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let named = |e: PipelineError| format!("{}: {e}", path.display());
+    let (poly, _, _) =
+        meshlight_pipeline::read_poly(&file, &ReadOptions::new()).map_err(|e| match e {
+            PipelineError::Ply(p) => p.with_path(path).to_string(),
+            other => named(other),
+        })?;
+    let image = render_poly(poly, scene).map_err(named)?;
+    meshlight_pipeline::write_png(&image, out).map_err(named)
+}
+
+/// `render_files_impl(paths, outs, ...)`: a batch wholly in Rust, the
+/// files on all cores (or on `threads`), `paths[k]` rendered to `outs[k]`
+/// (the Python side names them). One record per file, in order: `path`,
+/// `out`, `ok`, `ms`, `error`; a bad file is recorded and the batch goes on.
+#[pyfunction]
+#[pyo3(signature = (paths, outs, scene_toml = None, scene_json = None, overrides = None, threads = None))]
+pub fn render_files_impl<'py>(
+    py: Python<'py>,
+    paths: Vec<PathBuf>,
+    outs: Vec<PathBuf>,
+    scene_toml: Option<&str>,
+    scene_json: Option<&str>,
+    overrides: Option<&str>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyList>> {
+    use rayon::prelude::*;
+    if outs.len() != paths.len() {
+        return Err(PyValueError::new_err(format!(
+            "{} paths but {} outputs",
+            paths.len(),
+            outs.len()
+        )));
+    }
+    let scene = parse_scene(scene_toml, scene_json, overrides)?;
+    for dir in outs
+        .iter()
+        .filter_map(|o| o.parent())
+        .collect::<std::collections::BTreeSet<_>>()
+    {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
+        }
+    }
+    let records: Vec<(f64, Result<(), String>)> = compute(py, threads, || {
+        paths
+            .par_iter()
+            .zip(outs.par_iter())
+            .map(|(p, out)| {
+                let t = std::time::Instant::now();
+                // A bug of ours on one file is that file's error, not the
+                // batch's end.
+                let r = std::panic::catch_unwind(|| render_one(p, out, &scene))
+                    .unwrap_or_else(|_| Err(format!("{}: internal error (a panic)", p.display())));
+                (t.elapsed().as_secs_f64() * 1000.0, r)
+            })
+            .collect()
+    })?;
+    let list = PyList::empty(py);
+    for ((p, out), (ms, r)) in paths.iter().zip(&outs).zip(records) {
+        let d = PyDict::new(py);
+        d.set_item("path", p.display().to_string())?;
+        d.set_item("out", out.display().to_string())?;
+        d.set_item("ok", r.is_ok())?;
+        d.set_item("ms", ms)?;
+        d.set_item("error", r.err())?;
+        list.append(d)?;
+    }
+    Ok(list)
+}
