@@ -1,16 +1,28 @@
 #!/usr/bin/env python3
-"""meshlight's Python read against plyfile (and trimesh / Open3D when they
-are installed) on the 7.2M-triangle binary mesh, in one run; prints a table.
+"""meshlight's Python package against its anchors, in one run; prints two
+tables.
 
-    target/py-venv/bin/python bench/bench_py.py [--runs N]
+1. Read: `meshlight.read` of the 7.2M-triangle binary mesh against plyfile's
+   fastest full load (`known_list_len`, arrays copied out), trimesh and
+   Open3D (each when installed).
+2. Thumbnails: `meshlight.render_files` over 200 bunny-sized files (the
+   Stanford bunny, 69,451 triangles, as binary PLY) at 256x256, in files per
+   second, against PyVista off-screen and trimesh's `save_image` (each when
+   it is installed and runs here; they are timed on fewer files, one
+   plotter reused, which favours them).
 
-Input: bench/data/big_le.ply, made by ../shared/bench/genmesh.py when it is
-missing (git-ignored). The anchors run in the same process, so their numbers
-are comparable with meshlight's only within one run.
+    target/py-venv/bin/python bench/bench_py.py [--runs N] [--files 200] [--anchor-files 10]
+
+Inputs: bench/data/big_le.ply, made by ../shared/bench/genmesh.py when it
+is missing, and bench/data/thumbs/ (hard links to one binary bunny); both
+git-ignored. Numbers compare only within one run.
 """
 
 import argparse
+import os
+import shutil
 import statistics
+import tempfile
 import subprocess
 import sys
 import time
@@ -43,7 +55,16 @@ def best(f, runs):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--files", type=int, default=200)
+    ap.add_argument("--anchor-files", type=int, default=10)
+    ap.add_argument("--skip-read", action="store_true")
     args = ap.parse_args()
+    if not args.skip_read:
+        read_table(args)
+    thumbs_table(args)
+
+
+def read_table(args):
     path = ensure()
     rows = []
 
@@ -76,9 +97,87 @@ def main():
             rows.append(("trimesh.load", *best(lambda: mod.load(str(path), process=False), args.runs)))
         else:
             rows.append(("open3d read_triangle_mesh", *best(lambda: mod.io.read_triangle_mesh(str(path)), args.runs)))
-    print(f"{'reader':48} {'best ms':>10} {'median ms':>10}")
+    print(f"{'reader (7.2M triangles)':48} {'best ms':>10} {'median ms':>10} {'x meshlight':>12}")
     for name, b, m in rows:
-        print(f"{name:48} {b:10.1f} {m:10.1f}")
+        print(f"{name:48} {b:10.1f} {m:10.1f} {b / rows[0][1]:12.2f}")
+    print()
+
+
+def thumbs_inputs(n):
+    """n names for one binary bunny (hard links: no disk, no cache effects
+    between tools)."""
+    import meshlight
+
+    bunny = ROOT.parent / "shared" / "corpus" / "stanford" / "bun_zipper.ply"
+    d = DATA / "thumbs"
+    d.mkdir(parents=True, exist_ok=True)
+    first = d / "bunny000.ply"
+    if not first.exists():
+        meshlight.write(first, meshlight.read(bunny))
+    paths = [first]
+    for k in range(1, n):
+        p = d / f"bunny{k:03d}.ply"
+        if not p.exists():
+            os.link(first, p)
+        paths.append(p)
+    return paths
+
+
+def thumbs_table(args):
+    import meshlight
+
+    paths = thumbs_inputs(args.files)
+    rows = []
+    out = pathlib_tmp()
+    t = time.perf_counter()
+    recs = meshlight.render_files(paths, out / "ml", size=(256, 256))
+    took = time.perf_counter() - t
+    assert all(r["ok"] for r in recs)
+    rows.append((f"meshlight.render_files ({len(paths)} files, {meshlight.get_num_threads()} threads)", len(paths) / took))
+    few = paths[: args.anchor_files]
+    try:
+        import pyvista as pv
+
+        pv.OFF_SCREEN = True
+        t0 = time.perf_counter()
+        pl = pv.Plotter(off_screen=True, window_size=(256, 256))
+        first = None
+        for k, p in enumerate(few):
+            if k == 1:
+                t = time.perf_counter()
+            pl.clear()
+            pl.add_mesh(pv.read(str(p)), smooth_shading=True)
+            pl.reset_camera()
+            pl.screenshot(str(out / f"pv{k}.png"))
+            if first is None:
+                first = time.perf_counter() - t0
+        took = time.perf_counter() - t
+        pl.close()
+        # The rate after the first frame (its context set-up not counted),
+        # which favours PyVista.
+        rows.append(
+            (f"pyvista off-screen ({len(few) - 1} files after a first of {first:.2f} s)", (len(few) - 1) / took)
+        )
+    except Exception as e:  # not installed, or no off-screen context here
+        rows.append((f"pyvista: {type(e).__name__}: {str(e)[:60]}", float("nan")))
+    try:
+        import trimesh
+
+        t = time.perf_counter()
+        for k, p in enumerate(few):
+            png = trimesh.load(str(p), process=False).scene().save_image(resolution=(256, 256))
+            (out / f"tm{k}.png").write_bytes(png)
+        rows.append((f"trimesh save_image ({len(few)} files)", len(few) / (time.perf_counter() - t)))
+    except Exception as e:
+        rows.append((f"trimesh: {type(e).__name__}: {str(e)[:60]}", float("nan")))
+    shutil.rmtree(out, ignore_errors=True)
+    print(f"{'thumbnails at 256x256':72} {'files/s':>10} {'meshlight x':>12}")
+    for name, rate in rows:
+        print(f"{name:72} {rate:10.1f} {rows[0][1] / rate:12.1f}")
+
+
+def pathlib_tmp():
+    return Path(tempfile.mkdtemp(prefix="meshlight-bench-"))
 
 
 if __name__ == "__main__":

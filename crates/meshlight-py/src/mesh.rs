@@ -459,17 +459,27 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
         uvs,
         faces,
         face_colors,
-        ..
+        strip_triangles,
     } = ply;
     // Rows of N values as one flat buffer: the same allocation, no copy.
     let flat = |v: Vec<[f32; 3]>| bytemuck::allocation::cast_vec::<[f32; 3], f32>(v);
     let flat4 = |v: Vec<[u8; 4]>| bytemuck::allocation::cast_vec::<[u8; 4], u8>(v);
     let polygons = match faces {
         Faces::Triangles { .. } => None,
-        Faces::Polygons { offsets, indices } => Some((
-            offsets.into_pyarray(py).into_any().unbind(),
-            indices.into_pyarray(py).into_any().unbind(),
-        )),
+        Faces::Polygons {
+            mut offsets,
+            mut indices,
+        } => {
+            // Strips' triangles follow the polygons, as render takes them.
+            for t in &strip_triangles {
+                indices.extend_from_slice(t);
+                offsets.push(indices.len() as u32);
+            }
+            Some((
+                offsets.into_pyarray(py).into_any().unbind(),
+                indices.into_pyarray(py).into_any().unbind(),
+            ))
+        }
     };
     let dict_of = |e: Option<meshlight_ply::ElementData>| -> PyResult<Py<PyDict>> {
         match e {

@@ -363,3 +363,25 @@ def test_the_stubs_match_the_module():
         cwd=str(ROOT / "target"),
     )
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_polygons_and_strips_render_as_the_cli_renders_them(tmp_path):
+    # A quad and a pentagon as faces, and a strip of two more triangles: the
+    # strip's triangles follow the polygons, as `render` takes them.
+    text = (
+        "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 2\nproperty list uchar int vertex_indices\n"
+        "element tristrips 1\nproperty list int int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n1.5 1.5 0\n0 2 0.5\n"
+        "4 0 1 2 3\n5 1 4 5 6 2\n"
+        "4 3 2 7 6\n"
+    )
+    p = tmp_path / "mixed.ply"
+    p.write_text(text)
+    mesh = meshlight.read(p)
+    offsets, indices = mesh.polygons
+    assert np.diff(offsets).tolist() == [4, 5, 3, 3]
+    assert indices[9:].tolist() == [3, 2, 7, 7, 2, 6]
+    out = tmp_path / "cli.png"
+    subprocess.run([cli(), "render", str(p), "--size", "96x72", "-o", str(out)], check=True)
+    assert meshlight.render_png(mesh, size=(96, 72)) == out.read_bytes()
