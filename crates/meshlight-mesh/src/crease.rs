@@ -251,7 +251,10 @@ pub(crate) fn neighbours(faces: FaceList<'_>, face: usize, c: usize) -> (u32, u3
     let idx = faces.indices();
     let k = c - r.start;
     let m = r.len();
-    (idx[r.start + (k + m - 1) % m], idx[r.start + (k + 1) % m])
+    // No division: this runs once per corner in every edge pass.
+    let prev = if k == 0 { m - 1 } else { k - 1 };
+    let next = if k + 1 == m { 0 } else { k + 1 };
+    (idx[r.start + prev], idx[r.start + next])
 }
 
 /// Whether a face normal of squared length `lf` counts as one of a face with
