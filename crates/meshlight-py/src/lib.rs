@@ -21,6 +21,13 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// Big buffers (a 7.2M-triangle mesh's are 40 to 90 MB) on transparent huge
+/// pages, as in the binary: a fault per 2 MiB instead of per 4 KiB. The
+/// arrays handed to numpy are freed through Rust (their base owns the
+/// `Vec`), so they go back to this allocator.
+#[global_allocator]
+static ALLOC: meshlight_alloc::HugePages = meshlight_alloc::HugePages;
+
 pyo3::create_exception!(
     meshlight,
     PlyError,
