@@ -170,6 +170,9 @@ fn consistent_plan(
     // Per vertex: its edges out minus twice those running up to a vertex
     // that has the reverse edge: a piece's sum is 0 exactly when every
     // edge of it has its reverse. i64::MIN marks a repeated edge.
+    // A plain indexed collect (an `Option<Vec>` collect is unindexed, and
+    // slower); a repeated edge is flagged on the side.
+    let repeated = std::sync::atomic::AtomicBool::new(false);
     let (edges, pieces) = rayon::join(
         || {
             (0..n)
@@ -181,7 +184,8 @@ fn consistent_plan(
                     for (i, b) in mine.iter().enumerate() {
                         let b = b.load(Relaxed);
                         if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b) {
-                            return None;
+                            repeated.store(true, Relaxed);
+                            return 0;
                         }
                         open += 1;
                         if b as usize > a
@@ -192,13 +196,15 @@ fn consistent_plan(
                             open -= 2;
                         }
                     }
-                    Some(open)
+                    open
                 })
-                .collect::<Option<Vec<i64>>>()
+                .collect::<Vec<i64>>()
         },
         || crate::closed::pieces(n, faces),
     );
-    let edges = edges?;
+    if repeated.into_inner() {
+        return None;
+    }
     drop(out);
     let count = pieces.count;
     let of = &pieces.of;
