@@ -261,6 +261,46 @@ pub struct RenderSection {
     /// points are bigger). Takes precedence over `point_size`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub point_radius: Option<f32>,
+    /// Shadows: the side of each light's depth map, in texels (a point
+    /// light has six).
+    #[serde(skip_serializing_if = "is_default_map_size")]
+    pub shadow_map_size: u32,
+    /// Shadows: the filter radius in texels (percentage-closer filtering
+    /// over a square of 2r + 1 texels a side; 0 gives hard edges).
+    #[serde(skip_serializing_if = "is_default_softness")]
+    pub shadow_softness: u32,
+    /// Shadows: the depth bias in texels. Unset: automatic, slope-scaled
+    /// (see docs/scene.md).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shadow_bias: Option<f32>,
+    /// A ground plane under the model's bounds, across the up axis, which
+    /// receives shadows.
+    #[serde(skip_serializing_if = "is_false")]
+    pub ground: bool,
+    /// The ground's colour (linear RGB, replacing ρ_a and ρ_d); unset: the
+    /// material's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ground_color: Option<Rgb>,
+}
+
+/// The default `shadow_map_size`.
+pub const SHADOW_MAP_SIZE: u32 = 2048;
+/// The default `shadow_softness`.
+pub const SHADOW_SOFTNESS: u32 = 1;
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)]
+fn is_default_map_size(v: &u32) -> bool {
+    *v == SHADOW_MAP_SIZE
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)]
+fn is_default_softness(v: &u32) -> bool {
+    *v == SHADOW_SOFTNESS
 }
 
 /// What a mesh is drawn as, as written in a file.
@@ -290,6 +330,11 @@ impl Default for RenderSection {
             primitive: PrimitiveKind::Auto,
             point_size: None,
             point_radius: None,
+            shadow_map_size: SHADOW_MAP_SIZE,
+            shadow_softness: SHADOW_SOFTNESS,
+            shadow_bias: None,
+            ground: false,
+            ground_color: None,
         }
     }
 }
@@ -429,6 +474,10 @@ pub struct LightSection {
     pub attenuation: [f32; 3],
     /// "world" (moves with the object) or "camera" (a headlight).
     pub space: SpaceKind,
+    /// Whether the light casts shadows: its diffuse and specular terms are
+    /// scaled by its visibility at each point (the ambient term is not).
+    #[serde(skip_serializing_if = "is_false")]
+    pub shadows: bool,
 }
 
 impl Default for LightSection {
@@ -443,6 +492,7 @@ impl Default for LightSection {
             exponent: 0.0,
             attenuation: [1.0, 0.0, 0.0],
             space: SpaceKind::World,
+            shadows: false,
         }
     }
 }
@@ -630,7 +680,22 @@ impl Scene {
         let r = &self.render;
         let m = &self.material;
         let n = &self.normals;
-        let checks: [(&str, bool, &str); 17] = [
+        let checks: [(&str, bool, &str); 20] = [
+            (
+                "render.shadow_map_size",
+                (16..=8192).contains(&r.shadow_map_size),
+                "must be 16 to 8192 texels",
+            ),
+            (
+                "render.shadow_softness",
+                r.shadow_softness <= 8,
+                "must be 0 to 8 texels",
+            ),
+            (
+                "render.shadow_bias",
+                r.shadow_bias.is_none_or(|b| (0.0..=64.0).contains(&b)),
+                "must be 0 to 64 texels",
+            ),
             (
                 "normals.neighbours",
                 (3..=64).contains(&n.neighbours),
@@ -729,6 +794,14 @@ impl Scene {
             return Err((
                 "camera.up".into(),
                 "must be three finite numbers, not all 0".into(),
+            ));
+        }
+        if let Some(g) = r.ground_color
+            && !g.0.iter().all(|v| (0.0..=1.0).contains(v))
+        {
+            return Err((
+                "render.ground_color".into(),
+                "must be three numbers from 0 to 1".into(),
             ));
         }
         if !r.background.0.iter().all(|v| (0.0..=1.0).contains(v)) {

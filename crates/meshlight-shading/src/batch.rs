@@ -38,6 +38,11 @@ pub struct Batch {
     pub color: [[f32; BATCH]; 3],
     /// The result: linear RGB clamped to [0, 1], per channel.
     pub out: [[f32; BATCH]; 3],
+    /// Each light's visibility at each point, in [0, 1] (shadows): light
+    /// `k`'s diffuse and specular terms are scaled by `visible[k][i]`. A
+    /// light past the end of this list is fully visible everywhere (empty:
+    /// no shadows).
+    pub visible: Vec<[f32; BATCH]>,
 }
 
 impl Default for Batch {
@@ -48,6 +53,7 @@ impl Default for Batch {
             normal: [[0.0; BATCH]; 3],
             color: [[0.0; BATCH]; 3],
             out: [[0.0; BATCH]; 3],
+            visible: Vec::new(),
         }
     }
 }
@@ -374,16 +380,28 @@ impl BatchShader {
                 View::Fixed(v) => V3::splat(v),
             };
             let color = self.colors.then(|| V3::load(&batch.color, at));
-            let out = self.sum(p, m, v, color);
+            let out = self.sum(p, m, v, color, &batch.visible, at);
             out.store(&mut batch.out, at);
         }
     }
 
-    /// `shade_unit` over all lights for eight points.
-    fn sum(&self, p: V3, m: V3, v: V3, color: Option<V3>) -> V3 {
+    /// `shade_unit_visible` over all lights for eight points (lanes `at..`
+    /// of `visible`).
+    fn sum(
+        &self,
+        p: V3,
+        m: V3,
+        v: V3,
+        color: Option<V3>,
+        visible: &[[f32; BATCH]],
+        at: usize,
+    ) -> V3 {
         let zero = V3::splat(Vec3::ZERO);
         let mut sum = zero;
-        for l in &self.lights {
+        for (k, l) in self.lights.iter().enumerate() {
+            let seen = visible.get(k).map(|vis| {
+                f32x8::from(<[f32; LANES]>::try_from(&vis[at..at + LANES]).unwrap_or([1.0; LANES]))
+            });
             // The source vector, the effective intensity, and where the light
             // reaches (`None`: nowhere).
             let direct = match l.kind {
@@ -436,7 +454,7 @@ impl BatchShader {
                     intensity.mul(V3::splat(self.material.specular)),
                 ),
             };
-            let diffuse = kd.mul(sm3).max(zero);
+            let mut diffuse = kd.mul(sm3).max(zero);
             let cos = match self.model {
                 SpecularModel::Phong => {
                     let two_sm = f32x8::splat(2.0) * sm;
@@ -450,7 +468,11 @@ impl BatchShader {
             };
             let lit = sm.simd_gt(f32x8::ZERO) & cos.simd_gt(f32x8::ZERO);
             let power = self.shininess.apply(cos.min(f32x8::ONE));
-            let specular = V3::select(lit, ks.scale(power).max(zero), zero);
+            let mut specular = V3::select(lit, ks.scale(power).max(zero), zero);
+            if let Some(seen) = seen {
+                diffuse = diffuse.scale(seen);
+                specular = specular.scale(seen);
+            }
             let terms = ambient.add(diffuse).add(specular);
             sum = match reach {
                 None => sum.add(terms),

@@ -31,7 +31,7 @@ pub use light::{Attenuation, Light, LightKind, Space};
 pub use material::Material;
 pub use model::{
     LightTerms, SpecularModel, light_terms, pow_exponent, shade, shade_terms, shade_unit,
-    source_vector,
+    shade_unit_visible, source_vector,
 };
 
 pub use glam::{Mat4, Vec3};

@@ -27,6 +27,18 @@ pub struct LightTerms {
 }
 
 impl LightTerms {
+    /// The terms with the light seen by a fraction `visibility` in [0, 1]
+    /// (shadows, an extension of the lecture's local model): the diffuse
+    /// and specular terms are scaled by it, the ambient term is not.
+    #[must_use]
+    pub fn seen(self, visibility: f32) -> LightTerms {
+        LightTerms {
+            ambient: self.ambient,
+            diffuse: self.diffuse * visibility,
+            specular: self.specular * visibility,
+        }
+    }
+
     /// The sum of the three terms (not clamped).
     #[must_use]
     pub fn sum(&self) -> Vec3 {
@@ -204,9 +216,36 @@ pub fn shade_unit(
     material: &Material,
     model: SpecularModel,
 ) -> Vec3 {
+    shade_unit_visible(lights, &[], p, m, v, material, model)
+}
+
+/// [`shade_unit`] with shadows: light `k` is seen from `p` by the fraction
+/// `visible[k]` in [0, 1], which scales its diffuse and specular terms
+/// ([`LightTerms::seen`]); lights past the end of `visible` are fully seen.
+/// The lecture's equation with each light's direct part multiplied by its
+/// visibility:
+///
+/// ```text
+/// I = Σ_k  I_a ρ_a + v_k (max(0, I_s ρ_d (s·m)) + max(0, I_s ρ_sp (r·v)^f))
+/// ```
+#[must_use]
+pub fn shade_unit_visible(
+    lights: &[Light],
+    visible: &[f32],
+    p: Vec3,
+    m: Vec3,
+    v: Vec3,
+    material: &Material,
+    model: SpecularModel,
+) -> Vec3 {
     let mut sum = Vec3::ZERO;
-    for light in lights {
-        sum += light_terms(light, p, m, v, material, model).sum();
+    for (k, light) in lights.iter().enumerate() {
+        let terms = light_terms(light, p, m, v, material, model);
+        let terms = match visible.get(k) {
+            Some(&seen) => terms.seen(seen),
+            None => terms,
+        };
+        sum += terms.sum();
     }
     sum.clamp(Vec3::ZERO, Vec3::ONE)
 }

@@ -6,7 +6,7 @@
 use glam::Vec3;
 use meshlight_shading::{
     Attenuation, BATCH, Batch, BatchShader, Camera, Light, LightKind, Material, Projection,
-    SpecularModel, shade_unit,
+    SpecularModel, shade_unit_visible,
 };
 
 /// A small deterministic generator (xorshift), so failures reproduce.
@@ -76,6 +76,21 @@ fn check(seed: u64, model: SpecularModel, shininess: f32, projection: Projection
     let shader = BatchShader::new(&lights, &material, model, &camera, colors);
     let back = camera.backward();
     let mut batch = Batch::default();
+    // Every third seed with shadows: each light but the last seen by a
+    // fraction (0, 1 and values between); the last is past the list.
+    let shadows = seed.is_multiple_of(3);
+    if shadows {
+        batch.visible = vec![[1.0; BATCH]; lights.len() - 1];
+        for (k, vis) in batch.visible.iter_mut().enumerate() {
+            for (i, v) in vis.iter_mut().enumerate() {
+                *v = match (i + k) % 4 {
+                    0 => 0.0,
+                    1 => 1.0,
+                    _ => rng.next(),
+                };
+            }
+        }
+    }
     // A batch that is not a whole number of lanes, then a full one.
     for len in [BATCH - 3, BATCH] {
         batch.len = 0;
@@ -108,8 +123,10 @@ fn check(seed: u64, model: SpecularModel, shininess: f32, projection: Projection
             } else {
                 material
             };
-            let want = shade_unit(
+            let seen: Vec<f32> = batch.visible.iter().map(|v| v[i]).collect();
+            let want = shade_unit_visible(
                 &lights,
+                &seen,
                 p,
                 n.normalize_or_zero(),
                 camera.view_vector_with(p, back),
@@ -119,7 +136,7 @@ fn check(seed: u64, model: SpecularModel, shininess: f32, projection: Projection
             let got = batch.result(i);
             assert!(
                 got == want,
-                "seed {seed} {model:?} f {shininess} {projection:?} colors {colors}, point {i}: \
+                "seed {seed} {model:?} f {shininess} {projection:?} colors {colors} shadows {shadows}, point {i}: \
                  batch {got:?}, scalar {want:?}"
             );
         }

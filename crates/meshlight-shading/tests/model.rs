@@ -2,7 +2,7 @@
 
 use meshlight_shading::{
     Attenuation, Camera, Light, LightKind, Material, Projection, Space, SpecularModel, Vec3,
-    light_terms, orbit_eye, shade, shade_terms,
+    light_terms, orbit_eye, shade, shade_terms, shade_unit_visible,
 };
 
 fn close(a: Vec3, b: Vec3, eps: f32) -> bool {
@@ -418,4 +418,37 @@ fn whole_exponents_match_powf() {
             assert!((a - b).abs() <= 1e-7 + 1e-4 * b, "{x}^{f}: {a} vs {b}");
         }
     }
+}
+
+#[test]
+fn a_shadowed_light_keeps_only_its_ambient_term() {
+    // One directional light straight onto a surface, seen from above:
+    // ambient 0.2 ρ_a, diffuse 0.8 ρ_d (s·m = 1), Blinn-Phong specular 0.5
+    // ρ_sp (h = m). In full shadow only the ambient term is left; half seen,
+    // the direct part halves; a light past the list is fully seen.
+    let light = Light {
+        ambient: Vec3::splat(0.2),
+        intensity: Vec3::splat(0.8),
+        ..Light::directional(Vec3::NEG_Y)
+    };
+    let material = Material {
+        ambient: Vec3::new(0.5, 0.25, 1.0),
+        diffuse: Vec3::new(0.5, 0.5, 0.25),
+        specular: Vec3::splat(0.25),
+        shininess: 10.0,
+    };
+    let (p, m, v) = (Vec3::ZERO, Vec3::Y, Vec3::Y);
+    let model = SpecularModel::BlinnPhong;
+    let ambient = Vec3::new(0.1, 0.05, 0.2);
+    let direct = Vec3::new(0.4, 0.4, 0.2) + Vec3::splat(0.2);
+    let at = |seen: &[f32]| shade_unit_visible(&[light], seen, p, m, v, &material, model);
+    assert_eq!(at(&[0.0]), ambient);
+    assert!((at(&[0.5]) - (ambient + 0.5 * direct)).abs().max_element() < 1e-6);
+    assert!((at(&[]) - (ambient + direct)).abs().max_element() < 1e-6);
+    assert_eq!(at(&[1.0]), at(&[]));
+    let t = light_terms(&light, p, m, v, &material, model).seen(0.0);
+    assert_eq!(
+        (t.ambient, t.diffuse, t.specular),
+        (ambient, Vec3::ZERO, Vec3::ZERO)
+    );
 }
