@@ -213,6 +213,11 @@ enum Command {
         /// without a GPU, Mesa's lavapipe) instead of the CPU rasterizer.
         #[arg(long)]
         gpu: bool,
+        /// Every light casts shadows (shadow maps; an extension of the
+        /// lecture's local model: each light's diffuse and specular terms
+        /// are scaled by its visibility). Phong shading, CPU renderer.
+        #[arg(long)]
+        shadows: bool,
     },
     /// Open the mesh in a window (wgpu + winit): orbit, pan, zoom, shading keys.
     ///
@@ -716,8 +721,16 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             gpu,
             orient,
             up,
+            shadows,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
+            if shadows {
+                let mut lights = sc.light_sections();
+                for l in &mut lights {
+                    l.shadows = true;
+                }
+                sc.lights = Some(lights);
+            }
             if let Some(o) = orient {
                 sc.normals.orient = o.into();
             }
@@ -811,6 +824,18 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             }
             if let Err((key, why)) = sc.validate() {
                 bail!("{key} {why} (from the flags or the scene file)");
+            }
+            let shadowed = sc.light_sections().iter().any(|l| l.shadows);
+            if shadowed && gpu {
+                return Err(Usage(
+                    "shadows are drawn by the CPU renderer only so far: drop --gpu, or the lights' shadows".into(),
+                )
+                .into());
+            }
+            if shadowed && sc.render.shading != meshlight_scene::ShadingKind::Phong {
+                return Err(
+                    Usage("shadows need Phong shading so far (--shading phong)".into()).into(),
+                );
             }
             if print_scene && mesh.is_none() && example.is_none() {
                 print!("{}", meshlight_pipeline::effective(&sc, None).to_toml());

@@ -149,6 +149,7 @@ fn settings(
         cull: false,
         samples: 1,
         gamma: 1.0,
+        shadows: None,
     }
 }
 

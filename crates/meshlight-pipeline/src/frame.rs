@@ -86,14 +86,26 @@ pub fn frame_settings(prepared: &Prepared, scene: &Scene, azimuth: f32) -> Rende
 /// The rasterizer's settings for the scene seen through `cam`.
 #[must_use]
 pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSettings {
-    let (model, _, _) = world_frame(prepared, scene);
+    let (model, center, radius) = world_frame(prepared, scene);
     let r = &scene.render;
     let to_world = cam.view().inverse();
-    let lights = scene
-        .light_sections()
+    let sections = scene.light_sections();
+    let lights = sections
         .iter()
         .map(|l| l.light().to_world(to_world))
         .collect();
+    let casting: Vec<bool> = sections.iter().map(|l| l.shadows).collect();
+    let shadows = if casting.iter().any(|&c| c) {
+        Some(meshlight_raster::Shadows {
+            casting,
+            map_size: r.shadow_map_size,
+            softness: r.shadow_softness,
+            bias: r.shadow_bias,
+            bounds: (center, radius),
+        })
+    } else {
+        None
+    };
     RenderSettings {
         width: r.width,
         height: r.height,
@@ -109,6 +121,7 @@ pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSe
         cull: r.cull,
         samples: r.samples,
         gamma: r.gamma,
+        shadows,
     }
 }
 

@@ -89,6 +89,7 @@ fn main() {
         cull: false,
         samples: 1,
         gamma: 1.0,
+        shadows: None,
     };
     let raster = RasterMesh {
         positions: &tri.positions,

@@ -28,12 +28,14 @@
 mod points;
 mod raster;
 mod shade;
+mod shadow;
 
 use glam::{Mat4, Vec3};
 use meshlight_shading::{Camera, Light, Material, SpecularModel};
 
 pub use points::{PointSize, RasterPoints, render_points};
 pub use raster::{SUBPIXEL_BITS, Stats, Visibility, visibility};
+pub use shadow::{ShadowMap, Shadows, build_maps};
 
 /// How surfaces are shaded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -99,6 +101,9 @@ pub struct RenderSettings {
     /// Output gamma: each channel is written as `c^(1/gamma)`; 1 keeps the
     /// equation's linear values.
     pub gamma: f32,
+    /// Shadows (an extension of the lecture's local model): which lights
+    /// cast them and how; `None`: none.
+    pub shadows: Option<Shadows>,
 }
 
 /// An 8-bit RGBA image, rows from the top, pixel (0, 0) at the top left.
@@ -322,9 +327,23 @@ pub fn render_with_stats(
     let mvp = settings.camera.view_projection(sw as f32 / sh as f32) * settings.model;
     let vis = visibility(mesh.positions, mesh.indices, mvp, sw, sh, settings.cull);
     let t = std::time::Instant::now();
-    let image = shade::resolve(mesh, settings, &vis);
+    let maps = match &settings.shadows {
+        Some(sh) if sh.casting.iter().any(|&c| c) => build_maps(
+            mesh.positions,
+            mesh.indices,
+            settings.model,
+            &settings.lights,
+            sh,
+        ),
+        _ => Vec::new(),
+    };
+    let shadow_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let t = std::time::Instant::now();
+    let image = shade::resolve(mesh, settings, &vis, &maps);
+    drop(maps);
     let stats = Stats {
         shade_ms: t.elapsed().as_secs_f64() * 1000.0,
+        shadow_ms,
         ..vis.stats
     };
     Ok((image, stats))

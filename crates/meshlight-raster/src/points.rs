@@ -147,6 +147,7 @@ pub fn render_points(
             bin_ms,
             raster_ms,
             shade_ms: t.elapsed().as_secs_f64() * 1000.0,
+            shadow_ms: 0.0,
             binned,
         },
     ))

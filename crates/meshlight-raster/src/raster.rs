@@ -58,6 +58,8 @@ pub struct Stats {
     pub raster_ms: f64,
     /// Shading and resolving, ms.
     pub shade_ms: f64,
+    /// Drawing the shadow maps, ms.
+    pub shadow_ms: f64,
     /// Bin entries (triangles that cover a pixel centre, once per band they touch).
     pub binned: usize,
 }
@@ -550,6 +552,7 @@ pub fn visibility(
             bin_ms,
             raster_ms,
             shade_ms: 0.0,
+            shadow_ms: 0.0,
             binned,
         },
     }

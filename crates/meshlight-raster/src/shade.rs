@@ -17,6 +17,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
+use crate::shadow::{ShadowMap, fill_visible};
 use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_row};
 
 struct Context<'a> {
@@ -316,7 +317,12 @@ pub(crate) fn batch_shader(settings: &RenderSettings, use_colors: bool) -> Batch
     )
 }
 
-pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Visibility) -> Image {
+pub(crate) fn resolve(
+    mesh: &RasterMesh<'_>,
+    settings: &RenderSettings,
+    vis: &Visibility,
+    maps: &[Option<ShadowMap>],
+) -> Image {
     let (w, h, s) = (settings.width, settings.height, settings.samples);
     let normal_matrix = settings.normal_matrix();
     let use_colors = settings.vertex_colors && mesh.colors.is_some();
@@ -393,6 +399,9 @@ pub(crate) fn resolve(mesh: &RasterMesh<'_>, settings: &RenderSettings, vis: &Vi
                                 n = towards_eye(&settings.camera, ctx.back, p, n);
                             }
                             slots[batch.len] = xs as u32;
+                            if !maps.is_empty() {
+                                fill_visible(maps, &mut batch.visible, batch.len, p, n);
+                            }
                             batch.push(p, n, c);
                             if batch.len == BATCH {
                                 flush(&shader, batch, slots, samples, 0);

@@ -65,6 +65,7 @@ fn settings(camera: Camera, lights: Vec<Light>, size: u32) -> RenderSettings {
         cull: false,
         samples: 1,
         gamma: 1.0,
+        shadows: None,
     }
 }
 

@@ -1,0 +1,336 @@
+//! Shadow maps: each shadowed light's depth map, drawn by this crate's own
+//! rasterizer from the light, and the visibility `v` in [0, 1] of a world
+//! point, filtered over a square of texels (percentage-closer filtering).
+//!
+//! - A directional light gets an orthographic map fitted to the casters'
+//!   bounding sphere along its direction.
+//! - A spot light gets a perspective map from its position, its field of view
+//!   the cone (twice the cutoff, at most 170 degrees).
+//! - A point light gets a cube map: six 90-degree perspective faces; a point
+//!   is looked up in the face of the major axis of its direction from the
+//!   light.
+//!
+//! Bias (against shadow acne, the surface shadowing itself): the receiver
+//! point is moved off its surface before it is compared, by
+//! `texel * sin(theta)` along its normal and by `texel * b` towards the light,
+//! where `texel` is the world size of one map texel at the point, `theta` is
+//! the angle between the normal and the source vector, and `b` is
+//! `shadow_bias` when it is set, else `min(0.5 + (1 + r) tan(theta), 8 + 4 r)`
+//! with `r` the filter radius (slope scaled: the filter's outer taps lie `r`
+//! texels away, where a tilted surface is `r tan(theta)` texels deeper).
+//! Facing the light both offsets are about a texel, so a surface resting on
+//! another still casts a contact shadow (no peter-panning).
+
+use glam::{Mat4, Vec3, Vec4};
+use meshlight_shading::{Light, LightKind};
+
+use crate::raster::visibility;
+
+/// How shadows are drawn for one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shadows {
+    /// Per light of [`crate::RenderSettings::lights`]: whether it casts
+    /// shadows (a light past the end does not).
+    pub casting: Vec<bool>,
+    /// The side of each depth map in texels.
+    pub map_size: u32,
+    /// The filter radius in texels: `v` is the share of the `(2r + 1)^2`
+    /// texels around the point that see it.
+    pub softness: u32,
+    /// The bias towards the light in texels; `None`: slope-scaled (see the
+    /// module's documentation).
+    pub bias: Option<f32>,
+    /// The casters' bounding sphere in world space (centre, radius), which
+    /// the directional and spot maps are fitted to.
+    pub bounds: (Vec3, f32),
+}
+
+/// One face of a map: world to light clip space, and its depth in [0, 1]
+/// (1 where nothing is).
+struct Face {
+    view_projection: Mat4,
+    depth: Vec<f32>,
+}
+
+/// How the world size of a texel follows from a point.
+#[derive(Clone, Copy)]
+enum Texel {
+    /// Orthographic: the same everywhere.
+    Fixed(f32),
+    /// Perspective from `eye`: `k` times the point's distance along the axis
+    /// (per face, for a cube).
+    Distance { eye: Vec3, k: f32 },
+}
+
+/// One light's shadow map.
+pub struct ShadowMap {
+    faces: Vec<Face>,
+    /// A cube map: six faces, +x, -x, +y, -y, +z, -z.
+    cube: bool,
+    texel: Texel,
+    size: u32,
+    softness: i32,
+    bias: Option<f32>,
+    /// Directional: the unit source vector. Point and spot: the light's position.
+    source: Source,
+}
+
+#[derive(Clone, Copy)]
+enum Source {
+    Direction(Vec3),
+    Position(Vec3),
+}
+
+/// The cube faces' view directions and up vectors, in the order of
+/// [`ShadowMap::face_of`].
+const CUBE: [(Vec3, Vec3); 6] = [
+    (Vec3::X, Vec3::NEG_Y),
+    (Vec3::NEG_X, Vec3::NEG_Y),
+    (Vec3::Y, Vec3::Z),
+    (Vec3::NEG_Y, Vec3::NEG_Z),
+    (Vec3::Z, Vec3::NEG_Y),
+    (Vec3::NEG_Z, Vec3::NEG_Y),
+];
+
+fn look(eye: Vec3, dir: Vec3, up: Vec3) -> Mat4 {
+    let up = if dir.cross(up).length_squared() > 1e-12 {
+        up
+    } else {
+        dir.any_orthonormal_vector()
+    };
+    glam::camera::rh::view::look_to_mat4(eye, dir, up)
+}
+
+impl ShadowMap {
+    /// Draws the light's map of the casters (`positions` in object space,
+    /// taken to world space by `model`), on all cores. `None` for a light
+    /// that sends no direct light (a zero direction).
+    #[must_use]
+    pub fn build(
+        positions: &[Vec3],
+        indices: &[u32],
+        model: Mat4,
+        light: &Light,
+        shadows: &Shadows,
+    ) -> Option<ShadowMap> {
+        let (center, radius) = shadows.bounds;
+        let radius = radius.max(1e-6);
+        let size = shadows.map_size.max(1);
+        let (views, texel, source, cube): (Vec<Mat4>, Texel, Source, bool) = match light.kind {
+            LightKind::Directional { direction } => {
+                let d = direction.try_normalize()?;
+                let eye = center - d * (2.0 * radius);
+                let proj = glam::camera::rh::proj::directx::orthographic(
+                    -radius,
+                    radius,
+                    -radius,
+                    radius,
+                    0.5 * radius,
+                    3.5 * radius,
+                );
+                (
+                    vec![proj * look(eye, d, Vec3::Y)],
+                    Texel::Fixed(2.0 * radius / size as f32),
+                    Source::Direction(-d),
+                    false,
+                )
+            }
+            LightKind::Spot {
+                position,
+                direction,
+                cutoff_degrees,
+                ..
+            } => {
+                let d = direction.try_normalize()?;
+                let fov = (2.0 * cutoff_degrees.clamp(0.5, 85.0)).to_radians();
+                let (near, far) = depth_range(position, center, radius);
+                let proj = glam::camera::rh::proj::directx::perspective(fov, 1.0, near, far);
+                (
+                    vec![proj * look(position, d, Vec3::Y)],
+                    Texel::Distance {
+                        eye: position,
+                        k: 2.0 * (0.5 * fov).tan() / size as f32,
+                    },
+                    Source::Position(position),
+                    false,
+                )
+            }
+            LightKind::Point { position } => {
+                let (near, far) = depth_range(position, center, radius);
+                let proj = glam::camera::rh::proj::directx::perspective(
+                    std::f32::consts::FRAC_PI_2,
+                    1.0,
+                    near,
+                    far,
+                );
+                (
+                    CUBE.iter()
+                        .map(|&(dir, up)| proj * look(position, dir, up))
+                        .collect(),
+                    Texel::Distance {
+                        eye: position,
+                        k: 2.0 / size as f32,
+                    },
+                    Source::Position(position),
+                    true,
+                )
+            }
+        };
+        let faces = views
+            .into_iter()
+            .map(|vp| {
+                let vis = visibility(positions, indices, vp * model, size, size, false);
+                Face {
+                    view_projection: vp,
+                    depth: vis.depth,
+                }
+            })
+            .collect();
+        Some(ShadowMap {
+            faces,
+            cube,
+            texel,
+            size,
+            softness: shadows.softness.min(64) as i32,
+            bias: shadows.bias,
+            source,
+        })
+    }
+
+    /// The cube face that sees direction `d` from the light.
+    fn face_of(d: Vec3) -> usize {
+        let a = d.abs();
+        if a.x >= a.y && a.x >= a.z {
+            usize::from(d.x < 0.0)
+        } else if a.y >= a.z {
+            2 + usize::from(d.y < 0.0)
+        } else {
+            4 + usize::from(d.z < 0.0)
+        }
+    }
+
+    /// How much of the light reaches world point `p` with unit normal `n`
+    /// (the normal the point is lit with): the share of the filter's texels
+    /// whose depth is not nearer the light than the (biased) point. 1 outside
+    /// the map, where no caster is.
+    #[must_use]
+    pub fn visibility(&self, p: Vec3, n: Vec3) -> f32 {
+        let s = match self.source {
+            Source::Direction(s) => s,
+            Source::Position(at) => (at - p).normalize_or_zero(),
+        };
+        let cos = n.dot(s).clamp(-1.0, 1.0);
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let texel = match self.texel {
+            Texel::Fixed(t) => t,
+            Texel::Distance { eye, k } => {
+                // Along the face's axis: the largest component, for a cube.
+                let d = p - eye;
+                k * if self.cube {
+                    d.abs().max_element()
+                } else {
+                    d.length()
+                }
+            }
+        };
+        let b = self.bias.unwrap_or_else(|| {
+            // The filter's outer taps lie r texels away, where a surface at
+            // angle theta is r tan(theta) texels deeper.
+            let tan = if cos > 1e-3 { sin / cos } else { 1e3 };
+            let r = self.softness as f32;
+            (0.5 + (1.0 + r) * tan).min(8.0 + 4.0 * r)
+        });
+        let q = p + n * (texel * sin) + s * (texel * b);
+        let face = if self.cube {
+            match self.source {
+                Source::Position(at) => Self::face_of(q - at),
+                Source::Direction(_) => 0,
+            }
+        } else {
+            0
+        };
+        let f = &self.faces[face];
+        let c: Vec4 = f.view_projection * q.extend(1.0);
+        if c.w <= 0.0 {
+            return 1.0;
+        }
+        let (nx, ny, z) = (c.x / c.w, c.y / c.w, c.z / c.w);
+        if !(0.0..=1.0).contains(&z) {
+            return 1.0;
+        }
+        let size = self.size as f32;
+        let (sx, sy) = ((nx * 0.5 + 0.5) * size, (0.5 - ny * 0.5) * size);
+        if !(sx.is_finite() && sy.is_finite()) {
+            return 1.0;
+        }
+        let (tx, ty) = (sx.floor() as i64, sy.floor() as i64);
+        let r = i64::from(self.softness);
+        let side = i64::from(self.size);
+        let (mut seen, mut all) = (0u32, 0u32);
+        for y in ty - r..=ty + r {
+            for x in tx - r..=tx + r {
+                all += 1;
+                if x < 0 || y < 0 || x >= side || y >= side {
+                    seen += 1;
+                    continue;
+                }
+                if z <= f.depth[(y * side + x) as usize] {
+                    seen += 1;
+                }
+            }
+        }
+        seen as f32 / all as f32
+    }
+}
+
+/// Near and far planes from a light at `eye` that hold the sphere. A light
+/// inside the sphere gets a near plane at 1/256 of the far one: a nearer
+/// plane would spend the depth map's precision next to the light (f32 depth
+/// near 1 resolves a thousandth of the scene at the far end with 1/10000),
+/// and casters that close to a light are rare.
+fn depth_range(eye: Vec3, center: Vec3, radius: f32) -> (f32, f32) {
+    let d = eye.distance(center);
+    let far = d + radius * 1.01;
+    let near = (d - radius * 1.01).max(far / 256.0);
+    (near, far)
+}
+
+/// Every shadowed light's map (`None` for the others), drawn one light after
+/// another, each on all cores.
+#[must_use]
+pub fn build_maps(
+    positions: &[Vec3],
+    indices: &[u32],
+    model: Mat4,
+    lights: &[Light],
+    shadows: &Shadows,
+) -> Vec<Option<ShadowMap>> {
+    lights
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            if shadows.casting.get(k).copied().unwrap_or(false) {
+                ShadowMap::build(positions, indices, model, l, shadows)
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
+/// Each light's visibility at a batch's points, for [`meshlight_shading::Batch::visible`].
+pub(crate) fn fill_visible(
+    maps: &[Option<ShadowMap>],
+    visible: &mut Vec<[f32; meshlight_shading::BATCH]>,
+    i: usize,
+    p: Vec3,
+    n: Vec3,
+) {
+    if visible.len() < maps.len() {
+        visible.resize(maps.len(), [1.0; meshlight_shading::BATCH]);
+    }
+    let n = n.normalize_or_zero();
+    for (k, m) in maps.iter().enumerate() {
+        visible[k][i] = m.as_ref().map_or(1.0, |m| m.visibility(p, n));
+    }
+}

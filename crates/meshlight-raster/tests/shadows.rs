@@ -1,0 +1,387 @@
+//! Shadows against geometry: a cube hovering above a plane, seen straight
+//! from above, lit by a directional, a spot and a point light. Where the
+//! plane is in shadow is decided independently, per pixel, by casting the
+//! ray from the plane point to the light against the cube (a slab test);
+//! away from the shadow's edges by more than 2 pixels, shadowed pixels must
+//! be exactly the ambient term, lit pixels the full equation. And a sphere
+//! lit from one side: no darkened pixel on its lit side (no acne).
+
+use glam::{Mat4, Vec3};
+use meshlight_raster::{RasterMesh, RenderSettings, ShadingMode, Shadows, encode_pixel, render};
+use meshlight_shading::{Camera, Light, Material, Projection, SpecularModel, shade_unit};
+
+const SIZE: u32 = 240;
+/// The plane's half side, and the view's.
+const HALF: f32 = 2.0;
+const LO: Vec3 = Vec3::new(-0.25, 0.5, -0.25);
+const HI: Vec3 = Vec3::new(0.25, 1.0, 0.25);
+
+/// The plane y = 0 (normal +y), then the box from LO to HI, counter-clockwise
+/// from outside, with per-vertex normals (each face its own vertices).
+fn scene() -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>) {
+    let mut p = Vec::new();
+    let mut n = Vec::new();
+    let mut idx = Vec::new();
+    let mut quad = |corners: [Vec3; 4], normal: Vec3| {
+        let base = p.len() as u32;
+        p.extend(corners);
+        n.extend([normal; 4]);
+        idx.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+    };
+    let h = HALF;
+    quad(
+        [
+            Vec3::new(-h, 0.0, -h),
+            Vec3::new(-h, 0.0, h),
+            Vec3::new(h, 0.0, h),
+            Vec3::new(h, 0.0, -h),
+        ],
+        Vec3::Y,
+    );
+    let (a, b) = (LO, HI);
+    let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    quad(
+        [
+            v(a.x, b.y, a.z),
+            v(a.x, b.y, b.z),
+            v(b.x, b.y, b.z),
+            v(b.x, b.y, a.z),
+        ],
+        Vec3::Y,
+    );
+    quad(
+        [
+            v(a.x, a.y, a.z),
+            v(b.x, a.y, a.z),
+            v(b.x, a.y, b.z),
+            v(a.x, a.y, b.z),
+        ],
+        Vec3::NEG_Y,
+    );
+    quad(
+        [
+            v(b.x, a.y, a.z),
+            v(b.x, b.y, a.z),
+            v(b.x, b.y, b.z),
+            v(b.x, a.y, b.z),
+        ],
+        Vec3::X,
+    );
+    quad(
+        [
+            v(a.x, a.y, a.z),
+            v(a.x, a.y, b.z),
+            v(a.x, b.y, b.z),
+            v(a.x, b.y, a.z),
+        ],
+        Vec3::NEG_X,
+    );
+    quad(
+        [
+            v(a.x, a.y, b.z),
+            v(b.x, a.y, b.z),
+            v(b.x, b.y, b.z),
+            v(a.x, b.y, b.z),
+        ],
+        Vec3::Z,
+    );
+    quad(
+        [
+            v(a.x, a.y, a.z),
+            v(a.x, b.y, a.z),
+            v(b.x, b.y, a.z),
+            v(b.x, a.y, a.z),
+        ],
+        Vec3::NEG_Z,
+    );
+    (p, idx, n)
+}
+
+/// Looking straight down: image x is world x, image rows run from z = -2
+/// (top) to z = 2.
+fn top_camera() -> Camera {
+    Camera::looking_at(
+        Vec3::new(0.0, 5.0, 0.0),
+        Vec3::ZERO,
+        Vec3::NEG_Z,
+        Projection::Orthographic { height: 2.0 * HALF },
+        Vec3::new(0.0, 0.5, 0.0),
+        3.0,
+    )
+}
+
+fn pixel_world(px: f32, py: f32) -> Vec3 {
+    let s = 2.0 * HALF / SIZE as f32;
+    Vec3::new(-HALF + (px + 0.5) * s, 0.0, -HALF + (py + 0.5) * s)
+}
+
+/// Whether the segment from `p` to `q` passes through the box (slab test).
+fn blocked(p: Vec3, q: Vec3) -> bool {
+    let d = q - p;
+    let (mut t0, mut t1) = (0.0f32, 1.0f32);
+    for k in 0..3 {
+        if d[k].abs() < 1e-9 {
+            if p[k] < LO[k] || p[k] > HI[k] {
+                return false;
+            }
+            continue;
+        }
+        let (a, b) = ((LO[k] - p[k]) / d[k], (HI[k] - p[k]) / d[k]);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    t0 < t1
+}
+
+fn settings(light: Light, softness: u32) -> RenderSettings {
+    RenderSettings {
+        width: SIZE,
+        height: SIZE,
+        model: Mat4::IDENTITY,
+        camera: top_camera(),
+        lights: vec![light],
+        material: Material::default(),
+        vertex_colors: false,
+        shading: ShadingMode::Phong,
+        specular: SpecularModel::BlinnPhong,
+        background: Vec3::ZERO,
+        two_sided: true,
+        cull: false,
+        samples: 1,
+        gamma: 1.0,
+        shadows: Some(Shadows {
+            casting: vec![true],
+            map_size: 2048,
+            softness,
+            bias: None,
+            bounds: (Vec3::new(0.0, 0.5, 0.0), 3.0),
+        }),
+    }
+}
+
+/// Renders the scene with `light` and checks every plane pixel more than 2
+/// pixels from the shadow's edge (and from the cube seen from above):
+/// shadowed ones are the ambient term exactly, lit ones the equation (to
+/// within one step of rounding, since the rasterizer interpolates the
+/// point). Returns the shadowed pixels of row `row` (x positions).
+fn check(light: Light, to_light: impl Fn(Vec3) -> Vec3, softness: u32, row: u32) -> Vec<u32> {
+    let (p, idx, n) = scene();
+    let mesh = RasterMesh {
+        positions: &p,
+        indices: &idx,
+        normals: Some(&n),
+        colors: None,
+        flat_normals: None,
+        flat_points: None,
+    };
+    let s = settings(light, softness);
+    let image = render(&mesh, &s).expect("render");
+    let ambient = encode_pixel(light.ambient * s.material.ambient, 1.0, 1.0);
+    let shadowed_at = |x: f32, y: f32| {
+        let g = pixel_world(x, y);
+        blocked(g, to_light(g))
+    };
+    let mut row_shadow = Vec::new();
+    let (mut shadowed, mut lit) = (0, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let g = pixel_world(x as f32, y as f32);
+            let margin = 2.0 * 2.0 * HALF / SIZE as f32;
+            let over_cube = g.x > LO.x - margin
+                && g.x < HI.x + margin
+                && g.z > LO.z - margin
+                && g.z < HI.z + margin;
+            if over_cube {
+                continue;
+            }
+            let here = shadowed_at(x as f32, y as f32);
+            if here && y == row {
+                row_shadow.push(x);
+            }
+            // Within 2 pixels of the edge: either answer.
+            let near_edge = (-2..=2).any(|dy| {
+                (-2..=2)
+                    .any(|dx| shadowed_at((x as i32 + dx) as f32, (y as i32 + dy) as f32) != here)
+            });
+            if near_edge {
+                continue;
+            }
+            let got = image.pixel(x, y);
+            if here {
+                shadowed += 1;
+                assert_eq!(
+                    got, ambient,
+                    "pixel ({x}, {y}) at {g} is in shadow: ambient only"
+                );
+            } else {
+                lit += 1;
+                let want = encode_pixel(
+                    shade_unit(&s.lights, g, Vec3::Y, Vec3::Y, &s.material, s.specular),
+                    1.0,
+                    1.0,
+                );
+                let off = (0..3).map(|c| got[c].abs_diff(want[c])).max().unwrap_or(0);
+                assert!(
+                    off <= 1,
+                    "pixel ({x}, {y}) at {g} is lit: {got:?}, the equation {want:?}"
+                );
+            }
+        }
+    }
+    assert!(
+        shadowed > 300 && lit > 10_000,
+        "{shadowed} shadowed, {lit} lit pixels checked"
+    );
+    row_shadow
+}
+
+fn light(kind_light: Light) -> Light {
+    Light {
+        intensity: Vec3::splat(0.8),
+        ambient: Vec3::splat(0.2),
+        ..kind_light
+    }
+}
+
+#[test]
+fn a_directional_light_at_45_degrees_casts_the_similar_triangles_shadow() {
+    // Travelling down and along +x at 45 degrees: the box's shadow on the
+    // plane is the box moved by its height along +x, x from 0.25 to 1.25.
+    let d = Vec3::new(1.0, -1.0, 0.0).normalize();
+    for softness in [0, 1] {
+        let row = check(
+            light(Light::directional(d)),
+            |g| g - d * 10.0,
+            softness,
+            SIZE / 2,
+        );
+        let px = |x: f32| (x + HALF) / (2.0 * HALF) * SIZE as f32;
+        let (first, last) = (row[0] as f32, *row.last().unwrap() as f32);
+        assert!(
+            (first - px(0.25)).abs() <= 2.0,
+            "shadow starts at pixel {first}"
+        );
+        assert!(
+            (last + 1.0 - px(1.25)).abs() <= 2.0,
+            "shadow ends at pixel {last}"
+        );
+    }
+}
+
+#[test]
+fn a_spot_light_casts_the_central_projection() {
+    let at = Vec3::new(-1.0, 3.0, 0.3);
+    let spot = Light::spot(at, Vec3::new(0.3, -1.0, -0.1), 60.0, 2.0);
+    check(light(spot), |_| at, 1, SIZE / 2);
+}
+
+#[test]
+fn a_point_lights_shadow_scales_with_its_distance() {
+    // Straight above the box at height 2.5: the top face's edge at 0.25
+    // lands at 0.25 * 2.5 / (2.5 - 1) on the plane.
+    let at = Vec3::new(0.0, 2.5, 0.0);
+    let row = check(light(Light::point(at)), |_| at, 0, SIZE / 2);
+    let px = |x: f32| (x + HALF) / (2.0 * HALF) * SIZE as f32;
+    let edge = 0.25 * 2.5 / 1.5;
+    let last = *row.last().unwrap() as f32;
+    assert!(
+        (last + 1.0 - px(edge)).abs() <= 2.0,
+        "shadow ends at pixel {last}, want {}",
+        px(edge)
+    );
+    let first = row[0] as f32;
+    assert!(
+        (first - px(-edge)).abs() <= 2.0,
+        "shadow starts at pixel {first}"
+    );
+}
+
+/// A unit UV sphere with its exact normals.
+fn sphere(rings: u32, segments: u32) -> (Vec<Vec3>, Vec<u32>) {
+    let mut p = Vec::new();
+    for r in 0..=rings {
+        let theta = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let phi = std::f32::consts::TAU * s as f32 / segments as f32;
+            p.push(Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            ));
+        }
+    }
+    let mut idx = Vec::new();
+    for r in 0..rings {
+        for s in 0..segments {
+            let a = r * segments + s;
+            let b = r * segments + (s + 1) % segments;
+            let (c, d) = (a + segments, b + segments);
+            idx.extend([a, b, c, b, d, c]);
+        }
+    }
+    (p, idx)
+}
+
+#[test]
+fn a_sphere_lit_from_one_side_has_no_acne_on_its_lit_side() {
+    // Convex: nothing can shadow its lit side. Every pixel whose normal is
+    // more than ~11 degrees from the terminator (s·m > 0.2) must be exactly
+    // the unshadowed pixel, for each light type and the default filter.
+    let (p, idx) = sphere(96, 192);
+    let mesh = RasterMesh {
+        positions: &p,
+        indices: &idx,
+        normals: Some(&p),
+        colors: None,
+        flat_normals: None,
+        flat_points: None,
+    };
+    let camera = Camera::looking_at(
+        Vec3::new(0.0, 0.0, 4.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        Projection::Orthographic { height: 2.2 },
+        Vec3::ZERO,
+        1.0,
+    );
+    let from = Vec3::new(1.0, 0.3, 0.6).normalize();
+    for l in [
+        Light::directional(-from),
+        Light::point(from * 3.0),
+        Light::spot(from * 3.0, -from, 40.0, 1.0),
+    ] {
+        let mut s = settings(light(l), 1);
+        s.camera = camera;
+        s.shadows.as_mut().unwrap().bounds = (Vec3::ZERO, 1.0);
+        let shadowed = render(&mesh, &s).expect("render");
+        s.shadows = None;
+        let plain = render(&mesh, &s).expect("render");
+        let mut checked = 0;
+        for y in 0..SIZE {
+            for x in 0..SIZE {
+                let u = (x as f32 + 0.5) / SIZE as f32 * 2.2 - 1.1;
+                let v = 1.1 - (y as f32 + 0.5) / SIZE as f32 * 2.2;
+                let r2 = u * u + v * v;
+                if r2 > 0.95 {
+                    continue;
+                }
+                let m = Vec3::new(u, v, (1.0 - r2).sqrt());
+                let to = match l.kind {
+                    meshlight_shading::LightKind::Directional { .. } => from,
+                    _ => (from * 3.0 - m).normalize(),
+                };
+                if m.dot(to) > 0.2 {
+                    checked += 1;
+                    assert_eq!(
+                        shadowed.pixel(x, y),
+                        plain.pixel(x, y),
+                        "{:?}: pixel ({x}, {y}), s·m = {}",
+                        l.kind,
+                        m.dot(to)
+                    );
+                }
+            }
+        }
+        assert!(checked > 5000, "{checked}");
+    }
+}
