@@ -218,6 +218,11 @@ enum Command {
         /// are scaled by its visibility). Phong shading, CPU renderer.
         #[arg(long)]
         shadows: bool,
+        /// A ground plane under the model, across the up axis, which
+        /// receives shadows (its colour: the scene's ground_color, else the
+        /// material's).
+        #[arg(long)]
+        ground: bool,
     },
     /// Open the mesh in a window (wgpu + winit): orbit, pan, zoom, shading keys.
     ///
@@ -722,8 +727,12 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             orient,
             up,
             shadows,
+            ground,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
+            if ground {
+                sc.render.ground = true;
+            }
             if shadows {
                 let mut lights = sc.light_sections();
                 for l in &mut lights {

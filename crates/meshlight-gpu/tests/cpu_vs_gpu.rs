@@ -150,6 +150,7 @@ fn settings(
         samples: 1,
         gamma: 1.0,
         shadows: None,
+        ground: None,
     }
 }
 

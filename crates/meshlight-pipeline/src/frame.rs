@@ -122,7 +122,21 @@ pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSe
         samples: r.samples,
         gamma: r.gamma,
         shadows,
+        ground: ground_material(prepared, scene),
     }
+}
+
+/// The ground's own material, when it needs one: a `ground_color` on a mesh
+/// drawn without vertex colours (with them, the ground's vertices carry
+/// the colour).
+fn ground_material(prepared: &Prepared, scene: &Scene) -> Option<meshlight_raster::Ground> {
+    let first_triangle = prepared.ground_from?;
+    let color = scene.render.ground_color?;
+    let colored = scene.material.vertex_colors && prepared.tri.attributes.colors.is_some();
+    (!colored).then(|| meshlight_raster::Ground {
+        first_triangle,
+        material: scene.material().with_color(color.vec()),
+    })
 }
 
 /// The prepared mesh as the rasterizers see it.

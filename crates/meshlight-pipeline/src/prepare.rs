@@ -79,6 +79,9 @@ pub struct Prepared {
     pub primitive: Primitive,
     /// What preparing did.
     pub report: PrepareReport,
+    /// The first triangle of the ground plane (`[render] ground`), which
+    /// `prepare` puts after the mesh's; `None` without one.
+    pub ground_from: Option<usize>,
 }
 
 /// What preparing the mesh did, for the user.
@@ -167,7 +170,80 @@ pub fn prepare(
         timings,
     )?;
     prepared.report.orientation = orientation;
+    if scene.render.ground && prepared.primitive == Primitive::Triangles {
+        add_ground(&mut prepared, scene);
+    }
     Ok(prepared)
+}
+
+/// Puts the ground plane after the mesh's triangles: a square across the
+/// up axis, at the lowest vertex that a face uses along it, centred under
+/// the bounding sphere, four radii a side; facing up, with the up axis as
+/// its normal. Vertex colours, when the mesh has them, are the ground's
+/// colour (`ground_color`, else the material's diffuse colour).
+pub fn add_ground(prepared: &mut Prepared, scene: &Scene) {
+    let up = Vec3::from_array(scene.camera.up)
+        .try_normalize()
+        .unwrap_or(Vec3::Y);
+    let tri = &mut prepared.tri;
+    let lowest = tri
+        .indices
+        .par_iter()
+        .with_min_len(1 << 16)
+        .map(|&i| tri.positions[i as usize].dot(up))
+        .reduce(|| f32::INFINITY, f32::min);
+    if !lowest.is_finite() {
+        return;
+    }
+    let Sphere { center, radius } = prepared.sphere;
+    let base = center + up * (lowest - center.dot(up));
+    let a = up.any_orthonormal_vector();
+    let b = up.cross(a);
+    let h = 2.0 * radius;
+    let corners = [
+        base - a * h - b * h,
+        base - a * h + b * h,
+        base + a * h + b * h,
+        base + a * h - b * h,
+    ];
+    // Counter-clockwise seen from above: (b - a) x (c - a) points along up.
+    let (ca, cb) = (corners[3] - corners[0], corners[2] - corners[0]);
+    let corners = if ca.cross(cb).dot(up) > 0.0 {
+        [corners[0], corners[3], corners[2], corners[1]]
+    } else {
+        corners
+    };
+    let first = tri.triangle_count();
+    let v = tri.positions.len() as u32;
+    tri.positions.extend(corners);
+    tri.indices.extend([v, v + 1, v + 2, v, v + 2, v + 3]);
+    if let Some(src) = &mut tri.source_face {
+        let next = src.last().map_or(0, |&s| s + 1);
+        src.extend([next, next]);
+    }
+    if let Some(n) = &mut prepared.normals {
+        n.extend([up; 4]);
+    }
+    if let Some(n) = &mut tri.attributes.normals {
+        n.extend([up; 4]);
+    }
+    if let Some(c) = &mut tri.attributes.colors {
+        let g = scene
+            .render
+            .ground_color
+            .map_or_else(|| scene.material.diffuse.vec(), |g| g.vec());
+        let q = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+        c.extend([[q(g.x), q(g.y), q(g.z), 255]; 4]);
+    }
+    if let Some(u) = &mut tri.attributes.uvs {
+        u.extend([glam::Vec2::ZERO; 4]);
+    }
+    if let Some((n, p)) = &mut prepared.flat {
+        let mid = base;
+        n.extend([up; 2]);
+        p.extend([mid; 2]);
+    }
+    prepared.ground_from = Some(first);
 }
 
 /// What preparing the same polygons again (new normals settings) can take
@@ -398,5 +474,6 @@ fn finish(
         normals,
         flat,
         sphere,
+        ground_from: None,
     }
 }

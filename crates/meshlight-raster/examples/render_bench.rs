@@ -90,6 +90,7 @@ fn main() {
         samples: 1,
         gamma: 1.0,
         shadows: None,
+        ground: None,
     };
     let raster = RasterMesh {
         positions: &tri.positions,

@@ -104,6 +104,18 @@ pub struct RenderSettings {
     /// Shadows (an extension of the lecture's local model): which lights
     /// cast them and how; `None`: none.
     pub shadows: Option<Shadows>,
+    /// The triangles from `first_triangle` on (a ground plane) lit with
+    /// their own material, vertex colours aside; `None`: one material.
+    pub ground: Option<Ground>,
+}
+
+/// A part of the mesh with a material of its own (the ground plane).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ground {
+    /// Its first triangle; it runs to the end of the mesh.
+    pub first_triangle: usize,
+    /// Its material.
+    pub material: Material,
 }
 
 /// An 8-bit RGBA image, rows from the top, pixel (0, 0) at the top left.

@@ -52,6 +52,8 @@ struct Tri {
     colors: Option<[Vec3; 3]>,
     /// Flat: the face's colour. Gouraud: the vertices' colours.
     lit: [Vec3; 3],
+    /// One of the ground's triangles (lit with its own material).
+    ground: bool,
 }
 
 impl Context<'_> {
@@ -80,6 +82,11 @@ impl Context<'_> {
         shade_unit(&s.lights, at, n, v, &self.material(color), s.specular)
     }
 
+    /// Whether triangle `t` is the ground's, with its own material.
+    fn is_ground(&self, t: usize) -> bool {
+        self.settings.ground.is_some_and(|g| t >= g.first_triangle)
+    }
+
     fn setup(&self, id: u32) -> Tri {
         let s = self.settings;
         let t = (id & ID_MASK) as usize;
@@ -96,9 +103,10 @@ impl Context<'_> {
         let planes = [c[1].cross(c[2]), c[2].cross(c[0]), c[0].cross(c[1])];
         let back = s.two_sided && id & BACK != 0;
         let p = self.mesh.positions;
+        let ground = self.is_ground(t);
         // Gouraud's colours are in its lit vertices already.
         let colors = match self.mesh.colors {
-            Some(cols) if self.use_colors && s.shading != ShadingMode::Gouraud => {
+            Some(cols) if self.use_colors && s.shading != ShadingMode::Gouraud && !ground => {
                 Some(tri.map(|i| unit_color(cols[i])))
             }
             _ => None,
@@ -111,6 +119,12 @@ impl Context<'_> {
             back,
             colors,
             lit: [Vec3::ZERO; 3],
+            ground,
+        };
+        let ground_light = |at: Vec3, n: Vec3| {
+            let g = s.ground.map_or(s.material, |g| g.material);
+            let v = s.camera.view_vector_with(at, self.back);
+            shade_unit(&s.lights, at, n, v, &g, s.specular)
         };
         match s.shading {
             ShadingMode::Flat => {
@@ -127,7 +141,21 @@ impl Context<'_> {
                 if back {
                     n = towards_eye(&s.camera, self.back, at, n);
                 }
-                out.lit[0] = self.light(at, n, color);
+                out.lit[0] = if ground {
+                    ground_light(at, n)
+                } else {
+                    self.light(at, n, color)
+                };
+            }
+            ShadingMode::Gouraud if ground => {
+                out.lit = tri.map(|i| {
+                    let [at, n] = self.world(i);
+                    let mut n = n.normalize_or_zero();
+                    if back {
+                        n = towards_eye(&s.camera, self.back, at, n);
+                    }
+                    ground_light(at, n)
+                });
             }
             ShadingMode::Gouraud => {
                 let lit = &self.lit[usize::from(back)];
@@ -327,6 +355,15 @@ pub(crate) fn resolve(
     let normal_matrix = settings.normal_matrix();
     let use_colors = settings.vertex_colors && mesh.colors.is_some();
     let shader = batch_shader(settings, use_colors);
+    let ground_shader = settings.ground.map(|g| {
+        BatchShader::new(
+            &settings.lights,
+            &g.material,
+            settings.specular,
+            &settings.camera,
+            false,
+        )
+    });
     let lit = if settings.shading == ShadingMode::Gouraud {
         // Only the vertices of visible triangles, on the sides they are seen.
         let colors = mesh.colors.filter(|_| use_colors);
@@ -369,19 +406,21 @@ pub(crate) fn resolve(
                     acc,
                     samples,
                     cache,
-                    Box::new(Batch::default()),
-                    [0u32; BATCH],
+                    [Box::new(Batch::default()), Box::new(Batch::default())],
+                    [[0u32; BATCH]; 2],
                 )
             },
-            |(acc, samples, cache, batch, slots), (y, row)| {
+            |(acc, samples, cache, batches, slot_pair), (y, row)| {
                 acc.fill(Vec3::ZERO);
                 for sy in 0..s {
                     let ys = y as u32 * s + sy;
                     let py = 1.0 - (f64::from(ys) + 0.5) / sh * 2.0;
                     let ids = &vis.ids[ys as usize * sw..][..sw];
-                    // Phong samples wait in the batch and are shaded eight at
-                    // a time; the others are shaded on the spot.
-                    batch.len = 0;
+                    // Phong samples wait in the batch (the ground's in a
+                    // second one) and are shaded eight at a time; the others
+                    // are shaded on the spot.
+                    batches[0].len = 0;
+                    batches[1].len = 0;
                     for (xs, &id) in ids.iter().enumerate() {
                         if id == EMPTY {
                             samples[xs] = settings.background;
@@ -398,20 +437,30 @@ pub(crate) fn resolve(
                             if t.back {
                                 n = towards_eye(&settings.camera, ctx.back, p, n);
                             }
+                            let (k, sh) = match &ground_shader {
+                                Some(g) if t.ground => (1, g),
+                                _ => (0, &shader),
+                            };
+                            let (batch, slots) = (&mut batches[k], &mut slot_pair[k]);
                             slots[batch.len] = xs as u32;
                             if !maps.is_empty() {
                                 fill_visible(maps, &mut batch.visible, batch.len, p, n);
                             }
                             batch.push(p, n, c);
                             if batch.len == BATCH {
-                                flush(&shader, batch, slots, samples, 0);
+                                flush(sh, batch, slots, samples, 0);
                             }
                         } else {
                             samples[xs] = ctx.eval(t, px, py);
                         }
                     }
-                    if batch.len > 0 {
-                        flush(&shader, batch, slots, samples, 0);
+                    if batches[0].len > 0 {
+                        flush(&shader, &mut batches[0], &slot_pair[0], samples, 0);
+                    }
+                    if let Some(g) = &ground_shader
+                        && batches[1].len > 0
+                    {
+                        flush(g, &mut batches[1], &slot_pair[1], samples, 0);
                     }
                     // Each pixel's samples lie side by side in the row; they
                     // are summed in order.

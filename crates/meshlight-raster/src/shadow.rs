@@ -255,9 +255,13 @@ impl ShadowMap {
             return 1.0;
         }
         let (nx, ny, z) = (c.x / c.w, c.y / c.w, c.z / c.w);
-        if !(0.0..=1.0).contains(&z) {
+        // Nearer the light than the near plane: nothing is in front of it.
+        // Beyond the far plane (a long shadow on the ground): behind every
+        // caster the map holds, so compared as at the far plane.
+        if z.is_nan() || z < 0.0 {
             return 1.0;
         }
+        let z = z.min(1.0);
         let size = self.size as f32;
         let (sx, sy) = ((nx * 0.5 + 0.5) * size, (0.5 - ny * 0.5) * size);
         if !(sx.is_finite() && sy.is_finite()) {

@@ -37,6 +37,7 @@ fn settings(camera: Camera, lights: Vec<Light>, w: u32, h: u32) -> RenderSetting
         samples: 1,
         gamma: 1.0,
         shadows: None,
+        ground: None,
     }
 }
 

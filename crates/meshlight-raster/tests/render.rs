@@ -66,6 +66,7 @@ fn settings(camera: Camera, lights: Vec<Light>, size: u32) -> RenderSettings {
         samples: 1,
         gamma: 1.0,
         shadows: None,
+        ground: None,
     }
 }
 

@@ -156,6 +156,7 @@ fn settings(light: Light, softness: u32) -> RenderSettings {
             bias: None,
             bounds: (Vec3::new(0.0, 0.5, 0.0), 3.0),
         }),
+        ground: None,
     }
 }
 
