@@ -215,7 +215,7 @@ enum Command {
         gpu: bool,
         /// Every light casts shadows (shadow maps; an extension of the
         /// lecture's local model: each light's diffuse and specular terms
-        /// are scaled by its visibility). Phong shading, CPU renderer.
+        /// are scaled by its visibility). CPU renderer only, so far.
         #[arg(long)]
         shadows: bool,
         /// A ground plane under the model, across the up axis, which
@@ -841,11 +841,6 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 )
                 .into());
             }
-            if shadowed && sc.render.shading != meshlight_scene::ShadingKind::Phong {
-                return Err(
-                    Usage("shadows need Phong shading so far (--shading phong)".into()).into(),
-                );
-            }
             if print_scene && mesh.is_none() && example.is_none() {
                 print!("{}", meshlight_pipeline::effective(&sc, None).to_toml());
                 return Ok(());
@@ -947,6 +942,9 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                         timings.add_ms("render_bin_ms", stats.bin_ms);
                         timings.add_ms("render_raster_ms", stats.raster_ms);
                         timings.add_ms("render_shade_ms", stats.shade_ms);
+                        if stats.shadow_ms > 0.0 {
+                            timings.add_ms("render_shadow_maps_ms", stats.shadow_ms);
+                        }
                         image
                     }
                 };

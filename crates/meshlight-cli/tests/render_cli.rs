@@ -269,3 +269,48 @@ fn gpu_flag_renders_the_same_image_through_wgpu() {
         "the bunny is in the GPU image"
     );
 }
+
+#[test]
+fn shadows_and_the_ground_change_the_picture_and_the_gpu_refuses_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |n: &str| dir.path().join(n).to_str().unwrap().to_owned();
+    let base = [
+        "render",
+        "--example",
+        "cube",
+        "--size",
+        "160x120",
+        "--elevation",
+        "30",
+        "--azimuth",
+        "30",
+    ];
+    let run = |extra: &[&str], out: &str| {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", out]);
+        meshlight(&args)
+    };
+    let (plain, ground, shadowed) = (path("plain.png"), path("ground.png"), path("shadowed.png"));
+    ok(&run(&[], &plain));
+    ok(&run(&["--ground"], &ground));
+    ok(&run(&["--ground", "--shadows"], &shadowed));
+    let (a, b, c) = (
+        read_png(plain.as_ref()),
+        read_png(ground.as_ref()),
+        read_png(shadowed.as_ref()),
+    );
+    // The ground covers the background under the cube; shadows darken some
+    // of it and of the cube, and brighten nothing.
+    let bottom = |img: &(u32, u32, Vec<u8>)| pixel(img, 5, img.1 - 3);
+    assert_ne!(bottom(&a), bottom(&b));
+    let darker = b.2.iter().zip(&c.2).filter(|(x, y)| y < x).count();
+    let brighter = b.2.iter().zip(&c.2).filter(|(x, y)| y > x).count();
+    assert!(
+        darker > 300 && brighter == 0,
+        "{darker} darker, {brighter} brighter"
+    );
+    let gpu = run(&["--shadows", "--gpu"], &path("gpu.png"));
+    assert_eq!(gpu.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&gpu.stderr).contains("CPU renderer"));
+}

@@ -49,9 +49,22 @@ fn parse_scene(toml: Option<&str>, json: Option<&str>, overrides: Option<&str>) 
                         ("camera", key.as_str(), value)
                     }
                     "orient" | "crease" | "weighting" => ("normals", key.as_str(), value),
+                    "ground" | "ground_color" | "shadow_map_size" | "shadow_softness"
+                    | "shadow_bias" => ("render", key.as_str(), value),
+                    "shadows" => {
+                        // Every light casts (or none does), as `--shadows`.
+                        let on = value.as_bool() == Some(true);
+                        let mut lights = scene.light_sections();
+                        for l in &mut lights {
+                            l.shadows = on;
+                        }
+                        v["light"] = serde_json::to_value(&lights)
+                            .map_err(|e| bad(format!("overrides: {e}")))?;
+                        continue;
+                    }
                     _ => {
                         return Err(PyTypeError::new_err(format!(
-                            "unknown override {key:?}: width, height, size, shading, specular, projection, azimuth, elevation, fov_y, background, samples, gamma, up, orient, crease, weighting, points, point_size"
+                            "unknown override {key:?}: width, height, size, shading, specular, projection, azimuth, elevation, fov_y, background, samples, gamma, up, orient, crease, weighting, points, point_size, shadows, ground, ground_color, shadow_map_size, shadow_softness, shadow_bias"
                         )));
                     }
                 };

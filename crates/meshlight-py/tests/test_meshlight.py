@@ -127,6 +127,11 @@ def test_every_malformed_corpus_file_raises_and_nothing_crashes():
             ["--size", "96x72", "--up", "+z", "--samples", "2", "--gamma", "2.2"],
             {"size": (96, 72), "up": "+z", "samples": 2, "gamma": 2.2},
         ),
+        (
+            "stanford/bun_zipper.ply",
+            ["--size", "160x120", "--shadows", "--ground", "--shading", "gouraud"],
+            {"size": (160, 120), "shadows": True, "ground": True, "shading": "gouraud"},
+        ),
     ],
 )
 def test_render_png_is_the_clis_png_byte_for_byte(tmp_path, name, flags, overrides):

@@ -12,7 +12,7 @@
 //! that way once, before the rows. Both give exactly the values of the scalar equation.
 
 use glam::{DVec3, Mat3, Vec3};
-use meshlight_shading::{BATCH, Batch, BatchShader, Material, shade_unit};
+use meshlight_shading::{BATCH, Batch, BatchShader, Material, light_terms, shade_unit};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -31,6 +31,11 @@ struct Context<'a> {
     /// Gouraud: per vertex of a visible triangle, the equation's colour with
     /// its own normal, and (for two-sided lighting) with the flipped one.
     lit: [Vec<Vec3>; 2],
+    /// The shadow maps (per light; empty without shadows).
+    maps: &'a [Option<ShadowMap>],
+    /// Flat and Gouraud with shadows: each light's terms are kept apart
+    /// ([`Tri::split`]) so that each sample scales them by its visibility.
+    split: bool,
 }
 
 /// One triangle, ready to shade any sample it covers.
@@ -54,6 +59,12 @@ struct Tri {
     lit: [Vec3; 3],
     /// One of the ground's triangles (lit with its own material).
     ground: bool,
+    /// Flat and Gouraud with shadows: per evaluation point (the face's, or
+    /// each vertex), the ambient sum, then each light's direct part
+    /// (diffuse + specular): `1 + lights` entries per point.
+    split: Vec<Vec3>,
+    /// Flat with shadows: the face's world normal (as lit).
+    face_normal: Vec3,
 }
 
 impl Context<'_> {
@@ -120,6 +131,8 @@ impl Context<'_> {
             colors,
             lit: [Vec3::ZERO; 3],
             ground,
+            split: Vec::new(),
+            face_normal: Vec3::ZERO,
         };
         let ground_light = |at: Vec3, n: Vec3| {
             let g = s.ground.map_or(s.material, |g| g.material);
@@ -146,6 +159,39 @@ impl Context<'_> {
                 } else {
                     self.light(at, n, color)
                 };
+                if self.split {
+                    let m = if ground {
+                        s.ground.map_or(s.material, |g| g.material)
+                    } else {
+                        self.material(color)
+                    };
+                    self.split_terms(at, n, &m, &mut out.split);
+                    out.face_normal = n;
+                    out.points = tri.map(|i| self.world(i)[0]);
+                }
+            }
+            ShadingMode::Gouraud if self.split => {
+                let world = tri.map(|i| self.world(i));
+                out.points = world.map(|w| w[0]);
+                out.normals = world.map(|w| w[1]);
+                for (k, &i) in tri.iter().enumerate() {
+                    let [at, n] = world[k];
+                    let mut n = n.normalize_or_zero();
+                    if back {
+                        n = towards_eye(&s.camera, self.back, at, n);
+                    }
+                    let m = if ground {
+                        s.ground.map_or(s.material, |g| g.material)
+                    } else {
+                        self.material(
+                            self.mesh
+                                .colors
+                                .filter(|_| self.use_colors)
+                                .map(|c| unit_color(c[i])),
+                        )
+                    };
+                    self.split_terms(at, n, &m, &mut out.split);
+                }
             }
             ShadingMode::Gouraud if ground => {
                 out.lit = tri.map(|i| {
@@ -183,10 +229,63 @@ impl Context<'_> {
         }
     }
 
+    /// Appends the ambient sum and each light's direct part at a point.
+    fn split_terms(&self, at: Vec3, n: Vec3, m: &Material, out: &mut Vec<Vec3>) {
+        let s = self.settings;
+        let v = s.camera.view_vector_with(at, self.back);
+        let first = out.len();
+        out.push(Vec3::ZERO);
+        for l in &s.lights {
+            let t = light_terms(l, at, n, v, m, s.specular);
+            out[first] += t.ambient;
+            out.push(t.diffuse + t.specular);
+        }
+    }
+
+    /// Flat and Gouraud with shadows: the sample's colour from the kept
+    /// terms, each light's direct part scaled by its visibility at the
+    /// sample's point, clamped.
+    fn eval_split(&self, t: &Tri, px: f64, py: f64) -> Vec3 {
+        let s = self.settings;
+        let b = Self::barycentrics(t, px, py);
+        let mix = |v: &[Vec3; 3]| b.x * v[0] + b.y * v[1] + b.z * v[2];
+        let p = mix(&t.points);
+        let per = 1 + s.lights.len();
+        let flat = s.shading == ShadingMode::Flat;
+        let n = if flat {
+            t.face_normal
+        } else {
+            let mut n = mix(&t.normals).normalize_or_zero();
+            if t.back {
+                n = towards_eye(&s.camera, self.back, p, n);
+            }
+            n
+        };
+        let term = |k: usize| -> Vec3 {
+            if flat {
+                t.split[k]
+            } else {
+                b.x * t.split[k] + b.y * t.split[per + k] + b.z * t.split[2 * per + k]
+            }
+        };
+        let mut sum = term(0);
+        for (k, m) in self.maps.iter().enumerate().take(s.lights.len()) {
+            let seen = m.as_ref().map_or(1.0, |m| m.visibility(p, n));
+            sum += term(1 + k) * seen;
+        }
+        for k in self.maps.len()..s.lights.len() {
+            sum += term(1 + k);
+        }
+        sum.clamp(Vec3::ZERO, Vec3::ONE)
+    }
+
     /// Flat and Gouraud: the linear colour of the sample at NDC `(px, py)`
     /// on triangle `t`.
     #[inline]
     fn eval(&self, t: &Tri, px: f64, py: f64) -> Vec3 {
+        if self.split {
+            return self.eval_split(t, px, py);
+        }
         if self.settings.shading == ShadingMode::Flat {
             return t.lit[0];
         }
@@ -386,6 +485,8 @@ pub(crate) fn resolve(
         use_colors,
         back: settings.camera.backward(),
         lit,
+        maps,
+        split: !maps.is_empty() && settings.shading != ShadingMode::Phong,
     };
     let phong = settings.shading == ShadingMode::Phong;
     let inv_gamma = settings.inverse_gamma();

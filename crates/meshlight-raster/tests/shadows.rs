@@ -166,6 +166,16 @@ fn settings(light: Light, softness: u32) -> RenderSettings {
 /// within one step of rounding, since the rasterizer interpolates the
 /// point). Returns the shadowed pixels of row `row` (x positions).
 fn check(light: Light, to_light: impl Fn(Vec3) -> Vec3, softness: u32, row: u32) -> Vec<u32> {
+    check_shaded(light, to_light, softness, row, ShadingMode::Phong)
+}
+
+fn check_shaded(
+    light: Light,
+    to_light: impl Fn(Vec3) -> Vec3,
+    softness: u32,
+    row: u32,
+    shading: ShadingMode,
+) -> Vec<u32> {
     let (p, idx, n) = scene();
     let mesh = RasterMesh {
         positions: &p,
@@ -175,7 +185,8 @@ fn check(light: Light, to_light: impl Fn(Vec3) -> Vec3, softness: u32, row: u32)
         flat_normals: None,
         flat_points: None,
     };
-    let s = settings(light, softness);
+    let mut s = settings(light, softness);
+    s.shading = shading;
     let image = render(&mesh, &s).expect("render");
     let ambient = encode_pixel(light.ambient * s.material.ambient, 1.0, 1.0);
     let shadowed_at = |x: f32, y: f32| {
@@ -249,12 +260,18 @@ fn a_directional_light_at_45_degrees_casts_the_similar_triangles_shadow() {
     // Travelling down and along +x at 45 degrees: the box's shadow on the
     // plane is the box moved by its height along +x, x from 0.25 to 1.25.
     let d = Vec3::new(1.0, -1.0, 0.0).normalize();
-    for softness in [0, 1] {
-        let row = check(
+    for (softness, shading) in [
+        (0, ShadingMode::Phong),
+        (1, ShadingMode::Phong),
+        (1, ShadingMode::Flat),
+        (1, ShadingMode::Gouraud),
+    ] {
+        let row = check_shaded(
             light(Light::directional(d)),
             |g| g - d * 10.0,
             softness,
             SIZE / 2,
+            shading,
         );
         let px = |x: f32| (x + HALF) / (2.0 * HALF) * SIZE as f32;
         let (first, last) = (row[0] as f32, *row.last().unwrap() as f32);
