@@ -16,6 +16,11 @@ shading) and of the whole process, and the largest peak RSS of the runs. The
 anchor columns are the numbers the render issue measured on this kind of
 machine for other renderers (Mesa llvmpipe through moderngl per frame, f3d 1.3
 whole process).
+
+Shadows (issue 17): the 7.2M mesh again under one directional light and
+under one point light, each without and with `shadows = true` (scene files
+written into bench/data), so each shadowed row stands beside its unshadowed
+twin; `shadow_maps` is the time the depth maps took.
 """
 import argparse
 import json
@@ -48,12 +53,25 @@ def ensure(path, args):
     return path
 
 
-def run(path, out, binary=BIN):
+LIGHTS = {
+    "directional": 'type = "directional"\ndirection = [0.45, -0.55, -0.7]\nspace = "camera"\n',
+    "point": 'type = "point"\nposition = [1.5, 2.0, 2.5]\nspace = "camera"\nintensity = 1.0\n',
+}
+
+
+def scene(kind, shadows):
+    """A scene file with one light of `kind`, casting or not."""
+    path = DATA / f"bench_{kind}_{'shadow' if shadows else 'plain'}.toml"
+    path.write_text(f"[[light]]\n{LIGHTS[kind]}ambient = 0.25\nshadows = {str(shadows).lower()}\n")
+    return path
+
+
+def run(path, out, binary=BIN, extra=()):
     """One whole process: (wall ms, timings, peak RSS MiB of that process)."""
     t = time.perf_counter()
     p = subprocess.Popen(
         [str(binary), "render", str(path), "-o", str(out), "--size", "1920x1080",
-         "--shading", "phong", "--specular", "blinn-phong", "--timings", "json"],
+         "--shading", "phong", "--specular", "blinn-phong", "--timings", "json", *extra],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     err = p.stderr.read()
     _, status, usage = os.wait4(p.pid, 0)
@@ -78,12 +96,18 @@ def main():
     label = "| binary " if args.bin else ""
     print(f"| mesh {label}| render_ms | whole process ms | peak RSS MiB | llvmpipe render ms | f3d whole ms | stages (median ms) |")
     print("|---|" + ("---|" if args.bin else "") + "---|---|---|---|---|---|")
-    for name, (path, gen) in INPUTS.items():
+    rows = [(name, path, gen, ()) for name, (path, gen) in INPUTS.items()]
+    big, big_gen = INPUTS["7.2M"]
+    for kind in LIGHTS:
+        for shadows in (False, True):
+            label = f"7.2M, one {kind} light" + (", shadows" if shadows else "")
+            rows.append((label, big, big_gen, ("--scene", str(scene(kind, shadows)))))
+    for name, path, gen, extra in rows:
         path = ensure(path, gen)
         results = {b: [] for b, _ in binaries}
         for _ in range(args.runs):
             for b, binary in binaries:
-                results[b].append(run(path, out, binary))
+                results[b].append(run(path, out, binary, extra))
         for b, _ in binaries:
             rs = results[b]
             rss = max(r[2] for r in rs)
@@ -91,8 +115,9 @@ def main():
             wall = statistics.median(r[0] for r in rs)
             stages = ", ".join(f"{k[:-3]} {med(k):.0f}" for k in
                                ["load_ms", "normals_ms", "render_vertex_ms", "render_bin_ms",
-                                "render_raster_ms", "render_shade_ms", "encode_ms"])
-            llvm, f3d = ANCHORS[name]
+                                "render_raster_ms", "render_shade_ms", "render_shadow_maps_ms",
+                                "encode_ms"] if med(k) > 0)
+            llvm, f3d = ANCHORS.get(name, ("", ""))
             cell = f"| {b} " if args.bin else ""
             print(f"| {name} {cell}| {med('render_ms'):.0f} | {wall:.0f} | {rss:.0f} | {llvm} | {f3d} | {stages} |")
             sys.stdout.flush()

@@ -349,7 +349,11 @@ pub fn render_with_stats(
         ),
         _ => Vec::new(),
     };
-    let shadow_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let shadow_ms = if maps.is_empty() {
+        0.0
+    } else {
+        t.elapsed().as_secs_f64() * 1000.0
+    };
     let t = std::time::Instant::now();
     let image = shade::resolve(mesh, settings, &vis, &maps);
     drop(maps);

@@ -198,6 +198,15 @@ fn the_example_in_the_scene_docs_parses() {
         d.render.point_radius = Some(0.01);
         d.normals.radius = Some(0.1);
         d.normals.viewpoint = Some([0.0, 0.0, 5.0]);
+        // Keys written only when they differ from their defaults.
+        d.render.shadow_map_size = 1024;
+        d.render.shadow_softness = 2;
+        d.render.shadow_bias = Some(1.0);
+        d.render.ground = true;
+        d.render.ground_color = Some(meshlight_scene::Rgb([0.5, 0.5, 0.5]));
+        for l in d.lights.iter_mut().flatten() {
+            l.shadows = true;
+        }
         d.to_toml()
     };
     for line in doc.lines().filter(|l| l.starts_with("| `")) {
