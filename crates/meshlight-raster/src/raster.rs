@@ -125,12 +125,26 @@ struct ScreenVertex {
 
 const OUTSIDE: i32 = i32::MIN;
 
+/// Which of the clipping planes a vertex that needs clipping lies beyond (a
+/// bit each: behind the near plane, then the four sides of the guard band).
+/// A triangle whose three vertices share a bit lies wholly beyond that
+/// plane and draws nothing: it is dropped without clipping (a cube map face
+/// sees half the mesh behind it).
+#[inline]
+fn outcode(c: Vec4) -> i32 {
+    i32::from(c.z < 0.0 || c.w <= 0.0)
+        | i32::from(c.x > GUARD * c.w) << 1
+        | i32::from(c.x < -GUARD * c.w) << 2
+        | i32::from(c.y > GUARD * c.w) << 3
+        | i32::from(c.y < -GUARD * c.w) << 4
+}
+
 #[inline]
 fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
     if !inside(c) {
         return ScreenVertex {
             x: OUTSIDE,
-            y: 0,
+            y: outcode(c),
             z: 0.0,
         };
     }
@@ -472,6 +486,9 @@ pub fn visibility(
                         None => continue,
                     }
                 } else {
+                    if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
+                        continue;
+                    }
                     let c = corners(t);
                     let front = facing_det(c) > 0.0;
                     if cull && !front {
