@@ -82,7 +82,9 @@ def render(mesh: Mesh, scene: SceneLike = None, **overrides: Any) -> np.ndarray:
     CLI's flags: ``width``, ``height``, ``size=(w, h)``, ``shading``,
     ``specular``, ``projection``, ``azimuth``, ``elevation``, ``fov_y``,
     ``background``, ``samples``, ``gamma``, ``up``, ``orient``, ``crease``,
-    ``weighting``, ``points``, ``point_size``. The GIL is released while it
+    ``weighting``, ``points``, ``point_size``, ``shadows`` (every light casts
+    them), ``ground``, ``ground_color``, ``shadow_map_size``,
+    ``shadow_softness``, ``shadow_bias``. The GIL is released while it
     renders.
 
     >>> img = meshlight.render(mesh, size=(320, 240), shading="phong")  # doctest: +SKIP
