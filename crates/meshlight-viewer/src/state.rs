@@ -139,6 +139,7 @@ impl Viewer {
         let mut scene = scene.clone();
         scene.lights = Some(scene.light_sections());
         let (w, h) = (scene.render.width as f32, scene.render.height as f32);
+        let notice = not_drawn_here(&scene);
         Viewer {
             projection_kind: scene.camera.projection,
             scene,
@@ -162,7 +163,7 @@ impl Viewer {
             },
             message: None,
             status: String::new(),
-            notice: None,
+            notice,
             scene_path: "meshlight-scene.toml".into(),
             mesh_path: String::new(),
             strict,
@@ -523,10 +524,29 @@ impl Viewer {
                 self.picked = None;
                 self.status = format!("loaded {}", path.display());
                 self.message = None;
+                if let Some(n) = not_drawn_here(&self.scene) {
+                    self.notice = Some(n);
+                }
             }
             Err(e) => self.message = Some(e),
         }
     }
+}
+
+/// What a scene asks for that the window does not draw yet (shadows, the
+/// ground plane: `meshlight render` draws them), in words.
+#[must_use]
+pub fn not_drawn_here(scene: &Scene) -> Option<String> {
+    let shadows = scene.light_sections().iter().any(|l| l.shadows);
+    let what = match (shadows, scene.render.ground) {
+        (false, false) => return None,
+        (true, false) => "shadows",
+        (false, true) => "the ground plane",
+        (true, true) => "shadows and the ground plane",
+    };
+    Some(format!(
+        "{what}: drawn by `meshlight render` only so far; the window shows the scene without"
+    ))
 }
 
 /// An error and its causes, joined by ": " (as the command line prints them).

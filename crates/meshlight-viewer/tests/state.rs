@@ -585,3 +585,29 @@ fn the_default_lights_handles_start_where_they_can_be_grabbed() {
     v.cursor_moved(x, y);
     assert_eq!(v.handle_under_cursor().map(|(k, _)| k), Some(i));
 }
+
+#[test]
+fn a_scene_with_shadows_or_a_ground_says_the_window_does_not_draw_them() {
+    // Until the GPU draws them: said over the view, not silently dropped.
+    let plain = Viewer::new(&Scene::default(), "t".into(), false, true);
+    assert_eq!(plain.notice, None);
+    let mut sc = Scene::default();
+    sc.lights = Some(sc.light_sections());
+    sc.lights.as_mut().unwrap()[0].shadows = true;
+    let v = Viewer::new(&sc, "t".into(), false, true);
+    let n = v.notice.expect("a notice");
+    assert!(
+        n.starts_with("shadows:") && n.contains("meshlight render"),
+        "{n}"
+    );
+    sc.render.ground = true;
+    let n = Viewer::new(&sc, "t".into(), false, true).notice.unwrap();
+    assert!(n.starts_with("shadows and the ground plane"), "{n}");
+    // Loading such a scene file says it too.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.toml");
+    std::fs::write(&path, "[render]\nground = true\n").unwrap();
+    let mut v = Viewer::new(&Scene::default(), "t".into(), false, true);
+    v.load_scene(&path);
+    assert!(v.notice.unwrap().starts_with("the ground plane"));
+}
