@@ -378,3 +378,25 @@ def test_hostile_bytes_raise_ply_error_and_never_crash():
     assert r.returncode == 0, r.stderr[-3000:]
     raised, ok = map(int, r.stdout.split())
     assert raised > 150, (raised, ok)
+
+
+def test_a_crease_split_carries_every_vertex_property(tmp_path):
+    # Split vertices are copies at the same place: each keeps its source's
+    # confidence and intensity, and the written file has them all.
+    mesh = meshlight.read(BUNNY)
+    split = meshlight.vertex_normals(mesh, crease=20)
+    n = len(mesh.positions)
+    assert len(split.positions) > n
+    assert np.array_equal(split.positions[:n], mesh.positions)
+    for name in ("confidence", "intensity"):
+        assert split.vertex[name].shape == (len(split.positions),)
+        assert np.array_equal(split.vertex[name][:n], mesh.vertex[name])
+    # Each copy sits on a vertex of the input with the same values.
+    where = {tuple(p): i for i, p in enumerate(mesh.positions.tolist())}
+    for i in range(n, len(split.positions), 97):
+        src = where[tuple(split.positions[i].tolist())]
+        assert split.vertex["confidence"][i] == mesh.vertex["confidence"][src]
+    meshlight.write(tmp_path / "s.ply", split)
+    back = plyfile.PlyData.read(str(tmp_path / "s.ply"))["vertex"]
+    assert back.count == len(split.positions)
+    assert same_bits(back["intensity"], split.vertex["intensity"])
