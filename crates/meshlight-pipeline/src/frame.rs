@@ -102,6 +102,10 @@ pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSe
             softness: r.shadow_softness,
             bias: r.shadow_bias,
             bounds: (center, radius),
+            casters: prepared
+                .ground_from
+                .unwrap_or_else(|| prepared.tri.triangle_count()),
+            closed: prepared.closed_outward,
         })
     } else {
         None

@@ -82,6 +82,10 @@ pub struct Prepared {
     /// The first triangle of the ground plane (`[render] ground`), which
     /// `prepare` puts after the mesh's; `None` without one.
     pub ground_from: Option<usize>,
+    /// The mesh's triangles (the ground aside) bound closed surfaces facing
+    /// outwards, as orienting found them: seen from anywhere, the nearest
+    /// surface is a front face, so a shadow map may skip the back faces.
+    pub closed_outward: bool,
 }
 
 /// What preparing the mesh did, for the user.
@@ -157,7 +161,11 @@ pub fn prepare(
     scene: &Scene,
     timings: &mut Timings,
 ) -> Result<Prepared, PipelineError> {
-    let orientation = orient(&mut mesh, scene, timings).map(|p| p.report);
+    let plan = orient(&mut mesh, scene, timings);
+    let closed_outward = plan
+        .as_ref()
+        .is_some_and(|p| p.closure.closed && p.closure.inward_pieces == 0);
+    let orientation = plan.map(|p| p.report);
     // Points are lit with their own normals whatever the shading mode.
     let flat_only = scene.render.shading == ShadingKind::Flat
         && primitive(&mesh, scene)? == Primitive::Triangles;
@@ -170,6 +178,9 @@ pub fn prepare(
         timings,
     )?;
     prepared.report.orientation = orientation;
+    // Triangles turned to agree with the file's normals change the winding
+    // the closure was found for.
+    prepared.closed_outward = closed_outward && prepared.report.turned_triangles == 0;
     if scene.render.ground && prepared.primitive == Primitive::Triangles {
         add_ground(&mut prepared, scene);
     }
@@ -475,5 +486,6 @@ fn finish(
         flat,
         sphere,
         ground_from: None,
+        closed_outward: false,
     }
 }

@@ -43,6 +43,13 @@ pub struct Shadows {
     /// The casters' bounding sphere in world space (centre, radius), which
     /// the directional and spot maps are fitted to.
     pub bounds: (Vec3, f32),
+    /// The triangles that cast shadows: the first `casters` (a ground plane
+    /// after them receives shadows and casts none).
+    pub casters: usize,
+    /// The casters bound closed surfaces facing outwards, so a directional
+    /// light's map skips the faces turned away from it (the nearest surface
+    /// along any ray is a front face): half the triangles.
+    pub closed: bool,
 }
 
 /// One face of a map: world to light clip space, and its depth in [0, 1]
@@ -116,6 +123,10 @@ impl ShadowMap {
         let (center, radius) = shadows.bounds;
         let radius = radius.max(1e-6);
         let size = shadows.map_size.max(1);
+        // Back faces are skipped (closed casters) in orthographic maps only:
+        // in the perspective ones of spot and point lights, skipping them
+        // lost shadow in a test of two spheres (not understood yet).
+        let cull = shadows.closed && matches!(light.kind, LightKind::Directional { .. });
         let (views, texel, source, cube): (Vec<Mat4>, Texel, Source, bool) = match light.kind {
             LightKind::Directional { direction } => {
                 let d = direction.try_normalize()?;
@@ -179,7 +190,8 @@ impl ShadowMap {
         let faces = views
             .into_iter()
             .map(|vp| {
-                let vis = visibility(positions, indices, vp * model, size, size, false);
+                let casters = &indices[..shadows.casters.saturating_mul(3).min(indices.len())];
+                let vis = visibility(positions, casters, vp * model, size, size, cull);
                 Face {
                     view_projection: vp,
                     depth: vis.depth,

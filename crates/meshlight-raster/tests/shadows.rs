@@ -155,6 +155,8 @@ fn settings(light: Light, softness: u32) -> RenderSettings {
             softness,
             bias: None,
             bounds: (Vec3::new(0.0, 0.5, 0.0), 3.0),
+            casters: usize::MAX,
+            closed: false,
         }),
         ground: None,
     }
@@ -401,5 +403,64 @@ fn a_sphere_lit_from_one_side_has_no_acne_on_its_lit_side() {
             }
         }
         assert!(checked > 5000, "{checked}");
+    }
+}
+
+#[test]
+fn skipping_back_faces_of_closed_casters_changes_nothing() {
+    // Two closed spheres, one shadowing the other: along every ray from
+    // the light the nearest surface is a front face, so the maps without
+    // the back faces hold the same depths, and the image is the same. (The
+    // skipping is done for directional lights only: see `ShadowMap::build`.)
+    let (mut p, mut idx) = sphere(48, 96);
+    let (q, qi) = sphere(48, 96);
+    let base = p.len() as u32;
+    p.extend(q.iter().map(|v| *v * 0.4 + Vec3::new(0.9, 0.9, 0.5)));
+    idx.extend(qi.iter().map(|i| i + base));
+    let normals: Vec<Vec3> = p
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            if i < base as usize {
+                *v
+            } else {
+                (*v - Vec3::new(0.9, 0.9, 0.5)) / 0.4
+            }
+        })
+        .collect();
+    let mesh = RasterMesh {
+        positions: &p,
+        indices: &idx,
+        normals: Some(&normals),
+        colors: None,
+        flat_normals: None,
+        flat_points: None,
+    };
+    let camera = Camera::looking_at(
+        Vec3::new(0.0, 0.0, 5.0),
+        Vec3::new(0.3, 0.3, 0.0),
+        Vec3::Y,
+        Projection::Perspective {
+            fov_y_degrees: 40.0,
+        },
+        Vec3::new(0.3, 0.3, 0.2),
+        1.8,
+    );
+    for l in [
+        Light::directional(Vec3::new(-0.6, -0.7, -0.4)),
+        Light::point(Vec3::new(2.0, 2.5, 2.0)),
+    ] {
+        let mut s = settings(light(l), 1);
+        s.camera = camera;
+        let sh = s.shadows.as_mut().unwrap();
+        sh.bounds = (Vec3::new(0.3, 0.3, 0.2), 1.8);
+        let all = render(&mesh, &s).expect("render");
+        s.shadows.as_mut().unwrap().closed = true;
+        let culled = render(&mesh, &s).expect("render");
+        assert!(all == culled, "{:?}", l.kind);
+        // And the small sphere does shadow the big one.
+        s.shadows = None;
+        let plain = render(&mesh, &s).expect("render");
+        assert!(plain != all);
     }
 }
