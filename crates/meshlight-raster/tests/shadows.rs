@@ -464,3 +464,48 @@ fn skipping_back_faces_of_closed_casters_changes_nothing() {
         assert!(plain != all);
     }
 }
+
+#[test]
+fn culling_a_closed_mesh_changes_no_pixel() {
+    // Seen from outside, the nearest surface of a closed mesh is a front
+    // face: culling the back faces changes nothing, also through a 90-degree
+    // perspective looking past the mesh (as a cube map face looks).
+    let (mut p, mut idx) = sphere(48, 96);
+    let (q, qi) = sphere(48, 96);
+    let base = p.len() as u32;
+    p.extend(q.iter().map(|v| *v * 0.4 + Vec3::new(0.9, 0.9, 0.5)));
+    idx.extend(qi.iter().map(|i| i + base));
+    let normals = p.clone();
+    let mesh = RasterMesh {
+        positions: &p,
+        indices: &idx,
+        normals: Some(&normals),
+        colors: None,
+        flat_normals: None,
+        flat_points: None,
+    };
+    let eye = Vec3::new(2.0, 2.5, 2.0);
+    for (dir, up) in [
+        (Vec3::NEG_X, Vec3::NEG_Y),
+        (Vec3::NEG_Y, Vec3::NEG_Z),
+        (Vec3::NEG_Z, Vec3::NEG_Y),
+    ] {
+        let camera = Camera::looking_at(
+            eye,
+            eye + dir,
+            up,
+            Projection::Perspective {
+                fov_y_degrees: 90.0,
+            },
+            Vec3::new(0.3, 0.3, 0.2),
+            1.8,
+        );
+        let mut s = settings(light(Light::directional(Vec3::NEG_Z)), 1);
+        s.shadows = None;
+        s.camera = camera;
+        let a = render(&mesh, &s).expect("render");
+        s.cull = true;
+        let b = render(&mesh, &s).expect("render");
+        assert!(a == b, "looking along {dir}");
+    }
+}
