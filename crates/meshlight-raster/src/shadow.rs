@@ -15,9 +15,11 @@
 //! `texel * sin(theta)` along its normal and by `texel * b` towards the light,
 //! where `texel` is the world size of one map texel at the point, `theta` is
 //! the angle between the normal and the source vector, and `b` is
-//! `shadow_bias` when it is set, else `min(0.5 + (1 + r) tan(theta), 8 + 4 r)`
+//! `shadow_bias` when it is set, else `min(1 + (1 + r) tan(theta), 8 + 4 r)`
 //! with `r` the filter radius (slope scaled: the filter's outer taps lie `r`
-//! texels away, where a tilted surface is `r tan(theta)` texels deeper).
+//! texels away, where a tilted surface is `r tan(theta)` texels deeper; the
+//! constant texel covers a faceted surface lying inside the smooth one its
+//! normals describe).
 //! Facing the light both offsets are about a texel, so a surface resting on
 //! another still casts a contact shadow (no peter-panning).
 
@@ -46,9 +48,9 @@ pub struct Shadows {
     /// The triangles that cast shadows: the first `casters` (a ground plane
     /// after them receives shadows and casts none).
     pub casters: usize,
-    /// The casters bound closed surfaces facing outwards, so a directional
-    /// light's map skips the faces turned away from it (the nearest surface
-    /// along any ray is a front face): half the triangles.
+    /// The casters bound closed surfaces facing outwards, so the maps skip
+    /// the faces turned away from the light (the nearest surface along any
+    /// ray is a front face): half the triangles.
     pub closed: bool,
 }
 
@@ -123,10 +125,7 @@ impl ShadowMap {
         let (center, radius) = shadows.bounds;
         let radius = radius.max(1e-6);
         let size = shadows.map_size.max(1);
-        // Back faces are skipped (closed casters) in orthographic maps only:
-        // in the perspective ones of spot and point lights, skipping them
-        // lost shadow in a test of two spheres (not understood yet).
-        let cull = shadows.closed && matches!(light.kind, LightKind::Directional { .. });
+        let cull = shadows.closed;
         let (views, texel, source, cube): (Vec<Mat4>, Texel, Source, bool) = match light.kind {
             LightKind::Directional { direction } => {
                 let d = direction.try_normalize()?;
@@ -154,7 +153,7 @@ impl ShadowMap {
             } => {
                 let d = direction.try_normalize()?;
                 let fov = (2.0 * cutoff_degrees.clamp(0.5, 85.0)).to_radians();
-                let (near, far) = depth_range(position, center, radius);
+                let (near, far) = depth_range(position, center, radius, fov);
                 let proj = glam::camera::rh::proj::directx::perspective(fov, 1.0, near, far);
                 (
                     vec![proj * look(position, d, Vec3::Y)],
@@ -167,7 +166,8 @@ impl ShadowMap {
                 )
             }
             LightKind::Point { position } => {
-                let (near, far) = depth_range(position, center, radius);
+                let (near, far) =
+                    depth_range(position, center, radius, std::f32::consts::FRAC_PI_2);
                 let proj = glam::camera::rh::proj::directx::perspective(
                     std::f32::consts::FRAC_PI_2,
                     1.0,
@@ -250,7 +250,7 @@ impl ShadowMap {
             // angle theta is r tan(theta) texels deeper.
             let tan = if cos > 1e-3 { sin / cos } else { 1e3 };
             let r = self.softness as f32;
-            (0.5 + (1.0 + r) * tan).min(8.0 + 4.0 * r)
+            (1.0 + (1.0 + r) * tan).min(8.0 + 4.0 * r)
         });
         let q = p + n * (texel * sin) + s * (texel * b);
         let face = if self.cube {
@@ -299,15 +299,22 @@ impl ShadowMap {
     }
 }
 
-/// Near and far planes from a light at `eye` that hold the sphere. A light
-/// inside the sphere gets a near plane at 1/256 of the far one: a nearer
-/// plane would spend the depth map's precision next to the light (f32 depth
-/// near 1 resolves a thousandth of the scene at the far end with 1/10000),
-/// and casters that close to a light are rare.
-fn depth_range(eye: Vec3, center: Vec3, radius: f32) -> (f32, f32) {
+/// Near and far planes from a light at `eye` that hold the sphere, for a
+/// square frustum of field of view `fov` (radians). Depth is measured along
+/// the axis, and towards the frustum's corners a point is nearer along it
+/// than its distance, by `1 / sqrt(1 + 2 tan^2(fov / 2))` (1/sqrt(3) for a
+/// cube face): the near plane is the sphere's nearest distance times that
+/// (at the distance itself, casters towards the corners were cut open, and
+/// receivers in front of the plane counted as lit). A light inside the
+/// sphere gets a near plane at 1/256 of the far one: a nearer plane would
+/// spend the depth map's precision next to the light, and casters that
+/// close to a light are rare.
+fn depth_range(eye: Vec3, center: Vec3, radius: f32, fov: f32) -> (f32, f32) {
     let d = eye.distance(center);
     let far = d + radius * 1.01;
-    let near = (d - radius * 1.01).max(far / 256.0);
+    let t = (0.5 * fov).tan();
+    let corner = 1.0 / (1.0 + 2.0 * t * t).sqrt();
+    let near = ((d - radius * 1.01) * corner).max(far / 256.0);
     (near, far)
 }
 
