@@ -406,28 +406,28 @@ fn a_sphere_lit_from_one_side_has_no_acne_on_its_lit_side() {
     }
 }
 
+/// Two closed spheres, a small one (radius 0.4 at (0.9, 0.9, 0.5)) beside a
+/// unit one at the origin, with their exact normals.
+fn two_spheres() -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>) {
+    const AT: Vec3 = Vec3::new(0.9, 0.9, 0.5);
+    let (mut p, mut idx) = sphere(48, 96);
+    let mut normals = p.clone();
+    let (q, qi) = sphere(48, 96);
+    let base = p.len() as u32;
+    p.extend(q.iter().map(|v| *v * 0.4 + AT));
+    normals.extend(q);
+    idx.extend(qi.iter().map(|i| i + base));
+    (p, idx, normals)
+}
+
 #[test]
 fn skipping_back_faces_of_closed_casters_changes_nothing() {
     // Two closed spheres, one shadowing the other: along every ray from
     // the light the nearest surface is a front face, so the maps without
-    // the back faces hold the same depths, and the image is the same. (The
-    // skipping is done for directional lights only: see `ShadowMap::build`.)
-    let (mut p, mut idx) = sphere(48, 96);
-    let (q, qi) = sphere(48, 96);
-    let base = p.len() as u32;
-    p.extend(q.iter().map(|v| *v * 0.4 + Vec3::new(0.9, 0.9, 0.5)));
-    idx.extend(qi.iter().map(|i| i + base));
-    let normals: Vec<Vec3> = p
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            if i < base as usize {
-                *v
-            } else {
-                (*v - Vec3::new(0.9, 0.9, 0.5)) / 0.4
-            }
-        })
-        .collect();
+    // the back faces hold the same depths, and the image is the same. The
+    // point light sees the small sphere towards a cube face's corner, where
+    // a near plane at the sphere's nearest distance would cut it open.
+    let (p, idx, normals) = two_spheres();
     let mesh = RasterMesh {
         positions: &p,
         indices: &idx,
@@ -470,12 +470,7 @@ fn culling_a_closed_mesh_changes_no_pixel() {
     // Seen from outside, the nearest surface of a closed mesh is a front
     // face: culling the back faces changes nothing, also through a 90-degree
     // perspective looking past the mesh (as a cube map face looks).
-    let (mut p, mut idx) = sphere(48, 96);
-    let (q, qi) = sphere(48, 96);
-    let base = p.len() as u32;
-    p.extend(q.iter().map(|v| *v * 0.4 + Vec3::new(0.9, 0.9, 0.5)));
-    idx.extend(qi.iter().map(|i| i + base));
-    let normals = p.clone();
+    let (p, idx, normals) = two_spheres();
     let mesh = RasterMesh {
         positions: &p,
         indices: &idx,
