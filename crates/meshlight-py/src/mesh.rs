@@ -740,16 +740,17 @@ pub fn vertex_normals(
         .transpose()?;
     out.vertex = take_rows(py, &mesh.vertex, rows)?;
     out.face = take_rows(py, &mesh.face, kept_faces.clone())?;
-    if let Some(fc) = &mesh.face_colors {
-        let d = PyDict::new(py);
-        d.set_item("c", fc.bind(py))?;
-        let d = take_rows(py, &d.unbind(), kept_faces)?;
-        let c = d.bind(py).get_item("c")?;
-        out.face_colors = c
-            .map(|c| c.cast_into::<PyArray2<u8>>())
-            .transpose()?
-            .map(Bound::unbind);
-    }
+    // Face colours follow the kept faces, as the face properties do.
+    out.face_colors = match (&mesh.face_colors, kept_faces) {
+        (None, _) => None,
+        (Some(fc), None) => Some(fc.clone_ref(py)),
+        (Some(fc), Some(rows)) => Some(
+            fc.bind(py)
+                .call_method1("take", (rows.into_pyarray(py), 0))?
+                .cast_into::<PyArray2<u8>>()?
+                .unbind(),
+        ),
+    };
     out.others = mesh.others.clone_ref(py);
     out.comments.clone_from(&mesh.comments);
     out.obj_info.clone_from(&mesh.obj_info);
