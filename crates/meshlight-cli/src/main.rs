@@ -215,7 +215,7 @@ enum Command {
         gpu: bool,
         /// Every light casts shadows (shadow maps; an extension of the
         /// lecture's local model: each light's diffuse and specular terms
-        /// are scaled by its visibility). CPU renderer only, so far.
+        /// are scaled by its visibility), with the CPU rasterizer and --gpu.
         #[arg(long)]
         shadows: bool,
         /// A ground plane under the model, across the up axis, which
@@ -833,13 +833,6 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             }
             if let Err((key, why)) = sc.validate() {
                 bail!("{key} {why} (from the flags or the scene file)");
-            }
-            let shadowed = sc.light_sections().iter().any(|l| l.shadows);
-            if shadowed && gpu {
-                return Err(Usage(
-                    "shadows are drawn by the CPU renderer only so far: drop --gpu, or the lights' shadows".into(),
-                )
-                .into());
             }
             if print_scene && mesh.is_none() && example.is_none() {
                 print!("{}", meshlight_pipeline::effective(&sc, None).to_toml());

@@ -271,7 +271,7 @@ fn gpu_flag_renders_the_same_image_through_wgpu() {
 }
 
 #[test]
-fn shadows_and_the_ground_change_the_picture_and_the_gpu_refuses_them() {
+fn shadows_and_the_ground_change_the_picture_the_same_on_the_gpu() {
     let dir = tempfile::tempdir().unwrap();
     let path = |n: &str| dir.path().join(n).to_str().unwrap().to_owned();
     let base = [
@@ -310,7 +310,12 @@ fn shadows_and_the_ground_change_the_picture_and_the_gpu_refuses_them() {
         darker > 300 && brighter == 0,
         "{darker} darker, {brighter} brighter"
     );
-    let gpu = run(&["--shadows", "--gpu"], &path("gpu.png"));
-    assert_eq!(gpu.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&gpu.stderr).contains("CPU renderer"));
+    // The GPU draws the same shadows and ground (its maps have the CPU's
+    // frames, texels and bias).
+    let gpu = path("gpu.png");
+    ok(&run(&["--ground", "--shadows", "--gpu"], &gpu));
+    let d = read_png(gpu.as_ref());
+    assert_same_picture("render --gpu --ground --shadows vs the CPU", &d, &c, false);
+    let lit = d.2.iter().zip(&b.2).filter(|(x, y)| x < y).count();
+    assert!(lit > 300, "{lit} pixels darker on the GPU with shadows");
 }

@@ -17,6 +17,7 @@ use wgpu::util::DeviceExt;
 
 mod overlay;
 mod provoking;
+mod shadow;
 
 use overlay::OverlayPipelines;
 pub use overlay::{LineVertex, Lines, Overlay, Wireframe};
@@ -147,6 +148,7 @@ pub struct Pipelines {
     /// the CPU resolve (offscreen, so supersamples average linear values).
     gamma_in_shader: bool,
     overlay: OverlayPipelines,
+    shadows: shadow::ShadowPipelines,
 }
 
 /// What a mesh pipeline is specialised for.
@@ -162,6 +164,14 @@ struct PipelineKey {
     /// 0 flat, 1 Gouraud, 2 Phong.
     mode: u8,
     cull: bool,
+    /// Per light: whether it has a shadow map this frame.
+    shadowed: Vec<bool>,
+}
+
+impl PipelineKey {
+    fn any_shadowed(&self) -> bool {
+        self.shadowed.iter().any(|&b| b)
+    }
 }
 
 /// shading.wgsl with the constants and the light sum for one scene: a
@@ -179,18 +189,102 @@ fn shader_source(key: &PipelineKey) -> String {
         "fn sum_lights(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {\n    var sum = vec3<f32>(0.0);\n",
     );
     for (i, k) in key.kinds.iter().enumerate() {
-        let f = match k {
-            0 => "source_point",
-            1 => "source_directional",
-            _ => "source_spot",
-        };
+        let f = source_fn(*k);
         let _ = writeln!(
             src,
             "    sum = sum + light_terms(g.lights[{i}], {f}(g.lights[{i}], p), m, v, mat);"
         );
     }
     src.push_str("    return sum;\n}\n");
+    // The same sum with each shadowed light's direct terms scaled by its
+    // visibility at q with normal nq.
+    src.push_str(
+        "fn sum_lights_seen(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material, q: vec3<f32>, nq: vec3<f32>) -> vec3<f32> {\n    var sum = vec3<f32>(0.0);\n",
+    );
+    for (i, k) in key.kinds.iter().enumerate() {
+        let f = source_fn(*k);
+        if key.shadowed.get(i).copied().unwrap_or(false) {
+            let _ = writeln!(
+                src,
+                "    {{ let t = light_parts(g.lights[{i}], {f}(g.lights[{i}], p), m, v, mat); sum = sum + t.ambient + shadow_visibility({i}u, q, nq) * t.direct; }}"
+            );
+        } else {
+            let _ = writeln!(
+                src,
+                "    sum = sum + light_terms(g.lights[{i}], {f}(g.lights[{i}], p), m, v, mat);"
+            );
+        }
+    }
+    src.push_str("    return sum;\n}\n");
+    if key.mode == 1 && key.any_shadowed() {
+        gouraud_shadowed(&mut src, key);
+    }
     src
+}
+
+/// The WGSL function name of a light kind's source vector.
+fn source_fn(kind: u8) -> &'static str {
+    match kind {
+        0 => "source_point",
+        1 => "source_directional",
+        _ => "source_spot",
+    }
+}
+
+/// The most shadowed lights Gouraud shading takes on a device with
+/// `varyings` inter-stage variables: it interpolates the world point and
+/// normal, and per side the ambient sum and each shadowed light's direct
+/// terms.
+fn gouraud_shadow_limit(varyings: u32) -> usize {
+    (varyings.saturating_sub(4) / 2) as usize
+}
+
+/// Gouraud with shadows (the rasterizer's eval_split): each vertex keeps,
+/// per side, the ambient terms plus the unshadowed lights' direct ones, and
+/// each shadowed light's direct terms apart; the fragment scales those by the
+/// light's visibility at its own point and interpolated normal.
+fn gouraud_shadowed(src: &mut String, key: &PipelineKey) {
+    use std::fmt::Write;
+    let lit: Vec<usize> = (0..key.kinds.len())
+        .filter(|&i| key.shadowed.get(i).copied().unwrap_or(false))
+        .collect();
+    src.push_str("struct GouraudShadowOut {\n    @builtin(position) clip: vec4<f32>,\n    @location(0) world: vec3<f32>,\n    @location(1) normal: vec3<f32>,\n    @location(2) base_front: vec3<f32>,\n    @location(3) base_back: vec3<f32>,\n");
+    for j in 0..lit.len() {
+        let _ = writeln!(
+            src,
+            "    @location({}) front_{j}: vec3<f32>,\n    @location({}) back_{j}: vec3<f32>,",
+            4 + 2 * j,
+            5 + 2 * j
+        );
+    }
+    src.push_str("}\n\n@vertex\nfn vs_gouraud_shadowed(in: VIn) -> GouraudShadowOut {\n    var out: GouraudShadowOut;\n    out.clip = g.mvp * vec4<f32>(in.position, 1.0);\n    let world = (g.model * vec4<f32>(in.position, 1.0)).xyz;\n    out.world = world;\n    out.normal = (g.normal_matrix * vec4<f32>(in.normal, 0.0)).xyz;\n    let n = world_normal(in.normal);\n    let v = view_vector(world);\n    let mat = material(in.color.rgb);\n    var nb = n;\n    if (TWO_SIDED) {\n        nb = towards_eye(n, v);\n    }\n    out.base_front = vec3<f32>(0.0);\n    out.base_back = vec3<f32>(0.0);\n");
+    for (i, k) in key.kinds.iter().enumerate() {
+        let f = source_fn(*k);
+        let _ = writeln!(
+            src,
+            "    {{\n        let src = {f}(g.lights[{i}], world);\n        let tf = light_parts(g.lights[{i}], src, n, v, mat);\n        let tb = light_parts(g.lights[{i}], src, nb, v, mat);\n        out.base_front = out.base_front + tf.ambient;\n        out.base_back = out.base_back + tb.ambient;"
+        );
+        match lit.iter().position(|&l| l == i) {
+            Some(j) => {
+                let _ = writeln!(
+                    src,
+                    "        out.front_{j} = tf.direct;\n        out.back_{j} = tb.direct;"
+                );
+            }
+            None => src.push_str(
+                "        out.base_front = out.base_front + tf.direct;\n        out.base_back = out.base_back + tb.direct;\n",
+            ),
+        }
+        src.push_str("    }\n");
+    }
+    src.push_str("    return out;\n}\n\n@fragment\nfn fs_gouraud_shadowed(in: GouraudShadowOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {\n    var n = unit(in.normal).xyz;\n    let back = TWO_SIDED && !front;\n    var sum = in.base_front;\n    if (back) {\n        n = towards_eye(n, view_vector(in.world));\n        sum = in.base_back;\n    }\n");
+    for (j, &i) in lit.iter().enumerate() {
+        let _ = writeln!(
+            src,
+            "    {{\n        let seen = shadow_visibility({i}u, in.world, n);\n        if (back) {{\n            sum = sum + seen * in.back_{j};\n        }} else {{\n            sum = sum + seen * in.front_{j};\n        }}\n    }}"
+        );
+    }
+    src.push_str("    return output(clamp(sum, vec3<f32>(0.0), vec3<f32>(1.0)));\n}\n");
 }
 
 /// wgpu itself, at the version these types come from.
@@ -236,9 +330,10 @@ impl Pipelines {
                 count: None,
             }],
         });
+        let shadows = shadow::ShadowPipelines::new(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("meshlight"),
-            bind_group_layouts: &[Some(&layout)],
+            bind_group_layouts: &[Some(&layout), Some(&shadows.layout)],
             immediate_size: 0,
         });
         Pipelines {
@@ -248,6 +343,7 @@ impl Pipelines {
             cache: std::sync::Mutex::default(),
             gamma_in_shader,
             overlay: OverlayPipelines::new(device, format),
+            shadows,
         }
     }
 
@@ -276,6 +372,11 @@ impl Pipelines {
             (std::mem::size_of::<SmoothVertex>(), &smooth_attributes[..])
         };
         let mode = ["flat", "gouraud", "phong", "points"][usize::from(key.mode.min(3))];
+        let mode = if key.any_shadowed() && key.mode < 2 {
+            format!("{mode}_shadowed")
+        } else {
+            mode.to_string()
+        };
         let step_mode = if key.mode == 3 {
             wgpu::VertexStepMode::Instance
         } else {
@@ -407,18 +508,40 @@ impl Pipelines {
         if self.gamma_in_shader && s.gamma > 0.0 && s.gamma.is_finite() && s.gamma != 1.0 {
             globals.output = [1.0 / s.gamma, 1.0, 0.0, 0.0];
         }
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("globals"),
-            contents: bytemuck::bytes_of(&globals),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("globals"),
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            }],
+        let triangles = mesh.points.is_none();
+        if triangles && s.shading == ShadingMode::Gouraud {
+            let shadowed = s.shadows.as_ref().map_or(0, |sh| {
+                sh.casting
+                    .iter()
+                    .take(s.lights.len())
+                    .filter(|&&c| c)
+                    .count()
+            });
+            let limit = gouraud_shadow_limit(device.limits().max_inter_stage_shader_variables);
+            if shadowed > limit {
+                return Err(GpuError::Unsupported(format!(
+                    "Gouraud shading with {shadowed} shadowed lights (this device takes {limit}; Phong and flat shading take every light)"
+                )));
+            }
+        }
+        // The shadow maps are drawn first, in passes of their own
+        // (points cast and receive none, as on the CPU).
+        let frame_shadows = if triangles {
+            self.shadows.encode(device, encoder, mesh, s)?
+        } else {
+            None
+        };
+        let bind = self.bind_globals(device, &globals);
+        // The ground's triangles (the last ones) have their own material.
+        let ground = s.ground.filter(|_| triangles).map(|gr| {
+            let first = (gr.first_triangle as u64 * 3).min(u64::from(mesh.index_count)) as u32;
+            let mut gg = globals;
+            let m = &gr.material;
+            gg.mat_ambient = v4(m.ambient, 0.0);
+            gg.mat_diffuse = v4(m.diffuse, 0.0);
+            gg.mat_specular = v4(m.specular, m.shininess);
+            gg.flags[3] = 0;
+            (first, self.bind_globals(device, &gg))
         });
         let key = PipelineKey {
             kinds: s
@@ -442,8 +565,20 @@ impl Pipelines {
                 (None, ShadingMode::Phong) => 2,
             },
             cull: s.cull,
+            shadowed: frame_shadows
+                .as_ref()
+                .map_or_else(Vec::new, |f| f.shadowed.clone()),
         };
         let pipeline = self.pipeline(device, &key);
+        let ground_pipeline = ground.as_ref().map(|_| {
+            self.pipeline(
+                device,
+                &PipelineKey {
+                    vertex_colors: false,
+                    ..key.clone()
+                },
+            )
+        });
         let b = s.background;
         let bg = if self.gamma_in_shader && globals.output[1] != 0.0 {
             b.powf(globals.output[0])
@@ -482,12 +617,27 @@ impl Pipelines {
         pass.set_viewport(x, y, w.max(1.0), h.max(1.0), 0.0, 1.0);
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
+        pass.set_bind_group(
+            1,
+            frame_shadows
+                .as_ref()
+                .map_or(self.shadows.empty(), |f| &f.bind),
+            &[],
+        );
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         if mesh.points.is_some() {
             pass.draw(0..3, 0..mesh.vertex_count);
         } else {
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            match (&ground, &ground_pipeline) {
+                (Some((first, ground_bind)), Some(ground_pipeline)) => {
+                    pass.draw_indexed(0..*first, 0, 0..1);
+                    pass.set_pipeline(ground_pipeline);
+                    pass.set_bind_group(0, ground_bind, &[]);
+                    pass.draw_indexed(*first..mesh.index_count, 0, 0..1);
+                }
+                _ => pass.draw_indexed(0..mesh.index_count, 0, 0..1),
+            }
         }
         self.overlay.draw(
             device,
@@ -497,6 +647,31 @@ impl Pipelines {
             s.model,
         );
         Ok(())
+    }
+}
+
+impl Pipelines {
+    /// Group 0 for a frame's uniforms.
+    fn bind_globals(&self, device: &wgpu::Device, globals: &Globals) -> wgpu::BindGroup {
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("globals"),
+            contents: bytemuck::bytes_of(globals),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("globals"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            }],
+        })
+    }
+
+    /// Lets go of the shadow maps' texture, which is otherwise kept for the
+    /// next frame (an offscreen frame keeps nothing).
+    pub fn release_shadow_maps(&self) {
+        self.shadows.release();
     }
 }
 
@@ -684,6 +859,7 @@ impl GpuRenderer {
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| GpuError::Readback(e.to_string()))?;
         let draw_ms = t.elapsed().as_secs_f64() * 1000.0;
+        self.pipelines.release_shadow_maps();
         let t = std::time::Instant::now();
         let mut encoder = self
             .device
@@ -949,6 +1125,15 @@ impl GpuMesh {
             colors: points.colors.is_some(),
             points: Some(points.normals.is_some()),
         })
+    }
+
+    /// The size of one vertex in the vertex buffer.
+    fn stride(&self) -> u64 {
+        if self.flat {
+            std::mem::size_of::<Vertex>() as u64
+        } else {
+            std::mem::size_of::<SmoothVertex>() as u64
+        }
     }
 
     /// How many vertices the mesh has on the device (for flat shading, about

@@ -48,6 +48,30 @@ struct Globals {
 
 @group(0) @binding(0) var<uniform> g: Globals;
 
+// Shadows (an extension of the lecture's model; see meshlight-raster's
+// shadow module, which this mirrors): each shadowed light's map faces are
+// layers of one depth texture array.
+struct ShadowLight {
+    // x: its first layer; y: 1 for a cube; z: the filter radius r; w: 1 when
+    // the bias is fixed
+    info: vec4<u32>,
+    // x: a texel's world size, or its size at distance 1; y: 1 when it grows
+    // with distance; z: the fixed bias in texels; w: the map's side
+    params: vec4<f32>,
+    // xyz: the unit source vector (w 0) or the light's position (w 1)
+    source: vec4<f32>,
+}
+
+struct ShadowGlobals {
+    lights: array<ShadowLight, 16>,
+    // World to light clip space, per layer.
+    faces: array<mat4x4<f32>, 96>,
+}
+
+@group(1) @binding(0) var shadow_maps: texture_depth_2d_array;
+@group(1) @binding(1) var shadow_compare: sampler_comparison;
+@group(1) @binding(2) var<uniform> sg: ShadowGlobals;
+
 struct Material {
     ambient: vec3<f32>,
     diffuse: vec3<f32>,
@@ -145,13 +169,20 @@ fn source_spot(l: Light, p: vec3<f32>) -> Source {
     return out;
 }
 
-// Mirrors meshlight_shading::light_terms, returning the sum of its three
-// terms, given the light's source vector at p. BLINN_PHONG is a constant
-// the pipeline is built with (Phong's r·v otherwise).
-fn light_terms(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
+// A light's terms at a point: the ambient one, and the direct ones
+// (diffuse + specular), which its visibility scales.
+struct Parts {
+    ambient: vec3<f32>,
+    direct: vec3<f32>,
+}
+
+// Mirrors meshlight_shading::light_terms, given the light's source vector
+// at p. BLINN_PHONG is a constant the pipeline is built with (Phong's r·v
+// otherwise).
+fn light_parts(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material) -> Parts {
     let ambient = l.ambient.xyz * mat.ambient;
     if (!src.ok) {
-        return ambient;
+        return Parts(ambient, vec3<f32>(0.0));
     }
     let sm = dot(src.s, m);
     let diffuse = max(src.intensity * mat.diffuse * sm, vec3<f32>(0.0));
@@ -173,7 +204,100 @@ fn light_terms(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material)
             specular = max(src.intensity * mat.specular * pow_exponent(min(c, 1.0), f), vec3<f32>(0.0));
         }
     }
-    return ambient + diffuse + specular;
+    return Parts(ambient, diffuse + specular);
+}
+
+// The sum of a light's three terms (light_terms(...).sum() in Rust).
+fn light_terms(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
+    let t = light_parts(l, src, m, v, mat);
+    return t.ambient + t.direct;
+}
+
+// Mirrors ShadowFrame::face_of: the cube face that sees direction d.
+fn face_of(d: vec3<f32>) -> u32 {
+    let a = abs(d);
+    if (a.x >= a.y && a.x >= a.z) {
+        return select(0u, 1u, d.x < 0.0);
+    }
+    if (a.y >= a.z) {
+        return select(2u, 3u, d.y < 0.0);
+    }
+    return select(4u, 5u, d.z < 0.0);
+}
+
+// Mirrors ShadowMap::visibility: how much of light i reaches world point p
+// with normal n, the share of the (2r + 1)^2 texels around the biased point
+// whose depth is not nearer the light (1 outside the map).
+fn shadow_visibility(i: u32, p: vec3<f32>, n_in: vec3<f32>) -> f32 {
+    let sl = sg.lights[i];
+    let n = unit(n_in).xyz;
+    var s = sl.source.xyz;
+    if (sl.source.w != 0.0) {
+        s = unit(sl.source.xyz - p).xyz;
+    }
+    let c = clamp(dot(n, s), -1.0, 1.0);
+    let sn = sqrt(max(1.0 - c * c, 0.0));
+    var texel = sl.params.x;
+    if (sl.params.y != 0.0) {
+        let d = p - sl.source.xyz;
+        if (sl.info.y != 0u) {
+            let a = abs(d);
+            texel = sl.params.x * max(a.x, max(a.y, a.z));
+        } else {
+            texel = sl.params.x * length(d);
+        }
+    }
+    let r = min(sl.info.z, 64u);
+    var b = sl.params.z;
+    if (sl.info.w == 0u) {
+        // Mirrors bias_texels.
+        var tn = 1e3;
+        if (c > 1e-3) {
+            tn = sn / c;
+        }
+        let rf = f32(r);
+        b = min(1.0 + (1.0 + rf) * tn, 8.0 + 4.0 * rf);
+    }
+    let q = p + n * (texel * sn) + s * (texel * b);
+    var layer = sl.info.x;
+    if (sl.info.y != 0u) {
+        layer = layer + face_of(q - sl.source.xyz);
+    }
+    let h = sg.faces[layer] * vec4<f32>(q, 1.0);
+    if (h.w <= 0.0) {
+        return 1.0;
+    }
+    let z0 = h.z / h.w;
+    // Nearer than the near plane (or NaN): lit. Beyond the far plane:
+    // compared as at it.
+    if (!(z0 >= 0.0)) {
+        return 1.0;
+    }
+    let z = min(z0, 1.0);
+    let size = sl.params.w;
+    let sx = (h.x / h.w * 0.5 + 0.5) * size;
+    let sy = (0.5 - h.y / h.w * 0.5) * size;
+    if (!(abs(sx) < 1e9 && abs(sy) < 1e9)) {
+        return 1.0;
+    }
+    let tx = i32(floor(sx));
+    let ty = i32(floor(sy));
+    let ri = i32(r);
+    let side = i32(size);
+    var seen = 0.0;
+    var all = 0.0;
+    for (var y = ty - ri; y <= ty + ri; y = y + 1) {
+        for (var x = tx - ri; x <= tx + ri; x = x + 1) {
+            all = all + 1.0;
+            if (x < 0 || y < 0 || x >= side || y >= side) {
+                seen = seen + 1.0;
+                continue;
+            }
+            let uv = (vec2<f32>(f32(x), f32(y)) + 0.5) / size;
+            seen = seen + textureSampleCompareLevel(shadow_maps, shadow_compare, uv, layer, z);
+        }
+    }
+    return seen / all;
 }
 
 // Mirrors meshlight_shading::shade_unit: the sum over all lights, clamped.
@@ -181,6 +305,13 @@ fn light_terms(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material)
 // the scene with its kind's source function (written by Pipelines).
 fn shade_unit(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {
     return clamp(sum_lights(p, m, v, mat), vec3<f32>(0.0), vec3<f32>(1.0));
+}
+
+// Mirrors meshlight_shading::shade_unit_visible: shade_unit with each
+// shadowed light's direct terms scaled by its visibility at point q with
+// normal nq (`sum_lights_seen` is appended like `sum_lights`).
+fn shade_seen(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material, q: vec3<f32>, nq: vec3<f32>) -> vec3<f32> {
+    return clamp(sum_lights_seen(p, m, v, mat, q, nq), vec3<f32>(0.0), vec3<f32>(1.0));
 }
 
 // Mirrors Camera::view_vector_with.
@@ -275,7 +406,7 @@ fn fs_phong(in: PhongOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if (TWO_SIDED && !front) {
         n = towards_eye(n, v);
     }
-    return output(shade_unit(in.world, n, v, material(in.color)));
+    return output(shade_seen(in.world, n, v, material(in.color), in.world, n));
 }
 
 struct GouraudOut {
@@ -339,6 +470,39 @@ fn fs_flat(in: FlatOut, @builtin(front_facing) front: bool) -> @location(0) vec4
         n = towards_eye(n, v);
     }
     return output(shade_unit(in.point, n, v, material(in.color)));
+}
+
+struct FlatShadowOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) normal: vec3<f32>,
+    @location(1) @interpolate(flat) point: vec3<f32>,
+    @location(2) @interpolate(flat) color: vec3<f32>,
+    // The fragment's own world point, where visibility is looked up.
+    @location(3) world: vec3<f32>,
+}
+
+// Flat with shadows: the face's terms at its point, each shadowed light's
+// direct part scaled by its visibility at the fragment's own point with the
+// face's normal (the rasterizer's eval_split for flat shading).
+@vertex
+fn vs_flat_shadowed(in: FlatIn) -> FlatShadowOut {
+    var out: FlatShadowOut;
+    out.clip = g.mvp * vec4<f32>(in.position, 1.0);
+    out.normal = in.normal;
+    out.point = (g.model * vec4<f32>(in.flat_point, 1.0)).xyz;
+    out.color = in.color.rgb;
+    out.world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+    return out;
+}
+
+@fragment
+fn fs_flat_shadowed(in: FlatShadowOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = world_normal(in.normal);
+    let v = view_vector(in.point);
+    if (TWO_SIDED && !front) {
+        n = towards_eye(n, v);
+    }
+    return output(shade_seen(in.point, n, v, material(in.color), in.world, n));
 }
 
 // Points: each an instanced quad around its centre, a disc of pixel centres

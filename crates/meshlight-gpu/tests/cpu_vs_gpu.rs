@@ -20,6 +20,9 @@ use meshlight_mesh::{NormalWeighting, PolyMesh, Sphere, tessellate, vertex_norma
 use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode, render};
 use meshlight_shading::{Attenuation, Camera, Light, Material, Projection, Space, SpecularModel};
 
+mod common;
+use common::globe;
+
 fn corpus(file: &str) -> std::path::PathBuf {
     let dir = std::env::var_os("MESHLIGHT_CORPUS")
         .map(std::path::PathBuf::from)
@@ -44,31 +47,6 @@ fn bunny() -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>, Mat4) {
     let (tri, _) = tessellate(poly);
     let fit = Sphere::around(&tri.positions).unwrap().unit_transform();
     (tri.positions, tri.indices, normals, fit)
-}
-
-/// A latitude-longitude sphere of radius 1 (normals = positions).
-fn globe(stacks: u32, slices: u32) -> (Vec<Vec3>, Vec<u32>) {
-    let mut p = Vec::new();
-    for i in 0..=stacks {
-        let lat = std::f32::consts::FRAC_PI_2 - std::f32::consts::PI * i as f32 / stacks as f32;
-        for j in 0..slices {
-            let lon = std::f32::consts::TAU * j as f32 / slices as f32;
-            p.push(Vec3::new(
-                lat.cos() * lon.sin(),
-                lat.sin(),
-                lat.cos() * lon.cos(),
-            ));
-        }
-    }
-    let mut idx = Vec::new();
-    for i in 0..stacks {
-        for j in 0..slices {
-            let k = |a: u32, b: u32| a * slices + b % slices;
-            let (a, b, c, d) = (k(i, j), k(i, j + 1), k(i + 1, j), k(i + 1, j + 1));
-            idx.extend([a, c, d, a, d, b]);
-        }
-    }
-    (p, idx)
 }
 
 /// A unit sphere from `globe`, its positions doubling as its normals.

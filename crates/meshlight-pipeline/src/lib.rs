@@ -51,7 +51,8 @@ pub use frame::{
 };
 pub use output::{ImageFormat, JPEG_QUALITY, encode_image, encode_png, write_image, write_png};
 pub use prepare::{
-    PrepareReport, Prepared, Primitive, Reuse, estimate_options, orient, orientation_note, prepare,
-    prepare_with, primitive, read_poly, splits_creases, weighting,
+    PrepareReport, Prepared, Primitive, Reuse, add_ground, estimate_options, orient,
+    orientation_note, prepare, prepare_with, primitive, read_poly, remove_ground, splits_creases,
+    weighting,
 };
 pub use timings::Timings;

@@ -257,6 +257,41 @@ pub fn add_ground(prepared: &mut Prepared, scene: &Scene) {
     prepared.ground_from = Some(first);
 }
 
+/// Takes the ground plane that [`add_ground`] put after the mesh's
+/// triangles off again (its four vertices and two triangles, from every
+/// buffer that carries them): the mesh as it was prepared without one.
+pub fn remove_ground(prepared: &mut Prepared) {
+    let Some(first) = prepared.ground_from.take() else {
+        return;
+    };
+    let tri = &mut prepared.tri;
+    let Some(v) = tri.indices.get(3 * first..).and_then(|g| g.iter().min()) else {
+        return;
+    };
+    let v = *v as usize;
+    tri.positions.truncate(v);
+    tri.indices.truncate(3 * first);
+    if let Some(src) = &mut tri.source_face {
+        src.truncate(first);
+    }
+    if let Some(n) = &mut prepared.normals {
+        n.truncate(v);
+    }
+    if let Some(n) = &mut tri.attributes.normals {
+        n.truncate(v);
+    }
+    if let Some(c) = &mut tri.attributes.colors {
+        c.truncate(v);
+    }
+    if let Some(u) = &mut tri.attributes.uvs {
+        u.truncate(v);
+    }
+    if let Some((n, p)) = &mut prepared.flat {
+        n.truncate(first);
+        p.truncate(first);
+    }
+}
+
 /// What preparing the same polygons again (new normals settings) can take
 /// from before.
 #[derive(Default, Clone, Copy)]

@@ -138,3 +138,80 @@ fn no_shadows_and_no_ground_leave_the_image_as_it_was() {
     let prepared = prepare(poly, &back, &mut Timings::new()).expect("prepare");
     assert_eq!(render_frame(&prepared, &back, 0.0).expect("render").0, a);
 }
+
+/// Every buffer of a prepared mesh that the ground touches.
+#[allow(clippy::type_complexity)]
+fn buffers(
+    p: &meshlight_pipeline::Prepared,
+) -> (
+    Vec<glam::Vec3>,
+    Vec<u32>,
+    Option<Vec<[u8; 4]>>,
+    Option<Vec<glam::Vec3>>,
+    Option<(Vec<glam::Vec3>, Vec<glam::Vec3>)>,
+    Option<Vec<u32>>,
+) {
+    (
+        p.tri.positions.clone(),
+        p.tri.indices.clone(),
+        p.tri.attributes.colors.clone(),
+        p.normals.clone(),
+        p.flat.clone(),
+        p.tri.source_face.clone(),
+    )
+}
+
+/// The viewer's ground toggle: the ground goes onto a mesh prepared for
+/// every shading mode (its colour in the vertex colours), and taking it off
+/// again gives the mesh as it was, in every buffer (colours, normals, flat
+/// data, sources).
+#[test]
+fn the_ground_comes_off_as_it_went_on() {
+    // The cube with a colour on every vertex.
+    let (head, body) = CUBE.split_once("end_header\n").unwrap();
+    let head = head.replace(
+        "property float z\n",
+        "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n",
+    );
+    let mut rows = body.lines();
+    let mut text = format!("{head}end_header\n");
+    for k in 0..8 {
+        text.push_str(&format!("{} {} 20 30\n", rows.next().unwrap(), 10 * k));
+    }
+    for r in rows {
+        text.push_str(r);
+        text.push('\n');
+    }
+    let opts = meshlight_ply::ReadOptions::new();
+    let mut sc = scene(true);
+    sc.render.ground = false;
+    let (poly, _, _) = read_poly(text.as_bytes(), &opts).expect("coloured cube");
+    // As the viewer prepares: for every shading mode.
+    let all = |poly: &meshlight_mesh::PolyMesh, sc: &Scene| {
+        meshlight_pipeline::prepare_with(
+            std::borrow::Cow::Borrowed(poly),
+            sc,
+            true,
+            true,
+            meshlight_pipeline::Reuse::default(),
+            &mut Timings::new(),
+        )
+        .expect("prepare")
+    };
+    let mut p = all(&poly, &sc);
+    assert!(p.tri.attributes.colors.is_some() && p.flat.is_some() && p.normals.is_some());
+    let before = buffers(&p);
+    sc.render.ground = true;
+    meshlight_pipeline::add_ground(&mut p, &sc);
+    assert_eq!(p.ground_from, Some(12));
+    assert_eq!(p.tri.positions.len(), before.0.len() + 4);
+    assert_eq!(p.tri.indices.len(), before.1.len() + 6);
+    let colors = p.tri.attributes.colors.as_ref().unwrap();
+    assert_eq!(colors.len(), p.tri.positions.len());
+    assert_eq!(colors[colors.len() - 1], [128, 64, 32, 255], "ground_color");
+    assert_eq!(p.flat.as_ref().unwrap().0.len(), 14);
+    meshlight_pipeline::remove_ground(&mut p);
+    assert_eq!(p.ground_from, None);
+    let after = buffers(&p);
+    assert_eq!(after, before);
+}

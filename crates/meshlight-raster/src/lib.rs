@@ -35,7 +35,9 @@ use meshlight_shading::{Camera, Light, Material, SpecularModel};
 
 pub use points::{PointSize, RasterPoints, render_points};
 pub use raster::{SUBPIXEL_BITS, Stats, Visibility, visibility};
-pub use shadow::{ShadowMap, Shadows, build_maps};
+pub use shadow::{
+    ShadowFrame, ShadowMap, ShadowSource, ShadowTexel, Shadows, bias_texels, build_maps,
+};
 
 /// How surfaces are shaded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

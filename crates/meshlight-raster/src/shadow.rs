@@ -54,40 +54,53 @@ pub struct Shadows {
     pub closed: bool,
 }
 
-/// One face of a map: world to light clip space, and its depth in [0, 1]
-/// (1 where nothing is).
-struct Face {
-    view_projection: Mat4,
-    depth: Vec<f32>,
-}
-
-/// How the world size of a texel follows from a point.
-#[derive(Clone, Copy)]
-enum Texel {
+/// How the world size of a map texel follows from a point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ShadowTexel {
     /// Orthographic: the same everywhere.
     Fixed(f32),
-    /// Perspective from `eye`: `k` times the point's distance along the axis
-    /// (per face, for a cube).
-    Distance { eye: Vec3, k: f32 },
+    /// Perspective from `eye`: `k` times the point's distance from it (along
+    /// the face's axis, the largest component, for a cube).
+    Distance {
+        /// The light's position.
+        eye: Vec3,
+        /// The texel's size at distance 1.
+        k: f32,
+    },
+}
+
+/// Where a light's source vector comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ShadowSource {
+    /// A directional light: the unit source vector.
+    Direction(Vec3),
+    /// A point or spot light: its position.
+    Position(Vec3),
+}
+
+/// Where one light's shadow map looks from: what every renderer (this crate,
+/// the GPU pipeline) needs to draw it and look it up the same way.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShadowFrame {
+    /// World to light clip space (depth in [0, 1]), per face: one, or six
+    /// for a cube (+x, -x, +y, -y, +z, -z; see [`ShadowFrame::face_of`]).
+    pub faces: Vec<Mat4>,
+    /// A cube map (a point light).
+    pub cube: bool,
+    /// The world size of a texel.
+    pub texel: ShadowTexel,
+    /// The source vector's origin.
+    pub source: ShadowSource,
 }
 
 /// One light's shadow map.
 pub struct ShadowMap {
-    faces: Vec<Face>,
-    /// A cube map: six faces, +x, -x, +y, -y, +z, -z.
-    cube: bool,
-    texel: Texel,
+    frame: ShadowFrame,
+    /// Per face, its depth in [0, 1] (1 where nothing is), rows from the top.
+    depth: Vec<Vec<f32>>,
     size: u32,
     softness: i32,
     bias: Option<f32>,
-    /// Directional: the unit source vector. Point and spot: the light's position.
-    source: Source,
-}
-
-#[derive(Clone, Copy)]
-enum Source {
-    Direction(Vec3),
-    Position(Vec3),
 }
 
 /// The cube faces' view directions and up vectors, in the order of
@@ -110,6 +123,140 @@ fn look(eye: Vec3, dir: Vec3, up: Vec3) -> Mat4 {
     glam::camera::rh::view::look_to_mat4(eye, dir, up)
 }
 
+/// The bias towards the light in texels, for a surface whose normal makes
+/// an angle with cosine `cos` with the source vector, filtered with radius
+/// `softness`: `fixed` when set, else slope-scaled (see the module's
+/// documentation).
+#[must_use]
+pub fn bias_texels(cos: f32, softness: u32, fixed: Option<f32>) -> f32 {
+    fixed.unwrap_or_else(|| {
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        // The filter's outer taps lie r texels away, where a surface at
+        // angle theta is r tan(theta) texels deeper.
+        let tan = if cos > 1e-3 { sin / cos } else { 1e3 };
+        let r = softness.min(64) as f32;
+        (1.0 + (1.0 + r) * tan).min(8.0 + 4.0 * r)
+    })
+}
+
+impl ShadowFrame {
+    /// The frame of `light`'s map for these shadows (fitted to
+    /// [`Shadows::bounds`]). `None` for a light that sends no direct light
+    /// (a zero direction).
+    #[must_use]
+    pub fn for_light(light: &Light, shadows: &Shadows) -> Option<ShadowFrame> {
+        let (center, radius) = shadows.bounds;
+        let radius = radius.max(1e-6);
+        let size = shadows.map_size.max(1);
+        let (faces, texel, source, cube): (Vec<Mat4>, ShadowTexel, ShadowSource, bool) =
+            match light.kind {
+                LightKind::Directional { direction } => {
+                    let d = direction.try_normalize()?;
+                    let eye = center - d * (2.0 * radius);
+                    let proj = glam::camera::rh::proj::directx::orthographic(
+                        -radius,
+                        radius,
+                        -radius,
+                        radius,
+                        0.5 * radius,
+                        3.5 * radius,
+                    );
+                    (
+                        vec![proj * look(eye, d, Vec3::Y)],
+                        ShadowTexel::Fixed(2.0 * radius / size as f32),
+                        ShadowSource::Direction(-d),
+                        false,
+                    )
+                }
+                LightKind::Spot {
+                    position,
+                    direction,
+                    cutoff_degrees,
+                    ..
+                } => {
+                    let d = direction.try_normalize()?;
+                    let fov = (2.0 * cutoff_degrees.clamp(0.5, 85.0)).to_radians();
+                    let (near, far) = depth_range(position, center, radius, fov);
+                    let proj = glam::camera::rh::proj::directx::perspective(fov, 1.0, near, far);
+                    (
+                        vec![proj * look(position, d, Vec3::Y)],
+                        ShadowTexel::Distance {
+                            eye: position,
+                            k: 2.0 * (0.5 * fov).tan() / size as f32,
+                        },
+                        ShadowSource::Position(position),
+                        false,
+                    )
+                }
+                LightKind::Point { position } => {
+                    let (near, far) =
+                        depth_range(position, center, radius, std::f32::consts::FRAC_PI_2);
+                    let proj = glam::camera::rh::proj::directx::perspective(
+                        std::f32::consts::FRAC_PI_2,
+                        1.0,
+                        near,
+                        far,
+                    );
+                    (
+                        CUBE.iter()
+                            .map(|&(dir, up)| proj * look(position, dir, up))
+                            .collect(),
+                        ShadowTexel::Distance {
+                            eye: position,
+                            k: 2.0 / size as f32,
+                        },
+                        ShadowSource::Position(position),
+                        true,
+                    )
+                }
+            };
+        Some(ShadowFrame {
+            faces,
+            cube,
+            texel,
+            source,
+        })
+    }
+
+    /// The cube face that sees direction `d` from the light.
+    #[must_use]
+    pub fn face_of(d: Vec3) -> usize {
+        let a = d.abs();
+        if a.x >= a.y && a.x >= a.z {
+            usize::from(d.x < 0.0)
+        } else if a.y >= a.z {
+            2 + usize::from(d.y < 0.0)
+        } else {
+            4 + usize::from(d.z < 0.0)
+        }
+    }
+
+    /// The world size of a texel at `p`.
+    #[must_use]
+    pub fn texel_at(&self, p: Vec3) -> f32 {
+        match self.texel {
+            ShadowTexel::Fixed(t) => t,
+            ShadowTexel::Distance { eye, k } => {
+                let d = p - eye;
+                k * if self.cube {
+                    d.abs().max_element()
+                } else {
+                    d.length()
+                }
+            }
+        }
+    }
+
+    /// The unit source vector at `p` (zero at a point light's position).
+    #[must_use]
+    pub fn source_at(&self, p: Vec3) -> Vec3 {
+        match self.source {
+            ShadowSource::Direction(s) => s,
+            ShadowSource::Position(at) => (at - p).normalize_or_zero(),
+        }
+    }
+}
+
 impl ShadowMap {
     /// Draws the light's map of the casters (`positions` in object space,
     /// taken to world space by `model`), on all cores. `None` for a light
@@ -122,103 +269,27 @@ impl ShadowMap {
         light: &Light,
         shadows: &Shadows,
     ) -> Option<ShadowMap> {
-        let (center, radius) = shadows.bounds;
-        let radius = radius.max(1e-6);
+        let frame = ShadowFrame::for_light(light, shadows)?;
         let size = shadows.map_size.max(1);
-        let cull = shadows.closed;
-        let (views, texel, source, cube): (Vec<Mat4>, Texel, Source, bool) = match light.kind {
-            LightKind::Directional { direction } => {
-                let d = direction.try_normalize()?;
-                let eye = center - d * (2.0 * radius);
-                let proj = glam::camera::rh::proj::directx::orthographic(
-                    -radius,
-                    radius,
-                    -radius,
-                    radius,
-                    0.5 * radius,
-                    3.5 * radius,
-                );
-                (
-                    vec![proj * look(eye, d, Vec3::Y)],
-                    Texel::Fixed(2.0 * radius / size as f32),
-                    Source::Direction(-d),
-                    false,
-                )
-            }
-            LightKind::Spot {
-                position,
-                direction,
-                cutoff_degrees,
-                ..
-            } => {
-                let d = direction.try_normalize()?;
-                let fov = (2.0 * cutoff_degrees.clamp(0.5, 85.0)).to_radians();
-                let (near, far) = depth_range(position, center, radius, fov);
-                let proj = glam::camera::rh::proj::directx::perspective(fov, 1.0, near, far);
-                (
-                    vec![proj * look(position, d, Vec3::Y)],
-                    Texel::Distance {
-                        eye: position,
-                        k: 2.0 * (0.5 * fov).tan() / size as f32,
-                    },
-                    Source::Position(position),
-                    false,
-                )
-            }
-            LightKind::Point { position } => {
-                let (near, far) =
-                    depth_range(position, center, radius, std::f32::consts::FRAC_PI_2);
-                let proj = glam::camera::rh::proj::directx::perspective(
-                    std::f32::consts::FRAC_PI_2,
-                    1.0,
-                    near,
-                    far,
-                );
-                (
-                    CUBE.iter()
-                        .map(|&(dir, up)| proj * look(position, dir, up))
-                        .collect(),
-                    Texel::Distance {
-                        eye: position,
-                        k: 2.0 / size as f32,
-                    },
-                    Source::Position(position),
-                    true,
-                )
-            }
-        };
-        let faces = views
-            .into_iter()
-            .map(|vp| {
-                let casters = &indices[..shadows.casters.saturating_mul(3).min(indices.len())];
-                let vis = visibility(positions, casters, vp * model, size, size, cull);
-                Face {
-                    view_projection: vp,
-                    depth: vis.depth,
-                }
-            })
+        let casters = &indices[..shadows.casters.saturating_mul(3).min(indices.len())];
+        let depth = frame
+            .faces
+            .iter()
+            .map(|&vp| visibility(positions, casters, vp * model, size, size, shadows.closed).depth)
             .collect();
         Some(ShadowMap {
-            faces,
-            cube,
-            texel,
+            frame,
+            depth,
             size,
             softness: shadows.softness.min(64) as i32,
             bias: shadows.bias,
-            source,
         })
     }
 
-    /// The cube face that sees direction `d` from the light.
-    fn face_of(d: Vec3) -> usize {
-        let a = d.abs();
-        if a.x >= a.y && a.x >= a.z {
-            usize::from(d.x < 0.0)
-        } else if a.y >= a.z {
-            2 + usize::from(d.y < 0.0)
-        } else {
-            4 + usize::from(d.z < 0.0)
-        }
+    /// Where the map looks from.
+    #[must_use]
+    pub fn frame(&self) -> &ShadowFrame {
+        &self.frame
     }
 
     /// How much of the light reaches world point `p` with unit normal `n`
@@ -227,42 +298,19 @@ impl ShadowMap {
     /// the map, where no caster is.
     #[must_use]
     pub fn visibility(&self, p: Vec3, n: Vec3) -> f32 {
-        let s = match self.source {
-            Source::Direction(s) => s,
-            Source::Position(at) => (at - p).normalize_or_zero(),
-        };
+        let frame = &self.frame;
+        let s = frame.source_at(p);
         let cos = n.dot(s).clamp(-1.0, 1.0);
         let sin = (1.0 - cos * cos).max(0.0).sqrt();
-        let texel = match self.texel {
-            Texel::Fixed(t) => t,
-            Texel::Distance { eye, k } => {
-                // Along the face's axis: the largest component, for a cube.
-                let d = p - eye;
-                k * if self.cube {
-                    d.abs().max_element()
-                } else {
-                    d.length()
-                }
-            }
-        };
-        let b = self.bias.unwrap_or_else(|| {
-            // The filter's outer taps lie r texels away, where a surface at
-            // angle theta is r tan(theta) texels deeper.
-            let tan = if cos > 1e-3 { sin / cos } else { 1e3 };
-            let r = self.softness as f32;
-            (1.0 + (1.0 + r) * tan).min(8.0 + 4.0 * r)
-        });
+        let texel = frame.texel_at(p);
+        let b = bias_texels(cos, self.softness as u32, self.bias);
         let q = p + n * (texel * sin) + s * (texel * b);
-        let face = if self.cube {
-            match self.source {
-                Source::Position(at) => Self::face_of(q - at),
-                Source::Direction(_) => 0,
-            }
-        } else {
-            0
+        let face = match frame.source {
+            ShadowSource::Position(at) if frame.cube => ShadowFrame::face_of(q - at),
+            _ => 0,
         };
-        let f = &self.faces[face];
-        let c: Vec4 = f.view_projection * q.extend(1.0);
+        let depth = &self.depth[face];
+        let c: Vec4 = frame.faces[face] * q.extend(1.0);
         if c.w <= 0.0 {
             return 1.0;
         }
@@ -290,7 +338,7 @@ impl ShadowMap {
                     seen += 1;
                     continue;
                 }
-                if z <= f.depth[(y * side + x) as usize] {
+                if z <= depth[(y * side + x) as usize] {
                     seen += 1;
                 }
             }
