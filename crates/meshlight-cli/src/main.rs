@@ -262,6 +262,14 @@ enum Command {
         /// is what most scanners and CAD tools write). The orbit turns around it.
         #[arg(long, value_parser = parse_up, value_name = "AXIS", allow_hyphen_values = true)]
         up: Option<[f32; 3]>,
+        /// Every light casts shadows, as `render --shadows` (the panel has a
+        /// checkbox per light).
+        #[arg(long)]
+        shadows: bool,
+        /// A ground plane under the model that receives shadows, as `render
+        /// --ground` (the panel toggles it).
+        #[arg(long)]
+        ground: bool,
         /// Treat every PLY warning as an error.
         #[arg(long)]
         strict: bool,
@@ -357,6 +365,20 @@ fn parse_positive(s: &str) -> Result<f32, String> {
 }
 
 /// A splat diameter: above 0 and at most 256 pixels (the scene's rule).
+/// `--shadows` (every light casts them) and `--ground`, on a scene.
+fn shadows_and_ground(sc: &mut meshlight_scene::Scene, shadows: bool, ground: bool) {
+    if ground {
+        sc.render.ground = true;
+    }
+    if shadows {
+        let mut lights = sc.light_sections();
+        for l in &mut lights {
+            l.shadows = true;
+        }
+        sc.lights = Some(lights);
+    }
+}
+
 fn parse_point_size(s: &str) -> Result<f32, String> {
     let v = parse_number(s)?;
     (v > 0.0 && v <= 256.0)
@@ -639,8 +661,11 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             strict,
             orient,
             up,
+            shadows,
+            ground,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
+            shadows_and_ground(&mut sc, shadows, ground);
             if let Some(o) = orient {
                 sc.normals.orient = o.into();
             }
@@ -730,16 +755,7 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             ground,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
-            if ground {
-                sc.render.ground = true;
-            }
-            if shadows {
-                let mut lights = sc.light_sections();
-                for l in &mut lights {
-                    l.shadows = true;
-                }
-                sc.lights = Some(lights);
-            }
+            shadows_and_ground(&mut sc, shadows, ground);
             if let Some(o) = orient {
                 sc.normals.orient = o.into();
             }

@@ -59,6 +59,16 @@ impl Drop for Xvfb {
     }
 }
 
+/// `meshlight view ARGS`, which must succeed.
+fn view_ok(x: &Xvfb, args: &[&str]) {
+    let run = view(x, args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
 fn view(x: &Xvfb, args: &[&str]) -> std::process::Output {
     let runtime = tempfile::tempdir().unwrap();
     Command::new(env!("CARGO_BIN_EXE_meshlight"))
@@ -79,7 +89,7 @@ fn a_portrait_window_with_the_panel_frames_the_mesh_for_the_view_it_leaves() {
     // The built-in cube loads before the first frame lays the panel out:
     // it was framed for the whole window, and cropped.
     let shot = dir.path().join("shot.png");
-    let run = view(
+    view_ok(
         &x,
         &[
             "--example",
@@ -90,11 +100,6 @@ fn a_portrait_window_with_the_panel_frames_the_mesh_for_the_view_it_leaves() {
             "4",
             shot.to_str().unwrap(),
         ],
-    );
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
     );
     let img = read_png(&shot);
     assert_eq!((img.0, img.1), (200, 600));
@@ -123,7 +128,7 @@ fn the_window_draws_the_mesh_and_saves_what_render_draws() {
     let dir = tempfile::tempdir().unwrap();
     let bunny = corpus("stanford/bun_zipper.ply");
     let shot = dir.path().join("shot.png");
-    let run = view(
+    view_ok(
         &x,
         &[
             bunny.to_str().unwrap(),
@@ -134,11 +139,6 @@ fn the_window_draws_the_mesh_and_saves_what_render_draws() {
             "3",
             shot.to_str().unwrap(),
         ],
-    );
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
     );
     let img = read_png(&shot);
     assert_eq!((img.0, img.1), (200, 150));
@@ -174,7 +174,7 @@ fn the_window_draws_the_mesh_and_saves_what_render_draws() {
     )
     .unwrap();
     let lit = dir.path().join("lit.png");
-    let run = view(
+    view_ok(
         &x,
         &[
             bunny.to_str().unwrap(),
@@ -187,11 +187,6 @@ fn the_window_draws_the_mesh_and_saves_what_render_draws() {
             "2",
             lit.to_str().unwrap(),
         ],
-    );
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
     );
     let changed = mean_abs_diff(&img.2, &read_png(&lit).2);
     assert!(
@@ -596,7 +591,7 @@ fn a_closed_mesh_looks_the_same_with_its_back_faces_skipped() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("cube.png");
-    let run = view(
+    view_ok(
         &x,
         &[
             "--example",
@@ -608,11 +603,6 @@ fn a_closed_mesh_looks_the_same_with_its_back_faces_skipped() {
             "2",
             shot.to_str().unwrap(),
         ],
-    );
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
     );
     let cpu = dir.path().join("cpu.png");
     let r = meshlight(&[
@@ -701,6 +691,59 @@ fn a_file_the_window_cannot_draw_is_a_clear_error_not_a_panic() {
     assert_eq!(run.status.code(), Some(1), "{err}");
     assert!(err.contains("nothing to draw"), "{err}");
     assert!(!shot.exists());
+}
+
+#[test]
+fn the_window_draws_shadows_and_the_ground_as_render_does() {
+    // The bunny standing on the ground, every light casting shadows: the
+    // window's shadow maps (WGSL) against render's (the CPU rasterizer).
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = corpus("stanford/bun_zipper.ply");
+    let (shot, cpu, plain) = (
+        dir.path().join("shot.png"),
+        dir.path().join("cpu.png"),
+        dir.path().join("plain.png"),
+    );
+    view_ok(
+        &x,
+        &[
+            bunny.to_str().unwrap(),
+            "--size",
+            "200x150",
+            "--no-panel",
+            "--shadows",
+            "--ground",
+            "--screenshot-after",
+            "2",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let render = |extra: &[&str], out: &std::path::Path| {
+        let mut args = vec![
+            "render",
+            bunny.to_str().unwrap(),
+            "--size",
+            "200x150",
+            "--ground",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        assert!(meshlight(&args).status.success());
+    };
+    render(&["--shadows"], &cpu);
+    render(&[], &plain);
+    let (a, b, c) = (read_png(&shot), read_png(&cpu), read_png(&plain));
+    assert_same_picture("window vs render, shadows and ground", &a, &b, false);
+    // The shadows are there: many channels are darker than in the
+    // unshadowed render.
+    let darker =
+        a.2.iter()
+            .zip(&c.2)
+            .filter(|(x, y)| u16::from(**x) + 8 < u16::from(**y))
+            .count();
+    assert!(darker > 300, "{darker} channels darker with shadows");
 }
 
 #[test]

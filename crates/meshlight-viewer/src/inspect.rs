@@ -22,8 +22,12 @@ pub struct LightAtPoint {
     pub h: Vec3,
     /// `r·v` (Phong) or `h·m` (Blinn-Phong): the specular cosine.
     pub specular_cos: f32,
-    /// The three terms, as the renderers add them.
+    /// The three terms, as the renderers add them (the diffuse and
+    /// specular ones scaled by `visible`).
     pub terms: LightTerms,
+    /// The light's visibility `v` in [0, 1] at the point, from its shadow
+    /// map (`None`: it casts no shadows, so `v` is 1).
+    pub visible: Option<f32>,
 }
 
 /// The equation at one point.
@@ -65,7 +69,10 @@ pub fn inspect(
     let v = camera.view_vector(point).normalize_or_zero();
     let back_face = face.dot(v) < 0.0;
     let mut m = normal.normalize_or_zero();
-    if back_face && two_sided {
+    // As the renderers do: a back face's normal is turned round only when
+    // it faces away from the eye (its winding may be wrong where its
+    // normal is right).
+    if back_face && two_sided && m.dot(v) < 0.0 {
         m = -m;
     }
     let per: Vec<LightAtPoint> = lights
@@ -90,6 +97,7 @@ pub fn inspect(
                 h,
                 specular_cos,
                 terms,
+                visible: None,
             }
         })
         .collect();
@@ -103,5 +111,21 @@ pub fn inspect(
         lights: per,
         sum,
         clamped: sum.clamp(Vec3::ZERO, Vec3::ONE),
+    }
+}
+
+impl Inspection {
+    /// Applies each light's visibility (`None`: no shadow map, `v` = 1):
+    /// its diffuse and specular terms are scaled by it, the ambient one is
+    /// not, and the sums follow (the shadow extension of the equation).
+    pub fn with_visibility(&mut self, visible: &[Option<f32>]) {
+        for (l, &v) in self.lights.iter_mut().zip(visible) {
+            if let Some(v) = v {
+                l.terms = l.terms.seen(v);
+                l.visible = Some(v);
+            }
+        }
+        self.sum = self.lights.iter().map(|l| l.terms.sum()).sum::<Vec3>();
+        self.clamped = self.sum.clamp(Vec3::ZERO, Vec3::ONE);
     }
 }

@@ -40,7 +40,6 @@ pub use overlay::{
 };
 pub use state::{
     Current, DOUBLE_CLICK_MS, Handle, MAX_LIGHTS, Picked, Polled, Show, Viewer, error_chain,
-    not_drawn_here,
 };
 
 use glam::{Mat4, Quat, Vec3};

@@ -82,8 +82,18 @@ impl Viewer {
                 normal_matrix * lerp3(idx.map(|i| n[i]), p.bary),
             )
         };
-        let mut material: Material = settings.material;
-        if settings.vertex_colors
+        // Shadows are looked up where the sample lies (flat shading
+        // evaluates the terms at the face's point, the visibility at the
+        // sample's own, as the renderers do).
+        let lookup = model.transform_point3(lerp3(pos, p.bary));
+        // The ground has its own material, unless the vertex colours carry it.
+        let ground = settings
+            .ground
+            .filter(|g| p.triangle >= g.first_triangle)
+            .map(|g| g.material);
+        let mut material: Material = ground.unwrap_or(settings.material);
+        if ground.is_none()
+            && settings.vertex_colors
             && let Some(cols) = &prepared.tri.attributes.colors
         {
             let c = idx.map(|i| unit_color(cols[i]));
@@ -94,11 +104,13 @@ impl Viewer {
             };
             material = material.with_color(color);
         }
-        self.inspect_at(settings, point, normal, face, &material)
+        self.inspect_at(settings, point, normal, face, &material, Some(lookup))
     }
 
     /// The inspector's numbers at a world point with its normal, face normal
-    /// and material, and its vectors.
+    /// and material, and its vectors; with shadows, each light's visibility
+    /// at `lookup` (the sample's world point; `None`: a point of a cloud,
+    /// which receives no shadows).
     fn inspect_at(
         &self,
         settings: &RenderSettings,
@@ -106,8 +118,9 @@ impl Viewer {
         normal: Vec3,
         face: Vec3,
         material: &Material,
+        lookup: Option<Vec3>,
     ) -> Option<(Inspection, Vec<Segment>)> {
-        let found = inspect(
+        let mut found = inspect(
             point,
             normal,
             face,
@@ -117,6 +130,14 @@ impl Viewer {
             settings.specular,
             settings.two_sided,
         );
+        if let Some(at) = lookup.filter(|_| settings.shadows.is_some()) {
+            let maps = self.shadow_maps(settings);
+            let seen: Vec<Option<f32>> = maps
+                .iter()
+                .map(|m| m.as_ref().map(|m| m.visibility(at, found.m)))
+                .collect();
+            found.with_visibility(&seen);
+        }
         let (_, _, radius) = self.frame()?;
         let segs = vectors(&found, point, 0.35 * radius, settings.specular);
         Some((found, segs))
@@ -144,11 +165,13 @@ impl Viewer {
         for (k, l) in i.lights.iter().enumerate() {
             let _ = writeln!(
                 out,
-                "# light {}: s = {}, s.m = {}, specular cosine = {}, ambient = {}, diffuse = {}, specular = {}",
+                "# light {}: s = {}, s.m = {}, specular cosine = {},{} ambient = {}, diffuse = {}, specular = {}",
                 k + 1,
                 l.s.map_or("none".into(), v),
                 l.s_dot_m,
                 l.specular_cos,
+                l.visible
+                    .map_or_else(String::new, |seen| format!(" visibility = {seen},")),
                 v(l.terms.ambient),
                 v(l.terms.diffuse),
                 v(l.terms.specular)
@@ -181,7 +204,7 @@ impl Viewer {
         {
             material = material.with_color(unit_color(cols[i]));
         }
-        self.inspect_at(settings, point, normal, normal, &material)
+        self.inspect_at(settings, point, normal, normal, &material, None)
     }
 }
 

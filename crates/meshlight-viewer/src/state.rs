@@ -14,8 +14,8 @@
 use std::path::Path;
 
 use glam::{Mat4, Vec3};
-use meshlight_raster::RenderSettings;
-use meshlight_scene::{ProjectionKind, Scene, ShadingKind};
+use meshlight_raster::{RenderSettings, ShadowMap};
+use meshlight_scene::{ProjectionKind, Rgb, Scene, ShadingKind};
 use meshlight_shading::{Camera, Projection};
 
 use crate::input::Pointer;
@@ -35,7 +35,22 @@ pub struct Current {
     pub loaded: Loaded,
     /// Its generation.
     pub generation: u64,
+    /// The ground plane its triangles end with: the up axis and colour it
+    /// was made for (`None`: no ground).
+    pub ground: Option<([f32; 3], Option<Rgb>)>,
 }
+
+/// What a frame's shadow maps depend on.
+#[derive(Debug, Clone, PartialEq)]
+struct ShadowKey {
+    generation: u64,
+    lights: Vec<meshlight_shading::Light>,
+    shadows: meshlight_raster::Shadows,
+    model: Mat4,
+}
+
+/// The CPU shadow maps of the last inspected frame.
+type ShadowCache = std::sync::Mutex<Option<(ShadowKey, std::sync::Arc<Vec<Option<ShadowMap>>>)>>;
 
 /// A light handle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -130,6 +145,8 @@ pub struct Viewer {
     pub shots: u32,
     /// The last mesh shown: reading it and preparing it, milliseconds.
     pub loaded_ms: (f64, f64),
+    /// The inspector's shadow maps (see [`Viewer::shadow_maps`]).
+    shadow_cache: ShadowCache,
 }
 
 impl Viewer {
@@ -139,7 +156,6 @@ impl Viewer {
         let mut scene = scene.clone();
         scene.lights = Some(scene.light_sections());
         let (w, h) = (scene.render.width as f32, scene.render.height as f32);
-        let notice = not_drawn_here(&scene);
         Viewer {
             projection_kind: scene.camera.projection,
             scene,
@@ -163,13 +179,14 @@ impl Viewer {
             },
             message: None,
             status: String::new(),
-            notice,
+            notice: None,
             scene_path: "meshlight-scene.toml".into(),
             mesh_path: String::new(),
             strict,
             title,
             shots: 0,
             loaded_ms: (0.0, 0.0),
+            shadow_cache: ShadowCache::default(),
         }
     }
 
@@ -189,7 +206,9 @@ impl Viewer {
         self.mesh = Some(Current {
             loaded,
             generation: self.generations,
+            ground: None,
         });
+        self.sync_ground();
         self.picked = None;
         self.orbit_from_scene();
         self.message = None;
@@ -281,6 +300,7 @@ impl Viewer {
         let (_, center, radius) = self.frame()?;
         if m.loaded.closure.back_faces_hidden()
             && m.loaded.prepared.report.turned_triangles == 0
+            && m.loaded.prepared.ground_from.is_none()
             && (s.camera.eye - center).length() > radius * 1.001
         {
             s.cull = true;
@@ -446,6 +466,8 @@ impl Viewer {
                             self.generations += 1;
                             m.generation = self.generations;
                             m.loaded.prepared = prepared;
+                            // Prepared afresh, without the ground.
+                            m.ground = None;
                             m.loaded.normals = normals;
                             m.loaded.normals_ms = ms;
                             m.loaded.crease = setup;
@@ -470,6 +492,9 @@ impl Viewer {
                 }
             }
         }
+        if self.sync_ground() {
+            out.changed = true;
+        }
         // Normals settings that changed while a recompute ran (or just now).
         if let Some(m) = &self.mesh
             && !self.jobs.normals
@@ -485,6 +510,70 @@ impl Viewer {
             out.changed = true;
         }
         out
+    }
+
+    /// Puts the ground plane on the mesh, or takes it off, or moves it, as
+    /// the scene asks (`[render] ground`, the up axis, `ground_color`); a
+    /// changed mesh is a new generation (the front end uploads it again).
+    /// Point clouds get none, as in `meshlight render`. Whether it changed.
+    pub fn sync_ground(&mut self) -> bool {
+        let Some(m) = &mut self.mesh else {
+            return false;
+        };
+        let prepared = &mut m.loaded.prepared;
+        if prepared.primitive != meshlight_pipeline::Primitive::Triangles {
+            return false;
+        }
+        let r = &self.scene.render;
+        let want = r.ground.then_some((self.scene.camera.up, r.ground_color));
+        if want == m.ground {
+            return false;
+        }
+        meshlight_pipeline::remove_ground(prepared);
+        if want.is_some() {
+            meshlight_pipeline::add_ground(prepared, &self.scene);
+        }
+        m.ground = want;
+        self.generations += 1;
+        m.generation = self.generations;
+        self.picked = None;
+        true
+    }
+
+    /// Each light's shadow map as the CPU renderer draws it for these
+    /// settings (`None` for a light without shadows; empty without
+    /// shadows): the inspector's `v`. Kept while the mesh, the lights, the
+    /// shadow settings and the model stay the same.
+    #[must_use]
+    pub fn shadow_maps(&self, s: &RenderSettings) -> std::sync::Arc<Vec<Option<ShadowMap>>> {
+        let (Some(m), Some(sh)) = (&self.mesh, &s.shadows) else {
+            return std::sync::Arc::default();
+        };
+        let key = ShadowKey {
+            generation: m.generation,
+            lights: s.lights.clone(),
+            shadows: sh.clone(),
+            model: s.model,
+        };
+        let mut cache = self
+            .shadow_cache
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((k, maps)) = cache.as_ref()
+            && *k == key
+        {
+            return maps.clone();
+        }
+        let p = &m.loaded.prepared;
+        let maps = std::sync::Arc::new(meshlight_raster::build_maps(
+            &p.tri.positions,
+            &p.tri.indices,
+            s.model,
+            &s.lights,
+            sh,
+        ));
+        *cache = Some((key, maps.clone()));
+        maps
     }
 
     /// Writes the scene as the window shows it (with the inspector's numbers
@@ -524,29 +613,10 @@ impl Viewer {
                 self.picked = None;
                 self.status = format!("loaded {}", path.display());
                 self.message = None;
-                if let Some(n) = not_drawn_here(&self.scene) {
-                    self.notice = Some(n);
-                }
             }
             Err(e) => self.message = Some(e),
         }
     }
-}
-
-/// What a scene asks for that the window does not draw yet (shadows, the
-/// ground plane: `meshlight render` draws them), in words.
-#[must_use]
-pub fn not_drawn_here(scene: &Scene) -> Option<String> {
-    let shadows = scene.light_sections().iter().any(|l| l.shadows);
-    let what = match (shadows, scene.render.ground) {
-        (false, false) => return None,
-        (true, false) => "shadows",
-        (false, true) => "the ground plane",
-        (true, true) => "shadows and the ground plane",
-    };
-    Some(format!(
-        "{what}: drawn by `meshlight render` only so far; the window shows the scene without"
-    ))
 }
 
 /// An error and its causes, joined by ": " (as the command line prints them).

@@ -587,27 +587,106 @@ fn the_default_lights_handles_start_where_they_can_be_grabbed() {
 }
 
 #[test]
-fn a_scene_with_shadows_or_a_ground_says_the_window_does_not_draw_them() {
-    // Until the GPU draws them: said over the view, not silently dropped.
-    let plain = Viewer::new(&Scene::default(), "t".into(), false, true);
-    assert_eq!(plain.notice, None);
+fn a_scene_with_a_ground_puts_it_under_the_mesh_at_load_and_a_loaded_scene_takes_it_off() {
+    // The window draws shadows and the ground now: nothing to warn about.
     let mut sc = Scene::default();
+    sc.render.ground = true;
     sc.lights = Some(sc.light_sections());
     sc.lights.as_mut().unwrap()[0].shadows = true;
-    let v = Viewer::new(&sc, "t".into(), false, true);
-    let n = v.notice.expect("a notice");
+    let mut v = Viewer::new(&sc, "t".into(), false, true);
+    assert_eq!(v.notice, None);
+    v.open(Source::Static("example:cube".into(), CUBE));
+    settle(&mut v);
+    let ground = |v: &Viewer| v.mesh.as_ref().unwrap().loaded.prepared.ground_from;
+    assert_eq!(ground(&v), Some(12));
+    let s = v.settings().unwrap();
     assert!(
-        n.starts_with("shadows:") && n.contains("meshlight render"),
-        "{n}"
+        s.shadows
+            .is_some_and(|sh| sh.casting[0] && sh.casters == 12)
     );
-    sc.render.ground = true;
-    let n = Viewer::new(&sc, "t".into(), false, true).notice.unwrap();
-    assert!(n.starts_with("shadows and the ground plane"), "{n}");
-    // Loading such a scene file says it too.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("s.toml");
-    std::fs::write(&path, "[render]\nground = true\n").unwrap();
-    let mut v = Viewer::new(&Scene::default(), "t".into(), false, true);
+    std::fs::write(&path, "[render]\nground = false\n").unwrap();
     v.load_scene(&path);
-    assert!(v.notice.unwrap().starts_with("the ground plane"));
+    let _ = v.poll_jobs();
+    assert_eq!(ground(&v), None);
+    assert!(v.settings().unwrap().shadows.is_none());
+}
+
+#[test]
+fn the_ground_toggles_and_the_inspector_shows_each_lights_visibility() {
+    use meshlight_scene::{LightSection, Rgb, SpaceKind};
+    let mut v = cube_viewer();
+    v.show.gizmos = false;
+    let (triangles, vertices, generation) = {
+        let m = v.mesh.as_ref().unwrap();
+        (
+            m.loaded.prepared.tri.triangle_count(),
+            m.loaded.prepared.tri.positions.len(),
+            m.generation,
+        )
+    };
+    // One light straight down, in world space, casting shadows; a second
+    // one without.
+    v.scene.lights = Some(vec![
+        LightSection {
+            kind: LightType::Directional,
+            direction: [0.0, -1.0, 0.0],
+            space: SpaceKind::World,
+            shadows: true,
+            ambient: Rgb([0.1, 0.1, 0.1]),
+            ..LightSection::default()
+        },
+        LightSection {
+            kind: LightType::Directional,
+            direction: [0.0, -1.0, -1.0],
+            space: SpaceKind::World,
+            ..LightSection::default()
+        },
+    ]);
+    // The ground goes on: two more triangles, a new generation (the window
+    // uploads again), its own material, and no culling (it is open).
+    v.scene.render.ground = true;
+    v.scene.render.ground_color = Some(Rgb([0.5, 0.25, 0.125]));
+    assert!(v.poll_jobs().changed);
+    let m = v.mesh.as_ref().unwrap();
+    assert_eq!(m.loaded.prepared.tri.triangle_count(), triangles + 2);
+    assert_ne!(m.generation, generation);
+    assert_eq!(m.loaded.prepared.ground_from, Some(triangles));
+    let s = v.settings().unwrap();
+    assert!(!s.cull);
+    assert!(s.ground.is_some() && s.shadows.is_some());
+    // A point at the ground's centre lies under the cube: light 1 does not
+    // reach it (v = 0: its diffuse term is gone), light 2 casts no shadows.
+    let ground = triangles;
+    let inspect = |v: &mut Viewer, bary: Vec3| {
+        v.picked = Some(meshlight_viewer::Picked {
+            triangle: ground,
+            bary,
+            pixel: (0.0, 0.0),
+        });
+        v.inspection(&v.settings().unwrap()).expect("inspection").0
+    };
+    let under = inspect(&mut v, Vec3::new(0.5, 0.0, 0.5));
+    assert_eq!(under.lights[0].visible, Some(0.0));
+    assert_eq!(under.lights[0].terms.diffuse, Vec3::ZERO);
+    assert!(under.lights[0].terms.ambient.max_element() > 0.0);
+    assert_eq!(under.lights[1].visible, None);
+    assert!(under.lights[1].terms.diffuse.max_element() > 0.0);
+    // The ground's own colour is the material there.
+    assert_eq!(under.material.diffuse, Vec3::new(0.5, 0.25, 0.125));
+    // Near a corner, beyond the cube's shadow: fully lit, the sum as without shadows.
+    let out = inspect(&mut v, Vec3::new(0.02, 0.02, 0.96));
+    assert_eq!(out.lights[0].visible, Some(1.0));
+    assert!(out.lights[0].terms.diffuse.max_element() > 0.1);
+    let terms: Vec3 = out.lights.iter().map(|l| l.terms.sum()).sum();
+    assert_eq!(out.sum, terms);
+    assert!(v.inspector_comments().contains("visibility = 1"));
+    // The ground comes off again: the mesh as it was.
+    v.scene.render.ground = false;
+    assert!(v.poll_jobs().changed);
+    let m = v.mesh.as_ref().unwrap();
+    assert_eq!(m.loaded.prepared.tri.triangle_count(), triangles);
+    assert_eq!(m.loaded.prepared.tri.positions.len(), vertices);
+    assert!(v.settings().unwrap().cull);
 }

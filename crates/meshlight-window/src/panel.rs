@@ -387,6 +387,18 @@ fn estimate(ui: &mut egui::Ui, n: &mut meshlight_scene::NormalsSection, info: &P
 
 fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut Actions) {
     ui.heading("Lights");
+    // Shadows: an extension of the lecture's local model (point clouds
+    // neither cast nor receive them).
+    if !info.points {
+        let r = &mut st.scene.render;
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut r.ground, "ground plane").on_hover_text(
+                "A ground under the model, across the up axis, that receives shadows",
+            );
+            ui.add(egui::Slider::new(&mut r.shadow_softness, 0..=8).text("shadow softness"))
+                .on_hover_text("The shadow filter's radius in map texels (0: hard edges)");
+        });
+    }
     let lights = st.scene.lights.get_or_insert_with(Vec::new);
     let mut remove = None;
     for (i, l) in lights.iter_mut().enumerate() {
@@ -431,6 +443,9 @@ fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut A
             ui.horizontal(|ui| {
                 ui.radio_value(&mut l.space, SpaceKind::World, "world");
                 ui.radio_value(&mut l.space, SpaceKind::Camera, "camera");
+                if !info.points {
+                    ui.checkbox(&mut l.shadows, "shadows");
+                }
             });
         });
         ui.separator();
@@ -456,6 +471,9 @@ fn inspector(ui: &mut egui::Ui, info: &PanelInfo<'_>, act: &mut Actions) {
         return;
     };
     ui.label("I = Σ over lights of  Ia ρa + max(0, Is ρd (s·m)) + max(0, Is ρsp (r·v)^f)");
+    if i.lights.iter().any(|l| l.visible.is_some()) {
+        ui.label("with shadows (beyond the lecture): a shadowed light's last two terms × its visibility v");
+    }
     let spec = match info.specular {
         SpecularModel::Phong => "(r·v)^f",
         SpecularModel::BlinnPhong => "(h·m)^f",
@@ -496,8 +514,21 @@ fn inspector(ui: &mut egui::Ui, info: &PanelInfo<'_>, act: &mut Actions) {
                 }
             }
             ui.label(format!("Ia ρa = {}", v3(l.terms.ambient)));
-            ui.label(format!("max(0, Is ρd (s·m)) = {}", v3(l.terms.diffuse)));
-            ui.label(format!("max(0, Is ρsp {spec}) = {}", v3(l.terms.specular)));
+            match l.visible {
+                // The shadow extension: v scales the direct terms.
+                Some(seen) => {
+                    ui.label(format!("v = {seen:.4} (its shadow map)"));
+                    ui.label(format!("v max(0, Is ρd (s·m)) = {}", v3(l.terms.diffuse)));
+                    ui.label(format!(
+                        "v max(0, Is ρsp {spec}) = {}",
+                        v3(l.terms.specular)
+                    ));
+                }
+                None => {
+                    ui.label(format!("max(0, Is ρd (s·m)) = {}", v3(l.terms.diffuse)));
+                    ui.label(format!("max(0, Is ρsp {spec}) = {}", v3(l.terms.specular)));
+                }
+            }
         });
     }
     ui.label(egui::RichText::new(format!("I = Σ = {}", v3(i.sum))).strong());
