@@ -1,5 +1,6 @@
 //! Vertex transform, clipping, binning and the visibility pass.
 
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Instant;
 
 use glam::{Mat4, Vec3, Vec4};
@@ -157,6 +158,15 @@ fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
     }
 }
 
+/// Every vertex taken to clip space by `mvp` and snapped, on all cores.
+fn screen_vertices(positions: &[Vec3], mvp: Mat4, w: f32, h: f32) -> Vec<ScreenVertex> {
+    positions
+        .par_iter()
+        .with_min_len(1 << 14)
+        .map(|&p| screen_vertex(mvp * p.extend(1.0), w, h))
+        .collect()
+}
+
 /// [`setup`] from vertices snapped in the vertex stage (all inside).
 #[inline]
 fn setup_snapped(v: [ScreenVertex; 3]) -> Option<(Setup, bool)> {
@@ -265,26 +275,33 @@ fn clip_polygon(c: [Vec4; 3], out: &mut [Vec4; 9]) -> usize {
     n
 }
 
-/// Rasterizes one snapped triangle into a band (rows `y0..y1` of the image,
-/// stored from row `y0`), writing `id` where it is strictly nearer; small
-/// triangles go through [`lanes`] when `simd` (the tests turn it off).
-#[allow(clippy::too_many_arguments)]
-fn raster_triangle(
-    s: &Setup,
-    id: u32,
-    w: u32,
-    h: u32,
-    band: (u32, u32),
-    ids: &mut [u32],
-    depth: &mut [f32],
-    simd: bool,
-) {
-    let Some((px0, px1, py0, py1)) = pixel_box(&s.x, &s.y, w, h) else {
-        return;
-    };
+/// A snapped triangle's edge functions over the samples it may cover in a
+/// band: what [`raster_triangle`] and [`depth_triangle`] step through.
+struct EdgeSetup {
+    /// The samples' box (columns, then rows of the image, within the band).
+    px0: u32,
+    px1: u32,
+    py0: u32,
+    py1: u32,
+    /// Per edge: the change per grid unit to the right and down, the value
+    /// at the box's first sample (with the bias), and the bias.
+    a: [i64; 3],
+    b: [i64; 3],
+    row: [i64; 3],
+    bias: [i64; 3],
+    /// The depth weights: vertex 0 is opposite edge 1, vertex 1 opposite
+    /// edge 2, vertex 2 opposite edge 0 (each over the area).
+    z: [f32; 3],
+}
+
+/// The edge functions of `s` in rows `band.0..band.1`; `None` when it covers
+/// no sample centre there.
+#[inline]
+fn edge_setup(s: &Setup, w: u32, h: u32, band: (u32, u32)) -> Option<EdgeSetup> {
+    let (px0, px1, py0, py1) = pixel_box(&s.x, &s.y, w, h)?;
     let (py0, py1) = (py0.max(band.0), py1.min(band.1 - 1));
     if py0 > py1 {
-        return;
+        return None;
     }
     // Edge k runs from vertex k to vertex k+1; E >= 0 inside. On an edge, a
     // sample belongs to the triangle only for a top or left edge (bias 0);
@@ -304,9 +321,85 @@ fn raster_triangle(
         row[k] = a[k] * (sx0 - s.x[k]) + b[k] * (sy0 - s.y[k]) + bias[k];
     }
     let inv_area = 1.0 / s.area as f32;
-    // Depth weights: vertex 0 is opposite edge 1, vertex 1 opposite edge 2,
-    // vertex 2 opposite edge 0.
-    let (z0, z1, z2) = (s.z[0] * inv_area, s.z[1] * inv_area, s.z[2] * inv_area);
+    Some(EdgeSetup {
+        px0,
+        px1,
+        py0,
+        py1,
+        a,
+        b,
+        row,
+        bias,
+        z: [s.z[0] * inv_area, s.z[1] * inv_area, s.z[2] * inv_area],
+    })
+}
+
+/// [`raster_triangle`] for a depth map alone: the same samples and the same
+/// depths, into a buffer shared by every thread, each sample keeping the
+/// least depth by an atomic minimum on its bits (a depth in [0, 1] orders as
+/// its bits do; a negative, above-1 or NaN depth has bits above 1's, so it
+/// never lands).
+fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32]) {
+    let Some(t) = edge_setup(s, w, h, (0, h)) else {
+        return;
+    };
+    let [z0, z1, z2] = t.z;
+    let mut row = t.row;
+    let wu = w as usize;
+    for py in t.py0..=t.py1 {
+        let mut e = row;
+        let base = py as usize * wu;
+        for px in t.px0..=t.px1 {
+            if (e[0] | e[1] | e[2]) >= 0 {
+                let z = (e[1] - t.bias[1]) as f32 * z0
+                    + (e[2] - t.bias[2]) as f32 * z1
+                    + (e[0] - t.bias[0]) as f32 * z2;
+                let bits = z.to_bits();
+                let slot = &depth[base + px as usize];
+                // Most samples are already nearer: a load is cheaper than
+                // the read-modify-write.
+                if bits < slot.load(Ordering::Relaxed) {
+                    slot.fetch_min(bits, Ordering::Relaxed);
+                }
+            }
+            for (e, a) in e.iter_mut().zip(t.a) {
+                *e += a * SUB;
+            }
+        }
+        for (r, b) in row.iter_mut().zip(t.b) {
+            *r += b * SUB;
+        }
+    }
+}
+
+/// Rasterizes one snapped triangle into a band (rows `y0..y1` of the image,
+/// stored from row `y0`), writing `id` where it is strictly nearer; small
+/// triangles go through [`lanes`] when `simd` (the tests turn it off).
+#[allow(clippy::too_many_arguments)]
+fn raster_triangle(
+    s: &Setup,
+    id: u32,
+    w: u32,
+    h: u32,
+    band: (u32, u32),
+    ids: &mut [u32],
+    depth: &mut [f32],
+    simd: bool,
+) {
+    let Some(EdgeSetup {
+        px0,
+        px1,
+        py0,
+        py1,
+        a,
+        b,
+        mut row,
+        bias,
+        z: [z0, z1, z2],
+    }) = edge_setup(s, w, h, band)
+    else {
+        return;
+    };
     let wu = w as usize;
     let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
     if simd && extent(&s.x) <= SMALL && extent(&s.y) <= SMALL {
@@ -451,11 +544,7 @@ pub fn visibility(
 ) -> Visibility {
     let t0 = Instant::now();
     let (wf, hf) = (w as f32, h as f32);
-    let screen: Vec<ScreenVertex> = positions
-        .par_iter()
-        .with_min_len(1 << 14)
-        .map(|&p| screen_vertex(mvp * p.extend(1.0), wf, hf))
-        .collect();
+    let screen = screen_vertices(positions, mvp, wf, hf);
     let bands = h.div_ceil(BAND) as usize;
     let tris: &[[u32; 3]] = as_triangles(indices);
     // Clip space again for the few triangles that need clipping.
@@ -575,6 +664,65 @@ pub fn visibility(
     }
 }
 
+/// The depth buffer of [`visibility`] alone, bit for bit (each sample's
+/// least depth in [0, 1] over the triangles that cover it, 1 where none
+/// does), for a shadow map. The least depth does not depend on the order the
+/// triangles come in, so there are no bins and no triangle ids: chunks of
+/// triangles are set up, clipped and culled exactly as for [`visibility`]
+/// and drawn straight into one shared buffer ([`depth_triangle`]), on all
+/// cores.
+#[must_use]
+pub fn depth_map(
+    positions: &[Vec3],
+    indices: &[u32],
+    mvp: Mat4,
+    w: u32,
+    h: u32,
+    cull: bool,
+) -> Vec<f32> {
+    let (wf, hf) = (w as f32, h as f32);
+    let screen = screen_vertices(positions, mvp, wf, hf);
+    let one = 1.0f32.to_bits();
+    let depth: Vec<AtomicU32> = (0..w as usize * h as usize)
+        .into_par_iter()
+        .with_min_len(1 << 16)
+        .map(|_| AtomicU32::new(one))
+        .collect();
+    let tris: &[[u32; 3]] = as_triangles(indices);
+    tris.par_chunks(CHUNK).for_each(|chunk| {
+        let mut poly = [Vec4::ZERO; 9];
+        for t in chunk {
+            let sv = t.map(|i| screen[i as usize]);
+            if sv.iter().all(|v| v.x != OUTSIDE) {
+                if let Some((s, front)) = setup_snapped(sv)
+                    && (front || !cull)
+                {
+                    depth_triangle(&s, w, h, &depth);
+                }
+                continue;
+            }
+            if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
+                continue;
+            }
+            let c = t.map(|i| mvp * positions[i as usize].extend(1.0));
+            if cull && facing_det(c) <= 0.0 {
+                continue;
+            }
+            let m = clip_polygon(c, &mut poly);
+            for j in 1..m.saturating_sub(1) {
+                if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], wf, hf) {
+                    depth_triangle(&s, w, h, &depth);
+                }
+            }
+        }
+    });
+    depth
+        .into_par_iter()
+        .with_min_len(1 << 16)
+        .map(|d| f32::from_bits(d.into_inner()))
+        .collect()
+}
+
 /// The index buffer as triangles (the length is checked by the caller).
 fn as_triangles(indices: &[u32]) -> &[[u32; 3]] {
     let (tris, rest) = indices.as_chunks::<3>();
@@ -637,6 +785,74 @@ mod tests {
             lanes_seen > 3000,
             "only {lanes_seen} triangles took the lanes"
         );
+    }
+
+    #[test]
+    fn the_depth_map_is_the_visibility_passs_depth_bit_for_bit() {
+        // Triangles of every size, overlapping, some crossing the near
+        // plane or the guard band (clipped), some wholly behind the eye,
+        // both windings: culled or not, the same depth at every sample.
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let mut coord = |scale: i64| (rng.below(2 * scale + 1) - scale) as f32 / 100.0;
+        let mut positions = Vec::new();
+        for k in 0..3000 {
+            let size = [3, 30, 300][k % 3];
+            let centre = Vec3::new(coord(250), coord(250), coord(400) - 1.0);
+            for _ in 0..3 {
+                positions.push(centre + Vec3::new(coord(size), coord(size), coord(size)));
+            }
+        }
+        let indices: Vec<u32> = (0..positions.len() as u32).collect();
+        let proj = glam::camera::rh::proj::directx::perspective(1.2, 1.3, 0.5, 9.0);
+        let view =
+            glam::camera::rh::view::look_at_mat4(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y);
+        let mvp = proj * view;
+        for cull in [false, true] {
+            let (w, h) = (97, 75);
+            let v = visibility(&positions, &indices, mvp, w, h, cull);
+            let d = depth_map(&positions, &indices, mvp, w, h, cull);
+            let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&d), bits(&v.depth), "cull {cull}");
+            let covered = d.iter().filter(|&&z| z < 1.0).count();
+            assert!(covered > 2000, "{covered} samples covered");
+        }
+    }
+
+    #[test]
+    fn the_depth_map_keeps_the_fill_rule_on_edges_through_sample_centres() {
+        // A grid whose vertices lie on sample centres: its edges run through
+        // samples, and the top-left rule gives each such sample to exactly
+        // one triangle (no crack, no sample drawn twice to a different depth).
+        let (w, h) = (61u32, 43u32);
+        let at = |i: u32, j: u32| {
+            Vec3::new(
+                (i as f32 + 0.5) / w as f32 * 2.0 - 1.0,
+                1.0 - (j as f32 + 0.5) / h as f32 * 2.0,
+                0.3 + 0.004 * i as f32 + 0.002 * j as f32,
+            )
+        };
+        let (nx, ny) = (15u32, 10u32);
+        let positions: Vec<Vec3> = (0..=ny)
+            .flat_map(|j| (0..=nx).map(move |i| at(4 * i, 4 * j)))
+            .collect();
+        let mut indices = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = |i: u32, j: u32| j * (nx + 1) + i;
+                let (a, b, c, d) = (k(i, j), k(i + 1, j), k(i, j + 1), k(i + 1, j + 1));
+                indices.extend([a, c, d, a, d, b]);
+            }
+        }
+        let v = visibility(&positions, &indices, Mat4::IDENTITY, w, h, false);
+        let d = depth_map(&positions, &indices, Mat4::IDENTITY, w, h, false);
+        let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&d), bits(&v.depth));
+        // Every sample the grid spans is covered.
+        // (Its right and bottom sides belong to what lies beyond.)
+        let inside = (0..40).flat_map(|y| (0..60).map(move |x| (x, y)));
+        for (x, y) in inside {
+            assert!(d[(y * w + x) as usize] < 1.0, "a crack at ({x}, {y})");
+        }
     }
 
     fn extent_small(s: &Setup) -> bool {

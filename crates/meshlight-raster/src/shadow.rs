@@ -26,7 +26,7 @@
 use glam::{Mat4, Vec3, Vec4};
 use meshlight_shading::{Light, LightKind};
 
-use crate::raster::visibility;
+use crate::raster::depth_map;
 
 /// How shadows are drawn for one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -275,7 +275,7 @@ impl ShadowMap {
         let depth = frame
             .faces
             .iter()
-            .map(|&vp| visibility(positions, casters, vp * model, size, size, shadows.closed).depth)
+            .map(|&vp| depth_map(positions, casters, vp * model, size, size, shadows.closed))
             .collect();
         Some(ShadowMap {
             frame,
