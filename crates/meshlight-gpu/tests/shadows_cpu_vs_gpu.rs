@@ -222,7 +222,7 @@ fn shadows_agree_on_cpu_and_gpu() {
                     .rgba
                     .chunks(4)
                     .zip(plain.rgba.chunks(4))
-                    .filter(|(a, b)| (0..3).any(|k| a[k] + 8 < b[k]))
+                    .filter(|(a, b)| (0..3).any(|k| u16::from(a[k]) + 8 < u16::from(b[k])))
                     .count();
                 report.push(format!(
                     "{name} {shading:?} r={softness}: mean {mean:.3}/255, max {worst}/255, {dark} shadowed pixels"
