@@ -680,47 +680,135 @@ pub fn depth_map(
     h: u32,
     cull: bool,
 ) -> Vec<f32> {
-    let (wf, hf) = (w as f32, h as f32);
-    let screen = screen_vertices(positions, mvp, wf, hf);
-    let one = 1.0f32.to_bits();
-    let depth: Vec<AtomicU32> = (0..w as usize * h as usize)
-        .into_par_iter()
-        .with_min_len(1 << 16)
-        .map(|_| AtomicU32::new(one))
-        .collect();
-    let tris: &[[u32; 3]] = as_triangles(indices);
-    tris.par_chunks(CHUNK).for_each(|chunk| {
+    let target = DepthTarget::new(mvp, w, h);
+    let screen = screen_vertices(positions, mvp, target.wf, target.hf);
+    as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
         let mut poly = [Vec4::ZERO; 9];
         for t in chunk {
-            let sv = t.map(|i| screen[i as usize]);
-            if sv.iter().all(|v| v.x != OUTSIDE) {
-                if let Some((s, front)) = setup_snapped(sv)
-                    && (front || !cull)
-                {
-                    depth_triangle(&s, w, h, &depth);
-                }
-                continue;
-            }
-            if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
-                continue;
-            }
-            let c = t.map(|i| mvp * positions[i as usize].extend(1.0));
-            if cull && facing_det(c) <= 0.0 {
-                continue;
-            }
-            let m = clip_polygon(c, &mut poly);
-            for j in 1..m.saturating_sub(1) {
-                if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], wf, hf) {
-                    depth_triangle(&s, w, h, &depth);
-                }
+            target.draw(positions, t, t.map(|i| screen[i as usize]), cull, &mut poly);
+        }
+    });
+    target.into_depth()
+}
+
+/// The six faces of a cube map ([`depth_map`] for each of `faces`, their
+/// world-to-clip matrices, bit for bit) in one pass over the triangles
+/// instead of six: a triangle whose three vertices lie in the same face's
+/// cone (`face_of` of their direction from `eye`, in world space, `model`
+/// taking the positions there) is drawn into that face alone, for a
+/// triangle inside one 90-degree cone covers no sample centre of another
+/// (those lie strictly inside their own cones); any other triangle is drawn
+/// into all six, each clipping it as usual.
+#[must_use]
+#[allow(clippy::too_many_arguments)]
+pub fn cube_depth_maps(
+    positions: &[Vec3],
+    indices: &[u32],
+    model: Mat4,
+    eye: Vec3,
+    faces: &[Mat4; 6],
+    face_of: impl Fn(Vec3) -> usize + Sync,
+    size: u32,
+    cull: bool,
+) -> Vec<Vec<f32>> {
+    let targets: Vec<DepthTarget> = faces
+        .iter()
+        .map(|&vp| DepthTarget::new(vp * model, size, size))
+        .collect();
+    let face: Vec<u8> = positions
+        .par_iter()
+        .with_min_len(1 << 14)
+        .map(|&p| face_of(model.transform_point3(p) - eye) as u8)
+        .collect();
+    as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
+        let mut poly = [Vec4::ZERO; 9];
+        for t in chunk {
+            let [a, b, c] = t.map(|i| face[i as usize]);
+            let (first, last) = if a == b && b == c {
+                (usize::from(a), usize::from(a))
+            } else {
+                (0, 5)
+            };
+            for target in &targets[first..=last] {
+                let (wf, hf) = (target.wf, target.hf);
+                let sv = t
+                    .map(|i| screen_vertex(target.mvp * positions[i as usize].extend(1.0), wf, hf));
+                target.draw(positions, t, sv, cull, &mut poly);
             }
         }
     });
-    depth
-        .into_par_iter()
-        .with_min_len(1 << 16)
-        .map(|d| f32::from_bits(d.into_inner()))
-        .collect()
+    targets.into_iter().map(DepthTarget::into_depth).collect()
+}
+
+/// A depth map being drawn by many threads at once.
+struct DepthTarget {
+    mvp: Mat4,
+    w: u32,
+    h: u32,
+    wf: f32,
+    hf: f32,
+    /// Each sample's least depth so far, as bits (1 to start with).
+    depth: Vec<AtomicU32>,
+}
+
+impl DepthTarget {
+    fn new(mvp: Mat4, w: u32, h: u32) -> DepthTarget {
+        let one = 1.0f32.to_bits();
+        DepthTarget {
+            mvp,
+            w,
+            h,
+            wf: w as f32,
+            hf: h as f32,
+            depth: (0..w as usize * h as usize)
+                .into_par_iter()
+                .with_min_len(1 << 16)
+                .map(|_| AtomicU32::new(one))
+                .collect(),
+        }
+    }
+
+    /// Draws triangle `t` (its vertices snapped as `sv`): culled, clipped
+    /// and set up exactly as [`visibility`] bins and rasterizes it.
+    fn draw(
+        &self,
+        positions: &[Vec3],
+        t: &[u32; 3],
+        sv: [ScreenVertex; 3],
+        cull: bool,
+        poly: &mut [Vec4; 9],
+    ) {
+        let (w, h) = (self.w, self.h);
+        if sv.iter().all(|v| v.x != OUTSIDE) {
+            if let Some((s, front)) = setup_snapped(sv)
+                && (front || !cull)
+            {
+                depth_triangle(&s, w, h, &self.depth);
+            }
+            return;
+        }
+        if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
+            return;
+        }
+        let c = t.map(|i| self.mvp * positions[i as usize].extend(1.0));
+        if cull && facing_det(c) <= 0.0 {
+            return;
+        }
+        let m = clip_polygon(c, poly);
+        for j in 1..m.saturating_sub(1) {
+            if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], self.wf, self.hf) {
+                depth_triangle(&s, w, h, &self.depth);
+            }
+        }
+    }
+
+    fn into_depth(self) -> Vec<f32> {
+        self.depth
+            .into_par_iter()
+            .with_min_len(1 << 16)
+            .map(|d| f32::from_bits(d.into_inner()))
+            .collect()
+    }
 }
 
 /// The index buffer as triangles (the length is checked by the caller).
@@ -852,6 +940,53 @@ mod tests {
         let inside = (0..40).flat_map(|y| (0..60).map(move |x| (x, y)));
         for (x, y) in inside {
             assert!(d[(y * w + x) as usize] < 1.0, "a crack at ({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn a_cube_maps_one_pass_draws_the_six_faces_depth_maps_bit_for_bit() {
+        // Triangles all around a light, small and large (spanning faces),
+        // some close enough to cross the near plane, both windings.
+        use crate::shadow::{CUBE, ShadowFrame};
+        let face_of = ShadowFrame::face_of;
+        let mut rng = Rng(0x0123_4567_89ab_cdef);
+        let mut coord = |scale: i64| (rng.below(2 * scale + 1) - scale) as f32 / 100.0;
+        let eye = Vec3::new(0.3, -0.2, 0.1);
+        let mut positions = Vec::new();
+        for k in 0..4000 {
+            let size = [5, 40, 400][k % 3];
+            let centre = Vec3::new(coord(300), coord(300), coord(300));
+            for _ in 0..3 {
+                positions.push(centre + Vec3::new(coord(size), coord(size), coord(size)));
+            }
+        }
+        // Object space is world space scaled and moved.
+        let model = Mat4::from_scale_rotation_translation(
+            Vec3::splat(1.5),
+            glam::Quat::from_rotation_y(0.4),
+            Vec3::new(0.2, 0.0, -0.1),
+        );
+        let indices: Vec<u32> = (0..positions.len() as u32).collect();
+        let proj = glam::camera::rh::proj::directx::perspective(
+            std::f32::consts::FRAC_PI_2,
+            1.0,
+            0.05,
+            12.0,
+        );
+        let faces: [Mat4; 6] =
+            CUBE.map(|(dir, up)| proj * glam::camera::rh::view::look_to_mat4(eye, dir, up));
+        for cull in [false, true] {
+            let size = 64;
+            let cube = cube_depth_maps(
+                &positions, &indices, model, eye, &faces, face_of, size, cull,
+            );
+            for (k, vp) in faces.iter().enumerate() {
+                let one = depth_map(&positions, &indices, *vp * model, size, size, cull);
+                let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&cube[k]), bits(&one), "face {k}, cull {cull}");
+                let covered = one.iter().filter(|&&z| z < 1.0).count();
+                assert!(covered > 500, "face {k}: {covered} samples covered");
+            }
         }
     }
 

@@ -26,7 +26,7 @@
 use glam::{Mat4, Vec3, Vec4};
 use meshlight_shading::{Light, LightKind};
 
-use crate::raster::depth_map;
+use crate::raster::{cube_depth_maps, depth_map};
 
 /// How shadows are drawn for one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,7 +105,7 @@ pub struct ShadowMap {
 
 /// The cube faces' view directions and up vectors, in the order of
 /// [`ShadowMap::face_of`].
-const CUBE: [(Vec3, Vec3); 6] = [
+pub(crate) const CUBE: [(Vec3, Vec3); 6] = [
     (Vec3::X, Vec3::NEG_Y),
     (Vec3::NEG_X, Vec3::NEG_Y),
     (Vec3::Y, Vec3::Z),
@@ -272,11 +272,24 @@ impl ShadowMap {
         let frame = ShadowFrame::for_light(light, shadows)?;
         let size = shadows.map_size.max(1);
         let casters = &indices[..shadows.casters.saturating_mul(3).min(indices.len())];
-        let depth = frame
-            .faces
-            .iter()
-            .map(|&vp| depth_map(positions, casters, vp * model, size, size, shadows.closed))
-            .collect();
+        let depth = match (frame.source, <&[Mat4; 6]>::try_from(frame.faces.as_slice())) {
+            // A cube's six faces in one pass over the casters.
+            (ShadowSource::Position(eye), Ok(faces)) if frame.cube => cube_depth_maps(
+                positions,
+                casters,
+                model,
+                eye,
+                faces,
+                ShadowFrame::face_of,
+                size,
+                shadows.closed,
+            ),
+            _ => frame
+                .faces
+                .iter()
+                .map(|&vp| depth_map(positions, casters, vp * model, size, size, shadows.closed))
+                .collect(),
+        };
         Some(ShadowMap {
             frame,
             depth,
