@@ -680,6 +680,28 @@ pub fn depth_map(
     h: u32,
     cull: bool,
 ) -> Vec<f32> {
+    to_depths(depth_bits(positions, indices, mvp, w, h, cull))
+}
+
+/// Depths from their bits.
+fn to_depths(bits: Vec<AtomicU32>) -> Vec<f32> {
+    bits.into_par_iter()
+        .with_min_len(1 << 16)
+        .map(|d| f32::from_bits(d.into_inner()))
+        .collect()
+}
+
+/// [`depth_map`] as each depth's bits, without the pass that turns them
+/// into floats: a shadow map reads them where it looks (a relaxed atomic
+/// load is a plain load).
+pub(crate) fn depth_bits(
+    positions: &[Vec3],
+    indices: &[u32],
+    mvp: Mat4,
+    w: u32,
+    h: u32,
+    cull: bool,
+) -> Vec<AtomicU32> {
     let target = DepthTarget::new(mvp, w, h);
     let screen = screen_vertices(positions, mvp, target.wf, target.hf);
     as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
@@ -688,7 +710,7 @@ pub fn depth_map(
             target.draw(positions, t, t.map(|i| screen[i as usize]), cull, &mut poly);
         }
     });
-    target.into_depth()
+    target.depth
 }
 
 /// The six faces of a cube map ([`depth_map`] for each of `faces`, their
@@ -711,6 +733,24 @@ pub fn cube_depth_maps(
     size: u32,
     cull: bool,
 ) -> Vec<Vec<f32>> {
+    cube_depth_bits(positions, indices, model, eye, faces, face_of, size, cull)
+        .into_iter()
+        .map(to_depths)
+        .collect()
+}
+
+/// [`cube_depth_maps`] as bits (see [`depth_bits`]).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn cube_depth_bits(
+    positions: &[Vec3],
+    indices: &[u32],
+    model: Mat4,
+    eye: Vec3,
+    faces: &[Mat4; 6],
+    face_of: impl Fn(Vec3) -> usize + Sync,
+    size: u32,
+    cull: bool,
+) -> Vec<Vec<AtomicU32>> {
     let targets: Vec<DepthTarget> = faces
         .iter()
         .map(|&vp| DepthTarget::new(vp * model, size, size))
@@ -737,7 +777,7 @@ pub fn cube_depth_maps(
             }
         }
     });
-    targets.into_iter().map(DepthTarget::into_depth).collect()
+    targets.into_iter().map(|t| t.depth).collect()
 }
 
 /// A depth map being drawn by many threads at once.
@@ -800,14 +840,6 @@ impl DepthTarget {
                 depth_triangle(&s, w, h, &self.depth);
             }
         }
-    }
-
-    fn into_depth(self) -> Vec<f32> {
-        self.depth
-            .into_par_iter()
-            .with_min_len(1 << 16)
-            .map(|d| f32::from_bits(d.into_inner()))
-            .collect()
     }
 }
 

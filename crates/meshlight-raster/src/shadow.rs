@@ -26,7 +26,9 @@
 use glam::{Mat4, Vec3, Vec4};
 use meshlight_shading::{Light, LightKind};
 
-use crate::raster::{cube_depth_maps, depth_map};
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use crate::raster::{cube_depth_bits, depth_bits};
 
 /// How shadows are drawn for one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,8 +98,9 @@ pub struct ShadowFrame {
 /// One light's shadow map.
 pub struct ShadowMap {
     frame: ShadowFrame,
-    /// Per face, its depth in [0, 1] (1 where nothing is), rows from the top.
-    depth: Vec<Vec<f32>>,
+    /// Per face, its depth in [0, 1] (1 where nothing is), rows from the
+    /// top, as the bits the maps were drawn with.
+    depth: Vec<Vec<AtomicU32>>,
     size: u32,
     softness: i32,
     bias: Option<f32>,
@@ -274,7 +277,7 @@ impl ShadowMap {
         let casters = &indices[..shadows.casters.saturating_mul(3).min(indices.len())];
         let depth = match (frame.source, <&[Mat4; 6]>::try_from(frame.faces.as_slice())) {
             // A cube's six faces in one pass over the casters.
-            (ShadowSource::Position(eye), Ok(faces)) if frame.cube => cube_depth_maps(
+            (ShadowSource::Position(eye), Ok(faces)) if frame.cube => cube_depth_bits(
                 positions,
                 casters,
                 model,
@@ -287,7 +290,7 @@ impl ShadowMap {
             _ => frame
                 .faces
                 .iter()
-                .map(|&vp| depth_map(positions, casters, vp * model, size, size, shadows.closed))
+                .map(|&vp| depth_bits(positions, casters, vp * model, size, size, shadows.closed))
                 .collect(),
         };
         Some(ShadowMap {
@@ -351,7 +354,7 @@ impl ShadowMap {
                     seen += 1;
                     continue;
                 }
-                if z <= depth[(y * side + x) as usize] {
+                if z <= f32::from_bits(depth[(y * side + x) as usize].load(Ordering::Relaxed)) {
                     seen += 1;
                 }
             }
