@@ -669,7 +669,7 @@ pub fn visibility(
 /// does), for a shadow map. The least depth does not depend on the order the
 /// triangles come in, so there are no bins and no triangle ids: chunks of
 /// triangles are set up, clipped and culled exactly as for [`visibility`]
-/// and drawn straight into one shared buffer ([`depth_triangle`]), on all
+/// and drawn straight into one shared buffer (an atomic minimum per sample), on all
 /// cores.
 #[must_use]
 pub fn depth_map(
