@@ -391,13 +391,11 @@ fn lights(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut A
     // neither cast nor receive them).
     if !info.points {
         let r = &mut st.scene.render;
-        ui.horizontal(|ui| {
-            ui.checkbox(&mut r.ground, "ground plane").on_hover_text(
-                "A ground under the model, across the up axis, that receives shadows",
-            );
-            ui.add(egui::Slider::new(&mut r.shadow_softness, 0..=8).text("shadow softness"))
-                .on_hover_text("The shadow filter's radius in map texels (0: hard edges)");
-        });
+        // Two rows: the panel's width holds no more.
+        ui.checkbox(&mut r.ground, "ground plane")
+            .on_hover_text("A ground under the model, across the up axis, that receives shadows");
+        ui.add(egui::Slider::new(&mut r.shadow_softness, 0..=8).text("shadow softness"))
+            .on_hover_text("The shadow filter's radius in map texels (0: hard edges)");
     }
     let lights = st.scene.lights.get_or_insert_with(Vec::new);
     let mut remove = None;
