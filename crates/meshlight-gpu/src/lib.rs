@@ -536,10 +536,7 @@ impl Pipelines {
         let ground = s.ground.filter(|_| triangles).map(|gr| {
             let first = (gr.first_triangle as u64 * 3).min(u64::from(mesh.index_count)) as u32;
             let mut gg = globals;
-            let m = &gr.material;
-            gg.mat_ambient = v4(m.ambient, 0.0);
-            gg.mat_diffuse = v4(m.diffuse, 0.0);
-            gg.mat_specular = v4(m.specular, m.shininess);
+            gg.set_material(&gr.material);
             gg.flags[3] = 0;
             (first, self.bind_globals(device, &gg))
         });
@@ -982,8 +979,7 @@ fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
             ],
         };
     }
-    let m = &s.material;
-    Globals {
+    let mut g = Globals {
         mvp: (view_proj * s.model).to_cols_array_2d(),
         model: s.model.to_cols_array_2d(),
         normal_matrix: Mat4::from_mat3(normal).to_cols_array_2d(),
@@ -996,9 +992,9 @@ fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
             },
         ),
         back: v4(s.camera.backward(), 0.0),
-        mat_ambient: v4(m.ambient, 0.0),
-        mat_diffuse: v4(m.diffuse, 0.0),
-        mat_specular: v4(m.specular, m.shininess),
+        mat_ambient: [0.0; 4],
+        mat_diffuse: [0.0; 4],
+        mat_specular: [0.0; 4],
         flags: [
             match s.shading {
                 ShadingMode::Flat => 0,
@@ -1018,6 +1014,17 @@ fn globals(s: &RenderSettings, aspect: f32, has_colors: bool) -> Globals {
         points: [0.0; 4],
         viewport: [0.0; 4],
         lights,
+    };
+    g.set_material(&s.material);
+    g
+}
+
+impl Globals {
+    /// The material's ρa, ρd, ρsp and f.
+    fn set_material(&mut self, m: &meshlight_shading::Material) {
+        self.mat_ambient = v4(m.ambient, 0.0);
+        self.mat_diffuse = v4(m.diffuse, 0.0);
+        self.mat_specular = v4(m.specular, m.shininess);
     }
 }
 

@@ -34,7 +34,7 @@ use glam::{Mat4, Vec3};
 use meshlight_shading::{Camera, Light, Material, SpecularModel};
 
 pub use points::{PointSize, RasterPoints, render_points};
-pub use raster::{SUBPIXEL_BITS, Stats, Visibility, cube_depth_maps, depth_map, visibility};
+pub use raster::{SUBPIXEL_BITS, Stats, Visibility, depth_map, visibility};
 pub use shadow::{
     ShadowFrame, ShadowMap, ShadowSource, ShadowTexel, Shadows, bias_texels, build_maps,
 };

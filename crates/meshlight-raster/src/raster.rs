@@ -713,7 +713,7 @@ pub(crate) fn depth_bits(
     target.depth
 }
 
-/// The six faces of a cube map ([`depth_map`] for each of `faces`, their
+/// The six faces of a cube map ([`depth_bits`] for each of `faces`, their
 /// world-to-clip matrices, bit for bit) in one pass over the triangles
 /// instead of six: a triangle whose three vertices lie in the same face's
 /// cone (`face_of` of their direction from `eye`, in world space, `model`
@@ -721,27 +721,8 @@ pub(crate) fn depth_bits(
 /// triangle inside one 90-degree cone covers no sample centre of another
 /// (those lie strictly inside their own cones); any other triangle is drawn
 /// into all six, each clipping it as usual.
-#[must_use]
 #[allow(clippy::too_many_arguments)]
-pub fn cube_depth_maps(
-    positions: &[Vec3],
-    indices: &[u32],
-    model: Mat4,
-    eye: Vec3,
-    faces: &[Mat4; 6],
-    face_of: impl Fn(Vec3) -> usize + Sync,
-    size: u32,
-    cull: bool,
-) -> Vec<Vec<f32>> {
-    cube_depth_bits(positions, indices, model, eye, faces, face_of, size, cull)
-        .into_iter()
-        .map(to_depths)
-        .collect()
-}
-
-/// [`cube_depth_maps`] as bits (see [`depth_bits`]).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn cube_depth_bits(
+pub(crate) fn cube_depth_maps(
     positions: &[Vec3],
     indices: &[u32],
     model: Mat4,
@@ -1009,9 +990,12 @@ mod tests {
             CUBE.map(|(dir, up)| proj * glam::camera::rh::view::look_to_mat4(eye, dir, up));
         for cull in [false, true] {
             let size = 64;
-            let cube = cube_depth_maps(
+            let cube: Vec<Vec<f32>> = cube_depth_maps(
                 &positions, &indices, model, eye, &faces, face_of, size, cull,
-            );
+            )
+            .into_iter()
+            .map(to_depths)
+            .collect();
             for (k, vp) in faces.iter().enumerate() {
                 let one = depth_map(&positions, &indices, *vp * model, size, size, cull);
                 let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();

@@ -28,7 +28,7 @@ use meshlight_shading::{Light, LightKind};
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use crate::raster::{cube_depth_bits, depth_bits};
+use crate::raster::{cube_depth_maps, depth_bits};
 
 /// How shadows are drawn for one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -277,7 +277,7 @@ impl ShadowMap {
         let casters = &indices[..shadows.casters.saturating_mul(3).min(indices.len())];
         let depth = match (frame.source, <&[Mat4; 6]>::try_from(frame.faces.as_slice())) {
             // A cube's six faces in one pass over the casters.
-            (ShadowSource::Position(eye), Ok(faces)) if frame.cube => cube_depth_bits(
+            (ShadowSource::Position(eye), Ok(faces)) if frame.cube => cube_depth_maps(
                 positions,
                 casters,
                 model,
