@@ -207,23 +207,77 @@ impl Grid {
         // points per occupied cell.
         let mut cell = (extent.x * extent.y * extent.z / n * (k as f32 / 2.0)).cbrt();
         for _ in 0..2 {
-            let occupied = Grid::build(points, lo, cell, extent).cells.len().max(1) as f32;
+            let occupied = Grid::occupied(points, lo, cell, extent).max(1) as f32;
             let per = n / occupied;
             cell *= ((k as f32 / 2.0) / per).sqrt().clamp(0.25, 4.0);
         }
         Grid::build(points, lo, cell, extent)
     }
 
-    fn build(points: &[Vec3], origin: Vec3, cell: f32, extent: Vec3) -> Grid {
+    /// The cell size actually used for `cell`, and the grid's dimensions.
+    fn dims(cell: f32, extent: Vec3) -> (f32, [u32; 3]) {
         let cell = cell.max(extent.max_element() / 1e6).max(f32::MIN_POSITIVE);
         let dims = (extent / cell).floor().as_uvec3() + 1;
-        let dims = [dims.x, dims.y, dims.z];
-        let mut keyed: Vec<(u64, u32)> = points
-            .par_iter()
-            .enumerate()
-            .map(|(i, p)| (key(cell_of(*p, origin, cell, dims), dims), i as u32))
-            .collect();
-        keyed.par_sort_unstable();
+        (cell, [dims.x, dims.y, dims.z])
+    }
+
+    /// How many cells of size `cell` hold points (for sizing the grid): one
+    /// bit per cell set in parallel, or, for a grid of more than 2^28 cells,
+    /// the distinct keys of a sort.
+    fn occupied(points: &[Vec3], origin: Vec3, cell: f32, extent: Vec3) -> usize {
+        use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+        let (cell, dims) = Grid::dims(cell, extent);
+        let total = dims.iter().map(|&d| u64::from(d)).product::<u64>();
+        let key_of = |p: &Vec3| key(cell_of(*p, origin, cell, dims), dims);
+        if total <= 1 << 28 {
+            let bits: Vec<AtomicU64> = bytemuck::zeroed_vec(total.div_ceil(64) as usize);
+            points.par_iter().with_min_len(1 << 12).for_each(|p| {
+                let k = key_of(p);
+                let word = &bits[(k / 64) as usize];
+                let bit = 1u64 << (k % 64);
+                // Most points land in a cell already marked: a load first
+                // spares the shared cache line a write.
+                if word.load(Relaxed) & bit == 0 {
+                    word.fetch_or(bit, Relaxed);
+                }
+            });
+            bits.par_iter()
+                .map(|w| w.load(Relaxed).count_ones() as usize)
+                .sum()
+        } else {
+            let mut keys: Vec<u64> = points.par_iter().map(key_of).collect();
+            keys.par_sort_unstable();
+            1 + keys.windows(2).filter(|w| w[0] != w[1]).count()
+        }
+    }
+
+    fn build(points: &[Vec3], origin: Vec3, cell: f32, extent: Vec3) -> Grid {
+        let (cell, dims) = Grid::dims(cell, extent);
+        let total = dims.iter().map(|&d| u64::from(d)).product::<u64>();
+        let key_of = |p: &Vec3| key(cell_of(*p, origin, cell, dims), dims);
+        // Points sorted by (cell key, index). When every key times the point
+        // count fits 64 bits, each pair is one integer (a faster sort).
+        let n = points.len() as u64;
+        let keyed: Vec<(u64, u32)> = if total.checked_mul(n.max(1)).is_some() {
+            let mut packed: Vec<u64> = points
+                .par_iter()
+                .enumerate()
+                .map(|(i, p)| key_of(p) * n + i as u64)
+                .collect();
+            packed.par_sort_unstable();
+            packed
+                .par_iter()
+                .map(|&x| (x / n, (x % n) as u32))
+                .collect()
+        } else {
+            let mut keyed: Vec<(u64, u32)> = points
+                .par_iter()
+                .enumerate()
+                .map(|(i, p)| (key_of(p), i as u32))
+                .collect();
+            keyed.par_sort_unstable();
+            keyed
+        };
         let order: Vec<u32> = keyed.iter().map(|k| k.1).collect();
         let mut cells = Vec::new();
         for (at, (k, _)) in keyed.iter().enumerate() {
@@ -623,6 +677,47 @@ fn reverse_edges(knn: &[u32], k: usize) -> (Vec<u32>, Vec<u32>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Points spread through a unit cube (a fixed xorshift), some sharing
+    /// cells and positions.
+    fn scattered(n: usize) -> Vec<Vec3> {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut p: Vec<Vec3> = (0..n).map(|_| Vec3::new(next(), next(), next())).collect();
+        p[n - 1] = p[0];
+        p
+    }
+
+    #[test]
+    fn the_grid_counts_and_sorts_its_cells_exactly() {
+        let points = scattered(3000);
+        let extent = Vec3::ONE;
+        // Cells of 0.1 (a bitmap of 1331 cells) and of 1e-3 (over 2^28
+        // cells: the sort), and the finest grid (1e6 a side, whose keys
+        // times the point count overflow 64 bits: pairs are sorted).
+        for cell in [0.1, 1e-3, 1e-7] {
+            let (c, dims) = Grid::dims(cell, extent);
+            let keys: Vec<u64> = points
+                .iter()
+                .map(|p| key(cell_of(*p, Vec3::ZERO, c, dims), dims))
+                .collect();
+            let distinct: std::collections::BTreeSet<u64> = keys.iter().copied().collect();
+            assert_eq!(
+                Grid::occupied(&points, Vec3::ZERO, cell, extent),
+                distinct.len()
+            );
+            let grid = Grid::build(&points, Vec3::ZERO, cell, extent);
+            let mut want: Vec<u32> = (0..points.len() as u32).collect();
+            want.sort_by_key(|&i| (keys[i as usize], i));
+            assert_eq!(grid.order, want, "cell {cell}");
+            assert_eq!(grid.cells.len(), distinct.len());
+        }
+    }
 
     #[test]
     fn the_smallest_eigenvector_of_known_matrices() {
