@@ -169,8 +169,10 @@ fn smallest_eigenvector(c: [f64; 6]) -> Option<(Vec3, f32)> {
 }
 
 /// One thread's buffers for the neighbour search: a cell's candidates,
-/// their positions, one point's best and the candidates as keys.
-type Scratch = (Vec<u32>, Vec<Vec3>, Vec<(f32, u32)>, Vec<u64>);
+/// their coordinates (x, y and z apart, so that the distances are computed
+/// in vectors) and one point's squared distances to them, one point's best
+/// and the candidates as keys.
+type Scratch = (Vec<u32>, [Vec<f32>; 4], Vec<(f32, u32)>, Vec<u64>);
 
 /// The farthest ring of cells searched for neighbours.
 const MAX_RING: u32 = 6;
@@ -336,7 +338,7 @@ impl Grid {
             .into_par_iter()
             .zip(bounds.par_iter().enumerate())
             .for_each_init(
-                || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+                || (Vec::new(), Default::default(), Vec::new(), Vec::new()),
                 |(candidates, near, best, keyed): &mut Scratch, (out, (cell, &(start, end)))| {
                     let c = self.unkey(self.cells[cell].0);
                     candidates.clear();
@@ -344,8 +346,12 @@ impl Grid {
                         self.visit_ring(c, ring, |j| candidates.push(j));
                     }
                     // Their positions side by side, for the distance loop.
-                    near.clear();
-                    near.extend(candidates.iter().map(|&j| sorted[j as usize]));
+                    let [xs, ys, zs, dist] = near;
+                    for (axis, v) in [&mut *xs, &mut *ys, &mut *zs].into_iter().enumerate() {
+                        v.clear();
+                        v.extend(candidates.iter().map(|&j| sorted[j as usize][axis]));
+                    }
+                    dist.resize(candidates.len(), 0.0);
                     // The block's faces, in world units.
                     let lo = self.origin
                         + Vec3::new(c[0] as f32 - 1.0, c[1] as f32 - 1.0, c[2] as f32 - 1.0)
@@ -366,13 +372,18 @@ impl Grid {
                         // most candidates fail: the selection runs over the
                         // few within it, and over all when fewer than k are.
                         // Either way the result is the exact k nearest.
+                        // The same sum, term for term, as `distance_squared`.
+                        for (((d, x), y), z) in dist.iter_mut().zip(&*xs).zip(&*ys).zip(&*zs) {
+                            let (dx, dy, dz) = (x - p.x, y - p.y, z - p.z);
+                            *d = dx * dx + dy * dy + dz * dz;
+                        }
                         let select = |keyed: &mut Vec<u64>, bound: f32| {
                             keyed.clear();
                             keyed.extend(
                                 candidates
                                     .iter()
-                                    .zip(near.iter())
-                                    .map(|(&j, q)| (q.distance_squared(p), j))
+                                    .zip(dist.iter())
+                                    .map(|(&j, &d)| (d, j))
                                     .filter(|&(d, j)| j != i && d <= limit && d <= bound)
                                     .map(|(d, j)| (u64::from(d.to_bits()) << 32) | u64::from(j)),
                             );
