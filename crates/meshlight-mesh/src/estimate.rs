@@ -526,7 +526,7 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
     let mut buckets: Vec<Vec<(u32, u32)>> = vec![Vec::new(); BUCKETS];
     let mut done = vec![false; n];
     // The lightest edge offered to each point so far (lazy Prim: a point is
-    // queued again only through a lighter edge).
+    // queued again only through a lighter edge), and 0 once it is reached.
     let mut best = vec![BUCKETS as u16; n];
     let mut part = vec![u32::MAX; n];
     let mut parts = 0u32;
@@ -592,20 +592,22 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
                      best: &mut [u16],
                      lowest: &mut usize,
                      from: usize,
-                     normals: &[Vec3],
-                     done: &[bool]| {
+                     normals: &[Vec3]| {
             let nf = normals[from];
             let forward = knn[from * k..(from + 1) * k]
                 .iter()
                 .take_while(|&&j| j != u32::MAX);
             let backward = &rev[rev_offsets[from] as usize..rev_offsets[from + 1] as usize];
             for &j in forward.chain(backward) {
-                if done[j as usize] {
+                // A point reached (its best is 0) or already offered in the
+                // lightest bucket can get no lighter edge.
+                let was = best[j as usize];
+                if was == 0 {
                     continue;
                 }
                 let w = 1.0 - nf.dot(normals[j as usize]).abs();
                 let b = (w.clamp(0.0, 1.0) * (BUCKETS - 1) as f32) as u16;
-                if b < best[j as usize] {
+                if b < was {
                     best[j as usize] = b;
                     buckets[usize::from(b)].push((j, from as u32));
                     *lowest = (*lowest).min(usize::from(b));
@@ -613,8 +615,9 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
             }
         };
         done[seed] = true;
+        best[seed] = 0;
         part[seed] = parts;
-        queue(&mut buckets, &mut best, &mut lowest, seed, normals, &done);
+        queue(&mut buckets, &mut best, &mut lowest, seed, normals);
         while lowest < BUCKETS {
             let Some((j, from)) = buckets[lowest].pop() else {
                 lowest += 1;
@@ -628,8 +631,9 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
                 normals[j] = -normals[j];
             }
             done[j] = true;
+            best[j] = 0;
             part[j] = parts;
-            queue(&mut buckets, &mut best, &mut lowest, j, normals, &done);
+            queue(&mut buckets, &mut best, &mut lowest, j, normals);
         }
         parts += 1;
     }
@@ -663,25 +667,31 @@ fn reverse_edges(knn: &[u32], k: usize) -> (Vec<u32>, Vec<u32>) {
             .iter()
             .fold(false, |f, &x| f | (x == i))
     };
-    let mut pairs: Vec<u64> = knn
+    // (j, i) in the order of i, then a counting sort by j (which keeps
+    // each j's i's in order).
+    let pairs: Vec<(u32, u32)> = knn
         .par_chunks(k)
         .enumerate()
         .flat_map_iter(|(i, nb)| {
             nb.iter()
                 .take_while(|&&j| j != u32::MAX)
                 .filter(move |&&j| !lists(j as usize, i as u32))
-                .map(move |&j| (u64::from(j) << 32) | i as u64)
+                .map(move |&j| (j, i as u32))
         })
         .collect();
-    pairs.par_sort_unstable();
     let mut offsets = vec![0u32; n + 1];
-    for &e in &pairs {
-        offsets[(e >> 32) as usize + 1] += 1;
+    for &(j, _) in &pairs {
+        offsets[j as usize + 1] += 1;
     }
     for j in 0..n {
         offsets[j + 1] += offsets[j];
     }
-    let rev = pairs.into_par_iter().map(|e| e as u32).collect();
+    let mut at = offsets.clone();
+    let mut rev = vec![0u32; pairs.len()];
+    for &(j, i) in &pairs {
+        rev[at[j as usize] as usize] = i;
+        at[j as usize] += 1;
+    }
     (offsets, rev)
 }
 
