@@ -202,7 +202,7 @@ pub(crate) fn adjacency(
 
 /// Cuts `slice` into consecutive pieces of the given lengths (which must not
 /// add up to more than its length), so that threads can fill them side by side.
-fn split_lengths<T>(
+pub(crate) fn split_lengths<T>(
     mut slice: &mut [T],
     lengths: impl IntoIterator<Item = usize>,
 ) -> Vec<&mut [T]> {

@@ -519,126 +519,51 @@ fn key(c: [u32; 3], dims: [u32; 3]) -> u64 {
 /// The graph is each point's k nearest (`knn`, `u32::MAX` for none) plus
 /// the reverse of every edge that is not mutual, found in parallel and
 /// sorted, so a point reaches everyone who lists it.
+///
+/// A big cloud is cut into up to [`REGIONS`] ranges of the grid's order
+/// (slabs of cells), by its size alone, so the result does not depend on
+/// the thread count. Each range is propagated on its own core, over the
+/// edges inside it, into pieces. Then the pieces are joined across the
+/// edges between them: each pair of pieces votes with the sum of n_i . n_j
+/// over its edges (positive: they agree), and the pairs are joined by the
+/// strongest vote first (Kruskal with a parity bit), the second piece
+/// flipped where the vote is negative.
 fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoint: Option<Vec3>) {
     let n = points.len();
     let (rev_offsets, rev) = reverse_edges(knn, k);
-    const BUCKETS: usize = 1024;
-    let mut buckets: Vec<Vec<(u32, u32)>> = vec![Vec::new(); BUCKETS];
-    let mut done = vec![false; n];
-    // The lightest edge offered to each point so far (lazy Prim: a point is
-    // queued again only through a lighter edge), and 0 once it is reached.
-    let mut best = vec![BUCKETS as u16; n];
-    let mut part = vec![u32::MAX; n];
-    let mut parts = 0u32;
     let centroid = points
         .par_iter()
         .fold(|| DVec3::ZERO, |a, p| a + p.as_dvec3())
         .reduce(|| DVec3::ZERO, |a, b| a + b)
         / n as f64;
     let centroid = centroid.as_vec3();
-    // Seeds: the point farthest from the centroid (its normal points away
-    // from it, or towards the viewpoint), part after part: first the
-    // farthest of all, then the farthest of those no part has reached yet.
-    let farthest = |ids: &[u32]| -> Vec<u32> {
-        let mut ids = ids.to_vec();
-        ids.par_sort_unstable_by(|&a, &b| {
-            let (da, db) = (
-                points[a as usize].distance_squared(centroid),
-                points[b as usize].distance_squared(centroid),
-            );
-            db.total_cmp(&da).then(a.cmp(&b))
-        });
-        ids
+    let graph = Graph {
+        points,
+        knn,
+        k,
+        rev: &rev,
+        rev_offsets: &rev_offsets,
+        centroid,
+        viewpoint,
     };
-    let first = (0..n as u32)
+    // Each point's piece: the position of the seed it was reached from.
+    let mut part = vec![u32::MAX; n];
+    let regions = (n / REGION_POINTS).clamp(1, REGIONS);
+    let bound = |r: usize| r * n / regions;
+    let lengths: Vec<usize> = (0..regions).map(|r| bound(r + 1) - bound(r)).collect();
+    crate::crease::split_lengths(normals, lengths.iter().copied())
         .into_par_iter()
-        .max_by(|&a, &b| {
-            let (da, db) = (
-                points[a as usize].distance_squared(centroid),
-                points[b as usize].distance_squared(centroid),
-            );
-            da.total_cmp(&db).then(b.cmp(&a))
-        })
-        .unwrap_or(0);
-    let mut seeds = vec![first];
-    let mut rest_sorted = false;
-    let mut at = 0;
-    loop {
-        let Some(&seed) = seeds.get(at) else {
-            if rest_sorted {
-                break;
-            }
-            // Whatever the first part did not reach, farthest first.
-            let left: Vec<u32> = (0..n as u32).filter(|&i| !done[i as usize]).collect();
-            seeds = farthest(&left);
-            rest_sorted = true;
-            at = 0;
-            continue;
-        };
-        at += 1;
-        let seed = seed as usize;
-        if done[seed] {
-            continue;
-        }
-        let want = match viewpoint {
-            Some(v) => v - points[seed],
-            None => points[seed] - centroid,
-        };
-        if normals[seed].dot(want) < 0.0 {
-            normals[seed] = -normals[seed];
-        }
-        let mut lowest = 0;
-        let queue = |buckets: &mut Vec<Vec<(u32, u32)>>,
-                     best: &mut [u16],
-                     lowest: &mut usize,
-                     from: usize,
-                     normals: &[Vec3]| {
-            let nf = normals[from];
-            let forward = knn[from * k..(from + 1) * k]
-                .iter()
-                .take_while(|&&j| j != u32::MAX);
-            let backward = &rev[rev_offsets[from] as usize..rev_offsets[from + 1] as usize];
-            for &j in forward.chain(backward) {
-                // A point reached (its best is 0) or already offered in the
-                // lightest bucket can get no lighter edge.
-                let was = best[j as usize];
-                if was == 0 {
-                    continue;
-                }
-                let w = 1.0 - nf.dot(normals[j as usize]).abs();
-                let b = (w.clamp(0.0, 1.0) * (BUCKETS - 1) as f32) as u16;
-                if b < was {
-                    best[j as usize] = b;
-                    buckets[usize::from(b)].push((j, from as u32));
-                    *lowest = (*lowest).min(usize::from(b));
-                }
-            }
-        };
-        done[seed] = true;
-        best[seed] = 0;
-        part[seed] = parts;
-        queue(&mut buckets, &mut best, &mut lowest, seed, normals);
-        while lowest < BUCKETS {
-            let Some((j, from)) = buckets[lowest].pop() else {
-                lowest += 1;
-                continue;
-            };
-            let j = j as usize;
-            if done[j] {
-                continue;
-            }
-            if normals[j].dot(normals[from as usize]) < 0.0 {
-                normals[j] = -normals[j];
-            }
-            done[j] = true;
-            best[j] = 0;
-            part[j] = parts;
-            queue(&mut buckets, &mut best, &mut lowest, j, normals);
-        }
-        parts += 1;
+        .zip(crate::crease::split_lengths(
+            &mut part,
+            lengths.iter().copied(),
+        ))
+        .enumerate()
+        .for_each(|(r, (normals, part))| graph.propagate(bound(r), normals, part));
+    if regions > 1 {
+        join_pieces(normals, &mut part, knn, k);
     }
     // Each part's global sign by vote.
-    let mut votes = vec![0i64; parts as usize];
+    let mut votes = vec![0i64; n];
     for i in 0..n {
         let want = match viewpoint {
             Some(v) => v - points[i],
@@ -653,6 +578,218 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
             if votes[p as usize] < 0 {
                 *nm = -*nm;
             }
+        });
+}
+
+/// At most this many ranges are oriented side by side ...
+const REGIONS: usize = 8;
+/// ... each of at least this many points.
+const REGION_POINTS: usize = 8192;
+
+/// The symmetrised neighbour graph, and what decides a seed's sign.
+struct Graph<'a> {
+    points: &'a [Vec3],
+    knn: &'a [u32],
+    k: usize,
+    rev: &'a [u32],
+    rev_offsets: &'a [u32],
+    centroid: Vec3,
+    viewpoint: Option<Vec3>,
+}
+
+impl Graph<'_> {
+    /// Propagates the normals of points `lo..lo + normals.len()` over the
+    /// edges between them (lazy Prim with a bucketed queue), from seeds
+    /// farthest from the centroid first: the farthest of all, then the
+    /// farthest of those not reached yet. A seed's normal is turned away
+    /// from the centroid (or towards the viewpoint). `part` gets each
+    /// point's seed.
+    fn propagate(&self, lo: usize, normals: &mut [Vec3], part: &mut [u32]) {
+        const BUCKETS: usize = 1024;
+        let m = normals.len();
+        let points = &self.points[lo..lo + m];
+        let (knn, k) = (self.knn, self.k);
+        let inside = |j: u32| (j as usize).wrapping_sub(lo) < m;
+        let mut buckets: Vec<Vec<(u32, u32)>> = vec![Vec::new(); BUCKETS];
+        let mut done = vec![false; m];
+        // The lightest edge offered to each point so far (lazy Prim: a point
+        // is queued again only through a lighter edge), and 0 once it is
+        // reached. Entries are local positions.
+        let mut best = vec![BUCKETS as u16; m];
+        let away = |i: usize| points[i].distance_squared(self.centroid);
+        let farthest = |ids: &mut Vec<u32>| {
+            ids.sort_unstable_by(|&a, &b| {
+                away(b as usize)
+                    .total_cmp(&away(a as usize))
+                    .then(a.cmp(&b))
+            });
+        };
+        let first = (0..m as u32)
+            .max_by(|&a, &b| {
+                away(a as usize)
+                    .total_cmp(&away(b as usize))
+                    .then(b.cmp(&a))
+            })
+            .unwrap_or(0);
+        let mut seeds = vec![first];
+        let mut rest_sorted = false;
+        let mut at = 0;
+        loop {
+            let Some(&seed) = seeds.get(at) else {
+                if rest_sorted {
+                    break;
+                }
+                // Whatever the first part did not reach, farthest first.
+                seeds = (0..m as u32).filter(|&i| !done[i as usize]).collect();
+                farthest(&mut seeds);
+                rest_sorted = true;
+                at = 0;
+                continue;
+            };
+            at += 1;
+            let seed = seed as usize;
+            if done[seed] {
+                continue;
+            }
+            let want = match self.viewpoint {
+                Some(v) => v - points[seed],
+                None => points[seed] - self.centroid,
+            };
+            if normals[seed].dot(want) < 0.0 {
+                normals[seed] = -normals[seed];
+            }
+            let piece = (lo + seed) as u32;
+            let mut lowest = 0;
+            let queue = |buckets: &mut Vec<Vec<(u32, u32)>>,
+                         best: &mut [u16],
+                         lowest: &mut usize,
+                         from: usize,
+                         normals: &[Vec3]| {
+                let nf = normals[from];
+                let g = lo + from;
+                let forward = knn[g * k..(g + 1) * k]
+                    .iter()
+                    .take_while(|&&j| j != u32::MAX);
+                let backward =
+                    &self.rev[self.rev_offsets[g] as usize..self.rev_offsets[g + 1] as usize];
+                for &j in forward.chain(backward) {
+                    if !inside(j) {
+                        continue;
+                    }
+                    let j = j - lo as u32;
+                    // A point reached (its best is 0) or already offered in
+                    // the lightest bucket can get no lighter edge.
+                    let was = best[j as usize];
+                    if was == 0 {
+                        continue;
+                    }
+                    let w = 1.0 - nf.dot(normals[j as usize]).abs();
+                    let b = (w.clamp(0.0, 1.0) * (BUCKETS - 1) as f32) as u16;
+                    if b < was {
+                        best[j as usize] = b;
+                        buckets[usize::from(b)].push((j, from as u32));
+                        *lowest = (*lowest).min(usize::from(b));
+                    }
+                }
+            };
+            done[seed] = true;
+            best[seed] = 0;
+            part[seed] = piece;
+            queue(&mut buckets, &mut best, &mut lowest, seed, normals);
+            while lowest < BUCKETS {
+                let Some((j, from)) = buckets[lowest].pop() else {
+                    lowest += 1;
+                    continue;
+                };
+                let j = j as usize;
+                if done[j] {
+                    continue;
+                }
+                if normals[j].dot(normals[from as usize]) < 0.0 {
+                    normals[j] = -normals[j];
+                }
+                done[j] = true;
+                best[j] = 0;
+                part[j] = piece;
+                queue(&mut buckets, &mut best, &mut lowest, j, normals);
+            }
+        }
+    }
+}
+
+/// Joins the pieces of the regions across the edges between them (see
+/// [`orient`]); `part` then names each point's joined part (the seed of its
+/// root piece) and every normal agrees with its part's root piece.
+fn join_pieces(normals: &mut [Vec3], part: &mut [u32], knn: &[u32], k: usize) {
+    // Every edge between two pieces, as (smaller piece, larger piece, i, j)
+    // in one order whatever the thread count, so the sums below are too.
+    let mut between: Vec<(u64, u64)> = knn
+        .par_chunks(k)
+        .enumerate()
+        .flat_map_iter(|(i, nb)| {
+            let part = &*part;
+            nb.iter()
+                .take_while(|&&j| j != u32::MAX)
+                .filter(move |&&j| part[j as usize] != part[i])
+                .map(move |&j| {
+                    let (a, b) = (part[i], part[j as usize]);
+                    let pair = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+                    (pair, ((i as u64) << 32) | u64::from(j))
+                })
+        })
+        .collect();
+    between.par_sort_unstable();
+    // Per pair of pieces: the vote, summed in that order.
+    let mut votes: Vec<(u32, u32, f64)> = Vec::new();
+    for &(pair, ij) in &between {
+        let (i, j) = ((ij >> 32) as usize, (ij & 0xffff_ffff) as usize);
+        let d = f64::from(normals[i].dot(normals[j]));
+        let (a, b) = ((pair >> 32) as u32, pair as u32);
+        match votes.last_mut() {
+            Some(v) if v.0 == a && v.1 == b => v.2 += d,
+            _ => votes.push((a, b, d)),
+        }
+    }
+    drop(between);
+    votes.sort_by(|x, y| {
+        y.2.abs()
+            .total_cmp(&x.2.abs())
+            .then((x.0, x.1).cmp(&(y.0, y.1)))
+    });
+    // Union-find over the pieces (named by their seeds) with a parity bit:
+    // link[p] = parent << 1 | (p flipped relative to its parent).
+    let n = normals.len();
+    let mut link: Vec<u32> = Vec::new();
+    link.resize(n, u32::MAX);
+    for &p in part.iter() {
+        link[p as usize] = p << 1;
+    }
+    fn find(link: &[u32], mut x: u32) -> (u32, u32) {
+        let mut parity = 0;
+        while link[x as usize] >> 1 != x {
+            parity ^= link[x as usize] & 1;
+            x = link[x as usize] >> 1;
+        }
+        (x, parity)
+    }
+    for &(a, b, vote) in &votes {
+        let ((ra, pa), (rb, pb)) = (find(&link, a), find(&link, b));
+        if ra != rb {
+            // b's normals flip relative to a's when they disagree.
+            let rel = u32::from(vote < 0.0);
+            let (root, child) = if ra < rb { (ra, rb) } else { (rb, ra) };
+            link[child as usize] = (root << 1) | (pa ^ pb ^ rel);
+        }
+    }
+    normals
+        .par_iter_mut()
+        .zip(part.par_iter_mut())
+        .for_each(|(nm, p)| {
+            let (root, parity) = find(&link, *p);
+            if parity == 1 {
+                *nm = -*nm;
+            }
+            *p = root;
         });
 }
 
