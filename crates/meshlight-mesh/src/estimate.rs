@@ -377,16 +377,17 @@ impl Grid {
                             let (dx, dy, dz) = (x - p.x, y - p.y, z - p.z);
                             *d = dx * dx + dy * dy + dz * dz;
                         }
+                        // Without a branch per candidate (whether one is
+                        // within the bound is a coin toss): each is written,
+                        // and the end moves on only past those kept.
                         let select = |keyed: &mut Vec<u64>, bound: f32| {
-                            keyed.clear();
-                            keyed.extend(
-                                candidates
-                                    .iter()
-                                    .zip(dist.iter())
-                                    .map(|(&j, &d)| (d, j))
-                                    .filter(|&(d, j)| j != i && d <= limit && d <= bound)
-                                    .map(|(d, j)| (u64::from(d.to_bits()) << 32) | u64::from(j)),
-                            );
+                            keyed.resize(candidates.len() + 1, 0);
+                            let mut kept = 0;
+                            for (&j, &d) in candidates.iter().zip(dist.iter()) {
+                                keyed[kept] = (u64::from(d.to_bits()) << 32) | u64::from(j);
+                                kept += usize::from(j != i && d <= limit && d <= bound);
+                            }
+                            keyed.truncate(kept);
                         };
                         select(keyed, 2.0 * previous);
                         if keyed.len() < k && previous.is_finite() {
