@@ -549,7 +549,12 @@ fn orient(points: &[Vec3], normals: &mut [Vec3], knn: &[u32], k: usize, viewpoin
     };
     // Each point's piece: the position of the seed it was reached from.
     let mut part = vec![u32::MAX; n];
-    let regions = (n / REGION_POINTS).clamp(1, REGIONS);
+    // (Pieces are named by a point's position, shifted by one in the join.)
+    let regions = if n < 1 << 31 {
+        (n / REGION_POINTS).clamp(1, REGIONS)
+    } else {
+        1
+    };
     let bound = |r: usize| r * n / regions;
     let lengths: Vec<usize> = (0..regions).map(|r| bound(r + 1) - bound(r)).collect();
     crate::crease::split_lengths(normals, lengths.iter().copied())
