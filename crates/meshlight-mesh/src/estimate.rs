@@ -187,6 +187,11 @@ struct Grid {
     order: Vec<u32>,
     /// Sorted (cell key, first position in `order`) of the occupied cells.
     cells: Vec<(u64, u32)>,
+    /// Per row of cells (y, z), the first of its occupied cells in `cells`
+    /// (entry z * dims[1] + y, and one more at the end), unless there are
+    /// over four rows per occupied cell (then a row is found by a binary
+    /// search of all cells).
+    rows: Option<Vec<u32>>,
 }
 
 impl Grid {
@@ -292,16 +297,44 @@ impl Grid {
             cell,
             dims,
             order,
+            rows: Grid::rows(&cells, dims),
             cells,
         }
+    }
+
+    /// The table of [`Grid::rows`]: one pass over the sorted cells.
+    fn rows(cells: &[(u64, u32)], dims: [u32; 3]) -> Option<Vec<u32>> {
+        let count = u64::from(dims[1]) * u64::from(dims[2]);
+        if count > 4 * cells.len() as u64 + (1 << 16) {
+            return None;
+        }
+        let dx = u64::from(dims[0]);
+        let mut rows = vec![0u32; count as usize + 1];
+        let mut at = 0usize;
+        for (r, start) in rows.iter_mut().enumerate() {
+            while at < cells.len() && cells[at].0 / dx < r as u64 {
+                at += 1;
+            }
+            *start = at as u32;
+        }
+        Some(rows)
     }
 
     /// The positions (in the grid's order) of the points of cells x0..=x1 of
     /// row (y, z).
     fn row_points(&self, x0: u32, x1: u32, y: u32, z: u32) -> std::ops::Range<u32> {
         let (lo, hi) = (key([x0, y, z], self.dims), key([x1, y, z], self.dims));
-        let a = self.cells.partition_point(|e| e.0 < lo);
-        let b = a + self.cells[a..].partition_point(|e| e.0 <= hi);
+        // The row's own cells (a few) from the table, else all of them.
+        let (base, row) = match &self.rows {
+            Some(rows) => {
+                let r = (z * self.dims[1] + y) as usize;
+                let (a, b) = (rows[r] as usize, rows[r + 1] as usize);
+                (a, &self.cells[a..b])
+            }
+            None => (0, &self.cells[..]),
+        };
+        let a = base + row.partition_point(|e| e.0 < lo);
+        let b = a + self.cells[a..base + row.len()].partition_point(|e| e.0 <= hi);
         let at = |c: usize| self.cells.get(c).map_or(self.order.len() as u32, |e| e.1);
         at(a)..at(b)
     }
@@ -880,6 +913,21 @@ mod tests {
             want.sort_by_key(|&i| (keys[i as usize], i));
             assert_eq!(grid.order, want, "cell {cell}");
             assert_eq!(grid.cells.len(), distinct.len());
+            // Rows found from the table and by the binary search agree.
+            assert_eq!(grid.rows.is_some(), cell == 0.1);
+            let mut searched = Grid::build(&points, Vec3::ZERO, cell, extent);
+            searched.rows = None;
+            let [dx, dy, dz] = grid.dims;
+            for z in 0..dz.min(12) {
+                for y in 0..dy.min(12) {
+                    for (x0, x1) in [(0, dx - 1), (1, 3.min(dx - 1)), (dx / 2, dx / 2)] {
+                        assert_eq!(
+                            grid.row_points(x0, x1, y, z),
+                            searched.row_points(x0, x1, y, z)
+                        );
+                    }
+                }
+            }
         }
     }
 
