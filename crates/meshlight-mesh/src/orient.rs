@@ -173,34 +173,54 @@ fn consistent_plan(
     // A plain indexed collect (an `Option<Vec>` collect is unindexed, and
     // slower); a repeated edge is flagged on the side.
     let repeated = std::sync::atomic::AtomicBool::new(false);
-    let (edges, pieces) = rayon::join(
+    // The whole mesh's volume and vote, beside the pieces: for a mesh of
+    // one piece (the common case) they are its sums, with no pass after the
+    // pieces are known.
+    let whole = || {
+        (0..faces.len())
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .map(|f| {
+                let face = faces.face(f);
+                let v = normals.map_or(0.0, |nv| vote(positions, nv, face));
+                (face_volume(positions, face), v)
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+    };
+    let ((edges, pieces), whole) = rayon::join(
         || {
-            (0..n)
-                .into_par_iter()
-                .with_min_len(1 << 12)
-                .map(|a| {
-                    let mine = targets(a);
-                    let mut open = 0i64;
-                    for (i, b) in mine.iter().enumerate() {
-                        let b = b.load(Relaxed);
-                        if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b) {
-                            repeated.store(true, Relaxed);
-                            return 0;
-                        }
-                        open += 1;
-                        if b as usize > a
-                            && targets(b as usize)
-                                .iter()
-                                .any(|o| o.load(Relaxed) as usize == a)
-                        {
-                            open -= 2;
-                        }
-                    }
-                    open
-                })
-                .collect::<Vec<i64>>()
+            rayon::join(
+                || {
+                    (0..n)
+                        .into_par_iter()
+                        .with_min_len(1 << 12)
+                        .map(|a| {
+                            let mine = targets(a);
+                            let mut open = 0i32;
+                            for (i, b) in mine.iter().enumerate() {
+                                let b = b.load(Relaxed);
+                                if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b)
+                                {
+                                    repeated.store(true, Relaxed);
+                                    return 0;
+                                }
+                                open += 1;
+                                if b as usize > a
+                                    && targets(b as usize)
+                                        .iter()
+                                        .any(|o| o.load(Relaxed) as usize == a)
+                                {
+                                    open -= 2;
+                                }
+                            }
+                            open
+                        })
+                        .collect::<Vec<i32>>()
+                },
+                || crate::closed::pieces(n, faces),
+            )
         },
-        || crate::closed::pieces(n, faces),
+        whole,
     );
     if repeated.into_inner() {
         return None;
@@ -217,31 +237,43 @@ fn consistent_plan(
         vote: f64,
         open: i64,
     }
-    let runs: Vec<Vec<(u32, Sums)>> = (0..faces.len())
-        .into_par_iter()
-        .with_min_len(1 << 14)
-        .fold(Vec::new, |mut runs: Vec<(u32, Sums)>, f| {
-            let face = faces.face(f);
-            let piece = of[face[0] as usize];
-            let mut s = Sums {
-                faces: 1,
-                volume: face_volume(positions, face),
-                ..Sums::default()
-            };
-            if let Some(nv) = normals {
-                s.vote = vote(positions, nv, face);
-            }
-            match runs.last_mut() {
-                Some((p, acc)) if *p == piece => {
-                    acc.faces += 1;
-                    acc.volume += s.volume;
-                    acc.vote += s.vote;
+    let runs: Vec<Vec<(u32, Sums)>> = if count == 1 {
+        vec![vec![(
+            0,
+            Sums {
+                faces: faces.len() as u32,
+                volume: whole.0,
+                vote: whole.1,
+                open: 0,
+            },
+        )]]
+    } else {
+        (0..faces.len())
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .fold(Vec::new, |mut runs: Vec<(u32, Sums)>, f| {
+                let face = faces.face(f);
+                let piece = of[face[0] as usize];
+                let mut s = Sums {
+                    faces: 1,
+                    volume: face_volume(positions, face),
+                    ..Sums::default()
+                };
+                if let Some(nv) = normals {
+                    s.vote = vote(positions, nv, face);
                 }
-                _ => runs.push((piece, s)),
-            }
-            runs
-        })
-        .collect();
+                match runs.last_mut() {
+                    Some((p, acc)) if *p == piece => {
+                        acc.faces += 1;
+                        acc.volume += s.volume;
+                        acc.vote += s.vote;
+                    }
+                    _ => runs.push((piece, s)),
+                }
+                runs
+            })
+            .collect()
+    };
     let mut sums = vec![Sums::default(); count.max(1)];
     for (p, s) in runs.into_iter().flatten() {
         let t = &mut sums[p as usize];
@@ -251,7 +283,7 @@ fn consistent_plan(
     }
     for (v, e) in edges.iter().enumerate() {
         if *e != 0 {
-            sums[of[v] as usize].open += e;
+            sums[of[v] as usize].open += i64::from(*e);
         }
     }
     sums.truncate(count);
