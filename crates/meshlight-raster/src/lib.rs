@@ -339,18 +339,29 @@ pub fn render_with_stats(
     let s = settings.samples;
     let (sw, sh) = (settings.width * s, settings.height * s);
     let mvp = settings.camera.view_projection(sw as f32 / sh as f32) * settings.model;
-    let vis = visibility(mesh.positions, mesh.indices, mvp, sw, sh, settings.cull);
+    let mut screen = Vec::new();
+    let vis = raster::visibility_into(
+        mesh.positions,
+        mesh.indices,
+        mvp,
+        sw,
+        sh,
+        settings.cull,
+        &mut screen,
+    );
     let t = std::time::Instant::now();
     let maps = match &settings.shadows {
-        Some(sh) if sh.casting.iter().any(|&c| c) => build_maps(
+        Some(sh) if sh.casting.iter().any(|&c| c) => shadow::build_maps_into(
             mesh.positions,
             mesh.indices,
             settings.model,
             &settings.lights,
             sh,
+            &mut screen,
         ),
         _ => Vec::new(),
     };
+    drop(screen);
     let shadow_ms = if maps.is_empty() {
         0.0
     } else {

@@ -118,7 +118,7 @@ fn area2(x: &[i64; 3], y: &[i64; 3]) -> i64 {
 /// A vertex snapped to the grid once, in the vertex stage: fixed-point x, y
 /// (y down) and NDC depth. `x == OUTSIDE` marks a vertex that needs clipping.
 #[derive(Clone, Copy)]
-struct ScreenVertex {
+pub(crate) struct ScreenVertex {
     x: i32,
     y: i32,
     z: f32,
@@ -158,13 +158,21 @@ fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
     }
 }
 
-/// Every vertex taken to clip space by `mvp` and snapped, on all cores.
-fn screen_vertices(positions: &[Vec3], mvp: Mat4, w: f32, h: f32) -> Vec<ScreenVertex> {
+/// Every vertex taken to clip space by `mvp` and snapped, on all cores,
+/// into `screen` (its memory reused: a shadow map drawn after the image
+/// takes the image's, already paged in).
+fn screen_vertices_into(
+    positions: &[Vec3],
+    mvp: Mat4,
+    w: f32,
+    h: f32,
+    screen: &mut Vec<ScreenVertex>,
+) {
     positions
         .par_iter()
         .with_min_len(1 << 14)
         .map(|&p| screen_vertex(mvp * p.extend(1.0), w, h))
-        .collect()
+        .collect_into_vec(screen);
 }
 
 /// [`setup`] from vertices snapped in the vertex stage (all inside).
@@ -542,9 +550,24 @@ pub fn visibility(
     h: u32,
     cull: bool,
 ) -> Visibility {
+    visibility_into(positions, indices, mvp, w, h, cull, &mut Vec::new())
+}
+
+/// [`visibility`], its snapped vertices left in `screen` for a later pass
+/// to reuse.
+pub(crate) fn visibility_into(
+    positions: &[Vec3],
+    indices: &[u32],
+    mvp: Mat4,
+    w: u32,
+    h: u32,
+    cull: bool,
+    screen: &mut Vec<ScreenVertex>,
+) -> Visibility {
     let t0 = Instant::now();
     let (wf, hf) = (w as f32, h as f32);
-    let screen = screen_vertices(positions, mvp, wf, hf);
+    screen_vertices_into(positions, mvp, wf, hf, screen);
+    let screen = &*screen;
     let bands = h.div_ceil(BAND) as usize;
     let tris: &[[u32; 3]] = as_triangles(indices);
     // Clip space again for the few triangles that need clipping.
@@ -680,7 +703,15 @@ pub fn depth_map(
     h: u32,
     cull: bool,
 ) -> Vec<f32> {
-    to_depths(depth_bits(positions, indices, mvp, w, h, cull))
+    to_depths(depth_bits(
+        positions,
+        indices,
+        mvp,
+        w,
+        h,
+        cull,
+        &mut Vec::new(),
+    ))
 }
 
 /// Depths from their bits.
@@ -701,9 +732,11 @@ pub(crate) fn depth_bits(
     w: u32,
     h: u32,
     cull: bool,
+    screen: &mut Vec<ScreenVertex>,
 ) -> Vec<AtomicU32> {
     let target = DepthTarget::new(mvp, w, h);
-    let screen = screen_vertices(positions, mvp, target.wf, target.hf);
+    screen_vertices_into(positions, mvp, target.wf, target.hf, screen);
+    let screen = &*screen;
     as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
         let mut poly = [Vec4::ZERO; 9];
         for t in chunk {
@@ -731,26 +764,36 @@ pub(crate) fn cube_depth_maps(
     face_of: impl Fn(Vec3) -> usize + Sync,
     size: u32,
     cull: bool,
+    screen: &mut Vec<ScreenVertex>,
 ) -> Vec<Vec<AtomicU32>> {
     let targets: Vec<DepthTarget> = faces
         .iter()
         .map(|&vp| DepthTarget::new(vp * model, size, size))
         .collect();
-    let face: Vec<u8> = positions
+    // Each vertex's face, and its snapped position in that face's map: a
+    // triangle within one face (nearly all of them) reads its vertices from
+    // here, as the single map's vertex stage gives them.
+    let mut face = Vec::new();
+    positions
         .par_iter()
         .with_min_len(1 << 14)
-        .map(|&p| face_of(model.transform_point3(p) - eye) as u8)
-        .collect();
+        .map(|&p| {
+            let f = face_of(model.transform_point3(p) - eye);
+            let target = &targets[f];
+            let sv = screen_vertex(target.mvp * p.extend(1.0), target.wf, target.hf);
+            (f as u8, sv)
+        })
+        .unzip_into_vecs(&mut face, screen);
     as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
         let mut poly = [Vec4::ZERO; 9];
         for t in chunk {
             let [a, b, c] = t.map(|i| face[i as usize]);
-            let (first, last) = if a == b && b == c {
-                (usize::from(a), usize::from(a))
-            } else {
-                (0, 5)
-            };
-            for target in &targets[first..=last] {
+            if a == b && b == c {
+                let sv = t.map(|i| screen[i as usize]);
+                targets[usize::from(a)].draw(positions, t, sv, cull, &mut poly);
+                continue;
+            }
+            for target in &targets {
                 let (wf, hf) = (target.wf, target.hf);
                 let sv = t
                     .map(|i| screen_vertex(target.mvp * positions[i as usize].extend(1.0), wf, hf));
@@ -991,7 +1034,15 @@ mod tests {
         for cull in [false, true] {
             let size = 64;
             let cube: Vec<Vec<f32>> = cube_depth_maps(
-                &positions, &indices, model, eye, &faces, face_of, size, cull,
+                &positions,
+                &indices,
+                model,
+                eye,
+                &faces,
+                face_of,
+                size,
+                cull,
+                &mut Vec::new(),
             )
             .into_iter()
             .map(to_depths)

@@ -28,7 +28,7 @@ use meshlight_shading::{Light, LightKind};
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use crate::raster::{cube_depth_maps, depth_bits};
+use crate::raster::{ScreenVertex, cube_depth_maps, depth_bits};
 
 /// How shadows are drawn for one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -272,6 +272,19 @@ impl ShadowMap {
         light: &Light,
         shadows: &Shadows,
     ) -> Option<ShadowMap> {
+        Self::build_into(positions, indices, model, light, shadows, &mut Vec::new())
+    }
+
+    /// [`ShadowMap::build`], the snapped vertices drawn into `screen`'s
+    /// memory (an earlier pass's, reused).
+    fn build_into(
+        positions: &[Vec3],
+        indices: &[u32],
+        model: Mat4,
+        light: &Light,
+        shadows: &Shadows,
+        screen: &mut Vec<ScreenVertex>,
+    ) -> Option<ShadowMap> {
         let frame = ShadowFrame::for_light(light, shadows)?;
         let size = shadows.map_size.max(1);
         let casters = &indices[..shadows.casters.saturating_mul(3).min(indices.len())];
@@ -286,11 +299,15 @@ impl ShadowMap {
                 ShadowFrame::face_of,
                 size,
                 shadows.closed,
+                screen,
             ),
             _ => frame
                 .faces
                 .iter()
-                .map(|&vp| depth_bits(positions, casters, vp * model, size, size, shadows.closed))
+                .map(|&vp| {
+                    let mvp = vp * model;
+                    depth_bits(positions, casters, mvp, size, size, shadows.closed, screen)
+                })
                 .collect(),
         };
         Some(ShadowMap {
@@ -392,12 +409,26 @@ pub fn build_maps(
     lights: &[Light],
     shadows: &Shadows,
 ) -> Vec<Option<ShadowMap>> {
+    build_maps_into(positions, indices, model, lights, shadows, &mut Vec::new())
+}
+
+/// [`build_maps`], the snapped vertices of every map drawn into `screen`'s
+/// memory (the image's, already paged in: fresh pages cost about as much
+/// as the vertex stage itself).
+pub(crate) fn build_maps_into(
+    positions: &[Vec3],
+    indices: &[u32],
+    model: Mat4,
+    lights: &[Light],
+    shadows: &Shadows,
+    screen: &mut Vec<ScreenVertex>,
+) -> Vec<Option<ShadowMap>> {
     lights
         .iter()
         .enumerate()
         .map(|(k, l)| {
             if shadows.casting.get(k).copied().unwrap_or(false) {
-                ShadowMap::build(positions, indices, model, l, shadows)
+                ShadowMap::build_into(positions, indices, model, l, shadows, screen)
             } else {
                 None
             }
