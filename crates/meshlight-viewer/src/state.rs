@@ -35,8 +35,10 @@ pub struct Current {
     pub loaded: Loaded,
     /// Its generation.
     pub generation: u64,
-    /// The ground plane its triangles end with: the up axis and colour it
-    /// was made for (`None`: no ground).
+    /// The ground plane its triangles end with: the up axis and the colour
+    /// baked into its vertices it was made for (`None`: no ground; a
+    /// colour only for a mesh with vertex colours, where the ground's
+    /// vertices carry `ground_color`, or else the material's diffuse one).
     pub ground: Option<([f32; 3], Option<Rgb>)>,
 }
 
@@ -525,7 +527,15 @@ impl Viewer {
             return false;
         }
         let r = &self.scene.render;
-        let want = r.ground.then_some((self.scene.camera.up, r.ground_color));
+        // A mesh with vertex colours gives the ground its colour in its
+        // vertices (the material's when there is no `ground_color`), so a
+        // new diffuse colour makes the ground again; without them the
+        // ground is shaded with the material as it is now.
+        let baked = prepared.tri.attributes.colors.is_some();
+        let colour = r
+            .ground_color
+            .or_else(|| baked.then_some(self.scene.material.diffuse));
+        let want = r.ground.then_some((self.scene.camera.up, colour));
         if want == m.ground {
             return false;
         }

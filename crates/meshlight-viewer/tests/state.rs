@@ -614,6 +614,39 @@ fn a_scene_with_a_ground_puts_it_under_the_mesh_at_load_and_a_loaded_scene_takes
 }
 
 #[test]
+fn the_ground_under_a_coloured_mesh_follows_the_materials_diffuse_colour() {
+    use meshlight_scene::Rgb;
+    // A coloured tetrahedron: its ground's vertices carry the colour.
+    let ply: &[u8] = b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n0 0 1 255 255 0\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+    let mut scene = Scene::default();
+    scene.render.width = 200;
+    scene.render.height = 150;
+    scene.render.ground = true;
+    scene.material.diffuse = Rgb([0.2, 0.4, 0.6]);
+    let mut v = Viewer::new(&scene, "meshlight".into(), false, false);
+    v.open(Source::Static("tetra".into(), ply));
+    settle(&mut v);
+    let ground_colours = |v: &Viewer| {
+        let p = &v.mesh.as_ref().expect("loaded").loaded.prepared;
+        assert_eq!(p.ground_from, Some(4));
+        let c = p.tri.attributes.colors.as_ref().expect("vertex colours");
+        c[c.len() - 4..].to_vec()
+    };
+    // 0.2, 0.4 and 0.6 of 255, rounded.
+    assert_eq!(ground_colours(&v), vec![[51, 102, 153, 255]; 4]);
+    // A new diffuse colour (the panel's slider): the ground again, in it.
+    v.scene.material.diffuse = Rgb([1.0, 0.5, 0.0]);
+    assert!(v.poll_jobs().changed);
+    assert_eq!(ground_colours(&v), vec![[255, 128, 0, 255]; 4]);
+    // A ground colour of its own wins, and the material no longer matters.
+    v.scene.render.ground_color = Some(Rgb([0.0, 0.0, 1.0]));
+    assert!(v.poll_jobs().changed);
+    assert_eq!(ground_colours(&v), vec![[0, 0, 255, 255]; 4]);
+    v.scene.material.diffuse = Rgb([0.3, 0.3, 0.3]);
+    assert!(!v.poll_jobs().changed);
+}
+
+#[test]
 fn the_ground_toggles_and_the_inspector_shows_each_lights_visibility() {
     use meshlight_scene::{LightSection, Rgb, SpaceKind};
     let mut v = cube_viewer();
