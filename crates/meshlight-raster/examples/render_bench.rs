@@ -5,12 +5,14 @@
 //! Prints the minimum and median of each stage over the runs. Normals are
 //! smooth (area-weighted, no crease), computed once before the runs. A
 //! file without faces is drawn as a point cloud of 1-pixel splats
-//! (`RENDER_BENCH_POINT_SIZE` sets another diameter).
+//! (`RENDER_BENCH_POINT_SIZE` sets another diameter). `RENDER_BENCH_SHADOWS=1`
+//! gives the key light shadows (a 2048 map, PCF radius 1; a closed mesh's
+//! maps skip the faces turned from the light).
 
 use glam::Vec3;
 use meshlight_mesh::{NormalWeighting, PolyMesh, Sphere, tessellate, vertex_normals};
 use meshlight_raster::{
-    PointSize, RasterMesh, RasterPoints, RenderSettings, ShadingMode, render_points,
+    PointSize, RasterMesh, RasterPoints, RenderSettings, ShadingMode, Shadows, render_points,
     render_with_stats,
 };
 use meshlight_shading::{Camera, Light, LightKind, Material, Projection, Space, SpecularModel};
@@ -49,6 +51,8 @@ fn main() {
         meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).expect("parse");
     let mesh = PolyMesh::from_ply(ply).expect("mesh");
     let normals = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area).normals;
+    // A closed mesh's maps skip the faces turned from the light, as in `meshlight render`.
+    let closed = meshlight_mesh::closure(mesh.positions(), mesh.faces()).closed;
     let (tri, _) = tessellate(mesh);
     let sphere = Sphere::around(&tri.positions).expect("points");
     let projection = Projection::Perspective {
@@ -89,7 +93,17 @@ fn main() {
         cull: false,
         samples: 1,
         gamma: 1.0,
-        shadows: None,
+        // RENDER_BENCH_SHADOWS=1: the key light casts shadows (a 2048 map,
+        // PCF radius 1, the slope-scaled bias), as `shadows = true` does.
+        shadows: std::env::var_os("RENDER_BENCH_SHADOWS").map(|_| Shadows {
+            casting: vec![true],
+            map_size: 2048,
+            softness: 1,
+            bias: None,
+            bounds: (Vec3::ZERO, 1.0),
+            casters: tri.triangle_count(),
+            closed,
+        }),
         ground: None,
     };
     let raster = RasterMesh {
@@ -100,7 +114,7 @@ fn main() {
         flat_normals: None,
         flat_points: None,
     };
-    let mut rows: Vec<[f64; 5]> = Vec::new();
+    let mut rows: Vec<[f64; 6]> = Vec::new();
     let mut hash = 0u64;
     let mut binned = 0;
     for _ in 0..runs {
@@ -119,12 +133,19 @@ fn main() {
         };
         let total = t.elapsed().as_secs_f64() * 1000.0;
         binned = s.binned;
-        rows.push([s.vertex_ms, s.bin_ms, s.raster_ms, s.shade_ms, total]);
+        rows.push([
+            s.vertex_ms,
+            s.bin_ms,
+            s.raster_ms,
+            s.shadow_ms,
+            s.shade_ms,
+            total,
+        ]);
         hash = image.rgba.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
             (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
         });
     }
-    let names = ["vertex", "bin", "raster", "shade", "render"];
+    let names = ["vertex", "bin", "raster", "shadow_maps", "shade", "render"];
     for (k, name) in names.iter().enumerate() {
         let mut v: Vec<f64> = rows.iter().map(|r| r[k]).collect();
         v.sort_by(f64::total_cmp);
