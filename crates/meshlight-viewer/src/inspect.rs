@@ -49,6 +49,9 @@ pub struct Inspection {
     pub sum: Vec3,
     /// The sum clamped to [0, 1] per channel: the pixel's linear value.
     pub clamped: Vec3,
+    /// The shadow maps for these settings are still being built: the
+    /// lights' terms are not yet scaled by their visibility.
+    pub shadows_pending: bool,
 }
 
 /// Evaluates the equation at `point` with the surface normal `normal` and
@@ -111,6 +114,7 @@ pub fn inspect(
         lights: per,
         sum,
         clamped: sum.clamp(Vec3::ZERO, Vec3::ONE),
+        shadows_pending: false,
     }
 }
 

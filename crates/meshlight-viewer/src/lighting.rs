@@ -131,12 +131,16 @@ impl Viewer {
             settings.two_sided,
         );
         if let Some(at) = lookup.filter(|_| settings.shadows.is_some()) {
-            let maps = self.shadow_maps(settings);
-            let seen: Vec<Option<f32>> = maps
-                .iter()
-                .map(|m| m.as_ref().map(|m| m.visibility(at, found.m)))
-                .collect();
-            found.with_visibility(&seen);
+            match self.shadow_maps(settings) {
+                Some(maps) => {
+                    let seen: Vec<Option<f32>> = maps
+                        .iter()
+                        .map(|m| m.as_ref().map(|m| m.visibility(at, found.m)))
+                        .collect();
+                    found.with_visibility(&seen);
+                }
+                None => found.shadows_pending = true,
+            }
         }
         let (_, _, radius) = self.frame()?;
         let segs = vectors(&found, point, 0.35 * radius, settings.specular);
@@ -151,6 +155,8 @@ impl Viewer {
         let (Some(p), Some(s)) = (self.picked, self.settings()) else {
             return String::new();
         };
+        // A saved scene records the visibility too: its maps are waited for.
+        let _ = self.shadow_maps_now(&s);
         let Some((i, _)) = self.inspection(&s) else {
             return String::new();
         };

@@ -51,8 +51,51 @@ struct ShadowKey {
     model: Mat4,
 }
 
-/// The CPU shadow maps of the last inspected frame.
-type ShadowCache = std::sync::Mutex<Option<(ShadowKey, std::sync::Arc<Vec<Option<ShadowMap>>>)>>;
+/// Every light's CPU shadow map for one frame (`None`: a light without).
+type Maps = std::sync::Arc<Vec<Option<ShadowMap>>>;
+
+/// A mesh's positions and triangles, shared with a thread building maps.
+type Casters = std::sync::Arc<(Vec<glam::Vec3>, Vec<u32>)>;
+
+/// The inspector's CPU shadow maps: the last ones built, and the build in
+/// flight on its own thread (a big mesh's maps take a few hundred
+/// milliseconds, and with lights that move with the camera every frame of
+/// an orbit needs new ones: the window keeps drawing meanwhile).
+#[derive(Default)]
+struct ShadowWork {
+    /// The last maps built, and what for.
+    done: Option<(ShadowKey, Maps)>,
+    /// The build in flight: what for, and where its maps arrive.
+    running: Option<(ShadowKey, std::sync::mpsc::Receiver<Maps>)>,
+    /// The triangles of one generation, shared with the building threads.
+    casters: Option<(u64, Casters)>,
+}
+
+impl ShadowWork {
+    /// Takes the maps of a finished build.
+    fn collect(&mut self) {
+        if let Some((key, rx)) = &self.running {
+            match rx.try_recv() {
+                Ok(maps) => {
+                    self.done = Some((key.clone(), maps));
+                    self.running = None;
+                }
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => self.running = None,
+                Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            }
+        }
+    }
+
+    /// The maps built for `key`, if they are the last ones.
+    fn ready(&self, key: &ShadowKey) -> Option<Maps> {
+        self.done
+            .as_ref()
+            .filter(|(k, _)| k == key)
+            .map(|(_, maps)| maps.clone())
+    }
+}
+
+type ShadowCache = std::sync::Mutex<ShadowWork>;
 
 /// A light handle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -553,11 +596,83 @@ impl Viewer {
     /// Each light's shadow map as the CPU renderer draws it for these
     /// settings (`None` for a light without shadows; empty without
     /// shadows): the inspector's `v`. Kept while the mesh, the lights, the
-    /// shadow settings and the model stay the same.
+    /// shadow settings and the model stay the same. When they change, the
+    /// maps are built on a thread of their own and this is `None` until
+    /// they are there (one build at a time: the next starts from the
+    /// settings of the call after it ends); see
+    /// [`Viewer::shadows_pending`] and [`Viewer::shadow_maps_now`].
     #[must_use]
-    pub fn shadow_maps(&self, s: &RenderSettings) -> std::sync::Arc<Vec<Option<ShadowMap>>> {
+    pub fn shadow_maps(&self, s: &RenderSettings) -> Option<Maps> {
+        let (m, key) = self.shadow_key(s)?;
+        let mut work = self.shadow_work();
+        work.collect();
+        if let Some(maps) = work.ready(&key) {
+            return Some(maps);
+        }
+        if work.running.is_none() {
+            let casters = match &work.casters {
+                Some((g, c)) if *g == m.generation => c.clone(),
+                _ => {
+                    let tri = &m.loaded.prepared.tri;
+                    let c = std::sync::Arc::new((tri.positions.clone(), tri.indices.clone()));
+                    work.casters = Some((m.generation, c.clone()));
+                    c
+                }
+            };
+            let (tx, rx) = std::sync::mpsc::channel();
+            let (lights, shadows, model) = (key.lights.clone(), key.shadows.clone(), key.model);
+            std::thread::spawn(move || {
+                let (positions, indices) = &*casters;
+                let maps =
+                    meshlight_raster::build_maps(positions, indices, model, &lights, &shadows);
+                let _ = tx.send(std::sync::Arc::new(maps));
+            });
+            work.running = Some((key, rx));
+        }
+        None
+    }
+
+    /// [`Viewer::shadow_maps`], waiting for them (a build in flight for
+    /// these settings is waited for; otherwise they are built here).
+    #[must_use]
+    pub fn shadow_maps_now(&self, s: &RenderSettings) -> Maps {
+        let Some((m, key)) = self.shadow_key(s) else {
+            return Maps::default();
+        };
+        let mut work = self.shadow_work();
+        if let Some((k, rx)) = work.running.take()
+            && let Ok(maps) = rx.recv()
+        {
+            work.done = Some((k, maps));
+        }
+        if let Some(maps) = work.ready(&key) {
+            return maps;
+        }
+        let tri = &m.loaded.prepared.tri;
+        let maps = std::sync::Arc::new(meshlight_raster::build_maps(
+            &tri.positions,
+            &tri.indices,
+            key.model,
+            &key.lights,
+            &key.shadows,
+        ));
+        work.done = Some((key, maps.clone()));
+        maps
+    }
+
+    /// Whether the inspector's shadow maps are being built (the front end
+    /// draws again soon, to show them).
+    #[must_use]
+    pub fn shadows_pending(&self) -> bool {
+        let mut work = self.shadow_work();
+        work.collect();
+        work.running.is_some()
+    }
+
+    /// The mesh, and what its shadow maps depend on (`None` without shadows).
+    fn shadow_key(&self, s: &RenderSettings) -> Option<(&Current, ShadowKey)> {
         let (Some(m), Some(sh)) = (&self.mesh, &s.shadows) else {
-            return std::sync::Arc::default();
+            return None;
         };
         let key = ShadowKey {
             generation: m.generation,
@@ -565,25 +680,13 @@ impl Viewer {
             shadows: sh.clone(),
             model: s.model,
         };
-        let mut cache = self
-            .shadow_cache
+        Some((m, key))
+    }
+
+    fn shadow_work(&self) -> std::sync::MutexGuard<'_, ShadowWork> {
+        self.shadow_cache
             .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some((k, maps)) = cache.as_ref()
-            && *k == key
-        {
-            return maps.clone();
-        }
-        let p = &m.loaded.prepared;
-        let maps = std::sync::Arc::new(meshlight_raster::build_maps(
-            &p.tri.positions,
-            &p.tri.indices,
-            s.model,
-            &s.lights,
-            sh,
-        ));
-        *cache = Some((key, maps.clone()));
-        maps
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
     /// Writes the scene as the window shows it (with the inspector's numbers

@@ -698,9 +698,38 @@ fn the_ground_toggles_and_the_inspector_shows_each_lights_visibility() {
             bary,
             pixel: (0.0, 0.0),
         });
-        v.inspection(&v.settings().unwrap()).expect("inspection").0
+        // The maps are built in the background: the inspector says so
+        // (terms without v) until they are there, as the window shows it.
+        let start = Instant::now();
+        loop {
+            let i = v.inspection(&v.settings().unwrap()).expect("inspection").0;
+            if !i.shadows_pending {
+                return i;
+            }
+            assert!(i.lights.iter().all(|l| l.visible.is_none()));
+            assert!(v.shadows_pending());
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "the maps never came"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
     };
+    // New settings (the first look at the ground): the first inspection
+    // starts the maps and cannot have them yet.
+    v.picked = Some(meshlight_viewer::Picked {
+        triangle: ground,
+        bary: Vec3::new(0.5, 0.0, 0.5),
+        pixel: (0.0, 0.0),
+    });
+    let first = v.inspection(&v.settings().unwrap()).expect("inspection").0;
+    assert!(first.shadows_pending);
+    assert!(
+        first.lights[0].terms.diffuse.max_element() > 0.0,
+        "no v yet"
+    );
     let under = inspect(&mut v, Vec3::new(0.5, 0.0, 0.5));
+    assert!(!v.shadows_pending());
     assert_eq!(under.lights[0].visible, Some(0.0));
     assert_eq!(under.lights[0].terms.diffuse, Vec3::ZERO);
     assert!(under.lights[0].terms.ambient.max_element() > 0.0);
@@ -715,6 +744,31 @@ fn the_ground_toggles_and_the_inspector_shows_each_lights_visibility() {
     let terms: Vec3 = out.lights.iter().map(|l| l.terms.sum()).sum();
     assert_eq!(out.sum, terms);
     assert!(v.inspector_comments().contains("visibility = 1"));
+    // A light turned (a drag, or an orbit with lights that follow the
+    // camera): new maps, in the background again; a saved scene waits for
+    // them and records the visibility.
+    if let Some(l) = v.scene.lights.as_mut() {
+        l[0].direction = [0.0, -1.0, 0.1];
+    }
+    v.picked = Some(meshlight_viewer::Picked {
+        triangle: ground,
+        bary: Vec3::new(0.5, 0.0, 0.5),
+        pixel: (0.0, 0.0),
+    });
+    assert!(
+        v.inspection(&v.settings().unwrap())
+            .expect("inspection")
+            .0
+            .shadows_pending
+    );
+    assert!(v.inspector_comments().contains("visibility = 0,"));
+    assert!(!v.shadows_pending());
+    assert!(
+        !v.inspection(&v.settings().unwrap())
+            .expect("inspection")
+            .0
+            .shadows_pending
+    );
     // The ground comes off again: the mesh as it was.
     v.scene.render.ground = false;
     assert!(v.poll_jobs().changed);

@@ -473,6 +473,14 @@ impl ApplicationHandler for App {
         } else {
             event_loop.set_control_flow(ControlFlow::Wait);
         }
+        // The inspector's shadow maps are being built: draw again soon, to
+        // show them when they are there.
+        if self.viewer.shadows_pending() {
+            event_loop.set_control_flow(ControlFlow::WaitUntil(
+                Instant::now() + Duration::from_millis(30),
+            ));
+            self.redraw_later();
+        }
     }
 }
 

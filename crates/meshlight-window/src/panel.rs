@@ -472,6 +472,9 @@ fn inspector(ui: &mut egui::Ui, info: &PanelInfo<'_>, act: &mut Actions) {
     if i.lights.iter().any(|l| l.visible.is_some()) {
         ui.label("with shadows (beyond the lecture): a shadowed light's last two terms × its visibility v");
     }
+    if i.shadows_pending {
+        ui.label("shadows: building the shadow maps; the terms below are without v until then");
+    }
     let spec = match info.specular {
         SpecularModel::Phong => "(r·v)^f",
         SpecularModel::BlinnPhong => "(h·m)^f",
