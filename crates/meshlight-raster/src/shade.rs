@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
-use crate::shadow::{ShadowMap, fill_visible};
+use crate::shadow::{ShadowMap, fill_visible_batch};
 use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_row};
 
 struct Context<'a> {
@@ -544,11 +544,9 @@ pub(crate) fn resolve(
                             };
                             let (batch, slots) = (&mut batches[k], &mut slot_pair[k]);
                             slots[batch.len] = xs as u32;
-                            if !maps.is_empty() {
-                                fill_visible(maps, &mut batch.visible, batch.len, p, n);
-                            }
                             batch.push(p, n, c);
                             if batch.len == BATCH {
+                                fill_visible_batch(maps, batch);
                                 flush(sh, batch, slots, samples, 0);
                             }
                         } else {
@@ -556,11 +554,13 @@ pub(crate) fn resolve(
                         }
                     }
                     if batches[0].len > 0 {
+                        fill_visible_batch(maps, &mut batches[0]);
                         flush(&shader, &mut batches[0], &slot_pair[0], samples, 0);
                     }
                     if let Some(g) = &ground_shader
                         && batches[1].len > 0
                     {
+                        fill_visible_batch(maps, &mut batches[1]);
                         flush(g, &mut batches[1], &slot_pair[1], samples, 0);
                     }
                     // Each pixel's samples lie side by side in the row; they

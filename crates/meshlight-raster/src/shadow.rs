@@ -24,7 +24,8 @@
 //! another still casts a contact shadow (no peter-panning).
 
 use glam::{Mat4, Vec3, Vec4};
-use meshlight_shading::{Light, LightKind};
+use meshlight_shading::{BATCH, Batch, Light, LightKind};
+use wide::f32x8;
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -360,6 +361,14 @@ impl ShadowMap {
         if !(sx.is_finite() && sy.is_finite()) {
             return 1.0;
         }
+        self.filter(depth, z, sx, sy)
+    }
+
+    /// The share of the filter's texels around map position (`sx`, `sy`)
+    /// whose depth is not nearer the light than `z` (texels off the map see
+    /// the light).
+    #[inline]
+    fn filter(&self, depth: &[AtomicU32], z: f32, sx: f32, sy: f32) -> f32 {
         let (tx, ty) = (sx.floor() as i64, sy.floor() as i64);
         let r = i64::from(self.softness);
         let side = i64::from(self.size);
@@ -377,6 +386,65 @@ impl ShadowMap {
             }
         }
         seen as f32 / all as f32
+    }
+
+    /// [`ShadowMap::visibility`] of a directional light's map at eight
+    /// points at once (`p`, and `n` unit normals, by axis), bit for bit:
+    /// the same operations in the same order, in lanes, up to the filter,
+    /// which reads the map point by point. The scalar version's chain of
+    /// square roots and divisions per point was most of what shadows added
+    /// to the shading.
+    fn visibility_lanes(&self, s: Vec3, texel: f32, p: [f32x8; 3], n: [f32x8; 3]) -> [f32; 8] {
+        let splat = f32x8::splat;
+        let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+        // f32::clamp to [-1, 1] (a NaN stays one).
+        let cos = n[0] * splat(s.x) + n[1] * splat(s.y) + n[2] * splat(s.z);
+        let cos = cos.simd_lt(splat(-1.0)).select(splat(-1.0), cos);
+        let cos = cos.simd_gt(one).select(one, cos);
+        // f32::max(_, 0.0) (a NaN gives 0), then the root.
+        let sq = one - cos * cos;
+        let sin = sq.simd_gt(zero).select(sq, zero).sqrt();
+        let b = match self.bias {
+            Some(b) => splat(b),
+            None => {
+                // bias_texels, lane by lane.
+                let tan = cos.simd_gt(splat(1e-3)).select(sin / cos, splat(1e3));
+                let r = self.softness as f32;
+                let b = one + splat(1.0 + r) * tan;
+                let cap = splat(8.0 + 4.0 * r);
+                b.simd_lt(cap).select(b, cap)
+            }
+        };
+        let (t1, t2) = (splat(texel) * sin, splat(texel) * b);
+        let q = [0, 1, 2].map(|k| (p[k] + n[k] * t1) + splat(s[k]) * t2);
+        // Mat4 * Vec4 as glam computes it: the columns times x, y, z, w
+        // (here 1), summed in that order.
+        let m = self.frame.faces[0];
+        let row = |k: usize| {
+            (splat(m.x_axis[k]) * q[0] + splat(m.y_axis[k]) * q[1])
+                + splat(m.z_axis[k]) * q[2]
+                + splat(m.w_axis[k])
+        };
+        let (cx, cy, cz, cw) = (row(0), row(1), row(2), row(3));
+        let (nx, ny, z) = (cx / cw, cy / cw, cz / cw);
+        let size = splat(self.size as f32);
+        let half = splat(0.5);
+        let sx = (nx * half + half) * size;
+        let sy = (half - ny * half) * size;
+        // Lanes that see the light without a lookup: w <= 0, a depth that is
+        // NaN or in front of the near plane, a position that is not finite.
+        let lit =
+            cw.simd_le(zero) | z.is_nan() | z.simd_lt(zero) | !(sx.is_finite() & sy.is_finite());
+        let z = z.simd_lt(one).select(z, one);
+        let (lit, z, sx, sy) = (lit.to_bitmask(), z.to_array(), sx.to_array(), sy.to_array());
+        let depth = &self.depth[0];
+        std::array::from_fn(|i| {
+            if lit & (1 << i) != 0 {
+                1.0
+            } else {
+                self.filter(depth, z[i], sx[i], sy[i])
+            }
+        })
     }
 }
 
@@ -436,19 +504,136 @@ pub(crate) fn build_maps_into(
         .collect()
 }
 
-/// Each light's visibility at a batch's points, for [`meshlight_shading::Batch::visible`].
-pub(crate) fn fill_visible(
-    maps: &[Option<ShadowMap>],
-    visible: &mut Vec<[f32; meshlight_shading::BATCH]>,
-    i: usize,
-    p: Vec3,
-    n: Vec3,
-) {
-    if visible.len() < maps.len() {
-        visible.resize(maps.len(), [1.0; meshlight_shading::BATCH]);
+/// Each light's visibility at the first `batch.len` points of a batch, for
+/// [`meshlight_shading::Batch::visible`]: [`ShadowMap::visibility`] at each
+/// point with its normal made unit; a directional light's eight points at
+/// a time. Nothing without maps.
+#[allow(clippy::needless_range_loop)] // one index into the batch's arrays by axis
+pub(crate) fn fill_visible_batch(maps: &[Option<ShadowMap>], batch: &mut Batch) {
+    if maps.is_empty() {
+        return;
     }
-    let n = n.normalize_or_zero();
+    let len = batch.len;
+    if batch.visible.len() < maps.len() {
+        batch.visible.resize(maps.len(), [1.0; BATCH]);
+    }
+    let mut unit = [[0.0f32; BATCH]; 3];
+    for i in 0..len {
+        let n = Vec3::new(batch.normal[0][i], batch.normal[1][i], batch.normal[2][i]);
+        let n = n.normalize_or_zero();
+        (unit[0][i], unit[1][i], unit[2][i]) = (n.x, n.y, n.z);
+    }
+    let lanes = |a: &[f32; BATCH], at: usize| {
+        f32x8::from(<[f32; 8]>::try_from(&a[at..at + 8]).unwrap_or_default())
+    };
     for (k, m) in maps.iter().enumerate() {
-        visible[k][i] = m.as_ref().map_or(1.0, |m| m.visibility(p, n));
+        let out = &mut batch.visible[k];
+        let Some(m) = m else {
+            out[..len].fill(1.0);
+            continue;
+        };
+        match (m.frame.source, m.frame.texel) {
+            (ShadowSource::Direction(s), ShadowTexel::Fixed(texel)) if !m.frame.cube => {
+                for at in (0..len).step_by(8) {
+                    let p = [0, 1, 2].map(|a| lanes(&batch.point[a], at));
+                    let n = [0, 1, 2].map(|a| lanes(&unit[a], at));
+                    let v = m.visibility_lanes(s, texel, p, n);
+                    let end = (at + 8).min(len);
+                    out[at..end].copy_from_slice(&v[..end - at]);
+                }
+            }
+            _ => {
+                for i in 0..len {
+                    let p = Vec3::new(batch.point[0][i], batch.point[1][i], batch.point[2][i]);
+                    let n = Vec3::new(unit[0][i], unit[1][i], unit[2][i]);
+                    out[i] = m.visibility(p, n);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_batchs_visibilities_are_the_point_by_point_ones_bit_for_bit() {
+        // A cloud of small triangles around the origin casting on each
+        // other; points on and off the map, in shadow and lit, at every
+        // angle to the light, with normals of any length (and zero), for a
+        // directional light (the lanes) and a spot (point by point), with
+        // the slope-scaled bias and a fixed one, and three filter radii.
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut unit = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut positions = Vec::new();
+        for _ in 0..600 {
+            let c = Vec3::new(unit(), unit(), unit()) * 0.8;
+            for _ in 0..3 {
+                positions.push(c + Vec3::new(unit(), unit(), unit()) * 0.15);
+            }
+        }
+        let indices: Vec<u32> = (0..positions.len() as u32).collect();
+        let lights = [
+            Light::directional(Vec3::new(0.3, -1.0, -0.4)),
+            Light::spot(
+                Vec3::new(0.5, 2.5, 1.0),
+                Vec3::new(-0.2, -1.0, -0.4),
+                40.0,
+                2.0,
+            ),
+        ];
+        let mut batch = Batch::default();
+        let mut checked = [0usize; 3];
+        for (softness, bias) in [(0, None), (1, None), (2, Some(1.5))] {
+            let shadows = Shadows {
+                casting: vec![true, true],
+                map_size: 97,
+                softness,
+                bias,
+                bounds: (Vec3::ZERO, 1.3),
+                casters: positions.len() / 3,
+                closed: false,
+            };
+            let maps = build_maps(&positions, &indices, Mat4::IDENTITY, &lights, &shadows);
+            for round in 0..40 {
+                batch.len = 0;
+                let len = 1 + (round * 7) % BATCH;
+                for i in 0..len {
+                    let p = Vec3::new(unit(), unit(), unit()) * 1.6;
+                    let n = match i % 9 {
+                        0 => Vec3::ZERO,
+                        _ => Vec3::new(unit(), unit(), unit()) * (1.0 + 3.0 * unit().abs()),
+                    };
+                    batch.push(p, n, Vec3::ONE);
+                }
+                fill_visible_batch(&maps, &mut batch);
+                for (k, m) in maps.iter().enumerate() {
+                    let m = m.as_ref().expect("a map");
+                    for i in 0..len {
+                        let p = Vec3::new(batch.point[0][i], batch.point[1][i], batch.point[2][i]);
+                        let n =
+                            Vec3::new(batch.normal[0][i], batch.normal[1][i], batch.normal[2][i]);
+                        let want = m.visibility(p, n.normalize_or_zero());
+                        let got = batch.visible[k][i];
+                        assert_eq!(
+                            got.to_bits(),
+                            want.to_bits(),
+                            "light {k}, point {i}: {got} vs {want}"
+                        );
+                        if k == 0 {
+                            checked[usize::from(want > 0.0) + usize::from(want >= 1.0)] += 1;
+                        }
+                    }
+                }
+            }
+        }
+        // Shadowed, partly shadowed and lit points were all among them.
+        assert!(checked.iter().all(|&c| c > 50), "{checked:?}");
     }
 }
