@@ -388,17 +388,45 @@ impl ShadowMap {
         seen as f32 / all as f32
     }
 
-    /// [`ShadowMap::visibility`] of a directional light's map at eight
-    /// points at once (`p`, and `n` unit normals, by axis), bit for bit:
-    /// the same operations in the same order, in lanes, up to the filter,
-    /// which reads the map point by point. The scalar version's chain of
+    /// [`ShadowMap::visibility`] at eight points at once (`p`, and `n` unit
+    /// normals, by axis), bit for bit: the same operations in the same
+    /// order, in lanes, up to the filter, which reads the map point by
+    /// point (a cube's face chosen per point). The scalar version's chain of
     /// square roots and divisions per point was most of what shadows added
     /// to the shading.
-    fn visibility_lanes(&self, s: Vec3, texel: f32, p: [f32x8; 3], n: [f32x8; 3]) -> [f32; 8] {
+    fn visibility_lanes(&self, p: [f32x8; 3], n: [f32x8; 3]) -> [f32; 8] {
         let splat = f32x8::splat;
         let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+        let frame = &self.frame;
+        let dot = |a: &[f32x8; 3], b: &[f32x8; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        // source_at: the direction, or towards the light's position
+        // (normalize_or_zero: times the reciprocal length when that is
+        // finite and positive).
+        let s: [f32x8; 3] = match frame.source {
+            ShadowSource::Direction(s) => s.to_array().map(splat),
+            ShadowSource::Position(at) => {
+                let d = [0, 1, 2].map(|k| splat(at[k]) - p[k]);
+                let rcp = one / dot(&d, &d).sqrt();
+                let ok = rcp.is_finite() & rcp.simd_gt(zero);
+                d.map(|c| ok.select(c * rcp, zero))
+            }
+        };
+        // texel_at.
+        let texel = match frame.texel {
+            ShadowTexel::Fixed(t) => splat(t),
+            ShadowTexel::Distance { eye, k } => {
+                let d = [0, 1, 2].map(|c| p[c] - splat(eye[c]));
+                splat(k)
+                    * if frame.cube {
+                        let a = d.map(f32x8::abs);
+                        a[0].max(a[1].max(a[2]))
+                    } else {
+                        dot(&d, &d).sqrt()
+                    }
+            }
+        };
         // f32::clamp to [-1, 1] (a NaN stays one).
-        let cos = n[0] * splat(s.x) + n[1] * splat(s.y) + n[2] * splat(s.z);
+        let cos = dot(&n, &s);
         let cos = cos.simd_lt(splat(-1.0)).select(splat(-1.0), cos);
         let cos = cos.simd_gt(one).select(one, cos);
         // f32::max(_, 0.0) (a NaN gives 0), then the root.
@@ -415,15 +443,31 @@ impl ShadowMap {
                 b.simd_lt(cap).select(b, cap)
             }
         };
-        let (t1, t2) = (splat(texel) * sin, splat(texel) * b);
-        let q = [0, 1, 2].map(|k| (p[k] + n[k] * t1) + splat(s[k]) * t2);
+        let (t1, t2) = (texel * sin, texel * b);
+        let q = [0, 1, 2].map(|k| (p[k] + n[k] * t1) + s[k] * t2);
+        // A cube's face per point, from where q lies from the light.
+        let faces: [usize; 8] = match frame.source {
+            ShadowSource::Position(at) if frame.cube => {
+                let q = q.map(f32x8::to_array);
+                std::array::from_fn(|i| {
+                    ShadowFrame::face_of(Vec3::new(q[0][i], q[1][i], q[2][i]) - at)
+                })
+            }
+            _ => [0; 8],
+        };
         // Mat4 * Vec4 as glam computes it: the columns times x, y, z, w
-        // (here 1), summed in that order.
-        let m = self.frame.faces[0];
+        // (here 1), summed in that order; each lane with its face's matrix.
+        let column = |axis: fn(&Mat4) -> Vec4, k: usize| {
+            if faces == [0; 8] {
+                splat(axis(&frame.faces[0])[k])
+            } else {
+                f32x8::from(faces.map(|f| axis(&frame.faces[f])[k]))
+            }
+        };
         let row = |k: usize| {
-            (splat(m.x_axis[k]) * q[0] + splat(m.y_axis[k]) * q[1])
-                + splat(m.z_axis[k]) * q[2]
-                + splat(m.w_axis[k])
+            (column(|m| m.x_axis, k) * q[0] + column(|m| m.y_axis, k) * q[1])
+                + column(|m| m.z_axis, k) * q[2]
+                + column(|m| m.w_axis, k)
         };
         let (cx, cy, cz, cw) = (row(0), row(1), row(2), row(3));
         let (nx, ny, z) = (cx / cw, cy / cw, cz / cw);
@@ -437,12 +481,11 @@ impl ShadowMap {
             cw.simd_le(zero) | z.is_nan() | z.simd_lt(zero) | !(sx.is_finite() & sy.is_finite());
         let z = z.simd_lt(one).select(z, one);
         let (lit, z, sx, sy) = (lit.to_bitmask(), z.to_array(), sx.to_array(), sy.to_array());
-        let depth = &self.depth[0];
         std::array::from_fn(|i| {
             if lit & (1 << i) != 0 {
                 1.0
             } else {
-                self.filter(depth, z[i], sx[i], sy[i])
+                self.filter(&self.depth[faces[i]], z[i], sx[i], sy[i])
             }
         })
     }
@@ -506,8 +549,8 @@ pub(crate) fn build_maps_into(
 
 /// Each light's visibility at the first `batch.len` points of a batch, for
 /// [`meshlight_shading::Batch::visible`]: [`ShadowMap::visibility`] at each
-/// point with its normal made unit; a directional light's eight points at
-/// a time. Nothing without maps.
+/// point with its normal made unit, eight points at a time. Nothing
+/// without maps.
 #[allow(clippy::needless_range_loop)] // one index into the batch's arrays by axis
 pub(crate) fn fill_visible_batch(maps: &[Option<ShadowMap>], batch: &mut Batch) {
     if maps.is_empty() {
@@ -532,23 +575,12 @@ pub(crate) fn fill_visible_batch(maps: &[Option<ShadowMap>], batch: &mut Batch) 
             out[..len].fill(1.0);
             continue;
         };
-        match (m.frame.source, m.frame.texel) {
-            (ShadowSource::Direction(s), ShadowTexel::Fixed(texel)) if !m.frame.cube => {
-                for at in (0..len).step_by(8) {
-                    let p = [0, 1, 2].map(|a| lanes(&batch.point[a], at));
-                    let n = [0, 1, 2].map(|a| lanes(&unit[a], at));
-                    let v = m.visibility_lanes(s, texel, p, n);
-                    let end = (at + 8).min(len);
-                    out[at..end].copy_from_slice(&v[..end - at]);
-                }
-            }
-            _ => {
-                for i in 0..len {
-                    let p = Vec3::new(batch.point[0][i], batch.point[1][i], batch.point[2][i]);
-                    let n = Vec3::new(unit[0][i], unit[1][i], unit[2][i]);
-                    out[i] = m.visibility(p, n);
-                }
-            }
+        for at in (0..len).step_by(8) {
+            let p = [0, 1, 2].map(|a| lanes(&batch.point[a], at));
+            let n = [0, 1, 2].map(|a| lanes(&unit[a], at));
+            let v = m.visibility_lanes(p, n);
+            let end = (at + 8).min(len);
+            out[at..end].copy_from_slice(&v[..end - at]);
         }
     }
 }
@@ -562,7 +594,7 @@ mod tests {
         // A cloud of small triangles around the origin casting on each
         // other; points on and off the map, in shadow and lit, at every
         // angle to the light, with normals of any length (and zero), for a
-        // directional light (the lanes) and a spot (point by point), with
+        // directional light, a spot and a point light (a cube), with
         // the slope-scaled bias and a fixed one, and three filter radii.
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut unit = move || {
@@ -587,12 +619,14 @@ mod tests {
                 40.0,
                 2.0,
             ),
+            // Inside the cloud: points all round it, on every cube face.
+            Light::point(Vec3::new(0.1, 0.2, -0.1)),
         ];
         let mut batch = Batch::default();
-        let mut checked = [0usize; 3];
+        let mut checked = [[0usize; 3]; 3];
         for (softness, bias) in [(0, None), (1, None), (2, Some(1.5))] {
             let shadows = Shadows {
-                casting: vec![true, true],
+                casting: vec![true, true, true],
                 map_size: 97,
                 softness,
                 bias,
@@ -626,14 +660,13 @@ mod tests {
                             want.to_bits(),
                             "light {k}, point {i}: {got} vs {want}"
                         );
-                        if k == 0 {
-                            checked[usize::from(want > 0.0) + usize::from(want >= 1.0)] += 1;
-                        }
+                        checked[k][usize::from(want > 0.0) + usize::from(want >= 1.0)] += 1;
                     }
                 }
             }
         }
-        // Shadowed, partly shadowed and lit points were all among them.
-        assert!(checked.iter().all(|&c| c > 50), "{checked:?}");
+        // Shadowed, partly shadowed and lit points were all among them, for
+        // every light.
+        assert!(checked.iter().flatten().all(|&c| c > 30), "{checked:?}");
     }
 }
