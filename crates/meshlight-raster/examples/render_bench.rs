@@ -7,7 +7,8 @@
 //! file without faces is drawn as a point cloud of 1-pixel splats
 //! (`RENDER_BENCH_POINT_SIZE` sets another diameter). `RENDER_BENCH_SHADOWS=1`
 //! gives the key light shadows (a 2048 map, PCF radius 1; a closed mesh's
-//! maps skip the faces turned from the light).
+//! maps skip the faces turned from the light); `=point` makes it a point
+//! light first (six maps).
 
 use glam::Vec3;
 use meshlight_mesh::{NormalWeighting, PolyMesh, Sphere, tessellate, vertex_normals};
@@ -74,6 +75,17 @@ fn main() {
     ]
     .map(|l| l.to_world(to_world))
     .to_vec();
+    // RENDER_BENCH_SHADOWS=point: the key light is a point light up and to
+    // the right of the eye (a cube map), as in bench/bench_render.py.
+    let shadows_kind = std::env::var("RENDER_BENCH_SHADOWS").ok();
+    let mut lights = lights;
+    if shadows_kind.as_deref() == Some("point") {
+        let at = to_world.transform_point3(Vec3::new(1.5, 2.0, 2.5) - Vec3::new(0.0, 0.0, 4.0));
+        lights[0] = Light {
+            ambient: Vec3::splat(0.25),
+            ..Light::point(at)
+        };
+    }
     let settings = RenderSettings {
         width: w,
         height: h,
@@ -95,7 +107,7 @@ fn main() {
         gamma: 1.0,
         // RENDER_BENCH_SHADOWS=1: the key light casts shadows (a 2048 map,
         // PCF radius 1, the slope-scaled bias), as `shadows = true` does.
-        shadows: std::env::var_os("RENDER_BENCH_SHADOWS").map(|_| Shadows {
+        shadows: shadows_kind.map(|_| Shadows {
             casting: vec![true],
             map_size: 2048,
             softness: 1,
