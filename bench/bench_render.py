@@ -20,7 +20,10 @@ whole process).
 Shadows (issue 17): the 7.2M mesh again under one directional light and
 under one point light, each without and with `shadows = true` (scene files
 written into bench/data), so each shadowed row stands beside its unshadowed
-twin; `shadow_maps` is the time the depth maps took.
+twin; `shadow_maps` is the time the depth maps took. Every row runs once per
+round, so the machine's drift falls on all rows alike; a last table gives
+what shadows add, as the ratio of the medians and the median of each
+round's own ratio.
 """
 import argparse
 import json
@@ -102,14 +105,18 @@ def main():
         for shadows in (False, True):
             label = f"7.2M, one {kind} light" + (", shadows" if shadows else "")
             rows.append((label, big, big_gen, ("--scene", str(scene(kind, shadows)))))
-    for name, path, gen, extra in rows:
-        path = ensure(path, gen)
-        results = {b: [] for b, _ in binaries}
-        for _ in range(args.runs):
+    # Round by round over every row (and binary), so that the machine's
+    # drift falls on all of them alike: a shadowed row and its unshadowed
+    # twin are compared within the same rounds.
+    rows = [(name, ensure(path, gen), extra) for name, path, gen, extra in rows]
+    results = {(name, b): [] for name, _, _ in rows for b, _ in binaries}
+    for _ in range(args.runs):
+        for name, path, extra in rows:
             for b, binary in binaries:
-                results[b].append(run(path, out, binary, extra))
+                results[(name, b)].append(run(path, out, binary, extra))
+    for name, path, extra in rows:
         for b, _ in binaries:
-            rs = results[b]
+            rs = results[(name, b)]
             rss = max(r[2] for r in rs)
             med = lambda k: statistics.median(r[1].get(k, 0.0) for r in rs)
             wall = statistics.median(r[0] for r in rs)
@@ -121,6 +128,19 @@ def main():
             cell = f"| {b} " if args.bin else ""
             print(f"| {name} {cell}| {med('render_ms'):.0f} | {wall:.0f} | {rss:.0f} | {llvm} | {f3d} | {stages} |")
             sys.stdout.flush()
+    # What shadows add (issue 17: at most 1.5x for a directional light, 2x
+    # for a point light): the medians' ratio, and the median of the rounds'
+    # own ratios (each shadowed run over its round's unshadowed one).
+    print()
+    print("| shadows, 7.2M | binary | render_ms ratio (medians) | median of per-round ratios | target |")
+    print("|---|---|---|---|---|")
+    for kind, target in (("directional", 1.5), ("point", 2.0)):
+        plain = f"7.2M, one {kind} light"
+        for b, _ in binaries:
+            p = [r[1]["render_ms"] for r in results[(plain, b)]]
+            q = [r[1]["render_ms"] for r in results[(plain + ", shadows", b)]]
+            per = statistics.median(y / x for x, y in zip(p, q))
+            print(f"| one {kind} light | {b} | {statistics.median(q) / statistics.median(p):.2f} | {per:.2f} | {target} |")
 
 
 if __name__ == "__main__":
