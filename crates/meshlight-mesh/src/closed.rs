@@ -150,6 +150,18 @@ pub(crate) fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
     Pieces { of: parent, count }
 }
 
+/// Each vertex's outgoing edges: for each of its corners, the vertex the
+/// corner's edge runs to (the face's next corner), by a parallel counting
+/// sort (as for the crease), in index-buffer order.
+pub(crate) fn out_edges(n: usize, faces: FaceList<'_>) -> crate::crease::Adjacency {
+    let cface = crate::crease::corner_faces(faces);
+    let next = |c: usize| -> u32 {
+        let face = cface.as_ref().map_or(c / 3, |f| f[c] as usize);
+        crate::crease::neighbours(faces, face, c).1
+    };
+    crate::crease::adjacency(faces.indices(), |v| v, n, next)
+}
+
 /// Whether every edge is shared by two faces running it opposite ways. Each
 /// vertex gets the vertices its outgoing edges run to (a parallel counting
 /// sort, as for the crease). The mesh is closed when no edge runs from a
@@ -162,14 +174,8 @@ fn edges_closed(n: usize, faces: FaceList<'_>) -> bool {
     if idx.is_empty() {
         return false;
     }
-    let cface = crate::crease::corner_faces(faces);
-    // The vertex that corner c's edge runs to: the next corner's.
-    let next = |c: usize| -> u32 {
-        let face = cface.as_ref().map_or(c / 3, |f| f[c] as usize);
-        crate::crease::neighbours(faces, face, c).1
-    };
-    let out = crate::crease::adjacency(idx, |v| v, n, next);
-    let targets = |v: usize| &out.corners[out.offsets[v] as usize..out.offsets[v + 1] as usize];
+    let out = out_edges(n, faces);
+    let targets = |v: usize| out.of(v);
     // Per block of vertices: all good so far, and edges up minus edges down.
     let (good, balance) = (0..n)
         .into_par_iter()

@@ -88,6 +88,14 @@ pub(crate) struct Adjacency {
     pub(crate) corners: Vec<AtomicU32>,
 }
 
+impl Adjacency {
+    /// Candidate `k`'s entries.
+    #[inline]
+    pub(crate) fn of(&self, k: usize) -> &[AtomicU32] {
+        &self.corners[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+}
+
 /// A zeroed vector of atomics.
 fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
     // Zeroed by the allocator (fresh pages come zeroed from the system, so
@@ -718,7 +726,7 @@ fn group(
             let mut corners_here: Vec<u32> = Vec::new();
             for (cand, &v) in (lo..hi).zip(&cands[lo..hi]) {
                 let a = slot_of(cand, v);
-                let slots = &adj.corners[adj.offsets[a] as usize..adj.offsets[a + 1] as usize];
+                let slots = adj.of(a);
                 corners_here.clear();
                 corners_here.extend(slots.iter().map(|c| c.load(Ordering::Relaxed)));
                 let cs = &corners_here[..];

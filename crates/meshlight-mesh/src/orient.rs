@@ -157,19 +157,12 @@ fn consistent_plan(
     faces: FaceList<'_>,
     normals: Option<&[Vec3]>,
 ) -> Option<OrientPlan> {
-    let idx = faces.indices();
     let n = positions.len();
-    let cface = crate::crease::corner_faces(faces);
-    let next = |c: usize| -> u32 {
-        let face = cface.as_ref().map_or(c / 3, |f| f[c] as usize);
-        crate::crease::neighbours(faces, face, c).1
-    };
-    let out = crate::crease::adjacency(idx, |v| v, n, next);
-    drop(cface);
-    let targets = |v: usize| &out.corners[out.offsets[v] as usize..out.offsets[v + 1] as usize];
+    let out = crate::closed::out_edges(n, faces);
+    let targets = |v: usize| out.of(v);
     // Per vertex: its edges out minus twice those running up to a vertex
     // that has the reverse edge: a piece's sum is 0 exactly when every
-    // edge of it has its reverse. i64::MIN marks a repeated edge.
+    // edge of it has its reverse.
     // A plain indexed collect (an `Option<Vec>` collect is unindexed, and
     // slower); a repeated edge is flagged on the side.
     let repeated = std::sync::atomic::AtomicBool::new(false);

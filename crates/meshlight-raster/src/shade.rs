@@ -495,6 +495,13 @@ pub(crate) fn resolve(
     let sw = vis.width as usize;
     // NDC x of sample column xs is (xs + 0.5) * dx - 1.
     let dx = 2.0 / f64::from(vis.width);
+    // A batch of Phong samples: each light's visibility at them, then the
+    // equation.
+    let shade_batch =
+        |sh: &BatchShader, batch: &mut Batch, slots: &[u32; BATCH], samples: &mut [Vec3]| {
+            fill_visible_batch(maps, batch);
+            flush(sh, batch, slots, samples, 0);
+        };
     let mut rgba = vec![0u8; w as usize * h as usize * 4];
     rgba.par_chunks_mut(w as usize * 4)
         .enumerate()
@@ -546,22 +553,19 @@ pub(crate) fn resolve(
                             slots[batch.len] = xs as u32;
                             batch.push(p, n, c);
                             if batch.len == BATCH {
-                                fill_visible_batch(maps, batch);
-                                flush(sh, batch, slots, samples, 0);
+                                shade_batch(sh, batch, slots, samples);
                             }
                         } else {
                             samples[xs] = ctx.eval(t, px, py);
                         }
                     }
                     if batches[0].len > 0 {
-                        fill_visible_batch(maps, &mut batches[0]);
-                        flush(&shader, &mut batches[0], &slot_pair[0], samples, 0);
+                        shade_batch(&shader, &mut batches[0], &slot_pair[0], samples);
                     }
                     if let Some(g) = &ground_shader
                         && batches[1].len > 0
                     {
-                        fill_visible_batch(maps, &mut batches[1]);
-                        flush(g, &mut batches[1], &slot_pair[1], samples, 0);
+                        shade_batch(g, &mut batches[1], &slot_pair[1], samples);
                     }
                     // Each pixel's samples lie side by side in the row; they
                     // are summed in order.

@@ -51,6 +51,19 @@ struct ShadowKey {
     model: Mat4,
 }
 
+impl ShadowKey {
+    /// Every light's map for these settings, of these triangles.
+    fn build(&self, positions: &[glam::Vec3], indices: &[u32]) -> Maps {
+        std::sync::Arc::new(meshlight_raster::build_maps(
+            positions,
+            indices,
+            self.model,
+            &self.lights,
+            &self.shadows,
+        ))
+    }
+}
+
 /// Every light's CPU shadow map for one frame (`None`: a light without).
 type Maps = std::sync::Arc<Vec<Option<ShadowMap>>>;
 
@@ -620,12 +633,10 @@ impl Viewer {
                 }
             };
             let (tx, rx) = std::sync::mpsc::channel();
-            let (lights, shadows, model) = (key.lights.clone(), key.shadows.clone(), key.model);
+            let for_thread = key.clone();
             std::thread::spawn(move || {
                 let (positions, indices) = &*casters;
-                let maps =
-                    meshlight_raster::build_maps(positions, indices, model, &lights, &shadows);
-                let _ = tx.send(std::sync::Arc::new(maps));
+                let _ = tx.send(for_thread.build(positions, indices));
             });
             work.running = Some((key, rx));
         }
@@ -649,13 +660,7 @@ impl Viewer {
             return maps;
         }
         let tri = &m.loaded.prepared.tri;
-        let maps = std::sync::Arc::new(meshlight_raster::build_maps(
-            &tri.positions,
-            &tri.indices,
-            key.model,
-            &key.lights,
-            &key.shadows,
-        ));
+        let maps = key.build(&tri.positions, &tri.indices);
         work.done = Some((key, maps.clone()));
         maps
     }
