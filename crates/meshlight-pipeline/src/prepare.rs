@@ -66,6 +66,7 @@ pub fn primitive(mesh: &PolyMesh, scene: &Scene) -> Result<Primitive, PipelineEr
 }
 
 /// A mesh ready to draw any number of frames.
+#[derive(Clone)]
 pub struct Prepared {
     /// The triangles, with the vertex attributes they carry.
     pub tri: TriMesh,
@@ -89,6 +90,7 @@ pub struct Prepared {
 }
 
 /// What preparing the mesh did, for the user.
+#[derive(Clone)]
 pub struct PrepareReport {
     /// Faces in, triangles out, and the degenerate faces dropped.
     pub tessellation: TessellationReport,

@@ -87,8 +87,9 @@ pub struct Loaded {
     pub name: String,
     /// The polygons as read, kept to recompute normals from.
     pub poly: Arc<PolyMesh>,
-    /// The mesh ready to draw in every shading mode.
-    pub prepared: Prepared,
+    /// The mesh ready to draw in every shading mode, shared with the
+    /// thread that builds the inspector's shadow maps.
+    pub prepared: Arc<Prepared>,
     /// The reader's warnings, in words.
     pub warnings: Vec<String>,
     /// Reading and building the mesh, milliseconds.
@@ -304,7 +305,7 @@ fn load(
     Ok(Loaded {
         name,
         poly: Arc::new(poly),
-        prepared,
+        prepared: Arc::new(prepared),
         warnings: warnings
             .iter()
             .map(ToString::to_string)

@@ -67,9 +67,6 @@ impl ShadowKey {
 /// Every light's CPU shadow map for one frame (`None`: a light without).
 type Maps = std::sync::Arc<Vec<Option<ShadowMap>>>;
 
-/// A mesh's positions and triangles, shared with a thread building maps.
-type Casters = std::sync::Arc<(Vec<glam::Vec3>, Vec<u32>)>;
-
 /// The inspector's CPU shadow maps: the last ones built, and the build in
 /// flight on its own thread (a big mesh's maps take a few hundred
 /// milliseconds, and with lights that move with the camera every frame of
@@ -80,8 +77,6 @@ struct ShadowWork {
     done: Option<(ShadowKey, Maps)>,
     /// The build in flight: what for, and where its maps arrive.
     running: Option<(ShadowKey, std::sync::mpsc::Receiver<Maps>)>,
-    /// The triangles of one generation, shared with the building threads.
-    casters: Option<(u64, Casters)>,
 }
 
 impl ShadowWork {
@@ -523,7 +518,7 @@ impl Viewer {
                         Ok((prepared, ms)) => {
                             self.generations += 1;
                             m.generation = self.generations;
-                            m.loaded.prepared = prepared;
+                            m.loaded.prepared = std::sync::Arc::new(prepared);
                             // Prepared afresh, without the ground.
                             m.ground = None;
                             m.loaded.normals = normals;
@@ -575,10 +570,10 @@ impl Viewer {
     /// changed mesh is a new generation (the front end uploads it again).
     /// Point clouds get none, as in `meshlight render`. Whether it changed.
     pub fn sync_ground(&mut self) -> bool {
-        let Some(m) = &mut self.mesh else {
+        let Some(m) = &self.mesh else {
             return false;
         };
-        let prepared = &mut m.loaded.prepared;
+        let prepared = &m.loaded.prepared;
         if prepared.primitive != meshlight_pipeline::Primitive::Triangles {
             return false;
         }
@@ -595,6 +590,14 @@ impl Viewer {
         if want == m.ground {
             return false;
         }
+        // A shadow map build in flight shares the mesh; once it is over
+        // (its thread lets go of the mesh before its maps arrive), the
+        // mesh changes in place, with no copy.
+        self.wait_for_shadow_build();
+        let Some(m) = &mut self.mesh else {
+            return false;
+        };
+        let prepared = std::sync::Arc::make_mut(&mut m.loaded.prepared);
         meshlight_pipeline::remove_ground(prepared);
         if want.is_some() {
             meshlight_pipeline::add_ground(prepared, &self.scene);
@@ -604,6 +607,16 @@ impl Viewer {
         m.generation = self.generations;
         self.picked = None;
         true
+    }
+
+    /// Waits for the shadow map build in flight, if any, and keeps its maps.
+    fn wait_for_shadow_build(&self) {
+        let mut work = self.shadow_work();
+        if let Some((k, rx)) = work.running.take()
+            && let Ok(maps) = rx.recv()
+        {
+            work.done = Some((k, maps));
+        }
     }
 
     /// Each light's shadow map as the CPU renderer draws it for these
@@ -623,20 +636,15 @@ impl Viewer {
             return Some(maps);
         }
         if work.running.is_none() {
-            let casters = match &work.casters {
-                Some((g, c)) if *g == m.generation => c.clone(),
-                _ => {
-                    let tri = &m.loaded.prepared.tri;
-                    let c = std::sync::Arc::new((tri.positions.clone(), tri.indices.clone()));
-                    work.casters = Some((m.generation, c.clone()));
-                    c
-                }
-            };
+            // The thread shares the mesh (no copy of its triangles), and
+            // lets go of it before the maps arrive: see `prepared_mut`.
+            let casters = m.loaded.prepared.clone();
             let (tx, rx) = std::sync::mpsc::channel();
             let for_thread = key.clone();
             std::thread::spawn(move || {
-                let (positions, indices) = &*casters;
-                let _ = tx.send(for_thread.build(positions, indices));
+                let maps = for_thread.build(&casters.tri.positions, &casters.tri.indices);
+                drop(casters);
+                let _ = tx.send(maps);
             });
             work.running = Some((key, rx));
         }
@@ -650,12 +658,8 @@ impl Viewer {
         let Some((m, key)) = self.shadow_key(s) else {
             return Maps::default();
         };
+        self.wait_for_shadow_build();
         let mut work = self.shadow_work();
-        if let Some((k, rx)) = work.running.take()
-            && let Ok(maps) = rx.recv()
-        {
-            work.done = Some((k, maps));
-        }
         if let Some(maps) = work.ready(&key) {
             return maps;
         }

@@ -769,10 +769,30 @@ fn the_ground_toggles_and_the_inspector_shows_each_lights_visibility() {
             .0
             .shadows_pending
     );
+    // A build in flight shares the mesh with its thread (no copy of it):
+    // taking the ground off meanwhile waits for the build, then changes
+    // the mesh in place. A big map keeps the build going long enough.
+    v.scene.render.shadow_map_size = 4096;
+    if let Some(l) = v.scene.lights.as_mut() {
+        l[0].direction = [0.0, -1.0, 0.2];
+    }
+    assert!(
+        v.inspection(&v.settings().unwrap())
+            .expect("inspection")
+            .0
+            .shadows_pending
+    );
+    let shared = std::sync::Arc::as_ptr(&v.mesh.as_ref().unwrap().loaded.prepared);
     // The ground comes off again: the mesh as it was.
     v.scene.render.ground = false;
     assert!(v.poll_jobs().changed);
     let m = v.mesh.as_ref().unwrap();
+    assert!(
+        std::sync::Arc::as_ptr(&m.loaded.prepared) == shared,
+        "the mesh was copied"
+    );
+    assert_eq!(std::sync::Arc::strong_count(&m.loaded.prepared), 1);
+    assert!(!v.shadows_pending());
     assert_eq!(m.loaded.prepared.tri.triangle_count(), triangles);
     assert_eq!(m.loaded.prepared.tri.positions.len(), vertices);
     assert!(v.settings().unwrap().cull);
