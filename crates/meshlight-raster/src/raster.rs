@@ -304,7 +304,10 @@ struct EdgeSetup {
 
 /// The edge functions of `s` in rows `band.0..band.1`; `None` when it covers
 /// no sample centre there.
-#[inline]
+// Inlined into both rasterizers: most triangles of a big mesh cover a
+// sample or two, and returning the set-up by value cost as much as
+// computing it.
+#[inline(always)]
 fn edge_setup(s: &Setup, w: u32, h: u32, band: (u32, u32)) -> Option<EdgeSetup> {
     let (px0, px1, py0, py1) = pixel_box(&s.x, &s.y, w, h)?;
     let (py0, py1) = (py0.max(band.0), py1.min(band.1 - 1));
@@ -410,7 +413,7 @@ fn raster_triangle(
     };
     let wu = w as usize;
     let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
-    if simd && extent(&s.x) <= SMALL && extent(&s.y) <= SMALL {
+    if simd && px1 - px0 >= LANES_FROM && extent(&s.x) <= SMALL && extent(&s.y) <= SMALL {
         let edges = Edges {
             a: a.map(|v| v as i32),
             row: row.map(|v| v as i32),
@@ -453,6 +456,11 @@ fn raster_triangle(
         }
     }
 }
+
+/// The least width of a sample box, less one, that [`lanes`] rasterizes:
+/// for a box a sample or two wide (most triangles of a big mesh) the
+/// scalar loop is cheaper than setting up the lanes.
+const LANES_FROM: u32 = 2;
 
 /// The largest side, in grid units, of a triangle that [`lanes`] rasterizes:
 /// its edge functions stay far inside the i32 range (|a|, |b| and the
@@ -911,7 +919,7 @@ mod tests {
                 let Some((s, _)) = orient(x, y, z) else {
                     continue;
                 };
-                if extent_small(&s) {
+                if takes_lanes(&s, w, h) {
                     lanes_seen += 1;
                 }
                 let id = (case * 16 + t) as u32;
@@ -926,7 +934,7 @@ mod tests {
             );
         }
         assert!(
-            lanes_seen > 3000,
+            lanes_seen > 1500,
             "only {lanes_seen} triangles took the lanes"
         );
     }
@@ -1057,8 +1065,12 @@ mod tests {
         }
     }
 
-    fn extent_small(s: &Setup) -> bool {
+    /// Whether [`raster_triangle`] gives `s` to the lanes (a box at least
+    /// `LANES_FROM + 1` samples wide, of a small triangle).
+    fn takes_lanes(s: &Setup, w: u32, h: u32) -> bool {
         let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
-        extent(&s.x) <= SMALL && extent(&s.y) <= SMALL
+        pixel_box(&s.x, &s.y, w, h).is_some_and(|(x0, x1, _, _)| x1 - x0 >= LANES_FROM)
+            && extent(&s.x) <= SMALL
+            && extent(&s.y) <= SMALL
     }
 }
