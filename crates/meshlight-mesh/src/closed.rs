@@ -113,15 +113,20 @@ pub(crate) fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
     // order (stored meshes keep neighbours close, so this stays in cache).
     let mut parent: Vec<u32> = (0..n as u32).collect();
     let mut used = vec![false; n];
+    // The first corner's root is kept across the face: after a join it is
+    // the smaller of the two roots, the new root (every piece's root ends
+    // as its smallest vertex, whatever the order of the joins).
     let mut join = |face: &[u32]| {
         let Some(&first) = face.first() else { return };
         used[first as usize] = true;
+        let mut a = find(&mut parent, first);
         for &v in &face[1..] {
             used[v as usize] = true;
-            let (a, b) = (find(&mut parent, first), find(&mut parent, v));
+            let b = find(&mut parent, v);
             if a != b {
                 let (lo, hi) = if a < b { (a, b) } else { (b, a) };
                 parent[hi as usize] = lo;
+                a = lo;
             }
         }
     };
@@ -154,12 +159,15 @@ pub(crate) fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
 /// corner's edge runs to (the face's next corner), by a parallel counting
 /// sort (as for the crease), in index-buffer order.
 pub(crate) fn out_edges(n: usize, faces: FaceList<'_>) -> crate::crease::Adjacency {
-    let cface = crate::crease::corner_faces(faces);
-    let next = |c: usize| -> u32 {
-        let face = cface.as_ref().map_or(c / 3, |f| f[c] as usize);
-        crate::crease::neighbours(faces, face, c).1
+    let idx = faces.indices();
+    let Some(cface) = crate::crease::corner_faces(faces) else {
+        // Triangles: the next corner is found from the corner alone (this
+        // runs once per corner).
+        let next = |c: usize| idx[if c % 3 == 2 { c - 2 } else { c + 1 }];
+        return crate::crease::adjacency(idx, |v| v, n, next);
     };
-    crate::crease::adjacency(faces.indices(), |v| v, n, next)
+    let next = |c: usize| crate::crease::neighbours(faces, cface[c] as usize, c).1;
+    crate::crease::adjacency(idx, |v| v, n, next)
 }
 
 /// Whether every edge is shared by two faces running it opposite ways. Each
