@@ -9,7 +9,9 @@ tables.
    Stanford bunny, 69,451 triangles, as binary PLY) at 256x256, in files per
    second, against PyVista off-screen and trimesh's `save_image` (each when
    it is installed and runs here; they are timed on fewer files, one
-   plotter reused, which favours them).
+   plotter reused, which favours them). Every round runs every tool once,
+   and the table gives the median rate and the median of the rounds' own
+   ratios.
 
     target/py-venv/bin/python bench/bench_py.py [--runs N] [--files 200] [--anchor-files 10]
 
@@ -124,56 +126,75 @@ def thumbs_inputs(n):
 
 
 def thumbs_table(args):
+    """Each round times every tool once (meshlight's batch, then each
+    anchor), so this machine's drift falls on all of them alike; the table
+    gives the median rate over the rounds and the median of each round's
+    own ratio."""
     import meshlight
 
     paths = thumbs_inputs(args.files)
-    rows = []
-    out = pathlib_tmp()
-    t = time.perf_counter()
-    recs = meshlight.render_files(paths, out / "ml", size=(256, 256))
-    took = time.perf_counter() - t
-    assert all(r["ok"] for r in recs)
-    rows.append((f"meshlight.render_files ({len(paths)} files, {meshlight.get_num_threads()} threads)", len(paths) / took))
     few = paths[: args.anchor_files]
+    out = pathlib_tmp()
+
+    def ml():
+        recs = meshlight.render_files(paths, out / "ml", size=(256, 256))
+        assert all(r["ok"] for r in recs)
+        return len(paths)
+
+    tools = [(f"meshlight.render_files ({len(paths)} files, {meshlight.get_num_threads()} threads)", ml)]
+    notes = []
     try:
         import pyvista as pv
 
         pv.OFF_SCREEN = True
         t0 = time.perf_counter()
         pl = pv.Plotter(off_screen=True, window_size=(256, 256))
-        first = None
-        for k, p in enumerate(few):
-            if k == 1:
-                t = time.perf_counter()
-            pl.clear()
-            pl.add_mesh(pv.read(str(p)), smooth_shading=True)
-            pl.reset_camera()
-            pl.screenshot(str(out / f"pv{k}.png"))
-            if first is None:
-                first = time.perf_counter() - t0
-        took = time.perf_counter() - t
-        pl.close()
+        pl.add_mesh(pv.read(str(few[0])), smooth_shading=True)
+        pl.reset_camera()
+        pl.screenshot(str(out / "pv-first.png"))
+        first = time.perf_counter() - t0
+
+        def pyvista():
+            for k, p in enumerate(few):
+                pl.clear()
+                pl.add_mesh(pv.read(str(p)), smooth_shading=True)
+                pl.reset_camera()
+                pl.screenshot(str(out / f"pv{k}.png"))
+            return len(few)
+
         # The rate after the first frame (its context set-up not counted),
         # which favours PyVista.
-        rows.append(
-            (f"pyvista off-screen ({len(few) - 1} files after a first of {first:.2f} s)", (len(few) - 1) / took)
-        )
+        tools.append((f"pyvista off-screen ({len(few)} files, after a first of {first:.2f} s)", pyvista))
     except Exception as e:  # not installed, or no off-screen context here
-        rows.append((f"pyvista: {type(e).__name__}: {str(e)[:60]}", float("nan")))
+        notes.append(f"pyvista: {type(e).__name__}: {str(e)[:60]}")
     try:
         import trimesh
 
-        t = time.perf_counter()
-        for k, p in enumerate(few):
-            png = trimesh.load(str(p), process=False).scene().save_image(resolution=(256, 256))
-            (out / f"tm{k}.png").write_bytes(png)
-        rows.append((f"trimesh save_image ({len(few)} files)", len(few) / (time.perf_counter() - t)))
+        def tm():
+            for k, p in enumerate(few):
+                png = trimesh.load(str(p), process=False).scene().save_image(resolution=(256, 256))
+                (out / f"tm{k}.png").write_bytes(png)
+            return len(few)
+
+        tm_first = few[:1]
+        trimesh.load(str(tm_first[0]), process=False).scene().save_image(resolution=(256, 256))
+        tools.append((f"trimesh save_image ({len(few)} files)", tm))
     except Exception as e:
-        rows.append((f"trimesh: {type(e).__name__}: {str(e)[:60]}", float("nan")))
+        notes.append(f"trimesh: {type(e).__name__}: {str(e)[:60]}")
+    rates = [[] for _ in tools]
+    for _ in range(args.runs):
+        for k, (_, f) in enumerate(tools):
+            t = time.perf_counter()
+            n = f()
+            rates[k].append(n / (time.perf_counter() - t))
     shutil.rmtree(out, ignore_errors=True)
-    print(f"{'thumbnails at 256x256':72} {'files/s':>10} {'meshlight x':>12}")
-    for name, rate in rows:
-        print(f"{name:72} {rate:10.1f} {rows[0][1] / rate:12.1f}")
+    print(f"{'thumbnails at 256x256, ' + str(args.runs) + ' rounds':72} {'files/s':>10} {'meshlight x':>12} {'per round':>10}")
+    ours = rates[0]
+    for (name, _), r in zip(tools, rates):
+        per_round = statistics.median(a / b for a, b in zip(ours, r))
+        print(f"{name:72} {statistics.median(r):10.1f} {statistics.median(ours) / statistics.median(r):12.1f} {per_round:10.1f}")
+    for n in notes:
+        print(f"{n:72} {'nan':>10} {'nan':>12}")
 
 
 def pathlib_tmp():
