@@ -637,7 +637,7 @@ impl Viewer {
         }
         if work.running.is_none() {
             // The thread shares the mesh (no copy of its triangles), and
-            // lets go of it before the maps arrive: see `prepared_mut`.
+            // lets go of it before the maps arrive: see `sync_ground`.
             let casters = m.loaded.prepared.clone();
             let (tx, rx) = std::sync::mpsc::channel();
             let for_thread = key.clone();
