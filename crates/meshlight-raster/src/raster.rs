@@ -412,8 +412,7 @@ fn raster_triangle(
         return;
     };
     let wu = w as usize;
-    let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
-    if simd && px1 - px0 >= LANES_FROM && extent(&s.x) <= SMALL && extent(&s.y) <= SMALL {
+    if simd && takes_lanes(s, px0, px1) {
         let edges = Edges {
             a: a.map(|v| v as i32),
             row: row.map(|v| v as i32),
@@ -461,6 +460,15 @@ fn raster_triangle(
 /// for a box a sample or two wide (most triangles of a big mesh) the
 /// scalar loop is cheaper than setting up the lanes.
 const LANES_FROM: u32 = 2;
+
+/// Whether [`raster_triangle`] gives `s`, whose sample box spans columns
+/// `px0..=px1`, to [`lanes`]: a box at least `LANES_FROM + 1` samples wide,
+/// of a triangle at most [`SMALL`] across.
+#[inline]
+fn takes_lanes(s: &Setup, px0: u32, px1: u32) -> bool {
+    let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
+    px1 - px0 >= LANES_FROM && extent(&s.x) <= SMALL && extent(&s.y) <= SMALL
+}
 
 /// The largest side, in grid units, of a triangle that [`lanes`] rasterizes:
 /// its edge functions stay far inside the i32 range (|a|, |b| and the
@@ -919,7 +927,8 @@ mod tests {
                 let Some((s, _)) = orient(x, y, z) else {
                     continue;
                 };
-                if takes_lanes(&s, w, h) {
+                if pixel_box(&s.x, &s.y, w, h).is_some_and(|(x0, x1, _, _)| takes_lanes(&s, x0, x1))
+                {
                     lanes_seen += 1;
                 }
                 let id = (case * 16 + t) as u32;
@@ -1063,14 +1072,5 @@ mod tests {
                 assert!(covered > 500, "face {k}: {covered} samples covered");
             }
         }
-    }
-
-    /// Whether [`raster_triangle`] gives `s` to the lanes (a box at least
-    /// `LANES_FROM + 1` samples wide, of a small triangle).
-    fn takes_lanes(s: &Setup, w: u32, h: u32) -> bool {
-        let extent = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
-        pixel_box(&s.x, &s.y, w, h).is_some_and(|(x0, x1, _, _)| x1 - x0 >= LANES_FROM)
-            && extent(&s.x) <= SMALL
-            && extent(&s.y) <= SMALL
     }
 }

@@ -53,10 +53,10 @@ struct ShadowKey {
 
 impl ShadowKey {
     /// Every light's map for these settings, of these triangles.
-    fn build(&self, positions: &[glam::Vec3], indices: &[u32]) -> Maps {
+    fn build(&self, tri: &meshlight_mesh::TriMesh) -> Maps {
         std::sync::Arc::new(meshlight_raster::build_maps(
-            positions,
-            indices,
+            &tri.positions,
+            &tri.indices,
             self.model,
             &self.lights,
             &self.shadows,
@@ -642,7 +642,7 @@ impl Viewer {
             let (tx, rx) = std::sync::mpsc::channel();
             let for_thread = key.clone();
             std::thread::spawn(move || {
-                let maps = for_thread.build(&casters.tri.positions, &casters.tri.indices);
+                let maps = for_thread.build(&casters.tri);
                 drop(casters);
                 let _ = tx.send(maps);
             });
@@ -663,8 +663,7 @@ impl Viewer {
         if let Some(maps) = work.ready(&key) {
             return maps;
         }
-        let tri = &m.loaded.prepared.tri;
-        let maps = key.build(&tri.positions, &tri.indices);
+        let maps = key.build(&m.loaded.prepared.tri);
         work.done = Some((key, maps.clone()));
         maps
     }
