@@ -302,18 +302,58 @@ struct EdgeSetup {
     z: [f32; 3],
 }
 
-/// The edge functions of `s` in rows `band.0..band.1`; `None` when it covers
-/// no sample centre there.
+/// The samples of `s` in rows `band.0..band.1` (columns `px0..=px1`, rows
+/// `py0..=py1`); `None` when its box holds no sample centre there.
+#[inline(always)]
+fn sample_box(s: &Setup, w: u32, h: u32, band: (u32, u32)) -> Option<(u32, u32, u32, u32)> {
+    let (px0, px1, py0, py1) = pixel_box(&s.x, &s.y, w, h)?;
+    let (py0, py1) = (py0.max(band.0), py1.min(band.1 - 1));
+    (py0 <= py1).then_some((px0, px1, py0, py1))
+}
+
+/// Whether edge `k` of `s` (from vertex `k` to the next) is a top or a left
+/// edge, whose samples belong to the triangle (the fill rule).
+#[inline(always)]
+fn top_left(s: &Setup, k: usize) -> bool {
+    let j = if k == 2 { 0 } else { k + 1 };
+    let (dx, dy) = (s.x[j] - s.x[k], s.y[j] - s.y[k]);
+    (dy == 0 && dx > 0) || dy < 0
+}
+
+/// A triangle whose box holds one sample centre, `(px, py)`: its depth there
+/// when it covers it, `None` otherwise. The same edge functions, fill rule
+/// and depth arithmetic as the loop of [`raster_triangle`], so the same
+/// result, without setting up the steps (most triangles of a big mesh have
+/// such a box). The fill rule is only asked about an edge through the
+/// sample, which is rare.
+#[inline(always)]
+fn one_sample(s: &Setup, px: u32, py: u32) -> Option<f32> {
+    let (sx, sy) = (i64::from(px) * SUB + HALF, i64::from(py) * SUB + HALF);
+    let mut u = [0i64; 3];
+    for (k, u) in u.iter_mut().enumerate() {
+        let j = if k == 2 { 0 } else { k + 1 };
+        *u = (s.y[k] - s.y[j]) * (sx - s.x[k]) + (s.x[j] - s.x[k]) * (sy - s.y[k]);
+    }
+    if (u[0] | u[1] | u[2]) < 0 {
+        return None;
+    }
+    if (u[0] == 0 && !top_left(s, 0))
+        || (u[1] == 0 && !top_left(s, 1))
+        || (u[2] == 0 && !top_left(s, 2))
+    {
+        return None;
+    }
+    let inv_area = 1.0 / s.area as f32;
+    let (z0, z1, z2) = (s.z[0] * inv_area, s.z[1] * inv_area, s.z[2] * inv_area);
+    Some(u[1] as f32 * z0 + u[2] as f32 * z1 + u[0] as f32 * z2)
+}
+
+/// The edge functions of `s` over its sample box `(px0, px1, py0, py1)`.
 // Inlined into both rasterizers: most triangles of a big mesh cover a
 // sample or two, and returning the set-up by value cost as much as
 // computing it.
 #[inline(always)]
-fn edge_setup(s: &Setup, w: u32, h: u32, band: (u32, u32)) -> Option<EdgeSetup> {
-    let (px0, px1, py0, py1) = pixel_box(&s.x, &s.y, w, h)?;
-    let (py0, py1) = (py0.max(band.0), py1.min(band.1 - 1));
-    if py0 > py1 {
-        return None;
-    }
+fn edge_setup(s: &Setup, (px0, px1, py0, py1): (u32, u32, u32, u32)) -> EdgeSetup {
     // Edge k runs from vertex k to vertex k+1; E >= 0 inside. On an edge, a
     // sample belongs to the triangle only for a top or left edge (bias 0);
     // other edges need E > 0 (bias -1).
@@ -327,12 +367,11 @@ fn edge_setup(s: &Setup, w: u32, h: u32, band: (u32, u32)) -> Option<EdgeSetup> 
         let (dx, dy) = (s.x[j] - s.x[k], s.y[j] - s.y[k]);
         a[k] = -dy;
         b[k] = dx;
-        let top_left = (dy == 0 && dx > 0) || dy < 0;
-        bias[k] = if top_left { 0 } else { -1 };
+        bias[k] = if top_left(s, k) { 0 } else { -1 };
         row[k] = a[k] * (sx0 - s.x[k]) + b[k] * (sy0 - s.y[k]) + bias[k];
     }
     let inv_area = 1.0 / s.area as f32;
-    Some(EdgeSetup {
+    EdgeSetup {
         px0,
         px1,
         py0,
@@ -342,7 +381,7 @@ fn edge_setup(s: &Setup, w: u32, h: u32, band: (u32, u32)) -> Option<EdgeSetup> 
         row,
         bias,
         z: [s.z[0] * inv_area, s.z[1] * inv_area, s.z[2] * inv_area],
-    })
+    }
 }
 
 /// [`raster_triangle`] for a depth map alone: the same samples and the same
@@ -351,9 +390,20 @@ fn edge_setup(s: &Setup, w: u32, h: u32, band: (u32, u32)) -> Option<EdgeSetup> 
 /// its bits do; a negative, above-1 or NaN depth has bits above 1's, so it
 /// never lands).
 fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32]) {
-    let Some(t) = edge_setup(s, w, h, (0, h)) else {
+    let Some(bx) = sample_box(s, w, h, (0, h)) else {
         return;
     };
+    if bx.0 == bx.1 && bx.2 == bx.3 {
+        if let Some(z) = one_sample(s, bx.0, bx.2) {
+            let bits = z.to_bits();
+            let slot = &depth[bx.2 as usize * w as usize + bx.0 as usize];
+            if bits < slot.load(Ordering::Relaxed) {
+                slot.fetch_min(bits, Ordering::Relaxed);
+            }
+        }
+        return;
+    }
+    let t = edge_setup(s, bx);
     let [z0, z1, z2] = t.z;
     let mut row = t.row;
     let wu = w as usize;
@@ -384,8 +434,9 @@ fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32]) {
 }
 
 /// Rasterizes one snapped triangle into a band (rows `y0..y1` of the image,
-/// stored from row `y0`), writing `id` where it is strictly nearer; small
-/// triangles go through [`lanes`] when `simd` (the tests turn it off).
+/// stored from row `y0`), writing `id` where it is strictly nearer. When
+/// `fast` (the tests turn it off to compare), a box of one sample goes
+/// through [`one_sample`] and small triangles through [`lanes`].
 #[allow(clippy::too_many_arguments)]
 fn raster_triangle(
     s: &Setup,
@@ -395,9 +446,23 @@ fn raster_triangle(
     band: (u32, u32),
     ids: &mut [u32],
     depth: &mut [f32],
-    simd: bool,
+    fast: bool,
 ) {
-    let Some(EdgeSetup {
+    let Some(bx) = sample_box(s, w, h, band) else {
+        return;
+    };
+    let wu = w as usize;
+    if fast && bx.0 == bx.1 && bx.2 == bx.3 {
+        if let Some(z) = one_sample(s, bx.0, bx.2) {
+            let i = (bx.2 - band.0) as usize * wu + bx.0 as usize;
+            if (z >= 0.0) & (z < depth[i]) {
+                depth[i] = z;
+                ids[i] = id;
+            }
+        }
+        return;
+    }
+    let EdgeSetup {
         px0,
         px1,
         py0,
@@ -407,12 +472,8 @@ fn raster_triangle(
         mut row,
         bias,
         z: [z0, z1, z2],
-    }) = edge_setup(s, w, h, band)
-    else {
-        return;
-    };
-    let wu = w as usize;
-    if simd && takes_lanes(s, px0, px1) {
+    } = edge_setup(s, bx);
+    if fast && takes_lanes(s, px0, px1) {
         let edges = Edges {
             a: a.map(|v| v as i32),
             row: row.map(|v| v as i32),
@@ -945,6 +1006,52 @@ mod tests {
         assert!(
             lanes_seen > 1500,
             "only {lanes_seen} triangles took the lanes"
+        );
+    }
+
+    #[test]
+    fn a_box_of_one_sample_matches_the_loop_on_edges_through_its_centre() {
+        // Triangles a sample or two across with their vertices on a grid of
+        // half samples, so their edges often run through a sample centre
+        // and the fill rule decides: the one-sample path keeps exactly the
+        // loop's samples, ids and depths.
+        let (w, h) = (9u32, 7u32);
+        let n = (w * h) as usize;
+        let mut rng = Rng(0x853c_49e6_748f_ea9b);
+        let (mut single, mut on_edge) = (0, 0);
+        for case in 0..600 {
+            let (mut ids_a, mut ids_b) = (vec![EMPTY; n], vec![EMPTY; n]);
+            let (mut depth_a, mut depth_b) = (vec![1.0f32; n], vec![1.0f32; n]);
+            for t in 0..10 {
+                let (cx, cy) = (rng.below(2 * i64::from(w)), rng.below(2 * i64::from(h)));
+                let x = [0; 3].map(|_| (cx + rng.below(5) - 2) * HALF);
+                let y = [0; 3].map(|_| (cy + rng.below(5) - 2) * HALF);
+                let z = [0; 3].map(|_| rng.below(1000) as f32 / 900.0 - 0.05);
+                let Some((s, _)) = orient(x, y, z) else {
+                    continue;
+                };
+                if let Some(bx) = sample_box(&s, w, h, (0, h))
+                    && bx.0 == bx.1
+                    && bx.2 == bx.3
+                {
+                    single += 1;
+                    let e = edge_setup(&s, bx);
+                    on_edge += usize::from((0..3).any(|k| e.row[k] == e.bias[k]));
+                }
+                let id = (case * 16 + t) as u32;
+                raster_triangle(&s, id, w, h, (0, h), &mut ids_a, &mut depth_a, true);
+                raster_triangle(&s, id, w, h, (0, h), &mut ids_b, &mut depth_b, false);
+            }
+            assert_eq!(ids_a, ids_b, "case {case}");
+            assert_eq!(
+                depth_a.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                depth_b.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                "case {case}"
+            );
+        }
+        assert!(
+            single > 500 && on_edge > 200,
+            "{single} one-sample boxes, {on_edge} on an edge"
         );
     }
 
