@@ -101,6 +101,12 @@ pub(crate) struct Pieces {
 }
 
 pub(crate) fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
+    pieces_with(n, faces, |_| {})
+}
+
+/// [`pieces`], handing each face to `visit` in order on the way (a sum
+/// over the faces rides along with the union-find's own pass over them).
+pub(crate) fn pieces_with(n: usize, faces: FaceList<'_>, mut visit: impl FnMut(&[u32])) -> Pieces {
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
             let up = p[p[x as usize] as usize];
@@ -117,6 +123,7 @@ pub(crate) fn pieces(n: usize, faces: FaceList<'_>) -> Pieces {
     // the smaller of the two roots, the new root (every piece's root ends
     // as its smallest vertex, whatever the order of the joins).
     let mut join = |face: &[u32]| {
+        visit(face);
         let Some(&first) = face.first() else { return };
         used[first as usize] = true;
         let mut a = find(&mut parent, first);

@@ -166,54 +166,49 @@ fn consistent_plan(
     // A plain indexed collect (an `Option<Vec>` collect is unindexed, and
     // slower); a repeated edge is flagged on the side.
     let repeated = std::sync::atomic::AtomicBool::new(false);
-    // The whole mesh's volume and vote, beside the pieces: for a mesh of
-    // one piece (the common case) they are its sums, with no pass after the
-    // pieces are known.
-    let whole = || {
-        (0..faces.len())
-            .into_par_iter()
-            .with_min_len(1 << 14)
-            .map(|f| {
-                let face = faces.face(f);
-                let v = normals.map_or(0.0, |nv| vote(positions, nv, face));
-                (face_volume(positions, face), v)
-            })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+    // The whole mesh's volume and vote, summed in the pieces' own pass over
+    // the faces (in order, so the same sums on any number of threads): for a
+    // mesh of one piece (the common case) they are its sums, with no pass
+    // after the pieces are known.
+    let pieces_and_whole = || {
+        let (mut volume, mut votes) = (0.0f64, 0.0f64);
+        let pieces = crate::closed::pieces_with(n, faces, |face| {
+            volume += face_volume(positions, face);
+            if let Some(nv) = normals {
+                votes += vote(positions, nv, face);
+            }
+        });
+        (pieces, (volume, votes))
     };
-    let ((edges, pieces), whole) = rayon::join(
+    // The pieces (one core) beside the edges (the others).
+    let (edges, (pieces, whole)) = rayon::join(
         || {
-            rayon::join(
-                || {
-                    (0..n)
-                        .into_par_iter()
-                        .with_min_len(1 << 12)
-                        .map(|a| {
-                            let mine = targets(a);
-                            let mut open = 0i32;
-                            for (i, b) in mine.iter().enumerate() {
-                                let b = b.load(Relaxed);
-                                if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b)
-                                {
-                                    repeated.store(true, Relaxed);
-                                    return 0;
-                                }
-                                open += 1;
-                                if b as usize > a
-                                    && targets(b as usize)
-                                        .iter()
-                                        .any(|o| o.load(Relaxed) as usize == a)
-                                {
-                                    open -= 2;
-                                }
-                            }
-                            open
-                        })
-                        .collect::<Vec<i32>>()
-                },
-                || crate::closed::pieces(n, faces),
-            )
+            (0..n)
+                .into_par_iter()
+                .with_min_len(1 << 12)
+                .map(|a| {
+                    let mine = targets(a);
+                    let mut open = 0i32;
+                    for (i, b) in mine.iter().enumerate() {
+                        let b = b.load(Relaxed);
+                        if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b) {
+                            repeated.store(true, Relaxed);
+                            return 0;
+                        }
+                        open += 1;
+                        if b as usize > a
+                            && targets(b as usize)
+                                .iter()
+                                .any(|o| o.load(Relaxed) as usize == a)
+                        {
+                            open -= 2;
+                        }
+                    }
+                    open
+                })
+                .collect::<Vec<i32>>()
         },
-        whole,
+        pieces_and_whole,
     );
     if repeated.into_inner() {
         return None;
