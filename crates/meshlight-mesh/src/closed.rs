@@ -181,41 +181,69 @@ pub(crate) fn out_edges(n: usize, faces: FaceList<'_>) -> crate::crease::Adjacen
 /// vertex gets the vertices its outgoing edges run to (a parallel counting
 /// sort, as for the crease). The mesh is closed when no edge runs from a
 /// vertex to itself, no vertex has two edges to the same vertex, every edge
-/// a -> b with a < b has exactly one edge b -> a, and there are as many edges
-/// running down as up (so every downward edge is one of those).
+/// a -> b with a < b has its edge b -> a, and there are as many edges
+/// running down as up (so every downward edge is one of those): see
+/// [`out_counts`].
 fn edges_closed(n: usize, faces: FaceList<'_>) -> bool {
-    use std::sync::atomic::Ordering::Relaxed;
-    let idx = faces.indices();
-    if idx.is_empty() {
+    if faces.indices().is_empty() {
         return false;
     }
     let out = out_edges(n, faces);
-    let targets = |v: usize| out.of(v);
-    // Per block of vertices: all good so far, and edges up minus edges down.
+    // Every vertex without a loop or a repeated edge, every edge up with its
+    // reverse, and as many edges up as down overall.
     let (good, balance) = (0..n)
         .into_par_iter()
         .with_min_len(1 << 12)
-        .map(|a| {
-            let mine = targets(a);
-            let mut balance = 0i64;
-            for (i, b) in mine.iter().enumerate() {
-                let b = b.load(Relaxed);
-                let up = b as usize > a;
-                balance += if up { 1 } else { -1 };
-                let ok = b as usize != a
-                    && !mine[..i].iter().any(|o| o.load(Relaxed) == b)
-                    && (!up
-                        || targets(b as usize)
-                            .iter()
-                            .filter(|o| o.load(Relaxed) as usize == a)
-                            .count()
-                            == 1);
-                if !ok {
-                    return (false, 0);
-                }
-            }
-            (true, balance)
+        .map(|a| match out_counts(&out, a) {
+            Some(c) if c.reversed == c.up => (true, i64::from(c.up) - i64::from(c.down)),
+            _ => (false, 0),
         })
         .reduce(|| (true, 0), |x, y| (x.0 && y.0, x.1 + y.1));
     good && balance == 0
+}
+
+/// What [`out_counts`] finds at a vertex.
+pub(crate) struct OutCounts {
+    /// Edges out to a greater vertex.
+    pub(crate) up: i32,
+    /// Of those, the ones whose reverse edge exists.
+    pub(crate) reversed: i32,
+    /// Edges out to a smaller vertex.
+    pub(crate) down: i32,
+}
+
+/// Vertex `a`'s edges out (`out` from [`out_edges`]): `None` when one runs
+/// from `a` to itself or two run to the same vertex. A mesh is closed when
+/// no vertex gives `None`, every edge up has its reverse and there are as
+/// many edges up as down (so every edge down is the reverse of one up); a
+/// vertex with two edges to the same vertex makes that vertex's own count
+/// `None`, so asking whether a reverse exists is enough.
+#[inline]
+pub(crate) fn out_counts(out: &crate::crease::Adjacency, a: usize) -> Option<OutCounts> {
+    use std::sync::atomic::Ordering::Relaxed;
+    let mine = out.of(a);
+    let mut c = OutCounts {
+        up: 0,
+        reversed: 0,
+        down: 0,
+    };
+    for (i, b) in mine.iter().enumerate() {
+        let b = b.load(Relaxed);
+        if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b) {
+            return None;
+        }
+        if (b as usize) < a {
+            c.down += 1;
+            continue;
+        }
+        c.up += 1;
+        if out
+            .of(b as usize)
+            .iter()
+            .any(|o| o.load(Relaxed) as usize == a)
+        {
+            c.reversed += 1;
+        }
+    }
+    Some(c)
 }

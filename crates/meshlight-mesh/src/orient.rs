@@ -159,7 +159,6 @@ fn consistent_plan(
 ) -> Option<OrientPlan> {
     let n = positions.len();
     let out = crate::closed::out_edges(n, faces);
-    let targets = |v: usize| out.of(v);
     // Per vertex: its edges out minus twice those running up to a vertex
     // that has the reverse edge: a piece's sum is 0 exactly when every
     // edge of it has its reverse.
@@ -186,25 +185,12 @@ fn consistent_plan(
             (0..n)
                 .into_par_iter()
                 .with_min_len(1 << 12)
-                .map(|a| {
-                    let mine = targets(a);
-                    let mut open = 0i32;
-                    for (i, b) in mine.iter().enumerate() {
-                        let b = b.load(Relaxed);
-                        if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b) {
-                            repeated.store(true, Relaxed);
-                            return 0;
-                        }
-                        open += 1;
-                        if b as usize > a
-                            && targets(b as usize)
-                                .iter()
-                                .any(|o| o.load(Relaxed) as usize == a)
-                        {
-                            open -= 2;
-                        }
+                .map(|a| match crate::closed::out_counts(&out, a) {
+                    Some(c) => c.up + c.down - 2 * c.reversed,
+                    None => {
+                        repeated.store(true, Relaxed);
+                        0
                     }
-                    open
                 })
                 .collect::<Vec<i32>>()
         },
