@@ -132,28 +132,31 @@ pub(crate) fn adjacency(
             )
         })
         .collect();
+    // Each part's counts, candidate k at entry k + 1 (entry 0 stays 0): the
+    // scan turns them into the part's first slot for each candidate, the
+    // fill moves those on past its corners, and then the last part's are
+    // the offsets (k + 1: where candidate k's corners end), with no array
+    // of their own.
     let mut counts: Vec<Vec<u32>> = ranges
         .par_iter()
         .map(|&(a, b)| {
-            let mut c = vec![0u32; m];
+            let mut c = vec![0u32; m + 1];
             for &v in &indices[a..b] {
                 let k = key(v);
                 if k != NOT_CANDIDATE {
-                    c[k as usize] += 1;
+                    c[k as usize + 1] += 1;
                 }
             }
             c
         })
         .collect();
-    // offsets[k] = corners of all candidates before k; then each part's slot for
-    // k starts after the earlier parts' corners of k. `counts` becomes those
-    // starts. A scan in parallel: block totals first, then each block on its own.
+    // A scan in parallel: block totals first, then each block on its own.
     const BLOCK: usize = 1 << 14;
     let blocks = m.div_ceil(BLOCK);
     let block_totals: Vec<u32> = (0..blocks)
         .into_par_iter()
         .map(|b| {
-            let r = b * BLOCK..((b + 1) * BLOCK).min(m);
+            let r = 1 + b * BLOCK..1 + ((b + 1) * BLOCK).min(m);
             counts
                 .iter()
                 .map(|c| c[r.clone()].iter().sum::<u32>())
@@ -169,19 +172,15 @@ pub(crate) fn adjacency(
     // Each block's slice of every part's counts.
     let mut per_block: Vec<Vec<&mut [u32]>> = (0..blocks).map(|_| Vec::new()).collect();
     for c in counts.iter_mut() {
-        for (b, chunk) in c.chunks_mut(BLOCK).enumerate() {
+        for (b, chunk) in c[1..].chunks_mut(BLOCK).enumerate() {
             per_block[b].push(chunk);
         }
     }
-    let mut offsets = vec![0u32; m + 1];
-    offsets[m] = total;
-    offsets[..m]
-        .par_chunks_mut(BLOCK)
-        .zip(per_block.into_par_iter())
+    per_block
+        .into_par_iter()
         .zip(block_starts.into_par_iter())
-        .for_each(|((offs, mut parts_here), mut acc)| {
-            for (i, o) in offs.iter_mut().enumerate() {
-                *o = acc;
+        .for_each(|(mut parts_here, mut acc)| {
+            for i in 0..parts_here.first().map_or(0, |c| c.len()) {
                 for c in parts_here.iter_mut() {
                     let here = c[i];
                     c[i] = acc;
@@ -189,7 +188,7 @@ pub(crate) fn adjacency(
                 }
             }
         });
-    let corners = atomic_zeros(offsets[m] as usize);
+    let corners = atomic_zeros(total as usize);
     // Every slot is written by exactly one part, so the relaxed stores never race.
     counts
         .par_iter_mut()
@@ -200,11 +199,12 @@ pub(crate) fn adjacency(
                 if k == NOT_CANDIDATE {
                     continue;
                 }
-                let slot = &mut next[k as usize];
+                let slot = &mut next[k as usize + 1];
                 corners[*slot as usize].store(value(a + c), Ordering::Relaxed);
                 *slot += 1;
             }
         });
+    let offsets = counts.pop().unwrap_or_else(|| vec![0; m + 1]);
     Adjacency { offsets, corners }
 }
 
