@@ -967,18 +967,60 @@ mod tests {
         }
     }
 
+    /// Two images of the same triangles: one drawn by [`raster_triangle`]
+    /// with its fast paths, one by its plain loop alone.
+    struct FastAndLoop {
+        w: u32,
+        h: u32,
+        ids: [Vec<u32>; 2],
+        depth: [Vec<f32>; 2],
+    }
+
+    impl FastAndLoop {
+        fn new(w: u32, h: u32) -> Self {
+            let n = (w * h) as usize;
+            FastAndLoop {
+                w,
+                h,
+                ids: [vec![EMPTY; n], vec![EMPTY; n]],
+                depth: [vec![1.0; n], vec![1.0; n]],
+            }
+        }
+
+        fn draw(&mut self, s: &Setup, id: u32) {
+            let (w, h) = (self.w, self.h);
+            for (k, fast) in [true, false].into_iter().enumerate() {
+                raster_triangle(
+                    s,
+                    id,
+                    w,
+                    h,
+                    (0, h),
+                    &mut self.ids[k],
+                    &mut self.depth[k],
+                    fast,
+                );
+            }
+        }
+
+        /// The same ids, and the same depths bit for bit.
+        fn assert_same(&self, case: usize) {
+            assert_eq!(self.ids[0], self.ids[1], "case {case}");
+            let bits = |d: &[f32]| d.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&self.depth[0]), bits(&self.depth[1]), "case {case}");
+        }
+    }
+
     #[test]
     fn small_triangles_in_lanes_match_the_scalar_loop() {
         // A 37-sample-wide band of 5 rows (so four-lane steps run past the
         // row and off the band's end), with triangles from a pixel across to
         // the largest that the lanes take, overlapping in depth.
         let (w, h) = (37u32, 5u32);
-        let n = (w * h) as usize;
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
         let mut lanes_seen = 0;
         for case in 0..400 {
-            let (mut ids_a, mut ids_b) = (vec![EMPTY; n], vec![EMPTY; n]);
-            let (mut depth_a, mut depth_b) = (vec![1.0f32; n], vec![1.0f32; n]);
+            let mut both = FastAndLoop::new(w, h);
             for t in 0..12 {
                 let size = [2 * SUB, 6 * SUB, SMALL][case % 3];
                 let (cx, cy) = (rng.below(i64::from(w) * SUB), rng.below(i64::from(h) * SUB));
@@ -992,16 +1034,9 @@ mod tests {
                 {
                     lanes_seen += 1;
                 }
-                let id = (case * 16 + t) as u32;
-                raster_triangle(&s, id, w, h, (0, h), &mut ids_a, &mut depth_a, true);
-                raster_triangle(&s, id, w, h, (0, h), &mut ids_b, &mut depth_b, false);
+                both.draw(&s, (case * 16 + t) as u32);
             }
-            assert_eq!(ids_a, ids_b, "case {case}");
-            assert_eq!(
-                depth_a.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
-                depth_b.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
-                "case {case}"
-            );
+            both.assert_same(case);
         }
         assert!(
             lanes_seen > 1500,
@@ -1016,12 +1051,10 @@ mod tests {
         // and the fill rule decides: the one-sample path keeps exactly the
         // loop's samples, ids and depths.
         let (w, h) = (9u32, 7u32);
-        let n = (w * h) as usize;
         let mut rng = Rng(0x853c_49e6_748f_ea9b);
         let (mut single, mut on_edge) = (0, 0);
         for case in 0..600 {
-            let (mut ids_a, mut ids_b) = (vec![EMPTY; n], vec![EMPTY; n]);
-            let (mut depth_a, mut depth_b) = (vec![1.0f32; n], vec![1.0f32; n]);
+            let mut both = FastAndLoop::new(w, h);
             for t in 0..10 {
                 let (cx, cy) = (rng.below(2 * i64::from(w)), rng.below(2 * i64::from(h)));
                 let x = [0; 3].map(|_| (cx + rng.below(5) - 2) * HALF);
@@ -1038,16 +1071,9 @@ mod tests {
                     let e = edge_setup(&s, bx);
                     on_edge += usize::from((0..3).any(|k| e.row[k] == e.bias[k]));
                 }
-                let id = (case * 16 + t) as u32;
-                raster_triangle(&s, id, w, h, (0, h), &mut ids_a, &mut depth_a, true);
-                raster_triangle(&s, id, w, h, (0, h), &mut ids_b, &mut depth_b, false);
+                both.draw(&s, (case * 16 + t) as u32);
             }
-            assert_eq!(ids_a, ids_b, "case {case}");
-            assert_eq!(
-                depth_a.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
-                depth_b.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
-                "case {case}"
-            );
+            both.assert_same(case);
         }
         assert!(
             single > 500 && on_edge > 200,
