@@ -158,6 +158,20 @@ fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
     }
 }
 
+/// Triangle `t`'s three snapped vertices. Indexed one by one: `t.map(...)`
+/// compiled to a call that assembled the array on the stack and copied it
+/// out, and the copy's load waited on the narrower stores before it (a
+/// failed store-to-load forward) once per triangle: 15% of a directional
+/// shadow map's time on the 7.2M torus.
+#[inline(always)]
+fn gather(screen: &[ScreenVertex], t: &[u32; 3]) -> [ScreenVertex; 3] {
+    [
+        screen[t[0] as usize],
+        screen[t[1] as usize],
+        screen[t[2] as usize],
+    ]
+}
+
 /// Every vertex taken to clip space by `mvp` and snapped, on all cores,
 /// into `screen` (its memory reused: a shadow map drawn after the image
 /// takes the image's, already paged in).
@@ -649,7 +663,7 @@ pub(crate) fn visibility_into(
     let tris: &[[u32; 3]] = as_triangles(indices);
     // Clip space again for the few triangles that need clipping.
     let corners = |t: &[u32; 3]| t.map(|i| mvp * positions[i as usize].extend(1.0));
-    let snapped = |t: &[u32; 3]| t.map(|i| screen[i as usize]);
+    let snapped = |t: &[u32; 3]| gather(screen, t);
 
     let vertex_ms = ms(t0);
     let t0 = Instant::now();
@@ -817,7 +831,7 @@ pub(crate) fn depth_bits(
     as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
         let mut poly = [Vec4::ZERO; 9];
         for t in chunk {
-            target.draw(positions, t, t.map(|i| screen[i as usize]), cull, &mut poly);
+            target.draw(positions, t, gather(screen, t), cull, &mut poly);
         }
     });
     target.depth
@@ -866,7 +880,7 @@ pub(crate) fn cube_depth_maps(
         for t in chunk {
             let [a, b, c] = t.map(|i| face[i as usize]);
             if a == b && b == c {
-                let sv = t.map(|i| screen[i as usize]);
+                let sv = gather(screen, t);
                 targets[usize::from(a)].draw(positions, t, sv, cull, &mut poly);
                 continue;
             }
