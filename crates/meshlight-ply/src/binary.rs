@@ -171,7 +171,10 @@ pub(crate) fn decode_with_positions(
     let be = ctx.big_endian;
     let fill = |dst: &mut [[f32; 3]], src: &[u8]| {
         for (d, row) in dst.iter_mut().zip(src.chunks_exact(stride)) {
-            *d = at.map(|o| load::<f32>(&row[o..o + 4], be));
+            // One by one: `at.map(...)` compiled to a call per row that
+            // built the triple on the stack and copied it out.
+            let get = |o: usize| load::<f32>(&row[o..o + 4], be);
+            *d = [get(at[0]), get(at[1]), get(at[2])];
         }
     };
     let mut positions = vec![[0f32; 3]; count];

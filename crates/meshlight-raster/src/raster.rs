@@ -158,18 +158,20 @@ fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
     }
 }
 
-/// Triangle `t`'s three snapped vertices. Indexed one by one: `t.map(...)`
-/// compiled to a call that assembled the array on the stack and copied it
-/// out, and the copy's load waited on the narrower stores before it (a
-/// failed store-to-load forward) once per triangle: 15% of a directional
-/// shadow map's time on the 7.2M torus.
+/// `f` of each of three values, as `a.map(f)`, evaluated one by one. In the
+/// per-triangle loops `[T; 3]::map` compiled to a call that assembled the
+/// array on the stack and copied it out, the copy's load waiting on the
+/// narrower stores before it (a failed store-to-load forward): 15% of a
+/// directional shadow map's time on the 7.2M torus.
+#[inline(always)]
+pub(crate) fn each3<T: Copy, U>(a: [T; 3], mut f: impl FnMut(T) -> U) -> [U; 3] {
+    [f(a[0]), f(a[1]), f(a[2])]
+}
+
+/// Triangle `t`'s three snapped vertices.
 #[inline(always)]
 fn gather(screen: &[ScreenVertex], t: &[u32; 3]) -> [ScreenVertex; 3] {
-    [
-        screen[t[0] as usize],
-        screen[t[1] as usize],
-        screen[t[2] as usize],
-    ]
+    each3(*t, |i| screen[i as usize])
 }
 
 /// Every vertex taken to clip space by `mvp` and snapped, on all cores,
@@ -662,7 +664,7 @@ pub(crate) fn visibility_into(
     let bands = h.div_ceil(BAND) as usize;
     let tris: &[[u32; 3]] = as_triangles(indices);
     // Clip space again for the few triangles that need clipping.
-    let corners = |t: &[u32; 3]| t.map(|i| mvp * positions[i as usize].extend(1.0));
+    let corners = |t: &[u32; 3]| each3(*t, |i| mvp * positions[i as usize].extend(1.0));
     let snapped = |t: &[u32; 3]| gather(screen, t);
 
     let vertex_ms = ms(t0);
@@ -878,7 +880,7 @@ pub(crate) fn cube_depth_maps(
     as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
         let mut poly = [Vec4::ZERO; 9];
         for t in chunk {
-            let [a, b, c] = t.map(|i| face[i as usize]);
+            let [a, b, c] = each3(*t, |i| face[i as usize]);
             if a == b && b == c {
                 let sv = gather(screen, t);
                 targets[usize::from(a)].draw(positions, t, sv, cull, &mut poly);
@@ -945,7 +947,7 @@ impl DepthTarget {
         if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
             return;
         }
-        let c = t.map(|i| self.mvp * positions[i as usize].extend(1.0));
+        let c = each3(*t, |i| self.mvp * positions[i as usize].extend(1.0));
         if cull && facing_det(c) <= 0.0 {
             return;
         }

@@ -16,7 +16,7 @@ use meshlight_shading::{BATCH, Batch, BatchShader, Material, light_terms, shade_
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
 
-use crate::raster::{BACK, EMPTY, ID_MASK, Visibility};
+use crate::raster::{BACK, EMPTY, ID_MASK, Visibility, each3};
 use crate::shadow::{ShadowMap, fill_visible_batch};
 use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_row};
 
@@ -107,7 +107,7 @@ impl Context<'_> {
             idx[3 * t + 1] as usize,
             idx[3 * t + 2] as usize,
         ];
-        let c = tri.map(|i| {
+        let c = each3(tri, |i| {
             let c = self.vis.mvp * self.mesh.positions[i].extend(1.0);
             DVec3::new(f64::from(c.x), f64::from(c.y), f64::from(c.w))
         });
@@ -118,7 +118,7 @@ impl Context<'_> {
         // Gouraud's colours are in its lit vertices already.
         let colors = match self.mesh.colors {
             Some(cols) if self.use_colors && s.shading != ShadingMode::Gouraud && !ground => {
-                Some(tri.map(|i| unit_color(cols[i])))
+                Some(each3(tri, |i| unit_color(cols[i])))
             }
             _ => None,
         };
@@ -167,13 +167,13 @@ impl Context<'_> {
                     };
                     self.split_terms(at, n, &m, &mut out.split);
                     out.face_normal = n;
-                    out.points = tri.map(|i| self.world(i)[0]);
+                    out.points = each3(tri, |i| self.world(i)[0]);
                 }
             }
             ShadingMode::Gouraud if self.split => {
-                let world = tri.map(|i| self.world(i));
-                out.points = world.map(|w| w[0]);
-                out.normals = world.map(|w| w[1]);
+                let world = each3(tri, |i| self.world(i));
+                out.points = each3(world, |w| w[0]);
+                out.normals = each3(world, |w| w[1]);
                 for (k, &i) in tri.iter().enumerate() {
                     let [at, n] = world[k];
                     let mut n = n.normalize_or_zero();
@@ -194,7 +194,7 @@ impl Context<'_> {
                 }
             }
             ShadingMode::Gouraud if ground => {
-                out.lit = tri.map(|i| {
+                out.lit = each3(tri, |i| {
                     let [at, n] = self.world(i);
                     let mut n = n.normalize_or_zero();
                     if back {
@@ -205,12 +205,12 @@ impl Context<'_> {
             }
             ShadingMode::Gouraud => {
                 let lit = &self.lit[usize::from(back)];
-                out.lit = tri.map(|i| lit[i]);
+                out.lit = each3(tri, |i| lit[i]);
             }
             ShadingMode::Phong => {
-                let world = tri.map(|i| self.world(i));
-                out.points = world.map(|w| w[0]);
-                out.normals = world.map(|w| w[1]);
+                let world = each3(tri, |i| self.world(i));
+                out.points = each3(world, |w| w[0]);
+                out.normals = each3(world, |w| w[1]);
             }
         }
         out

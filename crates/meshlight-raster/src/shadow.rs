@@ -29,7 +29,7 @@ use wide::f32x8;
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use crate::raster::{ScreenVertex, cube_depth_maps, depth_bits};
+use crate::raster::{ScreenVertex, cube_depth_maps, depth_bits, each3};
 
 /// How shadows are drawn for one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -405,7 +405,7 @@ impl ShadowMap {
         let s: [f32x8; 3] = match frame.source {
             ShadowSource::Direction(s) => s.to_array().map(splat),
             ShadowSource::Position(at) => {
-                let d = [0, 1, 2].map(|k| splat(at[k]) - p[k]);
+                let d = each3([0, 1, 2], |k| splat(at[k]) - p[k]);
                 let rcp = one / dot(&d, &d).sqrt();
                 let ok = rcp.is_finite() & rcp.simd_gt(zero);
                 d.map(|c| ok.select(c * rcp, zero))
@@ -415,7 +415,7 @@ impl ShadowMap {
         let texel = match frame.texel {
             ShadowTexel::Fixed(t) => splat(t),
             ShadowTexel::Distance { eye, k } => {
-                let d = [0, 1, 2].map(|c| p[c] - splat(eye[c]));
+                let d = each3([0, 1, 2], |c| p[c] - splat(eye[c]));
                 splat(k)
                     * if frame.cube {
                         let a = d.map(f32x8::abs);
@@ -444,7 +444,7 @@ impl ShadowMap {
             }
         };
         let (t1, t2) = (texel * sin, texel * b);
-        let q = [0, 1, 2].map(|k| (p[k] + n[k] * t1) + s[k] * t2);
+        let q = each3([0, 1, 2], |k| (p[k] + n[k] * t1) + s[k] * t2);
         // A cube's face per point, from where q lies from the light.
         let faces: [usize; 8] = match frame.source {
             ShadowSource::Position(at) if frame.cube => {
@@ -576,8 +576,8 @@ pub(crate) fn fill_visible_batch(maps: &[Option<ShadowMap>], batch: &mut Batch) 
             continue;
         };
         for at in (0..len).step_by(8) {
-            let p = [0, 1, 2].map(|a| lanes(&batch.point[a], at));
-            let n = [0, 1, 2].map(|a| lanes(&unit[a], at));
+            let p = each3([0, 1, 2], |a| lanes(&batch.point[a], at));
+            let n = each3([0, 1, 2], |a| lanes(&unit[a], at));
             let v = m.visibility_lanes(p, n);
             let end = (at + 8).min(len);
             out[at..end].copy_from_slice(&v[..end - at]);
