@@ -344,12 +344,26 @@ fn top_left(s: &Setup, k: usize) -> bool {
 /// sample, which is rare.
 #[inline(always)]
 fn one_sample(s: &Setup, px: u32, py: u32) -> Option<f32> {
+    covered(s, edge_values(s, px, py))
+}
+
+/// The three edge functions of `s` at sample `(px, py)`'s centre, without
+/// the fill rule's bias.
+#[inline(always)]
+fn edge_values(s: &Setup, px: u32, py: u32) -> [i64; 3] {
     let (sx, sy) = (i64::from(px) * SUB + HALF, i64::from(py) * SUB + HALF);
     let mut u = [0i64; 3];
     for (k, u) in u.iter_mut().enumerate() {
         let j = if k == 2 { 0 } else { k + 1 };
         *u = (s.y[k] - s.y[j]) * (sx - s.x[k]) + (s.x[j] - s.x[k]) * (sy - s.y[k]);
     }
+    u
+}
+
+/// The depth of `s` at a sample whose edge functions are `u`, when the
+/// sample is the triangle's (inside, or on a top or left edge).
+#[inline(always)]
+fn covered(s: &Setup, u: [i64; 3]) -> Option<f32> {
     if (u[0] | u[1] | u[2]) < 0 {
         return None;
     }
@@ -362,6 +376,66 @@ fn one_sample(s: &Setup, px: u32, py: u32) -> Option<f32> {
     let inv_area = 1.0 / s.area as f32;
     let (z0, z1, z2) = (s.z[0] * inv_area, s.z[1] * inv_area, s.z[2] * inv_area);
     Some(u[1] as f32 * z0 + u[2] as f32 * z1 + u[0] as f32 * z2)
+}
+
+/// A triangle whose box holds two sample centres, `(px0, py0)` and the next
+/// one to the right (`wide`) or below: its depth at each, as
+/// [`one_sample`]'s, the second sample's edge functions one step on from
+/// the first's.
+#[inline(always)]
+fn two_samples(s: &Setup, px: u32, py: u32, wide: bool) -> [Option<f32>; 2] {
+    let u = edge_values(s, px, py);
+    let mut v = u;
+    for (k, v) in v.iter_mut().enumerate() {
+        let j = if k == 2 { 0 } else { k + 1 };
+        *v += if wide {
+            (s.y[k] - s.y[j]) * SUB
+        } else {
+            (s.x[j] - s.x[k]) * SUB
+        };
+    }
+    [covered(s, u), covered(s, v)]
+}
+
+/// Whether a sample box `(px0, px1, py0, py1)` holds two samples side by
+/// side or one above the other: `Some(wide)`.
+#[inline(always)]
+fn pair(bx: (u32, u32, u32, u32)) -> Option<bool> {
+    match (bx.1 - bx.0, bx.3 - bx.2) {
+        (1, 0) => Some(true),
+        (0, 1) => Some(false),
+        _ => None,
+    }
+}
+
+/// Draws `s` when its sample box `bx` holds one sample, or two side by side
+/// or one above the other, through `land(offset, depth)` with the offset
+/// from the box's first sample (`row` apart from one row to the next), and
+/// says whether it did; a bigger box is left to the loop.
+#[inline(always)]
+fn few_samples(
+    s: &Setup,
+    bx: (u32, u32, u32, u32),
+    row: usize,
+    mut land: impl FnMut(usize, f32),
+) -> bool {
+    if bx.0 == bx.1 && bx.2 == bx.3 {
+        if let Some(z) = one_sample(s, bx.0, bx.2) {
+            land(0, z);
+        }
+        return true;
+    }
+    let Some(wide) = pair(bx) else {
+        return false;
+    };
+    let [a, b] = two_samples(s, bx.0, bx.2, wide);
+    if let Some(z) = a {
+        land(0, z);
+    }
+    if let Some(z) = b {
+        land(if wide { 1 } else { row }, z);
+    }
+    true
 }
 
 /// The edge functions of `s` over its sample box `(px0, px1, py0, py1)`.
@@ -405,18 +479,20 @@ fn edge_setup(s: &Setup, (px0, px1, py0, py1): (u32, u32, u32, u32)) -> EdgeSetu
 /// least depth by an atomic minimum on its bits (a depth in [0, 1] orders as
 /// its bits do; a negative, above-1 or NaN depth has bits above 1's, so it
 /// never lands).
-fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32]) {
+fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32], fast: bool) {
     let Some(bx) = sample_box(s, w, h, (0, h)) else {
         return;
     };
-    if bx.0 == bx.1 && bx.2 == bx.3 {
-        if let Some(z) = one_sample(s, bx.0, bx.2) {
-            let bits = z.to_bits();
-            let slot = &depth[bx.2 as usize * w as usize + bx.0 as usize];
-            if bits < slot.load(Ordering::Relaxed) {
-                slot.fetch_min(bits, Ordering::Relaxed);
-            }
+    let lower = |i: usize, z: f32| {
+        let (bits, slot) = (z.to_bits(), &depth[i]);
+        // Most samples are already nearer: a load is cheaper than the
+        // read-modify-write.
+        if bits < slot.load(Ordering::Relaxed) {
+            slot.fetch_min(bits, Ordering::Relaxed);
         }
+    };
+    let first = bx.2 as usize * w as usize + bx.0 as usize;
+    if fast && few_samples(s, bx, w as usize, |i, z| lower(first + i, z)) {
         return;
     }
     let t = edge_setup(s, bx);
@@ -431,13 +507,7 @@ fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32]) {
                 let z = (e[1] - t.bias[1]) as f32 * z0
                     + (e[2] - t.bias[2]) as f32 * z1
                     + (e[0] - t.bias[0]) as f32 * z2;
-                let bits = z.to_bits();
-                let slot = &depth[base + px as usize];
-                // Most samples are already nearer: a load is cheaper than
-                // the read-modify-write.
-                if bits < slot.load(Ordering::Relaxed) {
-                    slot.fetch_min(bits, Ordering::Relaxed);
-                }
+                lower(base + px as usize, z);
             }
             for (e, a) in e.iter_mut().zip(t.a) {
                 *e += a * SUB;
@@ -468,14 +538,14 @@ fn raster_triangle(
         return;
     };
     let wu = w as usize;
-    if fast && bx.0 == bx.1 && bx.2 == bx.3 {
-        if let Some(z) = one_sample(s, bx.0, bx.2) {
-            let i = (bx.2 - band.0) as usize * wu + bx.0 as usize;
-            if (z >= 0.0) & (z < depth[i]) {
-                depth[i] = z;
-                ids[i] = id;
-            }
+    let first = (bx.2 - band.0) as usize * wu + bx.0 as usize;
+    let mut land = |i: usize, z: f32| {
+        if (z >= 0.0) & (z < depth[i]) {
+            depth[i] = z;
+            ids[i] = id;
         }
+    };
+    if fast && few_samples(s, bx, wu, |i, z| land(first + i, z)) {
         return;
     }
     let EdgeSetup {
@@ -940,7 +1010,7 @@ impl DepthTarget {
             if let Some((s, front)) = setup_snapped(sv)
                 && (front || !cull)
             {
-                depth_triangle(&s, w, h, &self.depth);
+                depth_triangle(&s, w, h, &self.depth, true);
             }
             return;
         }
@@ -954,7 +1024,7 @@ impl DepthTarget {
         let m = clip_polygon(c, poly);
         for j in 1..m.saturating_sub(1) {
             if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], self.wf, self.hf) {
-                depth_triangle(&s, w, h, &self.depth);
+                depth_triangle(&s, w, h, &self.depth, true);
             }
         }
     }
@@ -990,6 +1060,8 @@ mod tests {
         h: u32,
         ids: [Vec<u32>; 2],
         depth: [Vec<f32>; 2],
+        /// The same by [`depth_triangle`], with and without its fast paths.
+        map: [Vec<AtomicU32>; 2],
     }
 
     impl FastAndLoop {
@@ -1000,6 +1072,7 @@ mod tests {
                 h,
                 ids: [vec![EMPTY; n], vec![EMPTY; n]],
                 depth: [vec![1.0; n], vec![1.0; n]],
+                map: [0, 1].map(|_| (0..n).map(|_| AtomicU32::new(1.0f32.to_bits())).collect()),
             }
         }
 
@@ -1016,6 +1089,7 @@ mod tests {
                     &mut self.depth[k],
                     fast,
                 );
+                depth_triangle(s, w, h, &self.map[k], fast);
             }
         }
 
@@ -1024,6 +1098,16 @@ mod tests {
             assert_eq!(self.ids[0], self.ids[1], "case {case}");
             let bits = |d: &[f32]| d.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&self.depth[0]), bits(&self.depth[1]), "case {case}");
+            let map = |m: &[AtomicU32]| {
+                m.iter()
+                    .map(|d| d.load(Ordering::Relaxed))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(
+                map(&self.map[0]),
+                map(&self.map[1]),
+                "case {case}: depth map"
+            );
         }
     }
 
@@ -1061,14 +1145,15 @@ mod tests {
     }
 
     #[test]
-    fn a_box_of_one_sample_matches_the_loop_on_edges_through_its_centre() {
+    fn a_box_of_one_or_two_samples_matches_the_loop_on_edges_through_their_centres() {
         // Triangles a sample or two across with their vertices on a grid of
         // half samples, so their edges often run through a sample centre
-        // and the fill rule decides: the one-sample path keeps exactly the
-        // loop's samples, ids and depths.
+        // and the fill rule decides: the one- and two-sample paths keep
+        // exactly the loop's samples, ids and depths.
         let (w, h) = (9u32, 7u32);
         let mut rng = Rng(0x853c_49e6_748f_ea9b);
         let (mut single, mut on_edge) = (0, 0);
+        let (mut pairs, mut pair_on_edge) = (0, 0);
         for case in 0..600 {
             let mut both = FastAndLoop::new(w, h);
             for t in 0..10 {
@@ -1079,13 +1164,16 @@ mod tests {
                 let Some((s, _)) = orient(x, y, z) else {
                     continue;
                 };
-                if let Some(bx) = sample_box(&s, w, h, (0, h))
-                    && bx.0 == bx.1
-                    && bx.2 == bx.3
-                {
-                    single += 1;
+                if let Some(bx) = sample_box(&s, w, h, (0, h)) {
                     let e = edge_setup(&s, bx);
-                    on_edge += usize::from((0..3).any(|k| e.row[k] == e.bias[k]));
+                    let through = usize::from((0..3).any(|k| e.row[k] == e.bias[k]));
+                    if bx.0 == bx.1 && bx.2 == bx.3 {
+                        single += 1;
+                        on_edge += through;
+                    } else if pair(bx).is_some() {
+                        pairs += 1;
+                        pair_on_edge += through;
+                    }
                 }
                 both.draw(&s, (case * 16 + t) as u32);
             }
@@ -1094,6 +1182,10 @@ mod tests {
         assert!(
             single > 500 && on_edge > 200,
             "{single} one-sample boxes, {on_edge} on an edge"
+        );
+        assert!(
+            pairs > 500 && pair_on_edge > 200,
+            "{pairs} two-sample boxes, {pair_on_edge} with an edge through the first"
         );
     }
 
