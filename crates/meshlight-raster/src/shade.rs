@@ -67,6 +67,24 @@ struct Tri {
     face_normal: Vec3,
 }
 
+impl Tri {
+    /// A cache slot that holds no triangle (its id is [`EMPTY`]'s).
+    fn unset() -> Self {
+        Tri {
+            id: EMPTY,
+            planes: [DVec3::ZERO; 3],
+            points: [Vec3::ZERO; 3],
+            normals: [Vec3::ZERO; 3],
+            back: false,
+            colors: None,
+            lit: [Vec3::ZERO; 3],
+            ground: false,
+            split: Vec::new(),
+            face_normal: Vec3::ZERO,
+        }
+    }
+}
+
 impl Context<'_> {
     /// Vertex `i`'s world-space position, and its normal carried by the
     /// normal matrix (not normalised). The interpolation that follows
@@ -98,7 +116,10 @@ impl Context<'_> {
         self.settings.ground.is_some_and(|g| t >= g.first_triangle)
     }
 
-    fn setup(&self, id: u32) -> Tri {
+    /// Sets `out` up for triangle `id` (a slot of the row's cache, written
+    /// in place: a returned `Tri` was copied twice on its way into the
+    /// cache, and its `split` allocated anew for every triangle).
+    fn setup_into(&self, id: u32, out: &mut Tri) {
         let s = self.settings;
         let t = (id & ID_MASK) as usize;
         let idx = self.mesh.indices;
@@ -122,18 +143,16 @@ impl Context<'_> {
             }
             _ => None,
         };
-        let mut out = Tri {
-            id,
-            planes,
-            points: [Vec3::ZERO; 3],
-            normals: [Vec3::ZERO; 3],
-            back,
-            colors,
-            lit: [Vec3::ZERO; 3],
-            ground,
-            split: Vec::new(),
-            face_normal: Vec3::ZERO,
-        };
+        out.id = id;
+        out.planes = planes;
+        out.points = [Vec3::ZERO; 3];
+        out.normals = [Vec3::ZERO; 3];
+        out.back = back;
+        out.colors = colors;
+        out.lit = [Vec3::ZERO; 3];
+        out.ground = ground;
+        out.split.clear();
+        out.face_normal = Vec3::ZERO;
         let ground_light = |at: Vec3, n: Vec3| {
             let g = s.ground.map_or(s.material, |g| g.material);
             let v = s.camera.view_vector_with(at, self.back);
@@ -213,7 +232,6 @@ impl Context<'_> {
                 out.normals = each3(world, |w| w[1]);
             }
         }
-        out
     }
 
     /// The perspective-correct barycentric weights of NDC `(px, py)` on `t`.
@@ -507,7 +525,8 @@ pub(crate) fn resolve(
         .enumerate()
         .for_each_init(
             || {
-                let cache: Vec<Option<Tri>> = (0..SETUPS).map(|_| None).collect();
+                // No triangle's id is EMPTY: every slot starts unset.
+                let cache: Vec<Tri> = (0..SETUPS).map(|_| Tri::unset()).collect();
                 let acc = vec![Vec3::ZERO; w as usize];
                 let samples = vec![Vec3::ZERO; sw];
                 (
@@ -534,11 +553,11 @@ pub(crate) fn resolve(
                             samples[xs] = settings.background;
                             continue;
                         }
-                        let slot = &mut cache[id as usize % SETUPS];
-                        let t = match slot {
-                            Some(t) if t.id == id => t,
-                            _ => slot.insert(ctx.setup(id)),
-                        };
+                        let t = &mut cache[id as usize % SETUPS];
+                        if t.id != id {
+                            ctx.setup_into(id, t);
+                        }
+                        let t = &*t;
                         let px = (xs as f64 + 0.5) * dx - 1.0;
                         if phong {
                             let (p, mut n, c) = Context::surface(t, px, py);

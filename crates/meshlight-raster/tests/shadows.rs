@@ -346,7 +346,9 @@ fn sphere(rings: u32, segments: u32) -> (Vec<Vec3>, Vec<u32>) {
 fn a_sphere_lit_from_one_side_has_no_acne_on_its_lit_side() {
     // Convex: nothing can shadow its lit side. Every pixel whose normal is
     // more than ~11 degrees from the terminator (s·m > 0.2) must be exactly
-    // the unshadowed pixel, for each light type and the default filter.
+    // the unshadowed pixel, for each light type and the default filter, in
+    // every shading mode (flat and Gouraud keep each light's terms apart
+    // per triangle, over many more triangles than the shader's cache holds).
     let (p, idx) = sphere(96, 192);
     let mesh = RasterMesh {
         positions: &p,
@@ -365,13 +367,19 @@ fn a_sphere_lit_from_one_side_has_no_acne_on_its_lit_side() {
         1.0,
     );
     let from = Vec3::new(1.0, 0.3, 0.6).normalize();
-    for l in [
+    let lights = [
         Light::directional(-from),
         Light::point(from * 3.0),
         Light::spot(from * 3.0, -from, 40.0, 1.0),
-    ] {
+    ];
+    let modes = [ShadingMode::Phong, ShadingMode::Flat, ShadingMode::Gouraud];
+    for (l, shading) in lights.into_iter().flat_map(|l| modes.map(|m| (l, m))) {
         let mut s = settings(light(l), 1);
         s.camera = camera;
+        s.shading = shading;
+        // Phong's sample is the same sum; flat and Gouraud interpolate each
+        // term on its own, which may round to the next level.
+        let tolerance = u8::from(shading != ShadingMode::Phong);
         s.shadows.as_mut().unwrap().bounds = (Vec3::ZERO, 1.0);
         let shadowed = render(&mesh, &s).expect("render");
         s.shadows = None;
@@ -392,10 +400,11 @@ fn a_sphere_lit_from_one_side_has_no_acne_on_its_lit_side() {
                 };
                 if m.dot(to) > 0.2 {
                     checked += 1;
-                    assert_eq!(
-                        shadowed.pixel(x, y),
-                        plain.pixel(x, y),
-                        "{:?}: pixel ({x}, {y}), s·m = {}",
+                    let (a, b) = (shadowed.pixel(x, y), plain.pixel(x, y));
+                    let off = (0..4).map(|k| a[k].abs_diff(b[k])).max().unwrap_or(0);
+                    assert!(
+                        off <= tolerance,
+                        "{:?}, {shading:?}: pixel ({x}, {y}), s·m = {}: {a:?} against {b:?}",
                         l.kind,
                         m.dot(to)
                     );
