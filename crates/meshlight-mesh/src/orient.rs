@@ -112,7 +112,11 @@ pub fn plan_orientation(
             closure: crate::closure(positions, faces),
         };
     }
-    if let Some(plan) = consistent_plan(positions, faces, normals) {
+    // A winding flipped here and there shows in the first faces already:
+    // then the one pass would only find out at its end.
+    if !repeats_early(faces)
+        && let Some(plan) = consistent_plan(positions, faces, normals)
+    {
         return plan;
     }
     match faces.offsets() {
@@ -141,6 +145,29 @@ pub fn plan_orientation(
             )
         }
     }
+}
+
+/// How many of the first faces [`repeats_early`] looks at.
+const EARLY_FACES: usize = 1024;
+
+/// Whether the first [`EARLY_FACES`] faces already use an edge twice the
+/// same way (or run one from a vertex to itself), which sends the mesh
+/// to the full plan whatever the rest holds. One sort of their edges.
+fn repeats_early(faces: FaceList<'_>) -> bool {
+    let head = faces.len().min(EARLY_FACES);
+    let mut edges: Vec<u64> = Vec::with_capacity(faces.range_of(0..head).len());
+    for f in 0..head {
+        let face = faces.face(f);
+        for (k, &a) in face.iter().enumerate() {
+            let b = face[if k + 1 == face.len() { 0 } else { k + 1 }];
+            if a == b {
+                return true;
+            }
+            edges.push(u64::from(a) << 32 | u64::from(b));
+        }
+    }
+    edges.sort_unstable();
+    edges.windows(2).any(|w| w[0] == w[1])
 }
 
 /// The common case in one edge pass, as cheap as the closure check: when no
@@ -649,5 +676,31 @@ mod tests {
         let mut one = t.clone();
         one.swap(1, 2);
         assert!(consistent_plan(&p, FaceList::triangles(&one), None).is_none());
+    }
+
+    #[test]
+    fn a_flip_among_the_first_faces_goes_straight_to_the_full_plan() {
+        let (p, t) = scene();
+        assert!(!repeats_early(FaceList::triangles(&t)));
+        // One face of the octahedron turned: it runs two edges the same
+        // way as its neighbours.
+        let mut one = t.clone();
+        one.swap(1, 2);
+        assert!(repeats_early(FaceList::triangles(&one)));
+        let fl = FaceList::triangles(&one);
+        let plan = plan_orientation(&p, fl, None);
+        let slow = full(&p, fl, None);
+        assert_eq!(plan.flip, slow.flip);
+        assert_eq!(plan.report.flipped_faces, 1);
+        // A face that runs an edge from a vertex to itself.
+        assert!(repeats_early(FaceList::triangles(&[0, 0, 1])));
+        // Only the first faces are looked at: the same flip after them is
+        // left to the one pass (which declines it).
+        let mut late: Vec<u32> = (0..EARLY_FACES as u32)
+            .flat_map(|f| [3 * f + 10, 3 * f + 11, 3 * f + 12])
+            .collect();
+        late.extend_from_slice(&one);
+        assert!(!repeats_early(FaceList::triangles(&late)));
+        assert!(repeats_early(FaceList::triangles(&late[3 * EARLY_FACES..])));
     }
 }

@@ -8,7 +8,8 @@
 //! (`RENDER_BENCH_POINT_SIZE` sets another diameter). `RENDER_BENCH_SHADOWS=1`
 //! gives the key light shadows (a 2048 map, PCF radius 1; a closed mesh's
 //! maps skip the faces turned from the light); `=point` makes it a point
-//! light first (six maps).
+//! light first (six maps); `=0` (or unset) none. `RENDER_BENCH_SHADING=flat`
+//! or `gouraud` shades that way instead of per pixel.
 
 use glam::Vec3;
 use meshlight_mesh::{NormalWeighting, PolyMesh, Sphere, tessellate, vertex_normals};
@@ -77,9 +78,19 @@ fn main() {
     .to_vec();
     // RENDER_BENCH_SHADOWS=point: the key light is a point light up and to
     // the right of the eye (a cube map), as in bench/bench_render.py.
-    let shadows_kind = std::env::var("RENDER_BENCH_SHADOWS").ok();
+    // Unset, empty, 0, off or false: no shadows (any value used to turn
+    // them on, "0" included).
+    let shadows_kind = match std::env::var("RENDER_BENCH_SHADOWS").ok().as_deref() {
+        None | Some("" | "0" | "off" | "false") => None,
+        Some("1" | "on" | "true" | "directional") => Some("directional"),
+        Some("point") => Some("point"),
+        Some(other) => {
+            eprintln!("RENDER_BENCH_SHADOWS={other}: expected 1, point or 0");
+            std::process::exit(2);
+        }
+    };
     let mut lights = lights;
-    if shadows_kind.as_deref() == Some("point") {
+    if shadows_kind == Some("point") {
         let at = to_world.transform_point3(Vec3::new(1.5, 2.0, 2.5) - Vec3::new(0.0, 0.0, 4.0));
         lights[0] = Light {
             ambient: Vec3::splat(0.25),
