@@ -227,9 +227,22 @@ pub(crate) fn out_counts(out: &crate::crease::Adjacency, a: usize) -> Option<Out
         reversed: 0,
         down: 0,
     };
+    // Up to 8 edges (nearly every vertex), the repeat test compares each
+    // target with all the ones before it at once (the padding, above every
+    // vertex, matches none); more test one by one.
+    let mut seen = [u32::MAX; 8];
+    let small = mine.len() <= seen.len();
+    let has = |set: &[u32; 8], b: u32| set.iter().fold(0u32, |m, &x| m | u32::from(x == b)) != 0;
     for (i, b) in mine.iter().enumerate() {
         let b = b.load(Relaxed);
-        if b as usize == a || mine[..i].iter().any(|o| o.load(Relaxed) == b) {
+        let repeated = if small {
+            let r = has(&seen, b);
+            seen[i] = b;
+            r
+        } else {
+            mine[..i].iter().any(|o| o.load(Relaxed) == b)
+        };
+        if b as usize == a || repeated {
             return None;
         }
         if (b as usize) < a {
