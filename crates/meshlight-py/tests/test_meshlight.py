@@ -193,16 +193,24 @@ def test_a_render_releases_the_gil():
     t = threading.Thread(target=count)
     t.start()
     time.sleep(0.05)
-    start = time.perf_counter()
-    meshlight.render(mesh, size=(1600, 1200), samples=2)
-    end = time.perf_counter()
+    # Render until the renders together took a measurable time: how long one
+    # takes depends on the machine, so no single render is assumed to be slow.
+    windows = []
+    while sum(b - a for a, b in windows) < 0.3 and len(windows) < 200:
+        start = time.perf_counter()
+        meshlight.render(mesh, size=(1600, 1200), samples=2)
+        windows.append((start, time.perf_counter()))
     done.set()
     t.join()
-    # The other thread ran while the render did: ticks inside the render's
+    # The other thread ran while the renders did: ticks inside each render's
     # middle 80% (with the GIL held there would be none).
-    took = end - start
-    inside = [x for x in stamps if start + 0.1 * took < x < end - 0.1 * took]
-    assert took > 0.05 and len(inside) > took * 100 / 10, (len(inside), took)
+    took = sum(b - a for a, b in windows)
+    inside = [
+        x
+        for x in stamps
+        if any(a + 0.1 * (b - a) < x < b - 0.1 * (b - a) for a, b in windows)
+    ]
+    assert took >= 0.3 and len(inside) > took * 100 / 10, (len(inside), took, len(windows))
 
 
 def test_a_notebook_shows_the_mesh():
