@@ -6,6 +6,8 @@
 //! wound the other way (a mirrored part, common in exported scenes) shows its
 //! back faces from outside, whatever the total volume says.
 
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -162,24 +164,39 @@ pub(crate) fn pieces_with(n: usize, faces: FaceList<'_>, mut visit: impl FnMut(&
     Pieces { of: parent, count }
 }
 
-/// Each vertex's outgoing edges: for each of its corners, the vertex the
-/// corner's edge runs to (the face's next corner), by a parallel counting
-/// sort (as for the crease), in index-buffer order.
-pub(crate) fn out_edges(n: usize, faces: FaceList<'_>) -> crate::crease::Adjacency {
+/// Each vertex's edges: for each of its corners, the vertex the corner's
+/// edge runs to (the face's next corner, low half) and the one the edge
+/// into it runs from (the previous corner, high half), by a parallel
+/// counting sort (as for the crease), in index-buffer order. With both ends
+/// at hand, whether an edge out has its reverse is a question about the
+/// vertex's own slots (is its target one of the sources?), not a look-up in
+/// another vertex's.
+pub(crate) fn out_edges(n: usize, faces: FaceList<'_>) -> OutEdges {
     let idx = faces.indices();
+    let pack = |prev: u32, next: u32| u64::from(prev) << 32 | u64::from(next);
     let Some(cface) = crate::crease::corner_faces(faces) else {
-        // Triangles: the next corner is found from the corner alone (this
+        // Triangles: the other corners are found from the corner alone (this
         // runs once per corner).
-        let next = |c: usize| idx[if c % 3 == 2 { c - 2 } else { c + 1 }];
-        return crate::crease::adjacency(idx, |v| v, n, next);
+        let ends = |c: usize| match c % 3 {
+            0 => pack(idx[c + 2], idx[c + 1]),
+            1 => pack(idx[c - 1], idx[c + 1]),
+            _ => pack(idx[c - 1], idx[c - 2]),
+        };
+        return crate::crease::adjacency(idx, |v| v, n, ends);
     };
-    let next = |c: usize| crate::crease::neighbours(faces, cface[c] as usize, c).1;
-    crate::crease::adjacency(idx, |v| v, n, next)
+    let ends = |c: usize| {
+        let (prev, next) = crate::crease::neighbours(faces, cface[c] as usize, c);
+        pack(prev, next)
+    };
+    crate::crease::adjacency(idx, |v| v, n, ends)
 }
 
+/// [`out_edges`]' map.
+pub(crate) type OutEdges = crate::crease::Adjacency<AtomicU64>;
+
 /// Whether every edge is shared by two faces running it opposite ways. Each
-/// vertex gets the vertices its outgoing edges run to (a parallel counting
-/// sort, as for the crease). The mesh is closed when no edge runs from a
+/// vertex gets the vertices its edges run to and come from (a parallel
+/// counting sort, as for the crease). The mesh is closed when no edge runs from a
 /// vertex to itself, no vertex has two edges to the same vertex, every edge
 /// a -> b with a < b has its edge b -> a, and there are as many edges
 /// running down as up (so every downward edge is one of those): see
@@ -217,44 +234,55 @@ pub(crate) struct OutCounts {
 /// no vertex gives `None`, every edge up has its reverse and there are as
 /// many edges up as down (so every edge down is the reverse of one up); a
 /// vertex with two edges to the same vertex makes that vertex's own count
-/// `None`, so asking whether a reverse exists is enough.
+/// `None`, so asking whether a reverse exists is enough. The reverse of
+/// a -> b exists when some edge into `a` comes from b.
 #[inline]
-pub(crate) fn out_counts(out: &crate::crease::Adjacency, a: usize) -> Option<OutCounts> {
-    use std::sync::atomic::Ordering::Relaxed;
+pub(crate) fn out_counts(out: &OutEdges, a: usize) -> Option<OutCounts> {
     let mine = out.of(a);
     let mut c = OutCounts {
         up: 0,
         reversed: 0,
         down: 0,
     };
-    // Up to 8 edges (nearly every vertex), the repeat test compares each
-    // target with all the ones before it at once (the padding, above every
-    // vertex, matches none); more test one by one.
-    let mut seen = [u32::MAX; 8];
-    let small = mine.len() <= seen.len();
-    let has = |set: &[u32; 8], b: u32| set.iter().fold(0u32, |m, &x| m | u32::from(x == b)) != 0;
-    for (i, b) in mine.iter().enumerate() {
-        let b = b.load(Relaxed);
-        let repeated = if small {
-            let r = has(&seen, b);
+    let a = a as u32;
+    // Up to 8 edges (nearly every vertex): the targets and sources in padded
+    // arrays (the padding, above every vertex, matches none), so that each
+    // test compares with all of them at once; more test one by one.
+    const SMALL: usize = 8;
+    if mine.len() <= SMALL {
+        let mut from = [u32::MAX; SMALL];
+        for (f, e) in from.iter_mut().zip(mine) {
+            *f = (e.load(Relaxed) >> 32) as u32;
+        }
+        let has =
+            |set: &[u32; SMALL], b: u32| set.iter().fold(0u32, |m, &x| m | u32::from(x == b)) != 0;
+        let mut seen = [u32::MAX; SMALL];
+        for (i, e) in mine.iter().enumerate() {
+            let b = e.load(Relaxed) as u32;
+            if b == a || has(&seen, b) {
+                return None;
+            }
             seen[i] = b;
-            r
-        } else {
-            mine[..i].iter().any(|o| o.load(Relaxed) == b)
-        };
-        if b as usize == a || repeated {
+            if b < a {
+                c.down += 1;
+            } else {
+                c.up += 1;
+                c.reversed += i32::from(has(&from, b));
+            }
+        }
+        return Some(c);
+    }
+    for (i, e) in mine.iter().enumerate() {
+        let b = e.load(Relaxed) as u32;
+        if b == a || mine[..i].iter().any(|o| o.load(Relaxed) as u32 == b) {
             return None;
         }
-        if (b as usize) < a {
+        if b < a {
             c.down += 1;
             continue;
         }
         c.up += 1;
-        if out
-            .of(b as usize)
-            .iter()
-            .any(|o| o.load(Relaxed) as usize == a)
-        {
+        if mine.iter().any(|o| (o.load(Relaxed) >> 32) as u32 == b) {
             c.reversed += 1;
         }
     }

@@ -18,7 +18,7 @@
 //! faces are all close to its normal keeps one normal, where the grouping by
 //! shared edges would give each fan its own.
 
-use std::sync::atomic::{AtomicU8, AtomicU32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU8, AtomicU32, AtomicU64, AtomicUsize, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -81,23 +81,46 @@ impl Creased {
 }
 
 /// Candidate vertex → incident corners (corner `c` is entry `c` of the index
-/// buffer), in CSR form over the candidates.
-pub(crate) struct Adjacency {
+/// buffer), in CSR form over the candidates; each slot an atomic `S`.
+pub(crate) struct Adjacency<S = AtomicU32> {
     pub(crate) offsets: Vec<u32>,
     /// Filled by relaxed stores in parallel; read with relaxed loads.
-    pub(crate) corners: Vec<AtomicU32>,
+    pub(crate) corners: Vec<S>,
 }
 
-impl Adjacency {
+impl<S> Adjacency<S> {
     /// Candidate `k`'s entries.
     #[inline]
-    pub(crate) fn of(&self, k: usize) -> &[AtomicU32] {
+    pub(crate) fn of(&self, k: usize) -> &[S] {
         &self.corners[self.offsets[k] as usize..self.offsets[k + 1] as usize]
     }
 }
 
+/// An adjacency slot: an atomic that threads fill side by side, each slot
+/// by exactly one of them.
+pub(crate) trait Slot: bytemuck::Zeroable + Send + Sync {
+    type Value: Copy + Send + Sync;
+    fn put(&self, v: Self::Value);
+}
+
+impl Slot for AtomicU32 {
+    type Value = u32;
+    #[inline]
+    fn put(&self, v: u32) {
+        self.store(v, Ordering::Relaxed);
+    }
+}
+
+impl Slot for AtomicU64 {
+    type Value = u64;
+    #[inline]
+    fn put(&self, v: u64) {
+        self.store(v, Ordering::Relaxed);
+    }
+}
+
 /// A zeroed vector of atomics.
-fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
+fn atomic_zeros<S: Slot>(n: usize) -> Vec<S> {
     // Zeroed by the allocator (fresh pages come zeroed from the system, so
     // nothing is written until the fill touches them).
     bytemuck::zeroed_vec(n)
@@ -114,12 +137,12 @@ const NOT_CANDIDATE: u32 = u32::MAX;
 /// index-buffer order (deterministic). Each slot holds `value(corner)` (the
 /// corner itself for the crease; [`closure`](crate::closure) stores the
 /// vertex each corner's edge runs to).
-pub(crate) fn adjacency(
+pub(crate) fn adjacency<S: Slot>(
     indices: &[u32],
     key: impl Fn(u32) -> u32 + Sync,
     m: usize,
-    value: impl Fn(usize) -> u32 + Sync,
-) -> Adjacency {
+    value: impl Fn(usize) -> S::Value + Sync,
+) -> Adjacency<S> {
     let parts = rayon::current_num_threads()
         .clamp(1, 16)
         .min(indices.len().div_ceil(1 << 16).max(1));
@@ -188,7 +211,7 @@ pub(crate) fn adjacency(
                 }
             }
         });
-    let corners = atomic_zeros(total as usize);
+    let corners: Vec<S> = atomic_zeros(total as usize);
     // Every slot is written by exactly one part, so the relaxed stores never race.
     counts
         .par_iter_mut()
@@ -200,7 +223,7 @@ pub(crate) fn adjacency(
                     continue;
                 }
                 let slot = &mut next[k as usize + 1];
-                corners[*slot as usize].store(value(a + c), Ordering::Relaxed);
+                corners[*slot as usize].put(value(a + c));
                 *slot += 1;
             }
         });
@@ -482,7 +505,7 @@ pub fn crease_normals(
         .offsets()
         .is_some()
         .then(|| face_normals(positions, faces));
-    let adj = adjacency(
+    let adj = adjacency::<AtomicU32>(
         faces.indices(),
         |v| cand_id[v as usize],
         cands.len(),
@@ -926,7 +949,7 @@ impl CreaseSetup {
             .is_some()
             .then(|| face_normals(positions, faces));
         let cface = corner_faces(faces);
-        let adj = adjacency(idx, |v| v, n, |c| c as u32);
+        let adj = adjacency::<AtomicU32>(idx, |v| v, n, |c| c as u32);
         let fans = Fans {
             adj: &adj,
             fnormals: fnormals.as_deref(),

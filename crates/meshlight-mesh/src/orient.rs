@@ -385,7 +385,7 @@ fn plan_with(
     // Vertex -> the corners at it. The vertex each corner's edge runs to is
     // looked up in the index buffer (a table of them would cost as much to
     // allocate as the lookups do).
-    let adj = crate::crease::adjacency(idx, |v| v, n, |c| c as u32);
+    let adj = crate::crease::adjacency::<AtomicU32>(idx, |v| v, n, |c| c as u32);
     let slots = adj.corners.len();
     let corner = |s: usize| adj.corners[s].load(Relaxed) as usize;
     let to = |s: usize| idx[next(corner(s))] as usize;

@@ -1,7 +1,7 @@
 //! Closed, outward-facing surfaces (whose back faces a renderer may skip).
 
 use glam::Vec3;
-use meshlight_mesh::{FaceList, closure};
+use meshlight_mesh::{FaceList, closure, plan_orientation};
 
 /// The unit cube as six counter-clockwise (outward) quads.
 fn cube() -> (Vec<Vec3>, Vec<u32>) {
@@ -192,4 +192,78 @@ fn closed_agrees_with_a_map_of_directed_edges() {
         check(&m, "a third face on an edge");
     }
     assert!(open > 100, "the broken meshes are open: {open}");
+}
+
+/// Two apexes of twelve edges each (more than the few that are tested side
+/// by side), numbered first so that their edges run up: a closed double
+/// cone, then every pair of its faces removed, and faces flipped. Both the
+/// closure check and the orientation's one-pass plan agree with the plain
+/// definition every time.
+#[test]
+fn vertices_with_many_edges_agree_with_a_map_of_directed_edges() {
+    let k = 12u32;
+    let ring = |i: u32| 2 + i % k;
+    let mut p = vec![Vec3::Z, -Vec3::Z];
+    p.extend((0..k).map(|i| {
+        let a = i as f32 / k as f32 * std::f32::consts::TAU;
+        Vec3::new(a.cos(), a.sin(), 0.0)
+    }));
+    let mut base: Vec<Vec<u32>> = Vec::new();
+    for i in 0..k {
+        base.push(vec![0, ring(i), ring(i + 1)]);
+        base.push(vec![1, ring(i + 1), ring(i)]);
+    }
+    // The plan's closure is the oriented surface's: a flipped face is
+    // turned back, so only the removals are asked of it.
+    let check = |faces: &[Vec<u32>], what: &str, plan_too: bool| {
+        let flat: Vec<u32> = faces.iter().flatten().copied().collect();
+        let want = reference_closed(faces);
+        let c = closure(&p, FaceList::triangles(&flat));
+        assert_eq!(c.closed, want, "{what}: closure");
+        if plan_too {
+            let plan = plan_orientation(&p, FaceList::triangles(&flat), None);
+            assert_eq!(plan.closure.closed, want, "{what}: orientation");
+        }
+        want
+    };
+    assert!(check(&base, "whole", true));
+    let mut open = 0;
+    for a in 0..base.len() {
+        for b in a + 1..base.len() {
+            let mut m = base.clone();
+            m.remove(b);
+            m.remove(a);
+            open += usize::from(!check(&m, &format!("without {a} and {b}"), true));
+        }
+        let mut m = base.clone();
+        m[a].reverse();
+        open += usize::from(!check(&m, &format!("{a} flipped"), false));
+    }
+    assert_eq!(open, 276 + 24, "every broken cone is open");
+
+    // Five tetrahedra sharing the edge 0 - 1: each is closed, but together
+    // they use that edge five times each way, seen only at its two ends
+    // (fifteen edges each; the others have three).
+    let mut q = vec![Vec3::ZERO, Vec3::X];
+    let mut book: Vec<Vec<u32>> = Vec::new();
+    for j in 0..5u32 {
+        let a = j as f32;
+        q.push(Vec3::new(0.5, a.cos(), a.sin()));
+        q.push(Vec3::new(0.5, a.cos() + 0.1, a.sin() - 0.2));
+        let (t2, t3) = (2 + 2 * j, 3 + 2 * j);
+        book.extend([
+            vec![0, 1, t2],
+            vec![0, t3, 1],
+            vec![0, t2, t3],
+            vec![1, t3, t2],
+        ]);
+    }
+    let flat: Vec<u32> = book.iter().flatten().copied().collect();
+    assert!(!reference_closed(&book));
+    assert!(reference_closed(&book[..4]));
+    assert!(!closure(&q, FaceList::triangles(&flat)).closed, "the book");
+    assert!(
+        closure(&q, FaceList::triangles(&flat[..12])).closed,
+        "one tetrahedron"
+    );
 }
