@@ -89,6 +89,32 @@ unsafe impl GlobalAlloc for HugePages {
     }
 }
 
+/// Keeps the memory that a process frees for its next allocations, instead
+/// of handing it back to the system (glibc on Linux; elsewhere nothing).
+///
+/// By default glibc serves every allocation over 32 MiB with a mapping of
+/// its own and unmaps it on free (a worker thread's arena does so whatever
+/// the settings, hence one arena for all threads), so each stage of a big mesh (the file's
+/// bytes, the edge map of orientation, the normals, the depth and id
+/// buffers) gets pages the kernel has to fault in and clear again: with
+/// 7.2M triangles, page clearing was two thirds of orientation's time. With
+/// big allocations from the heap (no separate mappings) and no trimming of
+/// its top, a stage reuses the pages an earlier one freed. The cost is that
+/// the process keeps its peak memory until it exits, which suits a
+/// command-line run; a long-lived host (the Python module) does not call it.
+/// Call it first thing in `main`, before the threads start.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes the allocator's tuning parameters; with
+    // no other thread running yet nothing races with it, and allocations
+    // already made stay valid (they are freed the way they were made).
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, libc::c_int::MAX);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -428,6 +428,7 @@ fn args() -> Vec<std::ffi::OsString> {
 }
 
 fn main() -> ExitCode {
+    meshlight_alloc::keep_freed_memory();
     quiet_vulkan_layers();
     let cli = Cli::parse_from(args());
     let mut timings = Timings::new();

@@ -26,6 +26,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
+    // As the binary does, so the timings are the ones `meshlight` gets.
+    meshlight_alloc::keep_freed_memory();
     let mut args = std::env::args().skip(1);
     let path = args.next().expect("usage: mesh_bench FILE [RUNS]");
     let runs: usize = args.next().and_then(|r| r.parse().ok()).unwrap_or(5);

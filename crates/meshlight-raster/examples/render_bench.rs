@@ -34,6 +34,8 @@ fn camera_light(direction: Vec3, intensity: Vec3, ambient: Vec3) -> Light {
 }
 
 fn main() {
+    // As the binary does, so the timings are the ones `meshlight` gets.
+    meshlight_alloc::keep_freed_memory();
     let mut args = std::env::args().skip(1);
     let path = args.next().expect("usage: render_bench FILE [RUNS] [WxH]");
     let runs: usize = args.next().and_then(|r| r.parse().ok()).unwrap_or(9);

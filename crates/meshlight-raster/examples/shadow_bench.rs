@@ -16,6 +16,8 @@ use meshlight_shading::Light;
 static ALLOC: meshlight_alloc::HugePages = meshlight_alloc::HugePages;
 
 fn main() {
+    // As the binary does, so the timings are the ones `meshlight` gets.
+    meshlight_alloc::keep_freed_memory();
     let mut args = std::env::args().skip(1);
     let path = args.next().expect("usage: shadow_bench FILE [RUNS] [SIZE]");
     let runs: usize = args.next().and_then(|r| r.parse().ok()).unwrap_or(7);
