@@ -62,22 +62,35 @@ fn big(ptr: *mut u8, size: usize) -> *mut u8 {
 
 // SAFETY: every method forwards to `System` with the caller's arguments
 // unchanged, so `System`'s guarantees hold; `big` only advises the kernel about
-// memory that was just returned.
+// memory that was just returned. With recycling on, a freed block may be kept
+// instead of freed and handed out again whole to one later request it fits
+// (see `recycle`): it is a live `System` block owned by no one in between.
 unsafe impl GlobalAlloc for HugePages {
     #[inline]
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if let Some(p) = recycle::take(layout) {
+            return p;
+        }
         // SAFETY: forwarded unchanged (see the impl).
         big(unsafe { System.alloc(layout) }, layout.size())
     }
 
     #[inline]
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        if let Some(p) = recycle::take(layout) {
+            // SAFETY: the block holds at least `layout.size()` bytes.
+            unsafe { std::ptr::write_bytes(p, 0, layout.size()) };
+            return p;
+        }
         // SAFETY: forwarded unchanged (see the impl).
         big(unsafe { System.alloc_zeroed(layout) }, layout.size())
     }
 
     #[inline]
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        if recycle::put(ptr, layout) {
+            return;
+        }
         // SAFETY: forwarded unchanged (see the impl).
         unsafe { System.dealloc(ptr, layout) }
     }
@@ -87,6 +100,143 @@ unsafe impl GlobalAlloc for HugePages {
         // SAFETY: forwarded unchanged (see the impl).
         big(unsafe { System.realloc(ptr, layout, new_size) }, new_size)
     }
+}
+
+/// Keeps a few freed big blocks for the next requests they fit, for a host
+/// that frees and asks again for the same sizes over and over (a batch of
+/// thumbnails: the same stages, the same buffer sizes, file after file),
+/// where glibc would unmap or trim them and the kernel fault them in and
+/// clear them again. Only this allocator's blocks (Rust's), never the host's
+/// own `malloc`. Lock-free (slots taken and filled by compare-and-swap), so a
+/// `fork()`ed child finds no lock held.
+///
+/// Off until [`recycle_big_blocks`]. A block of [`recycle::MIN`] bytes or
+/// more (and at most [`recycle::MAX`]), of the plain alignment, is kept in
+/// one of [`recycle::SLOTS`] slots while the kept bytes stay under
+/// [`recycle::CAP`]; a request takes a kept block whose usable size is
+/// between its size and twice its size.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+pub mod recycle {
+    use std::alloc::Layout;
+    use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+
+    /// The smallest block kept.
+    pub const MIN: usize = 256 << 10;
+    /// The largest block kept.
+    pub const MAX: usize = 64 << 20;
+    /// How many blocks are kept at most.
+    pub const SLOTS: usize = 16;
+    /// How many bytes are kept at most (roughly: two threads may each pass
+    /// the check at once).
+    pub const CAP: usize = 256 << 20;
+    /// The alignment glibc's `malloc` gives every block.
+    const PLAIN_ALIGN: usize = 16;
+
+    pub(crate) static ON: AtomicBool = AtomicBool::new(false);
+    static HELD: AtomicUsize = AtomicUsize::new(0);
+    /// Each slot: a kept block's address in the low 48 bits (0 when empty,
+    /// [`BUSY`] while being filled) under a count of the slot's fillings in
+    /// the high 16, beside the block's usable size. A taker reads the size
+    /// after the word (which was published after it) and owns the block once
+    /// its swap of that very word (same address, same filling) succeeds, so
+    /// no thread reads or hands out a block another may have taken.
+    static KEPT: [AtomicU64; SLOTS] = [const { AtomicU64::new(0) }; SLOTS];
+    static SIZE: [AtomicUsize; SLOTS] = [const { AtomicUsize::new(0) }; SLOTS];
+    const ADDR: u64 = (1 << 48) - 1;
+    const BUSY: u64 = 1;
+
+    fn fits(layout: Layout) -> bool {
+        layout.align() <= PLAIN_ALIGN && (MIN..=MAX).contains(&layout.size())
+    }
+
+    /// A kept block for `layout`, taken out of its slot.
+    #[inline]
+    pub(crate) fn take(layout: Layout) -> Option<*mut u8> {
+        if !ON.load(Ordering::Relaxed) || !fits(layout) {
+            return None;
+        }
+        let want = layout.size();
+        for (slot, size) in KEPT.iter().zip(&SIZE) {
+            let word = slot.load(Ordering::Acquire);
+            let addr = word & ADDR;
+            if addr == 0 || addr == BUSY {
+                continue;
+            }
+            let size = size.load(Ordering::Relaxed);
+            if size < want || size > 2 * want {
+                continue;
+            }
+            if slot
+                .compare_exchange(word, word & !ADDR, Ordering::AcqRel, Ordering::Relaxed)
+                .is_ok()
+            {
+                HELD.fetch_sub(size, Ordering::Relaxed);
+                return Some(addr as usize as *mut u8);
+            }
+        }
+        None
+    }
+
+    /// Keeps `p` (being freed with `layout`) when there is room: true when
+    /// kept, and then it must not be freed.
+    #[inline]
+    pub(crate) fn put(p: *mut u8, layout: Layout) -> bool {
+        let addr = p as usize as u64;
+        if !ON.load(Ordering::Relaxed) || !fits(layout) || addr & !ADDR != 0 {
+            return false;
+        }
+        // SAFETY: `p` is a live block of the system allocator (glibc's),
+        // being freed by its owner (this thread).
+        let usable = unsafe { libc::malloc_usable_size(p.cast()) };
+        if HELD.load(Ordering::Relaxed) + usable > CAP {
+            return false;
+        }
+        for (slot, size) in KEPT.iter().zip(&SIZE) {
+            let word = slot.load(Ordering::Relaxed);
+            if word & ADDR != 0 {
+                continue;
+            }
+            let next = (word & !ADDR).wrapping_add(1 << 48);
+            if slot
+                .compare_exchange(word, next | BUSY, Ordering::Acquire, Ordering::Relaxed)
+                .is_ok()
+            {
+                size.store(usable, Ordering::Relaxed);
+                HELD.fetch_add(usable, Ordering::Relaxed);
+                slot.store(next | addr, Ordering::Release);
+                return true;
+            }
+        }
+        false
+    }
+
+    /// How many bytes are kept now.
+    #[must_use]
+    pub fn held() -> usize {
+        HELD.load(Ordering::Relaxed)
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+mod recycle {
+    use std::alloc::Layout;
+    #[inline]
+    pub(crate) fn take(_: Layout) -> Option<*mut u8> {
+        None
+    }
+    #[inline]
+    pub(crate) fn put(_: *mut u8, _: Layout) -> bool {
+        false
+    }
+}
+
+/// Turns on the recycling of freed big blocks ([`recycle`]) for the rest of
+/// the process: for a long-lived host (the Python module), where
+/// [`keep_freed_memory`] would keep all its memory. Nothing elsewhere than
+/// glibc on Linux.
+pub fn recycle_big_blocks() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    recycle::ON.store(true, std::sync::atomic::Ordering::Relaxed);
 }
 
 /// Keeps the memory that a process frees for its next allocations, instead

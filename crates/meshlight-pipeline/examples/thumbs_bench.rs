@@ -43,6 +43,10 @@ fn one(bytes: &[u8], scene: &Scene, out: &std::path::Path, t: &mut Timings) {
 }
 
 fn main() {
+    // As the Python module does (THUMBS_BENCH_RECYCLE=0 leaves it off).
+    if std::env::var_os("THUMBS_BENCH_RECYCLE").is_none_or(|v| v != "0") {
+        meshlight_alloc::recycle_big_blocks();
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let file = PathBuf::from(
         args.first()

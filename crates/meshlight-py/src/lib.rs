@@ -115,6 +115,10 @@ fn get_num_threads() -> PyResult<usize> {
 
 #[pymodule]
 fn _meshlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // A batch frees and asks again for the same buffer sizes file after
+    // file: a few freed big blocks are kept for that (Rust's own blocks
+    // only; the interpreter's and numpy's malloc are left alone).
+    meshlight_alloc::recycle_big_blocks();
     m.add_class::<mesh::Mesh>()?;
     m.add("PlyError", m.py().get_type::<PlyError>())?;
     m.add_function(wrap_pyfunction!(mesh::read, m)?)?;
