@@ -115,7 +115,8 @@ pub fn plan_orientation(
     // A winding flipped here and there shows in the first faces already:
     // then the one pass would only find out at its end.
     if !repeats_early(faces)
-        && let Some(plan) = consistent_plan(positions, faces, normals)
+        && let Some(plan) =
+            consistent_plan(positions, faces, normals, faces.len() >= SIDE_BY_SIDE_FACES)
     {
         return plan;
     }
@@ -146,6 +147,13 @@ pub fn plan_orientation(
         }
     }
 }
+
+/// From this many faces on, [`consistent_plan`] runs the pieces' pass (one
+/// core) beside the edge pass (the others); below, one after the other,
+/// where the overlap gains little and a batch of small meshes keeps every
+/// core busy with a mesh of its own (871K faces one after the other: 12.6
+/// -> 16.5 ms on 2 cores; the bunny's 69K on one: 3.8 -> 3.2).
+const SIDE_BY_SIDE_FACES: usize = 1 << 17;
 
 /// How many of the first faces [`repeats_early`] looks at.
 const EARLY_FACES: usize = 1024;
@@ -179,10 +187,13 @@ fn repeats_early(faces: FaceList<'_>) -> bool {
 /// the edge-connected ones only where pieces touch at a single vertex. A
 /// piece is closed when every edge out of its vertices has its reverse.
 /// `None` when some edge is used twice the same way (the full plan runs).
+/// `side_by_side`: the pieces' pass beside the edge pass, the volume and
+/// vote riding along (else one after the other, the sums only if used).
 fn consistent_plan(
     positions: &[Vec3],
     faces: FaceList<'_>,
     normals: Option<&[Vec3]>,
+    side_by_side: bool,
 ) -> Option<OrientPlan> {
     let n = positions.len();
     let out = crate::closed::out_edges(n, faces);
@@ -196,33 +207,46 @@ fn consistent_plan(
     // the faces (in order, so the same sums on any number of threads): for a
     // mesh of one piece (the common case) they are its sums, with no pass
     // after the pieces are known.
+    let whole_sums = |face: &[u32], volume: &mut f64, votes: &mut f64| {
+        *volume += face_volume(positions, face);
+        if let Some(nv) = normals {
+            *votes += vote(positions, nv, face);
+        }
+    };
     let pieces_and_whole = || {
         let (mut volume, mut votes) = (0.0f64, 0.0f64);
         let pieces = crate::closed::pieces_with(n, faces, |face| {
-            volume += face_volume(positions, face);
-            if let Some(nv) = normals {
-                votes += vote(positions, nv, face);
-            }
+            whole_sums(face, &mut volume, &mut votes);
         });
         (pieces, (volume, votes))
     };
-    // The pieces (one core) beside the edges (the others).
-    let (edges, (pieces, whole)) = rayon::join(
-        || {
-            (0..n)
-                .into_par_iter()
-                .with_min_len(1 << 12)
-                .map(|a| match crate::closed::out_counts(&out, a) {
-                    Some(c) => c.up + c.down - 2 * c.reversed,
-                    None => {
-                        repeated.store(true, Relaxed);
-                        0
-                    }
-                })
-                .collect::<Vec<i32>>()
-        },
-        pieces_and_whole,
-    );
+    let edge_pass = || {
+        (0..n)
+            .into_par_iter()
+            .with_min_len(1 << 12)
+            .map(|a| match crate::closed::out_counts(&out, a) {
+                Some(c) => c.up + c.down - 2 * c.reversed,
+                None => {
+                    repeated.store(true, Relaxed);
+                    0
+                }
+            })
+            .collect::<Vec<i32>>()
+    };
+    let (edges, pieces, whole) = if side_by_side {
+        // The pieces (one core) beside the edges (the others).
+        let (edges, (pieces, whole)) = rayon::join(edge_pass, pieces_and_whole);
+        (edges, pieces, Some(whole))
+    } else {
+        // A small mesh (a batch's, one per core): the edges first, so that
+        // a repeated edge skips the pieces, and the sums only where they
+        // are used (below).
+        let edges = edge_pass();
+        if repeated.load(Relaxed) {
+            return None;
+        }
+        (edges, crate::closed::pieces(n, faces), None)
+    };
     if repeated.into_inner() {
         return None;
     }
@@ -239,6 +263,19 @@ fn consistent_plan(
         open: i64,
     }
     let runs: Vec<Vec<(u32, Sums)>> = if count == 1 {
+        // One piece: its sums are the whole mesh's. Without them yet, an
+        // open piece with no normals needs neither (it is left as it is,
+        // and a volume is reported for closed surfaces only).
+        let whole = whole.unwrap_or_else(|| {
+            let (mut volume, mut votes) = (0.0f64, 0.0f64);
+            // (A piece is closed when its vertices' counts sum to 0.)
+            if normals.is_some() || edges.iter().map(|&e| i64::from(e)).sum::<i64>() == 0 {
+                for f in 0..faces.len() {
+                    whole_sums(faces.face(f), &mut volume, &mut votes);
+                }
+            }
+            (volume, votes)
+        });
         vec![vec![(
             0,
             Sums {
@@ -650,10 +687,10 @@ mod tests {
         for f in 0..8 {
             inward.swap(3 * f + 1, 3 * f + 2);
         }
-        for faces in [&t, &inward] {
+        for (faces, side) in [(&t, false), (&inward, false), (&t, true), (&inward, true)] {
             for normals in [None, Some(&up[..]), Some(&down[..])] {
                 let fl = FaceList::triangles(faces);
-                let fast = consistent_plan(&p, fl, normals).expect("consistent");
+                let fast = consistent_plan(&p, fl, normals, side).expect("consistent");
                 let slow = full(&p, fl, normals);
                 assert_eq!(fast.flip, slow.flip);
                 assert_eq!(fast.report, slow.report);
@@ -664,18 +701,30 @@ mod tests {
         // The octahedron turned inwards flips whole; the square follows the
         // normals (up: it flips; down or none: it stays).
         let fl = FaceList::triangles(&inward);
-        let plan = consistent_plan(&p, fl, Some(&up)).unwrap();
-        assert_eq!(plan.report.flipped_faces, 10);
-        let plan = consistent_plan(&p, fl, None).unwrap();
-        assert_eq!(plan.report.flipped_faces, 8);
-        assert!(!plan.closure.closed);
-        // Alone, the octahedron is closed.
-        let plan = consistent_plan(&p, FaceList::triangles(&inward[..24]), None).unwrap();
-        assert!(plan.closure.back_faces_hidden());
-        // One face flipped: the one pass declines.
-        let mut one = t.clone();
-        one.swap(1, 2);
-        assert!(consistent_plan(&p, FaceList::triangles(&one), None).is_none());
+        for side in [false, true] {
+            let plan = consistent_plan(&p, fl, Some(&up), side).unwrap();
+            assert_eq!(plan.report.flipped_faces, 10);
+            let plan = consistent_plan(&p, fl, None, side).unwrap();
+            assert_eq!(plan.report.flipped_faces, 8);
+            assert!(!plan.closure.closed);
+            // Alone, the octahedron is closed (one piece: its sums come from
+            // the pieces' pass, or after it), and turned.
+            let alone = FaceList::triangles(&inward[..24]);
+            let plan = consistent_plan(&p, alone, None, side).unwrap();
+            assert!(plan.closure.back_faces_hidden());
+            assert_eq!(plan.report.flipped_faces, 8);
+            let slow = full(&p, alone, None);
+            assert_eq!((&plan.flip, &plan.report), (&slow.flip, &slow.report));
+            assert!((plan.closure.volume - slow.closure.volume).abs() < 1e-9);
+            // The square alone follows the normals (up: it flips).
+            let square = FaceList::triangles(&t[24..]);
+            let plan = consistent_plan(&p, square, Some(&up), side).unwrap();
+            assert_eq!(plan.report.flipped_faces, 2);
+            // One face flipped: the one pass declines.
+            let mut one = t.clone();
+            one.swap(1, 2);
+            assert!(consistent_plan(&p, FaceList::triangles(&one), None, side).is_none());
+        }
     }
 
     #[test]
