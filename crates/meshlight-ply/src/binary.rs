@@ -322,6 +322,54 @@ fn decode_fixed(
     )))
 }
 
+/// Decodes `width` values from each `stride`-byte row of `src` (at byte
+/// `offset`) into `dst`, row after row, by `conv`.
+#[inline(always)]
+fn fill_rows<T: Scalar>(
+    dst: &mut [T],
+    src: &[u8],
+    stride: usize,
+    offset: usize,
+    width: usize,
+    conv: impl Fn(&[u8]) -> T + Copy,
+) {
+    fn rows<T: Scalar, const W: usize>(
+        dst: &mut [T],
+        src: &[u8],
+        stride: usize,
+        offset: usize,
+        conv: impl Fn(&[u8]) -> T,
+    ) {
+        for (d, row) in dst
+            .as_chunks_mut::<W>()
+            .0
+            .iter_mut()
+            .zip(src.chunks_exact(stride))
+        {
+            let cells = &row[offset..offset + W * T::SIZE];
+            for (x, b) in d.iter_mut().zip(cells.chunks_exact(T::SIZE)) {
+                *x = conv(b);
+            }
+        }
+    }
+    match width {
+        // Nothing to decode: every row's list is empty.
+        0 => {}
+        1 => rows::<T, 1>(dst, src, stride, offset, conv),
+        2 => rows::<T, 2>(dst, src, stride, offset, conv),
+        3 => rows::<T, 3>(dst, src, stride, offset, conv),
+        4 => rows::<T, 4>(dst, src, stride, offset, conv),
+        _ => {
+            for (d, row) in dst.chunks_exact_mut(width).zip(src.chunks_exact(stride)) {
+                let cells = &row[offset..offset + width * T::SIZE];
+                for (x, b) in d.iter_mut().zip(cells.chunks_exact(T::SIZE)) {
+                    *x = conv(b);
+                }
+            }
+        }
+    }
+}
+
 /// Decodes `width` consecutive values at byte `offset` of every `stride`-byte row.
 fn strided<T: Scalar>(
     block: &[u8],
@@ -346,20 +394,13 @@ fn strided<T: Scalar>(
         release(0, block.len());
         return Some(out);
     }
+    // The byte order and the common widths are chosen once, outside the
+    // rows: each row's cells are then one slice of known length.
     let fill = |dst: &mut [T], src: &[u8]| {
-        if width == 0 {
-            // Nothing to decode: every row's list is empty.
-        } else if width == 1 {
-            for (d, row) in dst.iter_mut().zip(src.chunks_exact(stride)) {
-                *d = load::<T>(&row[offset..offset + T::SIZE], big_endian);
-            }
+        if big_endian {
+            fill_rows(dst, src, stride, offset, width, T::from_be);
         } else {
-            for (d, row) in dst.chunks_exact_mut(width).zip(src.chunks_exact(stride)) {
-                for (j, x) in d.iter_mut().enumerate() {
-                    let at = offset + j * T::SIZE;
-                    *x = load::<T>(&row[at..at + T::SIZE], big_endian);
-                }
-            }
+            fill_rows(dst, src, stride, offset, width, T::from_le);
         }
     };
     let task = |k: usize, dst: &mut [T], src: &[u8]| -> Option<()> {
