@@ -333,20 +333,19 @@ fn fill_rows<T: Scalar>(
     width: usize,
     conv: impl Fn(&[u8]) -> T + Copy,
 ) {
-    fn rows<T: Scalar, const W: usize>(
+    // Inlined with each common width as a constant, so that each row's
+    // cells are a slice of known length; any other width as it comes.
+    #[inline(always)]
+    fn rows<T: Scalar>(
         dst: &mut [T],
         src: &[u8],
         stride: usize,
         offset: usize,
+        width: usize,
         conv: impl Fn(&[u8]) -> T,
     ) {
-        for (d, row) in dst
-            .as_chunks_mut::<W>()
-            .0
-            .iter_mut()
-            .zip(src.chunks_exact(stride))
-        {
-            let cells = &row[offset..offset + W * T::SIZE];
+        for (d, row) in dst.chunks_exact_mut(width).zip(src.chunks_exact(stride)) {
+            let cells = &row[offset..offset + width * T::SIZE];
             for (x, b) in d.iter_mut().zip(cells.chunks_exact(T::SIZE)) {
                 *x = conv(b);
             }
@@ -355,18 +354,11 @@ fn fill_rows<T: Scalar>(
     match width {
         // Nothing to decode: every row's list is empty.
         0 => {}
-        1 => rows::<T, 1>(dst, src, stride, offset, conv),
-        2 => rows::<T, 2>(dst, src, stride, offset, conv),
-        3 => rows::<T, 3>(dst, src, stride, offset, conv),
-        4 => rows::<T, 4>(dst, src, stride, offset, conv),
-        _ => {
-            for (d, row) in dst.chunks_exact_mut(width).zip(src.chunks_exact(stride)) {
-                let cells = &row[offset..offset + width * T::SIZE];
-                for (x, b) in d.iter_mut().zip(cells.chunks_exact(T::SIZE)) {
-                    *x = conv(b);
-                }
-            }
-        }
+        1 => rows(dst, src, stride, offset, 1, conv),
+        2 => rows(dst, src, stride, offset, 2, conv),
+        3 => rows(dst, src, stride, offset, 3, conv),
+        4 => rows(dst, src, stride, offset, 4, conv),
+        _ => rows(dst, src, stride, offset, width, conv),
     }
 }
 
