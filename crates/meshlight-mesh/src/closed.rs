@@ -247,7 +247,9 @@ pub(crate) fn out_counts(out: &OutEdges, a: usize) -> Option<OutCounts> {
     let a = a as u32;
     // Up to 8 edges (nearly every vertex): the targets and sources in padded
     // arrays (the padding, above every vertex, matches none), so that each
-    // test compares with all of them at once; more test one by one.
+    // test compares with all of them at once; more test one by one. (Two
+    // loops: one loop choosing its tests by the size took 11% more
+    // instructions, 84.5M -> 94.1M on 10 bunny thumbnails.)
     const SMALL: usize = 8;
     if mine.len() <= SMALL {
         let mut from = [u32::MAX; SMALL];

@@ -136,7 +136,7 @@ const NOT_CANDIDATE: u32 = u32::MAX;
 /// thread writes its corners there, so the corners of each candidate stay in
 /// index-buffer order (deterministic). Each slot holds `value(corner)` (the
 /// corner itself for the crease; [`closure`](crate::closure) stores the
-/// vertex each corner's edge runs to).
+/// vertices the corner's edges run to and come from).
 pub(crate) fn adjacency<S: Slot>(
     indices: &[u32],
     key: impl Fn(u32) -> u32 + Sync,
