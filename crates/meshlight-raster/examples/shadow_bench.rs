@@ -3,7 +3,8 @@
 //! The mesh is fitted to the unit sphere; a directional light from the
 //! upper left and a point light at (1.5, 2, 2.5) each get their map (2048
 //! texels a side unless SIZE), the back faces skipped as for a closed mesh
-//! (`SHADOW_BENCH_OPEN=1` keeps them). Prints the minimum and median over
+//! (`SHADOW_BENCH_OPEN=1` keeps them; `SHADOW_BENCH_ONLY=directional` or
+//! `point` times that light alone). Prints the minimum and median over
 //! the runs, in milliseconds.
 
 use glam::Vec3;
@@ -45,7 +46,11 @@ fn main() {
         ),
         ("point", Light::point(Vec3::new(1.5, 2.0, 2.5))),
     ];
+    let only = std::env::var("SHADOW_BENCH_ONLY").ok();
     for (name, light) in lights {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
         let mut times: Vec<f64> = (0..runs)
             .map(|_| {
                 let t = std::time::Instant::now();

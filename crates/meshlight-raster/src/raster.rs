@@ -479,6 +479,7 @@ fn edge_setup(s: &Setup, (px0, px1, py0, py1): (u32, u32, u32, u32)) -> EdgeSetu
 /// least depth by an atomic minimum on its bits (a depth in [0, 1] orders as
 /// its bits do; a negative, above-1 or NaN depth has bits above 1's, so it
 /// never lands).
+#[inline(always)]
 fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32], fast: bool) {
     let Some(bx) = sample_box(s, w, h, (0, h)) else {
         return;
@@ -996,7 +997,11 @@ impl DepthTarget {
     }
 
     /// Draws triangle `t` (its vertices snapped as `sv`): culled, clipped
-    /// and set up exactly as [`visibility`] bins and rasterizes it.
+    /// and set up exactly as [`visibility`] bins and rasterizes it. Inlined
+    /// into the triangle loops, and [`depth_triangle`] into it: most
+    /// triangles of a big mesh cover a sample or none, and the calls cost
+    /// as much as their set-up.
+    #[inline(always)]
     fn draw(
         &self,
         positions: &[Vec3],
@@ -1005,18 +1010,26 @@ impl DepthTarget {
         cull: bool,
         poly: &mut [Vec4; 9],
     ) {
-        let (w, h) = (self.w, self.h);
         if sv.iter().all(|v| v.x != OUTSIDE) {
             if let Some((s, front)) = setup_snapped(sv)
                 && (front || !cull)
             {
-                depth_triangle(&s, w, h, &self.depth, true);
+                depth_triangle(&s, self.w, self.h, &self.depth, true);
             }
             return;
         }
+        // Wholly beyond one clipping plane: nothing to draw.
         if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
             return;
         }
+        self.draw_clipped(positions, t, cull, poly);
+    }
+
+    /// [`DepthTarget::draw`] for a triangle with a vertex that needs
+    /// clipping (rare: kept out of the triangle loops).
+    #[cold]
+    #[inline(never)]
+    fn draw_clipped(&self, positions: &[Vec3], t: &[u32; 3], cull: bool, poly: &mut [Vec4; 9]) {
         let c = each3(*t, |i| self.mvp * positions[i as usize].extend(1.0));
         if cull && facing_det(c) <= 0.0 {
             return;
@@ -1024,7 +1037,7 @@ impl DepthTarget {
         let m = clip_polygon(c, poly);
         for j in 1..m.saturating_sub(1) {
             if let Some((s, _)) = setup([poly[0], poly[j], poly[j + 1]], self.wf, self.hf) {
-                depth_triangle(&s, w, h, &self.depth, true);
+                depth_triangle(&s, self.w, self.h, &self.depth, true);
             }
         }
     }
