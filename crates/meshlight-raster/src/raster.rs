@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use glam::{Mat4, Vec3, Vec4};
 use rayon::prelude::*;
-use wide::{f32x4, i32x4};
+use wide::{f32x4, f32x8, i32x4};
 
 /// Sub-pixel precision of the fixed-point grid that triangles are snapped to.
 pub const SUBPIXEL_BITS: u32 = 8;
@@ -117,7 +117,7 @@ fn area2(x: &[i64; 3], y: &[i64; 3]) -> i64 {
 
 /// A vertex snapped to the grid once, in the vertex stage: fixed-point x, y
 /// (y down) and NDC depth. `x == OUTSIDE` marks a vertex that needs clipping.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 pub(crate) struct ScreenVertex {
     x: i32,
     y: i32,
@@ -176,7 +176,8 @@ fn gather(screen: &[ScreenVertex], t: &[u32; 3]) -> [ScreenVertex; 3] {
 
 /// Every vertex taken to clip space by `mvp` and snapped, on all cores,
 /// into `screen` (its memory reused: a shadow map drawn after the image
-/// takes the image's, already paged in).
+/// takes the image's, already paged in), eight at a time in SIMD lanes as
+/// [`screen_vertices8`] gives them.
 fn screen_vertices_into(
     positions: &[Vec3],
     mvp: Mat4,
@@ -184,11 +185,76 @@ fn screen_vertices_into(
     h: f32,
     screen: &mut Vec<ScreenVertex>,
 ) {
-    positions
-        .par_iter()
-        .with_min_len(1 << 14)
-        .map(|&p| screen_vertex(mvp * p.extend(1.0), w, h))
-        .collect_into_vec(screen);
+    // A reused buffer of the same length is not written twice.
+    screen.resize(positions.len(), ScreenVertex::default());
+    screen
+        .par_chunks_mut(1 << 14)
+        .zip(positions.par_chunks(1 << 14))
+        .for_each(|(out, pos)| {
+            let (out8, out_rest) = out.as_chunks_mut::<8>();
+            let (pos8, pos_rest) = pos.as_chunks::<8>();
+            for (o, p) in out8.iter_mut().zip(pos8) {
+                *o = screen_vertices8(p, &mvp, w, h);
+            }
+            for (o, p) in out_rest.iter_mut().zip(pos_rest) {
+                *o = screen_vertex(mvp * p.extend(1.0), w, h);
+            }
+        });
+}
+
+/// [`screen_vertex`] of eight vertices taken to clip space by `mvp`, bit for
+/// bit: the same products and sums in the same order (glam's `Mat4 * Vec4`:
+/// the columns times x, y and z, summed in that order, then the last
+/// column, times w = 1), the same reciprocal, scaling and rounding (half
+/// away from zero, then truncated; a snapped coordinate is far inside the
+/// i32 range). A vertex that needs clipping, or whose coordinates are not
+/// finite, is given by [`screen_vertex`] itself.
+#[inline(always)]
+fn screen_vertices8(p: &[Vec3; 8], mvp: &Mat4, w: f32, h: f32) -> [ScreenVertex; 8] {
+    let splat = f32x8::splat;
+    let (x, y, z) = (
+        f32x8::from(p.map(|v| v.x)),
+        f32x8::from(p.map(|v| v.y)),
+        f32x8::from(p.map(|v| v.z)),
+    );
+    let row = |k: usize| {
+        ((splat(mvp.x_axis[k]) * x + splat(mvp.y_axis[k]) * y) + splat(mvp.z_axis[k]) * z)
+            + splat(mvp.w_axis[k])
+    };
+    let (cx, cy, cz, cw) = (row(0), row(1), row(2), row(3));
+    let guard = splat(GUARD) * cw;
+    let inside = cz.simd_ge(f32x8::ZERO)
+        & cw.simd_gt(f32x8::ZERO)
+        & cx.abs().simd_le(guard)
+        & cy.abs().simd_le(guard);
+    let inv = f32x8::ONE / cw;
+    let (nx, ny, nz) = (cx * inv, cy * inv, cz * inv);
+    let half = splat(0.5);
+    let sx = (nx * half + half) * splat(w);
+    let sy = (half - ny * half) * splat(h);
+    // round(): v + 0.5 with v's sign, to be truncated. A lane whose value
+    // is not finite (a vertex at infinity can pass the clip tests) goes to
+    // the scalar path, whose casts saturate.
+    let round = |v: f32x8| {
+        let v = v * splat(SUB as f32);
+        v + (half | (v & splat(-0.0)))
+    };
+    let (rx, ry) = (round(sx), round(sy));
+    let limit = splat(2_147_483_520.0);
+    let inside = inside & rx.abs().simd_lt(limit) & ry.abs().simd_lt(limit);
+    let (sx, sy) = (rx.fast_trunc_int().to_array(), ry.fast_trunc_int().to_array());
+    let (inside, nz) = (inside.to_bitmask(), nz.to_array());
+    std::array::from_fn(|i| {
+        if inside & (1 << i) != 0 {
+            ScreenVertex {
+                x: sx[i],
+                y: sy[i],
+                z: nz[i],
+            }
+        } else {
+            screen_vertex(*mvp * p[i].extend(1.0), w, h)
+        }
+    })
 }
 
 /// [`setup`] from vertices snapped in the vertex stage (all inside).
@@ -1267,6 +1333,73 @@ mod tests {
         let inside = (0..40).flat_map(|y| (0..60).map(move |x| (x, y)));
         for (x, y) in inside {
             assert!(d[(y * w + x) as usize] < 1.0, "a crack at ({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn the_vertex_stages_lanes_snap_as_the_scalar_vertex_does_bit_for_bit() {
+        // Vertices in front of, behind and beside a perspective and an
+        // orthographic frustum (so many need clipping), on the guard band's
+        // edge, at zero of either sign, and not finite; a length that is not
+        // a whole number of lanes or chunks.
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut coord = |scale: i64| (rng.below(2 * scale + 1) - scale) as f32 / 997.0;
+        let mut positions: Vec<Vec3> = (0..40_003)
+            .map(|k| {
+                let scale = [30, 3000, 30_000][k % 3];
+                Vec3::new(coord(scale), coord(scale), coord(scale))
+            })
+            .collect();
+        let odd = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for &a in &odd {
+            for &b in &odd {
+                positions.push(Vec3::new(a, b, -2.0));
+                positions.push(Vec3::new(b, -3.0, a));
+            }
+        }
+        let view =
+            glam::camera::rh::view::look_at_mat4(Vec3::new(0.4, 0.7, 3.0), Vec3::ZERO, Vec3::Y);
+        let persp = glam::camera::rh::proj::directx::perspective(0.9, 1.6, 0.5, 20.0);
+        let ortho = glam::camera::rh::proj::directx::orthographic(-2.0, 2.0, -1.5, 1.5, 0.5, 6.0);
+        // On the guard band's edge of the orthographic frustum (x = 4 w).
+        for k in 0..8 {
+            let edge = (ortho * view)
+                .inverse()
+                .project_point3(Vec3::new(GUARD, 0.0, 0.5));
+            positions.push(edge * (1.0 + k as f32 * f32::EPSILON));
+        }
+        for (mvp, w, h) in [
+            (persp * view, 1920, 1080),
+            (ortho * view, 2048, 2048),
+            (persp * view, 7, 3),
+        ] {
+            let (wf, hf) = (w as f32, h as f32);
+            let mut screen = Vec::new();
+            screen_vertices_into(&positions, mvp, wf, hf, &mut screen);
+            assert_eq!(screen.len(), positions.len());
+            let mut clipped = 0;
+            for (i, (got, p)) in screen.iter().zip(&positions).enumerate() {
+                let want = screen_vertex(mvp * p.extend(1.0), wf, hf);
+                clipped += usize::from(want.x == OUTSIDE);
+                assert_eq!(
+                    (got.x, got.y, got.z.to_bits()),
+                    (want.x, want.y, want.z.to_bits()),
+                    "vertex {i} {p:?} in a {w}x{h} grid"
+                );
+            }
+            // Both kinds were there to compare.
+            assert!(
+                clipped > 1000 && clipped + 1000 < positions.len(),
+                "{clipped} clipped"
+            );
         }
     }
 
