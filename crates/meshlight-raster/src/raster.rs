@@ -174,32 +174,32 @@ fn gather(screen: &[ScreenVertex], t: &[u32; 3]) -> [ScreenVertex; 3] {
     each3(*t, |i| screen[i as usize])
 }
 
+/// Snapped vertices, eight to an entry (the last one padded), so the vertex
+/// stage writes them without filling the buffer first; read as one slice
+/// (`as_flattened`).
+pub(crate) type Screen = Vec<[ScreenVertex; LANES]>;
+
+/// The vertices of one entry of [`Screen`].
+const LANES: usize = 8;
+
 /// Every vertex taken to clip space by `mvp` and snapped, on all cores,
 /// into `screen` (its memory reused: a shadow map drawn after the image
 /// takes the image's, already paged in), eight at a time in SIMD lanes as
 /// [`screen_vertices8`] gives them.
-fn screen_vertices_into(
-    positions: &[Vec3],
-    mvp: Mat4,
-    w: f32,
-    h: f32,
-    screen: &mut Vec<ScreenVertex>,
-) {
-    // A reused buffer of the same length is not written twice.
-    screen.resize(positions.len(), ScreenVertex::default());
-    screen
-        .par_chunks_mut(1 << 14)
-        .zip(positions.par_chunks(1 << 14))
-        .for_each(|(out, pos)| {
-            let (out8, out_rest) = out.as_chunks_mut::<8>();
-            let (pos8, pos_rest) = pos.as_chunks::<8>();
-            for (o, p) in out8.iter_mut().zip(pos8) {
-                *o = screen_vertices8(p, &mvp, w, h);
-            }
-            for (o, p) in out_rest.iter_mut().zip(pos_rest) {
-                *o = screen_vertex(mvp * p.extend(1.0), w, h);
-            }
-        });
+fn screen_vertices_into(positions: &[Vec3], mvp: Mat4, w: f32, h: f32, screen: &mut Screen) {
+    positions
+        .par_chunks(LANES)
+        .with_min_len(1 << 11)
+        .map(|p| match <&[Vec3; LANES]>::try_from(p) {
+            Ok(p) => screen_vertices8(p, &mvp, w, h),
+            // The last few vertices, padded.
+            Err(_) => std::array::from_fn(|i| {
+                p.get(i).map_or_else(ScreenVertex::default, |p| {
+                    screen_vertex(mvp * p.extend(1.0), w, h)
+                })
+            }),
+        })
+        .collect_into_vec(screen);
 }
 
 /// [`screen_vertex`] of eight vertices taken to clip space by `mvp`, bit for
@@ -210,7 +210,7 @@ fn screen_vertices_into(
 /// i32 range). A vertex that needs clipping, or whose coordinates are not
 /// finite, is given by [`screen_vertex`] itself.
 #[inline(always)]
-fn screen_vertices8(p: &[Vec3; 8], mvp: &Mat4, w: f32, h: f32) -> [ScreenVertex; 8] {
+fn screen_vertices8(p: &[Vec3; LANES], mvp: &Mat4, w: f32, h: f32) -> [ScreenVertex; LANES] {
     let splat = f32x8::splat;
     let (x, y, z) = (
         f32x8::from(p.map(|v| v.x)),
@@ -242,7 +242,10 @@ fn screen_vertices8(p: &[Vec3; 8], mvp: &Mat4, w: f32, h: f32) -> [ScreenVertex;
     let (rx, ry) = (round(sx), round(sy));
     let limit = splat(2_147_483_520.0);
     let inside = inside & rx.abs().simd_lt(limit) & ry.abs().simd_lt(limit);
-    let (sx, sy) = (rx.fast_trunc_int().to_array(), ry.fast_trunc_int().to_array());
+    let (sx, sy) = (
+        rx.fast_trunc_int().to_array(),
+        ry.fast_trunc_int().to_array(),
+    );
     let (inside, nz) = (inside.to_bitmask(), nz.to_array());
     std::array::from_fn(|i| {
         if inside & (1 << i) != 0 {
@@ -304,13 +307,26 @@ fn orient(mut x: [i64; 3], mut y: [i64; 3], mut z: [f32; 3]) -> Option<(Setup, b
 /// the image; `None` when there are none.
 #[inline]
 fn pixel_box(x: &[i64], y: &[i64], w: u32, h: u32) -> Option<(u32, u32, u32, u32)> {
-    let (mut x0, mut x1, mut y0, mut y1) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
-    for (&xi, &yi) in x.iter().zip(y) {
-        x0 = x0.min(xi);
-        x1 = x1.max(xi);
-        y0 = y0.min(yi);
-        y1 = y1.max(yi);
-    }
+    let (x0, x1, y0, y1) = match (x, y) {
+        // A triangle: two comparisons per bound (the loop from i64::MAX
+        // below takes three).
+        (&[a, b, c], &[d, e, f]) => (
+            a.min(b).min(c),
+            a.max(b).max(c),
+            d.min(e).min(f),
+            d.max(e).max(f),
+        ),
+        _ => {
+            let (mut x0, mut x1, mut y0, mut y1) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
+            for (&xi, &yi) in x.iter().zip(y) {
+                x0 = x0.min(xi);
+                x1 = x1.max(xi);
+                y0 = y0.min(yi);
+                y1 = y1.max(yi);
+            }
+            (x0, x1, y0, y1)
+        }
+    };
     // Pixel i's centre is at i * SUB + HALF.
     let first = |v: i64| (v - HALF + SUB - 1).div_euclid(SUB);
     let last = |v: i64| (v - HALF).div_euclid(SUB);
@@ -792,12 +808,12 @@ pub(crate) fn visibility_into(
     w: u32,
     h: u32,
     cull: bool,
-    screen: &mut Vec<ScreenVertex>,
+    screen: &mut Screen,
 ) -> Visibility {
     let t0 = Instant::now();
     let (wf, hf) = (w as f32, h as f32);
     screen_vertices_into(positions, mvp, wf, hf, screen);
-    let screen = &*screen;
+    let screen = screen.as_flattened();
     let bands = h.div_ceil(BAND) as usize;
     let tris: &[[u32; 3]] = as_triangles(indices);
     // Clip space again for the few triangles that need clipping.
@@ -962,11 +978,11 @@ pub(crate) fn depth_bits(
     w: u32,
     h: u32,
     cull: bool,
-    screen: &mut Vec<ScreenVertex>,
+    screen: &mut Screen,
 ) -> Vec<AtomicU32> {
     let target = DepthTarget::new(mvp, w, h);
     screen_vertices_into(positions, mvp, target.wf, target.hf, screen);
-    let screen = &*screen;
+    let screen = screen.as_flattened();
     as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
         let mut poly = [Vec4::ZERO; 9];
         for t in chunk {
@@ -994,7 +1010,7 @@ pub(crate) fn cube_depth_maps(
     face_of: impl Fn(Vec3) -> usize + Sync,
     size: u32,
     cull: bool,
-    screen: &mut Vec<ScreenVertex>,
+    screen: &mut Screen,
 ) -> Vec<Vec<AtomicU32>> {
     let targets: Vec<DepthTarget> = faces
         .iter()
@@ -1003,17 +1019,33 @@ pub(crate) fn cube_depth_maps(
     // Each vertex's face, and its snapped position in that face's map: a
     // triangle within one face (nearly all of them) reads its vertices from
     // here, as the single map's vertex stage gives them.
-    let mut face = Vec::new();
+    // Eight neighbours in one face (most of them) are snapped together in
+    // lanes, as the single map's vertex stage does.
+    let mut face: Vec<[u8; LANES]> = Vec::new();
     positions
-        .par_iter()
-        .with_min_len(1 << 14)
-        .map(|&p| {
-            let f = face_of(model.transform_point3(p) - eye);
-            let target = &targets[f];
-            let sv = screen_vertex(target.mvp * p.extend(1.0), target.wf, target.hf);
-            (f as u8, sv)
+        .par_chunks(LANES)
+        .with_min_len(1 << 11)
+        .map(|p| {
+            let mut f = [0u8; LANES];
+            for (f, p) in f.iter_mut().zip(p) {
+                *f = face_of(model.transform_point3(*p) - eye) as u8;
+            }
+            let one = &targets[usize::from(f[0])];
+            let sv = match <&[Vec3; LANES]>::try_from(p) {
+                Ok(p) if f.iter().all(|&g| g == f[0]) => {
+                    screen_vertices8(p, &one.mvp, one.wf, one.hf)
+                }
+                _ => std::array::from_fn(|i| {
+                    let t = &targets[usize::from(f[i])];
+                    p.get(i).map_or_else(ScreenVertex::default, |p| {
+                        screen_vertex(t.mvp * p.extend(1.0), t.wf, t.hf)
+                    })
+                }),
+            };
+            (f, sv)
         })
         .unzip_into_vecs(&mut face, screen);
+    let (face, screen) = (face.as_flattened(), screen.as_flattened());
     as_triangles(indices).par_chunks(CHUNK).for_each(|chunk| {
         let mut poly = [Vec4::ZERO; 9];
         for t in chunk {
@@ -1384,7 +1416,8 @@ mod tests {
             let (wf, hf) = (w as f32, h as f32);
             let mut screen = Vec::new();
             screen_vertices_into(&positions, mvp, wf, hf, &mut screen);
-            assert_eq!(screen.len(), positions.len());
+            let screen = screen.as_flattened();
+            assert_eq!(screen.len(), positions.len().next_multiple_of(LANES));
             let mut clipped = 0;
             for (i, (got, p)) in screen.iter().zip(&positions).enumerate() {
                 let want = screen_vertex(mvp * p.extend(1.0), wf, hf);
@@ -1406,7 +1439,8 @@ mod tests {
     #[test]
     fn a_cube_maps_one_pass_draws_the_six_faces_depth_maps_bit_for_bit() {
         // Triangles all around a light, small and large (spanning faces),
-        // some close enough to cross the near plane, both windings.
+        // some close enough to cross the near plane, both windings; and a
+        // sphere around it.
         use crate::shadow::{CUBE, ShadowFrame};
         let face_of = ShadowFrame::face_of;
         let mut rng = Rng(0x0123_4567_89ab_cdef);
@@ -1426,7 +1460,27 @@ mod tests {
             glam::Quat::from_rotation_y(0.4),
             Vec3::new(0.2, 0.0, -0.1),
         );
-        let indices: Vec<u32> = (0..positions.len() as u32).collect();
+        let mut indices: Vec<u32> = (0..positions.len() as u32).collect();
+        // A sphere around the light, its vertices ring by ring, so runs of
+        // neighbours lie in one face (the vertex stage snaps those in lanes).
+        let (rings, around) = (24u32, 48u32);
+        let first = positions.len() as u32;
+        let to_object = model.inverse();
+        for i in 0..=rings {
+            let lat = std::f32::consts::PI * i as f32 / rings as f32;
+            for j in 0..around {
+                let lon = std::f32::consts::TAU * j as f32 / around as f32;
+                let d = Vec3::new(lat.sin() * lon.cos(), lat.cos(), lat.sin() * lon.sin());
+                positions.push(to_object.transform_point3(eye + 0.8 * d));
+            }
+        }
+        for i in 0..rings {
+            for j in 0..around {
+                let at = |i: u32, j: u32| first + i * around + j % around;
+                let (a, b, c, d) = (at(i, j), at(i, j + 1), at(i + 1, j), at(i + 1, j + 1));
+                indices.extend([a, c, b, b, c, d]);
+            }
+        }
         let proj = glam::camera::rh::proj::directx::perspective(
             std::f32::consts::FRAC_PI_2,
             1.0,

@@ -29,7 +29,7 @@ use wide::f32x8;
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use crate::raster::{ScreenVertex, cube_depth_maps, depth_bits, each3};
+use crate::raster::{Screen, cube_depth_maps, depth_bits, each3};
 
 /// How shadows are drawn for one frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -284,7 +284,7 @@ impl ShadowMap {
         model: Mat4,
         light: &Light,
         shadows: &Shadows,
-        screen: &mut Vec<ScreenVertex>,
+        screen: &mut Screen,
     ) -> Option<ShadowMap> {
         let frame = ShadowFrame::for_light(light, shadows)?;
         let size = shadows.map_size.max(1);
@@ -532,7 +532,7 @@ pub(crate) fn build_maps_into(
     model: Mat4,
     lights: &[Light],
     shadows: &Shadows,
-    screen: &mut Vec<ScreenVertex>,
+    screen: &mut Screen,
 ) -> Vec<Option<ShadowMap>> {
     lights
         .iter()
