@@ -999,7 +999,9 @@ pub(crate) fn depth_bits(
 /// taking the positions there) is drawn into that face alone, for a
 /// triangle inside one 90-degree cone covers no sample centre of another
 /// (those lie strictly inside their own cones); any other triangle is drawn
-/// into all six, each clipping it as usual.
+/// into all six, each clipping it as usual. A face not `seen` is left
+/// empty (no triangle of the casters can reach it: see
+/// `ShadowFrame::cube_faces_seeing`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cube_depth_maps(
     positions: &[Vec3],
@@ -1010,11 +1012,17 @@ pub(crate) fn cube_depth_maps(
     face_of: impl Fn(Vec3) -> usize + Sync,
     size: u32,
     cull: bool,
+    seen: [bool; 6],
     screen: &mut Screen,
 ) -> Vec<Vec<AtomicU32>> {
+    // A face that sees no caster gets no map (nothing is drawn into it).
     let targets: Vec<DepthTarget> = faces
         .iter()
-        .map(|&vp| DepthTarget::new(vp * model, size, size))
+        .zip(seen)
+        .map(|(&vp, seen)| {
+            let side = if seen { size } else { 0 };
+            DepthTarget::new(vp * model, side, side)
+        })
         .collect();
     // Each vertex's face, and its snapped position in that face's map: a
     // triangle within one face (nearly all of them) reads its vertices from
@@ -1055,7 +1063,7 @@ pub(crate) fn cube_depth_maps(
                 targets[usize::from(a)].draw(positions, t, sv, cull, &mut poly);
                 continue;
             }
-            for target in &targets {
+            for target in targets.iter().filter(|t| !t.depth.is_empty()) {
                 let (wf, hf) = (target.wf, target.hf);
                 let sv = t
                     .map(|i| screen_vertex(target.mvp * positions[i as usize].extend(1.0), wf, hf));
@@ -1500,6 +1508,7 @@ mod tests {
                 face_of,
                 size,
                 cull,
+                [true; 6],
                 &mut Vec::new(),
             )
             .into_iter()

@@ -8,7 +8,8 @@
 //!   the cone (twice the cutoff, at most 170 degrees).
 //! - A point light gets a cube map: six 90-degree perspective faces; a point
 //!   is looked up in the face of the major axis of its direction from the
-//!   light.
+//!   light. A face that cannot see the casters' bounding sphere is left
+//!   empty (lit).
 //!
 //! Bias (against shadow acne, the surface shadowing itself): the receiver
 //! point is moved off its surface before it is compared, by
@@ -100,7 +101,8 @@ pub struct ShadowFrame {
 pub struct ShadowMap {
     frame: ShadowFrame,
     /// Per face, its depth in [0, 1] (1 where nothing is), rows from the
-    /// top, as the bits the maps were drawn with.
+    /// top, as the bits the maps were drawn with; empty for a cube face that
+    /// sees no caster (lit everywhere, as a map of 1s would be).
     depth: Vec<Vec<AtomicU32>>,
     size: u32,
     softness: i32,
@@ -222,6 +224,28 @@ impl ShadowFrame {
         })
     }
 
+    /// Which faces of a cube map from `eye` see some point of the sphere
+    /// (`center`, `radius`), by cones: a face's frustum lies inside the cone
+    /// around its axis reaching its corners (`atan(sqrt 2)`, 54.7 degrees),
+    /// and the sphere inside the cone around the direction of its centre of
+    /// half-angle `asin(radius / distance)`; a face is seen when the two
+    /// cones meet, with a margin of about a degree (and the radius widened
+    /// by 1%, as the depth range is). All six from inside the sphere.
+    #[must_use]
+    pub fn cube_faces_seeing(eye: Vec3, (center, radius): (Vec3, f32)) -> [bool; 6] {
+        let v = center - eye;
+        let (d, r) = (v.length(), radius.max(0.0) * 1.01);
+        if !d.is_finite() || d <= r {
+            return [true; 6];
+        }
+        let sphere = (r / d).min(1.0).asin();
+        let corner = std::f32::consts::SQRT_2.atan();
+        CUBE.map(|(axis, _)| {
+            let angle = (v.dot(axis) / d).clamp(-1.0, 1.0).acos();
+            angle < corner + sphere + 0.02
+        })
+    }
+
     /// The cube face that sees direction `d` from the light.
     #[must_use]
     pub fn face_of(d: Vec3) -> usize {
@@ -300,6 +324,7 @@ impl ShadowMap {
                 ShadowFrame::face_of,
                 size,
                 shadows.closed,
+                ShadowFrame::cube_faces_seeing(eye, shadows.bounds),
                 screen,
             ),
             _ => frame
@@ -369,6 +394,10 @@ impl ShadowMap {
     /// the light).
     #[inline]
     fn filter(&self, depth: &[AtomicU32], z: f32, sx: f32, sy: f32) -> f32 {
+        // A cube face that sees no caster.
+        if depth.is_empty() {
+            return 1.0;
+        }
         let (tx, ty) = (sx.floor() as i64, sy.floor() as i64);
         let r = i64::from(self.softness);
         let side = i64::from(self.size);
@@ -589,6 +618,159 @@ pub(crate) fn fill_visible_batch(maps: &[Option<ShadowMap>], batch: &mut Batch) 
 mod tests {
     use super::*;
 
+    /// A deterministic generator (xorshift) of values in [-1, 1).
+    fn signed_units(mut seed: u64) -> impl FnMut() -> f32 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        }
+    }
+
+    /// `n` small triangles (each vertex within `size` of its centre),
+    /// centred within `spread` of the origin, and their indices.
+    fn cloud(
+        unit: &mut impl FnMut() -> f32,
+        n: usize,
+        spread: f32,
+        size: f32,
+    ) -> (Vec<Vec3>, Vec<u32>) {
+        let mut positions = Vec::new();
+        for _ in 0..n {
+            let c = Vec3::new(unit(), unit(), unit()) * spread;
+            for _ in 0..3 {
+                positions.push(c + Vec3::new(unit(), unit(), unit()) * size);
+            }
+        }
+        let indices = (0..positions.len() as u32).collect();
+        (positions, indices)
+    }
+
+    #[test]
+    fn a_cube_face_left_empty_sees_no_point_of_the_casters_sphere() {
+        // Eyes near and far from spheres of several sizes, in every
+        // direction: every point in the sphere (inside and on it) lies in a
+        // face that is kept; from far away at most three faces are.
+        let mut signed = signed_units(0x2545_f491_4f6c_dd1d);
+        let mut unit = move || 0.5 * (signed() + 1.0);
+        let on_sphere = |unit: &mut dyn FnMut() -> f32| loop {
+            let v = Vec3::new(unit(), unit(), unit()) * 2.0 - Vec3::ONE;
+            if let Some(v) = v.try_normalize() {
+                break v;
+            }
+        };
+        let (mut dropped, mut far_cases) = (0, 0);
+        for case in 0..400 {
+            let center = Vec3::new(unit(), unit(), unit()) * 4.0 - Vec3::splat(2.0);
+            let radius = 0.1 + unit() * 2.0;
+            let distance = radius * [0.5, 1.05, 1.5, 3.0, 20.0][case % 5];
+            let eye = center + on_sphere(&mut unit) * distance;
+            let seen = ShadowFrame::cube_faces_seeing(eye, (center, radius));
+            dropped += seen.iter().filter(|&&s| !s).count();
+            if case % 5 == 4 {
+                far_cases += 1;
+                assert!(
+                    seen.iter().filter(|&&s| s).count() <= 3,
+                    "{seen:?} from far"
+                );
+            }
+            for k in 0..3000 {
+                let depth = if k % 2 == 0 { 1.0 } else { unit().cbrt() };
+                let p = center + on_sphere(&mut unit) * radius * depth;
+                let face = ShadowFrame::face_of(p - eye);
+                assert!(
+                    seen[face],
+                    "case {case}: {p} from {eye} in face {face}, not kept"
+                );
+            }
+        }
+        assert!(far_cases == 80 && dropped > 400, "{dropped} faces dropped");
+    }
+
+    #[test]
+    fn a_point_light_outside_its_casters_draws_only_the_faces_that_see_them() {
+        // A cloud of triangles beside the light: the faces turned away from
+        // it are left empty, the others are the full cube's bit for bit,
+        // and a point anywhere around the light (on an empty face too) is
+        // lit exactly as with all six maps drawn.
+        let mut unit = signed_units(0x1234_5678_9abc_def1);
+        let (positions, indices) = cloud(&mut unit, 500, 0.45, 0.12);
+        let eye = Vec3::new(2.5, 0.3, -0.4);
+        let light = Light::point(eye);
+        let shadows = Shadows {
+            casting: vec![true],
+            map_size: 64,
+            softness: 1,
+            bias: None,
+            bounds: (Vec3::ZERO, 0.8),
+            casters: positions.len() / 3,
+            closed: false,
+        };
+        let model = Mat4::IDENTITY;
+        let map = ShadowMap::build(&positions, &indices, model, &light, &shadows).expect("a map");
+        let faces: &[Mat4; 6] = map.frame.faces.as_slice().try_into().expect("a cube");
+        let all = crate::raster::cube_depth_maps(
+            &positions,
+            &indices,
+            model,
+            eye,
+            faces,
+            ShadowFrame::face_of,
+            64,
+            false,
+            [true; 6],
+            &mut Vec::new(),
+        );
+        let bits = |d: &[AtomicU32]| {
+            d.iter()
+                .map(|v| v.load(Ordering::Relaxed))
+                .collect::<Vec<_>>()
+        };
+        let empty: Vec<usize> = (0..6).filter(|&k| map.depth[k].is_empty()).collect();
+        assert_eq!(empty, [0, 2, 3, 4, 5], "only the -x face sees the cloud");
+        for (k, (drawn, full)) in map.depth.iter().zip(&all).enumerate() {
+            if drawn.is_empty() {
+                assert!(
+                    bits(full).iter().all(|&b| b == 1.0f32.to_bits()),
+                    "face {k}"
+                );
+            } else {
+                assert_eq!(bits(drawn), bits(full), "face {k}");
+            }
+        }
+        let full = ShadowMap {
+            frame: map.frame.clone(),
+            depth: all,
+            size: map.size,
+            softness: map.softness,
+            bias: map.bias,
+        };
+        let (maps, full) = (vec![Some(map)], vec![Some(full)]);
+        let mut batch = Batch::default();
+        let mut lit_on_empty_faces = 0;
+        for round in 0..60 {
+            batch.len = 0;
+            for _ in 0..BATCH {
+                // Around the light, out to beyond the cloud.
+                let p = eye + Vec3::new(unit(), unit(), unit()) * 4.0;
+                batch.push(p, Vec3::new(unit(), unit(), unit()), Vec3::ONE);
+            }
+            let mut other = batch.clone();
+            fill_visible_batch(&maps, &mut batch);
+            fill_visible_batch(&full, &mut other);
+            for i in 0..BATCH {
+                let p = Vec3::new(batch.point[0][i], batch.point[1][i], batch.point[2][i]);
+                let (got, want) = (batch.visible[0][i], other.visible[0][i]);
+                assert_eq!(got.to_bits(), want.to_bits(), "round {round}, {p}");
+                if ShadowFrame::face_of(p - eye) != 1 {
+                    lit_on_empty_faces += usize::from(got == 1.0);
+                }
+            }
+        }
+        assert!(lit_on_empty_faces > 1000, "{lit_on_empty_faces}");
+    }
+
     #[test]
     fn a_batchs_visibilities_are_the_point_by_point_ones_bit_for_bit() {
         // A cloud of small triangles around the origin casting on each
@@ -596,21 +778,8 @@ mod tests {
         // angle to the light, with normals of any length (and zero), for a
         // directional light, a spot and a point light (a cube), with
         // the slope-scaled bias and a fixed one, and three filter radii.
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut unit = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
-        let mut positions = Vec::new();
-        for _ in 0..600 {
-            let c = Vec3::new(unit(), unit(), unit()) * 0.8;
-            for _ in 0..3 {
-                positions.push(c + Vec3::new(unit(), unit(), unit()) * 0.15);
-            }
-        }
-        let indices: Vec<u32> = (0..positions.len() as u32).collect();
+        let mut unit = signed_units(0x9e37_79b9_7f4a_7c15);
+        let (positions, indices) = cloud(&mut unit, 600, 0.8, 0.15);
         let lights = [
             Light::directional(Vec3::new(0.3, -1.0, -0.4)),
             Light::spot(
