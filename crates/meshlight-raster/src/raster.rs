@@ -605,8 +605,10 @@ fn depth_triangle(s: &Setup, w: u32, h: u32, depth: &[AtomicU32], fast: bool) {
 /// Rasterizes one snapped triangle into a band (rows `y0..y1` of the image,
 /// stored from row `y0`), writing `id` where it is strictly nearer. When
 /// `fast` (the tests turn it off to compare), a box of one sample goes
-/// through [`one_sample`] and small triangles through [`lanes`].
+/// through [`one_sample`] and small triangles through [`lanes`]. Inlined
+/// into the band loop, as the depth pass's [`depth_triangle`] is.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn raster_triangle(
     s: &Setup,
     id: u32,
