@@ -772,6 +772,70 @@ mod tests {
     }
 
     #[test]
+    fn the_filter_counts_the_windows_texels_on_and_off_the_map() {
+        // Random depths on a small map; windows of radius 0 to 3 inside it,
+        // across each edge and corner, and off it: the share of texels not
+        // nearer than z, a texel off the map counting as seen.
+        let mut unit = signed_units(0x5851_f42d_4c95_7f2d);
+        let size = 13u32;
+        let depth: Vec<AtomicU32> = (0..size * size)
+            .map(|_| AtomicU32::new((0.5 + 0.5 * unit()).to_bits()))
+            .collect();
+        let light = Light::directional(Vec3::new(0.0, -1.0, 0.0));
+        let shadows = Shadows {
+            casting: vec![true],
+            map_size: size,
+            softness: 0,
+            bias: None,
+            bounds: (Vec3::ZERO, 1.0),
+            casters: 0,
+            closed: false,
+        };
+        let frame = ShadowFrame::for_light(&light, &shadows).expect("a frame");
+        let mut checked = 0;
+        for r in 0..=3i64 {
+            let map = ShadowMap {
+                frame: frame.clone(),
+                depth: vec![],
+                size,
+                softness: r as i32,
+                bias: None,
+            };
+            for k in 0..3000 {
+                let (sx, sy) = (unit() * 10.0 + 6.5, unit() * 10.0 + 6.5);
+                // A quarter of the points at a texel's own depth (on the
+                // surface that drew it).
+                let z = match k % 4 {
+                    0 => {
+                        let (x, y) = (sx.clamp(0.0, 12.0) as usize, sy.clamp(0.0, 12.0) as usize);
+                        f32::from_bits(depth[y * size as usize + x].load(Ordering::Relaxed))
+                    }
+                    _ => 0.5 + 0.5 * unit(),
+                };
+                let (tx, ty) = (sx.floor() as i64, sy.floor() as i64);
+                let mut seen = 0;
+                for y in ty - r..=ty + r {
+                    for x in tx - r..=tx + r {
+                        let on =
+                            (0..i64::from(size)).contains(&x) && (0..i64::from(size)).contains(&y);
+                        let d = |x: i64, y: i64| {
+                            f32::from_bits(
+                                depth[(y * i64::from(size) + x) as usize].load(Ordering::Relaxed),
+                            )
+                        };
+                        seen += u32::from(!on || z <= d(x, y));
+                    }
+                }
+                let want = seen as f32 / ((2 * r + 1) * (2 * r + 1)) as f32;
+                let got = map.filter(&depth, z, sx, sy);
+                assert_eq!(got.to_bits(), want.to_bits(), "r {r} at ({sx}, {sy}) z {z}");
+                checked += usize::from(want > 0.0 && want < 1.0);
+            }
+        }
+        assert!(checked > 3000, "{checked} windows partly seen");
+    }
+
+    #[test]
     fn a_batchs_visibilities_are_the_point_by_point_ones_bit_for_bit() {
         // A cloud of small triangles around the origin casting on each
         // other; points on and off the map, in shadow and lit, at every
