@@ -140,6 +140,14 @@ fn outcode(c: Vec4) -> i32 {
         | i32::from(c.y < -GUARD * c.w) << 4
 }
 
+/// Whether a triangle's three vertices all need clipping and lie beyond
+/// the same clipping plane (their [`outcode`]s share a bit): it draws
+/// nothing and is dropped without clipping.
+#[inline]
+fn beyond_one_plane(sv: &[ScreenVertex; 3]) -> bool {
+    sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0
+}
+
 #[inline]
 fn screen_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
     if !inside(c) {
@@ -846,7 +854,7 @@ pub(crate) fn visibility_into(
                         None => continue,
                     }
                 } else {
-                    if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
+                    if beyond_one_plane(&sv) {
                         continue;
                     }
                     let c = corners(t);
@@ -1126,8 +1134,7 @@ impl DepthTarget {
             }
             return;
         }
-        // Wholly beyond one clipping plane: nothing to draw.
-        if sv.iter().all(|v| v.x == OUTSIDE) && sv[0].y & sv[1].y & sv[2].y != 0 {
+        if beyond_one_plane(&sv) {
             return;
         }
         self.draw_clipped(positions, t, cull, poly);

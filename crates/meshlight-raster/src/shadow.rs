@@ -234,7 +234,7 @@ impl ShadowFrame {
     #[must_use]
     pub fn cube_faces_seeing(eye: Vec3, (center, radius): (Vec3, f32)) -> [bool; 6] {
         let v = center - eye;
-        let (d, r) = (v.length(), radius.max(0.0) * 1.01);
+        let (d, r) = (v.length(), radius.max(0.0) * RADIUS_SLACK);
         if !d.is_finite() || d <= r {
             return [true; 6];
         }
@@ -520,6 +520,11 @@ impl ShadowMap {
     }
 }
 
+/// How much wider than the casters' bounding sphere a cube or spot map's
+/// depth range, and the cube faces it keeps, take it to be (1%: slack for
+/// rounding in the sphere and the casters' transform).
+const RADIUS_SLACK: f32 = 1.01;
+
 /// Near and far planes from a light at `eye` that hold the sphere, for a
 /// square frustum of field of view `fov` (radians). Depth is measured along
 /// the axis, and towards the frustum's corners a point is nearer along it
@@ -532,10 +537,10 @@ impl ShadowMap {
 /// close to a light are rare.
 fn depth_range(eye: Vec3, center: Vec3, radius: f32, fov: f32) -> (f32, f32) {
     let d = eye.distance(center);
-    let far = d + radius * 1.01;
+    let far = d + radius * RADIUS_SLACK;
     let t = (0.5 * fov).tan();
     let corner = 1.0 / (1.0 + 2.0 * t * t).sqrt();
-    let near = ((d - radius * 1.01) * corner).max(far / 256.0);
+    let near = ((d - radius * RADIUS_SLACK) * corner).max(far / 256.0);
     (near, far)
 }
 
