@@ -23,6 +23,7 @@ use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
 
 use glam::Vec3;
 use rayon::prelude::*;
+use wide::u32x8;
 
 use crate::closed::{Closure, face_volume};
 use crate::faces::FaceList;
@@ -120,6 +121,11 @@ pub fn plan_orientation(
     {
         return plan;
     }
+    full_plan(positions, faces, normals)
+}
+
+/// The full plan: the edges' partners, then the union-find with parity.
+fn full_plan(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>) -> OrientPlan {
     match faces.offsets() {
         None => plan_with(
             positions,
@@ -127,6 +133,7 @@ pub fn plan_orientation(
             normals,
             |c| c / 3,
             |c| if c % 3 == 2 { c - 2 } else { c + 1 },
+            |c| if c % 3 == 0 { c + 2 } else { c - 1 },
         ),
         Some(offsets) => {
             let cface = crate::crease::corner_faces(faces).unwrap_or_default();
@@ -143,6 +150,14 @@ pub fn plan_orientation(
                         c + 1
                     }
                 },
+                |c| {
+                    let f = cface[c] as usize;
+                    if c == offsets[f] as usize {
+                        offsets[f + 1] as usize - 1
+                    } else {
+                        c - 1
+                    }
+                },
             )
         }
     }
@@ -154,6 +169,9 @@ pub fn plan_orientation(
 /// core busy with a mesh of its own (871K faces one after the other: 12.6
 /// -> 16.5 ms on 2 cores; the bunny's 69K on one: 3.8 -> 3.2).
 const SIDE_BY_SIDE_FACES: usize = 1 << 17;
+
+/// The full plan's union-find runs in ranges of at least this many faces.
+const PART_FACES: usize = 1 << 14;
 
 /// How many of the first faces [`repeats_early`] looks at.
 const EARLY_FACES: usize = 1024;
@@ -415,49 +433,77 @@ fn plan_with(
     normals: Option<&[Vec3]>,
     face_of: impl Fn(usize) -> usize + Sync,
     next: impl Fn(usize) -> usize + Sync,
+    prev: impl Fn(usize) -> usize + Sync,
 ) -> OrientPlan {
     let idx = faces.indices();
     let n = positions.len();
     let nf = faces.len();
-    // Vertex -> the corners at it. The vertex each corner's edge runs to is
-    // looked up in the index buffer (a table of them would cost as much to
-    // allocate as the lookups do).
+    // Vertex -> the corners at it. The vertices a corner's edges run to and
+    // come from are looked up in the index buffer (a table of them would
+    // cost as much to allocate as the lookups do).
     let adj = crate::crease::adjacency::<AtomicU32>(idx, |v| v, n, |c| c as u32);
     let slots = adj.corners.len();
     let corner = |s: usize| adj.corners[s].load(Relaxed) as usize;
-    let to = |s: usize| idx[next(corner(s))] as usize;
     let list = |v: usize| adj.offsets[v] as usize..adj.offsets[v + 1] as usize;
-    // Each slot's partner: the one other corner on its edge (SAME when it
-    // runs the edge the same way), BORDER or NON_MANIFOLD.
+    // Each corner's partner: the one other corner on its edge (SAME when it
+    // runs the edge the same way), BORDER or NON_MANIFOLD. Both are found
+    // among a's own corners: an edge a -> b out of another face has a
+    // corner at a running to b, and an edge b -> a has the corner at a
+    // that follows b's (whose edge in comes from b), in the same face.
     let partner: Vec<AtomicU32> = bytemuck::zeroed_vec(slots);
     (0..n).into_par_iter().with_min_len(1 << 12).for_each(|a| {
         let here = list(a);
-        // The targets of this vertex's corners, looked up once.
-        let mut targets = [0u32; 32];
-        let local = here.len() <= targets.len();
-        if local {
+        // Up to 8 corners (nearly every vertex): their edges' ends in
+        // padded lanes (the padding, above every vertex, matches none), each
+        // edge compared with all of them at once, without a branch per
+        // corner (which corners match is data, not a pattern a predictor
+        // learns). On the 7.2M torus with every third face reversed, a
+        // branch per corner took 100 ms here, a branchless loop 70.
+        const SMALL: usize = 8;
+        if here.len() <= SMALL {
+            let (mut cs, mut to, mut from) = ([0u32; SMALL], [u32::MAX; SMALL], [u32::MAX; SMALL]);
             for (k, s) in here.clone().enumerate() {
-                targets[k] = to(s) as u32;
+                let c = corner(s);
+                cs[k] = c as u32;
+                to[k] = idx[next(c)];
+                from[k] = idx[prev(c)];
             }
-        }
-        let target = |k: usize, s: usize| {
-            if local { targets[k] as usize } else { to(s) }
-        };
-        for (k, s) in here.clone().enumerate() {
-            let b = target(k, s);
-            let mut uses = 1u32;
-            let mut found = BORDER;
-            if b != a {
-                for (k2, s2) in here.clone().enumerate() {
-                    if s2 != s && target(k2, s2) == b {
-                        uses += 1;
-                        found = corner(s2) as u32 | SAME;
+            let (to8, from8) = (u32x8::new(to), u32x8::new(from));
+            for k in 0..here.len() {
+                let b = to[k];
+                let p = if b as usize == a {
+                    BORDER
+                } else {
+                    // Bit i: the i-th corner's end is b (the corner's own
+                    // edge left out).
+                    let b8 = u32x8::splat(b);
+                    let same = to8.simd_eq(b8).to_bitmask() & !(1 << k);
+                    let back = from8.simd_eq(b8).to_bitmask();
+                    match (same.count_ones(), back.count_ones()) {
+                        (0, 0) => BORDER,
+                        (1, 0) => cs[same.trailing_zeros() as usize] | SAME,
+                        (0, 1) => cs[back.trailing_zeros() as usize],
+                        _ => NON_MANIFOLD,
                     }
-                }
-                for s2 in list(b) {
-                    if to(s2) == a {
+                };
+                partner[cs[k] as usize].store(p, Relaxed);
+            }
+            return;
+        }
+        // More: one by one, each corner's ends looked up where used.
+        for (k, s) in here.clone().enumerate() {
+            let b = idx[next(corner(s))];
+            let (mut uses, mut found) = (1u32, BORDER);
+            if b as usize != a {
+                for (k2, s2) in here.clone().enumerate() {
+                    let c2 = corner(s2);
+                    if k2 != k && idx[next(c2)] == b {
                         uses += 1;
-                        found = corner(s2) as u32;
+                        found = c2 as u32 | SAME;
+                    }
+                    if idx[prev(c2)] == b {
+                        uses += 1;
+                        found = c2 as u32;
                     }
                 }
             }
@@ -466,69 +512,125 @@ fn plan_with(
                 2 => found,
                 _ => NON_MANIFOLD,
             };
-            partner[s].store(p, Relaxed);
+            partner[corner(s)].store(p, Relaxed);
         }
     });
-    // The union-find with parity: link[f] = parent << 1 | parity (the
-    // face's winding relative to its parent's). Roots are always the
-    // smallest face of their piece, so every link points down.
     let mut link: Vec<u32> = (0..nf as u32).map(|f| f << 1).collect();
     let mut conflict = vec![false; nf];
     let mut edge_of = vec![0u8; nf]; // bit 0: open, bit 1: non-manifold
-    fn find(link: &mut [u32], x: usize) -> (usize, u32) {
+    // Faces `base..` of `link`: x's root and parity.
+    fn find(link: &mut [u32], base: usize, x: usize) -> (usize, u32) {
         let (mut r, mut p) = (x, 0u32);
-        while (link[r] >> 1) as usize != r {
-            p ^= link[r] & 1;
-            r = (link[r] >> 1) as usize;
+        while (link[r - base] >> 1) as usize != r {
+            p ^= link[r - base] & 1;
+            r = (link[r - base] >> 1) as usize;
         }
         // Compress: point every face on the path at the root.
         let (mut y, mut py) = (x, p);
         while y != r {
-            let up = (link[y] >> 1) as usize;
-            let pu = py ^ (link[y] & 1);
-            link[y] = ((r as u32) << 1) | py;
+            let up = (link[y - base] >> 1) as usize;
+            let pu = py ^ (link[y - base] & 1);
+            link[y - base] = ((r as u32) << 1) | py;
             y = up;
             py = pu;
         }
         (r, p)
     }
-    for (s, p) in partner.iter().enumerate() {
-        let f = face_of(corner(s));
-        let p = p.load(Relaxed);
-        if p == BORDER || p == NON_MANIFOLD {
-            edge_of[f] |= if p == BORDER { 1 } else { 3 };
-            continue;
-        }
-        let g = face_of((p & !SAME) as usize);
-        if g <= f {
-            // Each edge once (from its larger face's side); a face that
-            // uses one edge twice joins nothing.
-            continue;
-        }
-        let rel = u32::from(p & SAME != 0);
-        let (rf, pf) = find(&mut link, f);
-        let (rg, pg) = find(&mut link, g);
+    // Joins f, whose root and parity are `(rf, pf)`, to g (rel: one of
+    // them flips) in faces `base..`; f's root and parity after.
+    fn join(
+        link: &mut [u32],
+        conflict: &mut [bool],
+        base: usize,
+        (rf, pf): (usize, u32),
+        g: usize,
+        rel: u32,
+    ) -> (usize, u32) {
+        let (rg, pg) = find(link, base, g);
         if rf == rg {
             if pf ^ pg != rel {
-                conflict[rf] = true;
+                conflict[rf - base] = true;
             }
-        } else {
-            let (lo, hi) = if rf < rg { (rf, rg) } else { (rg, rf) };
-            link[hi] = ((lo as u32) << 1) | (pf ^ pg ^ rel);
+            return (rf, pf);
+        }
+        let (lo, hi) = if rf < rg { (rf, rg) } else { (rg, rf) };
+        let up = pf ^ pg ^ rel;
+        link[hi - base] = ((lo as u32) << 1) | up;
+        // A twist found in the piece goes on with it.
+        conflict[lo - base] |= conflict[hi - base];
+        if hi == rf { (lo, pf ^ up) } else { (rf, pf) }
+    }
+    // In ranges of faces on all cores: an edge to a face inside the range
+    // is joined there (every link points down, so a range's finds stay in
+    // it), one to a face past it is kept, packed, for one pass after. The
+    // ranges by the size, not the thread count (the same work anywhere).
+    let parts = nf.div_ceil(PART_FACES).clamp(1, 16);
+    let per = nf.div_ceil(parts);
+    let mut ranges = Vec::with_capacity(parts);
+    {
+        let (mut link, mut conflict, mut edge_of) =
+            (&mut link[..], &mut conflict[..], &mut edge_of[..]);
+        for k in 0..parts {
+            let take = per.min(link.len());
+            let (l, lr) = link.split_at_mut(take);
+            let (c, cr) = conflict.split_at_mut(take);
+            let (e, er) = edge_of.split_at_mut(take);
+            ranges.push((k * per, l, c, e));
+            (link, conflict, edge_of) = (lr, cr, er);
         }
     }
+    let across: Vec<Vec<u64>> = ranges
+        .into_par_iter()
+        .map(|(base, link, conflict, edge_of)| {
+            let end = base + link.len();
+            let mut across = Vec::new();
+            for f in base..end {
+                // The face's root, found once for all its corners.
+                let mut root = None;
+                for c in faces.range(f) {
+                    let p = partner[c].load(Relaxed);
+                    if p == BORDER || p == NON_MANIFOLD {
+                        edge_of[f - base] |= if p == BORDER { 1 } else { 3 };
+                        continue;
+                    }
+                    let g = face_of((p & !SAME) as usize);
+                    if g <= f {
+                        // Each edge once (from its smaller face's side); a
+                        // face that uses one edge twice joins nothing.
+                        continue;
+                    }
+                    let rel = u32::from(p & SAME != 0);
+                    if g < end {
+                        let rf = root.unwrap_or_else(|| find(link, base, f));
+                        root = Some(join(link, conflict, base, rf, g, rel));
+                    } else {
+                        across.push((f as u64) << 32 | (g as u64) << 1 | u64::from(rel));
+                    }
+                }
+            }
+            across
+        })
+        .collect();
+    for &e in across.iter().flatten() {
+        let (f, g) = ((e >> 32) as usize, (e as u32 >> 1) as usize);
+        let rf = find(&mut link, 0, f);
+        join(&mut link, &mut conflict, 0, rf, g, e as u32 & 1);
+    }
+    drop(across);
     drop(partner);
     drop(adj);
     // Every link points down, so one pass in order gives each face its
     // root's parity; roots are numbered as pieces, and `link` becomes
     // piece << 1 | parity.
     let mut pieces = 0u32;
-    let mut root_piece = vec![0u32; 0];
+    // A twisted piece is left as it is: its sums are of its faces as they
+    // are (its parities mean nothing).
+    let mut twisted = Vec::new();
     for f in 0..nf {
         let up = (link[f] >> 1) as usize;
         if up == f {
             link[f] = pieces << 1;
-            root_piece.push(f as u32);
+            twisted.push(conflict[f]);
             pieces += 1;
         } else {
             // `up` was visited: its entry is its piece and parity now.
@@ -537,31 +639,36 @@ fn plan_with(
         }
     }
     let pieces = pieces as usize;
+    drop(conflict);
     // Per piece: faces, odd faces, volume, vote, open; summed by runs of
-    // faces in one piece, on all cores.
-    let runs: Vec<Vec<(u32, PieceSums)>> = (0..nf)
+    // faces in one piece, in blocks of faces on all cores (the blocks fixed,
+    // so the sums are the same on any number of threads).
+    const BLOCK: usize = 1 << 14;
+    let runs: Vec<Vec<(u32, PieceSums)>> = (0..nf.div_ceil(BLOCK))
         .into_par_iter()
-        .with_min_len(1 << 14)
-        .fold(Vec::new, |mut runs: Vec<(u32, PieceSums)>, f| {
-            let piece = link[f] >> 1;
-            let odd = link[f] & 1;
-            let face = faces.face(f);
-            let sign = if odd == 1 { -1.0 } else { 1.0 };
-            let mut s = PieceSums {
-                faces: 1,
-                odd,
-                volume: sign * face_volume(positions, face),
-                open: edge_of[f] & 1 != 0,
-                non_manifold: edge_of[f] & 2 != 0,
-                ..PieceSums::default()
-            };
-            if let Some(nv) = normals {
-                s.vote = sign * vote(positions, nv, face);
+        .map(|k| {
+            let mut runs = Vec::new();
+            let (mut piece, mut twist, mut acc) = (u32::MAX, false, PieceSums::default());
+            for f in k * BLOCK..((k + 1) * BLOCK).min(nf) {
+                let (here, odd) = (link[f] >> 1, link[f] & 1);
+                if here != piece {
+                    if piece != u32::MAX {
+                        runs.push((piece, acc));
+                    }
+                    (piece, twist, acc) = (here, twisted[here as usize], PieceSums::default());
+                }
+                let face = faces.face(f);
+                let sign = if odd == 1 && !twist { -1.0 } else { 1.0 };
+                acc.faces += 1;
+                acc.odd += odd;
+                acc.volume += sign * face_volume(positions, face);
+                acc.open |= edge_of[f] & 1 != 0;
+                acc.non_manifold |= edge_of[f] & 2 != 0;
+                if let Some(nv) = normals {
+                    acc.vote += sign * vote(positions, nv, face);
+                }
             }
-            match runs.last_mut() {
-                Some((p, acc)) if *p == piece => acc.add(&s),
-                _ => runs.push((piece, s)),
-            }
+            runs.push((piece, acc));
             runs
         })
         .collect();
@@ -569,10 +676,9 @@ fn plan_with(
     for (p, s) in runs.into_iter().flatten() {
         sums[p as usize].add(&s);
     }
-    for (p, &r) in root_piece.iter().enumerate() {
-        sums[p].bad |= conflict[r as usize];
+    for (s, &t) in sums.iter_mut().zip(&twisted) {
+        s.bad = t;
     }
-    drop(conflict);
     // Each piece's choice: flip it relative to its root or not.
     let mut report = Orientation {
         pieces,
@@ -588,9 +694,8 @@ fn plan_with(
             closed &= !s.open && !s.bad;
             if s.bad {
                 report.inconsistent_pieces += 1;
-                // Left as it is: the parities mean nothing.
-                let raw_vote = s.vote;
-                report.normals_disagree += usize::from(raw_vote < 0.0 && normals.is_some());
+                // Left as it is (its sums are of its faces as they are).
+                report.normals_disagree += usize::from(s.vote < 0.0 && normals.is_some());
                 total_volume += s.volume;
                 return false;
             }
@@ -646,13 +751,7 @@ mod tests {
 
     /// The full plan, whichever path `plan_orientation` would take.
     fn full(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>) -> OrientPlan {
-        plan_with(
-            positions,
-            faces,
-            normals,
-            |c| c / 3,
-            |c| if c % 3 == 2 { c - 2 } else { c + 1 },
-        )
+        full_plan(positions, faces, normals)
     }
 
     /// An octahedron (closed, 8 faces) wound outwards, and a square of two

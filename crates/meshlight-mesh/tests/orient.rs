@@ -3,7 +3,7 @@
 mod common;
 
 use glam::Vec3;
-use meshlight_mesh::{FaceList, PolyMesh, VertexAttributes, closure, plan_orientation};
+use meshlight_mesh::{FaceList, OrientPlan, PolyMesh, VertexAttributes, closure, plan_orientation};
 
 /// A closed torus (major radius 1, minor 0.35) of `nu` x `nv` quads split
 /// into triangles, wound counter-clockwise seen from outside, with its exact
@@ -212,15 +212,16 @@ fn a_closed_piece_with_inward_normals_is_reported() {
     assert_eq!(plan.report.normals_disagree, 0);
 }
 
-#[test]
-fn a_moebius_strip_is_left_as_it_is_and_reported() {
-    // A strip of quads (as triangle pairs) whose ends join with a half twist.
-    let k = 24u32;
+/// A strip of `k` x `m` quads (as triangle pairs) whose ends join with a
+/// half twist, and the number of triangles that close it.
+fn moebius(k: u32, m: u32) -> (Vec<Vec3>, Vec<u32>, usize) {
+    let id = |i: u32, j: u32| (m + 1) * i + j;
     let mut p = Vec::new();
     for i in 0..k {
         let u = i as f32 / k as f32 * std::f32::consts::TAU;
         let (c, s) = (u.cos(), u.sin());
-        for w in [-0.3f32, 0.3] {
+        for j in 0..=m {
+            let w = -0.3 + 0.6 * j as f32 / m as f32;
             let h = u / 2.0;
             let r = 1.0 + w * h.cos();
             p.push(Vec3::new(r * c, r * s, w * h.sin()));
@@ -228,24 +229,59 @@ fn a_moebius_strip_is_left_as_it_is_and_reported() {
     }
     let mut t = Vec::new();
     for i in 0..k {
-        let (a, b) = (2 * i, 2 * i + 1);
-        // The last quad joins the first column the other way round.
-        let (c, d) = if i + 1 == k {
-            (1, 0)
-        } else {
-            (2 * i + 2, 2 * i + 3)
-        };
-        t.extend_from_slice(&[a, c, d, a, d, b]);
+        for j in 0..m {
+            let (a, b) = (id(i, j), id(i, j + 1));
+            // The last quads join the first column the other way round.
+            let (c, d) = if i + 1 == k {
+                (id(0, m - j), id(0, m - j - 1))
+            } else {
+                (id(i + 1, j), id(i + 1, j + 1))
+            };
+            t.extend_from_slice(&[a, c, d, a, d, b]);
+        }
     }
+    (p, t, 2 * m as usize)
+}
+
+#[test]
+fn a_moebius_strip_is_left_as_it_is_and_reported() {
+    // Two quads wide, so that one cycle of faces can show the twist before
+    // the rest of the strip has joined.
+    let (p, t, closing) = moebius(24, 2);
     let plan = plan_orientation(&p, FaceList::triangles(&t), None);
     assert_eq!(plan.report.pieces, 1);
     assert_eq!(plan.report.inconsistent_pieces, 1);
     assert_eq!(plan.report.flipped_faces, 0);
     assert!(!plan.closure.closed);
     // Cut open, the same strip is orientable.
-    let open = &t[..t.len() - 6];
+    let open = &t[..t.len() - 3 * closing];
     let plan = plan_orientation(&p, FaceList::triangles(open), None);
     assert_eq!(plan.report.inconsistent_pieces, 0);
+    // Whatever the order of the faces and the numbers of the vertices: the
+    // twist may show before the piece has reached its first face.
+    let mut seed = 0x5eed_u64;
+    for trial in 0..2000 {
+        let mut faces: Vec<[u32; 3]> = t.chunks_exact(3).map(|f| [f[0], f[1], f[2]]).collect();
+        let mut label: Vec<u32> = (0..p.len() as u32).collect();
+        for i in (1..faces.len()).rev() {
+            faces.swap(i, (pick(&mut seed) % (i as u64 + 1)) as usize);
+        }
+        for i in (1..label.len()).rev() {
+            label.swap(i, (pick(&mut seed) % (i as u64 + 1)) as usize);
+        }
+        let mut q = vec![Vec3::ZERO; p.len()];
+        for (v, &l) in label.iter().enumerate() {
+            q[l as usize] = p[v];
+        }
+        let u: Vec<u32> = faces.iter().flatten().map(|&v| label[v as usize]).collect();
+        let plan = plan_orientation(&q, FaceList::triangles(&u), None);
+        assert_eq!(plan.report.pieces, 1);
+        assert_eq!(
+            plan.report.inconsistent_pieces, 1,
+            "trial {trial}: faces {faces:?}"
+        );
+        assert_eq!(plan.report.flipped_faces, 0);
+    }
 }
 
 #[test]
@@ -363,4 +399,235 @@ fn the_corpus_closed_outward_models_are_never_flipped() {
         meshes > 80 && closed_ok > 10,
         "{meshes} meshes, {closed_ok} closed"
     );
+}
+
+/// The plan by the module's rules, the slow way: edges in a map, pieces by
+/// a search from each piece's smallest face. Per face: flip; and the
+/// report's pieces, flipped faces, inconsistent and non-manifold pieces.
+fn reference_plan(p: &[Vec3], faces: &[Vec<u32>]) -> (Vec<bool>, [usize; 4]) {
+    use std::collections::HashMap;
+    let nf = faces.len();
+    let mut uses: HashMap<(u32, u32), Vec<(usize, bool)>> = HashMap::new();
+    let (mut open, mut non_manifold) = (vec![false; nf], vec![false; nf]);
+    for (f, face) in faces.iter().enumerate() {
+        for k in 0..face.len() {
+            let (a, b) = (face[k], face[(k + 1) % face.len()]);
+            if a == b {
+                open[f] = true;
+            } else {
+                uses.entry((a.min(b), a.max(b)))
+                    .or_default()
+                    .push((f, a < b));
+            }
+        }
+    }
+    // Per face: (neighbour, whether one of the two must flip).
+    let mut joins: Vec<Vec<(usize, bool)>> = vec![Vec::new(); nf];
+    for u in uses.values() {
+        match u[..] {
+            [(f, _)] => open[f] = true,
+            [(f, df), (g, dg)] => {
+                if f != g {
+                    joins[f].push((g, df == dg));
+                    joins[g].push((f, df == dg));
+                }
+            }
+            _ => {
+                for &(f, _) in u {
+                    open[f] = true;
+                    non_manifold[f] = true;
+                }
+            }
+        }
+    }
+    let volume = |f: usize| {
+        let face = &faces[f];
+        let q = |k: usize| p[face[k] as usize].as_dvec3();
+        (1..face.len() - 1)
+            .map(|k| q(0).dot(q(k).cross(q(k + 1))))
+            .sum::<f64>()
+    };
+    let (mut flip, mut seen, mut parity) = (vec![false; nf], vec![false; nf], vec![false; nf]);
+    let mut report = [0usize; 4];
+    for root in 0..nf {
+        if seen[root] {
+            continue;
+        }
+        report[0] += 1;
+        seen[root] = true;
+        let (mut stack, mut members, mut twisted) = (vec![root], Vec::new(), false);
+        while let Some(f) = stack.pop() {
+            members.push(f);
+            for &(g, rel) in &joins[f] {
+                let want = parity[f] ^ rel;
+                if !seen[g] {
+                    seen[g] = true;
+                    parity[g] = want;
+                    stack.push(g);
+                } else if parity[g] != want {
+                    twisted = true;
+                }
+            }
+        }
+        report[3] += usize::from(members.iter().any(|&f| non_manifold[f]));
+        if twisted {
+            report[2] += 1;
+            continue;
+        }
+        let odd = members.iter().filter(|&&f| parity[f]).count();
+        let sign = |t: bool| if t { -1.0 } else { 1.0 };
+        let mut turn = 2 * odd > members.len();
+        let v: f64 = members.iter().map(|&f| sign(parity[f]) * volume(f)).sum();
+        if !members.iter().any(|&f| open[f]) && v * sign(turn) < 0.0 {
+            turn = !turn;
+        }
+        for &f in &members {
+            flip[f] = parity[f] != turn;
+            report[1] += usize::from(flip[f]);
+        }
+    }
+    (flip, report)
+}
+
+/// A plan as [`reference_plan`] gives it: the counts, and a flag per face.
+fn as_reference(plan: &OrientPlan, faces: usize) -> ([usize; 4], Vec<bool>) {
+    let r = plan.report;
+    let counts = [
+        r.pieces,
+        r.flipped_faces,
+        r.inconsistent_pieces,
+        r.non_manifold_pieces,
+    ];
+    if plan.flip.is_empty() {
+        (counts, vec![false; faces])
+    } else {
+        (counts, plan.flip.clone())
+    }
+}
+
+#[test]
+fn the_full_plan_agrees_with_a_search_over_an_edge_map() {
+    // A soup that takes every path: a closed torus and an open fan of 40
+    // triangles round one vertex (more corners than a vertex's local
+    // arrays hold), 30% of their faces flipped, a few faces at random
+    // across both (non-manifold edges, joins, one face twice), some faces
+    // as quads; in random order, with random vertex numbers.
+    let (tp, tt, _) = torus(6, 4);
+    let mut seed = 0xfa11_u64;
+    for trial in 0..300 {
+        let mut p = tp.clone();
+        let mut faces: Vec<Vec<u32>> = tt.chunks_exact(3).map(<[u32]>::to_vec).collect();
+        let apex = p.len() as u32;
+        p.push(Vec3::new(0.0, 0.0, 2.0));
+        for i in 0..40 {
+            let a = i as f32 / 40.0 * std::f32::consts::TAU;
+            p.push(Vec3::new(a.cos(), a.sin(), 1.5));
+        }
+        let ring = |i: u32| apex + 1 + i % 40;
+        for i in 0..40 {
+            // Every fifth pair of the fan as one quad.
+            if i % 5 == 0 && trial % 2 == 1 {
+                faces.push(vec![apex, ring(i), ring(i + 1), ring(i + 2)]);
+            } else if !(i % 5 == 1 && trial % 2 == 1) {
+                faces.push(vec![apex, ring(i), ring(i + 1)]);
+            }
+        }
+        for f in faces.iter_mut() {
+            if pick(&mut seed) % 10 < 3 {
+                f.reverse();
+            }
+        }
+        let n = p.len() as u64;
+        for _ in 0..pick(&mut seed) % 5 {
+            let a = (pick(&mut seed) % n) as u32;
+            let b = (a + 1 + (pick(&mut seed) % (n - 1)) as u32) % n as u32;
+            let c = (b + 1 + (pick(&mut seed) % (n - 2)) as u32) % n as u32;
+            if c != a {
+                faces.push(vec![a, b, c]);
+            }
+        }
+        // One face twice, the same way: the full plan, whatever the rest.
+        let twice = faces[(pick(&mut seed) % faces.len() as u64) as usize].clone();
+        faces.push(twice);
+        for i in (1..faces.len()).rev() {
+            faces.swap(i, (pick(&mut seed) % (i as u64 + 1)) as usize);
+        }
+        let mut label: Vec<u32> = (0..p.len() as u32).collect();
+        for i in (1..label.len()).rev() {
+            label.swap(i, (pick(&mut seed) % (i as u64 + 1)) as usize);
+        }
+        let mut q = vec![Vec3::ZERO; p.len()];
+        for (v, &l) in label.iter().enumerate() {
+            q[l as usize] = p[v];
+        }
+        for f in faces.iter_mut() {
+            for v in f.iter_mut() {
+                *v = label[*v as usize];
+            }
+        }
+        let (want_flip, want) = reference_plan(&q, &faces);
+        let indices: Vec<u32> = faces.iter().flatten().copied().collect();
+        let plan = if trial % 2 == 0 {
+            plan_orientation(&q, FaceList::triangles(&indices), None)
+        } else {
+            let mut offsets = vec![0u32];
+            for f in &faces {
+                offsets.push(offsets.last().unwrap() + f.len() as u32);
+            }
+            plan_orientation(&q, FaceList::polygons(&offsets, &indices), None)
+        };
+        let (got, got_flip) = as_reference(&plan, faces.len());
+        assert_eq!(
+            got, want,
+            "trial {trial}: pieces, flipped, twisted, non-manifold"
+        );
+        assert_eq!(got_flip, want_flip, "trial {trial}");
+    }
+}
+
+#[test]
+fn the_full_plan_in_ranges_of_faces_agrees_with_the_search() {
+    // Enough faces for several ranges of the union-find: a torus of 40960
+    // triangles, 30% flipped, then a Moebius strip and a flipped copy of a
+    // small torus; once in order (nearly every edge inside a range), once
+    // shuffled (nearly every edge across ranges).
+    let (mut p, mut t, _) = torus(160, 128);
+    let add = |q: &[Vec3], u: &[u32], p: &mut Vec<Vec3>, t: &mut Vec<u32>| {
+        let base = p.len() as u32;
+        p.extend_from_slice(q);
+        t.extend(u.iter().map(|&v| v + base));
+    };
+    let (q, u, _) = moebius(24, 2);
+    add(&q, &u, &mut p, &mut t);
+    let (q, mut u, _) = torus(8, 6);
+    for f in 0..u.len() / 3 {
+        flip(&mut u, f);
+    }
+    add(&q, &u, &mut p, &mut t);
+    let mut seed = 0xbead_u64;
+    let mut faces: Vec<Vec<u32>> = t.chunks_exact(3).map(<[u32]>::to_vec).collect();
+    for f in faces.iter_mut() {
+        if pick(&mut seed) % 10 < 3 {
+            f.reverse();
+        }
+    }
+    for shuffled in [false, true] {
+        if shuffled {
+            for i in (1..faces.len()).rev() {
+                faces.swap(i, (pick(&mut seed) % (i as u64 + 1)) as usize);
+            }
+        }
+        let (want_flip, want) = reference_plan(&p, &faces);
+        assert_eq!(
+            (want[0], want[2]),
+            (3, 1),
+            "the scene: three pieces, one twisted"
+        );
+        let indices: Vec<u32> = faces.iter().flatten().copied().collect();
+        let plan = plan_orientation(&p, FaceList::triangles(&indices), None);
+        let (got, got_flip) = as_reference(&plan, faces.len());
+        assert_eq!(got, want, "shuffled {shuffled}");
+        assert_eq!(got_flip, want_flip, "shuffled {shuffled}");
+        assert!(!plan.closure.closed, "the strip has a border");
+    }
 }
