@@ -20,7 +20,9 @@ whole process).
 Shadows (issue 17): the 7.2M mesh again under one directional light and
 under one point light, each without and with `shadows = true` (scene files
 written into bench/data), so each shadowed row stands beside its unshadowed
-twin; `shadow_maps` is the time the depth maps took. Every row runs once per
+twin; `shadow_maps` is the time the depth maps took (a directional light's
+are drawn beside the vertex, bin and raster stages, so it overlaps them; a
+point light's after them). Every row runs once per
 round, so the machine's drift falls on all rows alike; a last table gives
 what shadows add, as the ratio of the medians and the median of each
 round's own ratio.

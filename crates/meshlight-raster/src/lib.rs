@@ -339,33 +339,61 @@ pub fn render_with_stats(
     let s = settings.samples;
     let (sw, sh) = (settings.width * s, settings.height * s);
     let mvp = settings.camera.view_projection(sw as f32 / sh as f32) * settings.model;
-    let mut screen = Vec::new();
-    let vis = raster::visibility_into(
-        mesh.positions,
-        mesh.indices,
-        mvp,
-        sw,
-        sh,
-        settings.cull,
-        &mut screen,
-    );
-    let t = std::time::Instant::now();
-    let maps = match &settings.shadows {
-        Some(sh) if sh.casting.iter().any(|&c| c) => shadow::build_maps_into(
+    let visibility = |screen: &mut raster::Screen| {
+        raster::visibility_into(
             mesh.positions,
             mesh.indices,
-            settings.model,
-            &settings.lights,
+            mvp,
+            sw,
             sh,
-            &mut screen,
-        ),
-        _ => Vec::new(),
+            settings.cull,
+            screen,
+        )
     };
-    drop(screen);
-    let shadow_ms = if maps.is_empty() {
-        0.0
+    let shadow_maps = |screen: &mut raster::Screen| {
+        let t = std::time::Instant::now();
+        let maps = match &settings.shadows {
+            Some(sh) if sh.casting.iter().any(|&c| c) => shadow::build_maps_into(
+                mesh.positions,
+                mesh.indices,
+                settings.model,
+                &settings.lights,
+                sh,
+                screen,
+            ),
+            _ => Vec::new(),
+        };
+        let ms = if maps.is_empty() {
+            0.0
+        } else {
+            t.elapsed().as_secs_f64() * 1000.0
+        };
+        (maps, ms)
+    };
+    // Orthographic and spot maps need nothing from the camera's pass: drawn
+    // beside it, each fills the cores the other leaves idle (its tails, its
+    // serial steps), with a vertex buffer of its own (the peak memory of a
+    // 7.2M render is elsewhere). A point light's cube faces are drawn after
+    // it, into the same vertex buffer: beside it, up to six maps written
+    // all over and the camera's bins slowed each other (7.2M, render_ms
+    // per-round ratio to the unshadowed render 1.33 -> 1.44, peak RSS 342
+    // -> 365 MiB).
+    let cube = settings.shadows.as_ref().is_some_and(|sh| {
+        settings
+            .lights
+            .iter()
+            .zip(&sh.casting)
+            .any(|(l, &c)| c && matches!(l.kind, meshlight_shading::LightKind::Point { .. }))
+    });
+    let (vis, (maps, shadow_ms)) = if cube {
+        let mut screen = Vec::new();
+        let vis = visibility(&mut screen);
+        (vis, shadow_maps(&mut screen))
     } else {
-        t.elapsed().as_secs_f64() * 1000.0
+        rayon::join(
+            || visibility(&mut Vec::new()),
+            || shadow_maps(&mut Vec::new()),
+        )
     };
     let t = std::time::Instant::now();
     let image = shade::resolve(mesh, settings, &vis, &maps);

@@ -59,7 +59,10 @@ pub struct Stats {
     pub raster_ms: f64,
     /// Shading and resolving, ms.
     pub shade_ms: f64,
-    /// Drawing the shadow maps, ms.
+    /// Drawing the shadow maps, ms. Without a shadowed point light, a
+    /// mesh's maps are drawn beside the vertex, binning and visibility
+    /// stages, so this time overlaps theirs (each its own wall-clock time,
+    /// the two sharing the cores).
     pub shadow_ms: f64,
     /// Bin entries (triangles that cover a pixel centre, once per band they touch).
     pub binned: usize,
