@@ -281,7 +281,19 @@ fn a_moebius_strip_is_left_as_it_is_and_reported() {
             "trial {trial}: faces {faces:?}"
         );
         assert_eq!(plan.report.flipped_faces, 0);
+        // Left as it is, so its volume is its faces' as they are, whatever
+        // the order the union-find met them in.
+        let want = f64::from(volume(&q, &u));
+        assert!(
+            (plan.closure.volume - want).abs() <= 1e-4 * want.abs(),
+            "trial {trial}: volume {} against {want}",
+            plan.closure.volume
+        );
     }
+    assert!(
+        f64::from(volume(&p, &t)).abs() > 0.05,
+        "a strip with a volume to check"
+    );
 }
 
 #[test]
