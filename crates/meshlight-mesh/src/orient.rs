@@ -442,7 +442,6 @@ fn plan_with(
     // come from are looked up in the index buffer (a table of them would
     // cost as much to allocate as the lookups do).
     let adj = crate::crease::adjacency::<AtomicU32>(idx, |v| v, n, |c| c as u32);
-    let slots = adj.corners.len();
     let corner = |s: usize| adj.corners[s].load(Relaxed) as usize;
     let list = |v: usize| adj.offsets[v] as usize..adj.offsets[v + 1] as usize;
     // Each corner's partner: the one other corner on its edge (SAME when it
@@ -450,7 +449,7 @@ fn plan_with(
     // among a's own corners: an edge a -> b out of another face has a
     // corner at a running to b, and an edge b -> a has the corner at a
     // that follows b's (whose edge in comes from b), in the same face.
-    let partner: Vec<AtomicU32> = bytemuck::zeroed_vec(slots);
+    let partner: Vec<AtomicU32> = bytemuck::zeroed_vec(idx.len());
     (0..n).into_par_iter().with_min_len(1 << 12).for_each(|a| {
         let here = list(a);
         // Up to 8 corners (nearly every vertex): their edges' ends in
@@ -515,6 +514,9 @@ fn plan_with(
             partner[corner(s)].store(p, Relaxed);
         }
     });
+    // The union-find with parity: link[f] = parent << 1 | parity (the
+    // face's winding relative to its parent's). Roots are always the
+    // smallest face of their piece, so every link points down.
     let mut link: Vec<u32> = (0..nf as u32).map(|f| f << 1).collect();
     let mut conflict = vec![false; nf];
     let mut edge_of = vec![0u8; nf]; // bit 0: open, bit 1: non-manifold
@@ -749,11 +751,6 @@ fn plan_with(
 mod tests {
     use super::*;
 
-    /// The full plan, whichever path `plan_orientation` would take.
-    fn full(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>) -> OrientPlan {
-        full_plan(positions, faces, normals)
-    }
-
     /// An octahedron (closed, 8 faces) wound outwards, and a square of two
     /// triangles beside it (open), wound to face -z.
     fn scene() -> (Vec<Vec3>, Vec<u32>) {
@@ -790,7 +787,7 @@ mod tests {
             for normals in [None, Some(&up[..]), Some(&down[..])] {
                 let fl = FaceList::triangles(faces);
                 let fast = consistent_plan(&p, fl, normals, side).expect("consistent");
-                let slow = full(&p, fl, normals);
+                let slow = full_plan(&p, fl, normals);
                 assert_eq!(fast.flip, slow.flip);
                 assert_eq!(fast.report, slow.report);
                 assert_eq!(fast.closure.closed, slow.closure.closed);
@@ -812,7 +809,7 @@ mod tests {
             let plan = consistent_plan(&p, alone, None, side).unwrap();
             assert!(plan.closure.back_faces_hidden());
             assert_eq!(plan.report.flipped_faces, 8);
-            let slow = full(&p, alone, None);
+            let slow = full_plan(&p, alone, None);
             assert_eq!((&plan.flip, &plan.report), (&slow.flip, &slow.report));
             assert!((plan.closure.volume - slow.closure.volume).abs() < 1e-9);
             // The square alone follows the normals (up: it flips).
@@ -837,7 +834,7 @@ mod tests {
         assert!(repeats_early(FaceList::triangles(&one)));
         let fl = FaceList::triangles(&one);
         let plan = plan_orientation(&p, fl, None);
-        let slow = full(&p, fl, None);
+        let slow = full_plan(&p, fl, None);
         assert_eq!(plan.flip, slow.flip);
         assert_eq!(plan.report.flipped_faces, 1);
         // A face that runs an edge from a vertex to itself.
