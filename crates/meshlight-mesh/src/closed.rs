@@ -164,6 +164,79 @@ pub(crate) fn pieces_with(n: usize, faces: FaceList<'_>, mut visit: impl FnMut(&
     Pieces { of: parent, count }
 }
 
+/// [`pieces`] from the vertex -> edge map ([`out_edges`]): each piece by a
+/// search from its smallest vertex along the edges out (a face is a cycle
+/// of them, so a piece's vertices are all reached from any of its own),
+/// the pieces numbered in that order and a vertex with no face labelled as
+/// [`pieces`] labels it; the same numbers as [`pieces`]. One visit per
+/// edge where the union-find took a find per corner (a small mesh, whose
+/// map is built anyway, on one core).
+pub(crate) fn pieces_from_out(out: &OutEdges) -> Pieces {
+    let n = out.offsets.len() - 1;
+    const NONE: u32 = u32::MAX;
+    let mut of = vec![NONE; n];
+    let mut todo: Vec<u32> = Vec::new();
+    let mut count = 0u32;
+    for v in 0..n {
+        if of[v] != NONE {
+            continue;
+        }
+        if out.of(v).is_empty() {
+            of[v] = count.max(1) - 1;
+            continue;
+        }
+        of[v] = count;
+        todo.push(v as u32);
+        while let Some(x) = todo.pop() {
+            for e in out.of(x as usize) {
+                let b = e.load(Relaxed) as u32 as usize;
+                if of[b] == NONE {
+                    of[b] = count;
+                    todo.push(b as u32);
+                }
+            }
+        }
+        count += 1;
+    }
+    Pieces {
+        of,
+        count: count as usize,
+    }
+}
+
+/// The edge pass ([`out_counts`] at every vertex, as `up + down - 2 *
+/// reversed`) on one core, for a small mesh: each vertex stamps the
+/// vertices its edges come from and run to in two arrays indexed by
+/// vertex, so an edge's reverse and a repeated edge are one look-up each,
+/// where the lanes compared every edge with every other. `None` as
+/// [`out_counts`] gives it.
+pub(crate) fn open_counts_serial(out: &OutEdges) -> Option<Vec<i32>> {
+    let n = out.offsets.len() - 1;
+    let mut to = vec![u32::MAX; n];
+    let mut from = vec![u32::MAX; n];
+    let mut counts = Vec::with_capacity(n);
+    for a in 0..n {
+        let row = out.of(a);
+        let a32 = a as u32;
+        for e in row {
+            from[(e.load(Relaxed) >> 32) as usize] = a32;
+        }
+        let (mut bad, mut open) = (false, 0i32);
+        for e in row {
+            let b = e.load(Relaxed) as u32;
+            bad |= (b == a32) | (to[b as usize] == a32);
+            to[b as usize] = a32;
+            // Up with its reverse: -1; up without, or down: +1.
+            open += 1 - 2 * i32::from((b > a32) & (from[b as usize] == a32));
+        }
+        if bad {
+            return None;
+        }
+        counts.push(open);
+    }
+    Some(counts)
+}
+
 /// Each vertex's edges: for each of its corners, the vertex the corner's
 /// edge runs to (the face's next corner, low half) and the one the edge
 /// into it runs from (the previous corner, high half), by a parallel
@@ -289,4 +362,75 @@ pub(crate) fn out_counts(out: &OutEdges, a: usize) -> Option<OutCounts> {
         }
     }
     Some(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pick(seed: &mut u64, n: u64) -> u64 {
+        *seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (*seed >> 33) % n
+    }
+
+    /// Random soups: closed and open grids (consistent), pieces touching at
+    /// a vertex, unused vertices, and in every other trial random faces
+    /// (repeated and reversed edges, loops), as triangles or as quads.
+    fn soup(seed: &mut u64, trial: u32) -> (usize, Vec<u32>, Vec<u32>) {
+        let n = 10 + pick(seed, 200) as usize;
+        let quads = trial.is_multiple_of(3);
+        let k = if quads { 4 } else { 3 };
+        let mut idx = Vec::new();
+        // Strips of faces over random rows of vertices, each consistent.
+        for _ in 0..1 + pick(seed, 4) {
+            let start = pick(seed, n as u64 - 8) as u32;
+            let len = 2 + pick(seed, 5) as u32;
+            for i in 0..len {
+                let (a, b) = (start + i, start + i + 1);
+                let (c, d) = ((a + 3) % n as u32, (b + 3) % n as u32);
+                if quads {
+                    idx.extend([a, b, d, c]);
+                } else {
+                    idx.extend([a, b, d, a, d, c]);
+                }
+            }
+        }
+        if trial % 2 == 1 {
+            for _ in 0..pick(seed, 12) {
+                for _ in 0..k {
+                    idx.push(pick(seed, n as u64) as u32);
+                }
+            }
+        }
+        let offsets: Vec<u32> = (0..=idx.len() as u32 / k).map(|f| f * k).collect();
+        (n, idx, offsets)
+    }
+
+    #[test]
+    fn the_serial_edge_pass_and_the_search_agree_with_the_per_vertex_ones() {
+        let mut seed = 7u64;
+        let (mut repeated, mut split) = (0, 0);
+        for trial in 0..3000 {
+            let (n, idx, offsets) = soup(&mut seed, trial);
+            let faces = if trial.is_multiple_of(3) {
+                FaceList::polygons(&offsets, &idx)
+            } else {
+                FaceList::triangles(&idx)
+            };
+            let out = out_edges(n, faces);
+            let expected: Option<Vec<i32>> = (0..n)
+                .map(|a| out_counts(&out, a).map(|c| c.up + c.down - 2 * c.reversed))
+                .collect();
+            repeated += usize::from(expected.is_none());
+            assert_eq!(open_counts_serial(&out), expected, "trial {trial}");
+            let (a, b) = (pieces(n, faces), pieces_from_out(&out));
+            split += usize::from(a.count > 1);
+            assert_eq!((a.count, &a.of), (b.count, &b.of), "trial {trial}");
+        }
+        // Both outcomes were seen many times.
+        assert!(repeated > 300 && repeated < 2700, "{repeated}");
+        assert!(split > 300, "{split}");
+    }
 }

@@ -258,12 +258,10 @@ fn consistent_plan(
     } else {
         // A small mesh (a batch's, one per core): the edges first, so that
         // a repeated edge skips the pieces, and the sums only where they
-        // are used (below).
-        let edges = edge_pass();
-        if repeated.load(Relaxed) {
-            return None;
-        }
-        (edges, crate::closed::pieces(n, faces), None)
+        // are used (below). Both on this core, from the map: the edges by
+        // stamps (one look-up per edge), the pieces by a search along it.
+        let edges = crate::closed::open_counts_serial(&out)?;
+        (edges, crate::closed::pieces_from_out(&out), None)
     };
     if repeated.into_inner() {
         return None;
