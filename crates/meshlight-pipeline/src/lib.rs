@@ -49,7 +49,9 @@ pub use frame::{
     camera, density_point_size, effective, frame_path, frame_settings, point_size, raster_mesh,
     raster_points, render_frame, render_with, settings_for, world_frame,
 };
-pub use output::{ImageFormat, JPEG_QUALITY, encode_image, encode_png, write_image, write_png};
+pub use output::{
+    ImageFormat, JPEG_QUALITY, encode_image, encode_png, write_encoded, write_image, write_png,
+};
 pub use prepare::{
     PrepareReport, Prepared, Primitive, Reuse, add_ground, estimate_options, orient,
     orientation_note, prepare, prepare_with, primitive, read_poly, remove_ground, splits_creases,

@@ -119,8 +119,25 @@ pub fn write_png(image: &Image, path: &Path) -> Result<(), PipelineError> {
 /// # Errors
 /// [`PipelineError::Write`] with the step that failed.
 pub fn write_image(image: &Image, path: &Path, format: ImageFormat) -> Result<(), PipelineError> {
+    write_with(path, |w| encode_as(image, format, w))
+}
+
+/// Writes bytes encoded already ([`encode_png`], [`encode_image`]) by the
+/// rules of [`write_image`]: a batch encodes on its cores and leaves the
+/// file system's waits (the sync before the rename) to a thread of its own.
+///
+/// # Errors
+/// [`PipelineError::Write`] with the step that failed.
+pub fn write_encoded(bytes: &[u8], path: &Path) -> Result<(), PipelineError> {
+    write_with(path, |w| w.write_all(bytes).map_err(WriteError::Io))
+}
+
+fn write_with(
+    path: &Path,
+    produce: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<(), WriteError>,
+) -> Result<(), PipelineError> {
     use meshlight_ply::output::{OutputSource, OutputStep, write_output};
-    write_output(path, |w| encode_as(image, format, w)).map_err(|e| PipelineError::Write {
+    write_output(path, produce).map_err(|e| PipelineError::Write {
         path: path.to_path_buf(),
         source: match (e.step, e.source) {
             (_, OutputSource::Produce(err)) => err,
@@ -193,6 +210,25 @@ mod tests {
         // A directory that does not exist: an error naming the file, nothing left.
         let missing = dir.path().join("no/such/out.png");
         let err = write_png(&image(), &missing).expect_err("no directory");
+        assert!(err.to_string().contains("out.png"), "{err}");
+    }
+
+    #[test]
+    fn write_encoded_writes_the_bytes_as_write_png_does() {
+        let dir = tempfile::tempdir().expect("dir");
+        let (a, b) = (dir.path().join("a.png"), dir.path().join("b.png"));
+        std::fs::write(&b, b"old").expect("old");
+        write_png(&image(), &a).expect("write_png");
+        write_encoded(&encode_png(&image()).expect("encode"), &b).expect("write_encoded");
+        assert_eq!(std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
+        let mut names: Vec<_> = std::fs::read_dir(dir.path())
+            .expect("list")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["a.png", "b.png"]);
+        let missing = dir.path().join("no/such/out.png");
+        let err = write_encoded(b"x", &missing).expect_err("no directory");
         assert!(err.to_string().contains("out.png"), "{err}");
     }
 

@@ -2,6 +2,7 @@
 //! files to PNGs, through the same pipeline as `meshlight render`.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use meshlight_mesh::PolyMesh;
 use meshlight_pipeline::{PipelineError, Timings};
@@ -139,8 +140,8 @@ pub fn render_png<'py>(
 }
 
 /// One file of a batch: read, prepared and rendered as `meshlight render`
-/// does, written to `out` (atomically); the error in words otherwise.
-fn render_one(path: &std::path::Path, out: &std::path::Path, scene: &Scene) -> Result<(), String> {
+/// does, encoded as its PNG's bytes; the error in words otherwise.
+fn render_one(path: &std::path::Path, scene: &Scene) -> Result<Vec<u8>, String> {
     let file =
         meshlight_ply::FileBytes::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let named = |e: PipelineError| format!("{}: {e}", path.display());
@@ -150,8 +151,28 @@ fn render_one(path: &std::path::Path, out: &std::path::Path, scene: &Scene) -> R
             other => named(other),
         })?;
     let image = render_poly(poly, scene).map_err(named)?;
-    meshlight_pipeline::write_png(&image, out).map_err(named)
+    meshlight_pipeline::encode_png(&image)
+        .map_err(|e| format!("{}: encoding the PNG: {e}", path.display()))
 }
+
+/// An error and its causes, as one line ("writing out.png: Is a directory").
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !s.ends_with(&text) {
+            s.push_str(": ");
+            s.push_str(&text);
+        }
+        cause = c.source();
+    }
+    s
+}
+
+/// How many encoded images may wait for the writer (a slow disk holds the
+/// renders back rather than filling memory).
+const WRITE_QUEUE: usize = 32;
 
 /// `render_files_impl(paths, outs, ...)`: a batch wholly in Rust, the
 /// files on all cores (or on `threads`), `paths[k]` rendered to `outs[k]`
@@ -187,19 +208,69 @@ pub fn render_files_impl<'py>(
                 .map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
         }
     }
+    // The files are rendered and encoded on the pool's threads; one writer
+    // thread beside them writes each file (a temporary, synced, renamed),
+    // so no core waits on the disk. A file's `ms` runs from its start to
+    // its file written (or to its error).
     let records: Vec<(f64, Result<(), String>)> = compute(py, threads, || {
-        paths
-            .par_iter()
-            .zip(outs.par_iter())
-            .map(|(p, out)| {
-                let t = std::time::Instant::now();
-                // A bug of ours on one file is that file's error, not the
-                // batch's end.
-                let r = std::panic::catch_unwind(|| render_one(p, out, &scene))
-                    .unwrap_or_else(|_| Err(format!("{}: internal error (a panic)", p.display())));
-                (t.elapsed().as_secs_f64() * 1000.0, r)
-            })
-            .collect()
+        std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<u8>)>(WRITE_QUEUE);
+            let (paths, outs) = (&paths, &outs);
+            let writer = s.spawn(move || {
+                rx.into_iter()
+                    .map(|(k, png)| {
+                        let out = &outs[k];
+                        let r = std::panic::catch_unwind(|| {
+                            meshlight_pipeline::write_encoded(&png, out)
+                                .map_err(|e| format!("{}: {}", paths[k].display(), with_causes(&e)))
+                        })
+                        .unwrap_or_else(|_| {
+                            Err(format!("{}: internal error (a panic)", out.display()))
+                        });
+                        (k, Instant::now(), r)
+                    })
+                    .collect::<Vec<_>>()
+            });
+            // Each file's start, and its error with the time it was found.
+            type Rendered = (Instant, Result<(), (String, Instant)>);
+            let rendered: Vec<Rendered> = paths
+                .par_iter()
+                .enumerate()
+                .map(|(k, p)| {
+                    let t = Instant::now();
+                    // A bug of ours on one file is that file's error, not
+                    // the batch's end.
+                    let r =
+                        std::panic::catch_unwind(|| render_one(p, &scene)).unwrap_or_else(|_| {
+                            Err(format!("{}: internal error (a panic)", p.display()))
+                        });
+                    let r = r.and_then(|png| {
+                        tx.send((k, png)).map_err(|_| {
+                            format!("{}: internal error (the writer stopped)", p.display())
+                        })
+                    });
+                    (t, r.map_err(|e| (e, Instant::now())))
+                })
+                .collect();
+            drop(tx);
+            let ms = |from: Instant, to: Instant| (to - from).as_secs_f64() * 1000.0;
+            // A writer that panicked outside a file leaves those files failed.
+            let mut records: Vec<(f64, Result<(), String>)> = rendered
+                .iter()
+                .zip(paths)
+                .map(|((t, r), p)| match r {
+                    Ok(()) => (
+                        ms(*t, Instant::now()),
+                        Err(format!("{}: internal error (not written)", p.display())),
+                    ),
+                    Err((e, end)) => (ms(*t, *end), Err(e.clone())),
+                })
+                .collect();
+            for (k, end, r) in writer.join().unwrap_or_default() {
+                records[k] = (ms(rendered[k].0, end), r);
+            }
+            records
+        })
     })?;
     let list = PyList::empty(py);
     for ((p, out), (ms, r)) in paths.iter().zip(&outs).zip(records) {

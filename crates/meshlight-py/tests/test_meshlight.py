@@ -320,6 +320,23 @@ def test_render_files_renders_a_batch_and_records_a_bad_file(tmp_path):
     assert not (tmp_path / "out" / "plyodine_ply_ascii_entry_bad_float.png").exists()
 
 
+def test_render_files_records_a_file_it_cannot_write_and_writes_the_others(tmp_path):
+    # The files are written by a thread of their own: a write that fails is
+    # that file's record, with the file named, and the batch goes on.
+    paths = [CORPUS / "stanford/bun_zipper.ply", CORPUS / "burkardt/cow.ply", CORPUS / "draco/cube_quads.ply"]
+    out = tmp_path / "out"
+    (out / "cow.png").mkdir(parents=True)
+    records = meshlight.render_files(paths, out, size=(64, 48))
+    assert [r["ok"] for r in records] == [True, False, True]
+    assert "cow.ply" in records[1]["error"] and "directory" in records[1]["error"], records[1]["error"]
+    assert all(r["ms"] > 0 for r in records)
+    for r, p in zip(records, paths):
+        if r["ok"]:
+            assert pathlib.Path(r["out"]).read_bytes() == meshlight.render_png(meshlight.read(p), size=(64, 48))
+    # Nothing half-written is left beside the outputs.
+    assert sorted(q.name for q in out.iterdir()) == ["bun_zipper.png", "cow.png", "cube_quads.png"]
+
+
 def test_estimate_normals_on_a_sphere_cloud_with_nan_rows():
     # Points on a unit sphere: the exact outward normal is the point itself.
     # At least 98% of the estimates within 10 degrees, sign included; the
