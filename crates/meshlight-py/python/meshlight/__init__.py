@@ -129,7 +129,8 @@ def render_files(
     ``threads`` threads made for this call. Each file's PNG is
     ``out_dir/STEM.png`` (``STEM-K.png`` for the K-th input whose stem an
     earlier one has), the same bytes as :func:`render_png`. Returns one
-    record per file, in order: ``{"path", "out", "ok", "ms", "error"}``; a
+    record per file, in order: ``{"path", "out", "ok", "ms", "error"}`` (``ms``
+    from the file's start to its PNG written, or to its error); a
     bad file is recorded and the batch goes on. ``size=(w, h)`` and the
     overrides are as for :func:`render`.
 
