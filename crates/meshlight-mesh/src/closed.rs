@@ -264,6 +264,42 @@ pub(crate) fn out_edges(n: usize, faces: FaceList<'_>) -> OutEdges {
     crate::crease::adjacency(idx, |v| v, n, ends)
 }
 
+/// [`out_edges`] of triangles on this core: the same map (each vertex's
+/// slots in index-buffer order), by a plain counting sort that takes a
+/// triangle's three corners at once, with no parts and no per-corner look-up
+/// of the corner's place in its face. For a small mesh (the batch's), whose
+/// core has nothing else to do.
+pub(crate) fn out_edges_serial(n: usize, idx: &[u32]) -> OutEdges {
+    let pack = |prev: u32, next: u32| u64::from(prev) << 32 | u64::from(next);
+    // Vertex v's count at v + 2; the running sum then leaves v's first slot
+    // at v + 1, which the fill moves on past its corners to v's end: v + 1's
+    // start, so the entries end as the offsets.
+    let mut at = vec![0u32; n + 2];
+    for &v in idx {
+        at[v as usize + 2] += 1;
+    }
+    for k in 1..at.len() {
+        at[k] += at[k - 1];
+    }
+    let corners: Vec<AtomicU64> = bytemuck::zeroed_vec(idx.len());
+    let mut put = |v: u32, value: u64| {
+        let slot = &mut at[v as usize + 1];
+        corners[*slot as usize].store(value, Relaxed);
+        *slot += 1;
+    };
+    for t in idx.chunks_exact(3) {
+        let (a, b, c) = (t[0], t[1], t[2]);
+        put(a, pack(c, b));
+        put(b, pack(a, c));
+        put(c, pack(b, a));
+    }
+    at.truncate(n + 1);
+    crate::crease::Adjacency {
+        offsets: at,
+        corners,
+    }
+}
+
 /// [`out_edges`]' map.
 pub(crate) type OutEdges = crate::crease::Adjacency<AtomicU64>;
 
@@ -420,6 +456,14 @@ mod tests {
                 FaceList::triangles(&idx)
             };
             let out = out_edges(n, faces);
+            if !trial.is_multiple_of(3) {
+                let serial = out_edges_serial(n, &idx);
+                let values = |o: &OutEdges| -> Vec<u64> {
+                    o.corners.iter().map(|c| c.load(Relaxed)).collect()
+                };
+                assert_eq!(serial.offsets, out.offsets, "trial {trial}");
+                assert_eq!(values(&serial), values(&out), "trial {trial}");
+            }
             let expected: Option<Vec<i32>> = (0..n)
                 .map(|a| out_counts(&out, a).map(|c| c.up + c.down - 2 * c.reversed))
                 .collect();

@@ -214,7 +214,12 @@ fn consistent_plan(
     side_by_side: bool,
 ) -> Option<OrientPlan> {
     let n = positions.len();
-    let out = crate::closed::out_edges(n, faces);
+    let out = match faces.offsets() {
+        // A small mesh of triangles: the map on this core (as the rest of
+        // this path below).
+        None if !side_by_side => crate::closed::out_edges_serial(n, faces.indices()),
+        _ => crate::closed::out_edges(n, faces),
+    };
     // Per vertex: its edges out minus twice those running up to a vertex
     // that has the reverse edge: a piece's sum is 0 exactly when every
     // edge of it has its reverse.
