@@ -425,6 +425,49 @@ fn candidates(
     (cands, ids)
 }
 
+/// The candidates' corners ([`adjacency`] with `cand_id` as the key and the
+/// corner as the value). When the candidates are few (a smooth scan's
+/// handful), one pass over the corners gathers theirs, in corner order, and
+/// a counting sort of that short list makes the map: the parallel sort
+/// reads every corner's key twice, to count and to fill.
+fn candidate_corners(indices: &[u32], cand_id: &[u32], m: usize) -> Adjacency {
+    if m.saturating_mul(FEW_CANDIDATES) >= cand_id.len() {
+        return adjacency::<AtomicU32>(indices, |v| cand_id[v as usize], m, |c| c as u32);
+    }
+    let found: Vec<(u32, u32)> = indices
+        .iter()
+        .enumerate()
+        .filter_map(|(c, &v)| {
+            let k = cand_id[v as usize];
+            (k != NOT_CANDIDATE).then_some((k, c as u32))
+        })
+        .collect();
+    // Candidate k's count at k + 2, its first slot at k + 1 after the sum,
+    // its end there after the fill (as `out_edges_serial` does).
+    let mut at = vec![0u32; m + 2];
+    for &(k, _) in &found {
+        at[k as usize + 2] += 1;
+    }
+    for k in 1..at.len() {
+        at[k] += at[k - 1];
+    }
+    let corners: Vec<AtomicU32> = atomic_zeros(found.len());
+    for &(k, c) in &found {
+        let slot = &mut at[k as usize + 1];
+        corners[*slot as usize].put(c);
+        *slot += 1;
+    }
+    at.truncate(m + 1);
+    Adjacency {
+        offsets: at,
+        corners,
+    }
+}
+
+/// [`candidate_corners`] gathers the corners in one pass below one
+/// candidate in this many vertices.
+const FEW_CANDIDATES: usize = 16;
+
 /// The cosines of the crease angle and of its half, for an angle in degrees.
 /// Faces of one plane stay joined even at 0 degrees.
 fn crease_cosines(crease_degrees: f32) -> (f32, f32) {
@@ -505,12 +548,7 @@ pub fn crease_normals(
         .offsets()
         .is_some()
         .then(|| face_normals(positions, faces));
-    let adj = adjacency::<AtomicU32>(
-        faces.indices(),
-        |v| cand_id[v as usize],
-        cands.len(),
-        |c| c as u32,
-    );
+    let adj = candidate_corners(faces.indices(), &cand_id, cands.len());
     let cface = corner_faces(faces);
     let fans = Fans {
         adj: &adj,
@@ -1283,5 +1321,53 @@ mod predicate_tests {
         assert!(!joined_at(Vec3::X, 1.0, -Vec3::X, 1.0, c, joint_bound(c)));
         let (c, _) = crease_cosines(180.0);
         assert!(joined_at(Vec3::X, 1.0, -Vec3::X, 1.0, c, joint_bound(c)));
+    }
+}
+
+#[cfg(test)]
+mod candidate_corner_tests {
+    use super::*;
+
+    /// Gathered in one pass or by the parallel sort, the candidates' corners
+    /// are the same map: random index buffers, with few candidates (the
+    /// one pass) and with many (the parallel sort), and none.
+    #[test]
+    fn the_one_pass_map_is_the_parallel_sorts() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |n: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % n
+        };
+        let mut one_pass = 0;
+        for trial in 0..400 {
+            let n = 50 + next(2000) as usize;
+            let idx: Vec<u32> = (0..3 * next(4000)).map(|_| next(n as u64) as u32).collect();
+            let every = [2, 5, 40, 200, 100_000][trial % 5];
+            let mut m = 0;
+            let cand_id: Vec<u32> = (0..n)
+                .map(|_| {
+                    if next(every) == 0 {
+                        m += 1;
+                        m - 1
+                    } else {
+                        NOT_CANDIDATE
+                    }
+                })
+                .collect();
+            one_pass += usize::from((m as usize) * FEW_CANDIDATES < n);
+            let a = candidate_corners(&idx, &cand_id, m as usize);
+            let b = adjacency::<AtomicU32>(&idx, |v| cand_id[v as usize], m as usize, |c| c as u32);
+            let values = |x: &Adjacency| -> Vec<u32> {
+                x.corners
+                    .iter()
+                    .map(|c| c.load(Ordering::Relaxed))
+                    .collect()
+            };
+            assert_eq!(a.offsets, b.offsets, "trial {trial}");
+            assert_eq!(values(&a), values(&b), "trial {trial}");
+        }
+        assert!(one_pass > 100 && one_pass < 300, "{one_pass}");
     }
 }
