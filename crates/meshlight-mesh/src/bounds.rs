@@ -149,10 +149,25 @@ impl Sphere {
     }
 }
 
-/// Which vertices `indices` use (an index past `n` is ignored), on all cores.
+/// Below this many corners [`used_vertices`] runs on one core.
+const SERIAL_CORNERS: usize = 1 << 19;
+
+/// Which vertices `indices` use (an index past `n` is ignored), on all cores
+/// (on one for a small mesh).
 #[must_use]
 pub fn used_vertices(n: usize, indices: &[u32]) -> Vec<bool> {
     use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
+    if indices.len() < SERIAL_CORNERS {
+        // One core, plain stores: no test of the slot first (a branch on
+        // whether a vertex was seen, a coin toss) and no atomics.
+        let mut used = vec![false; n];
+        for &i in indices {
+            if let Some(u) = used.get_mut(i as usize) {
+                *u = true;
+            }
+        }
+        return used;
+    }
     let used: Vec<AtomicU8> = bytemuck::zeroed_vec(n);
     indices.par_chunks(1 << 14).for_each(|c| {
         for &i in c {
@@ -164,4 +179,36 @@ pub fn used_vertices(n: usize, indices: &[u32]) -> Vec<bool> {
         }
     });
     used.into_iter().map(|u| u.into_inner() != 0).collect()
+}
+
+#[cfg(test)]
+mod used_tests {
+    use super::*;
+
+    /// On one core (a small mesh) and on all (past `SERIAL_CORNERS`), the
+    /// vertices the indices name, an index past the end ignored.
+    #[test]
+    fn used_vertices_marks_exactly_the_named_vertices_on_either_path() {
+        let mut seed = 0x853c_49e6_748f_ea9bu64;
+        for corners in [0, 1, 999, SERIAL_CORNERS - 1, SERIAL_CORNERS + 12_345] {
+            let n = 1 + corners / 3;
+            let indices: Vec<u32> = (0..corners)
+                .map(|_| {
+                    seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                    // About one index in 50 past the end.
+                    ((seed >> 33) % (n as u64 + n as u64 / 50 + 1)) as u32
+                })
+                .collect();
+            let mut want = vec![false; n];
+            for &i in &indices {
+                if (i as usize) < n {
+                    want[i as usize] = true;
+                }
+            }
+            assert_eq!(used_vertices(n, &indices), want, "{corners} corners");
+            if corners > 1000 {
+                assert!(want.iter().any(|&u| !u) && want.iter().any(|&u| u));
+            }
+        }
+    }
 }

@@ -340,10 +340,9 @@ fn consistent_plan(
         t.volume += s.volume;
         t.vote += s.vote;
     }
+    // (Every vertex adds, so that whether it is a border's is no branch.)
     for (v, e) in edges.iter().enumerate() {
-        if *e != 0 {
-            sums[of[v] as usize].open += i64::from(*e);
-        }
+        sums[of[v] as usize].open += i64::from(*e);
     }
     sums.truncate(count);
     let mut report = Orientation {
