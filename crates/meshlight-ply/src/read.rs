@@ -242,8 +242,10 @@ impl FileBytes {
         if meta.is_file() && meta.len() > 0 {
             // SAFETY: the map is read-only and private to this process. If another
             // process truncates the file while it is mapped, reads past the new end
-            // fault (SIGBUS); that is the documented limit of reading through a map,
-            // and it is why small files are read instead.
+            // fault (SIGBUS); that is the documented limit of reading through a map.
+            // (Every non-empty regular file is mapped: reading a bunny-sized file
+            // instead was no faster in a thumbnail batch.) A pipe, an empty file or
+            // a failed map is read.
             #[allow(unsafe_code)]
             let map = unsafe { memmap2::MmapOptions::new().map(&file) };
             if let Ok(map) = map {
