@@ -126,7 +126,8 @@ def render_files(
 ) -> List[Dict[str, Any]]:
     """Renders many PLY files to PNGs in ``out_dir``, wholly in Rust (the
     GIL released), the files spread over the thread pool, or over
-    ``threads`` threads made for this call. Each file's PNG is
+    ``threads`` threads made for this call; one more thread, beside them,
+    writes the files (so no core waits on the disk). Each file's PNG is
     ``out_dir/STEM.png`` (``STEM-K.png`` for the K-th input whose stem an
     earlier one has), the same bytes as :func:`render_png`. Returns one
     record per file, in order: ``{"path", "out", "ok", "ms", "error"}`` (``ms``
