@@ -271,31 +271,17 @@ pub(crate) fn out_edges(n: usize, faces: FaceList<'_>) -> OutEdges {
 /// core has nothing else to do.
 pub(crate) fn out_edges_serial(n: usize, idx: &[u32]) -> OutEdges {
     let pack = |prev: u32, next: u32| u64::from(prev) << 32 | u64::from(next);
-    // Vertex v's count at v + 2; the running sum then leaves v's first slot
-    // at v + 1, which the fill moves on past its corners to v's end: v + 1's
-    // start, so the entries end as the offsets.
-    let mut at = vec![0u32; n + 2];
-    for &v in idx {
-        at[v as usize + 2] += 1;
-    }
-    for k in 1..at.len() {
-        at[k] += at[k - 1];
-    }
+    let mut at = crate::crease::Cursors::new(n, idx.iter().copied());
     let corners: Vec<AtomicU64> = bytemuck::zeroed_vec(idx.len());
-    let mut put = |v: u32, value: u64| {
-        let slot = &mut at[v as usize + 1];
-        corners[*slot as usize].store(value, Relaxed);
-        *slot += 1;
-    };
+    let mut put = |v: u32, value: u64| corners[at.next(v)].store(value, Relaxed);
     for t in idx.chunks_exact(3) {
         let (a, b, c) = (t[0], t[1], t[2]);
         put(a, pack(c, b));
         put(b, pack(a, c));
         put(c, pack(b, a));
     }
-    at.truncate(n + 1);
     crate::crease::Adjacency {
-        offsets: at,
+        offsets: at.offsets(),
         corners,
     }
 }

@@ -442,25 +442,52 @@ fn candidate_corners(indices: &[u32], cand_id: &[u32], m: usize) -> Adjacency {
             (k != NOT_CANDIDATE).then_some((k, c as u32))
         })
         .collect();
-    // Candidate k's count at k + 2, its first slot at k + 1 after the sum,
-    // its end there after the fill (as `out_edges_serial` does).
-    let mut at = vec![0u32; m + 2];
-    for &(k, _) in &found {
-        at[k as usize + 2] += 1;
-    }
-    for k in 1..at.len() {
-        at[k] += at[k - 1];
-    }
+    let mut at = Cursors::new(m, found.iter().map(|&(k, _)| k));
     let corners: Vec<AtomicU32> = atomic_zeros(found.len());
     for &(k, c) in &found {
-        let slot = &mut at[k as usize + 1];
-        corners[*slot as usize].put(c);
-        *slot += 1;
+        corners[at.next(k)].put(c);
     }
-    at.truncate(m + 1);
     Adjacency {
-        offsets: at,
+        offsets: at.offsets(),
         corners,
+    }
+}
+
+/// A counting sort's cursors on one core, for keys `0..m`: made from every
+/// key in the order the entries will be put, then [`Cursors::next`] gives
+/// a key's next slot, and once every entry is put [`Cursors::offsets`] are
+/// the map's offsets (key k's entries at `offsets[k]..offsets[k + 1]`).
+pub(crate) struct Cursors(Vec<u32>);
+
+impl Cursors {
+    #[inline]
+    pub(crate) fn new(m: usize, keys: impl IntoIterator<Item = u32>) -> Cursors {
+        // Key k's count at k + 2; the running sum then leaves k's first slot
+        // at k + 1, which `next` moves on past its entries to k's end: k +
+        // 1's start, so the entries end as the offsets.
+        let mut at = vec![0u32; m + 2];
+        for k in keys {
+            at[k as usize + 2] += 1;
+        }
+        for i in 1..at.len() {
+            at[i] += at[i - 1];
+        }
+        Cursors(at)
+    }
+
+    /// Key `k`'s next slot.
+    #[inline(always)]
+    pub(crate) fn next(&mut self, k: u32) -> usize {
+        let slot = &mut self.0[k as usize + 1];
+        let here = *slot;
+        *slot = here + 1;
+        here as usize
+    }
+
+    /// The offsets, every entry put.
+    pub(crate) fn offsets(mut self) -> Vec<u32> {
+        self.0.pop();
+        self.0
     }
 }
 

@@ -225,7 +225,7 @@ pub fn render_files_impl<'py>(
                                 .map_err(|e| format!("{}: {}", paths[k].display(), with_causes(&e)))
                         })
                         .unwrap_or_else(|_| {
-                            Err(format!("{}: internal error (a panic)", out.display()))
+                            Err(format!("{}: internal error (a panic)", paths[k].display()))
                         });
                         (k, Instant::now(), r)
                     })
