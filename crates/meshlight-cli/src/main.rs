@@ -401,6 +401,19 @@ fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
     Ok([num(r)?, num(g)?, num(b)?])
 }
 
+impl Command {
+    /// What the command works on, for an error that has no better place:
+    /// its input file, or the example.
+    fn subject(&self) -> String {
+        let file = match self {
+            Command::Info { file, .. } => file.as_deref(),
+            Command::Convert { input, .. } => Some(input.as_path()),
+            Command::Render { mesh, .. } | Command::View { mesh, .. } => mesh.as_deref(),
+        };
+        file.map_or_else(|| "the example".to_owned(), |f| f.display().to_string())
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Example {
     /// The lecture's cube: 8 vertices, 6 quads.
@@ -432,7 +445,8 @@ fn main() -> ExitCode {
     quiet_vulkan_layers();
     let cli = Cli::parse_from(args());
     let mut timings = Timings::new();
-    let result = run(cli.command, &mut timings);
+    let subject = cli.command.subject();
+    let result = guarded(&subject, || run(cli.command, &mut timings));
     timings.finish();
     if let Some(style) = cli.timings {
         timings::print(&timings, matches!(style, TimingsStyle::Json));
@@ -443,6 +457,37 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             // 0 ok, 1 bad input or failed work, 2 usage (as clap's own).
             ExitCode::from(if e.is::<Usage>() { 2 } else { 1 })
+        }
+    }
+}
+
+/// Runs the command; a panic inside it (a bug of meshlight's: no input
+/// may cause one) becomes an error that names the file, exit 1, instead
+/// of a stack trace and exit 101. The panic's message and place are kept
+/// by a hook that prints nothing, and said once, in the error.
+fn guarded(subject: &str, f: impl FnOnce() -> anyhow::Result<()>) -> anyhow::Result<()> {
+    static PANIC: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+    std::panic::set_hook(Box::new(|info| {
+        let what = meshlight_pipeline::panic_message(info.payload());
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        if let Ok(mut slot) = PANIC.lock() {
+            slot.get_or_insert(format!("{what}{at}"));
+        }
+    }));
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(result) => result,
+        Err(_) => {
+            let what = PANIC
+                .lock()
+                .ok()
+                .and_then(|mut s| s.take())
+                .unwrap_or_else(|| "unknown cause".to_owned());
+            bail!(
+                "{subject}: internal error (a bug in meshlight; please report it with the file): {what}"
+            )
         }
     }
 }
@@ -1152,4 +1197,21 @@ fn check_output(out: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::guarded;
+
+    #[test]
+    fn a_panic_in_a_command_is_an_error_naming_the_file() {
+        let e = guarded("scan.ply", || panic!("index 9 out of range")).expect_err("a panic");
+        let text = format!("{e:#}");
+        assert!(text.starts_with("scan.ply: internal error"), "{text}");
+        assert!(text.contains("index 9 out of range"), "{text}");
+        // The command's own result passes through.
+        assert!(guarded("scan.ply", || Ok(())).is_ok());
+        let own = guarded("scan.ply", || anyhow::bail!("bad header")).expect_err("its error");
+        assert_eq!(own.to_string(), "bad header");
+    }
 }

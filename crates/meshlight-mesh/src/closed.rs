@@ -41,8 +41,17 @@ impl Closure {
 /// volume (fans from each polygon's first corner), in total and, for a closed
 /// mesh, per connected piece. All cores; one sort of the edges, beside one
 /// union-find pass over the faces.
+/// Faces of fewer than three corners are left out: they bound nothing.
 #[must_use]
 pub fn closure(positions: &[Vec3], faces: FaceList<'_>) -> Closure {
+    match crate::faces::Solid::of(faces) {
+        Some(solid) => closure_of(positions, solid.faces()),
+        None => closure_of(positions, faces),
+    }
+}
+
+/// [`closure`] of faces that all have three corners or more.
+fn closure_of(positions: &[Vec3], faces: FaceList<'_>) -> Closure {
     let closed = edges_closed(positions.len(), faces);
     let volume = || {
         (0..faces.len())
@@ -69,7 +78,9 @@ pub fn closure(positions: &[Vec3], faces: FaceList<'_>) -> Closure {
         let mut sums = vec![0.0f64; piece.count];
         for f in 0..faces.len() {
             let face = faces.face(f);
-            sums[piece.of[face[0] as usize] as usize] += face_volume(positions, face);
+            if let Some(&first) = face.first() {
+                sums[piece.of[first as usize] as usize] += face_volume(positions, face);
+            }
         }
         (piece.count, sums.iter().filter(|&&v| v <= 0.0).count())
     };
@@ -84,7 +95,10 @@ pub fn closure(positions: &[Vec3], faces: FaceList<'_>) -> Closure {
 /// Six times the signed volume of the cone from the origin over `face`.
 #[inline]
 pub(crate) fn face_volume(positions: &[Vec3], face: &[u32]) -> f64 {
-    let p0 = positions[face[0] as usize].as_dvec3();
+    let Some(&first) = face.first() else {
+        return 0.0;
+    };
+    let p0 = positions[first as usize].as_dvec3();
     let mut v = 0.0;
     for k in 1..face.len().saturating_sub(1) {
         let p1 = positions[face[k] as usize].as_dvec3();

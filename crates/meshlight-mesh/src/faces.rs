@@ -80,3 +80,47 @@ impl<'a> FaceList<'a> {
         &self.indices[self.range(i)]
     }
 }
+
+/// A face list without its faces of fewer than three corners (a PLY face
+/// whose list count is 0, 1 or 2: no surface, no edge of a surface), and
+/// where each kept face and corner came from. The stages that reason
+/// about edges (closure, orientation) run on it, so such a face neither
+/// panics them nor opens or closes a surface.
+pub(crate) struct Solid {
+    offsets: Vec<u32>,
+    indices: Vec<u32>,
+    /// For each kept face, its number in the original list.
+    pub(crate) kept: Vec<u32>,
+}
+
+impl Solid {
+    /// `None` when every face has three corners or more (nothing to copy:
+    /// the common case costs one pass over the offsets, and none for
+    /// triangles).
+    pub(crate) fn of(faces: FaceList<'_>) -> Option<Solid> {
+        use rayon::prelude::*;
+        let offsets = faces.offsets()?;
+        if offsets.par_windows(2).all(|w| w[1] - w[0] >= 3) {
+            return None;
+        }
+        let mut out = Solid {
+            offsets: vec![0],
+            indices: Vec::with_capacity(faces.indices().len()),
+            kept: Vec::with_capacity(faces.len()),
+        };
+        for f in 0..faces.len() {
+            let face = faces.face(f);
+            if face.len() >= 3 {
+                out.indices.extend_from_slice(face);
+                out.offsets.push(out.indices.len() as u32);
+                out.kept.push(f as u32);
+            }
+        }
+        Some(out)
+    }
+
+    /// The kept faces.
+    pub(crate) fn faces(&self) -> FaceList<'_> {
+        FaceList::polygons(&self.offsets, &self.indices)
+    }
+}

@@ -99,12 +99,29 @@ const SAME: u32 = 1 << 31;
 /// Plans the orientation of `faces`: see the module's description. `normals`
 /// are the file's vertex normals (the vote for open pieces), when it has
 /// them. All cores for the edge pass; one core for the union-find.
+/// Faces of fewer than three corners are left out of it and never flip.
 #[must_use]
 pub fn plan_orientation(
     positions: &[Vec3],
     faces: FaceList<'_>,
     normals: Option<&[Vec3]>,
 ) -> OrientPlan {
+    let Some(solid) = crate::faces::Solid::of(faces) else {
+        return plan_solid(positions, faces, normals);
+    };
+    let mut plan = plan_solid(positions, solid.faces(), normals);
+    if !plan.flip.is_empty() {
+        let mut flip = vec![false; faces.len()];
+        for (&f, &turn) in solid.kept.iter().zip(&plan.flip) {
+            flip[f as usize] = turn;
+        }
+        plan.flip = flip;
+    }
+    plan
+}
+
+/// [`plan_orientation`] of faces that all have three corners or more.
+fn plan_solid(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>) -> OrientPlan {
     let corners = faces.indices().len();
     if faces.is_empty() || corners >= (SAME - 2) as usize {
         return OrientPlan {

@@ -73,8 +73,22 @@ fn compute<T: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
-    py.detach(|| pool::run(threads, f))
+    py.detach(|| pool::run(threads, || catching(f)))
+        .and_then(|r| r)
         .map_err(PyRuntimeError::new_err)
+}
+
+/// Runs `f`, turning a panic inside it into an error in words: a bug of
+/// meshlight's must reach Python as a `RuntimeError` that `except
+/// Exception` catches, never as pyo3's `PanicException`.
+fn catching<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|p| panic_text(p.as_ref()))
+}
+
+/// A panic's payload in words.
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    let what = meshlight_pipeline::panic_message(p);
+    format!("internal error in meshlight (a bug; please report it): {what}")
 }
 
 /// A read-only numpy array that owns `data` (moved, not copied), shaped
@@ -85,7 +99,13 @@ fn owned<'py, T: numpy::Element>(
     cols: usize,
 ) -> PyResult<Bound<'py, PyArray2<T>>> {
     let rows = data.len() / cols.max(1);
-    let a = data.into_pyarray(py).reshape([rows, cols])?;
+    // The flat array is made read-only before the shaped view of it, so
+    // that no view of the Rust buffer can be made writable again: numpy
+    // allows `setflags(write=True)` only while some base is writable, and
+    // the last base (rust-numpy's owner of the Vec) offers no buffer.
+    let flat = data.into_pyarray(py);
+    read_only(flat.as_any())?;
+    let a = flat.reshape([rows, cols])?;
     read_only(a.as_any())?;
     Ok(a)
 }

@@ -178,7 +178,17 @@ impl Jobs {
         let tx = self.tx.clone();
         let scene = scene.clone();
         std::thread::spawn(move || {
-            let r = load(&source, &scene, strict, &progress);
+            // A panic (a bug) still answers, so the window never waits on
+            // a load that died.
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                load(&source, &scene, strict, &progress)
+            }))
+            .unwrap_or_else(|p| {
+                Err(JobError::Mesh {
+                    name: source.name(),
+                    source: PipelineError::Internal(meshlight_pipeline::panic_message(p.as_ref())),
+                })
+            });
             let _ = tx.send(Done::Loaded(Box::new(r)));
         });
     }
@@ -199,7 +209,14 @@ impl Jobs {
         let scene = scene.clone();
         std::thread::spawn(move || {
             let t = Instant::now();
-            let (r, setup) = recompute(&poly, &scene, setup, Some(sphere));
+            let kept = setup.clone();
+            let (r, setup) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                recompute(&poly, &scene, setup, Some(sphere))
+            }))
+            .unwrap_or_else(|p| {
+                let e = PipelineError::Internal(meshlight_pipeline::panic_message(p.as_ref()));
+                (Err(e), kept)
+            });
             let r = r.map(|p| (p, t.elapsed().as_secs_f64() * 1000.0));
             let _ = tx.send(Done::Normals(generation, scene.normals, Box::new(r), setup));
         });
@@ -210,7 +227,10 @@ impl Jobs {
         self.wire = true;
         let tx = self.tx.clone();
         std::thread::spawn(move || {
-            let edges = crate::wire_edges(&indices, source.as_deref().map(Vec::as_slice));
+            let edges = std::panic::catch_unwind(|| {
+                crate::wire_edges(&indices, source.as_deref().map(Vec::as_slice))
+            })
+            .unwrap_or_default();
             let _ = tx.send(Done::Wire(generation, edges));
         });
     }
