@@ -31,7 +31,10 @@ fn ply(vertices: &[[f32; 3]], faces: &[Vec<u32>]) -> String {
 /// The lecture's cube (testdata), closed and wound outwards: its vertices
 /// and faces.
 fn cube() -> (Vec<[f32; 3]>, Vec<Vec<u32>>) {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../testdata/ply/lecture_cube.ply");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../testdata/ply/lecture_cube.ply"
+    );
     let text = std::fs::read_to_string(path).unwrap();
     let body = text.split("end_header\n").nth(1).unwrap();
     let rows: Vec<Vec<f32>> = body
