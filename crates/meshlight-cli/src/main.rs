@@ -444,6 +444,9 @@ fn main() -> ExitCode {
     meshlight_alloc::keep_freed_memory();
     quiet_vulkan_layers();
     let cli = Cli::parse_from(args());
+    if !matches!(cli.command, Command::View { .. }) {
+        default_sigpipe();
+    }
     let mut timings = Timings::new();
     let subject = cli.command.subject();
     let result = guarded(&subject, || run(cli.command, &mut timings));
@@ -489,6 +492,22 @@ fn guarded(subject: &str, f: impl FnOnce() -> anyhow::Result<()>) -> anyhow::Res
                 "{subject}: internal error (a bug in meshlight; please report it with the file): {what}"
             )
         }
+    }
+}
+
+/// Rust starts with SIGPIPE ignored, so a closed pipe on stdout (`| head`,
+/// quitting `less` early) is a write error ("Broken pipe") or a panic in
+/// `print!`. A command-line tool ends quietly instead, as cat and grep do:
+/// the signal's default action, status 141 in the shell, nothing on
+/// stderr. Not for `view`, whose connection to the window system is a
+/// socket whose loss the window reports itself.
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called in main before any other thread exists; it only sets
+    // the signal's disposition back to the default.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
@@ -650,6 +669,10 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 || orient;
             // Asking for a weighting or a crease means computing normals,
             // here as in render.
+            // Orienting alone changes only the winding: no normals are
+            // added to a file that has none.
+            let as_is =
+                normals.is_none() && crease.is_none() && weighting.is_none() && !triangulate;
             let normals = normals.unwrap_or(if crease.is_some() || weighting.is_some() {
                 meshops::NormalsMode::Smooth
             } else {
@@ -663,7 +686,11 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 print_warnings(&src.name, &warnings);
                 let args = meshlight_pipeline::MeshArgs {
                     triangulate,
-                    normals: normals.choice(neighbours),
+                    normals: if as_is {
+                        meshlight_pipeline::NormalsChoice::AsIs
+                    } else {
+                        normals.choice(neighbours)
+                    },
                     weighting: weighting.unwrap_or(meshops::WeightingArg::Area).into(),
                     crease,
                     orient,
@@ -801,103 +828,73 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             ground,
         } => {
             let mut sc = read_scene(scene.as_deref())?;
-            shadows_and_ground(&mut sc, shadows, ground);
-            if let Some(o) = orient {
-                sc.normals.orient = o.into();
-            }
-            if let Some(u) = up {
-                sc.camera.up = u;
-            }
-            use meshlight_scene::{ProjectionKind, ShadingKind, SpecularKind, WeightingKind};
-            if let Some((w, h)) = size {
-                sc.render.width = w;
-                sc.render.height = h;
-            }
-            if let Some(v) = shading {
-                sc.render.shading = match v {
+            use meshlight_scene::{
+                NormalsFlag, ProjectionKind, ShadingKind, SpecularKind, WeightingKind,
+            };
+            let flags = meshlight_scene::RenderFlags {
+                width: size.map(|s| s.0),
+                height: size.map(|s| s.1),
+                shading: shading.map(|v| match v {
                     ShadingArg::Flat => ShadingKind::Flat,
                     ShadingArg::Gouraud => ShadingKind::Gouraud,
                     ShadingArg::Phong => ShadingKind::Phong,
-                };
-            }
-            if let Some(v) = specular {
-                sc.render.specular_model = match v {
+                }),
+                specular: specular.map(|v| match v {
                     SpecularArg::Phong => SpecularKind::Phong,
                     SpecularArg::BlinnPhong => SpecularKind::BlinnPhong,
-                };
-            }
-            if let Some(v) = projection {
-                sc.camera.projection = match v {
+                }),
+                projection: projection.map(|v| match v {
                     ProjectionArg::Perspective => ProjectionKind::Perspective,
                     ProjectionArg::Orthographic => ProjectionKind::Orthographic,
-                };
-            }
-            if let Some(v) = azimuth {
-                sc.camera.azimuth = v;
-            }
-            if let Some(v) = elevation {
-                sc.camera.elevation = v;
-            }
-            if let Some(v) = background {
-                sc.render.background = meshlight_scene::Rgb(v);
-            }
-            if let Some(v) = samples {
-                sc.render.samples = v;
-            }
-            if let Some(v) = gamma {
-                sc.render.gamma = v;
-            }
-            match normals {
-                None | Some(meshops::NormalsMode::Keep) => {}
-                Some(meshops::NormalsMode::Smooth) => sc.normals.recompute = true,
-                Some(meshops::NormalsMode::Flat) => {
-                    sc.normals.recompute = true;
-                    sc.normals.crease = 0.0;
-                }
-                Some(meshops::NormalsMode::Estimate) => sc.normals.estimate = true,
-                Some(meshops::NormalsMode::None) => {
-                    // No vertex normals: each face is lit with its own.
-                    if shading.is_some_and(|s| !matches!(s, ShadingArg::Flat)) {
-                        return Err(Usage(
-                            "--normals none leaves Gouraud and Phong shading no vertex normals to interpolate: use --shading flat, or other --normals".into(),
-                        )
-                        .into());
-                    }
-                    sc.render.shading = meshlight_scene::ShadingKind::Flat;
-                }
-            }
-            if let Some(w) = weighting {
-                sc.normals.weighting = match w {
+                }),
+                azimuth,
+                elevation,
+                fov_y: None,
+                background: background.map(meshlight_scene::Rgb),
+                samples,
+                gamma,
+                normals: normals.map(|n| match n {
+                    meshops::NormalsMode::Keep => NormalsFlag::Keep,
+                    meshops::NormalsMode::Smooth => NormalsFlag::Smooth,
+                    meshops::NormalsMode::Flat => NormalsFlag::Flat,
+                    meshops::NormalsMode::None => NormalsFlag::None,
+                    meshops::NormalsMode::Estimate => NormalsFlag::Estimate,
+                }),
+                weighting: weighting.map(|w| match w {
                     meshops::WeightingArg::Area => WeightingKind::Area,
                     meshops::WeightingArg::Angle => WeightingKind::Angle,
                     meshops::WeightingArg::Uniform => WeightingKind::Uniform,
-                };
-                if normals.is_none() {
-                    // Asking for a weighting means computing normals.
-                    sc.normals.recompute = true;
-                }
-            }
-            if let Some(c) = crease {
-                sc.normals.crease = c;
-                if normals.is_none() {
-                    // Asking for a crease means computing normals.
-                    sc.normals.recompute = true;
-                }
-            }
-            if let Some(k) = neighbours {
-                sc.normals.neighbours = k;
-            }
-            if points {
-                sc.render.primitive = meshlight_scene::PrimitiveKind::Points;
-            }
-            if let Some(p) = point_size {
-                sc.render.point_size = Some(p);
-            }
+                }),
+                crease,
+                neighbours,
+                points: points.then_some(true),
+                point_size,
+                orient: orient.map(Into::into),
+                up,
+                shadows: shadows.then_some(true),
+                ground: ground.then_some(true),
+                ..Default::default()
+            };
+            flags.apply(&mut sc).map_err(|why| {
+                // The rule's words, in the flags' spelling.
+                Usage(
+                    why.replace("normals \"none\"", "--normals none")
+                        .replace("shading \"flat\"", "--shading flat")
+                        .replace("other normals", "other --normals"),
+                )
+            })?;
             if let Err((key, why)) = sc.validate() {
-                bail!("{key} {why} (from the flags or the scene file)");
+                // A value out of its range is a usage error: exit 2, as
+                // clap's own range checks.
+                return Err(
+                    Usage(format!("{key} {why} (from the flags or the scene file)")).into(),
+                );
             }
             if print_scene && mesh.is_none() && example.is_none() {
-                print!("{}", meshlight_pipeline::effective(&sc, None).to_toml());
+                print!(
+                    "{}",
+                    meshlight_pipeline::effective(&sc, None).to_toml_every_key()
+                );
                 return Ok(());
             }
             let image_format = match output
@@ -932,7 +929,8 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
             if print_scene {
                 print!(
                     "{}",
-                    meshlight_pipeline::effective(&sc, Some(prepared.sphere.radius)).to_toml()
+                    meshlight_pipeline::effective(&sc, Some(prepared.sphere.radius))
+                        .to_toml_every_key()
                 );
             }
             let Some(out) = output else {

@@ -190,6 +190,22 @@ fn flag_values_out_of_range_are_usage_errors() {
         assert!(err.contains(flag), "{flag} {value}: {err}");
         assert!(!std::path::Path::new(png).exists());
     }
+    // A range that only the scene's own check sees (the image's width
+    // times its samples) is a usage error too.
+    let out = meshlight(&[
+        "render",
+        "--example",
+        "cube",
+        "-o",
+        png,
+        "--samples",
+        "16",
+        "--size",
+        "2048x64",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("render.samples"), "{err}");
     let out = meshlight(&["convert", "in.ply", "out.ply", "--crease", "181"]);
     assert_eq!(out.status.code(), Some(2));
     // Bad input stays exit 1.
@@ -240,4 +256,54 @@ fn the_extension_picks_the_image_format() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(".png") && err.contains(".jpg"), "{err}");
     assert!(!path.exists());
+}
+
+/// A reader that closes the pipe early (`| head`, quitting `less`) ends
+/// the command quietly: exit 0 or death by SIGPIPE (141 in the shell), and
+/// nothing on stderr.
+#[test]
+fn a_closed_pipe_on_stdout_ends_the_command_quietly() {
+    use std::io::Read;
+    let bunny = common::corpus("stanford/bun_zipper.ply");
+    let bunny = bunny.to_str().unwrap();
+    for (args, read) in [
+        (vec!["convert", bunny, "-", "--format", "ascii"], 100),
+        (
+            vec![
+                "render",
+                "--example",
+                "cube",
+                "-o",
+                "-",
+                "--size",
+                "512x512",
+            ],
+            8,
+        ),
+        (vec!["info", bunny], 0),
+        (vec!["render", "--print-scene"], 0),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_meshlight"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stdout = child.stdout.take().unwrap();
+        let mut head = vec![0u8; read];
+        stdout.read_exact(&mut head).unwrap();
+        drop(stdout);
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        #[cfg(unix)]
+        let piped = std::os::unix::process::ExitStatusExt::signal(&out.status) == Some(13);
+        #[cfg(not(unix))]
+        let piped = false;
+        assert!(
+            out.status.success() || piped,
+            "{args:?}: {:?} {err}",
+            out.status
+        );
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
 }

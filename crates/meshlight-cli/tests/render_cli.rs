@@ -319,3 +319,56 @@ fn shadows_and_the_ground_change_the_picture_the_same_on_the_gpu() {
     let lit = d.2.iter().zip(&b.2).filter(|(x, y)| x < y).count();
     assert!(lit > 300, "{lit} pixels darker on the GPU with shadows");
 }
+
+/// `--print-scene` shows every key of docs/scene.md's tables, section by
+/// section: the set ones as `key = value`, the unset ones as comments.
+#[test]
+fn print_scene_shows_every_key_of_the_scene_docs() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/scene.md"))
+        .unwrap();
+    let keys_by_section =
+        |text: &str, heading: fn(&str) -> Option<String>, key: fn(&str) -> Option<String>| {
+            let mut out = std::collections::BTreeSet::new();
+            let mut section = String::new();
+            for line in text.lines() {
+                if let Some(h) = heading(line) {
+                    section = h;
+                } else if let Some(k) = key(line) {
+                    out.insert((section.clone(), k));
+                }
+            }
+            out
+        };
+    // docs: "## `[camera]`" headings, "| `key` | default | meaning |" rows.
+    let documented = keys_by_section(
+        &doc,
+        |l| {
+            l.strip_prefix("## `")
+                .and_then(|h| h.strip_suffix('`'))
+                .map(|h| h.trim_matches(['[', ']']).to_owned())
+        },
+        |l| {
+            l.strip_prefix("| `")
+                .and_then(|r| r.split('`').next())
+                .map(str::to_owned)
+        },
+    );
+    let run = meshlight(&["render", "--print-scene"]);
+    ok(&run);
+    let text = String::from_utf8(run.stdout).unwrap();
+    let printed = keys_by_section(
+        &text,
+        |l| {
+            l.strip_prefix('[')
+                .map(|h| h.trim_matches(['[', ']']).to_owned())
+        },
+        |l| {
+            let l = l.strip_prefix("# ").unwrap_or(l);
+            l.split_once(" = ").map(|(k, _)| k.to_owned())
+        },
+    );
+    assert!(documented.len() > 40, "{documented:?}");
+    assert_eq!(printed, documented, "printed:\n{text}");
+    // And it still reads back as a scene.
+    meshlight_scene::Scene::from_toml(&text).unwrap();
+}

@@ -181,3 +181,58 @@ fn info_json_lists_the_first_ten_places_of_a_repeated_warning() {
     // Lines 9-14 after row 0 (line 8), 16-21 after row 1 (line 15): the first ten.
     assert_eq!(lines, [9, 10, 11, 12, 13, 14, 16, 17, 18, 19]);
 }
+
+/// `convert --orient auto` alone changes the winding and nothing else: a
+/// file without normals gets none (a cube written with smooth normals
+/// renders as a blob), and the vertices stay as they were.
+#[test]
+fn convert_orient_alone_changes_only_the_winding() {
+    let dir = tempfile::tempdir().unwrap();
+    let cube = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../testdata/ply/lecture_cube.ply"
+    ))
+    .unwrap();
+    // One face wound the other way: 4 1 5 6 2 -> 4 2 6 5 1.
+    let flipped = cube.replace("4 1 5 6 2\n", "4 2 6 5 1\n");
+    assert_ne!(flipped, cube);
+    let input = dir.path().join("flipped.ply");
+    std::fs::write(&input, &flipped).unwrap();
+    let run = meshlight(&[
+        "convert",
+        input.to_str().unwrap(),
+        "-",
+        "--format",
+        "ascii",
+        "--orient",
+        "auto",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let out = String::from_utf8(run.stdout).unwrap();
+    assert!(!out.contains("property float nx"), "{out}");
+    let body = |t: &str| t.split("end_header\n").nth(1).unwrap().to_owned();
+    let (got, want) = (body(&out), body(&cube));
+    let (gv, wv): (Vec<&str>, Vec<&str>) = (got.lines().collect(), want.lines().collect());
+    let numbers =
+        |l: &str| -> Vec<f32> { l.split_whitespace().map(|x| x.parse().unwrap()).collect() };
+    for (g, w) in gv[..8].iter().zip(&wv[..8]) {
+        assert_eq!(numbers(g), numbers(w), "the vertices are as they were");
+    }
+    // The flipped face is turned back (any rotation of its corners).
+    let face = |l: &str| -> Vec<u32> {
+        l.split_whitespace()
+            .skip(1)
+            .map(|x| x.parse().unwrap())
+            .collect()
+    };
+    let same_cycle = |a: &[u32], b: &[u32]| {
+        (0..a.len()).any(|r| a.iter().cycle().skip(r).take(a.len()).eq(b.iter()))
+    };
+    for (g, w) in gv[8..].iter().zip(&wv[8..]) {
+        assert!(same_cycle(&face(g), &face(w)), "{g} against {w}");
+    }
+}

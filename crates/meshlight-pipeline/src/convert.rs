@@ -21,6 +21,10 @@ use crate::{PipelineError, Timings};
 pub enum NormalsChoice {
     /// The file's own normals; computed smooth ones when it has none.
     Keep,
+    /// The file's own normals, or none when it has none: nothing about
+    /// the normals changes (`convert --orient auto` alone changes only the
+    /// winding).
+    AsIs,
     /// Vertex normals averaged over the faces (split at the crease when given).
     Smooth,
     /// One normal per face (its polygon's Newell normal): vertices are split per face.
@@ -122,10 +126,11 @@ pub fn convert(
     let t = Instant::now();
     let vertices_before = mesh.positions().len();
     let crease = match args.normals {
-        NormalsChoice::Keep if had_normals => {
+        NormalsChoice::Keep | NormalsChoice::AsIs if had_normals => {
             report.normals = "kept from the file";
             None
         }
+        NormalsChoice::AsIs => None,
         NormalsChoice::None => {
             mesh.attributes.normals = None;
             None

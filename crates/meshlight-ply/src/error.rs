@@ -242,6 +242,9 @@ pub struct ErrorDetail {
     pub location: Location,
     /// The file, when the error came through a path-based API.
     pub path: Option<PathBuf>,
+    /// The operating system's error number of an [`ErrorKind::Io`] error,
+    /// when it gave one (`ENOENT`, `EACCES`, `EISDIR` for a directory).
+    pub os_error: Option<i32>,
 }
 
 /// A PLY error: what was wrong, where, and (when known) in which file.
@@ -271,6 +274,7 @@ impl Error {
             kind,
             location,
             path: None,
+            os_error: None,
         }))
     }
 
@@ -284,7 +288,25 @@ impl Error {
     /// An I/O error on a file.
     #[must_use]
     pub fn io(err: &std::io::Error, path: impl Into<PathBuf>) -> Error {
-        Error::new(ErrorKind::Io(err.to_string()), Location::default()).with_path(path)
+        // The words without Rust's " (os error N)": the number is kept apart.
+        let text = err.to_string();
+        let words = match text.rfind(" (os error ") {
+            Some(at) if text.ends_with(')') => text[..at].to_owned(),
+            _ => text,
+        };
+        let mut e = Error::new(ErrorKind::Io(words), Location::default()).with_path(path);
+        e.0.os_error = err.raw_os_error();
+        e
+    }
+
+    /// A directory given where a file was expected (`EISDIR`).
+    #[must_use]
+    pub fn is_a_directory(path: impl Into<PathBuf>) -> Error {
+        let mut e =
+            Error::new(ErrorKind::Io("Is a directory".into()), Location::default()).with_path(path);
+        // EISDIR: 21 on Linux, the BSDs and macOS.
+        e.0.os_error = cfg!(unix).then_some(21);
+        e
     }
 }
 

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::data::PlyData;
-use crate::error::{Error, ErrorKind, Location, WarningKind, Warnings};
+use crate::error::{Error, Location, WarningKind, Warnings};
 use crate::header::{Header, parse_header};
 use crate::types::Format;
 use crate::{ascii, binary};
@@ -234,10 +234,7 @@ impl FileBytes {
         let file = std::fs::File::open(path).map_err(|e| Error::io(&e, path))?;
         let meta = file.metadata().map_err(|e| Error::io(&e, path))?;
         if meta.is_dir() {
-            return Err(
-                Error::new(ErrorKind::Io("is a directory".into()), Location::default())
-                    .with_path(path),
-            );
+            return Err(Error::is_a_directory(path));
         }
         if meta.is_file() && meta.len() > 0 {
             // SAFETY: the map is read-only and private to this process. If another

@@ -9,11 +9,11 @@ use meshlight_ply::{
     PropertyData, PropertyDef, ReadOptions, ScalarType,
 };
 use numpy::{IntoPyArray, PyReadonlyArray1};
-use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-use crate::{compute, ply_error};
+use crate::{compute, os_error, ply_error};
 
 /// A column as a numpy array (moved).
 fn column(py: Python<'_>, c: Column) -> Py<PyAny> {
@@ -71,8 +71,7 @@ pub fn read_elements<'py>(
         let path: PathBuf = source.extract().map_err(|_| {
             PyTypeError::new_err("read_elements() takes a path (str or PathLike) or bytes")
         })?;
-        let file = meshlight_ply::FileBytes::open(&path)
-            .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+        let file = meshlight_ply::FileBytes::open(&path).map_err(|e| os_error(&e))?;
         compute(py, None, || meshlight_ply::read(&file, &opts))?
             .map_err(|e| ply_error(py, &e.with_path(&path)))?
     };
@@ -202,7 +201,7 @@ pub fn write_elements<'py>(
     };
     compute(py, None, || meshlight_ply::write_file(&data, format, &path))?.map_err(|e| {
         if matches!(e.kind, meshlight_ply::ErrorKind::Io(_)) {
-            PyOSError::new_err(e.to_string())
+            os_error(&e)
         } else {
             ply_error(py, &e)
         }

@@ -17,7 +17,7 @@ mod render;
 
 use meshlight_pipeline::PipelineError;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -78,6 +78,24 @@ fn compute<T: Send>(
         .map_err(PyRuntimeError::new_err)
 }
 
+/// An I/O error of the reader or writer as the right `OSError` subclass
+/// (`FileNotFoundError`, `IsADirectoryError`, `PermissionError`, ...),
+/// with `errno`, `strerror` and `filename` set: Python's own
+/// `OSError(errno, strerror, filename)` picks the subclass, and its text
+/// names the path once ("[Errno 2] No such file or directory: 'a.ply'").
+fn os_error(e: &meshlight_ply::Error) -> PyErr {
+    let words = match &e.kind {
+        meshlight_ply::ErrorKind::Io(w) => w.clone(),
+        other => other.to_string(),
+    };
+    let file = e.path.as_ref().map(|p| p.display().to_string());
+    match (e.os_error, file) {
+        (Some(errno), Some(file)) => PyOSError::new_err((errno, words, file)),
+        (Some(errno), None) => PyOSError::new_err((errno, words)),
+        (None, _) => PyOSError::new_err(e.to_string()),
+    }
+}
+
 /// Runs `f`, turning a panic inside it into an error in words: a bug of
 /// meshlight's must reach Python as a `RuntimeError` that `except
 /// Exception` catches, never as pyo3's `PanicException`.
@@ -103,10 +121,8 @@ fn owned<'py, T: numpy::Element>(
     // that no view of the Rust buffer can be made writable again: numpy
     // allows `setflags(write=True)` only while some base is writable, and
     // the last base (rust-numpy's owner of the Vec) offers no buffer.
-    let flat = data.into_pyarray(py);
-    read_only(flat.as_any())?;
-    let a = flat.reshape([rows, cols])?;
-    read_only(a.as_any())?;
+    let a = data.into_pyarray(py).reshape([rows, cols])?;
+    freeze(a.as_any())?;
     Ok(a)
 }
 
@@ -115,6 +131,30 @@ fn read_only(a: &Bound<'_, PyAny>) -> PyResult<()> {
     let kw = PyDict::new(a.py());
     kw.set_item("write", false)?;
     a.call_method("setflags", (), Some(&kw))?;
+    Ok(())
+}
+
+/// Makes arrays that share Rust memory read-only for good: the array and
+/// every array it is a view of (the items of a tuple, the values of a
+/// dict). numpy lets `setflags(write=True)` through only while some base
+/// is writable, and the last base, rust-numpy's owner of the `Vec`, offers
+/// no buffer; so once the whole chain is read-only, it stays so.
+fn freeze(a: &Bound<'_, PyAny>) -> PyResult<()> {
+    if let Ok(d) = a.cast::<PyDict>() {
+        return d.values().iter().try_for_each(|v| freeze(&v));
+    }
+    if let Ok(t) = a.cast::<pyo3::types::PyTuple>() {
+        return t.iter().try_for_each(|v| freeze(&v));
+    }
+    let mut cur = a.clone();
+    while cur.hasattr("setflags")? {
+        read_only(&cur)?;
+        let base = cur.getattr("base")?;
+        if base.is_none() {
+            break;
+        }
+        cur = base;
+    }
     Ok(())
 }
 
@@ -131,6 +171,15 @@ fn set_num_threads(n: usize) {
 fn get_num_threads() -> PyResult<usize> {
     let pool = pool::pool().map_err(PyRuntimeError::new_err)?;
     Ok(pool.current_num_threads())
+}
+
+/// For the tests only: panics inside meshlight's pool, so a test can see a
+/// panic reach Python as `RuntimeError` (which `except Exception` catches),
+/// never as pyo3's `PanicException`.
+#[pyfunction]
+fn _panic_in_pool(py: Python<'_>, message: &str) -> PyResult<()> {
+    let message = message.to_owned();
+    compute(py, None, move || -> () { panic!("{message}") })
 }
 
 #[pymodule]
@@ -152,5 +201,6 @@ fn _meshlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render::render_files_impl, m)?)?;
     m.add_function(wrap_pyfunction!(set_num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(get_num_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_in_pool, m)?)?;
     Ok(())
 }

@@ -12,7 +12,7 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 
 use crate::elements::element_dict;
-use crate::{compute, owned, ply_error, read_only, variant_name};
+use crate::{compute, freeze, os_error, owned, ply_error, read_only, variant_name};
 
 /// A mesh: its arrays, and what the file said.
 #[pyclass(module = "meshlight._meshlight", frozen)]
@@ -291,7 +291,13 @@ impl Mesh {
             mesh.normals = Some(keep(a)?.cast_into::<PyArray2<f32>>()?.unbind());
         }
         if let Some(a) = colors {
-            let a = contiguous(a, "uint8")?;
+            // Fractions (any float dtype) or 0..255 integers, checked and
+            // made bytes by `meshlight._colour_bytes`: nothing wraps.
+            let a = py
+                .import("meshlight")?
+                .getattr("_colour_bytes")?
+                .call1((a,))?;
+            let a = contiguous(&a, "uint8")?;
             let s: Vec<usize> = a.getattr("shape")?.extract()?;
             let a = match s.as_slice() {
                 [rows, 4] if *rows == n => a,
@@ -515,6 +521,14 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
     mesh.vertex = dict_of(rest.vertex)?;
     mesh.face = dict_of(rest.face)?;
     mesh.others = others.unbind();
+    // The file's own values share the reader's buffers too.
+    freeze(mesh.vertex.bind(py).as_any())?;
+    freeze(mesh.face.bind(py).as_any())?;
+    freeze(mesh.others.bind(py).as_any())?;
+    if let Some((o, i)) = &mesh.polygons {
+        freeze(o.bind(py))?;
+        freeze(i.bind(py))?;
+    }
     mesh.comments.clone_from(&header.comments);
     mesh.obj_info.clone_from(&header.obj_info);
     mesh.header = header_text(bytes);
@@ -571,8 +585,7 @@ pub fn read(py: Python<'_>, source: &Bound<'_, PyAny>, strict: bool) -> PyResult
         .extract()
         .map_err(|_| PyTypeError::new_err("read() takes a path (str or PathLike) or bytes"))?;
     let stamp = stamp_of(&path);
-    let file = meshlight_ply::FileBytes::open(&path)
-        .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+    let file = meshlight_ply::FileBytes::open(&path).map_err(|e| os_error(&e))?;
     let name = path.display().to_string();
     let mut mesh = read_bytes(py, &file, strict, Some(&name))?;
     mesh.source = Some(
@@ -607,6 +620,23 @@ pub fn to_ply(py: Python<'_>, mesh: &Mesh) -> PyResult<PlyMesh> {
             }
         }
     };
+    // The arrays may have been changed since the mesh was made (a caller's
+    // own array kept by `from_arrays`): every index is checked again here,
+    // where the pipeline takes them, so a forged one is an error.
+    let n = mesh.positions.bind(py).shape()[0];
+    let (all, rows): (&[u32], Option<&[u32]>) = match &faces {
+        Faces::Triangles { indices } => (indices, None),
+        Faces::Polygons { offsets, indices } => (indices, Some(offsets)),
+    };
+    if let Some(k) = all.iter().position(|&i| i as usize >= n) {
+        let row = rows.map_or(k / 3, |o| {
+            o.partition_point(|&x| x as usize <= k).saturating_sub(1)
+        });
+        return Err(PyIndexError::new_err(format!(
+            "face row {row} refers to vertex {}, but the mesh has {n} vertices",
+            all[k]
+        )));
+    }
     let face_rows = faces.len();
     Ok(PlyMesh {
         positions: rows3(&mesh.positions)?,
@@ -724,6 +754,10 @@ pub fn vertex_normals(
             indices.into_pyarray(py).into_any().unbind(),
         )
     });
+    if let Some((o, i)) = &out.polygons {
+        freeze(o.bind(py))?;
+        freeze(i.bind(py))?;
+    }
     out.normals = attributes
         .normals
         .map(|n| owned(py, v3(n), 3).map(Bound::unbind))
@@ -740,6 +774,8 @@ pub fn vertex_normals(
         .transpose()?;
     out.vertex = take_rows(py, &mesh.vertex, rows)?;
     out.face = take_rows(py, &mesh.face, kept_faces.clone())?;
+    freeze(out.vertex.bind(py).as_any())?;
+    freeze(out.face.bind(py).as_any())?;
     // Face colours follow the kept faces, as the face properties do.
     out.face_colors = match (&mesh.face_colors, kept_faces) {
         (None, _) => None,

@@ -7,73 +7,40 @@ use std::time::Instant;
 use meshlight_mesh::PolyMesh;
 use meshlight_pipeline::{PipelineError, Timings};
 use meshlight_ply::ReadOptions;
-use meshlight_scene::Scene;
+use meshlight_scene::{RenderFlags, Scene};
 use numpy::{IntoPyArray, PyArray3, PyArrayMethods};
-use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 
 use crate::mesh::{Mesh, to_ply};
-use crate::{compute, pipeline_error};
+use crate::{compute, os_error, pipeline_error};
 
 /// A scene from TOML text or JSON text (a dict's keys), then the
-/// overrides (JSON of the keyword arguments, named as the CLI's flags),
-/// validated.
+/// overrides (JSON of the keyword arguments, named as the CLI's flags and
+/// laid over the scene by the CLI's own rule, [`RenderFlags::apply`]),
+/// validated. A wrong type names its key (`scene: render.width: ...`,
+/// `width: ...`); an unknown keyword is a `TypeError`, as Python's own.
 fn parse_scene(toml: Option<&str>, json: Option<&str>, overrides: Option<&str>) -> PyResult<Scene> {
     let bad = |m: String| PyValueError::new_err(m);
-    let scene = match (toml, json) {
+    let mut scene = match (toml, json) {
         (Some(t), _) => Scene::from_toml(t).map_err(|e| bad(format!("scene: {e}")))?,
-        (None, Some(j)) => serde_json::from_str(j).map_err(|e| bad(format!("scene: {e}")))?,
+        (None, Some(j)) => Scene::from_json(j).map_err(|e| bad(format!("scene: {e}")))?,
         (None, None) => Scene::default(),
     };
-    let scene = match overrides {
-        None => scene,
-        Some(o) => {
-            let o: serde_json::Map<String, serde_json::Value> =
-                serde_json::from_str(o).map_err(|e| bad(format!("overrides: {e}")))?;
-            let mut v = serde_json::to_value(&scene).map_err(|e| bad(e.to_string()))?;
-            for (key, value) in o {
-                let (section, field, value) = match key.as_str() {
-                    "width" | "height" | "samples" | "gamma" | "background" | "point_size"
-                    | "shading" => ("render", key.as_str(), value),
-                    "specular" => ("render", "specular_model", value),
-                    "points" => (
-                        "render",
-                        "primitive",
-                        serde_json::Value::from(if value.as_bool() == Some(true) {
-                            "points"
-                        } else {
-                            "auto"
-                        }),
-                    ),
-                    "azimuth" | "elevation" | "projection" | "up" | "fov_y" => {
-                        ("camera", key.as_str(), value)
-                    }
-                    "orient" | "crease" | "weighting" => ("normals", key.as_str(), value),
-                    "ground" | "ground_color" | "shadow_map_size" | "shadow_softness"
-                    | "shadow_bias" => ("render", key.as_str(), value),
-                    "shadows" => {
-                        // Every light casts (or none does), as `--shadows`.
-                        let on = value.as_bool() == Some(true);
-                        let mut lights = scene.light_sections();
-                        for l in &mut lights {
-                            l.shadows = on;
-                        }
-                        v["light"] = serde_json::to_value(&lights)
-                            .map_err(|e| bad(format!("overrides: {e}")))?;
-                        continue;
-                    }
-                    _ => {
-                        return Err(PyTypeError::new_err(format!(
-                            "unknown override {key:?}: width, height, size, shading, specular, projection, azimuth, elevation, fov_y, background, samples, gamma, up, orient, crease, weighting, points, point_size, shadows, ground, ground_color, shadow_map_size, shadow_softness, shadow_bias"
-                        )));
-                    }
-                };
-                v[section][field] = value;
+    if let Some(o) = overrides {
+        let flags = RenderFlags::from_json(o).map_err(|e| {
+            if e.message.starts_with("unknown field") {
+                PyTypeError::new_err(format!("unknown keyword: {}", e.message))
+            } else {
+                match &e.key {
+                    Some(k) => bad(format!("{k}: {}", e.message)),
+                    None => bad(e.message),
+                }
             }
-            serde_json::from_value(v).map_err(|e| bad(format!("overrides: {e}")))?
-        }
-    };
+        })?;
+        flags.apply(&mut scene).map_err(bad)?;
+    }
     scene
         .validate()
         .map_err(|(k, m)| bad(format!("scene: {k} {m}")))?;
@@ -142,8 +109,8 @@ pub fn render_png<'py>(
 /// One file of a batch: read, prepared and rendered as `meshlight render`
 /// does, encoded as its PNG's bytes; the error in words otherwise.
 fn render_one(path: &std::path::Path, scene: &Scene) -> Result<Vec<u8>, String> {
-    let file =
-        meshlight_ply::FileBytes::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    // The reader's error names the file already.
+    let file = meshlight_ply::FileBytes::open(path).map_err(|e| e.to_string())?;
     let named = |e: PipelineError| format!("{}: {e}", path.display());
     let (poly, _, _) =
         meshlight_pipeline::read_poly(&file, &ReadOptions::new()).map_err(|e| match e {
@@ -168,6 +135,15 @@ fn with_causes(e: &dyn std::error::Error) -> String {
         cause = c.source();
     }
     s
+}
+
+/// A panic on one file of a batch, as that file's error.
+fn internal(path: &std::path::Path, why: &(dyn std::any::Any + Send)) -> String {
+    format!(
+        "{}: {}",
+        path.display(),
+        PipelineError::Internal(meshlight_pipeline::panic_message(why))
+    )
 }
 
 /// How many encoded images may wait for the writer (a slow disk holds the
@@ -205,7 +181,7 @@ pub fn render_files_impl<'py>(
     {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir)
-                .map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
+                .map_err(|e| os_error(&meshlight_ply::Error::io(&e, dir)))?;
         }
     }
     // The files are rendered and encoded on the pool's threads; one writer
@@ -224,9 +200,7 @@ pub fn render_files_impl<'py>(
                             meshlight_pipeline::write_encoded(&png, out)
                                 .map_err(|e| format!("{}: {}", paths[k].display(), with_causes(&e)))
                         })
-                        .unwrap_or_else(|_| {
-                            Err(format!("{}: internal error (a panic)", paths[k].display()))
-                        });
+                        .unwrap_or_else(|p| Err(internal(&paths[k], p.as_ref())));
                         (k, Instant::now(), r)
                     })
                     .collect::<Vec<_>>()
@@ -240,10 +214,8 @@ pub fn render_files_impl<'py>(
                     let t = Instant::now();
                     // A bug of ours on one file is that file's error, not
                     // the batch's end.
-                    let r =
-                        std::panic::catch_unwind(|| render_one(p, &scene)).unwrap_or_else(|_| {
-                            Err(format!("{}: internal error (a panic)", p.display()))
-                        });
+                    let r = std::panic::catch_unwind(|| render_one(p, &scene))
+                        .unwrap_or_else(|why| Err(internal(p, why.as_ref())));
                     let r = r.and_then(|png| {
                         tx.send((k, png)).map_err(|_| {
                             format!("{}: internal error (the writer stopped)", p.display())

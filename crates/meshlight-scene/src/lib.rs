@@ -20,6 +20,9 @@
 
 use std::fmt;
 
+mod flags;
+pub use flags::{NormalsFlag, RenderFlags};
+
 use glam::Vec3;
 use meshlight_raster::ShadingMode;
 use meshlight_shading::{
@@ -263,11 +266,9 @@ pub struct RenderSection {
     pub point_radius: Option<f32>,
     /// Shadows: the side of each light's depth map, in texels (a point
     /// light has six).
-    #[serde(skip_serializing_if = "is_default_map_size")]
     pub shadow_map_size: u32,
     /// Shadows: the filter radius in texels (percentage-closer filtering
     /// over a square of 2r + 1 texels a side; 0 gives hard edges).
-    #[serde(skip_serializing_if = "is_default_softness")]
     pub shadow_softness: u32,
     /// Shadows: the depth bias in texels. Unset: automatic, slope-scaled
     /// (see docs/scene.md).
@@ -275,7 +276,6 @@ pub struct RenderSection {
     pub shadow_bias: Option<f32>,
     /// A ground plane under the model's bounds, across the up axis, which
     /// receives shadows.
-    #[serde(skip_serializing_if = "is_false")]
     pub ground: bool,
     /// The ground's colour (linear RGB, replacing ρ_a and ρ_d); unset: the
     /// material's.
@@ -287,21 +287,6 @@ pub struct RenderSection {
 pub const SHADOW_MAP_SIZE: u32 = 2048;
 /// The default `shadow_softness`.
 pub const SHADOW_SOFTNESS: u32 = 1;
-
-#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
-fn is_false(b: &bool) -> bool {
-    !*b
-}
-
-#[allow(clippy::trivially_copy_pass_by_ref)]
-fn is_default_map_size(v: &u32) -> bool {
-    *v == SHADOW_MAP_SIZE
-}
-
-#[allow(clippy::trivially_copy_pass_by_ref)]
-fn is_default_softness(v: &u32) -> bool {
-    *v == SHADOW_SOFTNESS
-}
 
 /// What a mesh is drawn as, as written in a file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -476,7 +461,6 @@ pub struct LightSection {
     pub space: SpaceKind,
     /// Whether the light casts shadows: its diffuse and specular terms are
     /// scaled by its visibility at each point (the ambient term is not).
-    #[serde(skip_serializing_if = "is_false")]
     pub shadows: bool,
 }
 
@@ -659,7 +643,55 @@ impl Scene {
         Ok(scene)
     }
 
-    /// The scene as TOML, every key written out (feed it back to [`Scene::from_toml`]).
+    /// A scene from JSON text (Python's dict of the same keys), validated;
+    /// a wrong type names its key path (`render.width`).
+    ///
+    /// # Errors
+    /// The key and what was wrong with it.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let scene: Scene = from_json_named(text)?;
+        scene.validate().map_err(|(key, message)| SceneError {
+            line: None,
+            key: Some(key),
+            message,
+        })?;
+        Ok(scene)
+    }
+
+    /// The scene as TOML with every key, the unset ones too, as comments
+    /// (`# eye = unset`) under their section: what `render --print-scene`
+    /// shows, so a reader sees everything there is to set. It reads back as
+    /// [`Scene::to_toml`] does.
+    #[must_use]
+    pub fn to_toml_every_key(&self) -> String {
+        let (c, r, n) = (&self.camera, &self.render, &self.normals);
+        let unset: [(&str, &str, bool); 10] = [
+            ("camera", "ortho_height", c.ortho_height.is_none()),
+            ("camera", "eye", c.eye.is_none()),
+            ("camera", "target", c.target.is_none()),
+            ("camera", "distance", c.distance.is_none()),
+            ("render", "point_size", r.point_size.is_none()),
+            ("render", "point_radius", r.point_radius.is_none()),
+            ("render", "shadow_bias", r.shadow_bias.is_none()),
+            ("render", "ground_color", r.ground_color.is_none()),
+            ("normals", "radius", n.radius.is_none()),
+            ("normals", "viewpoint", n.viewpoint.is_none()),
+        ];
+        let mut out = String::new();
+        for line in self.to_toml().lines() {
+            out.push_str(line);
+            out.push('\n');
+            if let Some(section) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+                for (_, key, _) in unset.iter().filter(|u| u.0 == section && u.2) {
+                    out.push_str(&format!("# {key} = unset (see docs/scene.md)\n"));
+                }
+            }
+        }
+        out
+    }
+
+    /// The scene as TOML, every key that has a value written out (feed it
+    /// back to [`Scene::from_toml`]).
     #[must_use]
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_else(|e| format!("# could not write the scene: {e}\n"))
@@ -888,4 +920,24 @@ fn find_key_line(text: &str, key: &str) -> Option<usize> {
                 .is_some_and(|rest| rest.trim_start().starts_with('='))
         })
         .map(|(i, _)| i + 1)
+}
+
+/// JSON text as `T`, an error naming the key path it was found under.
+pub(crate) fn from_json_named<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        // serde_json ends its message with a place in the text ("at line 1
+        // column 26"), which is the caller's dict turned into JSON: the key
+        // path says where instead.
+        let mut message = e.into_inner().to_string();
+        if let Some(at) = message.rfind(" at line ") {
+            message.truncate(at);
+        }
+        SceneError {
+            line: None,
+            key: (path != ".").then_some(path),
+            message,
+        }
+    })
 }

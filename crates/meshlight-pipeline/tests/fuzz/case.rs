@@ -72,18 +72,19 @@ pub fn run(bytes: &[u8]) {
     };
     // What `info` says of the surface.
     let _ = meshlight_pipeline::analyse(ply.clone());
-    let normals = match bits(27, 4) {
+    let normals = match bits(27, 5) {
         0 => NormalsChoice::Keep,
         1 => NormalsChoice::Flat,
         2 => NormalsChoice::None,
+        3 => NormalsChoice::AsIs,
         _ => NormalsChoice::Smooth,
     };
     let args = MeshArgs {
-        triangulate: bits(29, 2) == 0,
+        triangulate: bits(30, 2) == 0,
         normals,
         weighting: meshlight_pipeline::weighting(weighting),
-        crease: (bits(30, 2) == 0).then_some(crease),
-        orient: bits(32, 2) == 0,
+        crease: (bits(32, 2) == 0).then_some(crease),
+        orient: bits(36, 2) == 0,
     };
     if let Ok((data, _)) = convert(ply, &header, rest, args, &mut Timings::new()) {
         // What convert writes, meshlight reads back. (The writer may refuse
@@ -94,7 +95,7 @@ pub fn run(bytes: &[u8]) {
             Format::Ascii,
             Format::BinaryLittleEndian,
             Format::BinaryBigEndian,
-        ][bits(34, 3) as usize];
+        ][bits(38, 3) as usize];
         if meshlight_ply::write(&data, format, &mut out).is_ok() {
             meshlight_ply::read(&out, &opts).expect("convert's output reads back");
         }

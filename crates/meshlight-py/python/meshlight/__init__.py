@@ -81,10 +81,15 @@ def render(mesh: Mesh, scene: SceneLike = None, **overrides: Any) -> np.ndarray:
     same keys, or None for the default scene. Keyword overrides mirror the
     CLI's flags: ``width``, ``height``, ``size=(w, h)``, ``shading``,
     ``specular``, ``projection``, ``azimuth``, ``elevation``, ``fov_y``,
-    ``background``, ``samples``, ``gamma``, ``up``, ``orient``, ``crease``,
-    ``weighting``, ``points``, ``point_size``, ``shadows`` (every light casts
-    them), ``ground``, ``ground_color``, ``shadow_map_size``,
-    ``shadow_softness``, ``shadow_bias``. The GIL is released while it
+    ``background``, ``samples``, ``gamma``, ``up``, ``orient``,
+    ``normals`` (``"keep"``, ``"smooth"``, ``"flat"``, ``"none"``,
+    ``"estimate"``), ``crease``, ``weighting``, ``neighbours``, ``points``,
+    ``point_size``, ``shadows`` (every light casts them), ``ground``,
+    ``ground_color``, ``shadow_map_size``, ``shadow_softness``,
+    ``shadow_bias``: each laid over the scene by the CLI's own rule (a
+    ``crease`` or ``weighting`` alone means recomputed normals, as
+    ``--crease`` does). An unknown keyword is a ``TypeError``; a wrong
+    value a ``ValueError`` that names it. The GIL is released while it
     renders.
 
     >>> img = meshlight.render(mesh, size=(320, 240), shading="phong")  # doctest: +SKIP
@@ -101,6 +106,31 @@ def render_png(mesh: Mesh, scene: SceneLike = None, **overrides: Any) -> bytes:
     >>> open("bunny.png", "wb").write(meshlight.render_png(mesh, azimuth=30))  # doctest: +SKIP
     """
     return _meshlight.render_png(mesh, *_scene_args(scene, overrides))
+
+
+def _colour_bytes(colors: Any) -> np.ndarray:
+    """Colours for :meth:`Mesh.from_arrays` as uint8: floats (any float
+    dtype, half floats too) are fractions from 0 to 1, rounded to the
+    nearest of 0..255; integers must be 0 to 255. Anything else is a
+    ``ValueError`` naming the column, the row and the value: nothing wraps."""
+    a = np.asarray(colors)
+    names = ("red", "green", "blue", "alpha")
+    if a.dtype.kind == "f":
+        with np.errstate(invalid="ignore"):
+            bad = ~((a >= 0) & (a <= 1))
+        rule = "float colours are fractions from 0 to 1"
+    elif a.dtype.kind in "iu":
+        bad = (a < 0) | (a > 255)
+        rule = "integer colours are 0 to 255"
+    else:
+        raise TypeError(f"colors must be numbers (floats from 0 to 1, or 0 to 255), not dtype {a.dtype}")
+    if a.ndim == 2 and bad.any():
+        row, col = (int(i) for i in np.argwhere(bad)[0])
+        name = names[col] if col < len(names) else str(col)
+        raise ValueError(f"colors column {col} ({name}) has {a[row, col]} at row {row}: {rule}")
+    if a.dtype.kind == "f":
+        return np.rint(a.astype(np.float32) * np.float32(255.0)).astype(np.uint8)
+    return a.astype(np.uint8)
 
 
 def _out_names(paths: Sequence[str], out_dir: str) -> List[str]:
@@ -139,6 +169,11 @@ def render_files(
     >>> [r["ok"] for r in recs]                                                       # doctest: +SKIP
     [True, False]
     """
+    if isinstance(paths, (str, bytes, os.PathLike)):
+        raise TypeError(
+            f"render_files() takes a list of paths, not one {type(paths).__name__}: "
+            f"to render one file, pass [{paths!r}]"
+        )
     if size is not None:
         overrides = dict(overrides, size=size)
     toml, js, extra = _scene_args(scene, overrides)
@@ -309,6 +344,15 @@ def _mesh_elements(mesh: Mesh) -> Dict[str, Dict[str, Any]]:
     for name in ("vertex_index", "vertex_indices"):
         if name in fdecl:
             index_name = name
+    faces = mesh.polygons[1] if mesh.polygons is not None else mesh.faces
+    if faces.size and int(faces.max()) >= p.shape[0]:
+        # An array changed after the mesh was made: no file that meshlight
+        # would refuse to read is written.
+        k = int(np.argmax(faces.reshape(-1) >= p.shape[0]))
+        row = k // 3 if mesh.polygons is None else int(np.searchsorted(mesh.polygons[0], k, side="right")) - 1
+        raise IndexError(
+            f"face row {row} refers to vertex {int(faces.reshape(-1)[k])}, but the mesh has {p.shape[0]} vertices"
+        )
     f[index_name] = mesh.polygons if mesh.polygons is not None else mesh.faces
     rows = mesh.polygons[0].size - 1 if mesh.polygons is not None else mesh.faces.shape[0]
     if mesh.face_colors is not None and mesh.face_colors.shape[0] == rows:
