@@ -969,6 +969,8 @@ fn run(command: Command, timings: &mut Timings) -> anyhow::Result<()> {
                 let image = match &gpu {
                     Some((renderer, mesh)) => {
                         let settings = meshlight_pipeline::frame_settings(&prepared, &sc, az);
+                        // The readback and resolve are held in this process too.
+                        meshlight_pipeline::check_memory(&sc, &settings)?;
                         let (image, stats) = if prepared.primitive
                             == meshlight_pipeline::Primitive::Points
                         {

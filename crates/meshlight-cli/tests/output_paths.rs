@@ -307,3 +307,29 @@ fn a_closed_pipe_on_stdout_ends_the_command_quietly() {
         assert!(err.is_empty(), "{args:?}: {err}");
     }
 }
+
+/// An image too big for the memory the process may use is an error that
+/// says so (exit 1), checked before anything is allocated, never an abort.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_image_too_big_for_memory_is_an_error_not_an_abort() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("big.png");
+    // A 3 GB address-space limit, as `ulimit -v` sets it, on the child only.
+    let out = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 3000000 && exec {} render --example cube -o {} --size 16384x16384",
+            env!("CARGO_BIN_EXE_meshlight"),
+            png.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("not enough memory for a 16384x16384 image"),
+        "{err}"
+    );
+    assert!(!png.exists());
+}

@@ -25,6 +25,22 @@ pub enum PipelineError {
     /// A mesh with more vertices than a PLY `int` index can name.
     #[error("too many vertices for int indices")]
     TooManyVertices,
+    /// The image would not fit in the memory this process may still use.
+    #[error(
+        "not enough memory for a {width}x{height} image: it needs about {} MiB, and {} MiB are available",
+        need >> 20,
+        have >> 20
+    )]
+    OutOfMemory {
+        /// Output width in pixels.
+        width: u32,
+        /// Output height in pixels.
+        height: u32,
+        /// About how many bytes the render needs.
+        need: u64,
+        /// How many bytes may still be allocated.
+        have: u64,
+    },
     /// A panic inside meshlight (a bug: no input may cause one), caught
     /// by [`catch_panic`] so that a front end reports it as an error.
     #[error("internal error (a bug in meshlight; please report it with the file): {0}")]

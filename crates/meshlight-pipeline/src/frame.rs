@@ -229,6 +229,7 @@ pub fn render_with(
     scene: &Scene,
     settings: &RenderSettings,
 ) -> Result<(Image, meshlight_raster::Stats), PipelineError> {
+    check_memory(scene, settings)?;
     Ok(match prepared.primitive {
         Primitive::Triangles => {
             meshlight_raster::render_with_stats(&raster_mesh(prepared), settings)?
@@ -267,4 +268,30 @@ pub fn effective(scene: &Scene, radius: Option<f32>) -> Scene {
         s.camera.ortho_height = r.map(|r| 2.0 * r);
     }
     s
+}
+
+/// An error, before anything is allocated, when a render with these
+/// settings would not fit in the memory this process may still use.
+///
+/// # Errors
+/// [`PipelineError::OutOfMemory`].
+pub fn check_memory(scene: &Scene, settings: &RenderSettings) -> Result<(), PipelineError> {
+    let maps = scene.light_sections().iter().filter(|l| l.shadows).count() as u64 * 6;
+    let need = crate::render_bytes(
+        settings.width,
+        settings.height,
+        settings.samples,
+        maps,
+        scene.render.shadow_map_size,
+    );
+    // Small renders (the usual case) skip the look-up.
+    if need < 256 << 20 {
+        return Ok(());
+    }
+    crate::check_fits(
+        need,
+        settings.width,
+        settings.height,
+        crate::available_bytes(),
+    )
 }

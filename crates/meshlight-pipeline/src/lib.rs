@@ -37,6 +37,7 @@
 mod convert;
 mod error;
 mod frame;
+mod memory;
 mod output;
 mod prepare;
 mod timings;
@@ -46,9 +47,10 @@ pub use convert::{
 };
 pub use error::{PipelineError, WriteError, catch_panic, panic_message};
 pub use frame::{
-    camera, density_point_size, effective, frame_path, frame_settings, point_size, raster_mesh,
-    raster_points, render_frame, render_with, settings_for, world_frame,
+    camera, check_memory, density_point_size, effective, frame_path, frame_settings, point_size,
+    raster_mesh, raster_points, render_frame, render_with, settings_for, world_frame,
 };
+pub use memory::{available_bytes, check_fits, render_bytes};
 pub use output::{
     ImageFormat, JPEG_QUALITY, encode_image, encode_png, write_encoded, write_image, write_png,
 };
