@@ -794,3 +794,34 @@ fn the_window_draws_point_clouds_as_render_does() {
         assert_same_picture(file, &a, &b, true);
     }
 }
+
+/// A closed cube with faces of 0, 1 and 2 corners (issue 33: the window's
+/// load thread died on it and the script waited for ever): the window
+/// draws it as it draws the cube without them.
+#[test]
+fn faces_of_fewer_than_three_corners_open_as_the_mesh_without_them() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let cube = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../testdata/ply/lecture_cube.ply"
+    ))
+    .unwrap();
+    let odd = dir.path().join("odd.ply");
+    std::fs::write(
+        &odd,
+        cube.replace("element face 6", "element face 9") + "0\n1 3\n2 6 6\n",
+    )
+    .unwrap();
+    let (a, b) = (dir.path().join("odd.png"), dir.path().join("cube.png"));
+    let size = ["--size", "160x120", "--no-panel", "--screenshot-after", "2"];
+    view_ok(
+        &x,
+        &[&[odd.to_str().unwrap()][..], &size, &[a.to_str().unwrap()]].concat(),
+    );
+    view_ok(
+        &x,
+        &[&["--example", "cube"][..], &size, &[b.to_str().unwrap()]].concat(),
+    );
+    assert_eq!(read_png(&a), read_png(&b));
+}
