@@ -1,5 +1,12 @@
 //! `meshlight info`: what a PLY file holds.
 
+use std::path::PathBuf;
+
+use anyhow::bail;
+
+use crate::args::*;
+use crate::io::*;
+use crate::timings::Timings;
 use std::fmt::Write as _;
 
 use std::collections::BTreeMap;
@@ -362,4 +369,49 @@ impl Report {
         }
         s
     }
+}
+
+/// `meshlight info`'s flags.
+#[derive(clap::Args)]
+pub(crate) struct Args {
+    /// The PLY file (or use --example).
+    #[arg(required_unless_present = "example")]
+    pub(crate) file: Option<PathBuf>,
+    /// Use a built-in example mesh instead of a file.
+    #[arg(long, value_enum, conflicts_with = "file")]
+    pub(crate) example: Option<Example>,
+    /// Print one JSON object (the stable interface for scripts).
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Treat every warning as an error.
+    #[arg(long)]
+    pub(crate) strict: bool,
+}
+
+/// Runs `meshlight info`.
+pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
+    let Args {
+        file,
+        example,
+        json,
+        strict,
+    } = args;
+    let input = match (file, example) {
+        (Some(path), _) => open(&path, timings)?,
+        (None, Some(Example::Cube)) => Input {
+            name: "example:cube".into(),
+            bytes: InputBytes::Static(EXAMPLE_CUBE),
+        },
+        (None, None) => bail!("no input file"),
+    };
+    let report = read_with_progress(&input, strict, timings, |b, o| {
+        Report::read(&input.name, b, o)
+    })?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report.to_json())?);
+    } else {
+        print_warnings(&input.name, &report.warnings);
+        print!("{}", report.to_text());
+    }
+    Ok(())
 }

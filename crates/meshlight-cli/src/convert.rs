@@ -1,0 +1,183 @@
+//! `meshlight convert`: a PLY file rewritten, its mesh oriented, tessellated or given normals.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use meshlight_ply::Format;
+
+use crate::args::*;
+use crate::io::*;
+use crate::meshops;
+use crate::timings::Timings;
+
+/// `meshlight convert`'s flags.
+#[derive(clap::Args)]
+pub(crate) struct Args {
+    /// Input PLY file.
+    pub(crate) input: PathBuf,
+    /// Output PLY file (written to a temporary name, then renamed).
+    pub(crate) output: PathBuf,
+    /// Output format (default: the input's).
+    #[arg(long, value_enum)]
+    pub(crate) format: Option<FormatArg>,
+    /// Treat every warning as an error.
+    #[arg(long)]
+    pub(crate) strict: bool,
+    /// Write a triangle mesh: polygons are tessellated, degenerate faces dropped.
+    #[arg(long)]
+    pub(crate) triangulate: bool,
+    /// Which normals to write (keep: the file's, else smooth ones; with
+    /// --weighting or --crease and no --normals: smooth, recomputed, as in
+    /// render). Giving --normals, --weighting or --crease writes the mesh
+    /// (vertex and face elements) instead of copying every element.
+    #[arg(long, value_enum)]
+    pub(crate) normals: Option<meshops::NormalsMode>,
+    /// How face normals are weighted into vertex normals [default: area].
+    #[arg(long, value_enum)]
+    pub(crate) weighting: Option<meshops::WeightingArg>,
+    /// Crease angle in degrees: faces meeting at a sharper angle do not share
+    /// a normal (0 = flat, 180 = fully smooth).
+    #[arg(long, value_name = "DEGREES", value_parser = parse_angle)]
+    pub(crate) crease: Option<f32>,
+    /// With --normals estimate: neighbours per point (3 to 64).
+    #[arg(long, value_name = "N", default_value_t = 16, value_parser = clap::value_parser!(u32).range(3..=64))]
+    pub(crate) neighbours: u32,
+    /// auto: make the winding consistent in every piece and turn each
+    /// closed piece outwards (open ones follow the file's normals), and
+    /// write the mesh so; keep (the default): the file's winding.
+    #[arg(long, value_enum)]
+    pub(crate) orient: Option<OrientArg>,
+}
+
+/// Runs `meshlight convert`.
+pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
+    let Args {
+        input,
+        output,
+        format,
+        strict,
+        triangulate,
+        normals,
+        weighting,
+        crease,
+        neighbours,
+        orient,
+    } = args;
+    let orient = orient == Some(OrientArg::Auto);
+    if same_file(&input, &output) {
+        bail!(
+            "{}: refusing to overwrite the input file; choose another output path",
+            output.display()
+        );
+    }
+    let src = open(&input, timings)?;
+    let mesh_job =
+        triangulate || normals.is_some() || crease.is_some() || weighting.is_some() || orient;
+    // Asking for a weighting or a crease means computing normals,
+    // here as in render.
+    // Orienting alone changes only the winding: no normals are
+    // added to a file that has none.
+    let as_is = normals.is_none() && crease.is_none() && weighting.is_none() && !triangulate;
+    let normals = normals.unwrap_or(if crease.is_some() || weighting.is_some() {
+        meshops::NormalsMode::Smooth
+    } else {
+        meshops::NormalsMode::Keep
+    });
+    let data = if mesh_job {
+        let (header, mesh, rest, warnings) = read_with_progress(&src, strict, timings, |b, o| {
+            meshlight_ply::read_mesh_with_rest(b, o)
+        })?;
+        print_warnings(&src.name, &warnings);
+        let args = meshlight_pipeline::MeshArgs {
+            triangulate,
+            normals: if as_is {
+                meshlight_pipeline::NormalsChoice::AsIs
+            } else {
+                normals.choice(neighbours)
+            },
+            weighting: weighting.unwrap_or(meshops::WeightingArg::Area).into(),
+            crease,
+            orient,
+        };
+        let (data, report) = meshlight_pipeline::convert(mesh, &header, rest, args, timings)
+            .with_context(|| format!("{}: mesh", src.name))?;
+        print_mesh_report(&src.name, &report);
+        data
+    } else {
+        let data = read_with_progress(&src, strict, timings, meshlight_ply::read)?;
+        print_warnings(&src.name, &data.warnings);
+        data
+    };
+    let format = format.map_or(data.header.format, Format::from);
+    let t = Instant::now();
+    if is_stdout(&output) {
+        if format != Format::Ascii && std::io::stdout().is_terminal() {
+            return Err(Usage(
+                "refusing to write a binary PLY to a terminal: redirect stdout, name a file or give --format ascii".into(),
+            )
+            .into());
+        }
+        write_stdout(|w| meshlight_ply::write(&data, format, w).context("writing to stdout"))?;
+    } else {
+        meshlight_ply::write_file(&data, format, &output)
+            .with_context(|| format!("writing {}", output.display()))?;
+    }
+    timings.add("write_ms", t);
+    Ok(())
+}
+
+fn print_mesh_report(name: &str, r: &meshlight_pipeline::MeshReport) {
+    if let Some(o) = &r.orientation {
+        eprintln!(
+            "note: {name}: oriented {} pieces: {} faces flipped, {} non-orientable pieces left as they are, {} with non-manifold edges, {} whose normals point against their winding",
+            o.pieces,
+            o.flipped_faces,
+            o.inconsistent_pieces,
+            o.non_manifold_pieces,
+            o.normals_disagree
+        );
+    }
+    if r.non_finite.0 > 0 {
+        eprintln!(
+            "warning: {name}: {} vertices with a non-finite position skipped, with the {} faces that use them",
+            r.non_finite.0, r.non_finite.1
+        );
+    }
+    if let Some(t) = &r.tessellation {
+        eprintln!(
+            "note: {name}: {} faces -> {} triangles; {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area), {} zero-area slivers dropped",
+            t.faces,
+            t.triangles,
+            t.dropped_faces(),
+            t.dropped_too_few_vertices,
+            t.dropped_zero_area,
+            t.dropped_slivers
+        );
+    }
+    if r.fallbacks > 0 {
+        eprintln!(
+            "note: {name}: {} vertices touch no face with area; they got the fallback normal +z",
+            r.fallbacks
+        );
+    }
+    if r.split_vertices > 0 {
+        eprintln!(
+            "note: {name}: normals {}: {} vertices added by splitting along creases",
+            r.normals, r.split_vertices
+        );
+    }
+    if !r.not_written.is_empty() {
+        eprintln!(
+            "note: {name}: not written: {} (convert without mesh options keeps everything)",
+            r.not_written.join(", ")
+        );
+    }
+    if !r.changed.is_empty() {
+        eprintln!(
+            "note: {name}: written differently from the file: {}",
+            r.changed.join("; ")
+        );
+    }
+}

@@ -1,0 +1,211 @@
+//! What the commands share: their input (a file or the example), reading
+//! it with a progress bar, the scene, the prepared mesh, and where output
+//! may go.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use meshlight_ply::{FileBytes, ReadOptions};
+
+use crate::args::*;
+use crate::timings::Timings;
+
+/// The lecture's cube: 8 vertices and 6 quads, built into the binary.
+pub(crate) const EXAMPLE_CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.ply");
+
+/// `-o -`: the output is stdout.
+pub(crate) fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// Writes bytes to stdout (`-o -`), all of them or an error.
+pub(crate) fn write_stdout(
+    write: impl FnOnce(&mut dyn std::io::Write) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    use std::io::Write;
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, stdout.lock());
+    write(&mut out)?;
+    out.flush().context("writing to stdout")
+}
+
+/// Input bytes with a display name.
+pub(crate) struct Input {
+    pub(crate) name: String,
+    pub(crate) bytes: InputBytes,
+}
+
+pub(crate) enum InputBytes {
+    File(FileBytes),
+    Static(&'static [u8]),
+}
+
+impl Input {
+    fn release(&self, start: usize, end: usize) {
+        if let InputBytes::File(f) = &self.bytes {
+            f.release(start, end);
+        }
+    }
+
+    fn bytes(&self) -> &[u8] {
+        match &self.bytes {
+            InputBytes::File(f) => f,
+            InputBytes::Static(s) => s,
+        }
+    }
+}
+
+pub(crate) fn open(path: &Path, timings: &mut Timings) -> anyhow::Result<Input> {
+    let t = Instant::now();
+    let bytes = FileBytes::open(path)?;
+    timings.add("read_ms", t);
+    Ok(Input {
+        name: path.display().to_string(),
+        bytes: InputBytes::File(bytes),
+    })
+}
+
+/// A progress bar on stderr for big inputs, only when stderr is a terminal.
+pub(crate) fn progress_bar(len: usize) -> Option<indicatif::ProgressBar> {
+    if len < (32 << 20) || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(len as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {bytes}/{total_bytes} {eta}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message("reading");
+    Some(bar)
+}
+
+pub(crate) fn print_warnings(name: &str, warnings: &[meshlight_ply::Warning]) {
+    for w in warnings {
+        eprintln!("warning: {name}: {w}");
+    }
+}
+
+/// Reads the input with `read` (a reader of `meshlight_ply`), with a progress bar on a terminal.
+pub(crate) fn read_with_progress<T>(
+    src: &Input,
+    strict: bool,
+    timings: &mut Timings,
+    read: impl FnOnce(&[u8], &ReadOptions<'_>) -> Result<T, meshlight_ply::Error>,
+) -> anyhow::Result<T> {
+    let bar = progress_bar(src.bytes().len());
+    let cb = |done: u64, _total: u64| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    };
+    let release = |a: usize, b: usize| src.release(a, b);
+    let mut opts = ReadOptions::new()
+        .with_strict(strict)
+        .with_release(&release);
+    if bar.is_some() {
+        opts = opts.with_progress(&cb);
+    }
+    let t = Instant::now();
+    let result = read(src.bytes(), &opts);
+    timings.add("parse_ms", t);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    Ok(result.map_err(|e| e.with_path(&src.name))?)
+}
+
+/// The scene file, or the default scene.
+pub(crate) fn read_scene(path: Option<&Path>) -> anyhow::Result<meshlight_scene::Scene> {
+    match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            meshlight_scene::Scene::from_toml(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        }
+        None => Ok(meshlight_scene::Scene::default()),
+    }
+}
+
+/// Reads the mesh (a file or a built-in example) and prepares it for the
+/// scene: normals, flat data, tessellation. Returns its display name too.
+pub(crate) fn load_prepared(
+    mesh: Option<PathBuf>,
+    example: Option<Example>,
+    strict: bool,
+    sc: &meshlight_scene::Scene,
+    timings: &mut Timings,
+) -> anyhow::Result<(String, meshlight_pipeline::Prepared)> {
+    let input = match (mesh, example) {
+        (Some(path), _) => open(&path, timings)?,
+        (None, Some(Example::Cube)) => Input {
+            name: "example:cube".into(),
+            bytes: InputBytes::Static(EXAMPLE_CUBE),
+        },
+        (None, None) => bail!("no input mesh"),
+    };
+    let t = Instant::now();
+    let (_, ply, warnings) = read_with_progress(&input, strict, timings, |b, o| {
+        meshlight_ply::read_mesh(b, o)
+    })?;
+    print_warnings(&input.name, &warnings);
+    let (poly, skipped) = meshlight_mesh::PolyMesh::from_ply_skipping_non_finite(ply)
+        .with_context(|| format!("{}: building the mesh", input.name))?;
+    if skipped.vertices > 0 {
+        eprintln!(
+            "warning: {}: {} vertices with a non-finite position skipped, with the {} faces that use them",
+            input.name, skipped.vertices, skipped.faces
+        );
+    }
+    let name = input.name.clone();
+    drop(input);
+    timings.add("load_ms", t);
+    let prepared = meshlight_pipeline::prepare(poly, sc, timings).with_context(|| name.clone())?;
+    if prepared.primitive == meshlight_pipeline::Primitive::Points && prepared.normals.is_none() {
+        eprintln!(
+            "note: {name}: the points have no normals, so they are drawn unlit in their colour"
+        );
+    }
+    if let Some(note) = prepared
+        .report
+        .orientation
+        .as_ref()
+        .and_then(meshlight_pipeline::orientation_note)
+    {
+        eprintln!("note: {name}: {note}");
+    }
+    let tess = &prepared.report.tessellation;
+    if tess.dropped_faces() > 0 {
+        eprintln!(
+            "note: {name}: {} degenerate faces dropped ({} with fewer than 3 distinct vertices, {} with zero area)",
+            tess.dropped_faces(),
+            tess.dropped_too_few_vertices,
+            tess.dropped_zero_area
+        );
+    }
+    Ok((name, prepared))
+}
+
+/// Whether two paths name the same existing file.
+pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Checks that the output can be written before the work starts.
+pub(crate) fn check_output(out: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
+    for input in inputs {
+        if same_file(input, out) {
+            bail!(
+                "{}: refusing to overwrite an input file; choose another output path",
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}
