@@ -31,35 +31,57 @@ pub enum NormalsFlag {
 /// flags' (`--point-size` is `point_size`); `size` is `width` and `height`.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(missing_docs)]
 pub struct RenderFlags {
+    /// `--size`'s width, pixels.
     pub width: Option<u32>,
+    /// `--size`'s height, pixels.
     pub height: Option<u32>,
+    /// `--shading`.
     pub shading: Option<ShadingKind>,
+    /// `--specular`: the specular model.
     pub specular: Option<SpecularKind>,
+    /// `--projection`.
     pub projection: Option<ProjectionKind>,
+    /// `--azimuth`, degrees.
     pub azimuth: Option<f32>,
+    /// `--elevation`, degrees.
     pub elevation: Option<f32>,
+    /// The vertical field of view, degrees (Python only).
     pub fov_y: Option<f32>,
+    /// `--background`, linear RGB.
     pub background: Option<Rgb>,
+    /// `--samples` per axis.
     pub samples: Option<u32>,
+    /// `--gamma`.
     pub gamma: Option<f32>,
+    /// `--normals`.
     pub normals: Option<NormalsFlag>,
+    /// `--weighting`.
     pub weighting: Option<WeightingKind>,
+    /// `--crease`, degrees.
     pub crease: Option<f32>,
+    /// `--neighbours` for estimation.
     pub neighbours: Option<u32>,
     /// `true`: draw the vertices as points; `false`: as the file says (auto).
     pub points: Option<bool>,
+    /// `--point-size`, pixels.
     pub point_size: Option<f32>,
+    /// `--orient`.
     pub orient: Option<OrientKind>,
+    /// `--up`: a vector or an axis ("+z").
     #[serde(default, deserialize_with = "some_up")]
     pub up: Option<[f32; 3]>,
     /// `true`: every light casts shadows; `false`: none does.
     pub shadows: Option<bool>,
+    /// `--ground`.
     pub ground: Option<bool>,
+    /// The ground's colour (Python only).
     pub ground_color: Option<Rgb>,
+    /// Shadow maps' side, texels (Python only).
     pub shadow_map_size: Option<u32>,
+    /// The shadow filter's radius, texels (Python only).
     pub shadow_softness: Option<u32>,
+    /// The shadow bias, texels (Python only).
     pub shadow_bias: Option<f32>,
 }
 

@@ -23,6 +23,22 @@
 //!
 //! Pixel coordinates follow the renderers: (0, 0) is the top-left corner of
 //! the image, pixel centres sit at half-integers, y grows downwards.
+//!
+//! A front end makes a [`Viewer`], opens a mesh, polls the jobs from its
+//! event loop and draws what [`Viewer::settings`] says:
+//!
+//! ```
+//! use meshlight_viewer::{Source, Viewer};
+//! let cube = include_bytes!("../../../testdata/ply/lecture_cube.ply");
+//! let mut v = Viewer::new(&meshlight_scene::Scene::default(), "cube".into(), false, true);
+//! v.open(Source::Static("cube".into(), cube));
+//! while v.jobs.pending() {
+//!     let _ = v.poll_jobs(); // never blocks: the load runs on a thread of its own
+//!     std::thread::sleep(std::time::Duration::from_millis(5));
+//! }
+//! let settings = v.settings().expect("a mesh to draw");
+//! assert!(settings.width > 0 && settings.height > 0);
+//! ```
 
 pub mod input;
 pub mod inspect;
