@@ -5,10 +5,7 @@
 mod common;
 
 use common::{corpus, meshlight, read_png};
-
-fn corpus_dir() -> std::path::PathBuf {
-    corpus("MANIFEST.tsv").parent().unwrap().to_path_buf()
-}
+use meshlight_testkit::corpus_dir;
 
 /// The corpus files MANIFEST.tsv marks `points-only`.
 fn clouds() -> Vec<String> {

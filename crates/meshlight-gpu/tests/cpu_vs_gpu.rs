@@ -23,20 +23,7 @@ use meshlight_shading::{Attenuation, Camera, Light, Material, Projection, Space,
 mod common;
 use common::globe;
 
-fn corpus(file: &str) -> std::path::PathBuf {
-    let dir = std::env::var_os("MESHLIGHT_CORPUS")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus")
-        });
-    let p = dir.join(file);
-    assert!(
-        p.is_file(),
-        "corpus file missing: {} (see .ci/run)",
-        p.display()
-    );
-    p
-}
+use meshlight_testkit::{corpus, sphere_cloud};
 
 /// The bunny with smooth normals, fitted to the unit sphere.
 fn bunny() -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>, Mat4) {
@@ -328,19 +315,6 @@ fn flat_shading_draws_indexed_triangles_with_a_vertex_per_face() {
         mean <= 1.0 && worst <= 8,
         "mean {mean:.3}/255, max {worst}/255"
     );
-}
-
-/// `n` points spread evenly over the unit sphere (a Fibonacci lattice).
-fn sphere_cloud(n: usize) -> Vec<Vec3> {
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    (0..n)
-        .map(|i| {
-            let y = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-            let r = (1.0 - y * y).sqrt();
-            let t = golden * i as f32;
-            Vec3::new(r * t.cos(), y, r * t.sin())
-        })
-        .collect()
 }
 
 #[test]

@@ -9,28 +9,9 @@ use meshlight_mesh::{FaceList, OrientPlan, PolyMesh, VertexAttributes, closure, 
 /// into triangles, wound counter-clockwise seen from outside, with its exact
 /// outward normals.
 fn torus(nu: u32, nv: u32) -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>) {
-    let (big, small) = (1.0f32, 0.35f32);
-    let mut p = Vec::new();
-    let mut n = Vec::new();
-    for i in 0..nu {
-        let u = i as f32 / nu as f32 * std::f32::consts::TAU;
-        for j in 0..nv {
-            let v = j as f32 / nv as f32 * std::f32::consts::TAU;
-            let dir = Vec3::new(u.cos() * v.cos(), u.sin() * v.cos(), v.sin());
-            let ring = Vec3::new(u.cos(), u.sin(), 0.0) * big;
-            p.push(ring + dir * small);
-            n.push(dir);
-        }
-    }
-    let at = |i: u32, j: u32| (i % nu) * nv + (j % nv);
-    let mut t = Vec::new();
-    for i in 0..nu {
-        for j in 0..nv {
-            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-            t.extend_from_slice(&[a, b, c, a, c, d]);
-        }
-    }
-    (p, t, n)
+    let t = meshlight_testkit::torus(nu, nv, 0.35);
+    let indices = t.indices();
+    (t.positions, indices, t.normals)
 }
 
 /// Signed volume of a triangle soup (fans from the origin).

@@ -14,19 +14,7 @@ use meshlight_raster::{ShadowSource, build_maps};
 use meshlight_scene::Scene;
 use rayon::prelude::*;
 
-fn corpus_dir() -> std::path::PathBuf {
-    let dir = std::env::var_os("MESHLIGHT_CORPUS")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus")
-        });
-    assert!(
-        dir.join("MANIFEST.tsv").is_file(),
-        "the PLY corpus is missing: expected {}/MANIFEST.tsv (set MESHLIGHT_CORPUS; see .ci/run)",
-        dir.display()
-    );
-    dir
-}
+use meshlight_testkit::corpus_dir;
 
 /// The ray `o + t d` (t in (tmin, tmax)) hits triangle `abc` (Moller-Trumbore).
 fn hits(o: Vec3, d: Vec3, [a, b, c]: [Vec3; 3], tmin: f32, tmax: f32) -> bool {

@@ -12,28 +12,8 @@ use meshlight_scene::{OrientKind, Scene, ShadingKind};
 /// A bumpy closed torus (so its shading has detail), counter-clockwise seen
 /// from outside, and its exact outward normals.
 fn torus(nu: u32, nv: u32) -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<Vec3>) {
-    let (big, small) = (1.0f32, 0.4f32);
-    let mut p = Vec::new();
-    let mut n = Vec::new();
-    for i in 0..nu {
-        let u = i as f32 / nu as f32 * std::f32::consts::TAU;
-        for j in 0..nv {
-            let v = j as f32 / nv as f32 * std::f32::consts::TAU;
-            let dir = Vec3::new(u.cos() * v.cos(), u.sin() * v.cos(), v.sin());
-            p.push(Vec3::new(u.cos(), u.sin(), 0.0) * big + dir * small);
-            n.push(dir);
-        }
-    }
-    let at = |i: u32, j: u32| (i % nu) * nv + (j % nv);
-    let mut t = Vec::new();
-    for i in 0..nu {
-        for j in 0..nv {
-            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-            t.push([a, b, c]);
-            t.push([a, c, d]);
-        }
-    }
-    (p, t, n)
+    let t = meshlight_testkit::torus(nu, nv, 0.4);
+    (t.positions, t.triangles, t.normals)
 }
 
 /// An ascii PLY of these vertices (NaN written as `nan`) and triangles.

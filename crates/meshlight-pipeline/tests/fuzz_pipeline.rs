@@ -30,19 +30,7 @@ impl Rng {
     }
 }
 
-fn corpus_dir() -> PathBuf {
-    let dir = std::env::var_os("MESHLIGHT_CORPUS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus")
-        });
-    assert!(
-        dir.join("MANIFEST.tsv").is_file(),
-        "the PLY corpus is missing: expected {}/MANIFEST.tsv (set MESHLIGHT_CORPUS; see .ci/run)",
-        dir.display()
-    );
-    dir
-}
+use meshlight_testkit::corpus_dir;
 
 /// Every `.ply` under `dir` of at most `limit` bytes, by name.
 fn small_files(dir: &std::path::Path, limit: u64) -> Vec<(String, Vec<u8>)> {

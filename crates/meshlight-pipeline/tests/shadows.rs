@@ -127,14 +127,21 @@ fn no_shadows_and_no_ground_leave_the_image_as_it_was() {
     sc.render.ground_color = None;
     let prepared = prepare(poly.clone(), &sc, &mut Timings::new()).expect("prepare");
     let a = render_frame(&prepared, &sc, 0.0).expect("render").0;
+    // The scene written out with every key, then read back with the shadow
+    // and ground keys left out.
     let toml = sc.to_toml();
     assert!(
-        !toml
-            .lines()
-            .any(|l| l.starts_with("shadow") || l.starts_with("ground")),
+        toml.lines().any(|l| l.starts_with("shadow_map_size")),
         "{toml}"
     );
-    let back = Scene::from_toml(&toml).expect("scene");
+    let without: String = toml
+        .lines()
+        .filter(|l| !(l.starts_with("shadow") || l.starts_with("ground")))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(without, toml);
+    let back = Scene::from_toml(&without).expect("scene");
+    assert_eq!(back, sc);
     let prepared = prepare(poly, &back, &mut Timings::new()).expect("prepare");
     assert_eq!(render_frame(&prepared, &back, 0.0).expect("render").0, a);
 }

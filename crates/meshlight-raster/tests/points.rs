@@ -149,18 +149,7 @@ fn the_nearer_splat_wins_whatever_the_order() {
     }
 }
 
-/// `n` points spread evenly over the unit sphere (a Fibonacci lattice).
-fn sphere_cloud(n: usize) -> Vec<Vec3> {
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    (0..n)
-        .map(|i| {
-            let y = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-            let r = (1.0 - y * y).sqrt();
-            let t = golden * i as f32;
-            Vec3::new(r * t.cos(), y, r * t.sin())
-        })
-        .collect()
-}
+use meshlight_testkit::sphere_cloud;
 
 #[test]
 fn a_sphere_cloud_with_exact_normals_is_lit_like_the_sphere() {

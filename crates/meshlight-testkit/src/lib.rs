@@ -1,0 +1,221 @@
+//! What the workspace's tests share, written once: the PLY corpus
+//! (`$MESHLIGHT_CORPUS`, else `../shared/corpus`, which must exist: a run
+//! without it fails rather than skips), generated meshes and clouds with
+//! their exact normals, and the comparison of two renderers' images.
+//! A dev-dependency only; no library crate depends on it.
+//!
+//! ```
+//! let t = meshlight_testkit::torus(8, 6, 0.35);
+//! assert_eq!((t.positions.len(), t.triangles.len()), (48, 96));
+//! let cloud = meshlight_testkit::sphere_cloud(100);
+//! assert!(cloud.iter().all(|p| (p.length() - 1.0).abs() < 1e-5));
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+/// The PLY corpus folder (`$MESHLIGHT_CORPUS`, else `../shared/corpus`
+/// beside the checkout); it must exist.
+///
+/// # Panics
+/// When it does not (see `.ci/run`).
+#[must_use]
+pub fn corpus_dir() -> PathBuf {
+    let dir = std::env::var_os("MESHLIGHT_CORPUS").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus"),
+        PathBuf::from,
+    );
+    assert!(
+        dir.join("MANIFEST.tsv").is_file(),
+        "the PLY corpus is missing: expected {}/MANIFEST.tsv (set MESHLIGHT_CORPUS; see .ci/run)",
+        dir.display()
+    );
+    dir
+}
+
+/// A file of the corpus, which must exist.
+///
+/// # Panics
+/// When the corpus or the file is missing.
+#[must_use]
+pub fn corpus(file: &str) -> PathBuf {
+    let path = corpus_dir().join(file);
+    assert!(
+        path.is_file(),
+        "corpus file missing: {} (see .ci/run)",
+        path.display()
+    );
+    path
+}
+
+/// A closed torus: its vertices, triangles and exact outward normals.
+pub struct Torus {
+    /// Vertex `i * nv + j` at ring angle `i` and tube angle `j`.
+    pub positions: Vec<Vec3>,
+    /// Two triangles per quad, counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// The exact unit normal at each vertex.
+    pub normals: Vec<Vec3>,
+}
+
+impl Torus {
+    /// The triangles as one index buffer.
+    #[must_use]
+    pub fn indices(&self) -> Vec<u32> {
+        self.triangles.iter().flatten().copied().collect()
+    }
+}
+
+/// A torus around +z of major radius 1 and minor radius `minor`, of `nu`
+/// by `nv` quads split into triangles, wound counter-clockwise seen from
+/// outside.
+#[must_use]
+pub fn torus(nu: u32, nv: u32, minor: f32) -> Torus {
+    let (mut positions, mut normals) = (Vec::new(), Vec::new());
+    for i in 0..nu {
+        let u = i as f32 / nu as f32 * std::f32::consts::TAU;
+        for j in 0..nv {
+            let v = j as f32 / nv as f32 * std::f32::consts::TAU;
+            let dir = Vec3::new(u.cos() * v.cos(), u.sin() * v.cos(), v.sin());
+            positions.push(Vec3::new(u.cos(), u.sin(), 0.0) + dir * minor);
+            normals.push(dir);
+        }
+    }
+    let at = |i: u32, j: u32| (i % nu) * nv + (j % nv);
+    let mut triangles = Vec::new();
+    for i in 0..nu {
+        for j in 0..nv {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            triangles.push([a, b, c]);
+            triangles.push([a, c, d]);
+        }
+    }
+    Torus {
+        positions,
+        triangles,
+        normals,
+    }
+}
+
+/// `n` points spread evenly over the unit sphere (a Fibonacci lattice);
+/// each point is its own exact normal.
+#[must_use]
+pub fn sphere_cloud(n: usize) -> Vec<Vec3> {
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    (0..n)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+            let r = (1.0 - y * y).sqrt();
+            let t = golden * i as f32;
+            Vec3::new(r * t.cos(), y, r * t.sin())
+        })
+        .collect()
+}
+
+/// Decodes an 8-bit RGB PNG: (width, height, pixel bytes).
+///
+/// # Panics
+/// When the file is not one.
+#[must_use]
+pub fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut dec = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .expect("png header");
+    let mut buf = vec![0; dec.output_buffer_size().expect("size")];
+    let info = dec.next_frame(&mut buf).expect("png data");
+    assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+/// The mean absolute difference of two byte buffers, in 1/255 units.
+///
+/// # Panics
+/// When their lengths differ.
+#[must_use]
+pub fn mean_abs_diff(a: &[u8], b: &[u8]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let total: u64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| u64::from(x.abs_diff(*y)))
+        .sum();
+    total as f64 / a.len().max(1) as f64
+}
+
+/// Compares two 8-bit RGB images of the same scene drawn by two renderers
+/// (the window or the GPU against the CPU rasterizer), as the GPU crate's
+/// `cpu_vs_gpu` does: (mean absolute difference over the pixels that either
+/// image covers, in 1/255 units; the largest channel difference away from
+/// edges). The background is the colour of `b`'s top-left pixel. A pixel is
+/// an edge when a pixel of its 3x3 neighbourhood is background in either
+/// image, or, with `sharp_faces` (flat faces, creases), differs from it by
+/// more than 16/255 in either image: there the two renderers may take the
+/// pixel from different triangles.
+///
+/// # Panics
+/// When the sizes differ or neither image covers a pixel.
+#[must_use]
+pub fn compare_covered(
+    a: &(u32, u32, Vec<u8>),
+    b: &(u32, u32, Vec<u8>),
+    sharp_faces: bool,
+) -> (f64, u8) {
+    assert_eq!((a.0, a.1), (b.0, b.1), "image sizes");
+    let (w, h) = (i64::from(a.0), i64::from(a.1));
+    let px = |img: &(u32, u32, Vec<u8>), x: i64, y: i64| -> [u8; 3] {
+        let i = 3 * (y * w + x) as usize;
+        [img.2[i], img.2[i + 1], img.2[i + 2]]
+    };
+    let background = px(b, 0, 0);
+    let far = |p: [u8; 3], q: [u8; 3]| (0..3).map(|k| p[k].abs_diff(q[k])).max().unwrap_or(0);
+    let (mut total, mut covered, mut worst) = (0u64, 0u64, 0u8);
+    for y in 0..h {
+        for x in 0..w {
+            let (p, q) = (px(a, x, y), px(b, x, y));
+            if p == background && q == background {
+                continue;
+            }
+            covered += 3;
+            total += (0..3).map(|k| u64::from(p[k].abs_diff(q[k]))).sum::<u64>();
+            let edge = (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                        return true;
+                    }
+                    let (np, nq) = (px(a, nx, ny), px(b, nx, ny));
+                    np == background
+                        || nq == background
+                        || (sharp_faces && (far(np, p) > 16 || far(nq, q) > 16))
+                })
+            });
+            if !edge {
+                worst = worst.max(far(p, q));
+            }
+        }
+    }
+    assert!(covered > 0, "neither image covers any pixel");
+    (total as f64 / covered as f64, worst)
+}
+
+/// Asserts that `a` shows what the reference `b` shows: a mean difference
+/// over covered pixels of at most 1/255 and at most 8/255 anywhere away
+/// from edges (see [`compare_covered`]).
+///
+/// # Panics
+/// When they differ more.
+pub fn assert_same_picture(
+    what: &str,
+    a: &(u32, u32, Vec<u8>),
+    b: &(u32, u32, Vec<u8>),
+    sharp_faces: bool,
+) {
+    let (mean, worst) = compare_covered(a, b, sharp_faces);
+    assert!(
+        mean <= 1.0 && worst <= 8,
+        "{what}: mean difference {mean:.3}/255 over covered pixels, {worst}/255 at most away from edges"
+    );
+}
