@@ -235,9 +235,27 @@ fn spawn_view(x: &Xvfb, dir: &std::path::Path, runtime: &std::path::Path, args: 
         .current_dir(dir)
         .env("DISPLAY", &x.display)
         .env("XDG_RUNTIME_DIR", runtime)
+        .env("MESHLIGHT_LAYOUT_FILE", dir.join("layout.txt"))
         .stderr(Stdio::piped())
         .spawn()
         .expect("run meshlight view")
+}
+
+/// The centre of a panel control, in window pixels, as the window itself
+/// reports it (`MESHLIGHT_LAYOUT_FILE`: `name x y width height` lines), and
+/// its width: the test finds the control wherever the panel's rows put it.
+fn control(dir: &std::path::Path, name: &str) -> (f32, f32, f32) {
+    let mut found = None;
+    wait_for(&format!("the panel's {name}"), || {
+        let text = std::fs::read_to_string(dir.join("layout.txt")).unwrap_or_default();
+        found = text.lines().find_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            let n = |k: usize| w[k].parse::<f32>().unwrap();
+            (w.len() == 5 && w[0] == name).then(|| (n(1) + n(3) / 2.0, n(2) + n(4) / 2.0, n(3)))
+        });
+        found.is_some()
+    });
+    found.unwrap()
 }
 
 /// The window of the `meshlight view` running as `child`, once it appears
@@ -430,19 +448,34 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
         "the light went from ({hx}, {hy}) to ({mx}, {my}), not 60 px right"
     );
 
-    // The panel's crease slider (egui's layout is fixed: the panel is 300
-    // points wide and this row sits at y = 440), dragged from 60 to 0: the
-    // normals are recomputed in the background, every corner gets its own
-    // vertex, and the buffers are swapped (the title counts the vertices).
+    // The panel's crease slider (found where the window says it drew it),
+    // dragged from 60 to 0: the normals are recomputed in the background,
+    // every corner gets its own vertex, and the buffers are swapped (the
+    // title counts the vertices).
     assert!(xdo(&x, &["getwindowname", &window]).contains(" 36013 vertices"));
+    let (sx, sy, sw) = control(dir.path(), "crease");
     // egui sees the hover, the press and each move in frames of their own.
     let pause = || std::thread::sleep(std::time::Duration::from_millis(250));
-    xdo(&x, &["mousemove", "--window", &window, "42", "440"]);
+    // Pressed on the rail near its left end (the rect is the rail, then the
+    // value and the label), then dragged past that end: the value goes to 0.
+    let left = (sx - sw / 2.0) as i32;
+    let y = (sy as i32).to_string();
+    xdo(
+        &x,
+        &[
+            "mousemove",
+            "--window",
+            &window,
+            &(left + 12).to_string(),
+            &y,
+        ],
+    );
     pause();
     xdo(&x, &["mousedown", "1"]);
-    for px in ["34", "24", "14", "4"] {
+    for step in 1..=4 {
         pause();
-        xdo(&x, &["mousemove", "--window", &window, px, "440"]);
+        let px = (left + 12 - step * (12 + 4)).max(0).to_string();
+        xdo(&x, &["mousemove", "--window", &window, &px, &y]);
     }
     pause();
     xdo(&x, &["mouseup", "1"]);

@@ -75,12 +75,37 @@ struct App {
     inspector_waiting: bool,
     /// The notice over the view and when it appeared.
     notice: Option<(String, Instant)>,
+    /// For tests: where to write the noted controls' rectangles
+    /// (`MESHLIGHT_LAYOUT_FILE`), and what was last written.
+    layout_file: Option<(PathBuf, String)>,
 }
 
 /// How long a notice stays over the view.
 const NOTICE: Duration = Duration::from_secs(3);
 
 impl App {
+    /// For tests: each noted control's rectangle in window pixels, a line
+    /// `name x y width height`, written (atomically) when it changes.
+    fn write_layout(&mut self, ctx: &egui::Context, ppp: f32) {
+        let Some((path, last)) = &mut self.layout_file else {
+            return;
+        };
+        let layout = ctx.data(|d| d.get_temp::<panel::Layout>(panel::layout_id()));
+        let text: String = layout
+            .map(|l| l.0)
+            .unwrap_or_default()
+            .iter()
+            .map(|(name, r)| {
+                let (x, y) = (r.min.x * ppp, r.min.y * ppp);
+                format!("{name} {x} {y} {} {}\n", r.width() * ppp, r.height() * ppp)
+            })
+            .collect();
+        if text != *last {
+            let _ = meshlight_pipeline::write_encoded(text.as_bytes(), path);
+            *last = text;
+        }
+    }
+
     fn redraw_later(&self) {
         if let Some(g) = &self.gfx {
             g.window.request_redraw();
@@ -232,6 +257,7 @@ impl App {
         v.scene_path = st.scene_path;
         v.mesh_path = st.mesh_path;
         let ppp = out.pixels_per_point;
+        self.write_layout(&ctx, ppp);
         let (ww, wh) = self.window_size();
         let v = &mut self.viewer;
         if let Some(r) = central {
@@ -514,6 +540,8 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
         frame_ms_total: 0.0,
         last_frame_ms: 0.0,
         fatal: None,
+        layout_file: std::env::var_os("MESHLIGHT_LAYOUT_FILE")
+            .map(|p| (PathBuf::from(p), String::new())),
     };
     event_loop.run_app(&mut app)?;
     if let Some(e) = app.fatal {
