@@ -25,8 +25,11 @@ pub trait Scalar:
     fn to_i64(self) -> Option<i64>;
 }
 
-macro_rules! int_scalar {
-    ($t:ty, $st:ident) => {
+/// `Scalar` for one Rust type: the byte codecs are the type's own; `to_i64`
+/// is the given expression of the value `$v` (every integer type converts;
+/// a float only when it is a whole number in range).
+macro_rules! scalar {
+    ($t:ty, $st:ident, |$v:ident| $to_i64:expr) => {
         impl Scalar for $t {
             const TYPE: ScalarType = ScalarType::$st;
             const SIZE: usize = std::mem::size_of::<$t>();
@@ -56,62 +59,31 @@ macro_rules! int_scalar {
             }
             #[inline(always)]
             fn to_i64(self) -> Option<i64> {
-                Some(self as i64)
+                let $v = self;
+                $to_i64
             }
         }
     };
 }
 
-macro_rules! float_scalar {
-    ($t:ty, $st:ident) => {
-        impl Scalar for $t {
-            const TYPE: ScalarType = ScalarType::$st;
-            const SIZE: usize = std::mem::size_of::<$t>();
-            #[inline(always)]
-            fn from_le(b: &[u8]) -> Self {
-                let mut a = [0u8; std::mem::size_of::<$t>()];
-                a.copy_from_slice(&b[..std::mem::size_of::<$t>()]);
-                <$t>::from_le_bytes(a)
-            }
-            #[inline(always)]
-            fn from_be(b: &[u8]) -> Self {
-                let mut a = [0u8; std::mem::size_of::<$t>()];
-                a.copy_from_slice(&b[..std::mem::size_of::<$t>()]);
-                <$t>::from_be_bytes(a)
-            }
-            #[inline(always)]
-            fn put_le(self, out: &mut Vec<u8>) {
-                out.extend_from_slice(&self.to_le_bytes());
-            }
-            #[inline(always)]
-            fn put_be(self, out: &mut Vec<u8>) {
-                out.extend_from_slice(&self.to_be_bytes());
-            }
-            #[inline(always)]
-            fn to_f64(self) -> f64 {
-                self as f64
-            }
-            #[inline(always)]
-            fn to_i64(self) -> Option<i64> {
-                let v = self as f64;
-                if v.fract() == 0.0 && v >= i64::MIN as f64 && v < i64::MAX as f64 {
-                    Some(v as i64)
-                } else {
-                    None
-                }
-            }
-        }
-    };
+/// A float as an i64 when it is a whole number in range.
+#[inline(always)]
+fn whole(v: f64) -> Option<i64> {
+    if v.fract() == 0.0 && v >= i64::MIN as f64 && v < i64::MAX as f64 {
+        Some(v as i64)
+    } else {
+        None
+    }
 }
 
-int_scalar!(i8, I8);
-int_scalar!(u8, U8);
-int_scalar!(i16, I16);
-int_scalar!(u16, U16);
-int_scalar!(i32, I32);
-int_scalar!(u32, U32);
-float_scalar!(f32, F32);
-float_scalar!(f64, F64);
+scalar!(i8, I8, |v| Some(v as i64));
+scalar!(u8, U8, |v| Some(v as i64));
+scalar!(i16, I16, |v| Some(v as i64));
+scalar!(u16, U16, |v| Some(v as i64));
+scalar!(i32, I32, |v| Some(v as i64));
+scalar!(u32, U32, |v| Some(v as i64));
+scalar!(f32, F32, |v| whole(v as f64));
+scalar!(f64, F64, |v| whole(v));
 
 /// A typed column of values (one variant per PLY scalar type; the format fixes these eight).
 #[derive(Debug, Clone, PartialEq)]
