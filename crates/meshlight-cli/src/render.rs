@@ -210,7 +210,7 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         }
         check_output(out, &inputs)?;
     }
-    let (_, prepared) = load_prepared(mesh, example, shared.strict, &sc, timings)?;
+    let (name, prepared) = load_prepared(mesh, example, shared.strict, &sc, timings)?;
     if print_scene {
         print!(
             "{}",
@@ -225,7 +225,7 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
     let gpu = if gpu {
         let points = prepared.primitive == meshlight_pipeline::Primitive::Points;
         if !points && prepared.tri.triangle_count() == 0 {
-            bail!("nothing to draw: every face of the mesh is degenerate");
+            bail!("{name}: nothing to draw: every face of the mesh is degenerate");
         }
         let t = Instant::now();
         let renderer = meshlight_gpu::GpuRenderer::new()?;
@@ -274,7 +274,8 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
                 image
             }
             None => {
-                let (image, stats) = meshlight_pipeline::render_frame(&prepared, &sc, az)?;
+                let (image, stats) = meshlight_pipeline::render_frame(&prepared, &sc, az)
+                    .with_context(|| name.clone())?;
                 timings.add("render_ms", t);
                 timings.add_ms("render_vertex_ms", stats.vertex_ms);
                 timings.add_ms("render_bin_ms", stats.bin_ms);

@@ -169,3 +169,37 @@ proptest! {
         answers(&["convert", i, out.to_str().unwrap(), "--orient", "auto", "--crease", "30"]);
     }
 }
+
+/// Faces, but none with three corners: `render` says there is nothing to
+/// draw (exit 1, naming the file), on the CPU as on the GPU, rather than
+/// writing an empty picture.
+#[test]
+fn a_mesh_of_only_degenerate_faces_is_nothing_to_draw() {
+    let dir = tempfile::tempdir().unwrap();
+    let (v, _) = cube();
+    let input = dir.path().join("flat.ply");
+    std::fs::write(
+        &input,
+        ply(&v, &[vec![], vec![1], vec![2, 3], vec![4, 4, 4]]),
+    )
+    .unwrap();
+    let png = dir.path().join("x.png");
+    for gpu in [false, true] {
+        let mut args = vec![
+            "render",
+            input.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+            "--size",
+            "32x24",
+        ];
+        if gpu {
+            args.push("--gpu");
+        }
+        let out = answers(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains("flat.ply: nothing to draw"), "{err}");
+        assert!(!png.exists());
+    }
+}

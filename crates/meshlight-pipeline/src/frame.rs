@@ -230,6 +230,12 @@ pub fn render_with(
     settings: &RenderSettings,
 ) -> Result<(Image, meshlight_raster::Stats), PipelineError> {
     check_memory(scene, settings)?;
+    if prepared.primitive == Primitive::Triangles && prepared.tri.triangle_count() == 0 {
+        // Faces, but none with an area: an empty picture would say nothing.
+        return Err(PipelineError::NothingToDraw(
+            "every face of the mesh is degenerate".into(),
+        ));
+    }
     Ok(match prepared.primitive {
         Primitive::Triangles => {
             meshlight_raster::render_with_stats(&raster_mesh(prepared), settings)?
