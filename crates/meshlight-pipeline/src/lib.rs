@@ -37,6 +37,7 @@
 mod convert;
 mod error;
 mod frame;
+pub mod info;
 mod memory;
 mod output;
 mod prepare;

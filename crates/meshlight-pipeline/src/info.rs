@@ -1,0 +1,383 @@
+//! What `meshlight info` says of a file, as text and as JSON: the header,
+//! the mesh summary and the surface analysis ([`analyse`]). Words and
+//! values only: the front end prints them.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use meshlight_ply::{Header, PlyMesh, PropertyType, ReadOptions, Warning, read_mesh};
+use serde_json::{Value, json};
+
+use crate::{Analysis, analyse};
+
+/// The mesh summary, from the loaded data.
+pub struct Summary {
+    /// Vertices in the file.
+    pub vertices: usize,
+    /// Faces in the file.
+    pub faces: usize,
+    /// Triangles the faces and strips make.
+    pub triangles: u64,
+    /// Triangles from triangle strips.
+    pub strip_triangles: usize,
+    /// How many faces have each corner count.
+    pub face_sizes: BTreeMap<usize, u64>,
+    /// The finite vertices' bounding box (min, max).
+    pub bbox: Option<([f32; 3], [f32; 3])>,
+    /// Whether the vertices have normals.
+    pub normals: bool,
+    /// Whether the vertices have colours.
+    pub colors: bool,
+    /// Whether the vertices have texture coordinates.
+    pub uvs: bool,
+    /// Whether the faces have colours.
+    pub face_colors: bool,
+    /// Vertices with a NaN or infinite coordinate (skipped when drawing).
+    pub non_finite: usize,
+}
+
+impl Summary {
+    /// A point cloud: vertices and no face or strip that uses them.
+    fn is_points(&self) -> bool {
+        self.faces == 0 && self.strip_triangles == 0
+    }
+
+    /// The vertices that can be drawn as points.
+    fn points(&self) -> usize {
+        self.vertices - self.non_finite
+    }
+
+    fn of(m: &PlyMesh) -> Summary {
+        Summary {
+            non_finite: m
+                .positions
+                .iter()
+                .filter(|p| !p.iter().all(|c| c.is_finite()))
+                .count(),
+            vertices: m.positions.len(),
+            faces: m.faces.len(),
+            triangles: m.triangle_count(),
+            strip_triangles: m.strip_triangles.len(),
+            face_sizes: m.faces.size_histogram(),
+            bbox: m.bounds(),
+            normals: m.normals.is_some(),
+            colors: m.colors.is_some(),
+            uvs: m.uvs.is_some(),
+            face_colors: m.face_colors.is_some(),
+        }
+    }
+}
+
+/// Everything `info` reports about one file.
+pub struct Report {
+    /// The file's display name.
+    pub name: String,
+    /// Its header.
+    pub header: Header,
+    /// The mesh summary.
+    pub mesh: Summary,
+    /// The reader's warnings.
+    pub warnings: Vec<Warning>,
+    /// Degenerate faces and normals agreement, or why the mesh could not be built.
+    pub analysis: Result<Analysis, String>,
+}
+
+impl Report {
+    /// Reads a file fully (header, body and mesh view) and analyses the mesh.
+    ///
+    /// # Errors
+    /// The reader's, naming the file.
+    pub fn read(
+        name: &str,
+        bytes: &[u8],
+        opts: &ReadOptions<'_>,
+    ) -> Result<Report, meshlight_ply::Error> {
+        let (header, mesh, warnings) = read_mesh(bytes, opts).map_err(|e| e.with_path(name))?;
+        let summary = Summary::of(&mesh);
+        let analysis = analyse(mesh);
+        Ok(Report {
+            name: name.to_owned(),
+            header,
+            mesh: summary,
+            warnings,
+            analysis,
+        })
+    }
+
+    fn bbox(&self) -> Value {
+        match self.mesh.bbox {
+            Some((lo, hi)) => json!({ "min": lo, "max": hi }),
+            None => Value::Null,
+        }
+    }
+
+    /// (degenerate face count, analysis object, mesh error) for the JSON.
+    fn analysis_json(&self) -> (Value, Value, Value) {
+        match &self.analysis {
+            Err(e) => (Value::Null, Value::Null, json!(e)),
+            Ok(a) => {
+                let t = &a.tessellation;
+                let tess = json!({
+                    "triangles": t.triangles,
+                    "fans": t.fans,
+                    "ear_clipped": t.ear_clipped,
+                    "dropped_too_few_vertices": t.dropped_too_few_vertices,
+                    "dropped_zero_area": t.dropped_zero_area,
+                    "dropped_slivers": t.dropped_slivers,
+                });
+                let normals = a.normals.as_ref().map_or(Value::Null, |n| {
+                    json!({
+                        "compared": n.compared,
+                        "mean_degrees": n.mean_degrees,
+                        "p99_degrees": n.p99_degrees,
+                        "max_degrees": n.max_degrees,
+                        "flipped": n.flipped,
+                    })
+                });
+                let c = &a.surface;
+                let surface = json!({
+                    "closed": c.closed,
+                    "pieces": c.closed.then_some(c.pieces),
+                    "inward_pieces": c.closed.then_some(c.inward_pieces),
+                    "volume": c.closed.then_some(c.volume),
+                });
+                let o = &a.orientation;
+                let orientation = json!({
+                    "pieces": o.pieces,
+                    "flipped_faces": o.flipped_faces,
+                    "inconsistent_pieces": o.inconsistent_pieces,
+                    "non_manifold_pieces": o.non_manifold_pieces,
+                    "normals_disagree": o.normals_disagree,
+                });
+                (
+                    json!(t.dropped_faces()),
+                    json!({
+                        "tessellation": tess,
+                        "normals_agreement": normals,
+                        "surface": surface,
+                        "orientation": orientation,
+                        "unreferenced_vertices": a.unreferenced_vertices,
+                    }),
+                    Value::Null,
+                )
+            }
+        }
+    }
+
+    /// The stable JSON interface (documented in the README).
+    pub fn to_json(&self) -> Value {
+        let elements: Vec<Value> = self
+            .header
+            .elements
+            .iter()
+            .map(|e| {
+                let props: Vec<Value> = e
+                    .properties
+                    .iter()
+                    .map(|p| match p.ty {
+                        PropertyType::Scalar(t) => json!({ "name": p.name, "type": t.name() }),
+                        PropertyType::List { count, item } => json!({
+                            "name": p.name, "type": "list",
+                            "count_type": count.name(), "item_type": item.name(),
+                        }),
+                    })
+                    .collect();
+                json!({ "name": e.name, "count": e.count, "properties": props })
+            })
+            .collect();
+        let warnings: Vec<Value> = self
+            .warnings
+            .iter()
+            .map(|w| {
+                json!({
+                    "message": w.kind.to_string(),
+                    "line": w.location.line,
+                    "offset": w.location.offset,
+                    "occurrences": w.occurrences,
+                    // The first places it happened (up to 10).
+                    "places": w.places.iter().map(|l| json!({
+                        "line": l.line,
+                        "offset": l.offset,
+                        "element": l.element,
+                        "row": l.row,
+                        "property": l.property,
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        let sizes: serde_json::Map<String, Value> = self
+            .mesh
+            .face_sizes
+            .iter()
+            .map(|(k, v)| (k.to_string(), json!(v)))
+            .collect();
+        let (degenerate, analysis, mesh_error) = self.analysis_json();
+        json!({
+            "file": self.name,
+            "format": self.header.format.keyword(),
+            "elements": elements,
+            "comments": self.header.comments,
+            "obj_info": self.header.obj_info,
+            "warnings": warnings,
+            "mesh": {
+                "kind": if self.mesh.is_points() { "points" } else { "mesh" },
+                "points": self.mesh.points(),
+                "non_finite_vertices": self.mesh.non_finite,
+                "vertices": self.mesh.vertices,
+                "faces": self.mesh.faces,
+                "triangles": self.mesh.triangles,
+                "strip_triangles": self.mesh.strip_triangles,
+                "face_sizes": sizes,
+                "bbox": self.bbox(),
+                "normals": self.mesh.normals,
+                "colors": self.mesh.colors,
+                "uvs": self.mesh.uvs,
+                "face_colors": self.mesh.face_colors,
+                "degenerate_faces": degenerate,
+                "analysis": analysis,
+                "mesh_error": mesh_error,
+            },
+        })
+    }
+
+    /// The readable report.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        let h = &self.header;
+        let _ = writeln!(s, "file:     {}", self.name);
+        let _ = writeln!(s, "format:   {} 1.0", h.format);
+        for c in &h.comments {
+            let _ = writeln!(s, "comment:  {c}");
+        }
+        for c in &h.obj_info {
+            let _ = writeln!(s, "obj_info: {c}");
+        }
+        let _ = writeln!(s, "elements:");
+        for e in &h.elements {
+            let _ = writeln!(s, "  {} {}", e.name, e.count);
+            for p in &e.properties {
+                let _ = match p.ty {
+                    PropertyType::Scalar(t) => writeln!(s, "    {t} {}", p.name),
+                    PropertyType::List { count, item } => {
+                        writeln!(s, "    list {count} {item} {}", p.name)
+                    }
+                };
+            }
+        }
+        let _ = writeln!(s, "warnings: {}", self.warnings.len());
+        let m = &self.mesh;
+        let _ = writeln!(s, "mesh:");
+        if m.is_points() {
+            let _ = writeln!(s, "  kind:       point cloud (no faces)");
+            let _ = writeln!(
+                s,
+                "  points:     {} ({} non-finite, skipped)",
+                m.points(),
+                m.non_finite
+            );
+        } else {
+            let _ = writeln!(s, "  vertices:   {}", m.vertices);
+            if m.non_finite > 0 {
+                let _ = writeln!(
+                    s,
+                    "  non-finite: {} vertices (skipped, with the faces that use them)",
+                    m.non_finite
+                );
+            }
+            let _ = writeln!(s, "  faces:      {}", m.faces);
+            let _ = writeln!(s, "  triangles:  {} (after fan splitting)", m.triangles);
+        }
+        if m.strip_triangles > 0 {
+            let _ = writeln!(s, "  strip triangles: {}", m.strip_triangles);
+        }
+        let sizes: Vec<String> = m
+            .face_sizes
+            .iter()
+            .map(|(k, v)| format!("{k}-gons: {v}"))
+            .collect();
+        if !sizes.is_empty() {
+            let _ = writeln!(s, "  face sizes: {}", sizes.join(", "));
+        }
+        match m.bbox {
+            Some((lo, hi)) => {
+                let _ = writeln!(s, "  bbox:       min {lo:?} max {hi:?}");
+            }
+            None => {
+                let _ = writeln!(s, "  bbox:       none");
+            }
+        }
+        let flag = |b: bool| if b { "yes" } else { "no" };
+        let _ = writeln!(
+            s,
+            "  normals: {}, colours: {}, uvs: {}, face colours: {}",
+            flag(m.normals),
+            flag(m.colors),
+            flag(m.uvs),
+            flag(m.face_colors)
+        );
+        match &self.analysis {
+            Err(e) => {
+                let _ = writeln!(s, "  mesh check: {e}");
+            }
+            // A cloud has no faces to tessellate and no surface to close.
+            Ok(_) if m.is_points() => {}
+            Ok(a) => {
+                let t = &a.tessellation;
+                let _ = writeln!(
+                    s,
+                    "  degenerate faces: {} ({} with fewer than 3 distinct vertices, {} with zero area)",
+                    t.dropped_faces(),
+                    t.dropped_too_few_vertices,
+                    t.dropped_zero_area
+                );
+                let _ = writeln!(
+                    s,
+                    "  tessellation: {} triangles ({} fans, {} ear-clipped polygons, {} slivers dropped)",
+                    t.triangles, t.fans, t.ear_clipped, t.dropped_slivers
+                );
+                let c = &a.surface;
+                let _ = if c.closed {
+                    writeln!(
+                        s,
+                        "  surface: closed, {} piece{}, {} facing inwards, volume {:.6}",
+                        c.pieces,
+                        if c.pieces == 1 { "" } else { "s" },
+                        c.inward_pieces,
+                        c.volume
+                    )
+                } else {
+                    writeln!(
+                        s,
+                        "  surface: not closed (some edge is not shared by exactly two faces running it opposite ways)"
+                    )
+                };
+                let o = &a.orientation;
+                let _ = writeln!(
+                    s,
+                    "  orientation: {} piece{}; orient auto flips {} faces; {} non-orientable, {} with non-manifold edges, {} whose normals point against the winding",
+                    o.pieces,
+                    if o.pieces == 1 { "" } else { "s" },
+                    o.flipped_faces,
+                    o.inconsistent_pieces,
+                    o.non_manifold_pieces,
+                    o.normals_disagree
+                );
+                if a.unreferenced_vertices > 0 {
+                    let _ = writeln!(
+                        s,
+                        "  unreferenced: {} vertices no face uses (left out of the framing)",
+                        a.unreferenced_vertices
+                    );
+                }
+                if let Some(n) = &a.normals {
+                    let _ = writeln!(
+                        s,
+                        "  file normals vs recomputed (area-weighted): mean {:.3} deg, p99 {:.3}, max {:.3}, {} flipped of {}",
+                        n.mean_degrees, n.p99_degrees, n.max_degrees, n.flipped, n.compared
+                    );
+                }
+            }
+        }
+        s
+    }
+}
