@@ -307,6 +307,36 @@ pub struct GpuMesh {
     points: Option<bool>,
 }
 
+/// A uniform buffer at `binding`, read by the `visibility` stages.
+pub(crate) fn uniform_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// A bind group layout of one uniform buffer at binding 0 (the meshes'
+/// globals, the overlays', a shadow face's matrix).
+pub(crate) fn uniform_layout(
+    device: &wgpu::Device,
+    label: &str,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &[uniform_entry(0, visibility)],
+    })
+}
+
 impl Pipelines {
     /// Compiles the shaders and pipelines for colour targets of `format`.
     /// `gamma_in_shader` applies the output gamma in the fragment shader (for
@@ -317,19 +347,7 @@ impl Pipelines {
         format: wgpu::TextureFormat,
         gamma_in_shader: bool,
     ) -> Pipelines {
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("globals"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            }],
-        });
+        let layout = crate::uniform_layout(device, "globals", wgpu::ShaderStages::VERTEX_FRAGMENT);
         let shadows = shadow::ShadowPipelines::new(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("meshlight"),
