@@ -62,7 +62,8 @@ pub(crate) fn guarded(subject: &str, f: impl FnOnce() -> anyhow::Result<()>) -> 
                 .and_then(|mut s| s.take())
                 .unwrap_or_else(|| "unknown cause".to_owned());
             bail!(
-                "{subject}: internal error (a bug in meshlight; please report it with the file): {what}"
+                "{subject}: {}",
+                meshlight_pipeline::PipelineError::Internal(what)
             )
         }
     }

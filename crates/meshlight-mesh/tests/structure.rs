@@ -13,21 +13,7 @@ use meshlight_mesh::{
 };
 use proptest::prelude::*;
 
-/// The unit cube as six quads, wound outwards (a closed core).
-fn cube() -> (Vec<Vec3>, Vec<Vec<u32>>) {
-    let p = (0..8)
-        .map(|i| Vec3::new((i >> 2 & 1) as f32, (i >> 1 & 1) as f32, (i & 1) as f32))
-        .collect();
-    let f = vec![
-        vec![1, 3, 2, 0],
-        vec![6, 7, 5, 4],
-        vec![4, 5, 1, 0],
-        vec![3, 7, 6, 2],
-        vec![2, 6, 4, 0],
-        vec![5, 7, 3, 1],
-    ];
-    (p, f)
-}
+use meshlight_testkit::unit_cube as cube;
 
 /// A coordinate: ordinary, huge, tiny or zero.
 fn coordinate() -> impl Strategy<Value = f32> {

@@ -41,8 +41,8 @@ pub enum PipelineError {
         /// How many bytes may still be allocated.
         have: u64,
     },
-    /// A panic inside meshlight (a bug: no input may cause one), caught
-    /// by [`catch_panic`] so that a front end reports it as an error.
+    /// A panic inside meshlight (a bug: no input may cause one), caught by
+    /// a front end (with [`panic_message`]) and reported as an error.
     #[error("internal error (a bug in meshlight; please report it with the file): {0}")]
     Internal(String),
     /// Writing an output file failed.
@@ -92,18 +92,6 @@ pub enum WriteError {
     /// The JPEG encoder failed.
     #[error(transparent)]
     Jpeg(#[from] jpeg_encoder::EncodingError),
-}
-
-/// Runs `f`, returning a panic inside it (on this thread or on the pool's
-/// threads it waits for) as [`PipelineError::Internal`] with the panic's
-/// message: a front end's worker (the viewer's load, a batch's file) then
-/// reports a bug as that file's error instead of dying without an answer.
-///
-/// # Errors
-/// `f`'s own, or `Internal` when it panicked.
-pub fn catch_panic<T>(f: impl FnOnce() -> Result<T, PipelineError>) -> Result<T, PipelineError> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
-        .unwrap_or_else(|p| Err(PipelineError::Internal(panic_message(p.as_ref()))))
 }
 
 /// A caught panic's message (its `&str` or `String` payload).

@@ -46,7 +46,7 @@ mod timings;
 pub use convert::{
     Analysis, MeshArgs, MeshReport, NormalsAgreement, NormalsChoice, analyse, convert,
 };
-pub use error::{PipelineError, WriteError, catch_panic, panic_message};
+pub use error::{PipelineError, WriteError, panic_message};
 pub use frame::{
     camera, check_memory, density_point_size, effective, frame_path, frame_settings, point_size,
     raster_mesh, raster_points, render_frame, render_with, settings_for, world_frame,

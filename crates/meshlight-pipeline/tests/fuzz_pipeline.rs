@@ -57,17 +57,9 @@ fn structured(rng: &mut Rng) -> Vec<u8> {
     let mut v: Vec<[f32; 3]> = Vec::new();
     let mut f: Vec<Vec<u32>> = Vec::new();
     if rng.below(2) == 0 {
-        for i in 0..8u32 {
-            v.push([(i >> 2 & 1) as f32, (i >> 1 & 1) as f32, (i & 1) as f32]);
-        }
-        f.extend([
-            vec![1, 3, 2, 0],
-            vec![6, 7, 5, 4],
-            vec![4, 5, 1, 0],
-            vec![3, 7, 6, 2],
-            vec![2, 6, 4, 0],
-            vec![5, 7, 3, 1],
-        ]);
+        let (p, faces) = meshlight_testkit::unit_cube();
+        v.extend(p.iter().map(|p| p.to_array()));
+        f.extend(faces);
     }
     let odd = [
         f32::NAN,

@@ -98,6 +98,24 @@ pub fn torus(nu: u32, nv: u32, minor: f32) -> Torus {
     }
 }
 
+/// The unit cube `[0, 1]^3` as six quads wound outwards (a closed
+/// surface): vertex `i` at `(i >> 2 & 1, i >> 1 & 1, i & 1)`.
+#[must_use]
+pub fn unit_cube() -> (Vec<Vec3>, Vec<Vec<u32>>) {
+    let p = (0..8)
+        .map(|i: u32| Vec3::new((i >> 2 & 1) as f32, (i >> 1 & 1) as f32, (i & 1) as f32))
+        .collect();
+    let f = vec![
+        vec![1, 3, 2, 0],
+        vec![6, 7, 5, 4],
+        vec![4, 5, 1, 0],
+        vec![3, 7, 6, 2],
+        vec![2, 6, 4, 0],
+        vec![5, 7, 3, 1],
+    ];
+    (p, f)
+}
+
 /// `n` points spread evenly over the unit sphere (a Fibonacci lattice);
 /// each point is its own exact normal.
 #[must_use]
