@@ -30,7 +30,7 @@ pub(crate) struct Args {
     /// Start with the side panel hidden (L shows it): the 3-D view fills the window.
     #[arg(long)]
     pub(crate) no_panel: bool,
-    /// The flags `view` takes too.
+    /// The flags `render` takes too.
     #[command(flatten)]
     pub(crate) shared: Shared,
 }

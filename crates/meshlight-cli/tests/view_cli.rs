@@ -241,17 +241,21 @@ fn spawn_view(x: &Xvfb, dir: &std::path::Path, runtime: &std::path::Path, args: 
         .expect("run meshlight view")
 }
 
-/// The centre of a panel control, in window pixels, as the window itself
-/// reports it (`MESHLIGHT_LAYOUT_FILE`: `name x y width height` lines), and
-/// its width: the test finds the control wherever the panel's rows put it.
-fn control(dir: &std::path::Path, name: &str) -> (f32, f32, f32) {
+/// The centre of a panel control, in window pixels, and its width, as the
+/// window itself reports it (`MESHLIGHT_LAYOUT_FILE`: `role<TAB>label<TAB>x
+/// y width height` lines from egui's accessibility tree): the test finds the
+/// control by its role and the words it shows, wherever the panel's rows put
+/// it.
+fn control(dir: &std::path::Path, role: &str, label: &str) -> (f32, f32, f32) {
     let mut found = None;
-    wait_for(&format!("the panel's {name}"), || {
+    wait_for(&format!("the panel's {role} {label:?}"), || {
         let text = std::fs::read_to_string(dir.join("layout.txt")).unwrap_or_default();
         found = text.lines().find_map(|l| {
-            let w: Vec<&str> = l.split_whitespace().collect();
-            let n = |k: usize| w[k].parse::<f32>().unwrap();
-            (w.len() == 5 && w[0] == name).then(|| (n(1) + n(3) / 2.0, n(2) + n(4) / 2.0, n(3)))
+            let mut cols = l.split('\t');
+            let (r, n, rect) = (cols.next()?, cols.next()?, cols.next()?);
+            let v: Vec<f32> = rect.split(' ').filter_map(|x| x.parse().ok()).collect();
+            (r == role && n == label && v.len() == 4)
+                .then(|| (v[0] + v[2] / 2.0, v[1] + v[3] / 2.0, v[2]))
         });
         found.is_some()
     });
@@ -453,7 +457,7 @@ fn real_input_orbits_switches_shading_and_adds_a_spotlight() {
     // every corner gets its own vertex, and the buffers are swapped (the
     // title counts the vertices).
     assert!(xdo(&x, &["getwindowname", &window]).contains(" 36013 vertices"));
-    let (sx, sy, sw) = control(dir.path(), "crease");
+    let (sx, sy, sw) = control(dir.path(), "Slider", "crease °");
     // egui sees the hover, the press and each move in frames of their own.
     let pause = || std::thread::sleep(std::time::Duration::from_millis(250));
     // Pressed on the rail near its left end (the rect is the rail, then the

@@ -84,22 +84,16 @@ struct App {
 const NOTICE: Duration = Duration::from_secs(3);
 
 impl App {
-    /// For tests: each noted control's rectangle in window pixels, a line
-    /// `name x y width height`, written (atomically) when it changes.
-    fn write_layout(&mut self, ctx: &egui::Context, ppp: f32) {
-        let Some((path, last)) = &mut self.layout_file else {
+    /// For tests: every labelled widget's rectangle in window pixels, as
+    /// egui's own accessibility tree describes it (so a test finds any
+    /// control by the words it shows, wherever the panel's rows put it): a
+    /// line `role<TAB>label<TAB>x y width height`, written (atomically)
+    /// when the layout changes.
+    fn write_layout(&mut self, update: Option<&egui::accesskit::TreeUpdate>, ppp: f32) {
+        let (Some((path, last)), Some(update)) = (&mut self.layout_file, update) else {
             return;
         };
-        let layout = ctx.data(|d| d.get_temp::<panel::Layout>(panel::layout_id()));
-        let text: String = layout
-            .map(|l| l.0)
-            .unwrap_or_default()
-            .iter()
-            .map(|(name, r)| {
-                let (x, y) = (r.min.x * ppp, r.min.y * ppp);
-                format!("{name} {x} {y} {} {}\n", r.width() * ppp, r.height() * ppp)
-            })
-            .collect();
+        let text = layout_lines(update, ppp);
         if text != *last {
             let _ = meshlight_pipeline::write_encoded(text.as_bytes(), path);
             *last = text;
@@ -257,7 +251,7 @@ impl App {
         v.scene_path = st.scene_path;
         v.mesh_path = st.mesh_path;
         let ppp = out.pixels_per_point;
-        self.write_layout(&ctx, ppp);
+        self.write_layout(out.platform_output.accesskit_update.as_ref(), ppp);
         let (ww, wh) = self.window_size();
         let v = &mut self.viewer;
         if let Some(r) = central {
@@ -531,6 +525,10 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
             let ctx = egui::Context::default();
             // No animations: frames are deterministic (and tests repeatable).
             ctx.all_styles_mut(|s| s.animation_time = 0.0);
+            if std::env::var_os("MESHLIGHT_LAYOUT_FILE").is_some() {
+                // The layout a test reads comes from the accessibility tree.
+                ctx.enable_accesskit();
+            }
             ctx
         },
         clock: Instant::now(),
@@ -563,4 +561,39 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
         load_ms,
         normals_ms,
     })
+}
+
+/// The lines of [`App::write_layout`]: each node of the tree with bounds and
+/// a name: its label, a text's words, or the name of the node it is
+/// labelled by (a slider is named by its text). Sorted, so that an unchanged
+/// layout writes nothing.
+fn layout_lines(update: &egui::accesskit::TreeUpdate, ppp: f32) -> String {
+    use egui::accesskit::{Node, Role};
+    fn own(n: &Node) -> Option<&str> {
+        n.label().or(if n.role() == Role::Label {
+            n.value()
+        } else {
+            None
+        })
+    }
+    let names: std::collections::HashMap<_, _> = update
+        .nodes
+        .iter()
+        .filter_map(|(id, n)| own(n).map(|l| (*id, l)))
+        .collect();
+    let mut lines: Vec<String> = update
+        .nodes
+        .iter()
+        .filter_map(|(_, n)| {
+            let name =
+                own(n).or_else(|| n.labelled_by().iter().find_map(|t| names.get(t).copied()))?;
+            let r = n.bounds()?;
+            let name = name.replace(['\t', '\n'], " ");
+            let (x, y) = (r.x0 as f32 * ppp, r.y0 as f32 * ppp);
+            let (w, h) = (r.width() as f32 * ppp, r.height() as f32 * ppp);
+            Some(format!("{:?}\t{name}\t{x} {y} {w} {h}\n", n.role()))
+        })
+        .collect();
+    lines.sort();
+    lines.concat()
 }

@@ -308,10 +308,7 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                             ui.radio_value(&mut n.weighting, WeightingKind::Uniform, "uniform");
                         });
                         ui.horizontal(|ui| {
-                            let r = ui.add(
-                                egui::Slider::new(&mut n.crease, 0.0..=180.0).text("crease °"),
-                            );
-                            note(ui, "crease", r.rect);
+                            ui.add(egui::Slider::new(&mut n.crease, 0.0..=180.0).text("crease °"));
                             if info.normals_busy {
                                 ui.spinner();
                             }
@@ -540,25 +537,4 @@ fn inspector(ui: &mut egui::Ui, info: &PanelInfo<'_>, act: &mut Actions) {
     if ui.button("clear").clicked() {
         act.clear_inspector = true;
     }
-}
-
-/// Where each noted control was drawn this frame, by name, in points
-/// (kept in egui's memory for the frame; see [`note`]).
-#[derive(Clone, Default)]
-pub(crate) struct Layout(pub(crate) std::collections::BTreeMap<String, egui::Rect>);
-
-/// The id the [`Layout`] is kept under in egui's memory.
-pub(crate) fn layout_id() -> egui::Id {
-    egui::Id::unique("meshlight.layout")
-}
-
-/// Notes where a control was drawn, so that a test can find it by name
-/// through the window's own layout (`MESHLIGHT_LAYOUT_FILE`) instead of a
-/// fixed pixel that any new panel row would move.
-fn note(ui: &egui::Ui, name: &str, rect: egui::Rect) {
-    ui.ctx().data_mut(|d| {
-        d.get_temp_mut_or_default::<Layout>(layout_id())
-            .0
-            .insert(name.to_owned(), rect);
-    });
 }
