@@ -875,16 +875,20 @@ fn reverse_edges(knn: &[u32], k: usize) -> (Vec<u32>, Vec<u32>) {
 mod tests {
     use super::*;
 
-    /// Points spread through a unit cube (a fixed xorshift), some sharing
-    /// cells and positions.
-    fn scattered(n: usize) -> Vec<Vec3> {
-        let mut x = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
+    /// Uniform numbers in [0, 1) from a fixed xorshift seeded by `x`.
+    fn uniform(mut x: u64) -> impl FnMut() -> f32 {
+        move || {
             x ^= x << 13;
             x ^= x >> 7;
             x ^= x << 17;
             (x >> 40) as f32 / (1u64 << 24) as f32
-        };
+        }
+    }
+
+    /// Points spread through a unit cube (a fixed xorshift), some sharing
+    /// cells and positions.
+    fn scattered(n: usize) -> Vec<Vec3> {
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         let mut p: Vec<Vec3> = (0..n).map(|_| Vec3::new(next(), next(), next())).collect();
         p[n - 1] = p[0];
         p
@@ -960,6 +964,27 @@ mod tests {
         assert!(smallest_eigenvector([0.0; 6]).is_none());
     }
 
+    /// The grid's neighbours of every point in the points' numbering.
+    fn knn_of(pts: &[Vec3], k: usize, radius: Option<f32>) -> (Grid, Vec<u32>) {
+        let grid = Grid::new(pts, k);
+        let sorted: Vec<Vec3> = grid.order.iter().map(|&i| pts[i as usize]).collect();
+        let in_grid = grid.knn_sorted(&sorted, k, radius);
+        let mut got = vec![u32::MAX; pts.len() * k];
+        for (at, &i) in grid.order.iter().enumerate() {
+            for (s, &j) in got[i as usize * k..][..k]
+                .iter_mut()
+                .zip(&in_grid[at * k..][..k])
+            {
+                *s = if j == u32::MAX {
+                    j
+                } else {
+                    grid.order[j as usize]
+                };
+            }
+        }
+        (grid, got)
+    }
+
     #[test]
     fn knn_matches_brute_force() {
         // A noisy grid with duplicates and an outlier.
@@ -975,23 +1000,7 @@ mod tests {
         pts.push(Vec3::new(40.0, 40.0, 40.0));
         let outlier = pts.len() - 1;
         for k in [3, 8, 16] {
-            let grid = Grid::new(&pts, k);
-            let sorted: Vec<Vec3> = grid.order.iter().map(|&i| pts[i as usize]).collect();
-            let in_grid = grid.knn_sorted(&sorted, k, None);
-            // Back to the points' numbering.
-            let mut got = vec![u32::MAX; pts.len() * k];
-            for (at, &i) in grid.order.iter().enumerate() {
-                for (s, &j) in got[i as usize * k..][..k]
-                    .iter_mut()
-                    .zip(&in_grid[at * k..][..k])
-                {
-                    *s = if j == u32::MAX {
-                        j
-                    } else {
-                        grid.order[j as usize]
-                    };
-                }
-            }
+            let (_, got) = knn_of(&pts, k, None);
             assert!(got[outlier * k..].iter().all(|&j| j == u32::MAX));
             for i in 0..outlier {
                 let mut all: Vec<(f32, u32)> = (0..outlier as u32)
@@ -1006,6 +1015,58 @@ mod tests {
                     .map(|&j| pts[j as usize].distance_squared(pts[i]))
                     .collect();
                 assert_eq!(ours, want, "point {i}, k {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn knn_matches_brute_force_where_the_density_is_uneven() {
+        // A dense patch (2,500 points in a 0.25 square) beside a sparse one
+        // (400 in a 2 x 2 square), both in z = 0 with a little relief: the
+        // grid's cells suit the dense patch, so a sparse point's k nearest
+        // lie several rings of cells out. Each must still be the exact k
+        // nearest (distances compared, as ties may fall either way), with
+        // and without a radius. A search that stops a ring early is caught
+        // here; one that stops a ring late only costs time.
+        let mut next = uniform(0x2545_f491_4f6c_dd1d);
+        let mut pts: Vec<Vec3> = (0..2500)
+            .map(|_| Vec3::new(next() * 0.25, next() * 0.25, next() * 0.01))
+            .collect();
+        pts.extend((0..400).map(|_| Vec3::new(0.3 + next() * 2.0, next() * 2.0, next() * 0.01)));
+        let k = 12;
+        for radius in [None, Some(0.4f32)] {
+            let (grid, got) = knn_of(&pts, k, radius);
+            let limit = radius.map_or(f32::INFINITY, |r| r * r);
+            // How far out the search had to go: the points checked whose
+            // k-th neighbour lies past 2 and past 4 cells.
+            let (mut past2, mut past4) = (0, 0);
+            for i in 0..pts.len() {
+                let mut all: Vec<f32> = (0..pts.len())
+                    .filter(|&j| j != i)
+                    .map(|j| pts[j].distance_squared(pts[i]))
+                    .filter(|&d| d <= limit)
+                    .collect();
+                all.sort_unstable_by(f32::total_cmp);
+                all.truncate(k);
+                let far = all.last().map_or(0.0, |d| d.sqrt() / grid.cell);
+                // Beyond the last ring searched nothing is promised.
+                if far > (MAX_RING - 1) as f32 {
+                    continue;
+                }
+                past2 += usize::from(far > 2.0);
+                past4 += usize::from(far > 4.0);
+                let ours: Vec<f32> = got[i * k..(i + 1) * k]
+                    .iter()
+                    .take_while(|&&j| j != u32::MAX)
+                    .map(|&j| pts[j as usize].distance_squared(pts[i]))
+                    .collect();
+                assert_eq!(ours, all, "point {i}, radius {radius:?}");
+            }
+            if radius.is_none() {
+                assert!(
+                    past2 >= 150 && past4 >= 100,
+                    "{past2} {past4}: not uneven enough"
+                );
             }
         }
     }

@@ -9,15 +9,18 @@
 //! 0.01 sin(97u + 53v), whose curvature radius is about 0.003: the exact
 //! normal turns by a radian over 0.003 units, so no estimate from a
 //! neighbourhood of points can follow it at any density a file holds (at 1M
-//! points, 16 neighbours span 0.009). `genmesh_cloud_agreement` prints the
-//! share there without asserting it.
+//! points, 16 neighbours span 0.009). The agreement with genmesh's clouds
+//! is checked on its `--smooth` ones, which leave the ripple out.
 
 use std::process::Command;
 
 use glam::Vec3;
 use meshlight_mesh::{EstimateOptions, estimate_normals};
 
-fn cloud(points: &str, noise: &str) -> (Vec<Vec3>, Vec<Vec3>) {
+/// A cloud of `genmesh.py cloud` (an independent generator: numpy's
+/// sampling of the same bumpy torus) with its exact normals; `smooth`
+/// leaves out the ripple that no estimator can follow.
+fn cloud(points: &str, noise: &str, smooth: bool) -> (Vec<Vec3>, Vec<Vec3>) {
     let genmesh = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../../shared/bench/genmesh.py"
@@ -39,8 +42,9 @@ fn cloud(points: &str, noise: &str) -> (Vec<Vec3>, Vec<Vec3>) {
             noise,
             "--seed",
             "7",
-            "--out",
         ])
+        .args(smooth.then_some("--smooth"))
+        .arg("--out")
         .arg(&out)
         .stdout(std::process::Stdio::null())
         .status()
@@ -137,22 +141,18 @@ fn estimates_match_the_exact_normals_of_a_smooth_closed_surface() {
 }
 
 #[test]
-fn genmesh_cloud_agreement() {
-    // Printed, not asserted (see the top of this file).
+fn genmesh_smooth_clouds_agree_with_their_exact_normals() {
+    // genmesh.py's smooth torus (no ripple) with its own exact normals, at
+    // 100K points: as on the torus above, 98% within 10 degrees, sign
+    // included.
     for noise in ["0", "0.002"] {
-        let (points, exact) = cloud("100K", noise);
+        let (points, exact) = cloud("100K", noise, true);
         let est = estimate_normals(&points, &EstimateOptions::default());
-        let axis = est
-            .normals
-            .iter()
-            .zip(&exact)
-            .filter(|(a, b)| a.dot(**b).abs() >= 10f32.to_radians().cos())
-            .count() as f64
-            / exact.len() as f64;
-        eprintln!(
-            "genmesh cloud 100K noise {noise}: {:.1}% within 10 degrees with sign, {:.1}% as an axis",
-            100.0 * share_within(&est.normals, &exact, 10.0),
-            100.0 * axis
+        let share = share_within(&est.normals, &exact, 10.0);
+        assert!(
+            share >= 0.98,
+            "genmesh smooth cloud, noise {noise}: {:.1}% within 10 degrees",
+            share * 100.0
         );
     }
 }
@@ -179,7 +179,7 @@ fn a_viewpoint_decides_the_sign() {
 
 #[test]
 fn the_same_normals_for_any_thread_count() {
-    let (points, _) = cloud("30K", "0.002");
+    let (points, _) = cloud("30K", "0.002", false);
     let run = |threads| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -189,4 +189,114 @@ fn the_same_normals_for_any_thread_count() {
     };
     let one = run(1);
     assert_eq!(one, run(3));
+}
+
+/// A fixed xorshift: uniform in [0, 1), the same every run.
+fn uniform(seed: u64) -> impl FnMut() -> f32 {
+    let mut s = seed;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// A square grid of `n` x `n` points `spacing` apart in the plane y = 0.
+fn xz_grid(n: usize, spacing: f32) -> Vec<Vec3> {
+    (0..n * n)
+        .map(|i| Vec3::new((i % n) as f32 * spacing, 0.0, (i / n) as f32 * spacing))
+        .collect()
+}
+
+#[test]
+fn a_radius_just_under_the_spacing_finds_no_neighbour_and_just_over_finds_four() {
+    // Points 0.5 apart: the nearest are at 0.5 (squared 0.25), the next at
+    // 0.707. Within 0.49 there is nothing, so every point falls back to +z;
+    // within 0.51 each has its 2 to 4 grid neighbours, which span the plane
+    // y = 0: every normal is +-y. (A radius compared with the squared
+    // distance unsquared, 0.25 < 0.49, would find them both times.)
+    let points = xz_grid(20, 0.5);
+    let with = |r: f32| {
+        estimate_normals(
+            &points,
+            &EstimateOptions {
+                radius: Some(r),
+                ..EstimateOptions::default()
+            },
+        )
+    };
+    let under = with(0.49);
+    assert_eq!(under.fallbacks, points.len());
+    // The fallback is +z, turned to -z for the points the global sign
+    // turns away from the centroid.
+    assert!(under.normals.iter().all(|n| n.z.abs() == 1.0));
+    let over = with(0.51);
+    assert_eq!(over.fallbacks, 0);
+    assert!(
+        over.normals.iter().all(|n| n.y.abs() > 0.9999),
+        "{:?}",
+        over.normals.iter().find(|n| n.y.abs() <= 0.9999)
+    );
+    // Far past it (16 neighbours within 1.5 world units, the 4 x 4 block
+    // around a point reaching 1.06): the same plane.
+    let wide = with(1.5);
+    assert_eq!(wide.fallbacks, 0);
+    assert!(wide.normals.iter().all(|n| n.y.abs() > 0.9999));
+}
+
+/// `n` points spread uniformly over the surface of the cube [-1, 1]^3,
+/// moved along the normal by up to +-`noise`, and each one's exact outward
+/// normal (its face's).
+fn cube_cloud(n: usize, noise: f32) -> (Vec<Vec3>, Vec<Vec3>) {
+    let mut next = uniform(0x2545_f491_4f6c_dd1d);
+    (0..n)
+        .map(|i| {
+            let face = i % 6;
+            let (a, b) = (next() * 2.0 - 1.0, next() * 2.0 - 1.0);
+            let s = if face < 3 { 1.0 } else { -1.0 };
+            let h = s + (next() * 2.0 - 1.0) * noise;
+            match face % 3 {
+                0 => (Vec3::new(h, a, b), Vec3::X * s),
+                1 => (Vec3::new(a, h, b), Vec3::Y * s),
+                _ => (Vec3::new(a, b, h), Vec3::Z * s),
+            }
+        })
+        .unzip()
+}
+
+#[test]
+fn a_cube_surface_cloud_gets_outward_normals() {
+    // Flat faces meeting at 90 degrees. With noise, the principal axes'
+    // raw signs vary from point to point, so the spanning tree must weigh an
+    // edge by 1 - |n_i . n_j|: a sign flip (n . n = -1) costs nothing, and
+    // the propagation runs along each face before it crosses an edge.
+    // Measured at 60,000 points: none inwards without noise or with noise
+    // +-0.007 (a third of the spacing); with the weight's abs dropped, the
+    // noisy cloud gets 3,374 inwards.
+    for noise in [0.0, 0.007] {
+        let (points, exact) = cube_cloud(60_000, noise);
+        let est = estimate_normals(&points, &EstimateOptions::default());
+        let inward = est
+            .normals
+            .iter()
+            .zip(&exact)
+            .filter(|(a, b)| a.dot(**b) <= 0.0)
+            .count();
+        assert!(
+            inward * 100 <= points.len(),
+            "noise {noise}: {inward} of {} normals face inwards",
+            points.len()
+        );
+        // Away from the edges the plane is exact: a neighbourhood of 16
+        // reaches about 0.045 here, so a band of that width beside each of
+        // the 12 edges (about 9% of the area) mixes two faces. Measured:
+        // 94.4% and 93.5% within 10 degrees.
+        let within = share_within(&est.normals, &exact, 10.0);
+        assert!(
+            within >= 0.90,
+            "noise {noise}: {:.1}% within 10 degrees",
+            within * 100.0
+        );
+    }
 }

@@ -624,3 +624,50 @@ fn the_full_plan_in_ranges_of_faces_agrees_with_the_search() {
         assert!(!plan.closure.closed, "the strip has a border");
     }
 }
+
+#[test]
+fn an_open_grid_with_most_faces_flipped_comes_out_wound_with_its_normals() {
+    // A 40 x 40 grid, counter-clockwise seen from +z, with +z normals at
+    // every vertex, and 70% of its faces flipped at random: a winding
+    // inconsistent at most edges, so the full plan (union-find with parity)
+    // runs. An open piece has no volume to decide by; the file's normals
+    // vote, each face's vote counted with its parity. Every face must come
+    // out wound with the normals (its geometric normal +z), and the report
+    // must say the normals agree.
+    let (p, cw) = grid(40);
+    let mut t = cw.clone();
+    let nf = t.len() / 3;
+    for f in 0..nf {
+        // Clockwise as built: flip the 30% to make the rest the 70%.
+        let mut s = f as u64 * 0x9e37_79b9 + 1;
+        if pick(&mut s) % 10 < 3 {
+            flip(&mut t, f);
+        }
+    }
+    let ccw_before = (0..nf)
+        .filter(|&f| meshlight_mesh::face_normal(&p, &t[3 * f..3 * f + 3]).z > 0.0)
+        .count();
+    assert!(
+        (nf * 6 / 10..nf * 8 / 10).contains(&(nf - ccw_before)),
+        "{} of {nf} faces wound against +z",
+        nf - ccw_before
+    );
+    let up = vec![Vec3::Z; p.len()];
+    let plan = plan_orientation(&p, FaceList::triangles(&t), Some(&up));
+    assert_eq!(plan.report.normals_disagree, 0);
+    assert_eq!(plan.report.inconsistent_pieces, 0);
+    assert_eq!(plan.report.flipped_faces, nf - ccw_before);
+    plan.apply(None, &mut t);
+    for f in 0..nf {
+        let n = meshlight_mesh::face_normal(&p, &t[3 * f..3 * f + 3]);
+        assert!(n.z > 0.0, "face {f} is wound against its normals: {n}");
+    }
+    // The same grid with -z normals: every face wound towards -z.
+    let down = vec![-Vec3::Z; p.len()];
+    let mut t2 = t.clone();
+    let plan = plan_orientation(&p, FaceList::triangles(&t2), Some(&down));
+    assert_eq!(plan.report.normals_disagree, 0);
+    assert_eq!(plan.report.flipped_faces, nf);
+    plan.apply(None, &mut t2);
+    assert!((0..nf).all(|f| meshlight_mesh::face_normal(&p, &t2[3 * f..3 * f + 3]).z < 0.0));
+}
