@@ -175,3 +175,110 @@ fn the_up_flag_turns_the_view_and_bad_axes_are_usage_errors() {
     let text = String::from_utf8_lossy(&r.stdout);
     assert!(text.contains("up = [-1.0, 0.0, 0.0]"), "{text}");
 }
+
+/// An arrow along `axis` as PLY: a blue shaft (a box from 0 to 2 along it,
+/// 0.2 wide), a red head (a box from 2 to 3, 0.8 wide), and on the head's
+/// top (the end at 3, facing along `axis`) a green cap.
+fn arrow_ply(axis: glam::Vec3) -> String {
+    let u = axis.any_orthonormal_vector();
+    let v = axis.cross(u);
+    let mut verts = String::new();
+    let mut faces = String::new();
+    let corner = |a: f32, half: f32, c: usize| {
+        let su = if c & 2 == 0 { -half } else { half };
+        let sv = if c & 4 == 0 { -half } else { half };
+        axis * a + u * su + v * sv
+    };
+    for (k, (a0, a1, half, rgb)) in [(0.0, 2.0, 0.1, "0 0 255"), (2.0, 3.0, 0.4, "255 0 0")]
+        .into_iter()
+        .enumerate()
+    {
+        for c in 0..8 {
+            let p = corner(if c & 1 == 0 { a0 } else { a1 }, half, c);
+            let _ = writeln!(verts, "{} {} {} {rgb}", p.x, p.y, p.z);
+        }
+        let b = 8 * k;
+        for q in [
+            [0, 2, 6, 4],
+            [1, 5, 7, 3],
+            [0, 1, 3, 2],
+            [4, 6, 7, 5],
+            [0, 4, 5, 1],
+            [2, 3, 7, 6],
+        ] {
+            let _ = writeln!(
+                faces,
+                "4 {} {} {} {}",
+                b + q[0],
+                b + q[1],
+                b + q[2],
+                b + q[3]
+            );
+        }
+    }
+    // The cap: the head's top corners again, a hair above it, in green.
+    for c in [1, 5, 7, 3] {
+        let p = corner(3.001, 0.4, c);
+        let _ = writeln!(verts, "{} {} {} 0 255 0", p.x, p.y, p.z);
+    }
+    faces.push_str("4 16 17 18 19\n");
+    format!(
+        "ply\nformat ascii 1.0\nelement vertex 20\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nelement face 13\nproperty list uchar int vertex_indices\nend_header\n{verts}{faces}"
+    )
+}
+
+#[test]
+fn an_arrow_along_each_up_axis_renders_with_its_head_at_the_top() {
+    // For each of the six axes, an arrow pointing along it, rendered with
+    // `--up` that axis, from 50 degrees above the horizon: its red head must
+    // be straight above its blue shaft in the picture, and the green cap on
+    // its top must show (the eye is above, on the up side, not below).
+    let dir = tempfile::tempdir().unwrap();
+    for (name, axis) in [
+        ("+x", glam::Vec3::X),
+        ("-x", glam::Vec3::NEG_X),
+        ("+y", glam::Vec3::Y),
+        ("-y", glam::Vec3::NEG_Y),
+        ("+z", glam::Vec3::Z),
+        ("-z", glam::Vec3::NEG_Z),
+    ] {
+        let input = dir.path().join("arrow.ply");
+        std::fs::write(&input, arrow_ply(axis)).unwrap();
+        let rgb = render(
+            dir.path(),
+            &input,
+            "arrow",
+            &["--up", name, "--elevation", "50"],
+        );
+        // The mean pixel position of the head's, the shaft's and the cap's
+        // pixels.
+        let (mut head, mut shaft, mut cap) = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0);
+        for (i, px) in rgb.chunks_exact(3).enumerate() {
+            let (x, y) = ((i % 120) as f64, (i / 120) as f64);
+            let [r, g, b] = [px[0], px[1], px[2]].map(i32::from);
+            let sum = if r > b + 60 && r > g + 60 {
+                &mut head
+            } else if b > r + 60 && b > g + 60 {
+                &mut shaft
+            } else {
+                cap += usize::from(g > r + 60 && g > b + 60);
+                continue;
+            };
+            *sum = (sum.0 + x, sum.1 + y, sum.2 + 1.0);
+        }
+        assert!(
+            head.2 > 20.0 && shaft.2 > 20.0,
+            "{name}: {head:?} {shaft:?}"
+        );
+        let (hx, hy) = (head.0 / head.2, head.1 / head.2);
+        let (sx, sy) = (shaft.0 / shaft.2, shaft.1 / shaft.2);
+        assert!(
+            sy - hy > 10.0 && (hx - sx).abs() < 5.0,
+            "--up {name}: the head at ({hx:.1}, {hy:.1}), the shaft at ({sx:.1}, {sy:.1})"
+        );
+        assert!(
+            cap > 20,
+            "--up {name}: the cap shows {cap} pixels: the eye is not above"
+        );
+    }
+}

@@ -233,6 +233,42 @@ fn apply_gamma(c: Vec3, inv_gamma: f32) -> Vec3 {
 pub const MAX_SAMPLE_SIDE: u32 = 16384;
 
 impl RenderSettings {
+    /// Settings for a `width` x `height` image through `camera` with
+    /// everything else plain, for a caller to change what it needs: the
+    /// identity model, no lights, the default material, vertex colours on,
+    /// Phong shading with the Phong specular model, a black background,
+    /// two-sided lighting, no culling, one sample, gamma 1, no shadows and
+    /// no ground.
+    ///
+    /// ```
+    /// use meshlight_raster::RenderSettings;
+    /// use meshlight_shading::{Camera, Projection};
+    /// let camera = Camera::framing(glam::Vec3::ZERO, 1.0, Projection::Orthographic { height: 2.0 }, 0.0, 0.0, 1.0);
+    /// let s = RenderSettings { gamma: 2.2, ..RenderSettings::plain(64, 64, camera) };
+    /// assert!(s.lights.is_empty() && s.samples == 1);
+    /// ```
+    #[must_use]
+    pub fn plain(width: u32, height: u32, camera: Camera) -> RenderSettings {
+        RenderSettings {
+            width,
+            height,
+            model: Mat4::IDENTITY,
+            camera,
+            lights: Vec::new(),
+            material: Material::default(),
+            vertex_colors: true,
+            shading: ShadingMode::Phong,
+            specular: SpecularModel::Phong,
+            background: Vec3::ZERO,
+            two_sided: true,
+            cull: false,
+            samples: 1,
+            gamma: 1.0,
+            shadows: None,
+            ground: None,
+        }
+    }
+
     /// The matrix that takes object-space normals to world space: the inverse
     /// transpose of the model's linear part (identity when that is singular).
     #[must_use]

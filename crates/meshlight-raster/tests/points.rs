@@ -2,10 +2,8 @@
 //! cloud lit like the sphere, depth order, determinism.
 
 use glam::{Mat4, Vec3};
-use meshlight_raster::{
-    Image, PointSize, RasterPoints, RenderSettings, ShadingMode, render_points,
-};
-use meshlight_shading::{Camera, Light, Material, Projection, SpecularModel};
+use meshlight_raster::{Image, PointSize, RasterPoints, RenderSettings, render_points};
+use meshlight_shading::{Camera, Light, Material, Projection};
 
 /// An orthographic camera on +z looking at the origin; `height` world units
 /// fill the image's height.
@@ -22,22 +20,8 @@ fn ortho(height: f32) -> Camera {
 
 fn settings(camera: Camera, lights: Vec<Light>, w: u32, h: u32) -> RenderSettings {
     RenderSettings {
-        width: w,
-        height: h,
-        model: Mat4::IDENTITY,
-        camera,
         lights,
-        material: Material::default(),
-        vertex_colors: true,
-        shading: ShadingMode::Phong,
-        specular: SpecularModel::Phong,
-        background: Vec3::ZERO,
-        two_sided: true,
-        cull: false,
-        samples: 1,
-        gamma: 1.0,
-        shadows: None,
-        ground: None,
+        ..RenderSettings::plain(w, h, camera)
     }
 }
 
@@ -304,4 +288,95 @@ fn bad_inputs_are_errors() {
     let mut empty = s.clone();
     empty.width = 0;
     assert!(render_points(&ok, &empty, PointSize::Pixels(2.0)).is_err());
+}
+
+/// Four points 100 model units from the origin in the plane z = 0, in four
+/// colours (no normals: unlit), under the model matrix that fits them in the
+/// unit sphere (scale 0.01, as the pipeline fits a model of radius 100),
+/// drawn with a world radius of 10 model units at 300 x 300 from an eye 5
+/// units up +z, 40 degrees high; `f` changes the settings first. The image
+/// and the colours.
+fn scaled_four(f: impl FnOnce(&mut RenderSettings)) -> (Image, [[u8; 4]; 4]) {
+    let positions = [
+        Vec3::new(100.0, 0.0, 0.0),
+        Vec3::new(-100.0, 0.0, 0.0),
+        Vec3::new(0.0, 100.0, 0.0),
+        Vec3::new(0.0, -100.0, 0.0),
+    ];
+    let colors = [
+        [255, 0, 0, 255],
+        [0, 255, 0, 255],
+        [0, 0, 255, 255],
+        [255, 255, 0, 255],
+    ];
+    let pts = RasterPoints {
+        positions: &positions,
+        normals: None,
+        colors: Some(&colors),
+    };
+    let camera = Camera::looking_at(
+        Vec3::new(0.0, 0.0, 5.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        Projection::Perspective {
+            fov_y_degrees: 40.0,
+        },
+        Vec3::ZERO,
+        2.0,
+    );
+    let mut s = RenderSettings {
+        model: Mat4::from_scale(Vec3::splat(0.01)),
+        ..RenderSettings::plain(300, 300, camera)
+    };
+    f(&mut s);
+    (
+        render_points(&pts, &s, PointSize::World(10.0)).unwrap().0,
+        colors,
+    )
+}
+
+#[test]
+fn a_world_radius_is_in_the_models_units_and_scales_with_it() {
+    // Radius 10 in the model's units on a model scaled by s = 0.01, seen
+    // from d = 5 with a focal length of f = (h / 2) / tan 20 pixels: each
+    // splat is a disc of radius r s f / d = 10 * 0.01 * 412.1 / 5 = 8.24
+    // pixels, so it covers about pi (r s f / d)^2 = 213 pixel centres.
+    // (Ignoring the model's scale would give a radius of 824.)
+    let (img, colors) = scaled_four(|_| {});
+    let (w, h) = (300u32, 300u32);
+    let f = (h as f32 / 2.0) / 20f32.to_radians().tan();
+    let want = std::f32::consts::PI * (10.0 * 0.01 * f / 5.0).powi(2);
+    for c in colors {
+        let n = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| rgb(&img, x, y) == [c[0], c[1], c[2]])
+            .count() as f32;
+        assert!(
+            (n - want).abs() < 0.05 * want,
+            "{c:?}: {n} pixels, not {want}"
+        );
+    }
+}
+
+#[test]
+fn unlit_points_without_vertex_colours_are_the_materials_diffuse_colour() {
+    // The same four points with colours in the file but `vertex_colors =
+    // false`: every covered pixel is rho_d (gamma 1), nothing of the file's
+    // colours, and the rest the background.
+    let (img, _) = scaled_four(|s| {
+        s.vertex_colors = false;
+        s.material.diffuse = Vec3::new(0.2, 0.6, 0.4);
+        s.background = Vec3::new(0.0, 0.0, 0.1);
+    });
+    let (w, h) = (300u32, 300u32);
+    let (rho, bg) = ([51, 153, 102], [0, 0, 26]);
+    let mut covered = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let got = rgb(&img, x, y);
+            assert!(got == rho || got == bg, "pixel ({x}, {y}) is {got:?}");
+            covered += usize::from(got == rho);
+        }
+    }
+    assert!(covered > 4 * 200, "{covered} pixels covered");
 }

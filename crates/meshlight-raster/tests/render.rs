@@ -1,7 +1,7 @@
 //! The rasterizer against closed forms: analytic spheres and planes, flat
 //! cubes, the fill rule, clipping and determinism.
 
-use glam::{Mat4, Vec3};
+use glam::Vec3;
 use meshlight_raster::{Image, RasterMesh, RenderSettings, ShadingMode, render};
 use meshlight_shading::{Attenuation, Camera, Light, Material, Projection, SpecularModel, shade};
 
@@ -51,22 +51,10 @@ fn ortho_front(height: f32) -> Camera {
 
 fn settings(camera: Camera, lights: Vec<Light>, size: u32) -> RenderSettings {
     RenderSettings {
-        width: size,
-        height: size,
-        model: Mat4::IDENTITY,
-        camera,
         lights,
-        material: Material::default(),
         vertex_colors: false,
-        shading: ShadingMode::Phong,
         specular: SpecularModel::BlinnPhong,
-        background: Vec3::ZERO,
-        two_sided: true,
-        cull: false,
-        samples: 1,
-        gamma: 1.0,
-        shadows: None,
-        ground: None,
+        ..RenderSettings::plain(size, size, camera)
     }
 }
 
