@@ -395,19 +395,22 @@ def test_the_stubs_match_the_module():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+# A quad and a pentagon as faces, and a strip of two more triangles.
+MIXED = (
+    "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
+    "element face 2\nproperty list uchar int vertex_indices\n"
+    "element tristrips 1\nproperty list int int vertex_indices\nend_header\n"
+    "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n1.5 1.5 0\n0 2 0.5\n"
+    "4 0 1 2 3\n5 1 4 5 6 2\n"
+    "4 3 2 7 6\n"
+)
+
+
 def test_polygons_and_strips_render_as_the_cli_renders_them(tmp_path):
     # A quad and a pentagon as faces, and a strip of two more triangles: the
     # strip's triangles follow the polygons, as `render` takes them.
-    text = (
-        "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
-        "element face 2\nproperty list uchar int vertex_indices\n"
-        "element tristrips 1\nproperty list int int vertex_indices\nend_header\n"
-        "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n1.5 1.5 0\n0 2 0.5\n"
-        "4 0 1 2 3\n5 1 4 5 6 2\n"
-        "4 3 2 7 6\n"
-    )
     p = tmp_path / "mixed.ply"
-    p.write_text(text)
+    p.write_text(MIXED)
     mesh = meshlight.read(p)
     offsets, indices = mesh.polygons
     assert np.diff(offsets).tolist() == [4, 5, 3, 3]
@@ -415,3 +418,104 @@ def test_polygons_and_strips_render_as_the_cli_renders_them(tmp_path):
     out = tmp_path / "cli.png"
     subprocess.run([cli(), "render", str(p), "--size", "96x72", "-o", str(out)], check=True)
     assert meshlight.render_png(mesh, size=(96, 72)) == out.read_bytes()
+
+
+# ---- twins by value: each test above that compares with the CLI (which runs
+# the same pipeline) has one here that checks a value computed in the test.
+
+
+def uv_sphere(nu=192, nv=96):
+    """A unit sphere of nu x nv quads (as triangles) with its exact normals."""
+    u = np.linspace(0, 2 * np.pi, nu, endpoint=False)
+    v = np.linspace(0, np.pi, nv + 1)
+    uu, vv = np.meshgrid(u, v)
+    p = np.stack([np.sin(vv) * np.cos(uu), np.cos(vv), np.sin(vv) * np.sin(uu)], axis=-1).reshape(-1, 3)
+    at = lambda i, j: j * nu + (i % nu)  # noqa: E731
+    faces = []
+    for j in range(nv):
+        for i in range(nu):
+            a, b, c, d = at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)
+            faces += [[a, c, b], [a, d, c]]
+    p = p.astype(np.float32)
+    return meshlight.Mesh.from_arrays(p, np.array(faces, np.uint32), normals=p)
+
+
+def test_a_lit_sphere_is_the_lectures_equation_at_every_pixel():
+    # Twin of test_render_png_is_the_clis_png_byte_for_byte. Seen
+    # orthographically down -z (v = +z everywhere), the unit sphere's point
+    # under pixel (x, y) has the normal m = (x, y, sqrt(1 - x^2 - y^2)); one
+    # directional light, Phong's specular: I = Ia rho_a + Is rho_d max(0,
+    # s.m) + Is rho_sp max(0, r.v)^f, r = 2 (s.m) m - s, written as
+    # round(255 I) with gamma 1.
+    w = h = 96
+    s = np.array([1.0, 2.0, 2.0]) / 3.0  # the source vector
+    ia, is_, rho_a, rho_d, rho_sp, f = 0.3, 0.8, 0.25, 0.7, 0.4, 10.0
+    scene = {
+        "camera": {"projection": "orthographic", "ortho_height": 2.4, "eye": [0, 0, 5], "target": [0, 0, 0],
+                   "fit": False},
+        "material": {"ambient": rho_a, "diffuse": rho_d, "specular": rho_sp, "shininess": f},
+        "render": {"width": w, "height": h, "background": 0.0, "gamma": 1.0, "specular_model": "phong",
+                   "shading": "phong", "two_sided": False},
+        "light": [{"type": "directional", "direction": (-s).tolist(), "intensity": is_, "ambient": ia}],
+    }
+    img = meshlight.render(uv_sphere(), scene).astype(int)
+    checked = 0
+    for y in range(2, h, 4):
+        for x in range(2, w, 4):
+            px, py = ((x + 0.5) / w - 0.5) * 2.4, (0.5 - (y + 0.5) / h) * 2.4
+            if px * px + py * py > 0.9 ** 2:  # away from the silhouette
+                continue
+            m = np.array([px, py, np.sqrt(1 - px * px - py * py)])
+            sm = s @ m
+            r = 2 * sm * m - s
+            i = ia * rho_a + is_ * rho_d * max(0.0, sm) + is_ * rho_sp * max(0.0, r[2]) ** f
+            want = round(255 * min(i, 1.0))
+            got = img[y, x, :3]
+            assert (abs(got - want) <= 2).all(), f"pixel ({x}, {y}): {got}, not {want}"
+            checked += 1
+    assert checked > 200
+    # And the background outside it.
+    assert (img[0, 0, :3] == 0).all()
+
+
+def test_normals_estimated_on_a_known_plane_are_its_normal():
+    # Twin of test_estimate_normals_equals_the_clis: points on the plane
+    # x + 2y + 2z = 1 (normal n = (1, 2, 2) / 3), jittered within it: every
+    # estimate is +-n, and towards a viewpoint on the +n side, +n.
+    rng = np.random.default_rng(3)
+    n = np.array([1.0, 2.0, 2.0]) / 3.0
+    e1 = np.cross(n, [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    a, b = rng.uniform(-1, 1, size=(2, 4000))
+    p = (n / 3.0 + a[:, None] * e1 + b[:, None] * e2).astype(np.float32)
+    cloud = meshlight.Mesh.from_arrays(p, np.zeros((0, 3), np.uint32))
+    est = meshlight.estimate_normals(cloud).normals
+    assert (np.abs(est @ n) > 0.9999).all()
+    up = meshlight.estimate_normals(cloud, viewpoint=(n * 5).tolist()).normals
+    assert (up @ n > 0.9999).all()
+    # A radius just under the spacing of a grid finds no neighbours (each
+    # point falls back to +-z); just over, the plane's normal again.
+    g = np.stack(np.meshgrid(np.arange(20), np.arange(20)), -1).reshape(-1, 2) * 0.5
+    grid = np.column_stack([g[:, 0], np.zeros(len(g)), g[:, 1]]).astype(np.float32)
+    flat = meshlight.Mesh.from_arrays(grid, np.zeros((0, 3), np.uint32))
+    under = meshlight.estimate_normals(flat, radius=0.49).normals
+    assert (np.abs(under[:, 2]) == 1).all()
+    over = meshlight.estimate_normals(flat, radius=0.51).normals
+    assert (np.abs(over[:, 1]) > 0.9999).all()
+
+
+def test_polygons_and_strips_cover_their_area():
+    # Twin of test_polygons_and_strips_render_as_the_cli_renders_them: the
+    # same quad (area 1), pentagon (1.25) and strip (two triangles of 0.5
+    # each, seen along z), seen orthographically down -z with 100 pixels to
+    # a unit: their pixels are 3.25 * 100^2, within the edges' rounding.
+    mesh = meshlight.read(MIXED.encode())
+    scene = {
+        "camera": {"projection": "orthographic", "ortho_height": 3.0, "eye": [1, 1, 5], "target": [1, 1, 0],
+                   "fit": False},
+        "render": {"width": 300, "height": 300, "background": 0.0},
+    }
+    img = meshlight.render(mesh, scene)
+    covered = int((img[:, :, :3] != 0).any(axis=2).sum())
+    assert abs(covered - 32500) < 0.01 * 32500, covered

@@ -58,6 +58,42 @@ def test_the_thread_caps_hold(env, want):
     assert added == want
 
 
+PEAK = """
+import meshlight, os, threading, time
+def threads():
+    return len(os.listdir("/proc/self/task"))
+peak, done = [0], threading.Event()
+def watch():
+    while not done.is_set():
+        peak[0] = max(peak[0], threads())
+        time.sleep(0.0005)
+w = threading.Thread(target=watch)
+w.start()
+time.sleep(0.05)
+before = threads()  # this one and the watcher
+records = meshlight.render_files([{bunny!r}] * 6, {out!r}, size=(320, 240), threads={n})
+done.set()
+w.join()
+print(sum(r["ok"] for r in records), peak[0] - before, threads() - before + 1)
+"""
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_render_files_runs_on_the_threads_it_is_given(tmp_path, n):
+    # In a fresh interpreter whose own pool would have 4 threads: the call
+    # with threads=n adds exactly n threads while it runs, and the one that
+    # writes the files (counted in /proc/self/task by a watcher), none of
+    # the process's pool, and they are gone after it.
+    out = run_py(
+        PEAK.format(bunny=str(BUNNY), out=str(tmp_path), n=n),
+        {"MESHLIGHT_NUM_THREADS": "4"},
+    )
+    ok, added, after = map(int, out.split())
+    assert ok == 6
+    assert added == n + 1
+    assert after == 0
+
+
 def test_set_num_threads_resizes_the_pool():
     out = run_py(
         f"""

@@ -513,3 +513,106 @@ fn culling_a_closed_mesh_changes_no_pixel() {
         assert!(a == b, "looking along {dir}");
     }
 }
+
+#[test]
+fn a_point_light_outside_the_casters_bounds_casts_the_similar_triangles_shadow() {
+    // The light at (4, 2.5, 0), beyond the casters' bounding sphere (centre
+    // (0, 0.5, 0), radius 3): its map looks at the sphere from outside. On
+    // the row z = 0 the shadow runs from the plane's edge at x = -2 to where
+    // the ray past the box's lower edge (0.25, 0.5) meets the plane: by
+    // similar triangles, x = 4 - (4 - 0.25) * 2.5 / (2.5 - 0.5) = -0.6875.
+    let at = Vec3::new(4.0, 2.5, 0.0);
+    assert!(at.distance(Vec3::new(0.0, 0.5, 0.0)) > 3.0);
+    for softness in [0, 1] {
+        let row = check(light(Light::point(at)), |_| at, softness, SIZE / 2);
+        let px = |x: f32| (x + HALF) / (2.0 * HALF) * SIZE as f32;
+        let edge = 4.0 - (4.0 - 0.25) * 2.5 / (2.5 - 0.5);
+        let (first, last) = (row[0] as f32, *row.last().unwrap() as f32);
+        assert!(
+            first <= 1.0,
+            "softness {softness}: the shadow starts at pixel {first}"
+        );
+        assert!(
+            (last + 1.0 - px(edge)).abs() <= 2.0,
+            "softness {softness}: the shadow ends at pixel {last}, want {}",
+            px(edge)
+        );
+    }
+}
+
+/// A 3.6 x 3.6 plane through the origin whose normal is tilted by `theta`
+/// degrees from +y (about x), seen from above with a directional light
+/// straight down and nothing else: the pixels that the shadow map darkens
+/// (against the same render without shadows), for a filter radius and a
+/// bias (`None`: slope-scaled). A coarse map (256 texels over 6 units,
+/// about 5 pixels a texel) makes any acne wide.
+fn acne(theta: f32, softness: u32, bias: Option<f32>) -> usize {
+    let (sin, cos) = theta.to_radians().sin_cos();
+    let n = Vec3::new(0.0, cos, -sin);
+    let t = Vec3::new(0.0, sin, cos) * 1.8;
+    let x = Vec3::X * 1.8;
+    let p = vec![-x - t, x - t, x + t, -x + t];
+    let (idx, normals) = (vec![0, 1, 2, 0, 2, 3], vec![n; 4]);
+    let mesh = RasterMesh {
+        positions: &p,
+        indices: &idx,
+        normals: Some(&normals),
+        colors: None,
+        flat_normals: None,
+        flat_points: None,
+    };
+    let mut s = settings(light(Light::directional(Vec3::NEG_Y)), softness);
+    let sh = s.shadows.as_mut().unwrap();
+    sh.map_size = 256;
+    sh.bounds = (Vec3::ZERO, 3.0);
+    sh.bias = bias;
+    let shadowed = render(&mesh, &s).expect("render");
+    s.shadows = None;
+    let plain = render(&mesh, &s).expect("render");
+    (0..SIZE)
+        .flat_map(|y| (0..SIZE).map(move |x| (x, y)))
+        .filter(|&(x, y)| shadowed.pixel(x, y) != plain.pixel(x, y))
+        .count()
+}
+
+/// The bias in texels a plane tilted by `theta` degrees needs against acne
+/// with filter radius `r`, from the geometry: the receiver point moves a
+/// texel's `sin theta` along its normal, which puts it `tan theta` texels
+/// nearer the light than the plane behind it; the filter's farthest taps
+/// read the texels whose centres lie up to `r + 1/2` texels across, where
+/// the plane is `(r + 1/2) tan theta` nearer. So the bias must exceed
+/// `(r - 1/2) tan theta`.
+fn bias_needed(theta: f32, r: u32) -> f32 {
+    (r as f32 - 0.5) * theta.to_radians().tan()
+}
+
+#[test]
+fn acne_starts_where_the_geometry_says_and_the_slope_bias_stays_clear_of_it() {
+    // At the threshold: a fixed bias 15% under the need shows acne, 0.6
+    // texels over it none (measured over 0 to 5 texels in steps of 0.5: the
+    // first clean bias is the first step at or past the need, at every
+    // angle and radius here).
+    for (theta, r) in [(45.0, 2), (60.0, 2), (70.0, 1), (70.0, 2)] {
+        let need = bias_needed(theta, r);
+        let under = acne(theta, r, Some(0.85 * need));
+        assert!(
+            under > 0,
+            "tilted {theta}, radius {r}: no acne under the need {need}"
+        );
+        let over = acne(theta, r, Some(need + 0.6));
+        assert_eq!(
+            over, 0,
+            "tilted {theta}, radius {r}: acne over the need {need}"
+        );
+    }
+    // The slope-scaled bias min(1 + (1 + r) tan theta, 8 + 4r) is clear of
+    // it wherever its cap does not bite (78 degrees, r = 2: the need is
+    // 7.1 texels, the bias 15.1; the cap 16), at every angle and radius.
+    for theta in [0.0f32, 20.0, 45.0, 60.0, 70.0, 78.0] {
+        for r in [0, 1, 2] {
+            assert!(bias_needed(theta, r) < 8.0 + 4.0 * r as f32);
+            let n = acne(theta, r, None);
+            assert_eq!(n, 0, "tilted {theta}, radius {r}: {n} pixels shadowed");
+        }
+    }
+}
