@@ -282,3 +282,73 @@ fn an_arrow_along_each_up_axis_renders_with_its_head_at_the_top() {
         );
     }
 }
+
+/// A 30 x 30 grid in z = 0 with +z normals at every vertex, 7 of each 10
+/// faces wound clockwise (against them), spread over the grid; `shift`
+/// moves the pattern (0: the first face is clockwise, 7: it is not).
+fn flipped_grid_ply(shift: u32) -> String {
+    let n = 30u32;
+    let mut text = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        (n + 1) * (n + 1),
+        2 * n * n
+    );
+    for j in 0..=n {
+        for i in 0..=n {
+            let _ = writeln!(text, "{i} {j} 0 0 0 1");
+        }
+    }
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            for (k, t) in [[a, b, c], [a, c, d]].into_iter().enumerate() {
+                let cw = (i * 7 + j * 3 + k as u32 * 5 + shift) % 10 < 7;
+                let t = if cw { [t[0], t[2], t[1]] } else { t };
+                let _ = writeln!(text, "3 {} {} {}", t[0], t[1], t[2]);
+            }
+        }
+    }
+    text
+}
+
+#[test]
+fn convert_orient_auto_winds_an_open_grid_with_its_normals() {
+    // An open piece, so the normals vote (each face's vote counted with its
+    // winding relative to the piece's first face): `convert --orient auto`
+    // must write every face counter-clockwise seen from +z, whichever way
+    // the first face runs, and `info` then finds nothing to flip and no
+    // disagreement.
+    let dir = tempfile::tempdir().unwrap();
+    for shift in [0, 7] {
+        let (input, fixed) = (dir.path().join("grid.ply"), dir.path().join("fixed.ply"));
+        std::fs::write(&input, flipped_grid_ply(shift)).unwrap();
+        let r = meshlight(&[
+            "convert",
+            input.to_str().unwrap(),
+            fixed.to_str().unwrap(),
+            "--orient",
+            "auto",
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let bytes = std::fs::read(&fixed).unwrap();
+        let (_, ply, _) =
+            meshlight_ply::read_mesh(&bytes, &meshlight_ply::ReadOptions::new()).unwrap();
+        let p = &ply.positions;
+        let tris = ply.faces.triangles().expect("triangles");
+        assert_eq!(tris.len(), 1800);
+        for (f, t) in tris.iter().enumerate() {
+            let [a, b, c] = t.map(|i| glam::Vec3::from_array(p[i as usize]));
+            let z = (b - a).cross(c - a).z;
+            assert!(
+                z > 0.0,
+                "shift {shift}: face {f} is written wound against its normals"
+            );
+        }
+        let r = meshlight(&["info", "--json", fixed.to_str().unwrap()]);
+        let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        let o = &j["mesh"]["analysis"]["orientation"];
+        assert_eq!(o["flipped_faces"], 0, "{o}");
+        assert_eq!(o["normals_disagree"], 0, "{o}");
+    }
+}
