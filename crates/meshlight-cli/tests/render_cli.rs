@@ -320,6 +320,57 @@ fn shadows_and_the_ground_change_the_picture_the_same_on_the_gpu() {
     assert!(lit > 300, "{lit} pixels darker on the GPU with shadows");
 }
 
+#[test]
+fn on_opengl_alone_render_gpu_draws_what_the_cpu_draws() {
+    // WGPU_BACKEND=gl: Mesa's llvmpipe through OpenGL, as on a machine
+    // without Vulkan. It cannot render to an f32 target, takes flat inputs
+    // from a triangle's last vertex, and makes a one-layer or six-layer
+    // texture a plain 2-D texture or a cube map; each once broke --gpu
+    // there (exit 1, flat faces lit by a neighbour's normal, everything in
+    // shadow). Flat shading, shadows from a directional light and from a
+    // point light (six faces) on the ground, against the CPU.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("point.toml");
+    std::fs::write(
+        &scene,
+        "[[light]]\ntype = \"point\"\nposition = [-0.9, 1.1, 0.5]\nintensity = 0.9\nambient = 0.1\nshadows = true\n",
+    )
+    .unwrap();
+    let bunny = corpus("stanford/bun_zipper.ply");
+    let cases: [&[&str]; 3] = [
+        &["--shading", "flat"],
+        &["--shadows", "--ground"],
+        &["--ground", "--scene", scene.to_str().unwrap()],
+    ];
+    for extra in cases {
+        let (cpu, gpu) = (dir.path().join("cpu.png"), dir.path().join("gl.png"));
+        for (out, gl) in [(&cpu, false), (&gpu, true)] {
+            let mut args = vec![
+                "render",
+                bunny.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--size",
+                "160x120",
+            ];
+            args.extend_from_slice(extra);
+            let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_meshlight"));
+            cmd.args(&args);
+            if gl {
+                cmd.arg("--gpu").env("WGPU_BACKEND", "gl");
+            }
+            ok(&cmd.output().unwrap());
+        }
+        let (a, b) = (read_png(&cpu), read_png(&gpu));
+        assert_same_picture(
+            &format!("WGPU_BACKEND=gl render --gpu {extra:?}"),
+            &b,
+            &a,
+            extra[1] == "flat",
+        );
+    }
+}
+
 /// `--print-scene` shows every key of docs/scene.md's tables, section by
 /// section: the set ones as `key = value`, the unset ones as comments.
 #[test]

@@ -123,7 +123,35 @@ fn v4(v: Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
 }
 
+/// The offscreen colour target: linear f32, resolved on the CPU as the CPU
+/// rasterizer resolves. OpenGL (llvmpipe, virgl, an old GPU, WebGL2) cannot
+/// render to it, and gets [`GL_COLOR_FORMAT`].
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// The offscreen colour target on OpenGL: linear f16 (11 bits of mantissa,
+/// 2^-11 steps below 1, far finer than the 1/255 the output keeps).
+const GL_COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+/// The offscreen colour format for a device on `backend`.
+fn color_format(backend: wgpu::Backend) -> wgpu::TextureFormat {
+    if backend == wgpu::Backend::Gl {
+        GL_COLOR_FORMAT
+    } else {
+        COLOR_FORMAT
+    }
+}
+
+/// A half-precision float's value (IEEE 754 binary16).
+fn f16_to_f32(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let exp = i32::from((h >> 10) & 0x1f);
+    let frac = f32::from(h & 0x3ff);
+    sign * match exp {
+        0 => frac * (2.0f32).powi(-24),
+        31 if frac == 0.0 => f32::INFINITY,
+        31 => f32::NAN,
+        e => (1.0 + frac / 1024.0) * (2.0f32).powi(e - 15),
+    }
+}
 /// The depth format of every pass.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
@@ -132,6 +160,8 @@ pub struct GpuRenderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
+    /// The offscreen colour target's format ([`color_format`]).
+    format: wgpu::TextureFormat,
     pipelines: Pipelines,
 }
 
@@ -721,11 +751,13 @@ impl GpuRenderer {
         queue: wgpu::Queue,
         info: wgpu::AdapterInfo,
     ) -> GpuRenderer {
-        let pipelines = Pipelines::new(&device, COLOR_FORMAT, false);
+        let format = color_format(info.backend);
+        let pipelines = Pipelines::new(&device, format, false);
         GpuRenderer {
             device,
             queue,
             info,
+            format,
             pipelines,
         }
     }
@@ -838,13 +870,14 @@ impl GpuRenderer {
             })
         };
         let color = target(
-            COLOR_FORMAT,
+            self.format,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
         );
         let depth = target(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
         let color_view = color.create_view(&Default::default());
         let depth_view = depth.create_view(&Default::default());
-        let bytes_per_pixel = 16u32;
+        let half = self.format == GL_COLOR_FORMAT;
+        let bytes_per_pixel = if half { 8u32 } else { 16 };
         let row = (w * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -914,10 +947,19 @@ impl GpuRenderer {
         let samples_rgb: Vec<Vec3> = (0..h)
             .flat_map(|y| {
                 let r = &data[(y * row) as usize..][..(w * bytes_per_pixel) as usize];
-                let px: &[[f32; 4]] = bytemuck::cast_slice(r);
-                px.iter()
-                    .map(|p| Vec3::new(p[0], p[1], p[2]))
-                    .collect::<Vec<_>>()
+                if half {
+                    r.chunks_exact(8)
+                        .map(|p| {
+                            let c = |k: usize| f16_to_f32(u16::from_le_bytes([p[k], p[k + 1]]));
+                            Vec3::new(c(0), c(2), c(4))
+                        })
+                        .collect::<Vec<_>>()
+                } else {
+                    let px: &[[f32; 4]] = bytemuck::cast_slice(r);
+                    px.iter()
+                        .map(|p| Vec3::new(p[0], p[1], p[2]))
+                        .collect::<Vec<_>>()
+                }
             })
             .collect();
         drop(data);
@@ -1063,7 +1105,15 @@ impl GpuMesh {
         let too_many = || GpuError::Unsupported("more than 2^32 vertices or indices".into());
         let count = u32::try_from(mesh.indices.len()).map_err(|_| too_many())?;
         let (vertices, indices, vertex_count) = if flat {
-            let layout = provoking::provoking(mesh.indices, p.len()).ok_or_else(too_many)?;
+            let mut layout = provoking::provoking(mesh.indices, p.len()).ok_or_else(too_many)?;
+            if device.adapter_info().backend == wgpu::Backend::Gl {
+                // OpenGL takes a flat input from the triangle's last vertex:
+                // the triangle's own corner goes last (a rotation keeps the
+                // winding).
+                for t in layout.indices.chunks_exact_mut(3) {
+                    t.rotate_left(1);
+                }
+            }
             let v: Vec<Vertex> = layout
                 .source
                 .par_iter()

@@ -78,12 +78,22 @@ pub(crate) struct FrameShadows {
 }
 
 fn map_texture(device: &wgpu::Device, size: u32, layers: u32) -> MapTexture {
+    // OpenGL fixes a texture's kind when it is made, from its shape: one
+    // layer makes a plain 2-D texture, a square one of 6k layers a cube map
+    // (wgpu's rule), and the shader's array of maps then reads either as
+    // zeros (everything in shadow). An unused layer more keeps it an array.
+    let gl = device.adapter_info().backend == wgpu::Backend::Gl;
+    let allocated = if gl && (layers == 1 || layers.is_multiple_of(6)) {
+        layers + 1
+    } else {
+        layers
+    };
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("shadow maps"),
         size: wgpu::Extent3d {
             width: size,
             height: size,
-            depth_or_array_layers: layers,
+            depth_or_array_layers: allocated,
         },
         mip_level_count: 1,
         sample_count: 1,
@@ -95,7 +105,7 @@ fn map_texture(device: &wgpu::Device, size: u32, layers: u32) -> MapTexture {
     let array = texture.create_view(&wgpu::TextureViewDescriptor {
         label: Some("shadow maps"),
         dimension: Some(wgpu::TextureViewDimension::D2Array),
-        array_layer_count: Some(layers),
+        array_layer_count: Some(allocated),
         ..Default::default()
     });
     let layer_views = (0..layers)

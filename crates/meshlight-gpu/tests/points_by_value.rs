@@ -50,7 +50,7 @@ fn draw(vertex_colors: bool, diffuse: Vec3) -> Image {
             ..Material::default()
         },
         vertex_colors,
-        background: Vec3::new(0.0, 0.0, 0.1),
+        background: Vec3::new(0.0, 0.0, 0.12),
         ..RenderSettings::plain(300, 300, camera)
     };
     let mesh = GpuMesh::upload_points(gpu.device(), &pts).unwrap();
@@ -85,9 +85,10 @@ fn a_world_radius_is_in_the_models_units_and_scales_with_it() {
 fn unlit_points_without_vertex_colours_are_the_materials_diffuse_colour() {
     // vertex_colors = false: every covered pixel is rho_d = (0.2, 0.6,
     // 0.4) (gamma 1), nothing of the points' own colours; the rest is the
-    // background.
+    // background (0.12: 30.6, away from a rounding boundary, which the f16
+    // target of OpenGL could cross).
     let img = draw(false, Vec3::new(0.2, 0.6, 0.4));
-    let (rho, bg) = ([51, 153, 102], [0, 0, 26]);
+    let (rho, bg) = ([51, 153, 102], [0, 0, 31]);
     let mut covered = 0;
     for p in pixels(&img) {
         assert!(p == rho || p == bg, "a pixel is {p:?}");
