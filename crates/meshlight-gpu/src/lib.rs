@@ -901,14 +901,14 @@ impl GpuRenderer {
             size,
         )?;
         // The draw is timed on its own (submitted and waited for), then the copy.
-        let t = std::time::Instant::now();
+        let t = web_time::Instant::now();
         self.queue.submit([encoder.finish()]);
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| GpuError::Readback(e.to_string()))?;
         let draw_ms = t.elapsed().as_secs_f64() * 1000.0;
         self.pipelines.release_shadow_maps();
-        let t = std::time::Instant::now();
+        let t = web_time::Instant::now();
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
@@ -965,7 +965,7 @@ impl GpuRenderer {
         drop(data);
         readback.unmap();
         let readback_ms = t.elapsed().as_secs_f64() * 1000.0;
-        let t = std::time::Instant::now();
+        let t = web_time::Instant::now();
         let image = resolve(&samples_rgb, s);
         let stats = GpuStats {
             draw_ms,

@@ -47,7 +47,7 @@ pub struct Estimated {
     pub orient_ms: f64,
 }
 
-fn ms(t: std::time::Instant) -> f64 {
+fn ms(t: web_time::Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1000.0
 }
 
@@ -61,7 +61,7 @@ pub fn estimate_normals(points: &[Vec3], opts: &EstimateOptions) -> Estimated {
         return Estimated::default();
     }
     let k = opts.neighbours.clamp(3, 64);
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     let grid = Grid::new(points, k);
     // Everything below runs in the grid's order (points sorted by cell), so
     // neighbours sit near each other in memory; the normals are put back in
@@ -70,7 +70,7 @@ pub fn estimate_normals(points: &[Vec3], opts: &EstimateOptions) -> Estimated {
     let neighbours = grid.knn_sorted(&sorted, k, opts.radius);
     let knn_ms = ms(t);
 
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     let fits: Vec<Option<(Vec3, f32)>> = (0..n)
         .into_par_iter()
         .map(|i| plane_normal(&sorted, i, &neighbours[i * k..(i + 1) * k]))
@@ -79,7 +79,7 @@ pub fn estimate_normals(points: &[Vec3], opts: &EstimateOptions) -> Estimated {
     let mut in_grid: Vec<Vec3> = fits.iter().map(|f| f.map_or(Vec3::Z, |f| f.0)).collect();
     let pca_ms = ms(t);
 
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     orient(&sorted, &mut in_grid, &neighbours, k, opts.viewpoint);
     let mut normals = vec![Vec3::Z; n];
     for (at, &i) in grid.order.iter().enumerate() {

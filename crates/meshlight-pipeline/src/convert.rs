@@ -1,7 +1,7 @@
 //! The mesh side of `convert` and `info`: tessellation, normals, and writing
 //! a mesh back as PLY.
 
-use std::time::Instant;
+use web_time::Instant;
 
 use glam::Vec3;
 use meshlight_mesh::{

@@ -3,7 +3,7 @@
 //! the bounding sphere.
 
 use std::borrow::Cow;
-use std::time::Instant;
+use web_time::Instant;
 
 use glam::Vec3;
 use meshlight_mesh::{

@@ -1,6 +1,6 @@
 //! Per-stage timings (`--timings`, the viewer's load report).
 
-use std::time::Instant;
+use web_time::Instant;
 
 /// Milliseconds per stage, in the order the stages ran. The pipeline adds
 /// its stages (`normals_ms`, `tessellate_ms`); a front end adds its own and

@@ -246,6 +246,7 @@ impl FileBytes {
             #[allow(unsafe_code)]
             let map = unsafe { memmap2::MmapOptions::new().map(&file) };
             if let Ok(map) = map {
+                #[cfg(unix)]
                 let _ = map.advise(memmap2::Advice::Sequential);
                 return Ok(FileBytes::Mapped(map));
             }

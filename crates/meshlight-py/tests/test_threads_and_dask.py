@@ -74,6 +74,12 @@ before = threads()  # this one and the watcher
 records = meshlight.render_files([{bunny!r}] * 6, {out!r}, size=(320, 240), threads={n})
 done.set()
 w.join()
+# The pool's threads end after the call returns (a dropped rayon pool does
+# not wait for them): give them a moment.
+for _ in range(200):
+    if threads() - before + 1 <= 0:
+        break
+    time.sleep(0.01)
 print(sum(r["ok"] for r in records), peak[0] - before, threads() - before + 1)
 """
 
@@ -83,7 +89,7 @@ def test_render_files_runs_on_the_threads_it_is_given(tmp_path, n):
     # In a fresh interpreter whose own pool would have 4 threads: the call
     # with threads=n adds exactly n threads while it runs, and the one that
     # writes the files (counted in /proc/self/task by a watcher), none of
-    # the process's pool, and they are gone after it.
+    # the process's pool, and they are gone soon after it.
     out = run_py(
         PEAK.format(bunny=str(BUNNY), out=str(tmp_path), n=n),
         {"MESHLIGHT_NUM_THREADS": "4"},

@@ -387,7 +387,7 @@ pub fn render_with_stats(
         )
     };
     let shadow_maps = |screen: &mut raster::Screen| {
-        let t = std::time::Instant::now();
+        let t = web_time::Instant::now();
         let maps = match &settings.shadows {
             Some(sh) if sh.casting.iter().any(|&c| c) => shadow::build_maps_into(
                 mesh.positions,
@@ -431,7 +431,7 @@ pub fn render_with_stats(
             || shadow_maps(&mut Vec::new()),
         )
     };
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     let image = shade::resolve(mesh, settings, &vis, &maps);
     drop(maps);
     let stats = Stats {

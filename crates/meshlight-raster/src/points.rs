@@ -85,7 +85,7 @@ pub fn render_points(
     size: PointSize,
 ) -> Result<(Image, Stats), RenderError> {
     check(points, settings, size)?;
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     let s = settings.samples;
     let (sw, sh) = (settings.width * s, settings.height * s);
     let aspect = sw as f32 / sh as f32;
@@ -112,7 +112,7 @@ pub fn render_points(
     };
     let vertex_ms = t.elapsed().as_secs_f64() * 1000.0;
 
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     // One visibility key per sample (see `key_of`): the smallest wins, which
     // does not depend on the order points arrive in, so chunks draw straight
     // into the shared buffer and the bytes are the same for any thread count.
@@ -122,7 +122,7 @@ pub fn render_points(
         .collect();
     let bin_ms = t.elapsed().as_secs_f64() * 1000.0;
 
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     let binned: usize = points
         .positions
         .par_chunks(CHUNK)
@@ -138,7 +138,7 @@ pub fn render_points(
         .sum();
     let raster_ms = t.elapsed().as_secs_f64() * 1000.0;
 
-    let t = std::time::Instant::now();
+    let t = web_time::Instant::now();
     let image = shade(points, settings, &keys, sw);
     Ok((
         image,

@@ -1,7 +1,7 @@
 //! Vertex transform, clipping, binning and the visibility pass.
 
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::time::Instant;
+use web_time::Instant;
 
 use glam::{Mat4, Vec3, Vec4};
 use rayon::prelude::*;

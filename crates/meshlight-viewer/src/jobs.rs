@@ -1,13 +1,15 @@
 //! The viewer's background work: loading a mesh (with progress), recomputing
 //! normals when the crease or weighting changes, and building the wireframe's
 //! edge list. Each runs on its own thread and reports through a channel; the
-//! window keeps drawing meanwhile.
+//! window keeps drawing meanwhile. On wasm32, which has no threads, a job
+//! runs at the next [`Jobs::poll`] instead (see [`spawn`]): the frame that
+//! started it is drawn first.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use web_time::Instant;
 
 use std::borrow::Cow;
 
@@ -15,6 +17,40 @@ use meshlight_mesh::{CreaseSetup, PolyMesh, Sphere};
 use meshlight_pipeline::{PipelineError, Prepared, Reuse, Timings};
 use meshlight_ply::{FileBytes, ReadOptions};
 use meshlight_scene::{NormalsSection, Scene};
+
+/// Runs `job` in the background: on a thread of its own, or on wasm32 (no
+/// threads) at the next [`run_deferred`], which [`Jobs::poll`] calls.
+pub(crate) fn spawn(job: impl FnOnce() + Send + 'static) {
+    #[cfg(not(target_arch = "wasm32"))]
+    std::thread::spawn(job);
+    #[cfg(target_arch = "wasm32")]
+    DEFERRED.with(|d| d.borrow_mut().push_back(Box::new(job)));
+}
+
+#[cfg(target_arch = "wasm32")]
+thread_local! {
+    /// The jobs waiting for [`run_deferred`] (wasm32 only).
+    static DEFERRED: std::cell::RefCell<std::collections::VecDeque<Box<dyn FnOnce()>>> =
+        std::cell::RefCell::default();
+}
+
+/// On wasm32, runs the oldest job [`spawn`] deferred, if any; elsewhere
+/// nothing (the jobs run on their threads).
+pub fn run_deferred() {
+    #[cfg(target_arch = "wasm32")]
+    if let Some(job) = DEFERRED.with(|d| d.borrow_mut().pop_front()) {
+        job();
+    }
+}
+
+/// On wasm32, runs every deferred job (for a caller that must wait for one
+/// to finish); elsewhere nothing.
+pub(crate) fn run_all_deferred() {
+    #[cfg(target_arch = "wasm32")]
+    while DEFERRED.with(|d| !d.borrow().is_empty()) {
+        run_deferred();
+    }
+}
 
 /// Why a load or a recompute failed.
 #[derive(Debug, thiserror::Error)]
@@ -162,7 +198,14 @@ impl Jobs {
 
     /// The next finished job, if any.
     pub fn poll(&mut self) -> Option<Done> {
-        let done = self.rx.try_recv().ok()?;
+        let done = match self.rx.try_recv() {
+            Ok(done) => done,
+            Err(_) => {
+                // Without threads (wasm32), a waiting job runs now.
+                run_deferred();
+                self.rx.try_recv().ok()?
+            }
+        };
         match &done {
             Done::Loaded(_) => self.loading = None,
             Done::Normals(..) => self.normals = false,
@@ -177,7 +220,7 @@ impl Jobs {
         self.loading = Some((source.name(), progress.clone()));
         let tx = self.tx.clone();
         let scene = scene.clone();
-        std::thread::spawn(move || {
+        spawn(move || {
             // A panic (a bug) still answers, so the window never waits on
             // a load that died.
             let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -207,7 +250,7 @@ impl Jobs {
         self.normals = true;
         let tx = self.tx.clone();
         let scene = scene.clone();
-        std::thread::spawn(move || {
+        spawn(move || {
             let t = Instant::now();
             let kept = setup.clone();
             let (r, setup) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -226,7 +269,7 @@ impl Jobs {
     pub fn wire(&mut self, generation: u64, indices: Arc<Vec<u32>>, source: Option<Arc<Vec<u32>>>) {
         self.wire = true;
         let tx = self.tx.clone();
-        std::thread::spawn(move || {
+        spawn(move || {
             let edges = std::panic::catch_unwind(|| {
                 crate::wire_edges(&indices, source.as_deref().map(Vec::as_slice))
             })

@@ -612,6 +612,8 @@ impl Viewer {
     /// Waits for the shadow map build in flight, if any, and keeps its maps.
     fn wait_for_shadow_build(&self) {
         let mut work = self.shadow_work();
+        // Without threads (wasm32) the build may not have run yet.
+        crate::jobs::run_all_deferred();
         if let Some((k, rx)) = work.running.take()
             && let Ok(maps) = rx.recv()
         {
@@ -641,7 +643,7 @@ impl Viewer {
             let casters = m.loaded.prepared.clone();
             let (tx, rx) = std::sync::mpsc::channel();
             let for_thread = key.clone();
-            std::thread::spawn(move || {
+            crate::jobs::spawn(move || {
                 let maps = for_thread.build(&casters.tri);
                 drop(casters);
                 let _ = tx.send(maps);

@@ -5,11 +5,10 @@
 //! (keys, pointer, drops, panel actions, background jobs) live in
 //! `meshlight-viewer`; here winit's events are turned into calls on it
 //! (`lib.rs`), the GPU buffers follow it and frames are drawn (`gfx.rs`), and
-//! egui shows and edits it (`panel.rs`). See `panel::HELP` for the mouse and
+//! egui shows and edits it (`meshlight_ui::panel`). See `panel::HELP` for the mouse and
 //! keys.
 
 mod gfx;
-mod panel;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -24,7 +23,7 @@ use winit::keyboard::NamedKey;
 use winit::window::WindowId;
 
 use gfx::Gfx;
-use panel::{PanelInfo, UiState};
+use meshlight_ui::panel::{self, PanelInfo, UiState};
 
 pub use meshlight_viewer::Source;
 
@@ -121,7 +120,7 @@ impl App {
     fn poll_jobs(&mut self) -> bool {
         let polled = self.viewer.poll_jobs();
         if let (Some((generation, edges)), Some(g)) = (&polled.wire, &mut self.gfx) {
-            g.upload_wire(&mut self.viewer, *generation, edges);
+            g.view.upload_wire(&mut self.viewer, *generation, edges);
         }
         polled.changed
     }
@@ -214,7 +213,7 @@ impl App {
                 loading: loading.map(|(n, (f, s))| (n, f, s)),
                 normals_busy: v.jobs.normals,
                 wire_busy: v.jobs.wire,
-                normals_stride: g.normals_stride(),
+                normals_stride: g.view.normals_stride(),
                 inspection: inspected.as_ref().map(|i| &i.0),
                 specular: v.scene.render.specular_model.into(),
                 dragging_light: v.dragging.map(|d| d.0),
@@ -265,17 +264,17 @@ impl App {
         let why = v
             .mesh
             .as_ref()
-            .and_then(|m| gfx::undrawable(&m.loaded.prepared));
+            .and_then(|m| meshlight_ui::undrawable(&m.loaded.prepared));
         if let Some(why) = why {
             // Shown in the window over a clear view (a script ends with it
             // as its error, see about_to_wait).
             if v.message.is_none() {
                 v.message = Some(why.to_owned());
             }
-        } else if let Err(e) = g.sync(v) {
+        } else if let Err(e) = g.view.sync(v) {
             v.message = Some(format!("{e:#}"));
             v.scene.render.shading = ShadingKind::Flat;
-            g.sync(v)?;
+            g.view.sync(v)?;
         }
         let mut on_top = Vec::new();
         if let Some(s) = &v.settings()

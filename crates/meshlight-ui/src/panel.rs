@@ -10,37 +10,65 @@ use meshlight_viewer::{Actions, Inspection, OrbitMode};
 /// What the panel edits: a copy of the viewer's editable state, written
 /// back after the frame's widgets ran.
 pub struct UiState {
+    /// The scene being edited.
     pub scene: Scene,
+    /// Perspective or orthographic.
     pub projection: ProjectionKind,
+    /// Turntable or trackball.
     pub orbit_mode: OrbitMode,
+    /// The wireframe is shown.
     pub wire: bool,
+    /// The normals are shown.
     pub normals: bool,
+    /// The lights' gizmos are shown.
     pub gizmos: bool,
+    /// The path the scene is saved to and loaded from.
     pub scene_path: String,
+    /// The path typed into the Mesh section's box.
     pub mesh_path: String,
 }
 
 /// What the panel shows.
 pub struct PanelInfo<'a> {
+    /// The mesh's display name.
     pub name: &'a str,
+    /// Vertices drawn.
     pub vertices: usize,
+    /// Triangles drawn.
     pub triangles: usize,
+    /// Degenerate faces dropped.
     pub dropped: usize,
+    /// The reader's warnings.
     pub warnings: &'a [String],
+    /// How long loading took, ms.
     pub load_ms: f64,
+    /// How long the normals took, ms.
     pub normals_ms: f64,
+    /// The file has vertex normals.
     pub has_file_normals: bool,
+    /// The mesh is closed (its back faces are skipped).
     pub closed: bool,
+    /// The last frame's time, ms.
     pub frame_ms: f64,
+    /// The GPU adapter, in words.
     pub adapter: &'a str,
+    /// The status line.
     pub status: &'a str,
+    /// An error to show, if any.
     pub error: Option<&'a str>,
+    /// A load in progress: its name, the share done and the stage.
     pub loading: Option<(&'a str, f32, &'a str)>,
+    /// Normals are being recomputed.
     pub normals_busy: bool,
+    /// The wireframe is being built.
     pub wire_busy: bool,
+    /// How many normals the overlay skips between two it draws.
     pub normals_stride: usize,
+    /// The lighting inspector's point, if one is picked.
     pub inspection: Option<&'a Inspection>,
+    /// The specular model in use.
     pub specular: SpecularModel,
+    /// The light being dragged, if any.
     pub dragging_light: Option<usize>,
     /// The mesh is drawn as points (a cloud, or `primitive = "points"`).
     pub points: bool,
@@ -48,6 +76,7 @@ pub struct PanelInfo<'a> {
     pub auto_point_size: f32,
 }
 
+/// The keys and mouse actions, as the help window shows them.
 pub const HELP: &str = "Left drag: orbit (T: turntable / trackball)\n\
 Left drag on a light's handle: move it (a spot's second handle aims it)\n\
 Click: inspect the lighting at that point (click the background to clear)\n\
