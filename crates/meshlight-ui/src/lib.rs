@@ -1,6 +1,7 @@
 //! What the desktop window (`meshlight-window`) and the browser
 //! (`meshlight-web`) share, so that both show one viewer: the egui side
-//! panel, help and messages ([`panel`]), and the viewer's 3-D view drawn
+//! panel, help and messages ([`panel`], shown for a viewer by [`show`]),
+//! and the viewer's 3-D view drawn
 //! with wgpu into any colour target ([`ViewGpu`]). No window system here:
 //! each front end brings its own device, surface and events.
 //!
@@ -13,7 +14,9 @@
 //! # Ok(()) }
 //! ```
 
+mod frame;
 pub mod panel;
 mod view;
 
+pub use frame::{FrameInfo, show};
 pub use view::{ViewGpu, undrawable};

@@ -23,7 +23,6 @@ use winit::keyboard::NamedKey;
 use winit::window::WindowId;
 
 use gfx::Gfx;
-use meshlight_ui::panel::{self, PanelInfo, UiState};
 
 pub use meshlight_viewer::Source;
 
@@ -169,86 +168,27 @@ impl App {
         }
         let notice = self.notice.as_ref().map(|(n, _)| n.clone());
         let v = &mut self.viewer;
-        let pre = v.settings();
         // Shown once the double-click time has passed (see about_to_wait).
-        let inspected = pre
-            .as_ref()
+        let inspected = v
+            .settings()
             .filter(|_| v.inspector_shown(now))
-            .and_then(|s| v.inspection(s));
-        let mut st = UiState {
-            scene: v.scene.clone(),
-            projection: v.projection_kind,
-            orbit_mode: v.orbit.mode,
-            wire: v.show.wire,
-            normals: v.show.normals,
-            gizmos: v.show.gizmos,
-            scene_path: std::mem::take(&mut v.scene_path),
-            mesh_path: std::mem::take(&mut v.mesh_path),
-        };
+            .and_then(|s| v.inspection(&s));
         let mut act = meshlight_viewer::Actions::default();
         let ctx = self.egui.clone();
         let mut central = None;
         let mut out = {
-            let loading = v
-                .jobs
-                .loading
-                .as_ref()
-                .map(|(name, p)| (name.as_str(), p.now()));
-            let m = v.mesh.as_ref().map(|m| &m.loaded);
             let g = self.gfx.as_ref().context("no window")?;
-            let info = PanelInfo {
-                name: m.map_or("(no mesh: drop a PLY file here)", |m| m.name.as_str()),
-                vertices: m.map_or(0, |m| m.prepared.tri.positions.len()),
-                triangles: m.map_or(0, |m| m.prepared.tri.triangle_count()),
-                dropped: m.map_or(0, |m| m.prepared.report.tessellation.dropped_faces()),
-                warnings: m.map_or(&[][..], |m| m.warnings.as_slice()),
-                load_ms: m.map_or(0.0, |m| m.load_ms),
-                normals_ms: m.map_or(0.0, |m| m.normals_ms),
-                has_file_normals: m.is_some_and(|m| m.poly.attributes.normals.is_some()),
-                closed: m.is_some_and(|m| m.closure.back_faces_hidden()),
-                frame_ms: self.last_frame_ms,
+            let info = meshlight_ui::FrameInfo {
                 adapter: &g.adapter,
-                status: &v.status,
-                error: v.message.as_deref(),
-                loading: loading.map(|(n, (f, s))| (n, f, s)),
-                normals_busy: v.jobs.normals,
-                wire_busy: v.jobs.wire,
+                frame_ms: self.last_frame_ms,
                 normals_stride: g.view.normals_stride(),
+                notice: notice.as_deref(),
                 inspection: inspected.as_ref().map(|i| &i.0),
-                specular: v.scene.render.specular_model.into(),
-                dragging_light: v.dragging.map(|d| d.0),
-                points: m
-                    .is_some_and(|m| m.prepared.primitive == meshlight_pipeline::Primitive::Points),
-                auto_point_size: match (m, &pre) {
-                    (Some(m), Some(s)) => meshlight_pipeline::density_point_size(&m.prepared, s),
-                    _ => 0.0,
-                },
             };
-            let (show_panel, show_help) = (v.show.panel, v.show.help);
             ctx.run_ui(raw, |ui| {
-                if show_panel {
-                    panel::panel(ui, &mut st, &info, &mut act);
-                }
-                panel::windows(ui.ctx(), &info, show_help, &mut act);
-                if let Some(n) = &notice {
-                    panel::notice(ui.ctx(), n);
-                }
-                central = Some(ui.available_rect_before_wrap());
+                central = Some(meshlight_ui::show(ui, v, &info, &mut act));
             })
         };
-        let up = st.scene.camera.up;
-        let up_changed = up != v.scene.camera.up;
-        v.scene = st.scene;
-        if up_changed {
-            v.set_up(up);
-        }
-        v.projection_kind = st.projection;
-        v.orbit.mode = st.orbit_mode;
-        v.show.wire = st.wire;
-        v.show.normals = st.normals;
-        v.show.gizmos = st.gizmos;
-        v.scene_path = st.scene_path;
-        v.mesh_path = st.mesh_path;
         let ppp = out.pixels_per_point;
         self.write_layout(out.platform_output.accesskit_update.as_ref(), ppp);
         let (ww, wh) = self.window_size();
