@@ -76,6 +76,9 @@ pub enum Source {
     File(PathBuf),
     /// Built-in bytes (the example cube), with a display name.
     Static(String, &'static [u8]),
+    /// A file's bytes already in memory (dropped on a browser page, or
+    /// fetched by URL), with its name; let go of once parsed.
+    Bytes(String, Arc<Vec<u8>>),
 }
 
 impl Source {
@@ -84,7 +87,7 @@ impl Source {
     pub fn name(&self) -> String {
         match self {
             Source::File(p) => p.display().to_string(),
-            Source::Static(n, _) => n.clone(),
+            Source::Static(n, _) | Source::Bytes(n, _) => n.clone(),
         }
     }
 }
@@ -327,6 +330,7 @@ fn load(
             &file
         }
         Source::Static(_, b) => b,
+        Source::Bytes(_, b) => b,
     };
     progress.total.store(bytes.len() as u64, Ordering::Relaxed);
     let cb = |done: u64, _total: u64| progress.done.store(done, Ordering::Relaxed);

@@ -710,8 +710,7 @@ impl Viewer {
         if path.file_name().is_none() {
             return Err(std::io::Error::other("the scene path has no file name"));
         }
-        let mut text = self.scene_now().to_toml();
-        text.push_str(&self.inspector_comments());
+        let text = self.scene_text();
         meshlight_ply::output::write_output(path, |w| w.write_all(text.as_bytes())).map_err(|e| {
             let why = match e.source {
                 meshlight_ply::output::OutputSource::Io(err)
@@ -721,23 +720,41 @@ impl Viewer {
         })
     }
 
+    /// The scene as the window shows it, as TOML (with the inspector's
+    /// numbers as comments): what [`Viewer::write_scene`] writes.
+    #[must_use]
+    pub fn scene_text(&self) -> String {
+        let mut text = self.scene_now().to_toml();
+        text.push_str(&self.inspector_comments());
+        text
+    }
+
+    /// Takes a scene from TOML `text` (named `name` in messages), keeping
+    /// the window's size.
+    ///
+    /// # Errors
+    /// The scene's error, naming `name`, the line and the key.
+    pub fn set_scene_text(&mut self, text: &str, name: &str) -> Result<(), String> {
+        let mut s = Scene::from_toml(text).map_err(|e| format!("{name}: {e}"))?;
+        s.render.width = self.scene.render.width;
+        s.render.height = self.scene.render.height;
+        s.lights = Some(s.light_sections());
+        self.scene = s;
+        self.orbit_from_scene();
+        self.picked = None;
+        self.status = format!("loaded {name}");
+        self.message = None;
+        Ok(())
+    }
+
     /// Loads a scene file, keeping the window's size; an error is shown.
     pub fn load_scene(&mut self, path: &Path) {
+        let name = path.display().to_string();
         let read = std::fs::read_to_string(path)
-            .map_err(|e| format!("reading {}: {e}", path.display()))
-            .and_then(|t| Scene::from_toml(&t).map_err(|e| format!("{}: {e}", path.display())));
-        match read {
-            Ok(mut s) => {
-                s.render.width = self.scene.render.width;
-                s.render.height = self.scene.render.height;
-                s.lights = Some(s.light_sections());
-                self.scene = s;
-                self.orbit_from_scene();
-                self.picked = None;
-                self.status = format!("loaded {}", path.display());
-                self.message = None;
-            }
-            Err(e) => self.message = Some(e),
+            .map_err(|e| format!("reading {name}: {e}"))
+            .and_then(|t| self.set_scene_text(&t, &name));
+        if let Err(e) = read {
+            self.message = Some(e);
         }
     }
 }
