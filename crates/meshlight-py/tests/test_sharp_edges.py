@@ -200,3 +200,41 @@ def test_faces_of_no_corners_render_as_the_file_without_them(tmp_path):
     recs = meshlight.render_files([odd], tmp_path / "thumbs", size=(48, 36))
     assert recs[0]["ok"], recs[0]["error"]
     assert os.path.getsize(recs[0]["out"]) > 0
+
+
+def test_keywords_change_the_picture_as_their_meaning_says():
+    # Twin of test_every_render_flag_has_its_keyword_and_gives_the_cli_bytes
+    # (which compares with the CLI, the same pipeline): keywords checked by
+    # what they mean, computed here.
+    mesh = meshlight.read(CUBE)
+    # size: the array's shape.
+    assert meshlight.render(mesh, size=(40, 30)).shape == (30, 40, 4)
+    # background: the corner pixel is round(255 c), linear at gamma 1 ...
+    img = meshlight.render(mesh, size=(40, 30), background=(1.0, 0.5, 0.0)).astype(int)
+    assert img[0, 0, :3].tolist() == [255, 128, 0]
+    # One number is grey, as in a scene file.
+    img = meshlight.render(mesh, size=(40, 30), background=0.5)
+    assert img[0, 0, :3].tolist() == [128, 128, 128]
+    # ... and round(255 c^(1/gamma)) at gamma 2.2.
+    img = meshlight.render(mesh, size=(40, 30), background=(0.25, 0.5, 0.0), gamma=2.2).astype(int)
+    want = [round(255 * 0.25 ** (1 / 2.2)), round(255 * 0.5 ** (1 / 2.2)), 0]
+    assert (np.abs(img[0, 0, :3] - want) <= 1).all(), (img[0, 0, :3], want)
+    # shading="flat" on the cube with an orthographic view: each visible
+    # face is one colour (three, and a few more where the edges' pixels
+    # mix two); crease=180 averages the normals at the corners, so Phong
+    # shading varies across every face.
+    def colours(img):
+        covered = img[:, :, :3][(img[:, :, :3] != 0).any(axis=2)]
+        return len({tuple(c) for c in covered})
+
+    flat = meshlight.render(mesh, size=(64, 48), shading="flat", projection="orthographic", background=0.0)
+    assert colours(flat) <= 3 + 4, colours(flat)
+    smooth = meshlight.render(mesh, size=(64, 48), shading="phong", crease=180.0, background=0.0)
+    assert colours(smooth) > 50, colours(smooth)
+    # azimuth orbits the eye round +y: a full turn gives the same image
+    # back, and so does a quarter turn (the cube and the camera-space lights
+    # turn alike), where 45 degrees more does not.
+    a0 = meshlight.render(mesh, size=(40, 30), azimuth=10.0)
+    assert (meshlight.render(mesh, size=(40, 30), azimuth=370.0) == a0).all()
+    assert (meshlight.render(mesh, size=(40, 30), azimuth=100.0) == a0).all()
+    assert not (meshlight.render(mesh, size=(40, 30), azimuth=55.0) == a0).all()

@@ -68,9 +68,13 @@ def _scene_args(scene: SceneLike, overrides: Mapping[str, Any]) -> tuple:
     if "size" in extra:
         w, h = extra.pop("size")
         extra["width"], extra["height"] = int(w), int(h)
-    for key in ("background", "up"):
+    for key in ("background", "ground_color", "up"):
         if key in extra and not isinstance(extra[key], str):
-            extra[key] = [float(v) for v in extra[key]]
+            v = extra[key]
+            # A colour may be one number, meaning grey, as in a scene file.
+            if key != "up" and isinstance(v, (int, float)) and not isinstance(v, bool):
+                v = (v, v, v)
+            extra[key] = [float(c) for c in v]
     return toml, js, (json.dumps(extra) if extra else None)
 
 
