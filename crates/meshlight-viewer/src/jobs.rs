@@ -20,7 +20,7 @@ use meshlight_scene::{NormalsSection, Scene};
 
 /// Runs `job` in the background: on a thread of its own, or on wasm32 (no
 /// threads) at the next [`run_deferred`], which [`Jobs::poll`] calls.
-pub(crate) fn spawn(job: impl FnOnce() + Send + 'static) {
+pub fn spawn(job: impl FnOnce() + Send + 'static) {
     #[cfg(not(target_arch = "wasm32"))]
     std::thread::spawn(job);
     #[cfg(target_arch = "wasm32")]
