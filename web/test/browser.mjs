@@ -3,14 +3,62 @@
 // WebGPU on SwiftShader, and WebGL2 only. Usage: node web/test/browser.mjs
 // (after scripts/build-web); MESHLIGHT_CORPUS names the corpus.
 import { createServer } from "node:http";
-import { readFile } from "node:fs/promises";
+import { readFile, writeFile, mkdtemp } from "node:fs/promises";
+import { execFileSync } from "node:child_process";
+import { tmpdir } from "node:os";
 import { extname, join, normalize } from "node:path";
+import { inflateSync } from "node:zlib";
 import { chromium } from "playwright-core";
 
 const root = new URL("../..", import.meta.url).pathname;
 const site = join(root, "target/web");
 const corpus = process.env.MESHLIGHT_CORPUS || join(root, "../shared/corpus");
 const browser_path = process.env.CHROMIUM || "/usr/bin/chromium";
+const meshlight_bin = process.env.MESHLIGHT_BIN || join(root, "target/debug/meshlight");
+const work = await mkdtemp(join(tmpdir(), "meshlight-web-"));
+
+// An 8-bit RGB or RGBA PNG, non-interlaced: {w, h, px: RGB bytes}.
+function decodePng(buf) {
+  let at = 8, w = 0, h = 0, type = 0;
+  const idat = [];
+  while (at < buf.length) {
+    const n = buf.readUInt32BE(at), kind = buf.toString("ascii", at + 4, at + 8);
+    const data = buf.subarray(at + 8, at + 8 + n);
+    if (kind === "IHDR") { w = data.readUInt32BE(0); h = data.readUInt32BE(4); type = data[9]; }
+    if (kind === "IDAT") idat.push(data);
+    at += 12 + n;
+  }
+  const bpp = type === 6 ? 4 : 3, stride = w * bpp, raw = inflateSync(Buffer.concat(idat));
+  const img = Buffer.alloc(h * stride), px = Buffer.alloc(w * h * 3);
+  for (let y = 0; y < h; y++) {
+    const f = raw[y * (stride + 1)];
+    for (let x = 0; x < stride; x++) {
+      const v = raw[y * (stride + 1) + 1 + x];
+      const a = x >= bpp ? img[y * stride + x - bpp] : 0, b = y > 0 ? img[(y - 1) * stride + x] : 0;
+      const c = x >= bpp && y > 0 ? img[(y - 1) * stride + x - bpp] : 0;
+      let p = 0;
+      if (f === 1) p = a; else if (f === 2) p = b; else if (f === 3) p = (a + b) >> 1;
+      else if (f === 4) { const q = a + b - c, pa = Math.abs(q - a), pb = Math.abs(q - b), pc = Math.abs(q - c); p = pa <= pb && pa <= pc ? a : pb <= pc ? b : c; }
+      img[y * stride + x] = (v + p) & 255;
+    }
+  }
+  for (let i = 0; i < w * h; i++) for (let k = 0; k < 3; k++) px[i * 3 + k] = img[i * bpp + k];
+  return { w, h, px };
+}
+
+// The GPU tests' rule: the mean difference over the pixels the CPU image
+// covers (not its background, taken at a corner), in 1/255 units.
+function coveredMean(cpu, page) {
+  const bg = [cpu.px[0], cpu.px[1], cpu.px[2]];
+  let sum = 0, n = 0;
+  for (let i = 0; i < cpu.w * cpu.h; i++) {
+    const o = i * 3;
+    if (cpu.px[o] === bg[0] && cpu.px[o + 1] === bg[1] && cpu.px[o + 2] === bg[2]) continue;
+    for (let k = 0; k < 3; k++) sum += Math.abs(cpu.px[o + k] - page.px[o + k]);
+    n += 3;
+  }
+  return { mean: n ? sum / n : Infinity, covered: n / 3 };
+}
 
 const types = { ".html": "text/html", ".js": "text/javascript", ".wasm": "application/wasm" };
 const server = createServer(async (req, res) => {
@@ -69,10 +117,54 @@ for (const [mode, args] of Object.entries(modes)) {
         `${mode}: a malformed file's error names the file and the line (${bad.error})`);
   const again = await open("corpus/stanford/bun_zipper.ply");
   check(!again.error && again.triangles === 69451, `${mode}: a good file opens after the bad one`);
-  const missing = await open("corpus/no/such/file.ply");
-  check(missing.error && missing.error.includes("404"), `${mode}: a missing URL is an error in the page (${missing.error})`);
   const scene = await page.evaluate(() => window.meshlight.scene());
   check(scene.includes("[camera]") && scene.includes("[render]"), `${mode}: scene() gives the scene as TOML`);
+  // The page's 3-D view against `meshlight render --scene` of the page's
+  // own scene (the CPU rasterizer), by the GPU tests' rule: the bunny, a
+  // flat-shaded mesh (WebGL2 takes flat inputs from a triangle's last
+  // vertex), a coloured point cloud, and shadows on the ground. The light
+  // gizmos are hidden first (G).
+  await page.focus("#meshlight_canvas");
+  await page.keyboard.press("g");
+  const frames_after = async (n) => {
+    for (let i = 0; i < 500; i++) {
+      const s = await page.evaluate(() => window.meshlight.state());
+      if (s.frames >= n) return s;
+      await new Promise((r) => setTimeout(r, 20));
+    }
+    throw new Error("no frames");
+  };
+  const compare = async (what, file, edit) => {
+    if (edit) {
+      const toml = edit(await page.evaluate(() => window.meshlight.scene()));
+      const before = (await page.evaluate(() => window.meshlight.state())).frames;
+      await page.evaluate((t) => window.meshlight.setScene(t), toml);
+      await frames_after(before + 1);
+    }
+    // Whatever the change started (new buffers, shadow maps) has landed.
+    await new Promise((r) => setTimeout(r, 300));
+    const st = await page.evaluate(() => window.meshlight.state());
+    const [x, y, w, h] = st.view.map(Math.round);
+    const toml = await page.evaluate(() => window.meshlight.scene());
+    const scene_file = join(work, `${mode}.toml`), cpu_file = join(work, `${mode}.png`);
+    await writeFile(scene_file, toml);
+    execFileSync(meshlight_bin, ["render", join(corpus, file), "--scene", scene_file, "--size", `${w}x${h}`, "-o", cpu_file]);
+    const shot = decodePng(await page.screenshot({ clip: { x, y, width: w, height: h } }));
+    const cpu = decodePng(await readFile(cpu_file));
+    const { mean, covered } = coveredMean(cpu, shot);
+    check(covered > 500 && mean <= 2.0,
+          `${mode}: ${what} matches meshlight render --scene (mean ${mean.toFixed(3)}/255 over ${covered} covered pixels)`);
+  };
+  await compare("the bunny", "stanford/bun_zipper.ply");
+  await compare("the bunny, flat-shaded", "stanford/bun_zipper.ply", (t) => t.replace(/^shading = .*$/m, 'shading = "flat"'));
+  const cloud = await open("corpus/loaders_gl/ripple_bin.ply");
+  check(!cloud.error && cloud.vertices === 10201, `${mode}: a coloured point cloud opens (${JSON.stringify(cloud)})`);
+  await compare("a coloured point cloud", "loaders_gl/ripple_bin.ply");
+  await open("corpus/stanford/bun_zipper.ply");
+  await compare("shadows on the ground", "stanford/bun_zipper.ply",
+                (t) => t.replace(/^ground = .*$/m, "ground = true").replace(/^shadows = false$/gm, "shadows = true"));
+  const missing = await open("corpus/no/such/file.ply");
+  check(missing.error && missing.error.includes("404"), `${mode}: a missing URL is an error in the page (${missing.error})`);
   const panics = console_lines.filter((l) => /panicked/.test(l));
   check(panics.length === 0, `${mode}: no panic in the console${panics.length ? ": " + panics[0] : ""}`);
   console.log(`${mode}: ready in ${Date.now() - t0} ms (page load to the cube), bunny open() to its first lit frame ${bunny_ms} ms`);

@@ -47,6 +47,8 @@ struct Hook {
     frames: u32,
     /// The mesh shown: its name, vertices and triangles.
     mesh: Option<(String, usize, usize)>,
+    /// The 3-D view's rectangle in CSS pixels: x, y, width, height.
+    view: [f32; 4],
     /// The status line and the scene as TOML, as of the last frame.
     status: String,
     scene: String,
@@ -84,6 +86,11 @@ pub fn hook_state() -> js_sys::Object {
             h.error.clone().map_or(JsValue::NULL, JsValue::from),
         );
         set("status", h.status.clone().into());
+        let view = js_sys::Array::new();
+        for v in h.view {
+            view.push(&f64::from(v).into());
+        }
+        set("view", view.into());
         if let Some((name, v, t)) = &h.mesh {
             set("mesh", name.clone().into());
             set("vertices", (*v as f64).into());
@@ -483,6 +490,7 @@ impl eframe::App for App {
                 h.frames += 1;
             }
             h.status.clone_from(&v.status);
+            h.view = [rect.min.x, rect.min.y, rect.width(), rect.height()];
             h.scene = v.scene_text();
             if h.error.is_none() {
                 h.error.clone_from(&v.message);
