@@ -161,6 +161,31 @@ for (const [mode, args] of Object.entries(modes)) {
   check(!cloud.error && cloud.vertices === 10201, `${mode}: a coloured point cloud opens (${JSON.stringify(cloud)})`);
   await compare("a coloured point cloud", "loaders_gl/ripple_bin.ply");
   await open("corpus/stanford/bun_zipper.ply");
+  // capture(w, h): the 3-D view alone at that size, against the CLI at it.
+  const url = await page.evaluate(() => window.meshlight.capture(320, 240).then((u) => u, (e) => "error: " + e));
+  if (mode === "webgl2") {
+    // Not there yet on WebGL2 (a read-back took the tab down): a clear refusal.
+    check(url.includes("not available on WebGL2"), `${mode}: capture() refuses clearly (${url.slice(0, 80)})`);
+  } else {
+    check(url.startsWith("data:image/png;base64,"), `${mode}: capture() gives a PNG data URL (${url.slice(0, 40)})`);
+  }
+  if (url.startsWith("data:")) {
+    const cap = decodePng(Buffer.from(url.split(",")[1], "base64"));
+    const scene_file = join(work, `${mode}-capture.toml`), cpu_file = join(work, `${mode}-capture.png`);
+    await writeFile(scene_file, await page.evaluate(() => window.meshlight.scene()));
+    execFileSync(meshlight_bin, ["render", join(corpus, "stanford/bun_zipper.ply"), "--scene", scene_file, "--size", "320x240", "-o", cpu_file]);
+    const { mean, covered } = coveredMean(decodePng(await readFile(cpu_file)), cap);
+    check(cap.w === 320 && cap.h === 240 && covered > 500 && mean <= 2.0,
+          `${mode}: capture(320, 240) matches meshlight render --size 320x240 (mean ${mean.toFixed(3)}/255 over ${covered} covered pixels)`);
+  }
+  // S saves the image and the scene: two downloads.
+  const downloads = [];
+  page.on("download", (d) => downloads.push(d.suggestedFilename()));
+  await page.focus("#meshlight_canvas");
+  await page.keyboard.press("s");
+  for (let i = 0; i < 60 && downloads.length < 2; i++) await new Promise((r) => setTimeout(r, 50));
+  const want = mode === "webgl2" ? ["meshlight.toml"] : ["meshlight.png", "meshlight.toml"];
+  check(want.every((f) => downloads.includes(f)), `${mode}: S downloads ${want.join(" and ")} (${downloads.join(", ")})`);
   await compare("shadows on the ground", "stanford/bun_zipper.ply",
                 (t) => t.replace(/^ground = .*$/m, "ground = true").replace(/^shadows = false$/gm, "shadows = true"));
   const missing = await open("corpus/no/such/file.ply");

@@ -54,6 +54,9 @@ struct Hook {
     scene: String,
     /// Files fetched for `open`, handed to the app's inbox.
     inbox: Option<Inbox>,
+    /// `capture` calls waiting for the next frame: the size, and the
+    /// promise's resolve and reject.
+    captures: Vec<((u32, u32), js_sys::Function, js_sys::Function)>,
 }
 
 thread_local! {
@@ -133,6 +136,27 @@ pub fn hook_set_scene(toml: String) {
     });
 }
 
+/// `window.meshlight.capture(width, height)`: a promise of a PNG data URL
+/// of the 3-D view alone, drawn at that size (the panel and the gizmos
+/// left out), as `meshlight render --scene` of `scene()` at that size draws
+/// it.
+#[wasm_bindgen(js_name = meshlightCapture)]
+pub fn hook_capture(width: u32, height: u32) -> js_sys::Promise {
+    js_sys::Promise::new(&mut |resolve, reject| {
+        HOOK.with(|h| {
+            let mut h = h.borrow_mut();
+            h.captures.push((
+                (width.clamp(1, 8192), height.clamp(1, 8192)),
+                resolve,
+                reject,
+            ));
+            if let Some(ctx) = &h.ctx {
+                ctx.request_repaint();
+            }
+        });
+    })
+}
+
 /// Starts the viewer on the page's canvas `meshlight_canvas`.
 ///
 /// # Errors
@@ -173,6 +197,12 @@ fn show_fatal(text: &str) {
     }
 }
 
+/// A read-back image, or the error's text.
+type ReadBack = Result<meshlight_raster::Image, String>;
+
+/// What to do with a read-back image, by the read's number.
+type Reader = (u64, Box<dyn FnOnce(ReadBack)>);
+
 /// The 3-D view's texture, at the size of the view.
 struct Target {
     size: (u32, u32),
@@ -191,6 +221,15 @@ struct App {
     last_frame_ms: f64,
     /// The pointer's buttons as the viewer last heard them.
     buttons: [bool; 3],
+    /// Read-backs in flight, by number, with what to do with each image;
+    /// the GPU's callbacks send the images back through the channel.
+    reads: Vec<Reader>,
+    next_read: u64,
+    read_tx: std::sync::mpsc::Sender<(u64, ReadBack)>,
+    read_rx: std::sync::mpsc::Receiver<(u64, ReadBack)>,
+    ctx: egui::Context,
+    /// The device is WebGL2's.
+    webgl: bool,
 }
 
 impl App {
@@ -214,6 +253,7 @@ impl App {
         let gpu = ViewGpu::new(rs.device.clone(), rs.queue.clone(), info, VIEW_FORMAT);
         let mut viewer = Viewer::new(&Scene::default(), "meshlight".into(), false, true);
         let inbox: Inbox = Rc::default();
+        let (read_tx, read_rx) = std::sync::mpsc::channel();
         HOOK.with(|h| {
             let mut h = h.borrow_mut();
             h.ctx = Some(cc.egui_ctx.clone());
@@ -244,6 +284,12 @@ impl App {
             clock: web_time::Instant::now(),
             last_frame_ms: 0.0,
             buttons: [false; 3],
+            reads: Vec::new(),
+            next_read: 0,
+            read_tx,
+            read_rx,
+            ctx: cc.egui_ctx.clone(),
+            webgl: info_backend == wgpu::Backend::Gl,
         })
     }
 
@@ -307,6 +353,139 @@ impl App {
         self.target.as_ref().expect("made above")
     }
 
+    /// Draws the 3-D view at `size` (without the gizmos) into a texture of
+    /// its own and reads it back without blocking the page: `done` gets the
+    /// image, or the error's text, once the GPU has finished.
+    fn read_view(&mut self, size: (u32, u32), done: impl FnOnce(ReadBack) + 'static) {
+        if self.webgl {
+            // Reading a texture back takes the WebGL2 tab down here
+            // (chromium 156 on SwiftShader): refused until that is solved.
+            done(Err(
+                "reading the view back is not available on WebGL2 yet".to_owned()
+            ));
+            return;
+        }
+        let device = self.gpu.device().clone();
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("capture"),
+            size: wgpu::Extent3d {
+                width: size.0,
+                height: size.1,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: VIEW_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        let kept = self.viewer.viewport;
+        self.viewer
+            .set_viewport([0.0, 0.0, size.0 as f32, size.1 as f32]);
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        let drawn = self
+            .gpu
+            .encode(&mut encoder, &view, size, &self.viewer, &[]);
+        self.viewer.set_viewport(kept);
+        if let Err(e) = drawn {
+            done(Err(format!("{e:#}")));
+            return;
+        }
+        let row = (size.0 * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("capture"),
+            size: u64::from(row) * u64::from(size.1),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(size.1),
+                },
+            },
+            wgpu::Extent3d {
+                width: size.0,
+                height: size.1,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.gpu.queue().submit([encoder.finish()]);
+        let mapped = buffer.clone();
+        let id = self.next_read;
+        self.next_read += 1;
+        self.reads.push((id, Box::new(done)));
+        let (tx, ctx) = (self.read_tx.clone(), self.ctx.clone());
+        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let image = r.map_err(|e| e.to_string()).and_then(|()| {
+                let data = mapped
+                    .slice(..)
+                    .get_mapped_range()
+                    .map_err(|e| e.to_string())?;
+                let mut rgba = Vec::with_capacity((size.0 * size.1 * 4) as usize);
+                for y in 0..size.1 as usize {
+                    let start = y * row as usize;
+                    rgba.extend_from_slice(&data[start..start + 4 * size.0 as usize]);
+                }
+                drop(data);
+                mapped.unmap();
+                // Opaque, as the CLI writes it.
+                for px in rgba.chunks_exact_mut(4) {
+                    px[3] = 255;
+                }
+                Ok(meshlight_raster::Image {
+                    width: size.0,
+                    height: size.1,
+                    rgba,
+                })
+            });
+            drop(texture);
+            let _ = tx.send((id, image));
+            ctx.request_repaint();
+        });
+    }
+
+    /// Hands finished read-backs to their callers.
+    fn finish_reads(&mut self) {
+        if !self.reads.is_empty() {
+            // Lets a backend that maps on polling (WebGL2) call back.
+            let _ = self.gpu.device().poll(wgpu::PollType::Poll);
+        }
+        while let Ok((id, image)) = self.read_rx.try_recv() {
+            if let Some(k) = self.reads.iter().position(|r| r.0 == id) {
+                let (_, done) = self.reads.swap_remove(k);
+                done(image);
+            }
+        }
+    }
+
+    /// Saves the 3-D view as a PNG and the scene as TOML: two downloads.
+    fn save(&mut self, size: (u32, u32)) {
+        let scene = self.viewer.scene_text();
+        download("meshlight.toml", "application/toml", scene.as_bytes());
+        self.read_view(size, |image| {
+            match image.and_then(|i| meshlight_pipeline::encode_png(&i).map_err(|e| e.to_string()))
+            {
+                Ok(png) => download("meshlight.png", "image/png", &png),
+                Err(e) => log::warn!("save image: {e}"),
+            }
+        });
+        self.viewer.status = "saved meshlight.png and meshlight.toml (your downloads)".to_owned();
+    }
+
     /// The pointer, the wheel and the keys over the 3-D view, in the
     /// view's own pixels (its top-left corner is the viewer's origin).
     fn input(
@@ -366,6 +545,13 @@ impl App {
                 effects.push(self.viewer.key(&k));
             }
         }
+        if effects.iter().any(|e| matches!(e, Effect::Screenshot(_))) {
+            let size = (
+                self.viewer.viewport[2] as u32,
+                self.viewer.viewport[3] as u32,
+            );
+            self.save((size.0.max(1), size.1.max(1)));
+        }
         if effects.iter().any(|e| *e != Effect::None) {
             ctx.request_repaint();
         }
@@ -381,6 +567,7 @@ impl eframe::App for App {
             read_dropped(file, self.inbox.clone(), ctx.clone());
         }
         self.take_inbox();
+        self.finish_reads();
         for text in HOOK.with(|h| std::mem::take(&mut h.borrow_mut().scenes)) {
             if let Err(e) = self.viewer.set_scene_text(&text, "the page's scene") {
                 self.viewer.message = Some(e);
@@ -469,7 +656,27 @@ impl eframe::App for App {
         );
         match self.viewer.act(&act) {
             Effect::None => {}
+            Effect::Screenshot(_) => {
+                self.save(size);
+                ctx.request_repaint();
+            }
             _ => ctx.request_repaint(),
+        }
+        for (at, resolve, reject) in HOOK.with(|h| std::mem::take(&mut h.borrow_mut().captures)) {
+            self.read_view(at, move |image| {
+                match image
+                    .and_then(|i| meshlight_pipeline::encode_png(&i).map_err(|e| e.to_string()))
+                {
+                    Ok(png) => {
+                        let url = format!("data:image/png;base64,{}", base64(&png));
+                        let _ = resolve.call1(&JsValue::NULL, &url.into());
+                    }
+                    Err(e) => {
+                        let _ = reject.call1(&JsValue::NULL, &e.into());
+                    }
+                }
+            });
+            ctx.request_repaint();
         }
         if self.viewer.jobs.pending() || polled.changed {
             ctx.request_repaint();
@@ -596,4 +803,51 @@ fn pick_file(inbox: Inbox, ctx: egui::Context) {
     input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
     on_change.forget();
     input.click();
+}
+
+/// Offers `bytes` to the user as a download named `name`.
+fn download(name: &str, mime: &str, bytes: &[u8]) {
+    let Some(document) = web_sys::window().and_then(|w| w.document()) else {
+        return;
+    };
+    let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
+    let options = web_sys::BlobPropertyBag::new();
+    options.set_type(mime);
+    let Ok(blob) = web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options) else {
+        return;
+    };
+    let Ok(url) = web_sys::Url::create_object_url_with_blob(&blob) else {
+        return;
+    };
+    if let Ok(a) = document
+        .create_element("a")
+        .map(JsCast::unchecked_into::<web_sys::HtmlAnchorElement>)
+    {
+        a.set_href(&url);
+        a.set_download(name);
+        a.click();
+    }
+    let _ = web_sys::Url::revoke_object_url(&url);
+}
+
+/// Standard base64, for a data URL.
+fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(char::from(ABC[((n >> (18 - 6 * k)) & 63) as usize]));
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
 }
