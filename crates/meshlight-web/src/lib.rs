@@ -315,21 +315,12 @@ impl App {
     /// The 3-D view's texture at `size`, made or remade.
     fn target(&mut self, size: (u32, u32)) -> &Target {
         if self.target.as_ref().is_none_or(|t| t.size != size) {
-            let texture = self.gpu.device().create_texture(&wgpu::TextureDescriptor {
-                label: Some("3-D view"),
-                size: wgpu::Extent3d {
-                    width: size.0,
-                    height: size.1,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: VIEW_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            });
+            let texture = view_texture(
+                self.gpu.device(),
+                "3-D view",
+                size,
+                wgpu::TextureUsages::TEXTURE_BINDING,
+            );
             let view = texture.create_view(&Default::default());
             let mut renderer = self.renderer.write();
             let id = match self.target.take() {
@@ -366,20 +357,7 @@ impl App {
             return;
         }
         let device = self.gpu.device().clone();
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("capture"),
-            size: wgpu::Extent3d {
-                width: size.0,
-                height: size.1,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: VIEW_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture = view_texture(&device, "capture", size, wgpu::TextureUsages::COPY_SRC);
         let view = texture.create_view(&Default::default());
         let kept = self.viewer.viewport;
         self.viewer
@@ -704,6 +682,30 @@ impl eframe::App for App {
             }
         });
     }
+}
+
+/// A `size` texture of [`VIEW_FORMAT`] to draw the 3-D view into, also
+/// usable as `usage`.
+fn view_texture(
+    device: &wgpu::Device,
+    label: &str,
+    size: (u32, u32),
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: size.0,
+            height: size.1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: VIEW_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
+        view_formats: &[],
+    })
 }
 
 /// "WebGPU" or "WebGL2", from wgpu's backend.
