@@ -340,133 +340,215 @@ fn decode_sequential(
     warnings: &mut Warnings,
     progress: &Progress<'_>,
 ) -> Result<Vec<ElementData>, Error> {
-    let (body, header, header_end) = (parsed.body_offset, &parsed.header, parsed.line_end);
-    let first_line = parsed.lines + 1;
-    let mut pos = body;
-    let mut line_no = first_line - 1;
-    let mut mixed = false;
-    let mut last_end = LineEnd::Lf;
-    let mut elements = Vec::with_capacity(header.elements.len());
-    for def in &header.elements {
-        if def.properties.is_empty() {
-            // Each row is a line with nothing on it: a value there is extra
-            // (as plyfile says of the first such row). Every row consumes at
-            // least a line end, so a lying count stops at the end of the file.
-            for row in 0..def.count {
-                if pos >= bytes.len() {
+    let mut cursor = BodyCursor::new(parsed);
+    cursor.advance(bytes, parsed, warnings, progress, usize::MAX)?;
+    Ok(cursor.elements)
+}
+
+/// The sequential driver's place in an ascii body, so that it can stop
+/// after any row and go on later (a caller without threads reads a big
+/// body a slice at a time, see [`crate::SteppedRead`]).
+pub(crate) struct BodyCursor {
+    pos: usize,
+    line_no: u64,
+    mixed: bool,
+    last_end: LineEnd,
+    /// The element being read, and its next row.
+    element: usize,
+    row: usize,
+    /// Its builders (made at its first row) and the byte where it began.
+    cols: Option<Vec<PropBuilder>>,
+    start: usize,
+    /// The elements read so far.
+    pub(crate) elements: Vec<ElementData>,
+    done: bool,
+}
+
+impl BodyCursor {
+    pub(crate) fn new(parsed: &ParsedHeader) -> BodyCursor {
+        BodyCursor {
+            pos: parsed.body_offset,
+            line_no: parsed.lines,
+            mixed: false,
+            last_end: LineEnd::Lf,
+            element: 0,
+            row: 0,
+            cols: None,
+            start: parsed.body_offset,
+            elements: Vec::with_capacity(parsed.header.elements.len()),
+            done: false,
+        }
+    }
+
+    /// Whether the whole body is read.
+    pub(crate) fn finished(&self) -> bool {
+        self.done
+    }
+
+    /// The byte the next row starts at.
+    pub(crate) fn pos(&self) -> usize {
+        self.pos
+    }
+
+    /// Reads rows until the next one would start at or after `until`, or
+    /// the body ends (then the trailing data is checked): `true` when the
+    /// whole body is read.
+    #[allow(clippy::too_many_lines)]
+    pub(crate) fn advance(
+        &mut self,
+        bytes: &[u8],
+        parsed: &ParsedHeader,
+        warnings: &mut Warnings,
+        progress: &Progress<'_>,
+        until: usize,
+    ) -> Result<bool, Error> {
+        let (body, header, header_end) = (parsed.body_offset, &parsed.header, parsed.line_end);
+        while let Some(def) = header.elements.get(self.element) {
+            if def.properties.is_empty() {
+                // Each row is a line with nothing on it: a value there is extra
+                // (as plyfile says of the first such row). Every row consumes at
+                // least a line end, so a lying count stops at the end of the file.
+                while (self.row as u64) < def.count {
+                    if self.pos >= until {
+                        return Ok(false);
+                    }
+                    let row = self.row as u64;
+                    if self.pos >= bytes.len() {
+                        return Err(Error::new(
+                            ErrorKind::UnexpectedEof {
+                                expected: format!("{} rows, found {row}", def.count),
+                            },
+                            row_location(def, self.pos, self.line_no + 1, row, None),
+                        ));
+                    }
+                    let (end, next, _) = crate::header::next_line(bytes, self.pos, false);
+                    self.line_no += 1;
+                    let line = &bytes[self.pos..end];
+                    if let Some(at) = line.iter().position(|&b| b != b' ' && b != b'\t') {
+                        let len = line[at..]
+                            .iter()
+                            .position(|&b| b == b' ' || b == b'\t')
+                            .unwrap_or(line.len() - at);
+                        return Err(Error::new(
+                            ErrorKind::ExtraTokens {
+                                found: show_token(&line[at..at + len]),
+                            },
+                            row_location(def, self.pos + at, self.line_no, row, None),
+                        ));
+                    }
+                    self.pos = next;
+                    self.row += 1;
+                }
+                self.elements.push(ElementData {
+                    def: def.clone(),
+                    properties: Vec::new(),
+                });
+                self.element += 1;
+                self.row = 0;
+                continue;
+            }
+            if self.cols.is_none() {
+                let available = (bytes.len() - self.pos) as u64;
+                let min_row = 2 * def.properties.len() as u64;
+                if def.count.saturating_mul(min_row) > available + 1 {
+                    return Err(Error::new(
+                        ErrorKind::TooManyRows {
+                            rows: def.count,
+                            min_row_bytes: min_row,
+                            available,
+                        },
+                        row_location(def, self.pos, self.line_no + 1, 0, None),
+                    ));
+                }
+                self.cols = Some(builders(def, def.count as usize));
+                self.start = self.pos;
+            }
+            let count = def.count as usize;
+            let cols = self.cols.as_mut().expect("made above");
+            while self.row < count {
+                if self.pos >= until {
+                    progress.consumed(self.start, self.pos);
+                    self.start = self.pos;
+                    return Ok(false);
+                }
+                let row = self.row;
+                if self.pos >= bytes.len() {
                     return Err(Error::new(
                         ErrorKind::UnexpectedEof {
                             expected: format!("{} rows, found {row}", def.count),
                         },
-                        row_location(def, pos, line_no + 1, row, None),
+                        row_location(def, self.pos, self.line_no + 1, row as u64, None),
                     ));
                 }
-                let (end, next, _) = crate::header::next_line(bytes, pos, false);
-                line_no += 1;
-                let line = &bytes[pos..end];
-                if let Some(at) = line.iter().position(|&b| b != b' ' && b != b'\t') {
-                    let len = line[at..]
-                        .iter()
-                        .position(|&b| b == b' ' || b == b'\t')
-                        .unwrap_or(line.len() - at);
-                    return Err(Error::new(
-                        ErrorKind::ExtraTokens {
-                            found: show_token(&line[at..at + len]),
-                        },
-                        row_location(def, pos + at, line_no, row, None),
-                    ));
+                let (end, next, le) = crate::header::next_line(bytes, self.pos, false);
+                self.line_no += 1;
+                let line_no = self.line_no;
+                let line = &bytes[self.pos..end];
+                let line_start = self.pos;
+                self.pos = next;
+                self.last_end = le;
+                if le != LineEnd::Eof && le != header_end && !self.mixed {
+                    self.mixed = true;
+                    warnings.warn(
+                        WarningKind::MixedLineEndings,
+                        Location::line(line_start as u64, line_no),
+                    )?;
                 }
-                pos = next;
+                if is_blank(line) {
+                    warnings.warn(
+                        WarningKind::BlankLine,
+                        Location::line(line_start as u64, line_no),
+                    )?;
+                    continue;
+                }
+                let mut overflow = None;
+                parse_row(line, def, cols, &mut overflow).map_err(|e| {
+                    let mut l =
+                        row_location(def, line_start + e.at, line_no, row as u64, Some(e.prop));
+                    l.offset = (line_start + e.at) as u64;
+                    Error::new(e.kind, l)
+                })?;
+                if let Some(o) = overflow {
+                    let tok = show_token(&line[o.at..o.at + o.len]);
+                    warnings.warn(
+                        WarningKind::FloatOverflow(tok),
+                        row_location(def, line_start + o.at, line_no, row as u64, Some(o.prop)),
+                    )?;
+                }
+                self.row += 1;
             }
-            elements.push(ElementData {
+            progress.consumed(self.start, self.pos);
+            let cols = self.cols.take().expect("made above");
+            let properties = cols.into_iter().map(PropBuilder::finish).collect();
+            self.elements.push(ElementData {
                 def: def.clone(),
-                properties: Vec::new(),
+                properties,
             });
-            continue;
+            self.element += 1;
+            self.row = 0;
         }
-        let available = (bytes.len() - pos) as u64;
-        let min_row = 2 * def.properties.len() as u64;
-        if def.count.saturating_mul(min_row) > available + 1 {
-            return Err(Error::new(
-                ErrorKind::TooManyRows {
-                    rows: def.count,
-                    min_row_bytes: min_row,
-                    available,
+        if self.done {
+            return Ok(true);
+        }
+        self.done = true;
+        let pos = self.pos;
+        let rest = &bytes[pos..];
+        let junk = rest.iter().filter(|b| !b.is_ascii_whitespace()).count();
+        if junk > 0 {
+            warnings.warn(
+                WarningKind::TrailingData {
+                    bytes: rest.len() as u64,
                 },
-                row_location(def, pos, line_no + 1, 0, None),
-            ));
+                Location::line(pos as u64, self.line_no + 1),
+            )?;
+        } else if self.last_end == LineEnd::Eof && pos > body {
+            warnings.warn(
+                WarningKind::NoFinalNewline,
+                Location::line(bytes.len() as u64, self.line_no),
+            )?;
         }
-        let count = def.count as usize;
-        let mut cols = builders(def, count);
-        let start = pos;
-        let mut row = 0usize;
-        while row < count {
-            if pos >= bytes.len() {
-                return Err(Error::new(
-                    ErrorKind::UnexpectedEof {
-                        expected: format!("{} rows, found {row}", def.count),
-                    },
-                    row_location(def, pos, line_no + 1, row as u64, None),
-                ));
-            }
-            let (end, next, le) = crate::header::next_line(bytes, pos, false);
-            line_no += 1;
-            let line = &bytes[pos..end];
-            let line_start = pos;
-            pos = next;
-            last_end = le;
-            if le != LineEnd::Eof && le != header_end && !mixed {
-                mixed = true;
-                warnings.warn(
-                    WarningKind::MixedLineEndings,
-                    Location::line(line_start as u64, line_no),
-                )?;
-            }
-            if is_blank(line) {
-                warnings.warn(
-                    WarningKind::BlankLine,
-                    Location::line(line_start as u64, line_no),
-                )?;
-                continue;
-            }
-            let mut overflow = None;
-            parse_row(line, def, &mut cols, &mut overflow).map_err(|e| {
-                let mut l = row_location(def, line_start + e.at, line_no, row as u64, Some(e.prop));
-                l.offset = (line_start + e.at) as u64;
-                Error::new(e.kind, l)
-            })?;
-            if let Some(o) = overflow {
-                let tok = show_token(&line[o.at..o.at + o.len]);
-                warnings.warn(
-                    WarningKind::FloatOverflow(tok),
-                    row_location(def, line_start + o.at, line_no, row as u64, Some(o.prop)),
-                )?;
-            }
-            row += 1;
-        }
-        progress.consumed(start, pos);
-        let properties = cols.into_iter().map(PropBuilder::finish).collect();
-        elements.push(ElementData {
-            def: def.clone(),
-            properties,
-        });
+        Ok(true)
     }
-    let rest = &bytes[pos..];
-    let junk = rest.iter().filter(|b| !b.is_ascii_whitespace()).count();
-    if junk > 0 {
-        warnings.warn(
-            WarningKind::TrailingData {
-                bytes: rest.len() as u64,
-            },
-            Location::line(pos as u64, line_no + 1),
-        )?;
-    } else if last_end == LineEnd::Eof && pos > body {
-        warnings.warn(
-            WarningKind::NoFinalNewline,
-            Location::line(bytes.len() as u64, line_no),
-        )?;
-    }
-    Ok(elements)
 }
 
 /// One chunk's result: for each element it touches, the builders of its rows.

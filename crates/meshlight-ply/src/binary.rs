@@ -78,16 +78,7 @@ pub(crate) fn decode_element(
             pos,
         ));
     }
-    let too_many = || {
-        Error::new(
-            ErrorKind::TooManyRows {
-                rows: def.count,
-                min_row_bytes: min_row,
-                available,
-            },
-            loc(def, pos, 0, None),
-        )
-    };
+    let too_many = || too_many_rows(def, pos, min_row, available);
     // Fail before allocating anything when the rows cannot fit in the file;
     // fixed-size rows report the exact row and property where the data ends.
     if def.count.saturating_mul(min_row) > available && def.fixed_row_size().is_none() {
@@ -136,6 +127,40 @@ pub(crate) fn decode_element(
         }
     }
     decode_general(ctx, def, pos, count)
+}
+
+fn too_many_rows(def: &ElementDef, pos: usize, min_row: u64, available: u64) -> Error {
+    Error::new(
+        ErrorKind::TooManyRows {
+            rows: def.count,
+            min_row_bytes: min_row,
+            available,
+        },
+        loc(def, pos, 0, None),
+    )
+}
+
+/// What [`decode_element`] checks of a whole element before decoding any of
+/// it (that its rows can fit in what is left of the file), for a caller
+/// that then decodes it a slice of rows at a time.
+pub(crate) fn check_element(ctx: Ctx<'_>, def: &ElementDef, pos: usize) -> Result<(), Error> {
+    let available = (ctx.bytes.len() - pos) as u64;
+    let min_row = def.min_binary_row_size();
+    if def.properties.is_empty() {
+        return Ok(());
+    }
+    let count =
+        usize::try_from(def.count).map_err(|_| too_many_rows(def, pos, min_row, available))?;
+    match def.fixed_row_size() {
+        Some(stride) => {
+            let widths = vec![1usize; def.properties.len()];
+            check_fixed_len(ctx, def, pos, count, stride, &widths).map(|_| ())
+        }
+        None if def.count.saturating_mul(min_row) > available => {
+            Err(too_many_rows(def, pos, min_row, available))
+        }
+        None => Ok(()),
+    }
 }
 
 /// The indices of `x`, `y` and `z` when the rows are fixed-size and all three are `float`.

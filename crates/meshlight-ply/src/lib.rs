@@ -48,6 +48,7 @@ mod locate;
 mod mesh;
 pub mod output;
 mod read;
+mod steps;
 mod types;
 mod write;
 
@@ -58,5 +59,6 @@ pub use error::{Error, ErrorDetail, ErrorKind, Location, Warning, WarningKind};
 pub use header::{ElementDef, Header, NotePlace, PropertyDef, PropertyType, Spelling};
 pub use mesh::{Faces, MeshRest, PlyMesh, read_mesh, read_mesh_with_rest};
 pub use read::{FileBytes, Parallel, ReadOptions, read, read_file, read_header};
+pub use steps::SteppedRead;
 pub use types::{Format, ScalarType};
 pub use write::{write, write_file};

@@ -24,7 +24,7 @@ use crate::header::Header;
 use crate::read::{Positions, ReadOptions, read_impl};
 
 /// Element names read as the vertex list, in order of preference.
-const VERTEX_ELEMENTS: [&str; 4] = ["vertex", "point", "vertices", "points"];
+pub(crate) const VERTEX_ELEMENTS: [&str; 4] = ["vertex", "point", "vertices", "points"];
 
 /// Texture-coordinate property pairs, in the order the mesh view tries them.
 const UV_GROUPS: [[&str; 2]; 4] = [
@@ -658,7 +658,7 @@ impl PlyMesh {
         PlyMesh::build(data, None)
     }
 
-    fn build(mut data: PlyData, positions: Positions) -> Result<PlyMesh, Error> {
+    pub(crate) fn build(mut data: PlyData, positions: Positions) -> Result<PlyMesh, Error> {
         let vi = VERTEX_ELEMENTS
             .iter()
             .find_map(|n| data.header.element_index(n));

@@ -93,6 +93,16 @@ pub(crate) struct Progress<'a> {
 }
 
 impl Progress<'_> {
+    /// A sink that tells no one.
+    pub(crate) fn silent() -> Progress<'static> {
+        Progress {
+            done: AtomicU64::new(0),
+            total: 0,
+            callback: None,
+            release: None,
+        }
+    }
+
     /// Marks `start..end` of the input as decoded and not needed again.
     pub(crate) fn consumed(&self, start: usize, end: usize) {
         self.add(end - start);
