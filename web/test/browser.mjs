@@ -2,13 +2,13 @@
 // by playwright-core, against target/web served from 127.0.0.1. Run twice:
 // WebGPU on SwiftShader, and WebGL2 only. Usage: node web/test/browser.mjs
 // (after scripts/build-web); MESHLIGHT_CORPUS names the corpus.
-import { createServer } from "node:http";
 import { readFile, writeFile, mkdtemp } from "node:fs/promises";
 import { execFileSync } from "node:child_process";
 import { tmpdir } from "node:os";
-import { extname, join, normalize } from "node:path";
+import { join } from "node:path";
 import { inflateSync } from "node:zlib";
 import { chromium } from "playwright-core";
+import { modes, serve } from "./serve.mjs";
 
 const root = new URL("../..", import.meta.url).pathname;
 const site = join(root, "target/web");
@@ -60,33 +60,11 @@ function coveredMean(cpu, page) {
   return { mean: n ? sum / n : Infinity, covered: n / 3 };
 }
 
-const types = { ".html": "text/html", ".js": "text/javascript", ".wasm": "application/wasm" };
-const server = createServer(async (req, res) => {
-  const path = normalize(decodeURIComponent(new URL(req.url, "http://x").pathname));
-  const file = path.startsWith("/corpus/")
-    ? join(corpus, path.slice("/corpus/".length))
-    : join(site, path === "/" ? "index.html" : path);
-  try {
-    const body = await readFile(file);
-    res.writeHead(200, { "content-type": types[extname(file)] || "application/octet-stream" });
-    res.end(body);
-  } catch {
-    res.writeHead(404);
-    res.end("not found");
-  }
-});
-await new Promise((r) => server.listen(0, "127.0.0.1", r));
-const base = `http://127.0.0.1:${server.address().port}/`;
-
-const modes = {
-  webgpu: ["--enable-unsafe-webgpu", "--enable-features=Vulkan", "--use-vulkan=swiftshader",
-           "--use-webgpu-adapter=swiftshader", "--enable-unsafe-swiftshader",
-           // Without it the compositor cannot share the WebGPU canvas's
-           // images here, and the page draws nothing.
-           "--use-angle=swiftshader"],
-  webgl2: ["--disable-features=WebGPU", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"],
-};
-
+// A big mesh to drop on the page: genmesh's 871K-triangle torus (16.5 MB,
+// two of the page's 8 MiB file slices and many parsing steps).
+const genmesh = join(root, "../shared/bench/genmesh.py");
+execFileSync("python3", [genmesh, "torus", "--triangles", "871K", "--out", join(work, "torus871k.ply")]);
+const { base, close } = await serve(site, { "/corpus/": corpus, "/work/": work });
 let failures = 0;
 const check = (ok, what) => {
   console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
@@ -102,6 +80,7 @@ for (const [mode, args] of Object.entries(modes)) {
   await page.goto(base);
   const t0 = Date.now();
   const ready = await page.evaluate(() => window.meshlight.ready.then((s) => s, (e) => ({ error: String(e) })));
+  const ready_ms = Date.now() - t0;
   check(!ready.error && ready.mesh === "example:cube", `${mode}: the bare page shows the lecture cube (${JSON.stringify(ready)})`);
   check((await page.evaluate(() => window.meshlight.backend())) === mode, `${mode}: the backend is ${mode}`);
   // The canvas shows something: the view is not one colour.
@@ -163,12 +142,9 @@ for (const [mode, args] of Object.entries(modes)) {
   await open("corpus/stanford/bun_zipper.ply");
   // capture(w, h): the 3-D view alone at that size, against the CLI at it.
   const url = await page.evaluate(() => window.meshlight.capture(320, 240).then((u) => u, (e) => "error: " + e));
-  if (mode === "webgl2") {
-    // Not there yet on WebGL2 (a read-back took the tab down): a clear refusal.
-    check(url.includes("not available on WebGL2"), `${mode}: capture() refuses clearly (${url.slice(0, 80)})`);
-  } else {
-    check(url.startsWith("data:image/png;base64,"), `${mode}: capture() gives a PNG data URL (${url.slice(0, 40)})`);
-  }
+  // On WebGL2 the CPU rasterizer draws it (a GPU read-back took the tab
+  // down there): the same picture by another route.
+  check(url.startsWith("data:image/png;base64,"), `${mode}: capture() gives a PNG data URL (${url.slice(0, 40)})`);
   if (url.startsWith("data:")) {
     const cap = decodePng(Buffer.from(url.split(",")[1], "base64"));
     const scene_file = join(work, `${mode}-capture.toml`), cpu_file = join(work, `${mode}-capture.png`);
@@ -178,13 +154,51 @@ for (const [mode, args] of Object.entries(modes)) {
     check(cap.w === 320 && cap.h === 240 && covered > 500 && mean <= 2.0,
           `${mode}: capture(320, 240) matches meshlight render --size 320x240 (mean ${mean.toFixed(3)}/255 over ${covered} covered pixels)`);
   }
+  // A big file dropped on the page: read a slice at a time (Blob.slice),
+  // parsed, built and prepared between frames: the page keeps drawing and
+  // the progress bar moves, then the mesh shows.
+  const drop = await page.evaluate(async (url) => {
+    const blob = await (await fetch(url)).blob();
+    const dt = new DataTransfer();
+    dt.items.add(new File([blob], "torus871k.ply"));
+    const before = window.meshlight.state(), t = performance.now();
+    document.getElementById("meshlight_canvas")
+      .dispatchEvent(new DragEvent("drop", { dataTransfer: dt, bubbles: true, cancelable: true }));
+    const seen = new Set(), times = [];
+    let drawn_loading = 0, last = before.drawn;
+    for (;;) {
+      await new Promise((r) => setTimeout(r, 2));
+      const s = window.meshlight.state();
+      if (s.loading) {
+        const k = `${s.loading.stage} ${s.loading.fraction.toFixed(2)}`;
+        if (!seen.has(k)) times.push(`${k} at ${(performance.now() - t).toFixed(0)} ms`);
+        seen.add(k);
+        drawn_loading += s.drawn - last;
+      }
+      last = s.drawn;
+      if (s.loads > before.loads && !s.loading) return { ...s, seen: [...seen], times, drawn_loading, ms: performance.now() - t };
+    }
+  }, "work/torus871k.ply");
+  const reads = drop.seen.filter((k) => k.startsWith("reading the file")).length;
+  const parses = drop.seen.filter((k) => k.startsWith("reading ")).length - reads;
+  const later = ["building the mesh", "checking the surface", "computing normals"]
+    .filter((st) => drop.seen.some((k) => k.startsWith(st))).length;
+  check(!drop.error && drop.triangles === 870966 && drop.mesh === "torus871k.ply",
+        `${mode}: a dropped 16.5 MB file shows (${drop.triangles} triangles, error ${drop.error})`);
+  // Each stage is seen between frames (its label is set before it runs);
+  // the binary body parses in one or two 40 ms steps here, and the file's
+  // two slices may both arrive before the next frame.
+  check(drop.seen.length >= 4 && later === 3 && drop.drawn_loading >= 4,
+        `${mode}: while it loads (${drop.ms.toFixed(0)} ms) the page draws (${drop.drawn_loading} frames) and the progress moves ` +
+        `(${reads} file-reading, ${parses} parsing, ${later} later stages seen: ${drop.times.join(", ")})`);
+  await open("corpus/stanford/bun_zipper.ply");
   // S saves the image and the scene: two downloads.
   const downloads = [];
   page.on("download", (d) => downloads.push(d.suggestedFilename()));
   await page.focus("#meshlight_canvas");
   await page.keyboard.press("s");
   for (let i = 0; i < 60 && downloads.length < 2; i++) await new Promise((r) => setTimeout(r, 50));
-  const want = mode === "webgl2" ? ["meshlight.toml"] : ["meshlight.png", "meshlight.toml"];
+  const want = ["meshlight.png", "meshlight.toml"];
   check(want.every((f) => downloads.includes(f)), `${mode}: S downloads ${want.join(" and ")} (${downloads.join(", ")})`);
   await compare("shadows on the ground", "stanford/bun_zipper.ply",
                 (t) => t.replace(/^ground = .*$/m, "ground = true").replace(/^shadows = false$/gm, "shadows = true"));
@@ -192,10 +206,10 @@ for (const [mode, args] of Object.entries(modes)) {
   check(missing.error && missing.error.includes("404"), `${mode}: a missing URL is an error in the page (${missing.error})`);
   const panics = console_lines.filter((l) => /panicked/.test(l));
   check(panics.length === 0, `${mode}: no panic in the console${panics.length ? ": " + panics[0] : ""}`);
-  console.log(`${mode}: ready in ${Date.now() - t0} ms (page load to the cube), bunny open() to its first lit frame ${bunny_ms} ms`);
+  console.log(`${mode}: ready in ${ready_ms} ms (page loaded to the cube's first frame), bunny open() to its first lit frame ${bunny_ms} ms`);
   await browser.close();
 }
-server.close();
+close();
 if (failures) {
   console.error(`${failures} browser check(s) failed`);
   process.exit(1);

@@ -1271,7 +1271,10 @@ fn make_buffer(
     let max = device.limits().max_buffer_size;
     if contents.len() as u64 > max {
         return Err(GpuError::Unsupported(format!(
-            "{} bytes in one buffer (the device allows {max})",
+            "the mesh needs {:.1} MB in one buffer, and this GPU allows {:.1} MB: too big to draw here \
+             ({} bytes, the device's max_buffer_size is {max})",
+            contents.len() as f64 / 1e6,
+            max as f64 / 1e6,
             contents.len()
         )));
     }

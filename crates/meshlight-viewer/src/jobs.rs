@@ -101,10 +101,13 @@ pub struct Progress {
     pub total: AtomicU64,
     /// What the load is doing now.
     pub stage: Mutex<&'static str>,
+    /// Set when another load replaced this one: it stops and sends nothing.
+    pub cancelled: std::sync::atomic::AtomicBool,
 }
 
 impl Progress {
-    fn stage(&self, s: &'static str) {
+    /// Says what the load is doing now.
+    pub fn stage(&self, s: &'static str) {
         if let Ok(mut g) = self.stage.lock() {
             *g = s;
         }
@@ -217,26 +220,27 @@ impl Jobs {
         Some(done)
     }
 
-    /// Reads and prepares a mesh for every shading mode.
+    /// Reads and prepares a mesh for every shading mode. A load still in
+    /// flight is cancelled: only the last one opened is shown.
     pub fn load(&mut self, source: Source, scene: &Scene, strict: bool) {
         let progress = Arc::new(Progress::default());
-        self.loading = Some((source.name(), progress.clone()));
-        let tx = self.tx.clone();
-        let scene = scene.clone();
-        spawn(move || {
-            // A panic (a bug) still answers, so the window never waits on
-            // a load that died.
-            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                load(&source, &scene, strict, &progress)
-            }))
-            .unwrap_or_else(|p| {
-                Err(JobError::Mesh {
-                    name: source.name(),
-                    source: PipelineError::Internal(meshlight_pipeline::panic_message(p.as_ref())),
-                })
-            });
-            let _ = tx.send(Done::Loaded(Box::new(r)));
-        });
+        if let Some((_, old)) = self.loading.replace((source.name(), progress.clone())) {
+            old.cancelled.store(true, Ordering::Relaxed);
+        }
+        drive(
+            LoadSteps::new(source, scene.clone(), strict, progress),
+            self.tx.clone(),
+        );
+    }
+
+    /// Shows a load whose bytes are still arriving (a file read by a
+    /// browser a slice at a time), with the reader's `progress`; the load
+    /// proper ([`Jobs::load`]) takes over once they are there. A load in
+    /// flight is cancelled, as by [`Jobs::load`].
+    pub fn arriving(&mut self, name: String, progress: Arc<Progress>) {
+        if let Some((_, old)) = self.loading.replace((name, progress)) {
+            old.cancelled.store(true, Ordering::Relaxed);
+        }
     }
 
     /// Recomputes normals from the polygons with `scene.normals`, through
@@ -314,82 +318,245 @@ pub fn recompute(
     (r, setup)
 }
 
-fn load(
-    source: &Source,
-    scene: &Scene,
-    strict: bool,
-    progress: &Progress,
-) -> Result<Loaded, JobError> {
-    let t = Instant::now();
-    let name = source.name();
-    progress.stage("reading");
-    let file;
-    let bytes: &[u8] = match source {
-        Source::File(p) => {
-            file = FileBytes::open(p)?;
-            &file
+/// How long one step of a load may take on wasm32, where it runs between
+/// two frames: the page stays responsive and the progress bar moves.
+#[cfg(target_arch = "wasm32")]
+const STEP: std::time::Duration = std::time::Duration::from_millis(40);
+
+/// Runs `steps` to its end: on a thread of its own, or on wasm32 a step per
+/// frame ([`spawn`] again after each). A cancelled load stops at its next
+/// step and sends nothing.
+fn drive(mut steps: LoadSteps, tx: Sender<Done>) {
+    spawn(move || {
+        #[cfg(not(target_arch = "wasm32"))]
+        let slice = None;
+        #[cfg(target_arch = "wasm32")]
+        let slice = Some(STEP);
+        loop {
+            if steps.progress.cancelled.load(Ordering::Relaxed) {
+                return;
+            }
+            if let Some(r) = steps.step_caught(slice) {
+                let _ = tx.send(Done::Loaded(Box::new(r)));
+                return;
+            }
+            if slice.is_some() {
+                return drive(steps, tx);
+            }
         }
-        Source::Static(_, b) => b,
-        Source::Bytes(_, b) => b,
-    };
-    progress.total.store(bytes.len() as u64, Ordering::Relaxed);
-    let cb = |done: u64, _total: u64| progress.done.store(done, Ordering::Relaxed);
-    let opts = ReadOptions::new().with_strict(strict).with_progress(&cb);
-    let (_, ply, warnings) =
-        meshlight_ply::read_mesh(bytes, &opts).map_err(|e| e.with_path(&name))?;
-    progress.done.store(bytes.len() as u64, Ordering::Relaxed);
-    progress.stage("building the mesh");
-    let (mut poly, skipped) =
-        PolyMesh::from_ply_skipping_non_finite(ply).map_err(|e| JobError::Mesh {
+    });
+}
+
+/// A load as a sequence of steps: reading (on wasm32 a slice of the body
+/// at a time), building the mesh, orienting it, and preparing it. The
+/// progress names the step to come (what a page shows between two steps,
+/// and while the next one runs).
+struct LoadSteps {
+    /// The bytes' owner, let go of once parsed.
+    source: Option<Source>,
+    name: String,
+    scene: Scene,
+    strict: bool,
+    progress: Arc<Progress>,
+    started: Instant,
+    load_ms: f64,
+    warnings: Vec<String>,
+    stage: Stage,
+    /// Bytes of the body a stepped read takes between two looks at the clock.
+    slice_bytes: usize,
+}
+
+enum Stage {
+    Read,
+    Reading(Box<meshlight_ply::SteppedRead>),
+    Build(Box<meshlight_ply::PlyMesh>),
+    Orient(Box<PolyMesh>),
+    Prepare(
+        Box<PolyMesh>,
+        Option<meshlight_mesh::Orientation>,
+        meshlight_mesh::Closure,
+    ),
+    Over,
+}
+
+impl LoadSteps {
+    fn new(source: Source, scene: Scene, strict: bool, progress: Arc<Progress>) -> LoadSteps {
+        progress.stage("reading");
+        LoadSteps {
+            name: source.name(),
+            source: Some(source),
+            scene,
+            strict,
+            progress,
+            started: Instant::now(),
+            load_ms: 0.0,
+            warnings: Vec::new(),
+            stage: Stage::Read,
+            slice_bytes: 1 << 20,
+        }
+    }
+
+    /// [`LoadSteps::step`], with a panic (a bug) answered as an error, so
+    /// the window never waits on a load that died.
+    fn step_caught(
+        &mut self,
+        slice: Option<std::time::Duration>,
+    ) -> Option<Result<Loaded, JobError>> {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.step(slice)))
+            .unwrap_or_else(|p| {
+                Some(Err(JobError::Mesh {
+                    name: self.name.clone(),
+                    source: PipelineError::Internal(meshlight_pipeline::panic_message(p.as_ref())),
+                }))
+            })
+            .inspect(|_| self.stage = Stage::Over)
+    }
+
+    /// Does the next stage, or with `slice` on a stepped read, reads for
+    /// about that long: the mesh (or the error) once done.
+    fn step(&mut self, slice: Option<std::time::Duration>) -> Option<Result<Loaded, JobError>> {
+        self.advance(slice).transpose()
+    }
+
+    fn advance(&mut self, slice: Option<std::time::Duration>) -> Result<Option<Loaded>, JobError> {
+        let progress = &self.progress;
+        let name = &self.name;
+        let mesh_error = |e| JobError::Mesh {
             name: name.clone(),
             source: PipelineError::Mesh(e),
-        })?;
-    let load_ms = t.elapsed().as_secs_f64() * 1000.0;
-    progress.stage("checking the surface");
-    // Orienting finds the closure of the oriented surface in the same edge
-    // pass; with "keep", the file's surface is checked as it is.
-    let plan = meshlight_pipeline::orient(&mut poly, scene, &mut Timings::new());
-    let orientation = plan.as_ref().map(|p| p.report);
-    let closure = plan.map_or_else(
-        || meshlight_mesh::closure(poly.positions(), poly.faces()),
-        |p| p.closure,
-    );
-    progress.stage("computing normals");
-    let t = Instant::now();
-    let mut prepared = meshlight_pipeline::prepare_with(
-        Cow::Borrowed(&poly),
-        scene,
-        true,
-        true,
-        Reuse::default(),
-        &mut Timings::new(),
-    )
-    .map_err(|source| JobError::Mesh {
-        name: name.clone(),
-        source,
-    })?;
-    prepared.report.orientation = orientation;
-    Ok(Loaded {
-        name,
-        poly: Arc::new(poly),
-        prepared: Arc::new(prepared),
-        warnings: warnings
-            .iter()
-            .map(ToString::to_string)
-            .chain((skipped.vertices > 0).then(|| {
-                format!(
-                    "{} vertices with a non-finite position skipped, with the {} faces that use them",
-                    skipped.vertices, skipped.faces
+        };
+        match std::mem::replace(&mut self.stage, Stage::Over) {
+            Stage::Read => {
+                let source = self.source.as_ref().expect("kept until parsed");
+                let opts = ReadOptions::new().with_strict(self.strict);
+                let in_memory = match source {
+                    Source::Static(_, b) => Some(*b),
+                    Source::Bytes(_, b) => Some(b.as_slice()),
+                    Source::File(_) => None,
+                };
+                if let (Some(bytes), Some(_)) = (in_memory, slice) {
+                    progress.total.store(bytes.len() as u64, Ordering::Relaxed);
+                    let read = meshlight_ply::SteppedRead::new(bytes, &opts)
+                        .map_err(|e| e.with_path(name))?;
+                    self.stage = Stage::Reading(Box::new(read));
+                    return Ok(None);
+                }
+                let file;
+                let bytes: &[u8] = match (source, in_memory) {
+                    (_, Some(b)) => b,
+                    (Source::File(p), None) => {
+                        file = FileBytes::open(p)?;
+                        &file
+                    }
+                    _ => unreachable!("a source is in memory or a file"),
+                };
+                progress.total.store(bytes.len() as u64, Ordering::Relaxed);
+                let cb = |done: u64, _total: u64| progress.done.store(done, Ordering::Relaxed);
+                let opts = opts.with_progress(&cb);
+                let (_, ply, warnings) =
+                    meshlight_ply::read_mesh(bytes, &opts).map_err(|e| e.with_path(name))?;
+                self.read(ply, &warnings, bytes.len());
+            }
+            Stage::Reading(mut read) => {
+                let source = self.source.as_ref().expect("kept until parsed");
+                let bytes: &[u8] = match source {
+                    Source::Static(_, b) => b,
+                    Source::Bytes(_, b) => b,
+                    Source::File(_) => unreachable!("only bytes in memory are read in steps"),
+                };
+                let t = Instant::now();
+                let slice = slice.unwrap_or_default();
+                loop {
+                    let done = read
+                        .step(bytes, self.slice_bytes)
+                        .map_err(|e| e.with_path(name))?;
+                    progress
+                        .done
+                        .store(read.progress(bytes).0, Ordering::Relaxed);
+                    if done {
+                        let (_, ply, warnings) =
+                            read.finish(bytes).map_err(|e| e.with_path(name))?;
+                        self.read(ply, &warnings, bytes.len());
+                        break;
+                    }
+                    if t.elapsed() >= slice {
+                        self.stage = Stage::Reading(read);
+                        break;
+                    }
+                }
+            }
+            Stage::Build(ply) => {
+                let (poly, skipped) =
+                    PolyMesh::from_ply_skipping_non_finite(*ply).map_err(mesh_error)?;
+                if skipped.vertices > 0 {
+                    self.warnings.push(format!(
+                        "{} vertices with a non-finite position skipped, with the {} faces that use them",
+                        skipped.vertices, skipped.faces
+                    ));
+                }
+                self.load_ms = self.started.elapsed().as_secs_f64() * 1000.0;
+                progress.stage("checking the surface");
+                self.stage = Stage::Orient(Box::new(poly));
+            }
+            Stage::Orient(mut poly) => {
+                // Orienting finds the closure of the oriented surface in the same edge
+                // pass; with "keep", the file's surface is checked as it is.
+                let plan = meshlight_pipeline::orient(&mut poly, &self.scene, &mut Timings::new());
+                let orientation = plan.as_ref().map(|p| p.report);
+                let closure = plan.map_or_else(
+                    || meshlight_mesh::closure(poly.positions(), poly.faces()),
+                    |p| p.closure,
+                );
+                progress.stage("computing normals");
+                self.stage = Stage::Prepare(poly, orientation, closure);
+            }
+            Stage::Prepare(poly, orientation, closure) => {
+                let t = Instant::now();
+                let mut prepared = meshlight_pipeline::prepare_with(
+                    Cow::Borrowed(&*poly),
+                    &self.scene,
+                    true,
+                    true,
+                    Reuse::default(),
+                    &mut Timings::new(),
                 )
-            }))
-            .chain(orientation.and_then(|o| meshlight_pipeline::orientation_note(&o)))
-            .collect(),
-        load_ms,
-        normals_ms: t.elapsed().as_secs_f64() * 1000.0,
-        normals: scene.normals.clone(),
-        crease: None,
-        closure,
-    })
+                .map_err(|source| JobError::Mesh {
+                    name: name.clone(),
+                    source,
+                })?;
+                prepared.report.orientation = orientation;
+                let mut warnings = std::mem::take(&mut self.warnings);
+                warnings.extend(orientation.and_then(|o| meshlight_pipeline::orientation_note(&o)));
+                return Ok(Some(Loaded {
+                    name: name.clone(),
+                    poly: Arc::from(poly),
+                    prepared: Arc::new(prepared),
+                    warnings,
+                    load_ms: self.load_ms,
+                    normals_ms: t.elapsed().as_secs_f64() * 1000.0,
+                    normals: self.scene.normals.clone(),
+                    crease: None,
+                    closure,
+                }));
+            }
+            Stage::Over => {}
+        }
+        Ok(None)
+    }
+
+    /// The body is read: the bytes are let go of, and the mesh is built next.
+    fn read(
+        &mut self,
+        ply: meshlight_ply::PlyMesh,
+        warnings: &[meshlight_ply::Warning],
+        len: usize,
+    ) {
+        self.progress.done.store(len as u64, Ordering::Relaxed);
+        self.source = None;
+        self.warnings = warnings.iter().map(ToString::to_string).collect();
+        self.progress.stage("building the mesh");
+        self.stage = Stage::Build(Box::new(ply));
+    }
 }
 
 #[cfg(test)]
@@ -402,7 +569,7 @@ mod tests {
 
     use meshlight_pipeline::{Prepared, Timings};
 
-    use super::recompute;
+    use super::{LoadSteps, Progress, Source, recompute};
 
     /// A lumpy closed surface (a sphere with ridges), triangles, with colours.
     fn lumpy() -> PolyMesh {
@@ -494,5 +661,91 @@ mod tests {
             setup = s;
         }
         assert_eq!(made, 2, "one setup per weighting");
+    }
+
+    /// Runs a load to its end, in steps of `slice` (`None`: a stage a step,
+    /// as on a thread), checking the progress as it goes: the loaded mesh,
+    /// or the error's text, and the steps taken.
+    fn run_load(
+        source: Source,
+        slice: Option<std::time::Duration>,
+    ) -> (Result<super::Loaded, String>, usize) {
+        let progress = Arc::new(Progress::default());
+        let kept = source.clone();
+        let mut let_go = 0;
+        let mut stages = Vec::new();
+        let mut steps = LoadSteps::new(source, Scene::default(), false, progress.clone());
+        steps.slice_bytes = 4096;
+        let mut last = 0.0;
+        stages.push(progress.now().1);
+        for n in 1.. {
+            if let Some(r) = steps.step_caught(slice) {
+                assert!(r.is_err() || let_go == 2, "seen after parsing: {let_go}");
+                // Between two steps the progress names the next one.
+                let all = [
+                    "reading",
+                    "building the mesh",
+                    "checking the surface",
+                    "computing normals",
+                ];
+                assert!(r.is_err() || stages == all, "{stages:?}");
+                return (r.map_err(|e| crate::error_chain(&e)), n);
+            }
+            let (done, stage) = progress.now();
+            if stages.last() != Some(&stage) {
+                stages.push(stage);
+            }
+            assert!(
+                done >= last && done <= 1.0,
+                "progress went from {last} to {done}"
+            );
+            last = done;
+            if let (Source::Bytes(_, b), super::Stage::Build(_) | super::Stage::Orient(_)) =
+                (&kept, &steps.stage)
+            {
+                // Parsed: the load no longer holds the file's bytes.
+                assert_eq!(Arc::strong_count(b), 2, "the caller's and ours");
+                let_go += 1;
+            }
+        }
+        unreachable!()
+    }
+
+    /// A browser's load (bytes in memory, read a slice a step) gives what a
+    /// thread's gives, in many steps, and lets go of the file's bytes once
+    /// they are parsed; a malformed file fails the same way.
+    #[test]
+    fn a_load_in_steps_gives_what_a_whole_load_gives() {
+        let bunny =
+            std::fs::read(meshlight_testkit::corpus("stanford/bun_zipper.ply")).expect("bunny");
+        let bytes = Arc::new(bunny);
+        let source = || Source::Bytes("bunny".into(), bytes.clone());
+        let slice = Some(std::time::Duration::ZERO);
+        let (whole, one) = run_load(source(), None);
+        let (stepped, many) = run_load(source(), slice);
+        let (whole, stepped) = (whole.expect("whole"), stepped.expect("stepped"));
+        // Read, then build, orient and prepare: a stage a step.
+        assert_eq!(one, 4, "stages");
+        // 3 MB at 4 KiB a step.
+        assert!(many > 700, "{many} steps");
+        assert_eq!(
+            Arc::strong_count(&bytes),
+            1,
+            "the file's bytes were let go of"
+        );
+        assert_eq!(whole.poly.positions(), stepped.poly.positions());
+        assert!(same(&whole.prepared, &stepped.prepared));
+        assert_eq!(whole.warnings, stepped.warnings);
+        let bad = std::fs::read(meshlight_testkit::corpus(
+            "malformed/plyodine_ply_ascii_entry_bad_float.ply",
+        ))
+        .expect("malformed file");
+        let bad = Arc::new(bad);
+        let source = || Source::Bytes("bad.ply".into(), bad.clone());
+        let (e1, _) = run_load(source(), None);
+        let (e2, _) = run_load(source(), slice);
+        let e1 = e1.err().expect("an error");
+        assert!(e1.contains("bad.ply") && e1.contains("line"), "{e1}");
+        assert_eq!(Some(e1), e2.err());
     }
 }

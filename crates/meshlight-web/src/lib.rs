@@ -12,11 +12,12 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 use std::sync::Arc;
+use std::sync::atomic::Ordering::Relaxed;
 
 use meshlight_gpu::wgpu;
 use meshlight_scene::Scene;
 use meshlight_ui::{FrameInfo, ViewGpu};
-use meshlight_viewer::{Actions, Button, Effect, Key, Source, Viewer};
+use meshlight_viewer::{Actions, Button, Effect, Key, Progress, Source, Viewer};
 use wasm_bindgen::prelude::*;
 
 /// The lecture's cube, shown when the page opens without a file.
@@ -26,9 +27,28 @@ const CUBE: &[u8] = include_bytes!("../../../testdata/ply/lecture_cube.ply");
 /// linear 8-bit (the shader applies the scene's gamma, as on the desktop).
 const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
-/// Files that arrived (dropped, picked or fetched), waiting for the next
-/// frame: a name and the bytes, or the error's text.
-type Inbox = Rc<RefCell<Vec<(String, Result<Vec<u8>, String>)>>>;
+/// What the file readers (a dropped or picked file, a fetch) tell the app
+/// at its next frame.
+enum Arrival {
+    /// A read began: its name and progress (shown until the load takes over).
+    Started(String, Arc<Progress>),
+    /// A read ended: the name and the bytes, or the error's text.
+    Done(String, Result<Vec<u8>, String>),
+    /// A scene fetched by the panel's scene box: its URL and text, or the error.
+    Scene(String, Result<String, String>),
+}
+
+/// The arrivals waiting for the next frame.
+type Inbox = Rc<RefCell<Vec<Arrival>>>;
+
+/// Bytes a file is read by at a time (`Blob.slice`), between which the page
+/// draws and the progress bar moves.
+const SLICE: u64 = 8 << 20;
+
+/// Files over this many bytes are refused before reading: a page's
+/// WebAssembly memory ends at 4 GiB, and it must hold the file and the mesh
+/// made of it.
+const MAX_FILE: u64 = 2 << 30;
 
 /// What the page's script asks of the viewer and sees of it
 /// (`window.meshlight`, see docs/web.md), shared with the app between frames.
@@ -43,8 +63,13 @@ struct Hook {
     /// Loads finished (a mesh shown, or an error), and the error of the last.
     loads: u32,
     error: Option<String>,
-    /// Lit frames drawn since the last load finished.
+    /// Lit frames drawn since the last load finished, and frames drawn in all.
     frames: u32,
+    drawn: u64,
+    /// The last frame's own time (the app's work in it), ms.
+    frame_ms: f64,
+    /// A load in flight: what it is doing and the share done.
+    loading: Option<(&'static str, f32)>,
     /// The mesh shown: its name, vertices and triangles.
     mesh: Option<(String, usize, usize)>,
     /// The 3-D view's rectangle in CSS pixels: x, y, width, height.
@@ -71,8 +96,9 @@ pub fn hook_backend() -> String {
     HOOK.with(|h| h.borrow().backend.to_owned())
 }
 
-/// The viewer's state for `window.meshlight`: `{loads, frames, error,
-/// status, mesh, vertices, triangles}` (see docs/web.md).
+/// The viewer's state for `window.meshlight`: `{loads, frames, drawn,
+/// frame_ms, loading, error, status, view, mesh, vertices, triangles}`
+/// (see docs/web.md).
 #[wasm_bindgen(js_name = meshlightState)]
 #[must_use]
 pub fn hook_state() -> js_sys::Object {
@@ -89,6 +115,14 @@ pub fn hook_state() -> js_sys::Object {
             h.error.clone().map_or(JsValue::NULL, JsValue::from),
         );
         set("status", h.status.clone().into());
+        set("drawn", (h.drawn as f64).into());
+        set("frame_ms", h.frame_ms.into());
+        if let Some((stage, fraction)) = h.loading {
+            let l = js_sys::Object::new();
+            let _ = js_sys::Reflect::set(&l, &"stage".into(), &stage.into());
+            let _ = js_sys::Reflect::set(&l, &"fraction".into(), &f64::from(fraction).into());
+            set("loading", l.into());
+        }
         let view = js_sys::Array::new();
         for v in h.view {
             view.push(&f64::from(v).into());
@@ -176,7 +210,7 @@ pub fn start() -> Result<(), JsValue> {
         let started = runner
             .start(
                 canvas,
-                eframe::WebOptions::default(),
+                web_options(),
                 Box::new(|cc| Ok(Box::new(App::new(cc)?) as Box<dyn eframe::App>)),
             )
             .await;
@@ -185,6 +219,44 @@ pub fn start() -> Result<(), JsValue> {
         }
     });
     Ok(())
+}
+
+/// eframe's options, with a device that may hold the adapter's biggest
+/// buffers (WebGPU's defaults stop at 256 MiB, far below what a desktop
+/// GPU allows): a big mesh fits where the GPU can take it, and is refused
+/// with the sizes where it cannot.
+fn web_options() -> eframe::WebOptions {
+    let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
+    setup.device_descriptor = Arc::new(|adapter| {
+        let gl = adapter.get_info().backend == wgpu::Backend::Gl;
+        let base = if gl {
+            wgpu::Limits::downlevel_webgl2_defaults()
+        } else {
+            wgpu::Limits::default()
+        };
+        let offered = adapter.limits();
+        wgpu::DeviceDescriptor {
+            label: Some("meshlight"),
+            required_limits: wgpu::Limits {
+                max_texture_dimension_2d: 8192.min(offered.max_texture_dimension_2d),
+                max_buffer_size: if gl {
+                    base.max_buffer_size
+                } else {
+                    offered.max_buffer_size
+                },
+                max_storage_buffer_binding_size: if gl {
+                    base.max_storage_buffer_binding_size
+                } else {
+                    offered.max_storage_buffer_binding_size
+                },
+                ..base
+            },
+            ..Default::default()
+        }
+    });
+    let mut options = eframe::WebOptions::default();
+    options.wgpu_options.wgpu_setup = egui_wgpu::WgpuSetup::CreateNew(setup);
+    options
 }
 
 /// Puts a message in the page itself (when there is no canvas to draw on).
@@ -296,16 +368,32 @@ impl App {
     /// Opens what arrived since the last frame.
     fn take_inbox(&mut self) {
         let arrived: Vec<_> = self.inbox.borrow_mut().drain(..).collect();
-        for (name, bytes) in arrived {
-            match bytes {
-                Ok(b) => self.viewer.open(Source::Bytes(name, Arc::new(b))),
-                Err(e) => {
-                    let e = format!("{name}: {e}");
-                    self.viewer.message = Some(e.clone());
+        for arrival in arrived {
+            match arrival {
+                Arrival::Started(name, progress) => {
+                    self.viewer.message = None;
+                    self.viewer.jobs.arriving(name, progress);
+                }
+                Arrival::Done(name, Ok(b)) => self.viewer.open(Source::Bytes(name, Arc::new(b))),
+                Arrival::Scene(url, text) => {
+                    let set = text
+                        .map_err(|e| format!("{url}: {e}"))
+                        .and_then(|t| self.viewer.set_scene_text(&t, &url));
+                    self.viewer.message = set.err();
+                    if self.viewer.message.is_none() {
+                        self.viewer.status = format!("loaded the scene {url}");
+                    }
+                }
+                Arrival::Done(name, Err(e)) => {
+                    // The reading's progress goes; the frame's count of
+                    // finished loads sees the error.
+                    self.viewer.jobs.loading = None;
+                    self.viewer.message = Some(format!("{name}: {e}"));
                     HOOK.with(|h| {
                         let mut h = h.borrow_mut();
                         h.loads += 1;
-                        h.error = Some(e);
+                        h.frames = 0;
+                        h.error.clone_from(&self.viewer.message);
                     });
                 }
             }
@@ -349,11 +437,10 @@ impl App {
     /// image, or the error's text, once the GPU has finished.
     fn read_view(&mut self, size: (u32, u32), done: impl FnOnce(ReadBack) + 'static) {
         if self.webgl {
-            // Reading a texture back takes the WebGL2 tab down here
-            // (chromium 156 on SwiftShader): refused until that is solved.
-            done(Err(
-                "reading the view back is not available on WebGL2 yet".to_owned()
-            ));
+            // Reading a texture back took the WebGL2 tab down here
+            // (chromium 156 on SwiftShader): the CPU rasterizer, the
+            // reference the GPU is tested against, draws it instead.
+            done(self.cpu_view(size));
             return;
         }
         let device = self.gpu.device().clone();
@@ -436,6 +523,23 @@ impl App {
         });
     }
 
+    /// The 3-D view at `size` drawn by the CPU rasterizer, as `meshlight
+    /// render --scene` draws the page's scene (without the wireframe and
+    /// normals overlays, which only the GPU draws).
+    fn cpu_view(&mut self, size: (u32, u32)) -> ReadBack {
+        let kept = self.viewer.viewport;
+        self.viewer
+            .set_viewport([0.0, 0.0, size.0 as f32, size.1 as f32]);
+        let settings = self.viewer.settings();
+        self.viewer.set_viewport(kept);
+        let (Some(settings), Some(m)) = (settings, self.viewer.mesh.as_ref()) else {
+            return Err("no mesh to draw".to_owned());
+        };
+        meshlight_pipeline::render_with(&m.loaded.prepared, &self.viewer.scene, &settings)
+            .map(|(image, _)| image)
+            .map_err(|e| e.to_string())
+    }
+
     /// Hands finished read-backs to their callers.
     fn finish_reads(&mut self) {
         if !self.reads.is_empty() {
@@ -447,6 +551,34 @@ impl App {
                 let (_, done) = self.reads.swap_remove(k);
                 done(image);
             }
+        }
+    }
+
+    /// The panel's buttons that mean something else in a page: the mesh and
+    /// scene boxes take URLs (fetched), and saving the scene downloads it.
+    fn web_actions(&mut self, act: &mut Actions, ctx: &egui::Context) {
+        if std::mem::take(&mut act.open_mesh) {
+            let url = self.viewer.mesh_path.trim().to_owned();
+            if !url.is_empty() {
+                fetch_into(url, self.inbox.clone(), ctx.clone());
+            }
+        }
+        if std::mem::take(&mut act.save_scene) {
+            let scene = self.viewer.scene_text();
+            download("meshlight.toml", "application/toml", scene.as_bytes());
+            self.viewer.status = "saved meshlight.toml (your downloads)".to_owned();
+        }
+        if std::mem::take(&mut act.load_scene) {
+            let url = self.viewer.scene_path.trim().to_owned();
+            let (inbox, ctx) = (self.inbox.clone(), ctx.clone());
+            wasm_bindgen_futures::spawn_local(async move {
+                let text = fetch(&url, &Progress::default(), &ctx)
+                    .await
+                    .and_then(|b| b.ok_or_else(|| "cancelled".to_owned()))
+                    .and_then(|b| String::from_utf8(b).map_err(|_| "not UTF-8 text".to_owned()));
+                inbox.borrow_mut().push(Arrival::Scene(url, text));
+                ctx.request_repaint();
+            });
         }
     }
 
@@ -503,6 +635,12 @@ impl App {
             if scroll != 0.0 {
                 effects.push(self.viewer.wheel(scroll / 40.0));
             }
+            // A pinch (or ctrl and the wheel): the distance divides by the
+            // zoom, as that many wheel steps of 0.85 each.
+            let zoom = ctx.input(egui::InputState::zoom_delta);
+            if (zoom - 1.0).abs() > 1e-4 {
+                effects.push(self.viewer.wheel(zoom.ln() / -(0.85f32.ln())));
+            }
         }
         if !ctx.egui_wants_keyboard_input() {
             let keys: Vec<Key> = ctx.input(|i| {
@@ -542,7 +680,14 @@ impl eframe::App for App {
         let ctx = ui.ctx().clone();
         // Files dropped on the page are read asynchronously, then opened.
         for file in ctx.input(|i| i.raw.dropped_files.clone()) {
-            read_dropped(file, self.inbox.clone(), ctx.clone());
+            let name = file.path().display().to_string();
+            match file.web_file() {
+                Some(f) => read_file(f.clone(), self.inbox.clone(), ctx.clone()),
+                None => self.inbox.borrow_mut().push(Arrival::Done(
+                    name,
+                    Err("the browser gave no file to read".to_owned()),
+                )),
+            }
         }
         self.take_inbox();
         self.finish_reads();
@@ -632,6 +777,7 @@ impl eframe::App for App {
             egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
             egui::Color32::WHITE,
         );
+        self.web_actions(&mut act, &ctx);
         match self.viewer.act(&act) {
             Effect::None => {}
             Effect::Screenshot(_) => {
@@ -659,6 +805,12 @@ impl eframe::App for App {
         if self.viewer.jobs.pending() || polled.changed {
             ctx.request_repaint();
         }
+        // The tab's title names the mesh, as the desktop window's does.
+        if let Some(document) = web_sys::window().and_then(|w| w.document())
+            && document.title() != self.viewer.title
+        {
+            document.set_title(&self.viewer.title);
+        }
         self.last_frame_ms = t.elapsed().as_secs_f64() * 1000.0;
         HOOK.with(|h| {
             let mut h = h.borrow_mut();
@@ -674,6 +826,12 @@ impl eframe::App for App {
             if drawn_ok && h.mesh.is_some() {
                 h.frames += 1;
             }
+            h.drawn += 1;
+            h.frame_ms = self.last_frame_ms;
+            h.loading = v.jobs.loading.as_ref().map(|(_, p)| {
+                let (fraction, stage) = p.now();
+                (stage, fraction)
+            });
             h.status.clone_from(&v.status);
             h.view = [rect.min.x, rect.min.y, rect.width(), rect.height()];
             h.scene = v.scene_text();
@@ -725,36 +883,112 @@ fn page_url() -> Option<String> {
         .get("url")
 }
 
-/// Reads a dropped file's bytes into the inbox.
-fn read_dropped(file: egui::DroppedFileHandle, inbox: Inbox, ctx: egui::Context) {
+/// The text of a JavaScript error.
+fn js_error(e: &JsValue) -> String {
+    e.as_string()
+        .or_else(|| {
+            e.dyn_ref::<js_sys::Error>()
+                .map(|e| String::from(e.message()))
+        })
+        .unwrap_or_else(|| format!("{e:?}"))
+}
+
+/// Room for a file of `size` bytes, or why there is none: a clear refusal
+/// rather than a tab that dies.
+fn room_for(size: u64) -> Result<Vec<u8>, String> {
+    let mb = size as f64 / 1e6;
+    let refuse = || {
+        format!(
+            "the file is {mb:.0} MB: more than this page can hold (a page's WebAssembly memory ends at 4 GiB, \
+             and it must hold the file and the mesh made of it). Open it with the desktop viewer: meshlight view FILE"
+        )
+    };
+    if size > MAX_FILE {
+        return Err(refuse());
+    }
+    let mut v = Vec::new();
+    v.try_reserve_exact(usize::try_from(size).map_err(|_| refuse())?)
+        .map_err(|_| refuse())?;
+    Ok(v)
+}
+
+/// Reads a file (dropped or picked) a slice at a time into the inbox, with
+/// its progress; a later read cancels it.
+fn read_file(file: web_sys::File, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
-        let name = file.path().display().to_string();
-        let bytes = file.bytes_async().await;
-        inbox.borrow_mut().push((name, bytes));
+        let name = file.name();
+        let size = file.size() as u64;
+        let progress = Arc::new(Progress::default());
+        progress.stage("reading the file");
+        progress.total.store(size, Relaxed);
+        inbox
+            .borrow_mut()
+            .push(Arrival::Started(name.clone(), progress.clone()));
+        ctx.request_repaint();
+        let read = async {
+            let mut bytes = room_for(size)?;
+            let mut at = 0;
+            while at < size {
+                if progress.cancelled.load(Relaxed) {
+                    return Ok(None);
+                }
+                let end = (at + SLICE).min(size);
+                let blob = file
+                    .slice_with_f64_and_f64(at as f64, end as f64)
+                    .map_err(|e| js_error(&e))?;
+                let buffer = wasm_bindgen_futures::JsFuture::from(blob.array_buffer())
+                    .await
+                    .map_err(|e| format!("could not read it: {}", js_error(&e)))?;
+                append(&mut bytes, &js_sys::Uint8Array::new(&buffer));
+                at = end;
+                progress.done.store(at, Relaxed);
+                ctx.request_repaint();
+            }
+            Ok(Some(bytes))
+        };
+        match read.await {
+            Ok(None) => {}
+            Ok(Some(bytes)) => inbox.borrow_mut().push(Arrival::Done(name, Ok(bytes))),
+            Err(e) => inbox.borrow_mut().push(Arrival::Done(name, Err(e))),
+        }
         ctx.request_repaint();
     });
 }
 
-/// Fetches `url` into the inbox; a network or CORS error becomes the
-/// error's text.
+/// Appends a JavaScript byte array to `bytes`.
+fn append(bytes: &mut Vec<u8>, chunk: &js_sys::Uint8Array) {
+    let at = bytes.len();
+    bytes.resize(at + chunk.length() as usize, 0);
+    chunk.copy_to(&mut bytes[at..]);
+}
+
+/// Fetches `url` into the inbox as its body arrives, with its progress; a
+/// network or CORS error becomes the error's text.
 fn fetch_into(url: String, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
-        let bytes = fetch(&url).await;
-        inbox.borrow_mut().push((url, bytes));
+        let progress = Arc::new(Progress::default());
+        progress.stage("fetching the file");
+        inbox
+            .borrow_mut()
+            .push(Arrival::Started(url.clone(), progress.clone()));
+        ctx.request_repaint();
+        match fetch(&url, &progress, &ctx).await {
+            Ok(None) => {}
+            Ok(Some(bytes)) => inbox.borrow_mut().push(Arrival::Done(url, Ok(bytes))),
+            Err(e) => inbox.borrow_mut().push(Arrival::Done(url, Err(e))),
+        }
         ctx.request_repaint();
     });
 }
 
-async fn fetch(url: &str) -> Result<Vec<u8>, String> {
+/// The body at `url`, read as it arrives (`None`: cancelled by a later read).
+async fn fetch(
+    url: &str,
+    progress: &Progress,
+    ctx: &egui::Context,
+) -> Result<Option<Vec<u8>>, String> {
     use wasm_bindgen_futures::JsFuture;
-    let why = |e: JsValue| {
-        e.as_string()
-            .or_else(|| {
-                e.dyn_ref::<js_sys::Error>()
-                    .map(|e| String::from(e.message()))
-            })
-            .unwrap_or_else(|| format!("{e:?}"))
-    };
+    let why = |e: JsValue| js_error(&e);
     let window = web_sys::window().ok_or("no window")?;
     let response = JsFuture::from(window.fetch_with_str(url))
         .await
@@ -767,10 +1001,56 @@ async fn fetch(url: &str) -> Result<Vec<u8>, String> {
             response.status_text()
         ));
     }
-    let buffer = JsFuture::from(response.array_buffer().map_err(why)?)
-        .await
-        .map_err(why)?;
-    Ok(js_sys::Uint8Array::new(&buffer).to_vec())
+    // The length when the server says it (not when it compresses the body).
+    let length = response
+        .headers()
+        .get("content-length")
+        .ok()
+        .flatten()
+        .and_then(|l| l.parse::<u64>().ok())
+        .filter(|_| {
+            response
+                .headers()
+                .get("content-encoding")
+                .ok()
+                .flatten()
+                .is_none_or(|e| e == "identity")
+        });
+    let mut bytes = room_for(length.unwrap_or(0))?;
+    progress.total.store(length.unwrap_or(0), Relaxed);
+    let Some(body) = response.body() else {
+        return Ok(Some(bytes));
+    };
+    let reader: web_sys::ReadableStreamDefaultReader = body.get_reader().unchecked_into();
+    loop {
+        if progress.cancelled.load(Relaxed) {
+            let _ = reader.cancel();
+            return Ok(None);
+        }
+        let chunk = JsFuture::from(reader.read())
+            .await
+            .map_err(|e| format!("the download broke off: {}", why(e)))?;
+        let done = js_sys::Reflect::get(&chunk, &"done".into()).map_err(why)?;
+        if done.as_bool() == Some(true) {
+            return Ok(Some(bytes));
+        }
+        let value: js_sys::Uint8Array = js_sys::Reflect::get(&chunk, &"value".into())
+            .map_err(why)?
+            .unchecked_into();
+        let total = bytes.len() as u64 + u64::from(value.length());
+        if total > MAX_FILE {
+            return Err(room_for(total).err().unwrap_or_default());
+        }
+        if bytes.try_reserve(value.length() as usize).is_err() {
+            return Err(room_for(u64::MAX).err().unwrap_or_default());
+        }
+        append(&mut bytes, &value);
+        progress.done.store(total, Relaxed);
+        if length.is_none() {
+            progress.total.store(total, Relaxed);
+        }
+        ctx.request_repaint();
+    }
 }
 
 /// Opens the browser's file picker; the chosen file goes to the inbox.
@@ -788,19 +1068,9 @@ fn pick_file(inbox: Inbox, ctx: egui::Context) {
     input.set_accept(".ply");
     let chosen = input.clone();
     let on_change = Closure::<dyn FnMut()>::new(move || {
-        let Some(file) = chosen.files().and_then(|f| f.get(0)) else {
-            return;
-        };
-        let (inbox, ctx) = (inbox.clone(), ctx.clone());
-        wasm_bindgen_futures::spawn_local(async move {
-            let name = file.name();
-            let bytes = wasm_bindgen_futures::JsFuture::from(file.array_buffer())
-                .await
-                .map(|b| js_sys::Uint8Array::new(&b).to_vec())
-                .map_err(|e| format!("could not read it: {e:?}"));
-            inbox.borrow_mut().push((name, bytes));
-            ctx.request_repaint();
-        });
+        if let Some(file) = chosen.files().and_then(|f| f.get(0)) {
+            read_file(file, inbox.clone(), ctx.clone());
+        }
     });
     input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
     on_change.forget();
