@@ -79,7 +79,7 @@ for (const [mode, args] of Object.entries(modes)) {
   await browser.close();
 }
 close();
-console.log(`\nheadless chromium ${execFileSync(process.env.CHROMIUM || "/usr/bin/chromium", ["--version"]).toString().trim()}, 1280x800 page, best and median of ${runs}\n`);
+console.log(`\nheadless chromium ${execFileSync(process.env.CHROMIUM || "/usr/bin/chromium", ["--version"], { stdio: ["ignore", "pipe", "ignore"] }).toString().trim()}, 1280x800 page, best and median of ${runs}\n`);
 console.log("| backend | what | best ms | median ms | goal ms |");
 console.log("|---|---|---:|---:|---:|");
 for (const [mode, what, b, m, goal] of rows) {

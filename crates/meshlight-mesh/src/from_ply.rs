@@ -10,11 +10,15 @@ use crate::poly::{PolyMesh, VertexAttributes};
 impl PolyMesh {
     /// Builds a polygon mesh from a PLY mesh view. Positions, normals and uvs are
     /// moved, not copied (`[f32; 3]` and `Vec3` share a layout); triangle strips
-    /// are appended as triangles after the faces.
+    /// are appended as triangles after the faces. Normals that are all
+    /// (0, 0, 0) are none ([`PlyMesh::zero_normals`]).
     ///
     /// # Errors
     /// As [`PolyMesh::from_buffers`].
-    pub fn from_ply(mesh: PlyMesh) -> Result<PolyMesh, MeshError> {
+    pub fn from_ply(mut mesh: PlyMesh) -> Result<PolyMesh, MeshError> {
+        if mesh.zero_normals() {
+            mesh.normals = None;
+        }
         let PlyMesh {
             positions,
             normals,

@@ -24,8 +24,10 @@ pub struct Summary {
     pub face_sizes: BTreeMap<usize, u64>,
     /// The finite vertices' bounding box (min, max).
     pub bbox: Option<([f32; 3], [f32; 3])>,
-    /// Whether the vertices have normals.
+    /// Whether the vertices have normals (not all of them (0, 0, 0)).
     pub normals: bool,
+    /// Whether they have normals that are all (0, 0, 0), which count as none.
+    pub zero_normals: bool,
     /// Whether the vertices have colours.
     pub colors: bool,
     /// Whether the vertices have texture coordinates.
@@ -60,7 +62,8 @@ impl Summary {
             strip_triangles: m.strip_triangles.len(),
             face_sizes: m.faces.size_histogram(),
             bbox: m.bounds(),
-            normals: m.normals.is_some(),
+            normals: m.normals.is_some() && !m.zero_normals(),
+            zero_normals: m.zero_normals(),
             colors: m.colors.is_some(),
             uvs: m.uvs.is_some(),
             face_colors: m.face_colors.is_some(),
@@ -230,6 +233,7 @@ impl Report {
                 "face_sizes": sizes,
                 "bbox": self.bbox(),
                 "normals": self.mesh.normals,
+                "zero_normals": self.mesh.zero_normals,
                 "colors": self.mesh.colors,
                 "uvs": self.mesh.uvs,
                 "face_colors": self.mesh.face_colors,
@@ -310,7 +314,11 @@ impl Report {
         let _ = writeln!(
             s,
             "  normals: {}, colours: {}, uvs: {}, face colours: {}",
-            flag(m.normals),
+            if m.zero_normals {
+                "all zero (ignored)"
+            } else {
+                flag(m.normals)
+            },
             flag(m.colors),
             flag(m.uvs),
             flag(m.face_colors)

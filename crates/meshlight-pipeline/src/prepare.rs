@@ -366,6 +366,28 @@ pub fn prepare_with(
     } else {
         mesh
     };
+    // A file's normals that are (0, 0, 0) at some vertices (all zero is
+    // none, see `PolyMesh::from_ply`) take the computed normal there.
+    let mesh = match &mesh.attributes.normals {
+        Some(n)
+            if smooth
+                && !computes_normals(&mesh, scene)
+                && mesh.face_count() > 0
+                && n.par_iter().any(|v| *v == Vec3::ZERO) =>
+        {
+            let fill = vertex_normals(mesh.positions(), mesh.faces(), w).normals;
+            let mut m = mesh.into_owned();
+            if let Some(n) = &mut m.attributes.normals {
+                for (v, f) in n.iter_mut().zip(fill) {
+                    if *v == Vec3::ZERO {
+                        *v = f;
+                    }
+                }
+            }
+            Cow::Owned(m)
+        }
+        _ => mesh,
+    };
     // Normals computed here are unit already; the file's are normalised below.
     // Without faces there is nothing to compute them from.
     let computed = smooth && computes_normals(&mesh, scene) && mesh.face_count() > 0;

@@ -221,3 +221,38 @@ fn a_stray_vertex_far_away_and_a_nan_vertex_change_nothing() {
     let bg = &want[..4];
     assert!(covered(&want, bg) > 3000, "{}", covered(&want, bg));
 }
+
+/// A mesh whose file normals are (0, 0, 0) at some vertices (issue 37):
+/// those take the normal computed from the faces (what a file without
+/// normals gets), the others keep the file's.
+#[test]
+fn partly_zero_normals_take_the_computed_normal_there() {
+    let (p, t, exact) = torus(48, 24);
+    // Every third vertex zero; the others the exact normal turned a little
+    // (so "kept" and "computed" differ everywhere).
+    let tilt = Quat::from_rotation_x(0.2);
+    let file: Vec<Vec3> = exact
+        .iter()
+        .enumerate()
+        .map(|(i, n)| if i % 3 == 0 { Vec3::ZERO } else { tilt * *n })
+        .collect();
+    let (poly, _, _) = read_poly(
+        &ply(&p, &t, Some(&file)),
+        &meshlight_ply::ReadOptions::new(),
+    )
+    .expect("read");
+    let computed = meshlight_mesh::vertex_normals(
+        &p,
+        poly.faces(),
+        meshlight_pipeline::weighting(Scene::default().normals.weighting),
+    )
+    .normals;
+    let scene = Scene::default();
+    let prepared = prepare(poly, &scene, &mut Timings::new()).expect("prepare");
+    let n = prepared.normals.as_ref().expect("normals");
+    assert_eq!(n.len(), p.len(), "no vertex split or added");
+    for (i, v) in n.iter().enumerate() {
+        let want = if i % 3 == 0 { computed[i] } else { file[i] };
+        assert!(v.distance(want) < 1e-5, "vertex {i}: {v} against {want}");
+    }
+}

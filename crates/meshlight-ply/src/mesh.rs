@@ -170,6 +170,16 @@ impl PlyMesh {
             .reduce(|| None, merge)
     }
 
+    /// Whether the vertices have normals and every one is (0, 0, 0): no
+    /// normals at all, as 3D Gaussian Splatting files and some exporters
+    /// write them. (An empty vertex list has none to be zero.)
+    #[must_use]
+    pub fn zero_normals(&self) -> bool {
+        self.normals
+            .as_ref()
+            .is_some_and(|n| !n.is_empty() && n.par_iter().all(|v| v.iter().all(|&c| c == 0.0)))
+    }
+
     /// Number of triangles after fan-splitting faces, plus strip triangles.
     #[must_use]
     pub fn triangle_count(&self) -> u64 {
