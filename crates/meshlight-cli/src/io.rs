@@ -169,6 +169,12 @@ pub(crate) fn load_prepared(
             "note: {name}: the points have no normals, so they are drawn unlit in their colour"
         );
     }
+    if prepared.report.estimated_normals && sc.normals.estimate == meshlight_scene::Auto::Auto {
+        eprintln!(
+            "note: {name}: the points have no normals or colours, so their normals were estimated from each point's {} nearest neighbours (--normals keep draws them unlit)",
+            sc.normals.neighbours
+        );
+    }
     if let Some(note) = prepared
         .report
         .orientation

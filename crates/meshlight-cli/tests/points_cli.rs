@@ -304,8 +304,31 @@ fn estimated_normals_light_a_cloud_and_convert_writes_them() {
         unlit.to_str().unwrap(),
         "--size",
         "160x120",
+        "--normals",
+        "keep",
     ]);
     assert!(String::from_utf8_lossy(&run.stderr).contains("drawn unlit"));
+    // By default ("auto") a cloud without normals or colours is estimated:
+    // the same picture as --normals estimate, and a note that says so.
+    let auto = dir.path().join("auto.png");
+    let run = meshlight(&[
+        "render",
+        scan.to_str().unwrap(),
+        "-o",
+        auto.to_str().unwrap(),
+        "--size",
+        "160x120",
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("normals were estimated from each point's 16 nearest neighbours"),
+        "{err}"
+    );
+    assert_eq!(
+        read_png(&auto),
+        read_png(&lit),
+        "auto estimates as --normals estimate does"
+    );
     let shades = |img: &(u32, u32, Vec<u8>)| {
         img.2
             .chunks_exact(3)

@@ -94,6 +94,9 @@ pub struct Prepared {
 pub struct PrepareReport {
     /// Faces in, triangles out, and the degenerate faces dropped.
     pub tessellation: TessellationReport,
+    /// Whether the normals were estimated from the neighbours (asked for,
+    /// or a cloud without normals and colours by default).
+    pub estimated_normals: bool,
     /// What orienting the faces did ([`orient`]), when the scene asked for
     /// it and the mesh has faces.
     pub orientation: Option<Orientation>,
@@ -307,7 +310,19 @@ pub struct Reuse<'a> {
 /// Whether preparing `mesh` for smooth shading in `scene` computes vertex
 /// normals (the file has none, or the scene asks for them).
 fn computes_normals(mesh: &PolyMesh, scene: &Scene) -> bool {
-    !scene.normals.estimate && (scene.normals.recompute || mesh.attributes.normals.is_none())
+    !estimates(mesh, scene) && (scene.normals.recompute || mesh.attributes.normals.is_none())
+}
+
+/// Whether preparing `mesh` in `scene` estimates its normals from the
+/// neighbours ([`meshlight_scene::NormalsSection::estimates`]: asked for,
+/// or by default a cloud without normals or colours).
+#[must_use]
+pub fn estimates(mesh: &PolyMesh, scene: &Scene) -> bool {
+    scene.normals.estimates(
+        mesh.face_count(),
+        mesh.attributes.normals.is_some(),
+        mesh.attributes.colors.is_some(),
+    )
 }
 
 /// The estimation settings of the scene's `[normals]`.
@@ -355,7 +370,8 @@ pub fn prepare_with(
     let primitive = primitive(&mesh, scene)?;
     // Estimated normals replace the file's; they come from the vertices
     // alone (a cloud, or a scan whose faces are broken).
-    let mesh = if smooth && scene.normals.estimate {
+    let estimated = smooth && estimates(&mesh, scene);
+    let mesh = if estimated {
         let est = estimate_normals(mesh.positions(), &estimate_options(scene));
         timings.add_ms("normals_knn_ms", est.knn_ms);
         timings.add_ms("normals_pca_ms", est.pca_ms);
@@ -469,6 +485,7 @@ pub fn prepare_with(
         tessellation,
         orientation: None,
         turned_triangles: turned,
+        estimated_normals: estimated,
     };
     Ok(finish(tri, normals, flat, primitive, report, reuse))
 }

@@ -7,15 +7,16 @@ use serde::Deserialize;
 use serde::de::Deserializer;
 
 use crate::{
-    OrientKind, PrimitiveKind, ProjectionKind, Rgb, Scene, SceneError, ShadingKind, SpecularKind,
-    WeightingKind,
+    Auto, OrientKind, PrimitiveKind, ProjectionKind, Rgb, Scene, SceneError, ShadingKind,
+    SpecularKind, WeightingKind,
 };
 
 /// Which vertex normals to draw with (`--normals`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum NormalsFlag {
-    /// The file's own; computed smooth ones when it has none.
+    /// The file's own; computed smooth ones when it has faces and none,
+    /// and never estimated.
     Keep,
     /// Recomputed from the faces (split at the crease).
     Smooth,
@@ -145,13 +146,15 @@ impl RenderFlags {
             sc.lights = Some(lights);
         }
         match self.normals {
-            None | Some(NormalsFlag::Keep) => {}
+            None => {}
+            // The file's normals, or none: never estimated.
+            Some(NormalsFlag::Keep) => sc.normals.estimate = Auto::Off,
             Some(NormalsFlag::Smooth) => sc.normals.recompute = true,
             Some(NormalsFlag::Flat) => {
                 sc.normals.recompute = true;
                 sc.normals.crease = 0.0;
             }
-            Some(NormalsFlag::Estimate) => sc.normals.estimate = true,
+            Some(NormalsFlag::Estimate) => sc.normals.estimate = Auto::On,
             Some(NormalsFlag::None) => {
                 if self.shading.is_some_and(|s| s != ShadingKind::Flat) {
                     return Err("normals \"none\" leaves Gouraud and Phong shading no vertex normals to interpolate: use shading \"flat\", or other normals".into());

@@ -382,8 +382,10 @@ pub struct NormalsSection {
     pub orient: OrientKind,
     /// Estimate vertex normals from each vertex's nearest neighbours (PCA,
     /// consistently oriented) instead of the faces: for point clouds, and
-    /// scans with broken faces. Replaces the file's normals.
-    pub estimate: bool,
+    /// scans with broken faces. Replaces the file's normals. "auto" (the
+    /// default): for a cloud with no normals and no colours
+    /// ([`NormalsSection::estimates`]).
+    pub estimate: Auto,
     /// Estimation: neighbours per point (3 to 64).
     pub neighbours: u32,
     /// Estimation: only neighbours closer than this (world units) count.
@@ -402,11 +404,85 @@ impl Default for NormalsSection {
             orient: OrientKind::Auto,
             weighting: WeightingKind::Area,
             crease: DEFAULT_CREASE,
-            estimate: false,
+            estimate: Auto::Auto,
             neighbours: 16,
             radius: None,
             viewpoint: None,
         }
+    }
+}
+
+impl NormalsSection {
+    /// Whether normals are estimated for a mesh with `faces` faces, with or
+    /// without normals and vertex colours of its own (zero normals count as
+    /// none): as `estimate` says, and for "auto", a cloud (no faces) that
+    /// has neither, which would otherwise be drawn as a flat silhouette.
+    #[must_use]
+    pub fn estimates(&self, faces: usize, normals: bool, colors: bool) -> bool {
+        self.estimate.or(faces == 0 && !normals && !colors)
+    }
+}
+
+/// `"auto"`, `true` or `false` in a scene file: a choice made for each file
+/// unless the scene makes it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Auto {
+    /// Decided for each file (the key's own rule).
+    #[default]
+    Auto,
+    /// Always.
+    On,
+    /// Never.
+    Off,
+}
+
+impl Auto {
+    /// On or off; for [`Auto::Auto`], `auto`.
+    #[must_use]
+    pub fn or(self, auto: bool) -> bool {
+        match self {
+            Auto::Auto => auto,
+            Auto::On => true,
+            Auto::Off => false,
+        }
+    }
+}
+
+impl From<bool> for Auto {
+    fn from(on: bool) -> Auto {
+        if on { Auto::On } else { Auto::Off }
+    }
+}
+
+impl Serialize for Auto {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Auto::Auto => s.serialize_str("auto"),
+            Auto::On => s.serialize_bool(true),
+            Auto::Off => s.serialize_bool(false),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Auto {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Auto, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Auto;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("\"auto\", true or false")
+            }
+            fn visit_bool<E: de::Error>(self, v: bool) -> Result<Auto, E> {
+                Ok(v.into())
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Auto, E> {
+                match v {
+                    "auto" => Ok(Auto::Auto),
+                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+                }
+            }
+        }
+        d.deserialize_any(V)
     }
 }
 

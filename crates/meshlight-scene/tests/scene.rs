@@ -218,6 +218,45 @@ fn the_example_in_the_scene_docs_parses() {
     }
 }
 
+/// `estimate` is "auto" (the default), true or false, and prints back as
+/// it was read; anything else is an error that names the key.
+#[test]
+fn estimate_is_auto_true_or_false() {
+    use meshlight_scene::Auto;
+    assert_eq!(Scene::default().normals.estimate, Auto::Auto);
+    for (text, want) in [
+        ("\"auto\"", Auto::Auto),
+        ("true", Auto::On),
+        ("false", Auto::Off),
+    ] {
+        let s = Scene::from_toml(&format!("[normals]\nestimate = {text}\n")).unwrap();
+        assert_eq!(s.normals.estimate, want, "{text}");
+        assert!(
+            s.to_toml().contains(&format!("estimate = {text}\n")),
+            "{}",
+            s.to_toml()
+        );
+        assert_eq!(Scene::from_toml(&s.to_toml()).unwrap(), s);
+    }
+    for bad in ["\"yes\"", "1"] {
+        let e = Scene::from_toml(&format!("[normals]\nestimate = {bad}\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("estimate") && e.contains("\"auto\", true or false"),
+            "{bad}: {e}"
+        );
+    }
+    // "auto": a cloud with neither normals nor colours, and nothing else.
+    let n = Scene::default().normals;
+    assert!(n.estimates(0, false, false));
+    assert!(
+        !n.estimates(0, true, false)
+            && !n.estimates(0, false, true)
+            && !n.estimates(5, false, false)
+    );
+}
+
 #[test]
 fn point_and_estimation_keys_are_checked() {
     let s = Scene::from_toml(
@@ -226,7 +265,7 @@ fn point_and_estimation_keys_are_checked() {
     .unwrap();
     assert_eq!(s.render.primitive, meshlight_scene::PrimitiveKind::Points);
     assert_eq!(s.render.point_size, Some(3.5));
-    assert!(s.normals.estimate);
+    assert_eq!(s.normals.estimate, meshlight_scene::Auto::On);
     assert_eq!(s.normals.neighbours, 24);
     assert_eq!(s.normals.viewpoint, Some([0.0, 1.0, 2.0]));
     // The printed scene reads back the same.

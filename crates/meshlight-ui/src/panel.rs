@@ -46,6 +46,8 @@ pub struct PanelInfo<'a> {
     pub normals_ms: f64,
     /// The file has vertex normals.
     pub has_file_normals: bool,
+    /// Whether the scene estimates this mesh's normals (its "auto" resolved).
+    pub estimating: bool,
     /// The mesh is closed (its back faces are skipped).
     pub closed: bool,
     /// The last frame's time, ms.
@@ -399,17 +401,25 @@ fn point_size(ui: &mut egui::Ui, size: &mut Option<f32>, auto: f32) {
 /// Points: normals estimated from the neighbours (on a thread; the buffers
 /// swap when they are ready), or the file's, or none (unlit).
 fn estimate(ui: &mut egui::Ui, n: &mut meshlight_scene::NormalsSection, info: &PanelInfo<'_>) {
+    // Checked as the scene resolves for this cloud ("auto": on for one with
+    // neither normals nor colours); a click decides for good.
+    let mut on = info.estimating;
     ui.horizontal(|ui| {
-        ui.checkbox(&mut n.estimate, "estimate normals (PCA of the neighbours)");
+        if ui
+            .checkbox(&mut on, "estimate normals (PCA of the neighbours)")
+            .changed()
+        {
+            n.estimate = on.into();
+        }
         if info.normals_busy {
             ui.spinner();
         }
     });
     ui.add_enabled(
-        n.estimate,
+        on,
         egui::Slider::new(&mut n.neighbours, 3..=64).text("neighbours k"),
     );
-    if !n.estimate && !info.has_file_normals {
+    if !on && !info.has_file_normals {
         ui.label("no normals: the points are drawn unlit");
     }
 }

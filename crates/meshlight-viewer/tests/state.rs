@@ -459,32 +459,57 @@ fn a_click_on_a_cloud_picks_the_nearest_point_and_inspects_it() {
     assert!(v.picked.is_none());
 }
 
-#[test]
-fn estimating_normals_lights_a_cloud_in_the_background() {
-    let mut v = cloud_viewer(false);
-    assert!(v.mesh.as_ref().unwrap().loaded.prepared.normals.is_none());
-    click_at(&mut v, (100.0, 75.0), 0.0);
-    assert!(v.picked.is_some());
-    assert!(
-        v.inspection(&v.settings().unwrap()).is_none(),
-        "unlit: no equation"
-    );
-    v.scene.normals.estimate = true;
-    v.scene.normals.neighbours = 12;
-    assert!(v.poll_jobs().changed);
-    settle(&mut v);
+/// The estimates point outwards on the sphere cloud.
+fn outward(v: &Viewer) -> bool {
     let m = v.mesh.as_ref().unwrap();
-    let (p, n) = (
-        &m.loaded.prepared.tri.positions,
-        m.loaded.prepared.normals.as_ref().expect("estimated"),
-    );
-    // A sphere: the estimates point outwards, along the positions.
+    let Some(n) = m.loaded.prepared.normals.as_ref() else {
+        return false;
+    };
+    let p = &m.loaded.prepared.tri.positions;
     let good = p
         .iter()
         .zip(n)
         .filter(|(p, n)| p.normalize().dot(**n) > 0.98)
         .count();
-    assert!(good as f64 > 0.98 * p.len() as f64, "{good} of {}", p.len());
+    good as f64 > 0.98 * p.len() as f64
+}
+
+/// A cloud without normals or colours is lit by estimates from the start
+/// ("auto"); `estimate = false` draws it unlit, `true` estimates again, in
+/// the background.
+#[test]
+fn a_cloud_without_normals_is_lit_by_estimates_by_default() {
+    use meshlight_scene::Auto;
+    let mut v = cloud_viewer(false);
+    assert!(outward(&v), "estimated at load");
+    assert!(
+        v.mesh
+            .as_ref()
+            .unwrap()
+            .loaded
+            .prepared
+            .report
+            .estimated_normals
+    );
+    click_at(&mut v, (100.0, 75.0), 0.0);
+    assert!(v.picked.is_some());
+    assert!(
+        v.inspection(&v.settings().unwrap()).is_some(),
+        "lit: an equation"
+    );
+    v.scene.normals.estimate = Auto::Off;
+    assert!(v.poll_jobs().changed);
+    settle(&mut v);
+    assert!(v.mesh.as_ref().unwrap().loaded.prepared.normals.is_none());
+    assert!(
+        v.inspection(&v.settings().unwrap()).is_none(),
+        "unlit: no equation"
+    );
+    v.scene.normals.estimate = Auto::On;
+    v.scene.normals.neighbours = 12;
+    assert!(v.poll_jobs().changed);
+    settle(&mut v);
+    assert!(outward(&v), "estimated again");
 }
 
 #[test]
