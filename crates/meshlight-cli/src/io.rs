@@ -148,10 +148,15 @@ pub(crate) fn load_prepared(
         (None, None) => bail!("no input mesh"),
     };
     let t = Instant::now();
-    let (_, ply, warnings) = read_with_progress(&input, strict, timings, |b, o| {
+    let (header, ply, warnings) = read_with_progress(&input, strict, timings, |b, o| {
         meshlight_ply::read_mesh(b, o)
     })?;
     print_warnings(&input.name, &warnings);
+    if let Some(note) =
+        meshlight_pipeline::check_positions(&header).with_context(|| input.name.clone())?
+    {
+        eprintln!("note: {}: {note}", input.name);
+    }
     let (poly, skipped) = meshlight_mesh::PolyMesh::from_ply_skipping_non_finite(ply)
         .with_context(|| format!("{}: building the mesh", input.name))?;
     if skipped.vertices > 0 {

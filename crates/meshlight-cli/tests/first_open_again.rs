@@ -90,3 +90,99 @@ fn all_zero_normals_are_no_normals() {
         assert_eq!(plain["mesh"]["zero_normals"], false, "{kind}");
     }
 }
+
+/// A vertex element without x or y is refused by render (CPU and GPU) with
+/// its name, and `info` says so (it was drawn as a dot with exit 0); one
+/// with x and y but no z is drawn flat at z = 0, with a note: the same
+/// picture as the file with z written as 0.
+#[test]
+fn positions_must_exist() {
+    let dir = tempfile::tempdir().unwrap();
+    let only = dir.path().join("confidence.ply");
+    let mut text = String::from(
+        "ply\nformat ascii 1.0\nelement vertex 100\nproperty float confidence\nend_header\n",
+    );
+    for i in 0..100 {
+        let _ = writeln!(text, "{}", i as f32 / 100.0);
+    }
+    std::fs::write(&only, text).unwrap();
+    let out = dir.path().join("o.png");
+    for gpu in [false, true] {
+        let mut args = vec![
+            "render",
+            only.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        if gpu {
+            args.push("--gpu");
+        }
+        let r = meshlight(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "gpu {gpu}: {err}");
+        assert!(
+            err.contains("confidence.ply")
+                && err.contains("element 'vertex' has no x y z (its properties: confidence)"),
+            "gpu {gpu}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert!(!out.exists(), "no picture written");
+    let info = meshlight(&["info", only.to_str().unwrap()]);
+    assert!(info.status.success());
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        text.contains("positions: nothing to draw: element 'vertex' has no x y z"),
+        "{text}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&meshlight(&["info", "--json", only.to_str().unwrap()]).stdout)
+            .unwrap();
+    assert_eq!(
+        v["mesh"]["missing_axes"],
+        serde_json::json!(["x", "y", "z"])
+    );
+
+    // x and y only, against the same points with z = 0 written.
+    let (flat, zero) = (dir.path().join("xy.ply"), dir.path().join("xyz.ply"));
+    let (mut a, mut b) = (
+        String::from(
+            "ply\nformat ascii 1.0\nelement vertex 400\nproperty float x\nproperty float y\nend_header\n",
+        ),
+        String::from(
+            "ply\nformat ascii 1.0\nelement vertex 400\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+        ),
+    );
+    for i in 0..400 {
+        let (x, y) = ((i % 20) as f32 / 19.0, (i / 20) as f32 / 19.0);
+        let _ = writeln!(a, "{x} {y}");
+        let _ = writeln!(b, "{x} {y} 0");
+    }
+    std::fs::write(&flat, a).unwrap();
+    std::fs::write(&zero, b).unwrap();
+    let (fo, zo) = (dir.path().join("xy.png"), dir.path().join("xyz.png"));
+    let r = meshlight(&[
+        "render",
+        flat.to_str().unwrap(),
+        "-o",
+        fo.to_str().unwrap(),
+        "--size",
+        "120x90",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(
+        err.contains("element 'vertex' has no z: drawn flat, at z = 0"),
+        "{err}"
+    );
+    let r = meshlight(&[
+        "render",
+        zero.to_str().unwrap(),
+        "-o",
+        zo.to_str().unwrap(),
+        "--size",
+        "120x90",
+    ]);
+    assert!(r.status.success());
+    assert_eq!(read_png(&fo), read_png(&zo));
+}

@@ -234,6 +234,7 @@ impl Report {
                 "bbox": self.bbox(),
                 "normals": self.mesh.normals,
                 "zero_normals": self.mesh.zero_normals,
+                "missing_axes": meshlight_ply::missing_axes(&self.header).map_or_else(Vec::new, |(_, m)| m),
                 "colors": self.mesh.colors,
                 "uvs": self.mesh.uvs,
                 "face_colors": self.mesh.face_colors,
@@ -323,6 +324,15 @@ impl Report {
             flag(m.uvs),
             flag(m.face_colors)
         );
+        match crate::check_positions(&self.header) {
+            Err(e) => {
+                let _ = writeln!(s, "  positions: {e}: render and view refuse it");
+            }
+            Ok(Some(note)) => {
+                let _ = writeln!(s, "  positions: {note}");
+            }
+            Ok(None) => {}
+        }
         match &self.analysis {
             Err(e) => {
                 let _ = writeln!(s, "  mesh check: {e}");

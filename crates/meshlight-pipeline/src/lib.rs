@@ -56,8 +56,8 @@ pub use output::{
     ImageFormat, JPEG_QUALITY, encode_image, encode_png, write_encoded, write_image, write_png,
 };
 pub use prepare::{
-    PrepareReport, Prepared, Primitive, Reuse, add_ground, estimate_options, estimates, orient,
-    orientation_note, prepare, prepare_with, primitive, read_poly, remove_ground, splits_creases,
-    weighting,
+    PrepareReport, Prepared, Primitive, Reuse, add_ground, check_positions, estimate_options,
+    estimates, orient, orientation_note, prepare, prepare_with, primitive, read_poly,
+    remove_ground, splits_creases, weighting,
 };
 pub use timings::Timings;

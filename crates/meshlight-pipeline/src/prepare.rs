@@ -29,7 +29,8 @@ pub fn read_poly(
     bytes: &[u8],
     opts: &ReadOptions<'_>,
 ) -> Result<(PolyMesh, Vec<Warning>, NonFinite), PipelineError> {
-    let (_, ply, warnings) = meshlight_ply::read_mesh(bytes, opts)?;
+    let (header, ply, warnings) = meshlight_ply::read_mesh(bytes, opts)?;
+    check_positions(&header)?;
     let (poly, skipped) =
         PolyMesh::from_ply_skipping_non_finite(ply).map_err(PipelineError::Mesh)?;
     Ok((poly, warnings, skipped))
@@ -322,6 +323,38 @@ pub fn estimates(mesh: &PolyMesh, scene: &Scene) -> bool {
         mesh.face_count(),
         mesh.attributes.normals.is_some(),
         mesh.attributes.colors.is_some(),
+    )
+}
+
+/// Whether a file read with this header can be drawn: its vertex element
+/// has x and y (a missing z is the plane z = 0, and gives the note
+/// returned). Without x or y the mesh view's zeros would draw a dot.
+///
+/// # Errors
+/// [`PipelineError::NothingToDraw`] naming the element and what it has.
+pub fn check_positions(header: &meshlight_ply::Header) -> Result<Option<String>, PipelineError> {
+    let Some((element, missing)) = meshlight_ply::missing_axes(header) else {
+        return Ok(None);
+    };
+    if missing.contains(&"x") || missing.contains(&"y") {
+        let has: Vec<&str> = header
+            .elements
+            .iter()
+            .find(|e| e.name == element)
+            .map(|e| e.properties.iter().map(|p| p.name.as_str()).collect())
+            .unwrap_or_default();
+        return Err(PipelineError::NothingToDraw(format!(
+            "element '{element}' has no x y z (its properties: {})",
+            if has.is_empty() {
+                "none".to_owned()
+            } else {
+                has.join(" ")
+            }
+        )));
+    }
+    Ok(
+        (!missing.is_empty())
+            .then(|| format!("element '{element}' has no z: drawn flat, at z = 0")),
     )
 }
 

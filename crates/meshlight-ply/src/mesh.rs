@@ -187,6 +187,22 @@ impl PlyMesh {
     }
 }
 
+/// The vertex element the mesh view takes positions from (`vertex`, or
+/// `point`, `vertices`, `points`), and which of x, y and z it lacks (the
+/// mesh view reads a missing one as 0). `None` without such an element.
+#[must_use]
+pub fn missing_axes(header: &Header) -> Option<(&str, Vec<&'static str>)> {
+    let e = VERTEX_ELEMENTS
+        .iter()
+        .find_map(|n| header.element_index(n))
+        .map(|i| &header.elements[i])?;
+    let missing = ["x", "y", "z"]
+        .into_iter()
+        .filter(|a| e.property_index(a).is_none())
+        .collect();
+    Some((e.name.as_str(), missing))
+}
+
 /// Reads the header and the mesh view of a PLY file held in memory.
 ///
 /// # Errors

@@ -453,9 +453,9 @@ impl LoadSteps {
                 progress.total.store(bytes.len() as u64, Ordering::Relaxed);
                 let cb = |done: u64, _total: u64| progress.done.store(done, Ordering::Relaxed);
                 let opts = opts.with_progress(&cb);
-                let (_, ply, warnings) =
+                let (header, ply, warnings) =
                     meshlight_ply::read_mesh(bytes, &opts).map_err(|e| e.with_path(name))?;
-                self.read(ply, &warnings, bytes.len());
+                self.read(&header, ply, &warnings, bytes.len())?;
             }
             Stage::Reading(mut read) => {
                 let source = self.source.as_ref().expect("kept until parsed");
@@ -474,9 +474,9 @@ impl LoadSteps {
                         .done
                         .store(read.progress(bytes).0, Ordering::Relaxed);
                     if done {
-                        let (_, ply, warnings) =
+                        let (header, ply, warnings) =
                             read.finish(bytes).map_err(|e| e.with_path(name))?;
-                        self.read(ply, &warnings, bytes.len());
+                        self.read(&header, ply, &warnings, bytes.len())?;
                         break;
                     }
                     if t.elapsed() >= slice {
@@ -544,18 +544,27 @@ impl LoadSteps {
         Ok(None)
     }
 
-    /// The body is read: the bytes are let go of, and the mesh is built next.
+    /// The body is read: the bytes are let go of, and the mesh is built
+    /// next, once its positions are known to be there.
     fn read(
         &mut self,
+        header: &meshlight_ply::Header,
         ply: meshlight_ply::PlyMesh,
         warnings: &[meshlight_ply::Warning],
         len: usize,
-    ) {
+    ) -> Result<(), JobError> {
         self.progress.done.store(len as u64, Ordering::Relaxed);
         self.source = None;
         self.warnings = warnings.iter().map(ToString::to_string).collect();
+        let note =
+            meshlight_pipeline::check_positions(header).map_err(|source| JobError::Mesh {
+                name: self.name.clone(),
+                source,
+            })?;
+        self.warnings.extend(note);
         self.progress.stage("building the mesh");
         self.stage = Stage::Build(Box::new(ply));
+        Ok(())
     }
 }
 
@@ -747,5 +756,18 @@ mod tests {
         let e1 = e1.err().expect("an error");
         assert!(e1.contains("bad.ply") && e1.contains("line"), "{e1}");
         assert_eq!(Some(e1), e2.err());
+    }
+
+    /// A file without x and y is an error in the viewer too (whole and in
+    /// steps), not a dot at the origin.
+    #[test]
+    fn a_vertex_element_without_positions_fails_to_load() {
+        let text = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float confidence\nend_header\n1\n2\n3\n";
+        let bytes = Arc::new(text.to_vec());
+        for slice in [None, Some(std::time::Duration::ZERO)] {
+            let (r, _) = run_load(Source::Bytes("c.ply".into(), bytes.clone()), slice);
+            let e = r.err().expect("an error");
+            assert!(e.contains("c.ply") && e.contains("has no x y z"), "{e}");
+        }
     }
 }
