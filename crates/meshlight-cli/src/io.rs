@@ -165,6 +165,10 @@ pub(crate) fn load_prepared(
             input.name, skipped.vertices, skipped.faces
         );
     }
+    let (poly, origin) = meshlight_pipeline::skip_origin_points(poly, sc);
+    if let Some(note) = meshlight_pipeline::origin_note(origin) {
+        eprintln!("note: {}: {note}", input.name);
+    }
     let name = input.name.clone();
     drop(input);
     timings.add("load_ms", t);

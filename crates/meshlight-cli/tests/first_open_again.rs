@@ -186,3 +186,96 @@ fn positions_must_exist() {
     assert!(r.status.success());
     assert_eq!(read_png(&fo), read_png(&zo));
 }
+
+/// An ascii cloud of these points (and a colour each, so nothing is
+/// estimated and the picture is the points alone).
+fn cloud_ply(points: &[[f32; 3]]) -> String {
+    let mut s = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
+        points.len()
+    );
+    for p in points {
+        let _ = writeln!(s, "{} {} {} 200 120 40", p[0], p[1], p[2]);
+    }
+    s
+}
+
+/// A depth camera's scan: a patch of a surface 2 units in front of the
+/// camera at the origin, and 15,000 misses written as (0, 0, 0). The misses
+/// are skipped (the picture is the patch's alone, framed as without them),
+/// counted by info, and kept with `[points] keep_origin = true`. A cloud
+/// that crowds around the origin keeps its points there.
+#[test]
+fn a_depth_scans_misses_at_the_origin_are_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut patch = Vec::new();
+    for i in 0..150 {
+        for j in 0..150 {
+            let (u, v) = (i as f32 / 149.0 - 0.5, j as f32 / 149.0 - 0.5);
+            patch.push([u, v, 2.0 + 0.1 * (u * 6.0).sin()]);
+        }
+    }
+    let mut scan = patch.clone();
+    scan.extend(std::iter::repeat_n([0.0, 0.0, 0.0], 15_000));
+    let (with, without) = (dir.path().join("scan.ply"), dir.path().join("patch.ply"));
+    std::fs::write(&with, cloud_ply(&scan)).unwrap();
+    std::fs::write(&without, cloud_ply(&patch)).unwrap();
+    let png = |input: &Path, name: &str, extra: &[&str]| {
+        let out = dir.path().join(format!("{name}.png"));
+        let mut args = vec![
+            "render",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "120x90",
+        ];
+        args.extend_from_slice(extra);
+        let r = meshlight(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        (
+            read_png(&out),
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+        )
+    };
+    let (a, note) = png(&with, "scan", &[]);
+    let (b, _) = png(&without, "patch", &[]);
+    assert!(a == b, "the scan draws as the patch alone");
+    assert!(
+        note.contains("15000 points at exactly (0, 0, 0) skipped: invalid depth samples"),
+        "{note}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&meshlight(&["info", "--json", with.to_str().unwrap()]).stdout)
+            .unwrap();
+    assert_eq!(v["mesh"]["origin_points"], 15_000);
+    let keep = dir.path().join("keep.toml");
+    std::fs::write(&keep, "[points]\nkeep_origin = true\n").unwrap();
+    let (c, _) = png(&with, "kept", &["--scene", keep.to_str().unwrap()]);
+    assert!(c != a, "kept, the origin widens the framing");
+
+    // A ball of points around the origin, 2% of them at it: a real sample.
+    let mut ball = Vec::new();
+    let mut seed = 12345u32;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32 * 2.0 - 1.0
+    };
+    while ball.len() < 40_000 {
+        let p = [rnd(), rnd(), rnd()];
+        if p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0 {
+            ball.push(p);
+        }
+    }
+    ball.extend(std::iter::repeat_n([0.0, 0.0, 0.0], 800));
+    let b = dir.path().join("ball.ply");
+    std::fs::write(&b, cloud_ply(&ball)).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&meshlight(&["info", "--json", b.to_str().unwrap()]).stdout)
+            .unwrap();
+    assert_eq!(v["mesh"]["origin_points"], 0);
+    let (_, note) = png(&b, "ball", &[]);
+    assert!(!note.contains("(0, 0, 0) skipped"), "{note}");
+}

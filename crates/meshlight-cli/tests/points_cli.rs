@@ -31,7 +31,7 @@ fn drawn(img: &(u32, u32, Vec<u8>)) -> usize {
 fn every_corpus_cloud_that_loads_draws_points() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cloud.png");
-    let (mut drew, mut nothing, mut refused) = (0, 0, 0);
+    let (mut drew, mut nothing, mut no_xyz, mut refused) = (0, 0, 0, 0);
     let files = clouds();
     assert!(files.len() >= 100, "{} points-only files", files.len());
     for f in &files {
@@ -51,6 +51,7 @@ fn every_corpus_cloud_that_loads_draws_points() {
                 assert!(drawn(&img) > 0, "{f}: an empty picture");
                 drew += 1;
             }
+            Some(1) if err.contains("has no x y z") => no_xyz += 1,
             Some(1) if err.contains("nothing to draw") => nothing += 1,
             Some(1) => refused += 1,
             other => panic!("{f}: exit {other:?}: {err}"),
@@ -58,8 +59,10 @@ fn every_corpus_cloud_that_loads_draws_points() {
         let _ = std::fs::remove_file(&out);
     }
     // The counts the point-cloud issue found in the corpus: 49 clouds load,
-    // 6 files have no vertices, the rest are malformed.
-    assert_eq!((drew, nothing), (49, 6), "{refused} refused");
+    // 6 files have no vertices, the rest are malformed. Of the 49, 21 are
+    // other libraries' tests whose vertex element has no x y z (properties
+    // a to h): drawn as a dot at the origin until issue 37, refused since.
+    assert_eq!((drew, no_xyz, nothing), (28, 21, 6), "{refused} refused");
 }
 
 #[test]

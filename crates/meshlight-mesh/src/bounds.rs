@@ -181,6 +181,39 @@ pub fn used_vertices(n: usize, indices: &[u32]) -> Vec<bool> {
     used.into_iter().map(|u| u.into_inner() != 0).collect()
 }
 
+/// How many of a cloud's points are invalid depth samples at exactly
+/// (0, 0, 0), or `None` when those points are not: depth cameras write
+/// their misses as the origin, so when more than 1% of the points sit
+/// there and the others keep away from it (fewer than 0.01% of them within
+/// 2% of their bounding box's diagonal of the origin: a camera sees nothing
+/// that close), the origin's points are misses, not samples. A cloud whose
+/// samples fill the space around the origin keeps its points there.
+#[must_use]
+pub fn origin_samples(positions: &[Vec3]) -> Option<usize> {
+    let at = positions.par_iter().filter(|p| **p == Vec3::ZERO).count();
+    let rest = positions.len() - at;
+    if at * 100 <= positions.len() || rest == 0 {
+        return None;
+    }
+    let (lo, hi) = positions
+        .par_iter()
+        .filter(|p| **p != Vec3::ZERO && p.is_finite())
+        .fold(
+            || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        )
+        .reduce(
+            || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
+    let near = 0.02 * (hi - lo).length();
+    let crowd = positions
+        .par_iter()
+        .filter(|p| **p != Vec3::ZERO && p.length() < near)
+        .count();
+    (crowd * 10_000 < rest).then_some(at)
+}
+
 #[cfg(test)]
 mod used_tests {
     use super::*;

@@ -52,7 +52,7 @@ mod poly;
 mod tessellate;
 mod tri;
 
-pub use bounds::{Aabb, Sphere, used_vertices};
+pub use bounds::{Aabb, Sphere, origin_samples, used_vertices};
 pub use closed::{Closure, closure};
 pub use crease::{CreaseSetup, Creased, crease_normals};
 pub use error::MeshError;

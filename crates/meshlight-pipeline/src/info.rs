@@ -36,6 +36,9 @@ pub struct Summary {
     pub face_colors: bool,
     /// Vertices with a NaN or infinite coordinate (skipped when drawing).
     pub non_finite: usize,
+    /// A cloud's points at exactly (0, 0, 0) that are invalid depth samples
+    /// (skipped when drawing unless the scene keeps them).
+    pub origin_points: usize,
 }
 
 impl Summary {
@@ -57,6 +60,11 @@ impl Summary {
                 .filter(|p| !p.iter().all(|c| c.is_finite()))
                 .count(),
             vertices: m.positions.len(),
+            origin_points: if m.faces.is_empty() && m.strip_triangles.is_empty() {
+                meshlight_mesh::origin_samples(bytemuck::cast_slice(&m.positions)).unwrap_or(0)
+            } else {
+                0
+            },
             faces: m.faces.len(),
             triangles: m.triangle_count(),
             strip_triangles: m.strip_triangles.len(),
@@ -226,6 +234,7 @@ impl Report {
                 "kind": if self.mesh.is_points() { "points" } else { "mesh" },
                 "points": self.mesh.points(),
                 "non_finite_vertices": self.mesh.non_finite,
+                "origin_points": self.mesh.origin_points,
                 "vertices": self.mesh.vertices,
                 "faces": self.mesh.faces,
                 "triangles": self.mesh.triangles,
@@ -280,6 +289,13 @@ impl Report {
                 m.points(),
                 m.non_finite
             );
+            if m.origin_points > 0 {
+                let _ = writeln!(
+                    s,
+                    "  origin:     {} points at exactly (0, 0, 0): invalid depth samples, skipped when drawing",
+                    m.origin_points
+                );
+            }
         } else {
             let _ = writeln!(s, "  vertices:   {}", m.vertices);
             if m.non_finite > 0 {

@@ -326,6 +326,47 @@ pub fn estimates(mesh: &PolyMesh, scene: &Scene) -> bool {
     )
 }
 
+/// A cloud without its invalid depth samples at exactly (0, 0, 0)
+/// ([`meshlight_mesh::origin_samples`]), unless the scene's `[points]
+/// keep_origin` keeps them, and how many were skipped. A mesh with faces,
+/// or a cloud whose points at the origin are not misses, is left as it is.
+#[must_use]
+pub fn skip_origin_points(mesh: PolyMesh, scene: &Scene) -> (PolyMesh, usize) {
+    if mesh.face_count() > 0 || scene.points.keep_origin {
+        return (mesh, 0);
+    }
+    let Some(skipped) = meshlight_mesh::origin_samples(mesh.positions()) else {
+        return (mesh, 0);
+    };
+    let (positions, _, _, a) = mesh.into_parts();
+    let keep: Vec<bool> = positions.par_iter().map(|p| *p != Vec3::ZERO).collect();
+    fn kept<T: Copy + Send + Sync>(v: &[T], keep: &[bool]) -> Vec<T> {
+        v.iter()
+            .zip(keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect()
+    }
+    let attributes = meshlight_mesh::VertexAttributes {
+        normals: a.normals.map(|n| kept(&n, &keep)),
+        colors: a.colors.map(|c| kept(&c, &keep)),
+        uvs: a.uvs.map(|u| kept(&u, &keep)),
+    };
+    let mesh = PolyMesh::from_triangles(kept(&positions, &keep), Vec::new(), attributes)
+        .expect("a subset of a valid cloud is valid");
+    (mesh, skipped)
+}
+
+/// The note that says so.
+#[must_use]
+pub fn origin_note(skipped: usize) -> Option<String> {
+    (skipped > 0).then(|| {
+        format!(
+            "{skipped} points at exactly (0, 0, 0) skipped: invalid depth samples (depth cameras write their misses there; [points] keep_origin = true keeps them)"
+        )
+    })
+}
+
 /// Whether a file read with this header can be drawn: its vertex element
 /// has x and y (a missing z is the plane z = 0, and gives the note
 /// returned). Without x or y the mesh view's zeros would draw a dot.

@@ -69,6 +69,7 @@ fn render_image(
 /// What `meshlight render` does with a mesh it has read: prepared for the
 /// scene and drawn by the CPU rasterizer at the scene's azimuth.
 fn render_poly(poly: PolyMesh, scene: &Scene) -> Result<meshlight_raster::Image, PipelineError> {
+    let (poly, _) = meshlight_pipeline::skip_origin_points(poly, scene);
     let prepared = meshlight_pipeline::prepare(poly, scene, &mut Timings::new())?;
     let (image, _) = meshlight_pipeline::render_frame(&prepared, scene, scene.camera.azimuth)?;
     Ok(image)

@@ -641,6 +641,16 @@ pub fn default_lights() -> Vec<LightSection> {
     ]
 }
 
+/// `[points]`: what a point cloud's loading leaves out.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PointsSection {
+    /// Keep points at exactly (0, 0, 0) in a cloud where they are invalid
+    /// depth samples (see `meshlight_mesh::origin_samples`), which are
+    /// otherwise skipped like NaN rows.
+    pub keep_origin: bool,
+}
+
 /// A whole scene file.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -653,6 +663,8 @@ pub struct Scene {
     pub render: RenderSection,
     /// `[normals]`.
     pub normals: NormalsSection,
+    /// `[points]`.
+    pub points: PointsSection,
     /// `[[light]]`; `None` (no tables at all) means [`default_lights`].
     #[serde(rename = "light", skip_serializing_if = "Option::is_none")]
     pub lights: Option<Vec<LightSection>>,

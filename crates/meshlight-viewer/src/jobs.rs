@@ -494,6 +494,9 @@ impl LoadSteps {
                         skipped.vertices, skipped.faces
                     ));
                 }
+                let (poly, origin) = meshlight_pipeline::skip_origin_points(poly, &self.scene);
+                self.warnings
+                    .extend(meshlight_pipeline::origin_note(origin));
                 self.load_ms = self.started.elapsed().as_secs_f64() * 1000.0;
                 progress.stage("checking the surface");
                 self.stage = Stage::Orient(Box::new(poly));
