@@ -67,6 +67,30 @@ pub struct Sphere {
 }
 
 impl Sphere {
+    /// The smallest sphere around the points' median (per axis) that holds
+    /// `share` of them (0.995 frames a scan whose few stray points lie far
+    /// away by the scan, not by the strays); `None` when there are none.
+    /// Linear time: three selections for the median, one for the radius.
+    #[must_use]
+    pub fn robust(points: &[Vec3], share: f32) -> Option<Sphere> {
+        if points.is_empty() {
+            return None;
+        }
+        let mid = points.len() / 2;
+        let mut axis: Vec<f32> = Vec::with_capacity(points.len());
+        let mut median = |k: usize| {
+            axis.clear();
+            axis.extend(points.iter().map(|p| p[k]));
+            *axis.select_nth_unstable_by(mid, f32::total_cmp).1
+        };
+        let center = Vec3::new(median(0), median(1), median(2));
+        let mut d: Vec<f32> = points.par_iter().map(|p| p.distance(center)).collect();
+        let k =
+            ((share.clamp(0.0, 1.0) * points.len() as f32).ceil() as usize).clamp(1, points.len());
+        let radius = *d.select_nth_unstable_by(k - 1, f32::total_cmp).1;
+        Some(Sphere { center, radius })
+    }
+
     /// A sphere that contains every point: Ritter's two passes, then growing it
     /// to take in any point still outside. At most a few percent larger than the
     /// smallest enclosing sphere; `None` when there are no points.

@@ -85,8 +85,17 @@ pub fn frame_settings(prepared: &Prepared, scene: &Scene, azimuth: f32) -> Rende
 
 /// The rasterizer's settings for the scene seen through `cam`.
 #[must_use]
-pub fn settings_for(prepared: &Prepared, scene: &Scene, cam: Camera) -> RenderSettings {
+pub fn settings_for(prepared: &Prepared, scene: &Scene, mut cam: Camera) -> RenderSettings {
     let (model, center, radius) = world_frame(prepared, scene);
+    if prepared.bounds != prepared.sphere {
+        // Framed by a robust sphere: the depth range still takes in every
+        // point, so the strays outside it are drawn.
+        let c = model.transform_point3(prepared.bounds.center);
+        let r = prepared.bounds.radius * model.x_axis.truncate().length();
+        let d = (cam.eye - c).length();
+        cam.far = cam.far.max(d + r);
+        cam.near = cam.near.min((d - r).max(cam.far * 1e-5));
+    }
     let r = &scene.render;
     let to_world = cam.view().inverse();
     let sections = scene.light_sections();

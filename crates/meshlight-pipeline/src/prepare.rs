@@ -75,8 +75,14 @@ pub struct Prepared {
     pub normals: Option<Vec<Vec3>>,
     /// Per triangle: its polygon's unit normal and centroid (polygon meshes only).
     pub flat: Option<(Vec<Vec3>, Vec<Vec3>)>,
-    /// The mesh's bounding sphere, in file coordinates.
+    /// The sphere the view is framed by, in file coordinates: the bounding
+    /// sphere of the vertices the faces use, or for points the smallest
+    /// sphere around their median that holds 99.5% of them (stray points
+    /// far away do not shrink the scan).
     pub sphere: Sphere,
+    /// A sphere around every point drawn (`sphere` for a mesh): the depth
+    /// range takes it in, so the strays outside `sphere` are still drawn.
+    pub bounds: Sphere,
     /// Triangles or points.
     pub primitive: Primitive,
     /// What preparing did.
@@ -616,18 +622,29 @@ fn finish(
     // point it has seen inside, so the copies at the end never grow it).
     // Triangles are framed by the vertices they use: a stray vertex that no
     // face references changes nothing in the picture.
-    let sphere = reuse.sphere.unwrap_or_else(|| {
-        match primitive {
-            Primitive::Triangles if tri.triangle_count() > 0 => {
-                Sphere::around_referenced(&tri.positions, &tri.indices)
-            }
-            _ => Sphere::around(&tri.positions),
+    let unit = Sphere {
+        center: Vec3::ZERO,
+        radius: 1.0,
+    };
+    let (sphere, bounds) = match primitive {
+        Primitive::Triangles if tri.triangle_count() > 0 => {
+            let s = reuse.sphere.unwrap_or_else(|| {
+                Sphere::around_referenced(&tri.positions, &tri.indices).unwrap_or(unit)
+            });
+            (s, s)
         }
-        .unwrap_or(Sphere {
-            center: Vec3::ZERO,
-            radius: 1.0,
-        })
-    });
+        _ => {
+            let all = Sphere::around(&tri.positions).unwrap_or(unit);
+            // A robust sphere of no size (one point, or most of them in
+            // one place) frames nothing: the whole bound does.
+            let framed = reuse.sphere.unwrap_or_else(|| {
+                Sphere::robust(&tri.positions, 0.995)
+                    .filter(|s| s.radius > 0.0)
+                    .unwrap_or(all)
+            });
+            (framed, all)
+        }
+    };
     Prepared {
         primitive,
         report,
@@ -635,6 +652,7 @@ fn finish(
         normals,
         flat,
         sphere,
+        bounds,
         ground_from: None,
         closed_outward: false,
     }

@@ -77,7 +77,10 @@ fn at_1080p_the_bunnys_splats_cover_what_its_triangles_cover() {
     // Measured: 1.034 of the triangles' pixels (with the rule's factor of
     // 2 dropped, 0.822: holes between the splats).
     let drawn = |primitive| {
-        let (p, scene) = bunny(primitive, 1920, 1080);
+        let (mut p, scene) = bunny(primitive, 1920, 1080);
+        // Framed as the triangles are (points are framed by a robust
+        // sphere, a little tighter): the same picture, splats or triangles.
+        p.sphere = p.bounds;
         let (img, _) = render_frame(&p, &scene, 0.0).unwrap();
         let bg = img.rgba[..3].to_vec();
         img.rgba
@@ -94,4 +97,82 @@ fn at_1080p_the_bunnys_splats_cover_what_its_triangles_cover() {
         (0.97..1.12).contains(&ratio),
         "splats cover {ratio:.3} of the triangles' pixels"
     );
+}
+
+/// A scan with a few strays far away (issue 37): framed by the smallest
+/// sphere around the median that holds 99.5% of the points, so the scan
+/// fills the view as it would alone; the depth range still takes in every
+/// point, so the strays are drawn (not clipped).
+#[test]
+fn a_cloud_is_framed_by_its_points_not_by_its_strays() {
+    use std::fmt::Write as _;
+    let mut seed = 7u32;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32 * 2.0 - 1.0
+    };
+    let mut pts = Vec::new();
+    while pts.len() < 10_000 {
+        let p = Vec3::new(rnd(), rnd(), rnd());
+        if p.length() < 1.0 {
+            pts.push(p + Vec3::splat(5.0));
+        }
+    }
+    // 30 strays (0.3%) a thousand units out.
+    for k in 0..30 {
+        let a = k as f32 * 0.7;
+        pts.push(Vec3::new(a.cos(), a.sin(), -0.3) * 1000.0);
+    }
+    let mut text = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
+        pts.len()
+    );
+    for p in &pts {
+        let _ = writeln!(text, "{} {} {} 250 250 250", p.x, p.y, p.z);
+    }
+    let (poly, _, _) = read_poly(text.as_bytes(), &meshlight_ply::ReadOptions::new()).unwrap();
+    let mut scene = Scene::default();
+    scene.render.width = 200;
+    scene.render.height = 150;
+    let p = prepare(poly, &scene, &mut Timings::new()).unwrap();
+    // The robust sphere: about the ball (median near its centre; the
+    // 99.5% radius just under 1), and the whole bound out to the strays.
+    assert!(
+        p.sphere.center.distance(Vec3::splat(5.0)) < 0.1,
+        "{:?}",
+        p.sphere
+    );
+    assert!((0.95..1.05).contains(&p.sphere.radius), "{:?}", p.sphere);
+    assert!(p.bounds.radius > 900.0, "{:?}", p.bounds);
+    let s = meshlight_pipeline::frame_settings(&p, &scene, 0.0);
+    let view = s.camera.view() * s.model;
+    let ahead = p.tri.positions[10_000..]
+        .iter()
+        .filter(|q| -view.transform_point3(**q).z > 100.0)
+        .count();
+    assert!(ahead > 0, "no stray in front of the eye to check");
+    for q in &p.tri.positions {
+        // (A stray behind the eye is out of sight whatever the range.)
+        let depth = -view.transform_point3(*q).z;
+        assert!(
+            depth <= 0.0 || (depth >= s.camera.near && depth <= s.camera.far),
+            "{q}: depth {depth} outside {}..{}",
+            s.camera.near,
+            s.camera.far
+        );
+    }
+    // The ball fills the view: a sphere framed whole covers about
+    // pi/4 * (150/200) of it at this aspect; a third is plenty to tell it
+    // from the speck the strays' bound made of it.
+    let (img, _) = render_frame(&p, &scene, 0.0).unwrap();
+    let bg = img.rgba[..3].to_vec();
+    let covered = img
+        .rgba
+        .chunks_exact(4)
+        .filter(|px| px[..3] != bg[..])
+        .count();
+    let share = covered as f64 / f64::from(200 * 150);
+    assert!(share > 0.3, "the scan covers {share:.3} of the view");
 }
