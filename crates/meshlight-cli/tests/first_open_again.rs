@@ -255,20 +255,10 @@ fn a_depth_scans_misses_at_the_origin_are_skipped() {
     assert!(c != a, "kept, the origin widens the framing");
 
     // A ball of points around the origin, 2% of them at it: a real sample.
-    let mut ball = Vec::new();
-    let mut seed = 12345u32;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 17;
-        seed ^= seed << 5;
-        seed as f32 / u32::MAX as f32 * 2.0 - 1.0
-    };
-    while ball.len() < 40_000 {
-        let p = [rnd(), rnd(), rnd()];
-        if p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0 {
-            ball.push(p);
-        }
-    }
+    let mut ball: Vec<[f32; 3]> = meshlight_testkit::ball_cloud(40_000, 12345)
+        .into_iter()
+        .map(|p| p.to_array())
+        .collect();
     ball.extend(std::iter::repeat_n([0.0, 0.0, 0.0], 800));
     let b = dir.path().join("ball.ply");
     std::fs::write(&b, cloud_ply(&ball)).unwrap();

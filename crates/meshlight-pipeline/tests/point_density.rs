@@ -106,20 +106,10 @@ fn at_1080p_the_bunnys_splats_cover_what_its_triangles_cover() {
 #[test]
 fn a_cloud_is_framed_by_its_points_not_by_its_strays() {
     use std::fmt::Write as _;
-    let mut seed = 7u32;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 17;
-        seed ^= seed << 5;
-        seed as f32 / u32::MAX as f32 * 2.0 - 1.0
-    };
-    let mut pts = Vec::new();
-    while pts.len() < 10_000 {
-        let p = Vec3::new(rnd(), rnd(), rnd());
-        if p.length() < 1.0 {
-            pts.push(p + Vec3::splat(5.0));
-        }
-    }
+    let mut pts: Vec<Vec3> = meshlight_testkit::ball_cloud(10_000, 7)
+        .into_iter()
+        .map(|p| p + Vec3::splat(5.0))
+        .collect();
     // 30 strays (0.3%) a thousand units out.
     for k in 0..30 {
         let a = k as f32 * 0.7;

@@ -131,6 +131,27 @@ pub fn sphere_cloud(n: usize) -> Vec<Vec3> {
         .collect()
 }
 
+/// `n` points spread at random (uniformly) through the unit ball around
+/// the origin, the same ones for the same `seed` (xorshift32; not 0).
+#[must_use]
+pub fn ball_cloud(n: usize, seed: u32) -> Vec<Vec3> {
+    let mut s = seed.max(1);
+    let mut rnd = || {
+        s ^= s << 13;
+        s ^= s >> 17;
+        s ^= s << 5;
+        s as f32 / u32::MAX as f32 * 2.0 - 1.0
+    };
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let p = Vec3::new(rnd(), rnd(), rnd());
+        if p.length() < 1.0 {
+            out.push(p);
+        }
+    }
+    out
+}
+
 /// Decodes an 8-bit RGB PNG: (width, height, pixel bytes).
 ///
 /// # Panics
