@@ -197,7 +197,8 @@ for (const [mode, args] of Object.entries(modes)) {
   page.on("download", (d) => downloads.push(d.suggestedFilename()));
   await page.focus("#meshlight_canvas");
   await page.keyboard.press("s");
-  for (let i = 0; i < 60 && downloads.length < 2; i++) await new Promise((r) => setTimeout(r, 50));
+  // The PNG comes after a GPU read-back: up to 15 s on a busy machine.
+  for (let i = 0; i < 300 && downloads.length < 2; i++) await new Promise((r) => setTimeout(r, 50));
   const want = ["meshlight.png", "meshlight.toml"];
   check(want.every((f) => downloads.includes(f)), `${mode}: S downloads ${want.join(" and ")} (${downloads.join(", ")})`);
   await compare("shadows on the ground", "stanford/bun_zipper.ply",
