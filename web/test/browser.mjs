@@ -64,6 +64,22 @@ function coveredMean(cpu, page) {
 // two of the page's 8 MiB file slices and many parsing steps).
 const genmesh = join(root, "../shared/bench/genmesh.py");
 execFileSync("python3", [genmesh, "torus", "--triangles", "871K", "--out", join(work, "torus871k.ply")]);
+// A coloured cloud without normals (two nested Fibonacci spheres coloured
+// by position): drawn unlit, with eye-dome lighting by default.
+{
+  const rows = [];
+  for (const [n, r] of [[12000, 1.0], [5000, 0.6]]) {
+    const golden = Math.PI * (3 - Math.sqrt(5));
+    for (let i = 0; i < n; i++) {
+      const y = 1 - (2 * (i + 0.5)) / n, s = Math.sqrt(1 - y * y), t = golden * i;
+      const p = [Math.cos(t) * s * r, y * r, Math.sin(t) * s * r];
+      const c = p.map((v) => Math.floor((v * 0.5 + 0.5) * 255));
+      rows.push(`${p.join(" ")} ${c.join(" ")}`);
+    }
+  }
+  await writeFile(join(work, "edl_cloud.ply"),
+    `ply\nformat ascii 1.0\nelement vertex ${rows.length}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n${rows.join("\n")}\n`);
+}
 const { base, close } = await serve(site, { "/corpus/": corpus, "/work/": work });
 let failures = 0;
 const check = (ok, what) => {
@@ -127,7 +143,8 @@ for (const [mode, args] of Object.entries(modes)) {
     const toml = await page.evaluate(() => window.meshlight.scene());
     const scene_file = join(work, `${mode}.toml`), cpu_file = join(work, `${mode}.png`);
     await writeFile(scene_file, toml);
-    execFileSync(meshlight_bin, ["render", join(corpus, file), "--scene", scene_file, "--size", `${w}x${h}`, "-o", cpu_file]);
+    const path = file.startsWith("/") ? file : join(corpus, file);
+    execFileSync(meshlight_bin, ["render", path, "--scene", scene_file, "--size", `${w}x${h}`, "-o", cpu_file]);
     const shot = decodePng(await page.screenshot({ clip: { x, y, width: w, height: h } }));
     const cpu = decodePng(await readFile(cpu_file));
     const { mean, covered } = coveredMean(cpu, shot);
@@ -139,6 +156,11 @@ for (const [mode, args] of Object.entries(modes)) {
   const cloud = await open("corpus/loaders_gl/ripple_bin.ply");
   check(!cloud.error && cloud.vertices === 10201, `${mode}: a coloured point cloud opens (${JSON.stringify(cloud)})`);
   await compare("a coloured point cloud", "loaders_gl/ripple_bin.ply");
+  const edl_cloud = await open("work/edl_cloud.ply");
+  check(!edl_cloud.error && edl_cloud.vertices === 17000, `${mode}: a coloured cloud without normals opens (${JSON.stringify(edl_cloud)})`);
+  await compare("a coloured cloud with eye-dome lighting", join(work, "edl_cloud.ply"));
+  await compare("the same cloud, eye-dome lighting off", join(work, "edl_cloud.ply"),
+    (t) => t.replace(/^edl = .*$/m, "edl = false"));
   await open("corpus/stanford/bun_zipper.ply");
   // capture(w, h): the 3-D view alone at that size, against the CLI at it.
   const url = await page.evaluate(() => window.meshlight.capture(320, 240).then((u) => u, (e) => "error: " + e));

@@ -179,6 +179,30 @@ pub(crate) struct Shared {
     /// material's; the window's panel toggles it).
     #[arg(long)]
     pub(crate) ground: bool,
+    /// Eye-dome lighting of points: shades each pixel from the depths of
+    /// its neighbours, so near and far separate. auto (the default): on
+    /// for points drawn unlit (a cloud without normals); on: every point
+    /// cloud; off. Strength and radius: the scene's edl_strength and
+    /// edl_radius.
+    #[arg(long, value_enum, value_name = "WHEN")]
+    pub(crate) edl: Option<EdlArg>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum EdlArg {
+    Auto,
+    On,
+    Off,
+}
+
+impl From<EdlArg> for meshlight_scene::Auto {
+    fn from(e: EdlArg) -> meshlight_scene::Auto {
+        match e {
+            EdlArg::Auto => meshlight_scene::Auto::Auto,
+            EdlArg::On => meshlight_scene::Auto::On,
+            EdlArg::Off => meshlight_scene::Auto::Off,
+        }
+    }
 }
 
 impl Shared {
@@ -189,6 +213,7 @@ impl Shared {
             up: self.up,
             shadows: self.shadows.then_some(true),
             ground: self.ground.then_some(true),
+            edl: self.edl.map(Into::into),
             ..Default::default()
         }
     }

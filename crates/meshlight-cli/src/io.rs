@@ -174,8 +174,13 @@ pub(crate) fn load_prepared(
     timings.add("load_ms", t);
     let prepared = meshlight_pipeline::prepare(poly, sc, timings).with_context(|| name.clone())?;
     if prepared.primitive == meshlight_pipeline::Primitive::Points && prepared.normals.is_none() {
+        let depth = if meshlight_pipeline::edl_of(&prepared, sc).is_some() {
+            ", with eye-dome lighting for depth (--edl off leaves it out)"
+        } else {
+            ""
+        };
         eprintln!(
-            "note: {name}: the points have no normals, so they are drawn unlit in their colour"
+            "note: {name}: the points have no normals, so they are drawn unlit in their colour{depth}"
         );
     }
     if prepared.report.estimated_normals && sc.normals.estimate == meshlight_scene::Auto::Auto {

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{corpus, meshlight, read_png};
+use common::{compare_covered, corpus, meshlight, read_png};
 use meshlight_testkit::corpus_dir;
 
 /// The corpus files MANIFEST.tsv marks `points-only`.
@@ -309,6 +309,8 @@ fn estimated_normals_light_a_cloud_and_convert_writes_them() {
         "160x120",
         "--normals",
         "keep",
+        "--edl",
+        "off",
     ]);
     assert!(String::from_utf8_lossy(&run.stderr).contains("drawn unlit"));
     // By default ("auto") a cloud without normals or colours is estimated:
@@ -355,4 +357,87 @@ fn estimated_normals_light_a_cloud_and_convert_writes_them() {
         "2",
     ]);
     assert_eq!(run.status.code(), Some(2));
+}
+
+/// A coloured cloud without normals (two nested spheres coloured by
+/// position), as ascii PLY.
+fn coloured_cloud(path: &std::path::Path) {
+    let mut points = meshlight_testkit::sphere_cloud(12_000);
+    points.extend(
+        meshlight_testkit::sphere_cloud(5_000)
+            .into_iter()
+            .map(|p| p * 0.6),
+    );
+    let mut text = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
+        points.len()
+    );
+    for p in &points {
+        let c = (*p * 0.5 + glam::Vec3::splat(0.5)) * 255.0;
+        text.push_str(&format!(
+            "{} {} {} {} {} {}\n",
+            p.x, p.y, p.z, c.x as u8, c.y as u8, c.z as u8
+        ));
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+#[test]
+fn a_coloured_cloud_without_normals_gets_eye_dome_lighting_on_cpu_gpu_and_gl() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = dir.path().join("cloud.ply");
+    coloured_cloud(&cloud);
+    let render = |name: &str, extra: &[&str], gl: bool| {
+        let out = dir.path().join(name);
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_meshlight"));
+        cmd.args([
+            "render",
+            cloud.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "200x150",
+        ])
+        .args(extra);
+        if gl {
+            cmd.env("WGPU_BACKEND", "gl");
+        }
+        let run = cmd.output().unwrap();
+        assert!(
+            run.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        (
+            read_png(&out),
+            String::from_utf8_lossy(&run.stderr).into_owned(),
+        )
+    };
+    let (auto, note) = render("auto.png", &[], false);
+    assert!(note.contains("eye-dome lighting"), "{note}");
+    let (on, _) = render("on.png", &["--edl", "on"], false);
+    assert_eq!(auto, on, "auto is on for a coloured cloud without normals");
+    let (off, note_off) = render("off.png", &["--edl", "off"], false);
+    assert!(!note_off.contains("eye-dome"), "{note_off}");
+    let (changed, _) = compare_covered(&off, &auto, false);
+    assert!(changed > 5.0, "eye-dome lighting changed {changed:.3}/255");
+    for gl in [false, true] {
+        let (gpu, _) = render("gpu.png", &["--gpu"], gl);
+        let (mean, _) = compare_covered(&gpu, &auto, false);
+        assert!(mean <= 2.0, "--gpu (gl: {gl}): mean {mean:.3}/255");
+    }
+    // A lit cloud (estimated normals) gets none unless asked.
+    let (lit, _) = render("lit.png", &["--normals", "estimate"], false);
+    let (lit_on, _) = render(
+        "lit_on.png",
+        &["--normals", "estimate", "--edl", "on"],
+        false,
+    );
+    assert_ne!(lit, lit_on);
+    let (lit_off, _) = render(
+        "lit_off.png",
+        &["--normals", "estimate", "--edl", "off"],
+        false,
+    );
+    assert_eq!(lit, lit_off);
 }

@@ -15,6 +15,7 @@ use meshlight_shading::{LightKind, Projection, SpecularModel};
 use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
+mod edl;
 mod overlay;
 mod provoking;
 mod shadow;
@@ -179,6 +180,7 @@ pub struct Pipelines {
     gamma_in_shader: bool,
     overlay: OverlayPipelines,
     shadows: shadow::ShadowPipelines,
+    edl: edl::EdlPipelines,
 }
 
 /// What a mesh pipeline is specialised for.
@@ -196,6 +198,8 @@ struct PipelineKey {
     cull: bool,
     /// Per light: whether it has a shadow map this frame.
     shadowed: Vec<bool>,
+    /// Points drawn for eye-dome lighting (into its linear float target).
+    edl: bool,
 }
 
 impl PipelineKey {
@@ -392,6 +396,17 @@ impl Pipelines {
             gamma_in_shader,
             overlay: OverlayPipelines::new(device, format),
             shadows,
+            // A window's target is 8-bit with the gamma applied in the
+            // shader; eye-dome lighting darkens linear values first.
+            edl: edl::EdlPipelines::new(
+                device,
+                if gamma_in_shader {
+                    GL_COLOR_FORMAT
+                } else {
+                    format
+                },
+                format,
+            ),
         }
     }
 
@@ -463,7 +478,11 @@ impl Pipelines {
                 entry_point: Some(&fs),
                 compilation_options: Default::default(),
                 targets: &[Some(wgpu::ColorTargetState {
-                    format: self.format,
+                    format: if key.edl {
+                        self.edl.format
+                    } else {
+                        self.format
+                    },
                     blend: None,
                     write_mask: wgpu::ColorWrites::ALL,
                 })],
@@ -553,8 +572,12 @@ impl Pipelines {
                 PointSize::World(r) => [r, 1.0, p11 * scale, f32::from(u8::from(lit))],
             };
         }
-        if self.gamma_in_shader && s.gamma > 0.0 && s.gamma.is_finite() && s.gamma != 1.0 {
-            globals.output = [1.0 / s.gamma, 1.0, 0.0, 0.0];
+        let edl_on = s.edl.is_some() && mesh.points.is_some();
+        let gamma =
+            (self.gamma_in_shader && s.gamma > 0.0 && s.gamma.is_finite() && s.gamma != 1.0)
+                .then(|| 1.0 / s.gamma);
+        if let Some(g) = gamma.filter(|_| !edl_on) {
+            globals.output = [g, 1.0, 0.0, 0.0];
         }
         let triangles = mesh.points.is_none();
         if triangles && s.shading == ShadingMode::Gouraud {
@@ -613,6 +636,7 @@ impl Pipelines {
             shadowed: frame_shadows
                 .as_ref()
                 .map_or_else(Vec::new, |f| f.shadowed.clone()),
+            edl: edl_on,
         };
         let pipeline = self.pipeline(device, &key);
         let ground_pipeline = ground.as_ref().map(|_| {
@@ -625,40 +649,37 @@ impl Pipelines {
             )
         });
         let b = s.background;
-        let bg = if self.gamma_in_shader && globals.output[1] != 0.0 {
-            b.powf(globals.output[0])
-        } else {
-            b
+        let bg = match gamma {
+            Some(g) => b.powf(g),
+            None => b,
         };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("mesh"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: color,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: f64::from(bg.x),
-                        g: f64::from(bg.y),
-                        b: f64::from(bg.z),
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
         let [x, y, w, h] = viewport;
+        // With eye-dome lighting the points go to its own target first, in
+        // linear values, and its pass draws them into `color`.
+        let edl_frame = edl_on.then(|| {
+            self.edl.frame(
+                device,
+                (
+                    (x + w).ceil().max(1.0) as u32,
+                    (y + h).ceil().max(1.0) as u32,
+                ),
+            )
+        });
+        let (first_color, first_depth, first_bg) = match &edl_frame {
+            Some(f) => (&f.color, &f.depth, b),
+            None => (color, depth, bg),
+        };
+        let store_depth = if edl_on {
+            wgpu::StoreOp::Store
+        } else {
+            wgpu::StoreOp::Discard
+        };
+        let mut pass = begin_pass(
+            encoder,
+            "mesh",
+            (first_color, first_bg),
+            (first_depth, store_depth),
+        );
         pass.set_viewport(x, y, w.max(1.0), h.max(1.0), 0.0, 1.0);
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
@@ -684,6 +705,12 @@ impl Pipelines {
                 _ => pass.draw_indexed(0..mesh.index_count, 0, 0..1),
             }
         }
+        if let Some(frame) = &edl_frame {
+            drop(pass);
+            pass = begin_pass(encoder, "edl", (color, bg), (depth, wgpu::StoreOp::Discard));
+            pass.set_viewport(x, y, w.max(1.0), h.max(1.0), 0.0, 1.0);
+            self.edl.draw(device, &mut pass, frame, s, viewport, gamma);
+        }
         self.overlay.draw(
             device,
             &mut pass,
@@ -693,6 +720,45 @@ impl Pipelines {
         );
         Ok(())
     }
+}
+
+/// A pass that clears its colour target to `color.1` (linear RGB, opaque)
+/// and its depth target to 1, storing the depth as `depth.1` says.
+fn begin_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    color: (&wgpu::TextureView, Vec3),
+    depth: (&wgpu::TextureView, wgpu::StoreOp),
+) -> wgpu::RenderPass<'e> {
+    let c = color.1;
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: color.0,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color {
+                    r: f64::from(c.x),
+                    g: f64::from(c.y),
+                    b: f64::from(c.z),
+                    a: 1.0,
+                }),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: depth.0,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(1.0),
+                store: depth.1,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
 }
 
 impl Pipelines {
@@ -713,10 +779,12 @@ impl Pipelines {
         })
     }
 
-    /// Lets go of the shadow maps' texture, which is otherwise kept for the
-    /// next frame (an offscreen frame keeps nothing).
+    /// Lets go of the shadow maps' texture and the eye-dome lighting
+    /// target, which are otherwise kept for the next frame (an offscreen
+    /// frame keeps nothing).
     pub fn release_shadow_maps(&self) {
         self.shadows.release();
+        self.edl.release();
     }
 }
 

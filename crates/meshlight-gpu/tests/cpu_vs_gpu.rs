@@ -116,6 +116,7 @@ fn settings(
         gamma: 1.0,
         shadows: None,
         ground: None,
+        edl: None,
     }
 }
 

@@ -136,6 +136,7 @@ fn settings(shading: ShadingMode, lights: Vec<Light>, first_ground: usize) -> Re
             }
             .with_color(Vec3::new(0.55, 0.6, 0.45)),
         }),
+        edl: None,
     }
 }
 

@@ -136,7 +136,20 @@ pub fn settings_for(prepared: &Prepared, scene: &Scene, mut cam: Camera) -> Rend
         gamma: r.gamma,
         shadows,
         ground: ground_material(prepared, scene),
+        edl: edl_of(prepared, scene),
     }
+}
+
+/// Eye-dome lighting for the prepared mesh, as the scene's `edl` says: for
+/// `"auto"`, points drawn unlit (a cloud without normals); never a mesh.
+#[must_use]
+pub fn edl_of(prepared: &Prepared, scene: &Scene) -> Option<meshlight_raster::Edl> {
+    let r = &scene.render;
+    let unlit = prepared.normals.is_none();
+    (prepared.primitive == Primitive::Points && r.edl.or(unlit)).then_some(meshlight_raster::Edl {
+        strength: r.edl_strength,
+        radius: r.edl_radius,
+    })
 }
 
 /// The ground's own material, when it needs one: a `ground_color` on a mesh

@@ -48,8 +48,8 @@ pub use convert::{
 };
 pub use error::{PipelineError, WriteError, panic_message};
 pub use frame::{
-    camera, check_memory, density_point_size, effective, frame_path, frame_settings, point_size,
-    raster_mesh, raster_points, render_frame, render_with, settings_for, world_frame,
+    camera, check_memory, density_point_size, edl_of, effective, frame_path, frame_settings,
+    point_size, raster_mesh, raster_points, render_frame, render_with, settings_for, world_frame,
 };
 pub use memory::{available_bytes, check_fits, render_bytes};
 pub use output::{

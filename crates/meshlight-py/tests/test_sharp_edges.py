@@ -134,6 +134,7 @@ FLAG_VALUES = {
     "up": "+z",
     "shadows": True,
     "ground": True,
+    "edl": "off",
 }
 NOT_SETTINGS = {"example", "timings", "output", "scene", "size", "print-scene", "turntable", "strict", "gpu", "help"}
 
@@ -238,3 +239,30 @@ def test_keywords_change_the_picture_as_their_meaning_says():
     assert (meshlight.render(mesh, size=(40, 30), azimuth=370.0) == a0).all()
     assert (meshlight.render(mesh, size=(40, 30), azimuth=100.0) == a0).all()
     assert not (meshlight.render(mesh, size=(40, 30), azimuth=55.0) == a0).all()
+
+
+def test_edl_keyword_shades_a_coloured_cloud_as_the_cli_does(tmp_path):
+    # A coloured cloud without normals: eye-dome lighting is on by default
+    # ("auto"), and edl=False / "off" and True / "on" are the CLI's words.
+    rng = np.random.default_rng(3)
+    pos = rng.normal(size=(4000, 3)).astype(np.float32)
+    pos /= np.linalg.norm(pos, axis=1, keepdims=True)
+    pos[:1500] *= 0.6
+    colors = ((pos * 0.5 + 0.5) * 255).astype(np.uint8)
+    mesh = meshlight.Mesh.from_arrays(pos, np.zeros((0, 3), np.int64), colors=colors)
+    auto = meshlight.render(mesh, size=(120, 90))
+    assert np.array_equal(auto, meshlight.render(mesh, size=(120, 90), edl=True))
+    assert np.array_equal(auto, meshlight.render(mesh, size=(120, 90), edl="on"))
+    off = meshlight.render(mesh, size=(120, 90), edl=False)
+    assert np.array_equal(off, meshlight.render(mesh, size=(120, 90), edl="off"))
+    # Eye-dome lighting only darkens.
+    assert (auto[..., :3] <= off[..., :3]).all()
+    assert (auto[..., :3] < off[..., :3]).any(axis=2).sum() > 500
+    path = tmp_path / "cloud.ply"
+    meshlight.write(path, mesh)
+    for word, img in [("on", auto), ("off", off)]:
+        out = tmp_path / f"{word}.png"
+        subprocess.run([cli(), "render", str(path), "-o", str(out), "--size", "120x90", "--edl", word], check=True, capture_output=True)
+        assert (tmp_path / f"{word}.png").read_bytes() == meshlight.render_png(mesh, size=(120, 90), edl=word)
+    with pytest.raises(ValueError, match="edl"):
+        meshlight.render(mesh, size=(120, 90), edl="sometimes")

@@ -130,6 +130,7 @@ fn main() {
             closed,
         }),
         ground: None,
+        edl: None,
     };
     let raster = RasterMesh {
         positions: &tri.positions,

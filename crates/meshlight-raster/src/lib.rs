@@ -25,6 +25,7 @@
 //! The output depends only on the inputs: bands, bins and chunk sizes are fixed,
 //! so any thread count gives the same bytes.
 
+pub mod edl;
 mod points;
 mod raster;
 mod shade;
@@ -33,6 +34,7 @@ mod shadow;
 use glam::{Mat4, Vec3};
 use meshlight_shading::{Camera, Light, Material, SpecularModel};
 
+pub use edl::{EDL_SCALE, Edl};
 pub use points::{PointSize, RasterPoints, render_points};
 pub use raster::{SUBPIXEL_BITS, Stats, Visibility, depth_map, visibility};
 pub use shadow::{
@@ -109,6 +111,9 @@ pub struct RenderSettings {
     /// The triangles from `first_triangle` on (a ground plane) lit with
     /// their own material, vertex colours aside; `None`: one material.
     pub ground: Option<Ground>,
+    /// Eye-dome lighting of point clouds (see the `edl` module); `None`:
+    /// off. Meshes ignore it.
+    pub edl: Option<Edl>,
 }
 
 /// A part of the mesh with a material of its own (the ground plane).
@@ -266,6 +271,7 @@ impl RenderSettings {
             gamma: 1.0,
             shadows: None,
             ground: None,
+            edl: None,
         }
     }
 

@@ -18,7 +18,9 @@
 //!    the cache at every point.
 //! 3. **Shading and resolve** (one thread per row): each covered sample is
 //!    shaded with its point's position, normal and colour, supersamples are
-//!    averaged and encoded like a mesh's ([`encode_row`]).
+//!    averaged and encoded like a mesh's ([`encode_row`]). With eye-dome
+//!    lighting on ([`RenderSettings::edl`]), each covered sample is first
+//!    darkened from its neighbours' depths (the `edl` module).
 //!
 //! Measured on 10M points in random order at 1920x1080 (2 cores): binning
 //! by bands of rows and rasterizing each band took 650 ms; one shared key
@@ -30,6 +32,7 @@ use meshlight_shading::{BATCH, Batch};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use crate::edl::{self, EDL_SCALE, Edl};
 use crate::shade::{flush, unit_color};
 use crate::{Image, RenderError, RenderSettings, Stats, encode_row};
 
@@ -139,7 +142,10 @@ pub fn render_points(
     let raster_ms = t.elapsed().as_secs_f64() * 1000.0;
 
     let t = web_time::Instant::now();
-    let image = shade(points, settings, &keys, sw);
+    let edl = settings
+        .edl
+        .map(|e| EdlFrame::new(&e, &keys, settings, sw, sh, aspect));
+    let image = shade(points, settings, &keys, sw, edl.as_ref());
     Ok((
         image,
         Stats {
@@ -384,12 +390,62 @@ fn columns(sp: &Splat, y: u32, sw: u32) -> (u32, u32) {
     (x0 as u32, x1 as u32)
 }
 
+/// Eye-dome lighting's inputs for one frame: every sample's log depth
+/// (infinite where no point is drawn), the neighbour offsets and the scale.
+struct EdlFrame {
+    log_depths: Vec<f32>,
+    size: (usize, usize),
+    offsets: [[i32; 2]; 8],
+    k: f32,
+}
+
+impl EdlFrame {
+    fn new(
+        e: &Edl,
+        keys: &[AtomicU64],
+        settings: &RenderSettings,
+        sw: u32,
+        sh: u32,
+        aspect: f32,
+    ) -> EdlFrame {
+        let terms = edl::depth_terms(&settings.camera.projection_matrix(aspect));
+        let log_depths = keys
+            .par_iter()
+            .map(|k| {
+                let key = k.load(Ordering::Relaxed);
+                if key as u32 == NONE {
+                    f32::INFINITY
+                } else {
+                    edl::log_depth(f32::from_bits((key >> 32) as u32), terms)
+                }
+            })
+            .collect();
+        EdlFrame {
+            log_depths,
+            size: (sw as usize, sh as usize),
+            offsets: edl::offsets(e.radius * settings.samples as f32),
+            k: EDL_SCALE * e.strength,
+        }
+    }
+
+    /// Darkens the covered samples of sample row `y`.
+    fn apply(&self, y: usize, samples: &mut [Vec3]) {
+        let row = &self.log_depths[y * self.size.0..][..self.size.0];
+        for (x, (c, d)) in samples.iter_mut().zip(row).enumerate() {
+            if d.is_finite() {
+                *c *= edl::shade_at(&self.log_depths, self.size, (x, y), &self.offsets, self.k);
+            }
+        }
+    }
+}
+
 /// Shades every covered sample with its point and resolves the image.
 fn shade(
     points: &RasterPoints<'_>,
     settings: &RenderSettings,
     keys: &[AtomicU64],
     sw: u32,
+    edl: Option<&EdlFrame>,
 ) -> Image {
     let (w, h, s) = (settings.width, settings.height, settings.samples);
     let use_colors = settings.vertex_colors && points.colors.is_some();
@@ -463,6 +519,9 @@ fn shade(
                     if batch.len > 0 {
                         flush(&shader, batch, slots, samples, 0);
                     }
+                    if let Some(e) = edl {
+                        e.apply(ys as usize, samples);
+                    }
                     for (x, a) in acc.iter_mut().enumerate() {
                         for k in 0..s as usize {
                             *a += samples[x * s as usize + k];
@@ -506,6 +565,13 @@ fn check(
     if !ok {
         return Err(RenderError::Mesh(format!(
             "point size {size:?}: must be a positive number (pixels: at most 1024)"
+        )));
+    }
+    if let Some(e) = settings.edl
+        && !(e.strength > 0.0 && e.strength.is_finite() && e.radius > 0.0 && e.radius <= 64.0)
+    {
+        return Err(RenderError::Mesh(format!(
+            "eye-dome lighting {e:?}: the strength must be a positive number, the radius 0 to 64 pixels"
         )));
     }
     Ok(())

@@ -159,6 +159,7 @@ fn settings(light: Light, softness: u32) -> RenderSettings {
             closed: false,
         }),
         ground: None,
+        edl: None,
     }
 }
 

@@ -84,6 +84,8 @@ pub struct RenderFlags {
     pub shadow_softness: Option<u32>,
     /// The shadow bias, texels (Python only).
     pub shadow_bias: Option<f32>,
+    /// `--edl`: eye-dome lighting of points ("auto", on or off).
+    pub edl: Option<Auto>,
 }
 
 /// `*dst = v` when a value was given.
@@ -132,6 +134,7 @@ impl RenderFlags {
         set(&mut sc.render.ground, self.ground);
         set(&mut sc.render.shadow_map_size, self.shadow_map_size);
         set(&mut sc.render.shadow_softness, self.shadow_softness);
+        set(&mut sc.render.edl, self.edl);
         if self.ground_color.is_some() {
             sc.render.ground_color = self.ground_color;
         }

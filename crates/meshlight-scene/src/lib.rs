@@ -281,7 +281,19 @@ pub struct RenderSection {
     /// material's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ground_color: Option<Rgb>,
+    /// Eye-dome lighting of points: "auto" (on for points drawn unlit),
+    /// true (every point cloud) or false.
+    pub edl: Auto,
+    /// Eye-dome lighting: how dark a depth step gets.
+    pub edl_strength: f32,
+    /// Eye-dome lighting: the neighbours' distance in output pixels.
+    pub edl_radius: f32,
 }
+
+/// The default `edl_strength`.
+pub const EDL_STRENGTH: f32 = 1.0;
+/// The default `edl_radius`.
+pub const EDL_RADIUS: f32 = 1.4;
 
 /// The default `shadow_map_size`.
 pub const SHADOW_MAP_SIZE: u32 = 2048;
@@ -320,6 +332,9 @@ impl Default for RenderSection {
             shadow_bias: None,
             ground: false,
             ground_color: None,
+            edl: Auto::Auto,
+            edl_strength: EDL_STRENGTH,
+            edl_radius: EDL_RADIUS,
         }
     }
 }
@@ -478,6 +493,9 @@ impl<'de> Deserialize<'de> for Auto {
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Auto, E> {
                 match v {
                     "auto" => Ok(Auto::Auto),
+                    // The CLI's words for it (`--edl on`), for Python's keywords.
+                    "on" => Ok(Auto::On),
+                    "off" => Ok(Auto::Off),
                     _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
                 }
             }
@@ -800,7 +818,17 @@ impl Scene {
         let r = &self.render;
         let m = &self.material;
         let n = &self.normals;
-        let checks: [(&str, bool, &str); 20] = [
+        let checks: [(&str, bool, &str); 22] = [
+            (
+                "render.edl_strength",
+                r.edl_strength > 0.0 && r.edl_strength <= 100.0,
+                "must be above 0 and at most 100",
+            ),
+            (
+                "render.edl_radius",
+                r.edl_radius >= 1.0 && r.edl_radius <= 16.0,
+                "must be 1 to 16 pixels",
+            ),
             (
                 "render.shadow_map_size",
                 (16..=8192).contains(&r.shadow_map_size),

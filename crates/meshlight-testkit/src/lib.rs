@@ -131,6 +131,26 @@ pub fn sphere_cloud(n: usize) -> Vec<Vec3> {
         .collect()
 }
 
+/// Eye-dome lighting's depth step: one point at the centre of every pixel
+/// of a `w` x `h` orthographic view one world unit per pixel, centred on
+/// the origin and seen from +z (the eye at z = 5), the columns from `step`
+/// on 5 units further back (view depths 5 and 10: a log2 ratio of 1).
+#[must_use]
+pub fn depth_step(w: u32, h: u32, step: u32) -> Vec<Vec3> {
+    let mut positions = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let z = if x < step { 0.0 } else { -5.0 };
+            positions.push(Vec3::new(
+                x as f32 + 0.5 - w as f32 / 2.0,
+                h as f32 / 2.0 - y as f32 - 0.5,
+                z,
+            ));
+        }
+    }
+    positions
+}
+
 /// `n` points spread at random (uniformly) through the unit ball around
 /// the origin, the same ones for the same `seed` (xorshift32; not 0).
 #[must_use]

@@ -67,6 +67,7 @@ pub fn show(ui: &mut egui::Ui, v: &mut Viewer, f: &FrameInfo<'_>, act: &mut Acti
             dragging_light: v.dragging.map(|d| d.0),
             points: m
                 .is_some_and(|m| m.prepared.primitive == meshlight_pipeline::Primitive::Points),
+            edl: pre.as_ref().is_some_and(|s| s.edl.is_some()),
             auto_point_size: match (m, &pre) {
                 (Some(m), Some(s)) => meshlight_pipeline::density_point_size(&m.prepared, s),
                 _ => 0.0,

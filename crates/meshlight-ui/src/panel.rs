@@ -76,6 +76,8 @@ pub struct PanelInfo<'a> {
     pub points: bool,
     /// The splat diameter the density rule gives now, in pixels.
     pub auto_point_size: f32,
+    /// Eye-dome lighting is on for the mesh (the scene's "auto" resolved).
+    pub edl: bool,
 }
 
 /// The keys and mouse actions, as the help window shows them.
@@ -288,6 +290,7 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 ui.checkbox(&mut r.two_sided, "two-sided lighting");
                 if info.points {
                     point_size(ui, &mut r.point_size, info.auto_point_size);
+                    edl(ui, r, info.edl);
                 } else {
                     ui.checkbox(&mut r.cull, "cull back faces");
                 }
@@ -395,6 +398,22 @@ fn point_size(ui: &mut egui::Ui, size: &mut Option<f32>, auto: f32) {
     });
     if let Some(px) = size {
         ui.add(egui::Slider::new(px, 1.0..=32.0).text("point size px"));
+    }
+}
+
+/// Points: eye-dome lighting, checked as the scene resolves for this cloud
+/// ("auto": on when it is drawn unlit); a click decides for good.
+fn edl(ui: &mut egui::Ui, r: &mut meshlight_scene::RenderSection, on_now: bool) {
+    let mut on = on_now;
+    if ui
+        .checkbox(&mut on, "eye-dome lighting (depth cues)")
+        .changed()
+    {
+        r.edl = on.into();
+    }
+    if on {
+        ui.add(egui::Slider::new(&mut r.edl_strength, 0.05..=5.0).text("EDL strength"));
+        ui.add(egui::Slider::new(&mut r.edl_radius, 1.0..=8.0).text("EDL radius px"));
     }
 }
 
