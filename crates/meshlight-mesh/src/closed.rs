@@ -157,9 +157,16 @@ pub(crate) fn pieces_with(n: usize, faces: FaceList<'_>, mut visit: impl FnMut(&
         None => faces.indices().chunks_exact(3).for_each(&mut join),
         Some(_) => (0..faces.len()).for_each(|f| join(faces.face(f))),
     }
-    // Every link points to a smaller vertex, so one pass in order turns each
-    // link into the root, and a second numbers the roots (each the smallest
-    // vertex of its piece) and labels every vertex with its root's number.
+    number_pieces(parent, |v| used[v])
+}
+
+/// A union-find's links as [`Pieces`]: every link points to a smaller
+/// vertex (each root its piece's smallest), so one pass in order turns each
+/// link into the root, and a second numbers the roots and labels every
+/// vertex with its root's number. Only roots that `counted` says have faces
+/// are counted; a vertex in no face gets the number before it.
+pub(crate) fn number_pieces(mut parent: Vec<u32>, counted: impl Fn(usize) -> bool) -> Pieces {
+    let n = parent.len();
     for v in 0..n {
         parent[v] = parent[parent[v] as usize];
     }
@@ -167,7 +174,7 @@ pub(crate) fn pieces_with(n: usize, faces: FaceList<'_>, mut visit: impl FnMut(&
     for v in 0..n {
         let r = parent[v] as usize;
         parent[v] = if r == v {
-            if used[v] {
+            if counted(v) {
                 count += 1;
             }
             (count.max(1) - 1) as u32

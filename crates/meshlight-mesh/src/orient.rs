@@ -132,6 +132,11 @@ fn plan_solid(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>)
     }
     // A winding flipped here and there shows in the first faces already:
     // then the one pass would only find out at its end.
+    if faces.len() >= BALANCED_FACES
+        && let Some(plan) = balanced_plan(positions, faces, normals)
+    {
+        return plan;
+    }
     if !repeats_early(faces)
         && let Some(plan) =
             consistent_plan(positions, faces, normals, faces.len() >= SIDE_BY_SIDE_FACES)
@@ -178,6 +183,232 @@ fn full_plan(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>) 
             )
         }
     }
+}
+
+/// From this many faces on, [`balanced_plan`] is tried first.
+const BALANCED_FACES: usize = 1 << 16;
+
+/// Faces per chunk of [`balanced_plan`]'s pass (fixed, so the sums are the
+/// same on any number of threads).
+const BALANCED_CHUNK: usize = 1 << 14;
+
+/// A vertex's key in [`balanced_plan`]'s fingerprint: the splitmix64
+/// finaliser of its index (a bijection, which mixes every bit of the index
+/// into every bit of the key).
+#[inline]
+fn vertex_key(v: u32) -> u64 {
+    let mut z = u64::from(v).wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// An edge a -> b's term in the fingerprint, `k_a k_b (k_a − k_b)`
+/// (wrapping): the negative of its reverse's.
+#[inline]
+fn edge_term(a: u64, b: u64) -> u64 {
+    a.wrapping_mul(b).wrapping_mul(a.wrapping_sub(b))
+}
+
+/// Finds the root of `x` in a union-find whose links only ever point to a
+/// smaller vertex, halving the path on the way (a lost race only leaves a
+/// longer path).
+#[inline]
+fn find_shared(parent: &[AtomicU32], mut x: u32) -> u32 {
+    loop {
+        let up = parent[x as usize].load(Relaxed);
+        if up == x {
+            return x;
+        }
+        let upup = parent[up as usize].load(Relaxed);
+        if upup != up {
+            let _ = parent[x as usize].compare_exchange_weak(up, upup, Relaxed, Relaxed);
+        }
+        x = upup;
+    }
+}
+
+/// Joins the pieces of `a` and `b`: the larger root is linked under the
+/// smaller, so every piece ends rooted at its smallest vertex, whatever
+/// the order of the joins or the number of threads. Returns the joined
+/// piece's root as it stood (the next join from it starts there: a root,
+/// or near one if another thread has linked it since, costs one look-up).
+#[inline]
+fn join_shared(parent: &[AtomicU32], a: u32, b: u32) -> u32 {
+    let (mut a, mut b) = (a, b);
+    loop {
+        a = find_shared(parent, a);
+        b = find_shared(parent, b);
+        if a == b {
+            return a;
+        }
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        if parent[hi as usize]
+            .compare_exchange(hi, lo, Relaxed, Relaxed)
+            .is_ok()
+        {
+            return lo;
+        }
+    }
+}
+
+/// One chunk's share of [`balanced_plan`]'s pass.
+#[derive(Clone, Copy, Default)]
+struct Fingerprint {
+    /// Σ k_a k_b (k_a − k_b) over the chunk's edges a -> b (wrapping).
+    edges: u64,
+    /// An edge runs from a vertex to itself.
+    self_edge: bool,
+    volume: f64,
+    vote: f64,
+}
+
+/// The commonest case of all, a closed surface wound consistently (a
+/// watertight scan, a CAD solid, a generated mesh), in one pass over the
+/// corners on all cores, with no vertex -> edge map. Every vertex gets a
+/// pseudo-random 64-bit key `k` ([`vertex_key`]), and each edge a -> b adds
+/// `k_a k_b (k_a − k_b)` (mod 2^64) to a sum: an edge and its reverse cancel.
+/// Every edge of a closed, consistently wound surface has its reverse, so
+/// the sum is 0. A surface with a border, or with an edge that two faces run
+/// the same way, leaves a nonzero sum (a cubic in the keys of the unmatched
+/// edges' ends), save by a coincidence of 64-bit products: then `None`, and
+/// [`consistent_plan`] or the full plan decides. A triangle's three terms
+/// sum to `(k_b − k_a)(k_b − k_c)(k_c − k_a)`, two products. The same pass
+/// joins the pieces (a union-find shared by the threads, each piece rooted
+/// at its smallest vertex) and sums the volume and the normals' vote.
+///
+/// A balanced surface can still have an edge used by four faces (two each
+/// way): across it every pair of faces runs it opposite ways, so the
+/// winding is consistent there too, and only whole pieces may turn, as in
+/// [`consistent_plan`].
+fn balanced_plan(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    normals: Option<&[Vec3]>,
+) -> Option<OrientPlan> {
+    let n = positions.len();
+    let parent: Vec<AtomicU32> = (0..n as u32).into_par_iter().map(AtomicU32::new).collect();
+    let chunks = faces.len().div_ceil(BALANCED_CHUNK);
+    let parts: Vec<Fingerprint> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let range = c * BALANCED_CHUNK..((c + 1) * BALANCED_CHUNK).min(faces.len());
+            let mut fp = Fingerprint::default();
+            match faces.offsets() {
+                // Triangles: the face's cross product and volume inline.
+                None => {
+                    let (mut edges, mut self_edge, mut volume, mut votes) = (0u64, false, 0.0, 0.0);
+                    let idx = &faces.indices()[range.start * 3..range.end * 3];
+                    for t in idx.chunks_exact(3) {
+                        let (a, b, c) = (t[0], t[1], t[2]);
+                        self_edge |= (a == b) | (b == c) | (c == a);
+                        let (ka, kb, kc) = (vertex_key(a), vertex_key(b), vertex_key(c));
+                        // The three edges' terms summed: (k_b − k_a)(k_b − k_c)(k_c − k_a).
+                        edges = edges.wrapping_add(
+                            kb.wrapping_sub(ka)
+                                .wrapping_mul(kb.wrapping_sub(kc))
+                                .wrapping_mul(kc.wrapping_sub(ka)),
+                        );
+                        let root = join_shared(&parent, a, b);
+                        join_shared(&parent, root, c);
+                        let p0 = positions[a as usize].as_dvec3();
+                        let p1 = positions[b as usize].as_dvec3();
+                        let p2 = positions[c as usize].as_dvec3();
+                        volume += p0.dot(p1.cross(p2));
+                        if let Some(nv) = normals {
+                            votes += vote(positions, nv, t);
+                        }
+                    }
+                    fp = Fingerprint {
+                        edges,
+                        self_edge,
+                        volume,
+                        vote: votes,
+                    };
+                }
+                Some(_) => {
+                    for f in range {
+                        let face = faces.face(f);
+                        let mut root = face[0];
+                        let mut prev = face[face.len() - 1];
+                        let mut kp = vertex_key(prev);
+                        for &v in face {
+                            fp.self_edge |= prev == v;
+                            let kv = vertex_key(v);
+                            fp.edges = fp.edges.wrapping_add(edge_term(kp, kv));
+                            root = join_shared(&parent, root, v);
+                            (prev, kp) = (v, kv);
+                        }
+                        fp.volume += face_volume(positions, face);
+                        if let Some(nv) = normals {
+                            fp.vote += vote(positions, nv, face);
+                        }
+                    }
+                }
+            }
+            fp
+        })
+        .collect();
+    let (mut edges, mut whole) = (0u64, (0.0f64, 0.0f64));
+    for p in &parts {
+        if p.self_edge {
+            return None;
+        }
+        edges = edges.wrapping_add(p.edges);
+        whole.0 += p.volume;
+        whole.1 += p.vote;
+    }
+    if edges != 0 {
+        return None;
+    }
+    Some(finish_plan(
+        positions,
+        faces,
+        normals,
+        &number_pieces(parent),
+        Some(whole),
+        None,
+    ))
+}
+
+/// A shared union-find's links as [`crate::closed::Pieces`], counting the
+/// roots with a vertex linked to them (a vertex in no face has none; the
+/// root of a face of distinct corners always has). Every vertex is first
+/// pointed at its root on all cores (a look-up that races another's store
+/// still ends at the root: links only ever point down). When the linked
+/// vertices all share one root, there is one piece, and its labels are left
+/// out (`of` empty: every vertex is in piece 0).
+fn number_pieces(parent: Vec<AtomicU32>) -> crate::closed::Pieces {
+    let (lo, hi) = (0..parent.len())
+        .into_par_iter()
+        .with_min_len(1 << 14)
+        .fold(
+            || (u32::MAX, 0),
+            |(lo, hi), v| {
+                let r = find_shared(&parent, v as u32);
+                parent[v].store(r, Relaxed);
+                if r as usize == v {
+                    (lo, hi)
+                } else {
+                    (lo.min(r), hi.max(r))
+                }
+            },
+        )
+        .reduce(|| (u32::MAX, 0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+    if lo == hi {
+        return crate::closed::Pieces {
+            of: Vec::new(),
+            count: 1,
+        };
+    }
+    let parent: Vec<u32> = parent.into_iter().map(AtomicU32::into_inner).collect();
+    let mut joined = vec![false; parent.len()];
+    for (v, &p) in parent.iter().enumerate() {
+        if p as usize != v {
+            joined[p as usize] = true;
+        }
+    }
+    crate::closed::number_pieces(parent, |v| joined[v])
 }
 
 /// From this many faces on, [`consistent_plan`] runs the pieces' pass (one
@@ -289,6 +520,30 @@ fn consistent_plan(
         return None;
     }
     drop(out);
+    Some(finish_plan(
+        positions,
+        faces,
+        normals,
+        &pieces,
+        whole,
+        Some(&edges),
+    ))
+}
+
+/// The plan from the pieces of a surface with no edge used twice the same
+/// way: each piece's faces, volume, vote and open edges (`open`: per vertex,
+/// its edges out minus twice those with a reverse, which sum to 0 over a
+/// closed piece; `None`: every piece is closed), then each piece turned by
+/// its volume (closed) or by the normals' vote (open). `whole`: the whole
+/// mesh's volume and vote when already summed.
+fn finish_plan(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    normals: Option<&[Vec3]>,
+    pieces: &crate::closed::Pieces,
+    whole: Option<(f64, f64)>,
+    open: Option<&[i32]>,
+) -> OrientPlan {
     let count = pieces.count;
     let of = &pieces.of;
     // Per piece: volume, the normals' vote, faces, open edges; faces summed
@@ -307,9 +562,14 @@ fn consistent_plan(
         let whole = whole.unwrap_or_else(|| {
             let (mut volume, mut votes) = (0.0f64, 0.0f64);
             // (A piece is closed when its vertices' counts sum to 0.)
-            if normals.is_some() || edges.iter().map(|&e| i64::from(e)).sum::<i64>() == 0 {
+            let closed = open.is_none_or(|e| e.iter().map(|&e| i64::from(e)).sum::<i64>() == 0);
+            if normals.is_some() || closed {
                 for f in 0..faces.len() {
-                    whole_sums(faces.face(f), &mut volume, &mut votes);
+                    let face = faces.face(f);
+                    volume += face_volume(positions, face);
+                    if let Some(nv) = normals {
+                        votes += vote(positions, nv, face);
+                    }
                 }
             }
             (volume, votes)
@@ -358,8 +618,10 @@ fn consistent_plan(
         t.vote += s.vote;
     }
     // (Every vertex adds, so that whether it is a border's is no branch.)
-    for (v, e) in edges.iter().enumerate() {
-        sums[of[v] as usize].open += i64::from(*e);
+    if let Some(edges) = open {
+        for (v, e) in edges.iter().enumerate() {
+            sums[of[v] as usize].open += i64::from(*e);
+        }
     }
     sums.truncate(count);
     let mut report = Orientation {
@@ -389,6 +651,9 @@ fn consistent_plan(
         .collect();
     let flip = if report.flipped_faces == 0 {
         Vec::new()
+    } else if count == 1 {
+        // (One piece may come without its labels: every vertex is in it.)
+        vec![true; faces.len()]
     } else {
         (0..faces.len())
             .into_par_iter()
@@ -396,7 +661,7 @@ fn consistent_plan(
             .map(|f| turn[of[faces.face(f)[0] as usize] as usize])
             .collect()
     };
-    Some(OrientPlan {
+    OrientPlan {
         report,
         flip,
         closure: Closure {
@@ -405,7 +670,7 @@ fn consistent_plan(
             pieces: if closed { count } else { 0 },
             inward_pieces: if closed { inward } else { 0 },
         },
-    })
+    }
 }
 
 /// The file normals' vote on a face's winding: its (area-weighted) normal
@@ -866,5 +1131,108 @@ mod tests {
         late.extend_from_slice(&one);
         assert!(!repeats_early(FaceList::triangles(&late)));
         assert!(repeats_early(FaceList::triangles(&late[3 * EARLY_FACES..])));
+    }
+
+    /// Two disjoint tori of `nu x nv` quads each split in two, the second
+    /// wound inwards and shifted along x.
+    fn two_tori(nu: u32, nv: u32) -> (Vec<Vec3>, Vec<u32>) {
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for (k, inward) in [(0u32, false), (1, true)] {
+            let base = k * nu * nv;
+            for i in 0..nu {
+                for j in 0..nv {
+                    let (u, v) = (
+                        i as f32 / nu as f32 * std::f32::consts::TAU,
+                        j as f32 / nv as f32 * std::f32::consts::TAU,
+                    );
+                    let r = 1.0 + 0.3 * v.cos();
+                    p.push(Vec3::new(
+                        r * u.cos() + 4.0 * k as f32,
+                        r * u.sin(),
+                        0.3 * v.sin(),
+                    ));
+                }
+            }
+            let at = |i: u32, j: u32| base + (i % nu) * nv + (j % nv);
+            for i in 0..nu {
+                for j in 0..nv {
+                    let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                    let mut quad = [a, b, c, a, c, d];
+                    if inward {
+                        quad.swap(1, 2);
+                        quad.swap(4, 5);
+                    }
+                    t.extend_from_slice(&quad);
+                }
+            }
+        }
+        (p, t)
+    }
+
+    fn same_plan(a: &OrientPlan, b: &OrientPlan) {
+        assert_eq!(a.flip, b.flip);
+        assert_eq!(a.report, b.report);
+        assert_eq!(a.closure.closed, b.closure.closed);
+        assert_eq!(a.closure.pieces, b.closure.pieces);
+        assert_eq!(a.closure.inward_pieces, b.closure.inward_pieces);
+        assert!((a.closure.volume - b.closure.volume).abs() < 1e-6 * a.closure.volume.abs());
+    }
+
+    #[test]
+    fn the_balanced_pass_agrees_with_the_edge_pass_and_refuses_what_it_cannot_prove() {
+        let (p, t) = two_tori(200, 100);
+        assert!(t.len() / 3 >= BALANCED_FACES);
+        let fl = FaceList::triangles(&t);
+        let fast = balanced_plan(&p, fl, None).expect("closed and consistent");
+        same_plan(&fast, &consistent_plan(&p, fl, None, true).unwrap());
+        same_plan(&fast, &full_plan(&p, fl, None));
+        // The inward torus turns, whole; both then face outwards.
+        assert_eq!(fast.report.flipped_faces, t.len() / 6);
+        assert!(fast.closure.back_faces_hidden());
+        assert_eq!(fast.closure.pieces, 2);
+        // The same on one thread.
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        same_plan(&fast, &one.install(|| balanced_plan(&p, fl, None)).unwrap());
+        // With normals, their vote is counted as the edge pass counts it.
+        let out: Vec<Vec3> = p
+            .iter()
+            .map(|q| *q - Vec3::new(q.x.round(), 0.0, 0.0))
+            .collect();
+        same_plan(
+            &balanced_plan(&p, fl, Some(&out)).unwrap(),
+            &consistent_plan(&p, fl, Some(&out), true).unwrap(),
+        );
+        // A hole (one face gone), one face reversed, an edge from a vertex
+        // to itself: not proven here.
+        assert!(balanced_plan(&p, FaceList::triangles(&t[3..]), None).is_none());
+        let mut flipped = t.clone();
+        flipped.swap(301, 302);
+        assert!(balanced_plan(&p, FaceList::triangles(&flipped), None).is_none());
+        let mut pinched = t.clone();
+        pinched[5] = pinched[4];
+        assert!(balanced_plan(&p, FaceList::triangles(&pinched), None).is_none());
+        // Quads (CSR faces): the same plan as their triangles'.
+        let half = t.len() / 12;
+        let quads: Vec<u32> = t
+            .chunks_exact(6)
+            .enumerate()
+            .flat_map(|(k, q)| {
+                if k < half {
+                    [q[0], q[1], q[2], q[5]]
+                } else {
+                    [q[0], q[4], q[5], q[2]]
+                }
+            })
+            .collect();
+        let offsets: Vec<u32> = (0..=quads.len() as u32 / 4).map(|f| 4 * f).collect();
+        let ql = FaceList::polygons(&offsets, &quads);
+        same_plan(
+            &balanced_plan(&p, ql, None).unwrap(),
+            &full_plan(&p, ql, None),
+        );
     }
 }

@@ -713,13 +713,19 @@ pub fn analyse(ply: PlyMesh) -> Result<Analysis, String> {
         let computed = vertex_normals(mesh.positions(), mesh.faces(), NormalWeighting::Area);
         agreement(stored, &computed.normals)
     });
-    let surface = meshlight_mesh::closure(mesh.positions(), mesh.faces());
-    let orientation = meshlight_mesh::plan_orientation(
+    let plan = meshlight_mesh::plan_orientation(
         mesh.positions(),
         mesh.faces(),
         mesh.attributes.normals.as_deref(),
-    )
-    .report;
+    );
+    // The file's own surface: the plan's when it flips nothing (one edge
+    // pass for both), else a closure check of the faces as they are.
+    let surface = if plan.flip.is_empty() {
+        plan.closure
+    } else {
+        meshlight_mesh::closure(mesh.positions(), mesh.faces())
+    };
+    let orientation = plan.report;
     let unreferenced_vertices = if mesh.face_count() == 0 {
         0
     } else {
