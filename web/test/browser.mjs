@@ -213,6 +213,16 @@ for (const [mode, args] of Object.entries(modes)) {
   check(drop.seen.length >= 4 && later === 3 && drop.drawn_loading >= 4,
         `${mode}: while it loads (${drop.ms.toFixed(0)} ms) the page draws (${drop.drawn_loading} frames) and the progress moves ` +
         `(${reads} file-reading, ${parses} parsing, ${later} later stages seen: ${drop.times.join(", ")})`);
+  // Each later stage ran in several steps between frames: the page logs
+  // what each took when the load ends.
+  const steps = console_lines.filter((l) => l.startsWith("meshlight steps: "))
+    .map((l) => JSON.parse(l.slice("meshlight steps: ".length)))
+    .filter((s) => s.name === "torus871k.ply");
+  const cut = ["building the mesh", "checking the surface", "computing normals"]
+    .map((st) => steps.find((s) => s.stage === st) || { stage: st, steps: 0, longest_ms: NaN, total_ms: NaN });
+  check(cut.every((s) => s.steps >= 2),
+        `${mode}: the later stages run in steps (` +
+        cut.map((s) => `${s.stage}: ${s.steps} steps, longest ${s.longest_ms} ms of ${s.total_ms}`).join("; ") + ")");
   await open("corpus/stanford/bun_zipper.ply");
   // S saves the image and the scene: two downloads.
   const downloads = [];

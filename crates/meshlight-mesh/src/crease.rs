@@ -564,19 +564,41 @@ pub fn crease_normals(
     weighting: NormalWeighting,
     crease_degrees: f32,
 ) -> Creased {
+    crate::steps::finish(crease_normals_stepped(
+        positions,
+        faces,
+        weighting,
+        crease_degrees,
+        &crate::steps::Pause::never(),
+    ))
+}
+
+/// [`crease_normals`] in steps that stop at `pause`'s points (between its
+/// passes); the same normals.
+pub async fn crease_normals_stepped(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    weighting: NormalWeighting,
+    crease_degrees: f32,
+    pause: &crate::steps::Pause,
+) -> Creased {
     let (_, cos_half) = crease_cosines(crease_degrees);
     let sums = unit_sums(positions, faces, weighting);
+    pause.point().await;
     let (cands, cand_id) = candidates(positions, faces, &sums, cos_half);
     if cands.is_empty() {
         return unsplit(sums);
     }
+    pause.point().await;
     // Polygon normals are computed once; triangle normals on the fly.
     let fnormals = faces
         .offsets()
         .is_some()
         .then(|| face_normals(positions, faces));
     let adj = candidate_corners(faces.indices(), &cand_id, cands.len());
+    pause.point().await;
     let cface = corner_faces(faces);
+    pause.point().await;
     let fans = Fans {
         adj: &adj,
         fnormals: fnormals.as_deref(),

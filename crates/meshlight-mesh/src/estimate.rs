@@ -9,6 +9,8 @@
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
+use crate::steps::Pause;
+
 /// How [`estimate_normals`] works.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimateOptions {
@@ -56,6 +58,18 @@ fn ms(t: web_time::Instant) -> f64 {
 /// thread count.
 #[must_use]
 pub fn estimate_normals(points: &[Vec3], opts: &EstimateOptions) -> Estimated {
+    crate::steps::finish(estimate_normals_stepped(points, opts, &Pause::never()))
+}
+
+/// [`estimate_normals`] in steps that stop at `pause`'s points (between its
+/// passes, and between chunks of the neighbour search and the plane fits);
+/// the same normals. The times run from a pass's start to its end, waits
+/// between steps included.
+pub async fn estimate_normals_stepped(
+    points: &[Vec3],
+    opts: &EstimateOptions,
+    pause: &Pause,
+) -> Estimated {
     let n = points.len();
     if n == 0 {
         return Estimated::default();
@@ -67,16 +81,25 @@ pub fn estimate_normals(points: &[Vec3], opts: &EstimateOptions) -> Estimated {
     // neighbours sit near each other in memory; the normals are put back in
     // the points' order at the end.
     let sorted: Vec<Vec3> = grid.order.par_iter().map(|&i| points[i as usize]).collect();
-    let neighbours = grid.knn_sorted(&sorted, k, opts.radius);
-    let knn_ms = ms(t);
+    let mut knn_ms = ms(t);
+    pause.point().await;
+    let t = web_time::Instant::now();
+    let neighbours = grid.knn_sorted(&sorted, k, opts.radius, pause).await;
+    knn_ms += ms(t);
 
     let t = web_time::Instant::now();
-    let fits: Vec<Option<(Vec3, f32)>> = (0..n)
-        .into_par_iter()
-        .map(|i| plane_normal(&sorted, i, &neighbours[i * k..(i + 1) * k]))
-        .collect();
+    let mut fits: Vec<Option<(Vec3, f32)>> = Vec::with_capacity(n);
+    for range in crate::steps::chunks(n, pause) {
+        fits.par_extend(
+            range
+                .into_par_iter()
+                .map(|i| plane_normal(&sorted, i, &neighbours[i * k..(i + 1) * k])),
+        );
+        pause.point().await;
+    }
     let fallbacks = fits.iter().filter(|f| f.is_none()).count();
     let mut in_grid: Vec<Vec3> = fits.iter().map(|f| f.map_or(Vec3::Z, |f| f.0)).collect();
+    drop(fits);
     let pca_ms = ms(t);
 
     let t = web_time::Instant::now();
@@ -173,6 +196,10 @@ fn smallest_eigenvector(c: [f64; 6]) -> Option<(Vec3, f32)> {
 /// in vectors) and one point's squared distances to them, one point's best
 /// and the candidates as keys.
 type Scratch = (Vec<u32>, [Vec<f32>; 4], Vec<(f32, u32)>, Vec<u64>);
+
+/// A cell's work in the neighbour search: its slice of the output, its
+/// number and its range of points.
+type CellWork<'a> = (&'a mut [u32], (usize, &'a (usize, usize)));
 
 /// The farthest ring of cells searched for neighbours.
 const MAX_RING: u32 = 6;
@@ -348,7 +375,13 @@ impl Grid {
     /// are the first candidates of each of its points; a point whose k-th
     /// candidate is farther than the nearest face of that 3 x 3 x 3 block
     /// (or that has fewer than k) searches the next rings of cells on its own.
-    fn knn_sorted(&self, sorted: &[Vec3], k: usize, radius: Option<f32>) -> Vec<u32> {
+    async fn knn_sorted(
+        &self,
+        sorted: &[Vec3],
+        k: usize,
+        radius: Option<f32>,
+        pause: &Pause,
+    ) -> Vec<u32> {
         let n = sorted.len();
         let limit = radius.map_or(f32::INFINITY, |r| r * r);
         let mut out = vec![u32::MAX; n * k];
@@ -367,111 +400,124 @@ impl Grid {
             slices.push(a);
             rest = b;
         }
-        slices
-            .into_par_iter()
-            .zip(bounds.par_iter().enumerate())
-            .for_each_init(
-                || (Vec::new(), Default::default(), Vec::new(), Vec::new()),
-                |(candidates, near, best, keyed): &mut Scratch, (out, (cell, &(start, end)))| {
-                    let c = self.unkey(self.cells[cell].0);
-                    candidates.clear();
-                    for ring in 0..=1 {
-                        self.visit_ring(c, ring, |j| candidates.push(j));
-                    }
-                    // Their positions side by side, for the distance loop.
-                    let [xs, ys, zs, dist] = near;
-                    for (axis, v) in [&mut *xs, &mut *ys, &mut *zs].into_iter().enumerate() {
-                        v.clear();
-                        v.extend(candidates.iter().map(|&j| sorted[j as usize][axis]));
-                    }
-                    dist.resize(candidates.len(), 0.0);
-                    // The block's faces, in world units.
-                    let lo = self.origin
-                        + Vec3::new(c[0] as f32 - 1.0, c[1] as f32 - 1.0, c[2] as f32 - 1.0)
-                            * self.cell;
-                    let hi = lo + Vec3::splat(3.0 * self.cell);
-                    let mut previous = f32::INFINITY;
-                    for (slot, i) in out.chunks_exact_mut(k).zip(start as u32..end as u32) {
-                        let p = sorted[i as usize];
-                        // The k smallest of the candidates' distances (a
-                        // selection, not an insertion per candidate), each
-                        // candidate one integer: the squared distance's bits
-                        // above its position (a distance is never negative,
-                        // so its bits order like its value), nearest first
-                        // and ties by position, in integer compares.
-                        //
-                        // The previous point of the cell is close by, so
-                        // twice its k-th squared distance is a bound that
-                        // most candidates fail: the selection runs over the
-                        // few within it, and over all when fewer than k are.
-                        // Either way the result is the exact k nearest.
-                        // The same sum, term for term, as `distance_squared`.
-                        for (((d, x), y), z) in dist.iter_mut().zip(&*xs).zip(&*ys).zip(&*zs) {
-                            let (dx, dy, dz) = (x - p.x, y - p.y, z - p.z);
-                            *d = dx * dx + dy * dy + dz * dz;
-                        }
-                        // Without a branch per candidate (whether one is
-                        // within the bound is a coin toss): each is written,
-                        // and the end moves on only past those kept.
-                        let select = |keyed: &mut Vec<u64>, bound: f32| {
-                            keyed.resize(candidates.len() + 1, 0);
-                            let mut kept = 0;
-                            for (&j, &d) in candidates.iter().zip(dist.iter()) {
-                                keyed[kept] = (u64::from(d.to_bits()) << 32) | u64::from(j);
-                                kept += usize::from(j != i && d <= limit && d <= bound);
-                            }
-                            keyed.truncate(kept);
-                        };
-                        select(keyed, 2.0 * previous);
-                        if keyed.len() < k && previous.is_finite() {
-                            select(keyed, f32::INFINITY);
-                        }
-                        if keyed.len() > k {
-                            keyed.select_nth_unstable(k - 1);
-                            keyed.truncate(k);
-                        }
-                        keyed.sort_unstable();
-                        best.clear();
-                        best.extend(
-                            keyed
-                                .iter()
-                                .map(|&e| (f32::from_bits((e >> 32) as u32), e as u32)),
-                        );
-                        let gap = (p - lo).min(hi - p).min_element().max(0.0);
-                        let settled = best.len() == k && best[k - 1].0 <= gap * gap;
-
-                        if !settled && gap * gap < limit {
-                            for ring in 2..=MAX_RING {
-                                self.visit_ring(c, ring, |j| {
-                                    consider(
-                                        best,
-                                        k,
-                                        j,
-                                        i,
-                                        sorted[j as usize].distance_squared(p),
-                                        limit,
-                                    );
-                                });
-                                let gap = gap + (ring - 1) as f32 * self.cell;
-                                if (best.len() == k && best[k - 1].0 <= gap * gap)
-                                    || gap * gap >= limit
-                                {
-                                    break;
-                                }
-                            }
-                        }
-                        previous = if best.len() == k {
-                            best[k - 1].0
-                        } else {
-                            f32::INFINITY
-                        };
-                        for (s, b) in slot.iter_mut().zip(best.iter()) {
-                            *s = b.1;
-                        }
-                    }
-                },
-            );
+        // In steps, whole cells of about `pause.chunk()` points at a time.
+        let (mut group, mut points) = (Vec::new(), 0);
+        for cell in slices.into_iter().zip(bounds.iter().enumerate()) {
+            points += cell.1.1.1 - cell.1.1.0;
+            group.push(cell);
+            if points >= pause.chunk() {
+                self.knn_cells(sorted, k, limit, std::mem::take(&mut group));
+                points = 0;
+                pause.point().await;
+            }
+        }
+        self.knn_cells(sorted, k, limit, group);
         out
+    }
+
+    /// [`Grid::knn_sorted`] for a group of cells, each with its slice of
+    /// the output and its range of points.
+    fn knn_cells(&self, sorted: &[Vec3], k: usize, limit: f32, group: Vec<CellWork<'_>>) {
+        group.into_par_iter().for_each_init(
+            || (Vec::new(), Default::default(), Vec::new(), Vec::new()),
+            |(candidates, near, best, keyed): &mut Scratch, (out, (cell, &(start, end)))| {
+                let c = self.unkey(self.cells[cell].0);
+                candidates.clear();
+                for ring in 0..=1 {
+                    self.visit_ring(c, ring, |j| candidates.push(j));
+                }
+                // Their positions side by side, for the distance loop.
+                let [xs, ys, zs, dist] = near;
+                for (axis, v) in [&mut *xs, &mut *ys, &mut *zs].into_iter().enumerate() {
+                    v.clear();
+                    v.extend(candidates.iter().map(|&j| sorted[j as usize][axis]));
+                }
+                dist.resize(candidates.len(), 0.0);
+                // The block's faces, in world units.
+                let lo = self.origin
+                    + Vec3::new(c[0] as f32 - 1.0, c[1] as f32 - 1.0, c[2] as f32 - 1.0)
+                        * self.cell;
+                let hi = lo + Vec3::splat(3.0 * self.cell);
+                let mut previous = f32::INFINITY;
+                for (slot, i) in out.chunks_exact_mut(k).zip(start as u32..end as u32) {
+                    let p = sorted[i as usize];
+                    // The k smallest of the candidates' distances (a
+                    // selection, not an insertion per candidate), each
+                    // candidate one integer: the squared distance's bits
+                    // above its position (a distance is never negative,
+                    // so its bits order like its value), nearest first
+                    // and ties by position, in integer compares.
+                    //
+                    // The previous point of the cell is close by, so
+                    // twice its k-th squared distance is a bound that
+                    // most candidates fail: the selection runs over the
+                    // few within it, and over all when fewer than k are.
+                    // Either way the result is the exact k nearest.
+                    // The same sum, term for term, as `distance_squared`.
+                    for (((d, x), y), z) in dist.iter_mut().zip(&*xs).zip(&*ys).zip(&*zs) {
+                        let (dx, dy, dz) = (x - p.x, y - p.y, z - p.z);
+                        *d = dx * dx + dy * dy + dz * dz;
+                    }
+                    // Without a branch per candidate (whether one is
+                    // within the bound is a coin toss): each is written,
+                    // and the end moves on only past those kept.
+                    let select = |keyed: &mut Vec<u64>, bound: f32| {
+                        keyed.resize(candidates.len() + 1, 0);
+                        let mut kept = 0;
+                        for (&j, &d) in candidates.iter().zip(dist.iter()) {
+                            keyed[kept] = (u64::from(d.to_bits()) << 32) | u64::from(j);
+                            kept += usize::from(j != i && d <= limit && d <= bound);
+                        }
+                        keyed.truncate(kept);
+                    };
+                    select(keyed, 2.0 * previous);
+                    if keyed.len() < k && previous.is_finite() {
+                        select(keyed, f32::INFINITY);
+                    }
+                    if keyed.len() > k {
+                        keyed.select_nth_unstable(k - 1);
+                        keyed.truncate(k);
+                    }
+                    keyed.sort_unstable();
+                    best.clear();
+                    best.extend(
+                        keyed
+                            .iter()
+                            .map(|&e| (f32::from_bits((e >> 32) as u32), e as u32)),
+                    );
+                    let gap = (p - lo).min(hi - p).min_element().max(0.0);
+                    let settled = best.len() == k && best[k - 1].0 <= gap * gap;
+
+                    if !settled && gap * gap < limit {
+                        for ring in 2..=MAX_RING {
+                            self.visit_ring(c, ring, |j| {
+                                consider(
+                                    best,
+                                    k,
+                                    j,
+                                    i,
+                                    sorted[j as usize].distance_squared(p),
+                                    limit,
+                                );
+                            });
+                            let gap = gap + (ring - 1) as f32 * self.cell;
+                            if (best.len() == k && best[k - 1].0 <= gap * gap) || gap * gap >= limit
+                            {
+                                break;
+                            }
+                        }
+                    }
+                    previous = if best.len() == k {
+                        best[k - 1].0
+                    } else {
+                        f32::INFINITY
+                    };
+                    for (s, b) in slot.iter_mut().zip(best.iter()) {
+                        *s = b.1;
+                    }
+                }
+            },
+        );
     }
 
     /// A cell's coordinates from its key.
@@ -935,6 +981,21 @@ mod tests {
         }
     }
 
+    /// Estimation in steps, a few hundred points a chunk, gives the normals
+    /// of one in one go, bit for bit.
+    #[test]
+    fn estimation_in_steps_gives_the_same_normals() {
+        let points = scattered(5000);
+        let opts = EstimateOptions::default();
+        let whole = estimate_normals(&points, &opts);
+        let pause = Pause::every(std::time::Duration::ZERO).with_chunk(300);
+        let stepped = crate::steps::finish(estimate_normals_stepped(&points, &opts, &pause));
+        assert_eq!(whole.normals, stepped.normals);
+        assert_eq!(whole.fallbacks, stepped.fallbacks);
+        // The search and the fits each stop once a chunk, at least.
+        assert!(pause.stops() >= 2 * 5000 / 300, "{} stops", pause.stops());
+    }
+
     #[test]
     fn the_smallest_eigenvector_of_known_matrices() {
         // diag(3, 1, 0.1): the smallest is z.
@@ -968,7 +1029,12 @@ mod tests {
     fn knn_of(pts: &[Vec3], k: usize, radius: Option<f32>) -> (Grid, Vec<u32>) {
         let grid = Grid::new(pts, k);
         let sorted: Vec<Vec3> = grid.order.iter().map(|&i| pts[i as usize]).collect();
-        let in_grid = grid.knn_sorted(&sorted, k, radius);
+        let in_grid = crate::steps::finish(grid.knn_sorted(
+            &sorted,
+            k,
+            radius,
+            &crate::steps::Pause::never(),
+        ));
         let mut got = vec![u32::MAX; pts.len() * k];
         for (at, &i) in grid.order.iter().enumerate() {
             for (s, &j) in got[i as usize * k..][..k]

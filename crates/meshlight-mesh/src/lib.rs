@@ -49,14 +49,15 @@ mod from_ply;
 mod normals;
 mod orient;
 mod poly;
+pub mod steps;
 mod tessellate;
 mod tri;
 
 pub use bounds::{Aabb, Sphere, origin_samples, used_vertices};
 pub use closed::{Closure, closure};
-pub use crease::{CreaseSetup, Creased, crease_normals};
+pub use crease::{CreaseSetup, Creased, crease_normals, crease_normals_stepped};
 pub use error::MeshError;
-pub use estimate::{EstimateOptions, Estimated, estimate_normals};
+pub use estimate::{EstimateOptions, Estimated, estimate_normals, estimate_normals_stepped};
 pub use faces::FaceList;
 #[cfg(feature = "ply")]
 pub use from_ply::NonFinite;
@@ -64,7 +65,7 @@ pub use normals::{
     FALLBACK_NORMAL, NormalWeighting, VertexNormals, face_normal, face_normals, flat_normals,
     newell, triangle_normal, vertex_normals,
 };
-pub use orient::{OrientPlan, Orientation, plan_orientation};
+pub use orient::{OrientPlan, Orientation, plan_orientation, plan_orientation_stepped};
 pub use poly::{PolyMesh, VertexAttributes};
 pub use tessellate::{TessellationReport, tessellate};
 pub use tri::TriMesh;

@@ -27,6 +27,7 @@ use wide::u32x8;
 
 use crate::closed::{Closure, face_volume};
 use crate::faces::FaceList;
+use crate::steps::Pause;
 
 /// What orienting did (or would do) to a mesh.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -106,10 +107,28 @@ pub fn plan_orientation(
     faces: FaceList<'_>,
     normals: Option<&[Vec3]>,
 ) -> OrientPlan {
+    crate::steps::finish(plan_orientation_stepped(
+        positions,
+        faces,
+        normals,
+        &Pause::never(),
+    ))
+}
+
+/// [`plan_orientation`] in steps that stop at `pause`'s points (between its
+/// passes, and between chunks of the one pass of a large consistent
+/// surface); the same plan.
+pub async fn plan_orientation_stepped(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    normals: Option<&[Vec3]>,
+    pause: &Pause,
+) -> OrientPlan {
     let Some(solid) = crate::faces::Solid::of(faces) else {
-        return plan_solid(positions, faces, normals);
+        return plan_solid(positions, faces, normals, pause).await;
     };
-    let mut plan = plan_solid(positions, solid.faces(), normals);
+    pause.point().await;
+    let mut plan = plan_solid(positions, solid.faces(), normals, pause).await;
     if !plan.flip.is_empty() {
         let mut flip = vec![false; faces.len()];
         for (&f, &turn) in solid.kept.iter().zip(&plan.flip) {
@@ -121,7 +140,12 @@ pub fn plan_orientation(
 }
 
 /// [`plan_orientation`] of faces that all have three corners or more.
-fn plan_solid(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>) -> OrientPlan {
+async fn plan_solid(
+    positions: &[Vec3],
+    faces: FaceList<'_>,
+    normals: Option<&[Vec3]>,
+    pause: &Pause,
+) -> OrientPlan {
     let corners = faces.indices().len();
     if faces.is_empty() || corners >= (SAME - 2) as usize {
         return OrientPlan {
@@ -133,16 +157,23 @@ fn plan_solid(positions: &[Vec3], faces: FaceList<'_>, normals: Option<&[Vec3]>)
     // A winding flipped here and there shows in the first faces already:
     // then the one pass would only find out at its end.
     if faces.len() >= BALANCED_FACES
-        && let Some(plan) = balanced_plan(positions, faces, normals)
+        && let Some(plan) = balanced_plan(positions, faces, normals, pause).await
     {
         return plan;
     }
     if !repeats_early(faces)
-        && let Some(plan) =
-            consistent_plan(positions, faces, normals, faces.len() >= SIDE_BY_SIDE_FACES)
+        && let Some(plan) = consistent_plan(
+            positions,
+            faces,
+            normals,
+            faces.len() >= SIDE_BY_SIDE_FACES,
+            pause,
+        )
+        .await
     {
         return plan;
     }
+    pause.point().await;
     full_plan(positions, faces, normals)
 }
 
@@ -281,17 +312,23 @@ struct Fingerprint {
 /// way): across it every pair of faces runs it opposite ways, so the
 /// winding is consistent there too, and only whole pieces may turn, as in
 /// [`consistent_plan`].
-fn balanced_plan(
+async fn balanced_plan(
     positions: &[Vec3],
     faces: FaceList<'_>,
     normals: Option<&[Vec3]>,
+    pause: &Pause,
 ) -> Option<OrientPlan> {
     let n = positions.len();
     let parent: Vec<AtomicU32> = (0..n as u32).into_par_iter().map(AtomicU32::new).collect();
     let chunks = faces.len().div_ceil(BALANCED_CHUNK);
-    let parts: Vec<Fingerprint> = (0..chunks)
-        .into_par_iter()
-        .map(|c| {
+    // In steps, a few chunks at a time (the sums do not depend on how).
+    let per_step =
+        Pause::every(std::time::Duration::ZERO).with_chunk((pause.chunk() / BALANCED_CHUNK).max(1));
+    let per_step = if pause.stepped() { &per_step } else { pause };
+    let mut parts: Vec<Fingerprint> = Vec::with_capacity(chunks);
+    for group in crate::steps::chunks(chunks, per_step) {
+        pause.point().await;
+        parts.par_extend(group.into_par_iter().map(|c| {
             let range = c * BALANCED_CHUNK..((c + 1) * BALANCED_CHUNK).min(faces.len());
             let mut fp = Fingerprint::default();
             match faces.offsets() {
@@ -347,8 +384,8 @@ fn balanced_plan(
                 }
             }
             fp
-        })
-        .collect();
+        }));
+    }
     let (mut edges, mut whole) = (0u64, (0.0f64, 0.0f64));
     for p in &parts {
         if p.self_edge {
@@ -361,11 +398,14 @@ fn balanced_plan(
     if edges != 0 {
         return None;
     }
+    pause.point().await;
+    let pieces = number_pieces(parent);
+    pause.point().await;
     Some(finish_plan(
         positions,
         faces,
         normals,
-        &number_pieces(parent),
+        &pieces,
         Some(whole),
         None,
     ))
@@ -455,11 +495,12 @@ fn repeats_early(faces: FaceList<'_>) -> bool {
 /// `None` when some edge is used twice the same way (the full plan runs).
 /// `side_by_side`: the pieces' pass beside the edge pass, the volume and
 /// vote riding along (else one after the other, the sums only if used).
-fn consistent_plan(
+async fn consistent_plan(
     positions: &[Vec3],
     faces: FaceList<'_>,
     normals: Option<&[Vec3]>,
     side_by_side: bool,
+    pause: &Pause,
 ) -> Option<OrientPlan> {
     let n = positions.len();
     let out = match faces.offsets() {
@@ -468,6 +509,7 @@ fn consistent_plan(
         None if !side_by_side => crate::closed::out_edges_serial(n, faces.indices()),
         _ => crate::closed::out_edges(n, faces),
     };
+    pause.point().await;
     // Per vertex: its edges out minus twice those running up to a vertex
     // that has the reverse edge: a piece's sum is 0 exactly when every
     // edge of it has its reverse.
@@ -520,6 +562,7 @@ fn consistent_plan(
         return None;
     }
     drop(out);
+    pause.point().await;
     Some(finish_plan(
         positions,
         faces,
@@ -1034,6 +1077,20 @@ fn plan_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::steps::finish;
+
+    fn balanced(p: &[Vec3], fl: FaceList<'_>, n: Option<&[Vec3]>) -> Option<OrientPlan> {
+        finish(balanced_plan(p, fl, n, &Pause::never()))
+    }
+
+    fn consistent(
+        p: &[Vec3],
+        fl: FaceList<'_>,
+        n: Option<&[Vec3]>,
+        side_by_side: bool,
+    ) -> Option<OrientPlan> {
+        finish(consistent_plan(p, fl, n, side_by_side, &Pause::never()))
+    }
 
     /// An octahedron (closed, 8 faces) wound outwards, and a square of two
     /// triangles beside it (open), wound to face -z.
@@ -1070,7 +1127,7 @@ mod tests {
         for (faces, side) in [(&t, false), (&inward, false), (&t, true), (&inward, true)] {
             for normals in [None, Some(&up[..]), Some(&down[..])] {
                 let fl = FaceList::triangles(faces);
-                let fast = consistent_plan(&p, fl, normals, side).expect("consistent");
+                let fast = consistent(&p, fl, normals, side).expect("consistent");
                 let slow = full_plan(&p, fl, normals);
                 assert_eq!(fast.flip, slow.flip);
                 assert_eq!(fast.report, slow.report);
@@ -1082,15 +1139,15 @@ mod tests {
         // normals (up: it flips; down or none: it stays).
         let fl = FaceList::triangles(&inward);
         for side in [false, true] {
-            let plan = consistent_plan(&p, fl, Some(&up), side).unwrap();
+            let plan = consistent(&p, fl, Some(&up), side).unwrap();
             assert_eq!(plan.report.flipped_faces, 10);
-            let plan = consistent_plan(&p, fl, None, side).unwrap();
+            let plan = consistent(&p, fl, None, side).unwrap();
             assert_eq!(plan.report.flipped_faces, 8);
             assert!(!plan.closure.closed);
             // Alone, the octahedron is closed (one piece: its sums come from
             // the pieces' pass, or after it), and turned.
             let alone = FaceList::triangles(&inward[..24]);
-            let plan = consistent_plan(&p, alone, None, side).unwrap();
+            let plan = consistent(&p, alone, None, side).unwrap();
             assert!(plan.closure.back_faces_hidden());
             assert_eq!(plan.report.flipped_faces, 8);
             let slow = full_plan(&p, alone, None);
@@ -1098,12 +1155,12 @@ mod tests {
             assert!((plan.closure.volume - slow.closure.volume).abs() < 1e-9);
             // The square alone follows the normals (up: it flips).
             let square = FaceList::triangles(&t[24..]);
-            let plan = consistent_plan(&p, square, Some(&up), side).unwrap();
+            let plan = consistent(&p, square, Some(&up), side).unwrap();
             assert_eq!(plan.report.flipped_faces, 2);
             // One face flipped: the one pass declines.
             let mut one = t.clone();
             one.swap(1, 2);
-            assert!(consistent_plan(&p, FaceList::triangles(&one), None, side).is_none());
+            assert!(consistent(&p, FaceList::triangles(&one), None, side).is_none());
         }
     }
 
@@ -1184,8 +1241,8 @@ mod tests {
         let (p, t) = two_tori(200, 100);
         assert!(t.len() / 3 >= BALANCED_FACES);
         let fl = FaceList::triangles(&t);
-        let fast = balanced_plan(&p, fl, None).expect("closed and consistent");
-        same_plan(&fast, &consistent_plan(&p, fl, None, true).unwrap());
+        let fast = balanced(&p, fl, None).expect("closed and consistent");
+        same_plan(&fast, &consistent(&p, fl, None, true).unwrap());
         same_plan(&fast, &full_plan(&p, fl, None));
         // The inward torus turns, whole; both then face outwards.
         assert_eq!(fast.report.flipped_faces, t.len() / 6);
@@ -1196,25 +1253,31 @@ mod tests {
             .num_threads(1)
             .build()
             .unwrap();
-        same_plan(&fast, &one.install(|| balanced_plan(&p, fl, None)).unwrap());
+        same_plan(&fast, &one.install(|| balanced(&p, fl, None)).unwrap());
+        // The same in steps, a chunk a step (every point stops).
+        let pause = Pause::every(std::time::Duration::ZERO).with_chunk(1);
+        let stepped = finish(plan_orientation_stepped(&p, fl, None, &pause));
+        same_plan(&fast, &stepped);
+        let chunks = (t.len() / 3).div_ceil(BALANCED_CHUNK);
+        assert!(pause.stops() > chunks, "{} stops", pause.stops());
         // With normals, their vote is counted as the edge pass counts it.
         let out: Vec<Vec3> = p
             .iter()
             .map(|q| *q - Vec3::new(q.x.round(), 0.0, 0.0))
             .collect();
         same_plan(
-            &balanced_plan(&p, fl, Some(&out)).unwrap(),
-            &consistent_plan(&p, fl, Some(&out), true).unwrap(),
+            &balanced(&p, fl, Some(&out)).unwrap(),
+            &consistent(&p, fl, Some(&out), true).unwrap(),
         );
         // A hole (one face gone), one face reversed, an edge from a vertex
         // to itself: not proven here.
-        assert!(balanced_plan(&p, FaceList::triangles(&t[3..]), None).is_none());
+        assert!(balanced(&p, FaceList::triangles(&t[3..]), None).is_none());
         let mut flipped = t.clone();
         flipped.swap(301, 302);
-        assert!(balanced_plan(&p, FaceList::triangles(&flipped), None).is_none());
+        assert!(balanced(&p, FaceList::triangles(&flipped), None).is_none());
         let mut pinched = t.clone();
         pinched[5] = pinched[4];
-        assert!(balanced_plan(&p, FaceList::triangles(&pinched), None).is_none());
+        assert!(balanced(&p, FaceList::triangles(&pinched), None).is_none());
         // Quads (CSR faces): the same plan as their triangles'.
         let half = t.len() / 12;
         let quads: Vec<u32> = t
@@ -1230,9 +1293,6 @@ mod tests {
             .collect();
         let offsets: Vec<u32> = (0..=quads.len() as u32 / 4).map(|f| 4 * f).collect();
         let ql = FaceList::polygons(&offsets, &quads);
-        same_plan(
-            &balanced_plan(&p, ql, None).unwrap(),
-            &full_plan(&p, ql, None),
-        );
+        same_plan(&balanced(&p, ql, None).unwrap(), &full_plan(&p, ql, None));
     }
 }

@@ -67,11 +67,19 @@ impl PolyMesh {
     /// each piece outwards (see [`plan_orientation`](crate::plan_orientation)),
     /// in place. Returns the plan that was applied.
     pub fn orient(&mut self) -> crate::OrientPlan {
-        let plan = crate::plan_orientation(
+        crate::steps::finish(self.orient_stepped(&crate::steps::Pause::never()))
+    }
+
+    /// [`PolyMesh::orient`] in steps that stop at `pause`'s points.
+    pub async fn orient_stepped(&mut self, pause: &crate::steps::Pause) -> crate::OrientPlan {
+        let plan = crate::orient::plan_orientation_stepped(
             &self.positions,
             self.faces(),
             self.attributes.normals.as_deref(),
-        );
+            pause,
+        )
+        .await;
+        pause.point().await;
         plan.apply(self.face_offsets.as_deref(), &mut self.face_indices);
         plan
     }

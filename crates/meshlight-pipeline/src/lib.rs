@@ -57,7 +57,8 @@ pub use output::{
 };
 pub use prepare::{
     PrepareReport, Prepared, Primitive, Reuse, add_ground, check_positions, estimate_options,
-    estimates, orient, orientation_note, origin_note, prepare, prepare_with, primitive, read_poly,
-    remove_ground, skip_origin_points, splits_creases, weighting,
+    estimates, orient, orient_stepped, orientation_note, origin_note, prepare, prepare_stepped,
+    prepare_with, primitive, read_poly, remove_ground, skip_origin_points, splits_creases,
+    weighting,
 };
 pub use timings::Timings;

@@ -8,8 +8,8 @@ use web_time::Instant;
 use glam::Vec3;
 use meshlight_mesh::{
     CreaseSetup, EstimateOptions, NonFinite, NormalWeighting, OrientPlan, Orientation, PolyMesh,
-    Sphere, TessellationReport, TriMesh, crease_normals, estimate_normals, face_normals,
-    tessellate, vertex_normals,
+    Sphere, TessellationReport, TriMesh, crease_normals_stepped, estimate_normals_stepped,
+    face_normals, steps::Pause, tessellate, vertex_normals,
 };
 use meshlight_ply::{ReadOptions, Warning};
 use meshlight_scene::{OrientKind, PrimitiveKind, Scene, ShadingKind, WeightingKind};
@@ -144,11 +144,21 @@ pub fn orientation_note(o: &Orientation) -> Option<String> {
 /// closure is the oriented surface's), or `None` for "keep" or a mesh
 /// without faces.
 pub fn orient(mesh: &mut PolyMesh, scene: &Scene, timings: &mut Timings) -> Option<OrientPlan> {
+    meshlight_mesh::steps::finish(orient_stepped(mesh, scene, timings, &Pause::never()))
+}
+
+/// [`orient`] in steps that stop at `pause`'s points.
+pub async fn orient_stepped(
+    mesh: &mut PolyMesh,
+    scene: &Scene,
+    timings: &mut Timings,
+    pause: &Pause,
+) -> Option<OrientPlan> {
     if scene.normals.orient == OrientKind::Keep || mesh.face_count() == 0 {
         return None;
     }
     let t = Instant::now();
-    let plan = mesh.orient();
+    let plan = mesh.orient_stepped(pause).await;
     timings.add("orient_ms", t);
     Some(plan)
 }
@@ -445,6 +455,33 @@ pub fn prepare_with(
     reuse: Reuse<'_>,
     timings: &mut Timings,
 ) -> Result<Prepared, PipelineError> {
+    meshlight_mesh::steps::finish(prepare_stepped(
+        mesh,
+        scene,
+        smooth,
+        flat,
+        reuse,
+        timings,
+        &Pause::never(),
+    ))
+}
+
+/// [`prepare_with`] in steps that stop at `pause`'s points: between its
+/// passes (estimation, normals, flat data, tessellation, turning, the
+/// sphere) and inside the estimation's and the crease normals'. The
+/// same result; the times include the waits between steps.
+///
+/// # Errors
+/// As [`prepare_with`].
+pub async fn prepare_stepped(
+    mesh: Cow<'_, PolyMesh>,
+    scene: &Scene,
+    smooth: bool,
+    flat: bool,
+    reuse: Reuse<'_>,
+    timings: &mut Timings,
+    pause: &Pause,
+) -> Result<Prepared, PipelineError> {
     let t = Instant::now();
     let w = weighting(scene.normals.weighting);
     let primitive = primitive(&mesh, scene)?;
@@ -452,7 +489,7 @@ pub fn prepare_with(
     // alone (a cloud, or a scan whose faces are broken).
     let estimated = smooth && estimates(&mesh, scene);
     let mesh = if estimated {
-        let est = estimate_normals(mesh.positions(), &estimate_options(scene));
+        let est = estimate_normals_stepped(mesh.positions(), &estimate_options(scene), pause).await;
         timings.add_ms("normals_knn_ms", est.knn_ms);
         timings.add_ms("normals_pca_ms", est.pca_ms);
         timings.add_ms("normals_orient_ms", est.orient_ms);
@@ -484,6 +521,7 @@ pub fn prepare_with(
         }
         _ => mesh,
     };
+    pause.point().await;
     // Normals computed here are unit already; the file's are normalised below.
     // Without faces there is nothing to compute them from.
     let computed = smooth && computes_normals(&mesh, scene) && mesh.face_count() > 0;
@@ -499,14 +537,25 @@ pub fn prepare_with(
             Some(s) if s.weighting() == w => {
                 s.normals(mesh.positions(), mesh.faces(), scene.normals.crease)
             }
-            _ => crease_normals(mesh.positions(), mesh.faces(), w, scene.normals.crease),
+            _ => {
+                crease_normals_stepped(
+                    mesh.positions(),
+                    mesh.faces(),
+                    w,
+                    scene.normals.crease,
+                    pause,
+                )
+                .await
+            }
         };
+        pause.point().await;
         match mesh {
             Cow::Owned(m) => m.split(c),
             Cow::Borrowed(m) => m.split_copy(c),
         }
     };
     timings.add("normals_ms", t);
+    pause.point().await;
     // Flat shading uses each polygon's own normal and centroid.
     let polygon_flat = (flat && !mesh.is_all_triangles()).then(|| {
         let unit: Vec<Vec3> = face_normals(mesh.positions(), mesh.faces())
@@ -523,9 +572,11 @@ pub fn prepare_with(
             .collect();
         (unit, centroids)
     });
+    pause.point().await;
     let t = Instant::now();
     let (mut tri, tessellation) = tessellate(mesh);
     timings.add("tessellate_ms", t);
+    pause.point().await;
     let flat = polygon_flat.map(|(n, c)| {
         let tris = tri.triangle_count();
         let n: Vec<Vec3> = (0..tris)
@@ -551,6 +602,7 @@ pub fn prepare_with(
                 .collect()
         })
     };
+    pause.point().await;
     // The file's (or estimated) normals decide which side of a triangle is
     // lit: a triangle whose winding disagrees with them is drawn wound the
     // other way, so both renderers light it from the side they point to.
@@ -561,6 +613,7 @@ pub fn prepare_with(
         }
         _ => 0,
     };
+    pause.point().await;
     let report = PrepareReport {
         tessellation,
         orientation: None,

@@ -12,7 +12,10 @@ use std::sync::{Arc, Mutex};
 use web_time::Instant;
 
 use std::borrow::Cow;
+use std::future::Future;
+use std::pin::Pin;
 
+use meshlight_mesh::steps::Pause;
 use meshlight_mesh::{CreaseSetup, PolyMesh, Sphere};
 use meshlight_pipeline::{PipelineError, Prepared, Reuse, Timings};
 use meshlight_ply::{FileBytes, ReadOptions};
@@ -146,6 +149,8 @@ pub struct Loaded {
     /// Whether the polygons close a surface facing outwards (then the view
     /// skips back faces when the eye is outside the mesh: the same image, faster).
     pub closure: meshlight_mesh::Closure,
+    /// Each stage's steps (on wasm32, the work done between two frames).
+    pub steps: Vec<StageSteps>,
 }
 
 /// What a finished job hands back.
@@ -227,10 +232,14 @@ impl Jobs {
         if let Some((_, old)) = self.loading.replace((source.name(), progress.clone())) {
             old.cancelled.store(true, Ordering::Relaxed);
         }
-        drive(
-            LoadSteps::new(source, scene.clone(), strict, progress),
-            self.tx.clone(),
-        );
+        let request = LoadRequest {
+            source,
+            scene: scene.clone(),
+            strict,
+            slice_bytes: 1 << 20,
+        };
+        let job = load_job(request, progress, job_pause());
+        drive(job, self.tx.clone());
     }
 
     /// Shows a load whose bytes are still arriving (a file read by a
@@ -255,21 +264,30 @@ impl Jobs {
         sphere: Sphere,
     ) {
         self.normals = true;
-        let tx = self.tx.clone();
         let scene = scene.clone();
-        spawn(move || {
-            let t = Instant::now();
-            let kept = setup.clone();
-            let (r, setup) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                recompute(&poly, &scene, setup, Some(sphere))
-            }))
-            .unwrap_or_else(|p| {
-                let e = PipelineError::Internal(meshlight_pipeline::panic_message(p.as_ref()));
-                (Err(e), kept)
-            });
-            let r = r.map(|p| (p, t.elapsed().as_secs_f64() * 1000.0));
-            let _ = tx.send(Done::Normals(generation, scene.normals, Box::new(r), setup));
-        });
+        let pause = job_pause();
+        let kept = (scene.normals.clone(), setup.clone());
+        let work = {
+            let pause = pause.clone();
+            async move {
+                let t = Instant::now();
+                let (r, setup) =
+                    recompute_stepped(&poly, &scene, setup, Some(sphere), &pause).await;
+                let r = r.map(|p| (p, t.elapsed().as_secs_f64() * 1000.0));
+                Done::Normals(generation, scene.normals, Box::new(r), setup)
+            }
+        };
+        let job = Stepped {
+            work: Box::pin(work),
+            pause,
+            progress: None,
+            on_panic: Some(Box::new(move |m| {
+                let e = PipelineError::Internal(m);
+                Done::Normals(generation, kept.0, Box::new(Err(e)), kept.1)
+            })),
+            steps: Vec::new(),
+        };
+        drive(job, self.tx.clone());
     }
 
     /// Builds the wireframe's edges (polygon edges, each once).
@@ -295,6 +313,23 @@ pub fn recompute(
     setup: Option<Arc<CreaseSetup>>,
     sphere: Option<Sphere>,
 ) -> (Result<Prepared, PipelineError>, Option<Arc<CreaseSetup>>) {
+    meshlight_mesh::steps::finish(recompute_stepped(
+        poly,
+        scene,
+        setup,
+        sphere,
+        &Pause::never(),
+    ))
+}
+
+/// [`recompute`] in steps that stop at `pause`'s points.
+async fn recompute_stepped(
+    poly: &PolyMesh,
+    scene: &Scene,
+    setup: Option<Arc<CreaseSetup>>,
+    sphere: Option<Sphere>,
+    pause: &Pause,
+) -> (Result<Prepared, PipelineError>, Option<Arc<CreaseSetup>>) {
     let w = meshlight_pipeline::weighting(scene.normals.weighting);
     let setup =
         match setup {
@@ -304,7 +339,8 @@ pub fn recompute(
             )),
             s => s,
         };
-    let r = meshlight_pipeline::prepare_with(
+    pause.point().await;
+    let r = meshlight_pipeline::prepare_stepped(
         Cow::Borrowed(poly),
         scene,
         true,
@@ -314,261 +350,301 @@ pub fn recompute(
             sphere,
         },
         &mut Timings::new(),
-    );
+        pause,
+    )
+    .await;
     (r, setup)
 }
 
-/// How long one step of a load may take on wasm32, where it runs between
+/// How long one step of a job may take on wasm32, where it runs between
 /// two frames: the page stays responsive and the progress bar moves.
 #[cfg(target_arch = "wasm32")]
 const STEP: std::time::Duration = std::time::Duration::from_millis(40);
 
-/// Runs `steps` to its end: on a thread of its own, or on wasm32 a step per
+/// The pause a job runs under here: on a thread, never (the job runs to its
+/// end in one go); on wasm32, a [`STEP`] a frame.
+fn job_pause() -> Arc<Pause> {
+    #[cfg(not(target_arch = "wasm32"))]
+    return Arc::new(Pause::never());
+    #[cfg(target_arch = "wasm32")]
+    Arc::new(Pause::every(STEP))
+}
+
+/// What a stage of a load took, in steps between two frames.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StageSteps {
+    /// The stage, as the progress names it.
+    pub stage: &'static str,
+    /// How many steps it took (one where nothing stops).
+    pub steps: usize,
+    /// The longest of them, milliseconds.
+    pub longest_ms: f64,
+    /// All of them together, milliseconds.
+    pub total_ms: f64,
+}
+
+/// A job as a future polled a step at a time ([`Stepped::step`]): a load,
+/// or a normals recompute.
+struct Stepped {
+    work: Pin<Box<dyn Future<Output = Done> + Send>>,
+    pause: Arc<Pause>,
+    /// The load's progress: its stage names the steps, and a cancelled load
+    /// stops.
+    progress: Option<Arc<Progress>>,
+    /// What a panic (a bug) in the work is answered with.
+    on_panic: Option<Box<dyn FnOnce(String) -> Done + Send>>,
+    /// Each stage's steps so far, in order.
+    steps: Vec<StageSteps>,
+}
+
+impl Stepped {
+    /// Polls the work for one step: what it hands back once it has ended
+    /// (the stages' steps added to a load), or `None`.
+    fn step(&mut self) -> Option<Done> {
+        let stage = self.progress.as_ref().map_or("", |p| p.now().1);
+        let t = Instant::now();
+        let polled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            meshlight_mesh::steps::poll_once(self.work.as_mut(), &self.pause)
+        }));
+        let ms = t.elapsed().as_secs_f64() * 1000.0;
+        match self.steps.last_mut() {
+            Some(s) if s.stage == stage => {
+                s.steps += 1;
+                s.longest_ms = s.longest_ms.max(ms);
+                s.total_ms += ms;
+            }
+            _ => self.steps.push(StageSteps {
+                stage,
+                steps: 1,
+                longest_ms: ms,
+                total_ms: ms,
+            }),
+        }
+        let done = match polled {
+            Ok(done) => done?,
+            Err(p) => {
+                let on_panic = self.on_panic.take().expect("a job panics once");
+                on_panic(meshlight_pipeline::panic_message(p.as_ref()))
+            }
+        };
+        Some(match done {
+            Done::Loaded(mut r) => {
+                if let Ok(loaded) = &mut *r {
+                    loaded.steps = std::mem::take(&mut self.steps);
+                }
+                Done::Loaded(r)
+            }
+            d => d,
+        })
+    }
+
+    fn cancelled(&self) -> bool {
+        self.progress
+            .as_ref()
+            .is_some_and(|p| p.cancelled.load(Ordering::Relaxed))
+    }
+}
+
+/// Runs `job` to its end: on a thread of its own, or on wasm32 a step per
 /// frame ([`spawn`] again after each). A cancelled load stops at its next
 /// step and sends nothing.
-fn drive(mut steps: LoadSteps, tx: Sender<Done>) {
+fn drive(mut job: Stepped, tx: Sender<Done>) {
     spawn(move || {
-        #[cfg(not(target_arch = "wasm32"))]
-        let slice = None;
-        #[cfg(target_arch = "wasm32")]
-        let slice = Some(STEP);
         loop {
-            if steps.progress.cancelled.load(Ordering::Relaxed) {
+            if job.cancelled() {
                 return;
             }
-            if let Some(r) = steps.step_caught(slice) {
-                let _ = tx.send(Done::Loaded(Box::new(r)));
+            if let Some(done) = job.step() {
+                let _ = tx.send(done);
                 return;
             }
-            if slice.is_some() {
-                return drive(steps, tx);
+            if job.pause.stepped() {
+                return drive(job, tx);
             }
         }
     });
 }
 
-/// A load as a sequence of steps: reading (on wasm32 a slice of the body
-/// at a time), building the mesh, orienting it, and preparing it. The
-/// progress names the step to come (what a page shows between two steps,
-/// and while the next one runs).
-struct LoadSteps {
-    /// The bytes' owner, let go of once parsed.
-    source: Option<Source>,
-    name: String,
+/// What a load reads, and how.
+struct LoadRequest {
+    source: Source,
     scene: Scene,
+    /// Strict reading: warnings are errors.
     strict: bool,
-    progress: Arc<Progress>,
-    started: Instant,
-    load_ms: f64,
-    warnings: Vec<String>,
-    stage: Stage,
-    /// Bytes of the body a stepped read takes between two looks at the clock.
+    /// The body a stepped read takes between two looks at the clock.
     slice_bytes: usize,
 }
 
-enum Stage {
-    Read,
-    Reading(Box<meshlight_ply::SteppedRead>),
-    Build(Box<meshlight_ply::PlyMesh>),
-    Orient(Box<PolyMesh>),
-    Prepare(
-        Box<PolyMesh>,
-        Option<meshlight_mesh::Orientation>,
-        meshlight_mesh::Closure,
-    ),
-    Over,
+/// A load as a stepped job: reading (in steps when the bytes are in memory
+/// and the pause stops), building the mesh, orienting it, and preparing it.
+/// The progress names the stage under way.
+fn load_job(request: LoadRequest, progress: Arc<Progress>, pause: Arc<Pause>) -> Stepped {
+    progress.stage("reading");
+    let name = request.source.name();
+    let work = load(request, progress.clone(), pause.clone());
+    Stepped {
+        work: Box::pin(async move { Done::Loaded(Box::new(work.await)) }),
+        pause,
+        progress: Some(progress),
+        on_panic: Some(Box::new(move |m| {
+            Done::Loaded(Box::new(Err(JobError::Mesh {
+                name,
+                source: PipelineError::Internal(m),
+            })))
+        })),
+        steps: Vec::new(),
+    }
 }
 
-impl LoadSteps {
-    fn new(source: Source, scene: Scene, strict: bool, progress: Arc<Progress>) -> LoadSteps {
-        progress.stage("reading");
-        LoadSteps {
-            name: source.name(),
-            source: Some(source),
-            scene,
-            strict,
-            progress,
-            started: Instant::now(),
-            load_ms: 0.0,
-            warnings: Vec::new(),
-            stage: Stage::Read,
-            slice_bytes: 1 << 20,
+/// The load's work ([`load_job`]).
+async fn load(
+    request: LoadRequest,
+    progress: Arc<Progress>,
+    pause: Arc<Pause>,
+) -> Result<Loaded, JobError> {
+    let LoadRequest {
+        source,
+        scene,
+        strict,
+        slice_bytes,
+    } = request;
+    let name = source.name();
+    let started = Instant::now();
+    let mesh_error = |source| JobError::Mesh {
+        name: name.clone(),
+        source,
+    };
+    let (header, ply, warnings) = read(source, strict, &progress, &pause, slice_bytes).await?;
+    // The source (and a file's bytes in memory) is let go of now.
+    let mut warnings: Vec<String> = warnings.iter().map(ToString::to_string).collect();
+    warnings.extend(meshlight_pipeline::check_positions(&header).map_err(mesh_error)?);
+    drop(header);
+    progress.stage("building the mesh");
+    pause.point().await;
+    let (poly, skipped) = PolyMesh::from_ply_skipping_non_finite(ply)
+        .map_err(|e| mesh_error(PipelineError::Mesh(e)))?;
+    if skipped.vertices > 0 {
+        warnings.push(format!(
+            "{} vertices with a non-finite position skipped, with the {} faces that use them",
+            skipped.vertices, skipped.faces
+        ));
+    }
+    pause.point().await;
+    let (mut poly, origin) = meshlight_pipeline::skip_origin_points(poly, &scene);
+    warnings.extend(meshlight_pipeline::origin_note(origin));
+    let load_ms = started.elapsed().as_secs_f64() * 1000.0;
+    progress.stage("checking the surface");
+    pause.point().await;
+    // Orienting finds the closure of the oriented surface in the same edge
+    // pass; with "keep", the file's surface is checked as it is.
+    let plan =
+        meshlight_pipeline::orient_stepped(&mut poly, &scene, &mut Timings::new(), &pause).await;
+    let orientation = plan.as_ref().map(|p| p.report);
+    let closure = match plan {
+        Some(p) => p.closure,
+        None => {
+            pause.point().await;
+            meshlight_mesh::closure(poly.positions(), poly.faces())
         }
-    }
+    };
+    progress.stage("computing normals");
+    pause.point().await;
+    let t = Instant::now();
+    let mut prepared = meshlight_pipeline::prepare_stepped(
+        Cow::Borrowed(&poly),
+        &scene,
+        true,
+        true,
+        Reuse::default(),
+        &mut Timings::new(),
+        &pause,
+    )
+    .await
+    .map_err(mesh_error)?;
+    prepared.report.orientation = orientation;
+    warnings.extend(orientation.and_then(|o| meshlight_pipeline::orientation_note(&o)));
+    Ok(Loaded {
+        name: name.clone(),
+        poly: Arc::new(poly),
+        prepared: Arc::new(prepared),
+        warnings,
+        load_ms,
+        normals_ms: t.elapsed().as_secs_f64() * 1000.0,
+        normals: scene.normals.clone(),
+        crease: None,
+        closure,
+        steps: Vec::new(),
+    })
+}
 
-    /// [`LoadSteps::step`], with a panic (a bug) answered as an error, so
-    /// the window never waits on a load that died.
-    fn step_caught(
-        &mut self,
-        slice: Option<std::time::Duration>,
-    ) -> Option<Result<Loaded, JobError>> {
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.step(slice)))
-            .unwrap_or_else(|p| {
-                Some(Err(JobError::Mesh {
-                    name: self.name.clone(),
-                    source: PipelineError::Internal(meshlight_pipeline::panic_message(p.as_ref())),
-                }))
-            })
-            .inspect(|_| self.stage = Stage::Over)
-    }
+/// What reading a PLY gives: its header, the mesh view and the warnings.
+type ReadPly = (
+    meshlight_ply::Header,
+    meshlight_ply::PlyMesh,
+    Vec<meshlight_ply::Warning>,
+);
 
-    /// Does the next stage, or with `slice` on a stepped read, reads for
-    /// about that long: the mesh (or the error) once done.
-    fn step(&mut self, slice: Option<std::time::Duration>) -> Option<Result<Loaded, JobError>> {
-        self.advance(slice).transpose()
-    }
-
-    fn advance(&mut self, slice: Option<std::time::Duration>) -> Result<Option<Loaded>, JobError> {
-        let progress = &self.progress;
-        let name = &self.name;
-        let mesh_error = |e| JobError::Mesh {
-            name: name.clone(),
-            source: PipelineError::Mesh(e),
-        };
-        match std::mem::replace(&mut self.stage, Stage::Over) {
-            Stage::Read => {
-                let source = self.source.as_ref().expect("kept until parsed");
-                let opts = ReadOptions::new().with_strict(self.strict);
-                let in_memory = match source {
-                    Source::Static(_, b) => Some(*b),
-                    Source::Bytes(_, b) => Some(b.as_slice()),
-                    Source::File(_) => None,
-                };
-                if let (Some(bytes), Some(_)) = (in_memory, slice) {
-                    progress.total.store(bytes.len() as u64, Ordering::Relaxed);
-                    let read = meshlight_ply::SteppedRead::new(bytes, &opts)
-                        .map_err(|e| e.with_path(name))?;
-                    self.stage = Stage::Reading(Box::new(read));
-                    return Ok(None);
-                }
-                let file;
-                let bytes: &[u8] = match (source, in_memory) {
-                    (_, Some(b)) => b,
-                    (Source::File(p), None) => {
-                        file = FileBytes::open(p)?;
-                        &file
-                    }
-                    _ => unreachable!("a source is in memory or a file"),
-                };
-                progress.total.store(bytes.len() as u64, Ordering::Relaxed);
-                let cb = |done: u64, _total: u64| progress.done.store(done, Ordering::Relaxed);
-                let opts = opts.with_progress(&cb);
-                let (header, ply, warnings) =
-                    meshlight_ply::read_mesh(bytes, &opts).map_err(|e| e.with_path(name))?;
-                self.read(&header, ply, &warnings, bytes.len())?;
-            }
-            Stage::Reading(mut read) => {
-                let source = self.source.as_ref().expect("kept until parsed");
-                let bytes: &[u8] = match source {
-                    Source::Static(_, b) => b,
-                    Source::Bytes(_, b) => b,
-                    Source::File(_) => unreachable!("only bytes in memory are read in steps"),
-                };
-                let t = Instant::now();
-                let slice = slice.unwrap_or_default();
-                loop {
-                    let done = read
-                        .step(bytes, self.slice_bytes)
-                        .map_err(|e| e.with_path(name))?;
-                    progress
-                        .done
-                        .store(read.progress(bytes).0, Ordering::Relaxed);
-                    if done {
-                        let (header, ply, warnings) =
-                            read.finish(bytes).map_err(|e| e.with_path(name))?;
-                        self.read(&header, ply, &warnings, bytes.len())?;
-                        break;
-                    }
-                    if t.elapsed() >= slice {
-                        self.stage = Stage::Reading(read);
-                        break;
-                    }
-                }
-            }
-            Stage::Build(ply) => {
-                let (poly, skipped) =
-                    PolyMesh::from_ply_skipping_non_finite(*ply).map_err(mesh_error)?;
-                if skipped.vertices > 0 {
-                    self.warnings.push(format!(
-                        "{} vertices with a non-finite position skipped, with the {} faces that use them",
-                        skipped.vertices, skipped.faces
-                    ));
-                }
-                let (poly, origin) = meshlight_pipeline::skip_origin_points(poly, &self.scene);
-                self.warnings
-                    .extend(meshlight_pipeline::origin_note(origin));
-                self.load_ms = self.started.elapsed().as_secs_f64() * 1000.0;
-                progress.stage("checking the surface");
-                self.stage = Stage::Orient(Box::new(poly));
-            }
-            Stage::Orient(mut poly) => {
-                // Orienting finds the closure of the oriented surface in the same edge
-                // pass; with "keep", the file's surface is checked as it is.
-                let plan = meshlight_pipeline::orient(&mut poly, &self.scene, &mut Timings::new());
-                let orientation = plan.as_ref().map(|p| p.report);
-                let closure = plan.map_or_else(
-                    || meshlight_mesh::closure(poly.positions(), poly.faces()),
-                    |p| p.closure,
-                );
-                progress.stage("computing normals");
-                self.stage = Stage::Prepare(poly, orientation, closure);
-            }
-            Stage::Prepare(poly, orientation, closure) => {
-                let t = Instant::now();
-                let mut prepared = meshlight_pipeline::prepare_with(
-                    Cow::Borrowed(&*poly),
-                    &self.scene,
-                    true,
-                    true,
-                    Reuse::default(),
-                    &mut Timings::new(),
-                )
-                .map_err(|source| JobError::Mesh {
-                    name: name.clone(),
-                    source,
-                })?;
-                prepared.report.orientation = orientation;
-                let mut warnings = std::mem::take(&mut self.warnings);
-                warnings.extend(orientation.and_then(|o| meshlight_pipeline::orientation_note(&o)));
-                return Ok(Some(Loaded {
-                    name: name.clone(),
-                    poly: Arc::from(poly),
-                    prepared: Arc::new(prepared),
-                    warnings,
-                    load_ms: self.load_ms,
-                    normals_ms: t.elapsed().as_secs_f64() * 1000.0,
-                    normals: self.scene.normals.clone(),
-                    crease: None,
-                    closure,
-                }));
-            }
-            Stage::Over => {}
+/// Reads the source's PLY: a slice of the body at a time when its bytes
+/// are in memory and the pause stops, else in one go (a file through a
+/// map). The source is let go of at the end.
+async fn read(
+    source: Source,
+    strict: bool,
+    progress: &Progress,
+    pause: &Pause,
+    slice_bytes: usize,
+) -> Result<ReadPly, JobError> {
+    let name = source.name();
+    let opts = ReadOptions::new().with_strict(strict);
+    let bytes: &[u8] = match &source {
+        Source::Static(_, b) => b,
+        Source::Bytes(_, b) => b.as_slice(),
+        Source::File(p) => return read_file(p, &opts, progress),
+    };
+    progress.total.store(bytes.len() as u64, Ordering::Relaxed);
+    let read = if pause.stepped() {
+        let mut read =
+            meshlight_ply::SteppedRead::new(bytes, &opts).map_err(|e| e.with_path(&name))?;
+        while !read
+            .step(bytes, slice_bytes)
+            .map_err(|e| e.with_path(&name))?
+        {
+            progress
+                .done
+                .store(read.progress(bytes).0, Ordering::Relaxed);
+            pause.point().await;
         }
-        Ok(None)
-    }
+        read.finish(bytes)
+    } else {
+        read_all(bytes, &opts, progress)
+    };
+    let read = read.map_err(|e| e.with_path(&name))?;
+    progress.done.store(bytes.len() as u64, Ordering::Relaxed);
+    Ok(read)
+}
 
-    /// The body is read: the bytes are let go of, and the mesh is built
-    /// next, once its positions are known to be there.
-    fn read(
-        &mut self,
-        header: &meshlight_ply::Header,
-        ply: meshlight_ply::PlyMesh,
-        warnings: &[meshlight_ply::Warning],
-        len: usize,
-    ) -> Result<(), JobError> {
-        self.progress.done.store(len as u64, Ordering::Relaxed);
-        self.source = None;
-        self.warnings = warnings.iter().map(ToString::to_string).collect();
-        let note =
-            meshlight_pipeline::check_positions(header).map_err(|source| JobError::Mesh {
-                name: self.name.clone(),
-                source,
-            })?;
-        self.warnings.extend(note);
-        self.progress.stage("building the mesh");
-        self.stage = Stage::Build(Box::new(ply));
-        Ok(())
-    }
+/// A whole PLY from bytes, its progress told as it goes.
+fn read_all(
+    bytes: &[u8],
+    opts: &ReadOptions<'_>,
+    progress: &Progress,
+) -> Result<ReadPly, meshlight_ply::Error> {
+    let cb = |done: u64, _total: u64| progress.done.store(done, Ordering::Relaxed);
+    meshlight_ply::read_mesh(bytes, &(*opts).with_progress(&cb))
+}
+
+/// A whole PLY file, read through a map.
+fn read_file(
+    path: &std::path::Path,
+    opts: &ReadOptions<'_>,
+    progress: &Progress,
+) -> Result<ReadPly, JobError> {
+    let file = FileBytes::open(path)?;
+    progress.total.store(file.len() as u64, Ordering::Relaxed);
+    let name = path.display().to_string();
+    let read = read_all(&file, opts, progress).map_err(|e| e.with_path(&name))?;
+    progress.done.store(file.len() as u64, Ordering::Relaxed);
+    Ok(read)
 }
 
 #[cfg(test)]
@@ -581,7 +657,9 @@ mod tests {
 
     use meshlight_pipeline::{Prepared, Timings};
 
-    use super::{LoadSteps, Progress, Source, recompute};
+    use meshlight_mesh::steps::Pause;
+
+    use super::{Done, LoadRequest, Progress, Source, load_job, recompute};
 
     /// A lumpy closed surface (a sphere with ridges), triangles, with colours.
     fn lumpy() -> PolyMesh {
@@ -675,9 +753,9 @@ mod tests {
         assert_eq!(made, 2, "one setup per weighting");
     }
 
-    /// Runs a load to its end, in steps of `slice` (`None`: a stage a step,
-    /// as on a thread), checking the progress as it goes: the loaded mesh,
-    /// or the error's text, and the steps taken.
+    /// Runs a load to its end, in steps of `slice` (`None`: in one go, as
+    /// on a thread), checking the progress as it goes: the loaded mesh, or
+    /// the error's text, and the steps taken.
     fn run_load(
         source: Source,
         slice: Option<std::time::Duration>,
@@ -686,35 +764,50 @@ mod tests {
         let kept = source.clone();
         let mut let_go = 0;
         let mut stages = Vec::new();
-        let mut steps = LoadSteps::new(source, Scene::default(), false, progress.clone());
-        steps.slice_bytes = 4096;
+        let pause = slice.map_or_else(Pause::never, Pause::every);
+        let request = LoadRequest {
+            source,
+            scene: Scene::default(),
+            strict: false,
+            slice_bytes: 4096,
+        };
+        let mut job = load_job(request, progress.clone(), Arc::new(pause));
         let mut last = 0.0;
-        stages.push(progress.now().1);
         for n in 1.. {
-            if let Some(r) = steps.step_caught(slice) {
-                assert!(r.is_err() || let_go == 2, "seen after parsing: {let_go}");
-                // Between two steps the progress names the next one.
+            let (done, stage) = progress.now();
+            if stages.last() != Some(&stage) {
+                stages.push(stage);
+            }
+            if let Some(done) = job.step() {
+                let Done::Loaded(r) = done else {
+                    panic!("a load ends in a mesh")
+                };
+                assert!(
+                    r.is_err() || slice.is_none() || let_go > 2,
+                    "seen after parsing: {let_go}"
+                );
+                // The progress named each stage as it ran.
                 let all = [
                     "reading",
                     "building the mesh",
                     "checking the surface",
                     "computing normals",
                 ];
-                assert!(r.is_err() || stages == all, "{stages:?}");
+                assert!(r.is_err() || slice.is_none() || stages == all, "{stages:?}");
+                if let Ok(l) = &*r {
+                    let named: Vec<_> = l.steps.iter().map(|s| s.stage).collect();
+                    assert_eq!(named, stages, "the steps' stages");
+                    assert_eq!(l.steps.iter().map(|s| s.steps).sum::<usize>(), n);
+                }
                 return (r.map_err(|e| crate::error_chain(&e)), n);
             }
-            let (done, stage) = progress.now();
-            if stages.last() != Some(&stage) {
-                stages.push(stage);
-            }
+            let (done, stage) = (progress.now().0.max(done), stage);
             assert!(
                 done >= last && done <= 1.0,
                 "progress went from {last} to {done}"
             );
             last = done;
-            if let (Source::Bytes(_, b), super::Stage::Build(_) | super::Stage::Orient(_)) =
-                (&kept, &steps.stage)
-            {
+            if let (Source::Bytes(_, b), true) = (&kept, stage != "reading") {
                 // Parsed: the load no longer holds the file's bytes.
                 assert_eq!(Arc::strong_count(b), 2, "the caller's and ours");
                 let_go += 1;
@@ -723,9 +816,9 @@ mod tests {
         unreachable!()
     }
 
-    /// A browser's load (bytes in memory, read a slice a step) gives what a
-    /// thread's gives, in many steps, and lets go of the file's bytes once
-    /// they are parsed; a malformed file fails the same way.
+    /// A browser's load (bytes in memory, each stage cut into steps) gives
+    /// what a thread's gives, and lets go of the file's bytes once they are
+    /// parsed; a malformed file fails the same way.
     #[test]
     fn a_load_in_steps_gives_what_a_whole_load_gives() {
         let bunny =
@@ -736,16 +829,34 @@ mod tests {
         let (whole, one) = run_load(source(), None);
         let (stepped, many) = run_load(source(), slice);
         let (whole, stepped) = (whole.expect("whole"), stepped.expect("stepped"));
-        // Read, then build, orient and prepare: a stage a step.
-        assert_eq!(one, 4, "stages");
+        // Nothing stops on a thread.
+        assert_eq!(one, 1, "steps");
         // 3 MB at 4 KiB a step.
         assert!(many > 700, "{many} steps");
+        // Every stage after the read is cut too: the bunny's 69K faces are
+        // oriented in three groups of chunks, then numbered, planned and
+        // turned; the normals' crease has four passes before the grouping.
+        for (stage, least) in [
+            ("building the mesh", 2),
+            ("checking the surface", 6),
+            ("computing normals", 8),
+        ] {
+            let s = stepped.steps.iter().find(|s| s.stage == stage);
+            let steps = s.map_or(0, |s| s.steps);
+            assert!(steps >= least, "{stage}: {steps} steps");
+        }
         assert_eq!(
             Arc::strong_count(&bytes),
             1,
             "the file's bytes were let go of"
         );
         assert_eq!(whole.poly.positions(), stepped.poly.positions());
+        assert_eq!(whole.poly.faces().indices(), stepped.poly.faces().indices());
+        assert_eq!(whole.closure, stepped.closure);
+        assert_eq!(
+            whole.prepared.report.orientation,
+            stepped.prepared.report.orientation
+        );
         assert!(same(&whole.prepared, &stepped.prepared));
         assert_eq!(whole.warnings, stepped.warnings);
         let bad = std::fs::read(meshlight_testkit::corpus(
@@ -759,6 +870,23 @@ mod tests {
         let e1 = e1.err().expect("an error");
         assert!(e1.contains("bad.ply") && e1.contains("line"), "{e1}");
         assert_eq!(Some(e1), e2.err());
+    }
+
+    /// A normals recompute in steps (a crease slider in the browser) gives
+    /// what one in one go gives.
+    #[test]
+    fn a_recompute_in_steps_gives_what_a_whole_one_gives() {
+        let poly = lumpy();
+        let mut scene = Scene::default();
+        scene.normals.crease = 20.0;
+        let (whole, _) = recompute(&poly, &scene, None, None);
+        let pause = Pause::every(std::time::Duration::ZERO);
+        let (stepped, setup) = meshlight_mesh::steps::finish(super::recompute_stepped(
+            &poly, &scene, None, None, &pause,
+        ));
+        assert!(setup.is_some(), "a crease setup was made");
+        assert!(pause.stops() >= 5, "{} stops", pause.stops());
+        assert!(same(&whole.expect("whole"), &stepped.expect("stepped")));
     }
 
     /// A file without x and y is an error in the viewer too (whole and in

@@ -699,6 +699,7 @@ impl eframe::App for App {
         let was_loading = self.viewer.jobs.loading.is_some();
         let polled = self.viewer.poll_jobs();
         if was_loading && self.viewer.jobs.loading.is_none() {
+            log_steps(&self.viewer);
             HOOK.with(|h| {
                 let mut h = h.borrow_mut();
                 h.loads += 1;
@@ -1122,4 +1123,18 @@ fn base64(bytes: &[u8]) -> String {
         }
     }
     out
+}
+
+/// Logs to the console what each stage of the load just finished took in
+/// steps between frames, one line a stage: `meshlight steps: {json}`
+/// (`web/test/bench.mjs` reads them).
+fn log_steps(viewer: &Viewer) {
+    let Some(m) = &viewer.mesh else { return };
+    for s in &m.loaded.steps {
+        let line = format!(
+            "meshlight steps: {{\"name\":{:?},\"stage\":{:?},\"steps\":{},\"longest_ms\":{:.1},\"total_ms\":{:.1}}}",
+            m.loaded.name, s.stage, s.steps, s.longest_ms, s.total_ms
+        );
+        web_sys::console::log_1(&line.into());
+    }
 }
