@@ -207,22 +207,25 @@ for (const [mode, args] of Object.entries(modes)) {
     .filter((st) => drop.seen.some((k) => k.startsWith(st))).length;
   check(!drop.error && drop.triangles === 870966 && drop.mesh === "torus871k.ply",
         `${mode}: a dropped 16.5 MB file shows (${drop.triangles} triangles, error ${drop.error})`);
-  // Each stage is seen between frames (its label is set before it runs);
-  // the binary body parses in one or two 40 ms steps here, and the file's
-  // two slices may both arrive before the next frame.
-  check(drop.seen.length >= 4 && later === 3 && drop.drawn_loading >= 4,
+  // Each later stage is seen between frames (its label is set before it
+  // runs); the binary body may parse in one 40 ms step here, and the
+  // file's two slices may both arrive before the next frame.
+  check(drop.seen.length >= 3 && later === 3 && drop.drawn_loading >= 4,
         `${mode}: while it loads (${drop.ms.toFixed(0)} ms) the page draws (${drop.drawn_loading} frames) and the progress moves ` +
         `(${reads} file-reading, ${parses} parsing, ${later} later stages seen: ${drop.times.join(", ")})`);
-  // Each later stage ran in several steps between frames: the page logs
-  // what each took when the load ends.
+  // The load ran in steps between frames, none of them long: the page
+  // logs what each stage took when the load ends. (A step runs 40 ms and
+  // then to the end of the pass under way; the longest passes, over the
+  // 871K mesh's vertices, take 50-70 ms here. The crease grouping, uncut,
+  // was one step of 420 ms.)
   const steps = console_lines.filter((l) => l.startsWith("meshlight steps: "))
     .map((l) => JSON.parse(l.slice("meshlight steps: ".length)))
     .filter((s) => s.name === "torus871k.ply");
-  const cut = ["building the mesh", "checking the surface", "computing normals"]
-    .map((st) => steps.find((s) => s.stage === st) || { stage: st, steps: 0, longest_ms: NaN, total_ms: NaN });
-  check(cut.every((s) => s.steps >= 2),
-        `${mode}: the later stages run in steps (` +
-        cut.map((s) => `${s.stage}: ${s.steps} steps, longest ${s.longest_ms} ms of ${s.total_ms}`).join("; ") + ")");
+  const normals = steps.find((s) => s.stage === "computing normals") || { steps: 0 };
+  const longest = Math.max(...steps.map((s) => s.longest_ms));
+  check(steps.length >= 3 && normals.steps >= 6 && longest <= 300,
+        `${mode}: the load runs in short steps (longest ${longest} ms: ` +
+        steps.map((s) => `${s.stage}: ${s.steps} steps, longest ${s.longest_ms} ms of ${s.total_ms}`).join("; ") + ")");
   await open("corpus/stanford/bun_zipper.ply");
   // S saves the image and the scene: two downloads.
   const downloads = [];

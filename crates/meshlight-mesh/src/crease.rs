@@ -615,7 +615,9 @@ pub async fn crease_normals_stepped(
         |v| cand_id[v] != NOT_CANDIDATE,
         |cand, _| cand,
         fans,
+        pause,
     )
+    .await
 }
 
 /// What the grouping reads besides the mesh, none of it depending on the angle.
@@ -763,7 +765,7 @@ struct ClosedFans {
 /// in `fans.adj`) and splits the candidates with more than one group. `sums`
 /// are [`unit_sums`]; they become the unsplit vertices' normals in place.
 #[allow(clippy::too_many_arguments)]
-fn group(
+async fn group(
     positions: &[Vec3],
     faces: FaceList<'_>,
     weighting: NormalWeighting,
@@ -773,6 +775,7 @@ fn group(
     is_cand: impl Fn(usize) -> bool + Sync,
     slot_of: impl Fn(usize, u32) -> usize + Sync,
     fans: Fans<'_>,
+    pause: &crate::steps::Pause,
 ) -> Creased {
     let n = positions.len();
     let idx = faces.indices();
@@ -799,11 +802,14 @@ fn group(
         .collect();
     let ends = starts.iter().skip(1).copied().chain([n]);
     let outs = split_lengths(&mut sums, starts.iter().zip(ends).map(|(&a, b)| b - a));
-    let per_chunk: Vec<ChunkGroups> = starts
-        .into_par_iter()
-        .zip(outs)
-        .enumerate()
-        .map(|(k, (start, out))| {
+    // In steps, a few chunks at a time (the same groups, in the same order).
+    let mut todo: Vec<(usize, (usize, &mut [Vec3]))> =
+        starts.into_iter().zip(outs).enumerate().collect();
+    let per_step = (pause.chunk() / CHUNK).max(1);
+    let mut per_chunk: Vec<ChunkGroups> = Vec::with_capacity(chunks);
+    while !todo.is_empty() {
+        let rest = todo.split_off(per_step.min(todo.len()));
+        per_chunk.par_extend(todo.into_par_iter().map(|(k, (start, out))| {
             let (mut fallbacks, mut fallbacks_here) = (0, 0);
             let mut unit = |s: Vec3| {
                 s.try_normalize().unwrap_or_else(|| {
@@ -935,8 +941,10 @@ fn group(
             }
             extra.fallbacks = fallbacks + fallbacks_here;
             extra
-        })
-        .collect();
+        }));
+        todo = rest;
+        pause.point().await;
+    }
     // Numbering: every input vertex keeps its id for its first group; the other
     // groups of split vertices become new vertices n, n+1, ... in vertex order,
     // which is chunk order.
@@ -1123,6 +1131,26 @@ impl CreaseSetup {
     /// When `positions` or `faces` are not the same size as that mesh's.
     #[must_use]
     pub fn normals(&self, positions: &[Vec3], faces: FaceList<'_>, crease_degrees: f32) -> Creased {
+        crate::steps::finish(self.normals_stepped(
+            positions,
+            faces,
+            crease_degrees,
+            &crate::steps::Pause::never(),
+        ))
+    }
+
+    /// [`CreaseSetup::normals`] in steps that stop at `pause`'s points (between
+    /// chunks of the grouping); the same normals.
+    ///
+    /// # Panics
+    /// As [`CreaseSetup::normals`].
+    pub async fn normals_stepped(
+        &self,
+        positions: &[Vec3],
+        faces: FaceList<'_>,
+        crease_degrees: f32,
+        pause: &crate::steps::Pause,
+    ) -> Creased {
         assert!(
             positions.len() == self.sums.len() && faces.indices().len() == self.corners,
             "CreaseSetup::normals: not the mesh the setup was made from"
@@ -1157,7 +1185,9 @@ impl CreaseSetup {
             may_split,
             |_, v| v as usize,
             fans,
+            pause,
         )
+        .await
     }
 }
 

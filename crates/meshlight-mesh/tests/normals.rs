@@ -626,3 +626,35 @@ fn split_refuses_the_creases_of_another_mesh() {
     );
     let _ = cube().split(creased);
 }
+
+/// Crease normals in steps (a chunk of the grouping a step, every point
+/// stopping) are those of one go, bit for bit, fresh and through a setup:
+/// a fine torus at 2 degrees makes every vertex a candidate, in several
+/// chunks of the grouping.
+#[test]
+fn crease_normals_in_steps_are_those_of_one_go() {
+    use meshlight_mesh::steps::{Pause, finish};
+    let t = meshlight_testkit::torus(200, 100, 0.3);
+    let idx = t.indices();
+    let faces = FaceList::triangles(&idx);
+    for w in [NormalWeighting::Area, NormalWeighting::Angle] {
+        let whole = crease_normals(&t.positions, faces, w, 2.0);
+        assert!(!whole.new_vertex_sources.is_empty(), "it splits");
+        let pause = Pause::every(std::time::Duration::ZERO).with_chunk(1);
+        let stepped = finish(meshlight_mesh::crease_normals_stepped(
+            &t.positions,
+            faces,
+            w,
+            2.0,
+            &pause,
+        ));
+        assert_eq!(whole, stepped, "{w:?}");
+        // 20,000 candidates are three chunks of the grouping, after four passes.
+        assert!(pause.stops() >= 4 + 3, "{} stops", pause.stops());
+        let setup = CreaseSetup::new(&t.positions, faces, w);
+        let pause = Pause::every(std::time::Duration::ZERO).with_chunk(1);
+        let through = finish(setup.normals_stepped(&t.positions, faces, 2.0, &pause));
+        assert_eq!(whole, through, "{w:?} through a setup");
+        assert!(pause.stops() >= 3, "{} stops", pause.stops());
+    }
+}

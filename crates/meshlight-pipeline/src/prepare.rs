@@ -535,7 +535,8 @@ pub async fn prepare_stepped(
     } else {
         let c = match reuse.crease {
             Some(s) if s.weighting() == w => {
-                s.normals(mesh.positions(), mesh.faces(), scene.normals.crease)
+                s.normals_stepped(mesh.positions(), mesh.faces(), scene.normals.crease, pause)
+                    .await
             }
             _ => {
                 crease_normals_stepped(
