@@ -204,6 +204,32 @@ pub fn mean_abs_diff(a: &[u8], b: &[u8]) -> f64 {
     total as f64 / a.len().max(1) as f64
 }
 
+/// The largest absolute difference of two byte buffers.
+///
+/// # Panics
+/// When their lengths differ.
+#[must_use]
+pub fn max_abs_diff(a: &[u8], b: &[u8]) -> u8 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.abs_diff(*y))
+        .max()
+        .unwrap_or(0)
+}
+
+/// A fixed xorshift64 stream of numbers in [0, 1), the same on every run
+/// and machine (`seed` not zero).
+pub fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// Compares two 8-bit RGB images of the same scene drawn by two renderers
 /// (the window or the GPU against the CPU rasterizer), as the GPU crate's
 /// `cpu_vs_gpu` does: (mean absolute difference over the pixels that either

@@ -1,0 +1,209 @@
+//! # meshlight-splat
+//!
+//! 3D Gaussian Splatting scenes, the PLY files that graphdeco-inria's
+//! gaussian-splatting, nerfstudio's splatfacto, Brush, Postshot and others
+//! write: one vertex element with `x y z`, `f_dc_0..2`, `f_rest_*`,
+//! `opacity`, `scale_0..2` and `rot_0..3` (the file's `nx ny nz` are
+//! ignored).
+//!
+//! ```text
+//! PlyData ─ Gaussians::from_ply ─► Gaussians (activated: exp scales, sigmoid
+//!                                  opacities, unit quaternions, SH by splat)
+//! Gaussians + Camera ─ project ─► Projected (2-D mean, conic, radius, depth, colour)
+//! Projected ─ render ─► linear RGB, front-to-back in depth order, tile by tile
+//! ```
+//!
+//! Everything follows the reference forward pass
+//! (graphdeco-inria/diff-gaussian-rasterization, `forward.cu` and
+//! `auxiliary.h`): f_rest is channel-major, rot_0 is w, Σ = R S Sᵀ Rᵀ, the
+//! EWA projection with the perspective Jacobian (its terms left out for an
+//! orthographic view) and 0.3 added to the 2-D covariance's diagonal, a 3σ
+//! extent over 16 x 16 tiles, α = min(0.99, o·exp(-½ dᵀ Σ₂⁻¹ d)), splats
+//! under 1/255 skipped, a pixel done when its transmittance would fall
+//! under 1e-4, and the background behind what is left.
+
+mod project;
+mod render;
+pub mod sh;
+
+use glam::{Quat, Vec3};
+use meshlight_ply::{ElementDef, PlyData, PropertyData};
+
+pub use project::{Projected, Projection2, project};
+pub use render::{SplatImage, SplatTimings, TILE, render};
+
+/// Why a vertex element is not a splat scene that can be drawn.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SplatError {
+    /// The file has no splat scene at all.
+    #[error("no element 'vertex' with f_dc_0..2, opacity, scale_0..2 and rot_0..3")]
+    NotGaussians,
+    /// The f_rest properties do not make an SH degree.
+    #[error(
+        "element 'vertex' has {0} f_rest properties: a splat scene has 0, 9, 24 or 45 (SH degree 0 to 3)"
+    )]
+    RestCount(usize),
+    /// A property is a list, not one value a splat.
+    #[error("element 'vertex' property '{0}' is a list, not one value a splat")]
+    List(String),
+}
+
+/// The properties every splat scene has (besides f_rest), in this order.
+const REQUIRED: [&str; 14] = [
+    "x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2",
+    "rot_0", "rot_1", "rot_2", "rot_3",
+];
+
+/// Whether an element declares a splat scene: `vertex` with f_dc_0..2,
+/// opacity, scale_0..2 and rot_0..3 (and x y z).
+#[must_use]
+pub fn is_gaussians(def: &ElementDef) -> bool {
+    def.name == "vertex" && REQUIRED.iter().all(|n| def.property_index(n).is_some())
+}
+
+/// How many `f_rest_k` properties an element has (`f_rest_0` up to the
+/// first gap).
+#[must_use]
+pub fn rest_count(def: &ElementDef) -> usize {
+    (0..)
+        .take_while(|k| def.property_index(&format!("f_rest_{k}")).is_some())
+        .count()
+}
+
+/// The SH degree that `rest` f_rest values a splat give (0, 9, 24 or 45).
+#[must_use]
+pub fn degree_of_rest(rest: usize) -> Option<u32> {
+    (0..=3).find(|&d| 3 * (sh::coefficients(d) - 1) == rest)
+}
+
+/// A splat scene, its values activated as the reference's Python side
+/// hands them to the rasterizer.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Gaussians {
+    /// The splats' centres.
+    pub means: Vec<Vec3>,
+    /// The axes' standard deviations: `exp(scale_k)`.
+    pub scales: Vec<Vec3>,
+    /// Unit rotations (`rot_0` is w; the file's quaternion normalised; one
+    /// of no length is the identity).
+    pub rotations: Vec<Quat>,
+    /// Opacities: `sigmoid(opacity)`.
+    pub opacities: Vec<f32>,
+    /// The SH degree, 0 to 3.
+    pub sh_degree: u32,
+    /// SH coefficients, `coefficients(sh_degree)` RGB triples a splat, the
+    /// DC term (f_dc) first; splat i's are `sh[i * k..(i + 1) * k]`.
+    pub sh: Vec<Vec3>,
+}
+
+impl Gaussians {
+    /// How many splats.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.means.len()
+    }
+
+    /// Whether there are none.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.means.is_empty()
+    }
+
+    /// Coefficients a splat (per channel).
+    #[must_use]
+    pub fn coefficients(&self) -> usize {
+        sh::coefficients(self.sh_degree)
+    }
+
+    /// Splat `i`'s SH coefficients.
+    #[must_use]
+    pub fn sh_of(&self, i: usize) -> &[Vec3] {
+        let k = self.coefficients();
+        &self.sh[i * k..(i + 1) * k]
+    }
+
+    /// The splat scene of a PLY's vertex element.
+    ///
+    /// # Errors
+    /// [`SplatError::NotGaussians`] when the element lacks a required
+    /// property, [`SplatError::RestCount`] when its f_rest count makes no SH
+    /// degree, [`SplatError::List`] for a list property.
+    pub fn from_ply(data: &PlyData) -> Result<Gaussians, SplatError> {
+        let vertex = data.element("vertex").ok_or(SplatError::NotGaussians)?;
+        if !is_gaussians(&vertex.def) {
+            return Err(SplatError::NotGaussians);
+        }
+        let rest = rest_count(&vertex.def);
+        let sh_degree = degree_of_rest(rest).ok_or(SplatError::RestCount(rest))?;
+        let column = |name: &str| -> Result<Vec<f32>, SplatError> {
+            match vertex.property(name) {
+                Some(PropertyData::Scalar(c)) => Ok(c.to_f32_vec()),
+                Some(PropertyData::List(_)) => Err(SplatError::List(name.to_owned())),
+                None => Err(SplatError::NotGaussians),
+            }
+        };
+        let vec3 = |names: [&str; 3]| -> Result<Vec<Vec3>, SplatError> {
+            let [a, b, c] = [column(names[0])?, column(names[1])?, column(names[2])?];
+            Ok(a.iter()
+                .zip(&b)
+                .zip(&c)
+                .map(|((&x, &y), &z)| Vec3::new(x, y, z))
+                .collect())
+        };
+        let means = vec3(["x", "y", "z"])?;
+        let n = means.len();
+        let scales = vec3(["scale_0", "scale_1", "scale_2"])?
+            .into_iter()
+            .map(|s| Vec3::new(s.x.exp(), s.y.exp(), s.z.exp()))
+            .collect();
+        let opacities = column("opacity")?.into_iter().map(sigmoid).collect();
+        let [w, x, y, z] = [
+            column("rot_0")?,
+            column("rot_1")?,
+            column("rot_2")?,
+            column("rot_3")?,
+        ];
+        let rotations = (0..n).map(|i| unit_quat(w[i], x[i], y[i], z[i])).collect();
+        let k = sh::coefficients(sh_degree);
+        let mut sh = vec![Vec3::ZERO; n * k];
+        for (c, dc) in ["f_dc_0", "f_dc_1", "f_dc_2"].into_iter().enumerate() {
+            for (i, v) in column(dc)?.into_iter().enumerate() {
+                sh[i * k][c] = v;
+            }
+        }
+        // Channel-major: f_rest_{c (k - 1) + j} is channel c's coefficient j + 1.
+        for r in 0..rest {
+            let (c, j) = (r / (k - 1), r % (k - 1) + 1);
+            for (i, v) in column(&format!("f_rest_{r}"))?.into_iter().enumerate() {
+                sh[i * k + j][c] = v;
+            }
+        }
+        Ok(Gaussians {
+            means,
+            scales,
+            rotations,
+            opacities,
+            sh_degree,
+            sh,
+        })
+    }
+}
+
+/// The logistic function.
+#[must_use]
+pub fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// The unit quaternion of (w, x, y, z); the identity when it has no length
+/// (or is not finite).
+#[must_use]
+pub fn unit_quat(w: f32, x: f32, y: f32, z: f32) -> Quat {
+    let q = Quat::from_xyzw(x, y, z, w);
+    let len = q.length();
+    if len > 0.0 && len.is_finite() {
+        q / len
+    } else {
+        Quat::IDENTITY
+    }
+}
