@@ -216,14 +216,15 @@ for (const [mode, args] of Object.entries(modes)) {
   // The load ran in steps between frames, none of them long: the page
   // logs what each stage took when the load ends. (A step runs 40 ms and
   // then to the end of the pass under way; the longest passes, over the
-  // 871K mesh's vertices, take 50-70 ms here. The crease grouping, uncut,
-  // was one step of 420 ms.)
+  // 871K mesh's vertices, take 50-70 ms on a quiet machine here. The
+  // crease grouping, uncut, was one step of 420 ms of the normals' 793.
+  // A busy machine slows every step alike, so the bound is a share.)
   const steps = console_lines.filter((l) => l.startsWith("meshlight steps: "))
     .map((l) => JSON.parse(l.slice("meshlight steps: ".length)))
     .filter((s) => s.name === "torus871k.ply");
   const normals = steps.find((s) => s.stage === "computing normals") || { steps: 0 };
   const longest = Math.max(...steps.map((s) => s.longest_ms));
-  check(steps.length >= 3 && normals.steps >= 6 && longest <= 300,
+  check(steps.length >= 3 && normals.steps >= 6 && normals.longest_ms <= 0.4 * normals.total_ms,
         `${mode}: the load runs in short steps (longest ${longest} ms: ` +
         steps.map((s) => `${s.stage}: ${s.steps} steps, longest ${s.longest_ms} ms of ${s.total_ms}`).join("; ") + ")");
   await open("corpus/stanford/bun_zipper.ply");

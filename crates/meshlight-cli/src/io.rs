@@ -130,6 +130,39 @@ pub(crate) fn read_scene(path: Option<&Path>) -> anyhow::Result<meshlight_scene:
     }
 }
 
+/// A splat scene read from `path`, with its display name, when the file's
+/// header declares one (else `None`: the file is read as a mesh).
+pub(crate) fn load_gaussians(
+    path: &Path,
+    strict: bool,
+    timings: &mut Timings,
+) -> anyhow::Result<Option<(String, meshlight_splat::Gaussians)>> {
+    let input = open(path, timings)?;
+    let bytes: &[u8] = match &input.bytes {
+        InputBytes::File(f) => f,
+        InputBytes::Static(b) => b,
+    };
+    let opts = meshlight_ply::ReadOptions::new().with_strict(strict);
+    let Ok((header, _)) = meshlight_ply::read_header(bytes, &opts) else {
+        // The mesh reader says what is wrong with it.
+        return Ok(None);
+    };
+    if !meshlight_pipeline::splats::is_splat_scene(&header) {
+        return Ok(None);
+    }
+    let t = Instant::now();
+    let (g, warnings) =
+        meshlight_pipeline::splats::read_gaussians(bytes, &opts).map_err(|e| match e {
+            meshlight_pipeline::PipelineError::Ply(e) => {
+                anyhow::Error::new(e.with_path(&input.name))
+            }
+            e => anyhow::Error::new(e).context(input.name.clone()),
+        })?;
+    timings.add("load_ms", t);
+    print_warnings(&input.name, &warnings);
+    Ok(Some((input.name.clone(), g)))
+}
+
 /// Reads the mesh (a file or a built-in example) and prepares it for the
 /// scene: normals, flat data, tessellation. Returns its display name too.
 pub(crate) fn load_prepared(

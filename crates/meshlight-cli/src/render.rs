@@ -210,6 +210,29 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         }
         check_output(out, &inputs)?;
     }
+    if let Some(path) = &mesh
+        && let Some((name, g)) = crate::io::load_gaussians(path, shared.strict, timings)?
+    {
+        // Captures come in COLMAP's camera frame, y down.
+        let scene_sets_up = scene
+            .as_deref()
+            .and_then(|p| std::fs::read_to_string(p).ok())
+            .is_some_and(|t| meshlight_scene::Scene::text_sets(&t, "camera", "up"));
+        if flags.up.is_none() && !scene_sets_up {
+            sc.camera.up = [0.0, -1.0, 0.0];
+        }
+        return render_splats(
+            &name,
+            &g,
+            &sc,
+            output,
+            print_scene,
+            turntable,
+            gpu,
+            image_format,
+            timings,
+        );
+    }
     let (name, prepared) = load_prepared(mesh, example, shared.strict, &sc, timings)?;
     if print_scene {
         print!(
@@ -287,20 +310,82 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
                 image
             }
         };
-        let path = if turntable.is_some() {
-            meshlight_pipeline::frame_path(&out, k, frames)
-        } else {
-            out.clone()
-        };
-        let t = Instant::now();
-        if is_stdout(&path) {
-            let bytes = meshlight_pipeline::encode_image(&image, image_format)
-                .context("encoding the image")?;
-            write_stdout(|w| w.write_all(&bytes).context("writing to stdout"))?;
-        } else {
-            meshlight_pipeline::write_image(&image, &path, image_format)?;
-        }
-        timings.add("encode_ms", t);
+        let frame = turntable.map(|_| (k, frames));
+        write_frame(&image, &out, frame, image_format, timings)?;
     }
+    Ok(())
+}
+
+/// `render` of a splat scene: on the CPU, frame after frame, with the
+/// renderer's stages in the timings.
+#[allow(clippy::too_many_arguments)]
+fn render_splats(
+    name: &str,
+    g: &meshlight_splat::Gaussians,
+    sc: &meshlight_scene::Scene,
+    output: Option<PathBuf>,
+    print_scene: bool,
+    turntable: Option<u32>,
+    gpu: bool,
+    image_format: meshlight_pipeline::ImageFormat,
+    timings: &mut Timings,
+) -> anyhow::Result<()> {
+    eprintln!(
+        "note: {name}: a 3D Gaussian Splatting scene ({} splats, SH degree {}): drawn as radiance, so the scene's lights, shadows and ground do not apply",
+        g.len(),
+        g.sh_degree
+    );
+    if gpu {
+        eprintln!(
+            "note: {name}: splat scenes are drawn on the CPU for now (--gpu does not draw them yet)"
+        );
+    }
+    if print_scene {
+        let r = meshlight_pipeline::splats::splat_sphere(g).radius;
+        print!(
+            "{}",
+            meshlight_pipeline::effective(sc, Some(r)).to_toml_every_key()
+        );
+    }
+    let Some(out) = output else {
+        return Ok(());
+    };
+    let frames = turntable.unwrap_or(1);
+    for k in 0..frames {
+        let az = sc.camera.azimuth + 360.0 * k as f32 / frames as f32;
+        let t = Instant::now();
+        let (image, st) = meshlight_pipeline::splats::render_gaussians(g, sc, az);
+        timings.add("render_ms", t);
+        timings.add_ms("splat_preprocess_ms", st.preprocess_ms);
+        timings.add_ms("splat_sort_ms", st.sort_ms);
+        timings.add_ms("splat_blend_ms", st.blend_ms);
+        let frame = turntable.map(|_| (k, frames));
+        write_frame(&image, &out, frame, image_format, timings)?;
+    }
+    Ok(())
+}
+
+/// Writes one rendered frame: to `out`, or with `frame` (k of n) to the
+/// turntable's numbered file beside it; `-` is stdout.
+fn write_frame(
+    image: &meshlight_raster::Image,
+    out: &Path,
+    frame: Option<(u32, u32)>,
+    image_format: meshlight_pipeline::ImageFormat,
+    timings: &mut Timings,
+) -> anyhow::Result<()> {
+    let path = match frame {
+        Some((k, n)) => meshlight_pipeline::frame_path(out, k, n),
+        None => out.to_path_buf(),
+    };
+    let t = Instant::now();
+    if is_stdout(&path) {
+        let bytes =
+            meshlight_pipeline::encode_image(image, image_format).context("encoding the image")?;
+        write_stdout(|w| w.write_all(&bytes).context("writing to stdout"))?;
+    } else {
+        meshlight_pipeline::write_image(image, &path, image_format)?;
+    }
+    timings.add("encode_ms", t);
     Ok(())
 }

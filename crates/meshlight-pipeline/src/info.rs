@@ -79,6 +79,35 @@ impl Summary {
     }
 }
 
+/// A splat scene's summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SplatSummary {
+    /// How many splats.
+    pub count: usize,
+    /// The SH degree, 0 to 3.
+    pub sh_degree: u32,
+    /// The opacities' range after the sigmoid.
+    pub opacity: (f32, f32),
+    /// The scales' range after exp (every axis).
+    pub scale: (f32, f32),
+}
+
+impl SplatSummary {
+    fn of(g: &meshlight_splat::Gaussians) -> SplatSummary {
+        let range = |it: &mut dyn Iterator<Item = f32>| {
+            it.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+        };
+        SplatSummary {
+            count: g.len(),
+            sh_degree: g.sh_degree,
+            opacity: range(&mut g.opacities.iter().copied()),
+            scale: range(&mut g.scales.iter().flat_map(|s| s.to_array())),
+        }
+    }
+}
+
 /// Everything `info` reports about one file.
 pub struct Report {
     /// The file's display name.
@@ -91,6 +120,9 @@ pub struct Report {
     pub warnings: Vec<Warning>,
     /// Degenerate faces and normals agreement, or why the mesh could not be built.
     pub analysis: Result<Analysis, String>,
+    /// For a splat scene (the header's vertex element has f_dc, opacity,
+    /// scale and rot): its summary, or why it cannot be drawn.
+    pub gaussians: Option<Result<SplatSummary, String>>,
 }
 
 impl Report {
@@ -106,12 +138,20 @@ impl Report {
         let (header, mesh, warnings) = read_mesh(bytes, opts).map_err(|e| e.with_path(name))?;
         let summary = Summary::of(&mesh);
         let analysis = analyse(mesh);
+        // A splat scene is read again whole, for the properties the mesh
+        // view leaves out.
+        let gaussians = crate::splats::is_splat_scene(&header).then(|| {
+            crate::splats::read_gaussians(bytes, opts)
+                .map(|(g, _)| SplatSummary::of(&g))
+                .map_err(|e| e.to_string())
+        });
         Ok(Report {
             name: name.to_owned(),
             header,
             mesh: summary,
             warnings,
             analysis,
+            gaussians,
         })
     }
 
@@ -175,6 +215,21 @@ impl Report {
         }
     }
 
+    /// `mesh.gaussians` of the JSON: the splat summary, `{"error": ...}`,
+    /// or null for a file that is no splat scene.
+    fn gaussians_json(&self) -> Value {
+        match &self.gaussians {
+            None => Value::Null,
+            Some(Err(e)) => json!({ "error": e }),
+            Some(Ok(g)) => json!({
+                "count": g.count,
+                "sh_degree": g.sh_degree,
+                "opacity": { "min": g.opacity.0, "max": g.opacity.1 },
+                "scale": { "min": g.scale.0, "max": g.scale.1 },
+            }),
+        }
+    }
+
     /// The stable JSON interface (documented in the README).
     pub fn to_json(&self) -> Value {
         let elements: Vec<Value> = self
@@ -231,7 +286,15 @@ impl Report {
             "obj_info": self.header.obj_info,
             "warnings": warnings,
             "mesh": {
-                "kind": if self.mesh.is_points() { "points" } else { "mesh" },
+                "kind": if self.gaussians.is_some() {
+                    "gaussians"
+                } else if self.mesh.is_points() {
+                    "points"
+                } else {
+                    "mesh"
+                },
+                "sh_degree": self.gaussians.as_ref().and_then(|g| g.as_ref().ok()).map(|g| g.sh_degree),
+                "gaussians": self.gaussians_json(),
                 "points": self.mesh.points(),
                 "non_finite_vertices": self.mesh.non_finite,
                 "origin_points": self.mesh.origin_points,
@@ -281,8 +344,30 @@ impl Report {
         let _ = writeln!(s, "warnings: {}", self.warnings.len());
         let m = &self.mesh;
         let _ = writeln!(s, "mesh:");
+        match &self.gaussians {
+            Some(Ok(g)) => {
+                let _ = writeln!(s, "  kind:       gaussians (a 3D Gaussian Splatting scene)");
+                let _ = writeln!(s, "  splats:     {}, SH degree {}", g.count, g.sh_degree);
+                let _ = writeln!(
+                    s,
+                    "  opacity:    {:.4} to {:.4} (after the sigmoid)",
+                    g.opacity.0, g.opacity.1
+                );
+                let _ = writeln!(
+                    s,
+                    "  scale:      {:.6} to {:.6} (after exp)",
+                    g.scale.0, g.scale.1
+                );
+            }
+            Some(Err(e)) => {
+                let _ = writeln!(s, "  kind:       gaussians, which cannot be drawn: {e}");
+            }
+            None => {}
+        }
         if m.is_points() {
-            let _ = writeln!(s, "  kind:       point cloud (no faces)");
+            if self.gaussians.is_none() {
+                let _ = writeln!(s, "  kind:       point cloud (no faces)");
+            }
             let _ = writeln!(
                 s,
                 "  points:     {} ({} non-finite, skipped)",

@@ -41,6 +41,7 @@ pub mod info;
 mod memory;
 mod output;
 mod prepare;
+pub mod splats;
 mod timings;
 
 pub use convert::{

@@ -727,6 +727,22 @@ impl Scene {
     /// A [`SceneError`] naming the line and key of a syntax error, an unknown
     /// key, a wrong type or a value out of range.
     pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
+        Scene::from_toml_impl(text)
+    }
+
+    /// Whether a scene file's text sets `[section] key` itself (rather than
+    /// leaving it to its default): a splat scene's up axis defaults to -y
+    /// unless the scene says otherwise.
+    #[must_use]
+    pub fn text_sets(text: &str, section: &str, key: &str) -> bool {
+        toml::from_str::<toml::Table>(text).is_ok_and(|t| {
+            t.get(section)
+                .and_then(toml::Value::as_table)
+                .is_some_and(|s| s.contains_key(key))
+        })
+    }
+
+    fn from_toml_impl(text: &str) -> Result<Scene, SceneError> {
         let de = toml::Deserializer::parse(text).map_err(|e| SceneError {
             line: e.span().map(|s| line_of(text, s.start)),
             key: None,

@@ -4,30 +4,10 @@ use meshlight_ply::{ReadOptions, read};
 use meshlight_splat::{Gaussians, SplatError, degree_of_rest, is_gaussians, rest_count};
 
 /// A one-splat ascii file with `rest` f_rest properties (and optionally
-/// without `opacity`).
+/// without `opacity`), every value 0.5.
 fn file(rest: usize, opacity: bool) -> Vec<u8> {
-    let mut names = vec!["x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2"]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>();
-    names.extend((0..rest).map(|k| format!("f_rest_{k}")));
-    if opacity {
-        names.push("opacity".into());
-    }
-    names.extend(
-        [
-            "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3",
-        ]
-        .map(String::from),
-    );
-    let mut s = String::from("ply\nformat ascii 1.0\nelement vertex 1\n");
-    for n in &names {
-        s.push_str(&format!("property float {n}\n"));
-    }
-    s.push_str("end_header\n");
-    s.push_str(&vec!["0.5"; names.len()].join(" "));
-    s.push('\n');
-    s.into_bytes()
+    let n = 9 + rest + usize::from(opacity) + 7;
+    meshlight_testkit::gaussian_ply(rest, opacity, &[vec![0.5; n]])
 }
 
 #[test]

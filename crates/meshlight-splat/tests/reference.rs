@@ -25,37 +25,20 @@ struct Raw {
 
 /// A PLY (ascii) of the splats, with `nx ny nz` as zeros as 3DGS writes them.
 fn ply(splats: &[Raw]) -> Vec<u8> {
-    let rest = splats[0].rest.len();
-    let mut s = format!("ply\nformat ascii 1.0\nelement vertex {}\n", splats.len());
-    let mut names: Vec<String> = [
-        "x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2",
-    ]
-    .map(String::from)
-    .to_vec();
-    names.extend((0..rest).map(|k| format!("f_rest_{k}")));
-    names.extend(
-        [
-            "opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3",
-        ]
-        .map(String::from),
-    );
-    for n in &names {
-        s.push_str(&format!("property float {n}\n"));
-    }
-    s.push_str("end_header\n");
-    for g in splats {
-        let mut v: Vec<f64> = g.pos.to_vec();
-        v.extend([0.0; 3]);
-        v.extend(g.dc);
-        v.extend(&g.rest);
-        v.push(g.logit);
-        v.extend(g.log_scale);
-        v.extend(g.rot);
-        let line: Vec<String> = v.iter().map(|x| format!("{}", *x as f32)).collect();
-        s.push_str(&line.join(" "));
-        s.push('\n');
-    }
-    s.into_bytes()
+    let rows: Vec<Vec<f64>> = splats
+        .iter()
+        .map(|g| {
+            let mut v: Vec<f64> = g.pos.to_vec();
+            v.extend([0.0; 3]);
+            v.extend(g.dc);
+            v.extend(&g.rest);
+            v.push(g.logit);
+            v.extend(g.log_scale);
+            v.extend(g.rot);
+            v
+        })
+        .collect();
+    meshlight_testkit::gaussian_ply(splats[0].rest.len(), true, &rows)
 }
 
 fn gaussians(splats: &[Raw]) -> Gaussians {

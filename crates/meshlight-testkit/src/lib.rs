@@ -230,6 +230,41 @@ pub fn uniform(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// An ascii PLY of a 3D Gaussian Splatting scene in the 3DGS layout: `x y
+/// z nx ny nz f_dc_0..2 f_rest_0..(rest-1) opacity scale_0..2 rot_0..3`
+/// (without `opacity` when `opacity` is false), a row of values a splat
+/// (as many as the properties).
+#[must_use]
+pub fn gaussian_ply(rest: usize, opacity: bool, rows: &[Vec<f64>]) -> Vec<u8> {
+    use std::fmt::Write as _;
+    let mut names: Vec<String> = [
+        "x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2",
+    ]
+    .map(String::from)
+    .to_vec();
+    names.extend((0..rest).map(|k| format!("f_rest_{k}")));
+    if opacity {
+        names.push("opacity".into());
+    }
+    names.extend(
+        [
+            "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3",
+        ]
+        .map(String::from),
+    );
+    let mut s = format!("ply\nformat ascii 1.0\nelement vertex {}\n", rows.len());
+    for n in &names {
+        let _ = writeln!(s, "property float {n}");
+    }
+    s.push_str("end_header\n");
+    for row in rows {
+        assert_eq!(row.len(), names.len(), "a value a property");
+        let line: Vec<String> = row.iter().map(|v| format!("{}", *v as f32)).collect();
+        let _ = writeln!(s, "{}", line.join(" "));
+    }
+    s.into_bytes()
+}
+
 /// Compares two 8-bit RGB images of the same scene drawn by two renderers
 /// (the window or the GPU against the CPU rasterizer), as the GPU crate's
 /// `cpu_vs_gpu` does: (mean absolute difference over the pixels that either

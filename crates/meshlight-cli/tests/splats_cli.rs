@@ -1,0 +1,140 @@
+//! Issue 38 from the command line: a 3D Gaussian Splatting capture is a
+//! splat scene for `info` and is drawn as one by `render`.
+
+mod common;
+
+use common::{corpus, meshlight, read_png};
+
+const TRAIN: &str = "loaders_gl/gaussian_train-1000.ply";
+
+#[test]
+fn info_says_gaussians_with_the_degree_and_ranges() {
+    let file = corpus(TRAIN);
+    let r = meshlight(&["info", "--json", file.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let m = &v["mesh"];
+    assert_eq!(m["kind"], "gaussians");
+    assert_eq!(m["sh_degree"], 3);
+    assert_eq!(m["gaussians"]["count"], 1000);
+    let (lo, hi) = (
+        m["gaussians"]["opacity"]["min"].as_f64().unwrap(),
+        m["gaussians"]["opacity"]["max"].as_f64().unwrap(),
+    );
+    assert!(0.0 <= lo && lo <= hi && hi <= 1.0, "{lo} {hi}");
+    assert!(m["gaussians"]["scale"]["min"].as_f64().unwrap() > 0.0);
+    let text = meshlight(&["info", file.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(text.contains("kind:       gaussians"), "{text}");
+    assert!(text.contains("splats:     1000, SH degree 3"), "{text}");
+    // The bunny is no splat scene.
+    let bunny = corpus("stanford/bun_zipper.ply");
+    let r = meshlight(&["info", "--json", bunny.to_str().unwrap()]);
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(v["mesh"]["kind"], "mesh");
+    assert!(v["mesh"]["gaussians"].is_null());
+}
+
+/// `render` draws the capture as the library's splat renderer does (the
+/// same bytes), in its colours rather than as grey discs, y down by
+/// default; `--up +y` turns it over.
+#[test]
+fn render_draws_a_capture_as_splats() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = corpus(TRAIN);
+    let out = dir.path().join("train.png");
+    let r = meshlight(&[
+        "render",
+        file.to_str().unwrap(),
+        "--size",
+        "160x120",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("3D Gaussian Splatting scene (1000 splats, SH degree 3)"),
+        "{stderr}"
+    );
+    let (w, h, png) = read_png(&out);
+    assert_eq!((w, h), (160, 120));
+    // The library's own image of the same scene.
+    let bytes = std::fs::read(&file).unwrap();
+    let (g, _) =
+        meshlight_pipeline::splats::read_gaussians(&bytes, &meshlight_ply::ReadOptions::new())
+            .unwrap();
+    let mut sc = meshlight_scene::Scene::default();
+    sc.render.width = 160;
+    sc.render.height = 120;
+    sc.camera.up = [0.0, -1.0, 0.0];
+    let (want, _) = meshlight_pipeline::splats::render_gaussians(&g, &sc, sc.camera.azimuth);
+    let want: Vec<u8> = want
+        .rgba
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    assert!(png == want, "not the same bytes as the library's render");
+    // Colours, not grey: channels differ across the covered pixels.
+    let bg = [26u8, 26, 31];
+    let px: Vec<&[u8]> = png.chunks_exact(3).filter(|p| p[..3] != bg).collect();
+    // (A sparse subsample of a capture: 1,000 splats.)
+    assert!(px.len() > 500, "{} pixels covered", px.len());
+    let tinted = px
+        .iter()
+        .filter(|p| p[0].abs_diff(p[1]) > 12 || p[1].abs_diff(p[2]) > 12)
+        .count();
+    assert!(
+        tinted * 10 > px.len(),
+        "{tinted} of {} pixels tinted",
+        px.len()
+    );
+    // Turned over with +y up.
+    let up = dir.path().join("up.png");
+    let r = meshlight(&[
+        "render",
+        file.to_str().unwrap(),
+        "--size",
+        "160x120",
+        "--up",
+        "+y",
+        "-o",
+        up.to_str().unwrap(),
+    ]);
+    assert!(r.status.success());
+    let (_, _, turned) = read_png(&up);
+    let moved = turned
+        .chunks_exact(3)
+        .zip(png.chunks_exact(3))
+        .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 16))
+        .count();
+    assert!(
+        moved * 4 > px.len(),
+        "{moved} of {} pixels changed",
+        px.len()
+    );
+}
+
+/// A splat scene whose f_rest count makes no SH degree is refused, with
+/// the count and the file named.
+#[test]
+fn a_bad_f_rest_count_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = meshlight_testkit::gaussian_ply(10, true, &[vec![0.5; 9 + 10 + 1 + 7]]);
+    let file = dir.path().join("bad.ply");
+    std::fs::write(&file, s).unwrap();
+    let out = dir.path().join("bad.png");
+    let r = meshlight(&[
+        "render",
+        file.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("bad.ply") && stderr.contains("10 f_rest"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}

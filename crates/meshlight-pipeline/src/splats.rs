@@ -1,0 +1,116 @@
+//! 3D Gaussian Splatting scenes from a file to an image: recognised from
+//! the header, read whole, framed by a robust sphere of their centres, and
+//! drawn by `meshlight_splat`'s CPU renderer. Splats carry their own
+//! radiance: the scene's lights, shadows and ground do not apply.
+
+use glam::Vec3;
+use meshlight_mesh::Sphere;
+use meshlight_ply::{Header, ReadOptions, Warning};
+use meshlight_raster::Image;
+use meshlight_scene::Scene;
+use meshlight_splat::{Gaussians, SplatTimings};
+use rayon::prelude::*;
+
+use crate::PipelineError;
+
+/// Whether a file's header declares a splat scene.
+#[must_use]
+pub fn is_splat_scene(header: &Header) -> bool {
+    header.elements.iter().any(meshlight_splat::is_gaussians)
+}
+
+/// Reads a splat scene (the header said it is one).
+///
+/// # Errors
+/// [`PipelineError::Ply`] for what the reader refuses,
+/// [`PipelineError::NothingToDraw`] naming what makes it no splat scene
+/// (an f_rest count of no SH degree, say).
+pub fn read_gaussians(
+    bytes: &[u8],
+    opts: &ReadOptions<'_>,
+) -> Result<(Gaussians, Vec<Warning>), PipelineError> {
+    let mut data = meshlight_ply::read(bytes, opts)?;
+    let warnings = std::mem::take(&mut data.warnings);
+    let g = Gaussians::from_ply(&data).map_err(|e| PipelineError::NothingToDraw(e.to_string()))?;
+    Ok((g, warnings))
+}
+
+/// The sphere a splat scene is framed by: the smallest around the centres'
+/// median that holds 99.5% of them (stray splats far out do not shrink the
+/// scene), or the unit sphere when there are none.
+#[must_use]
+pub fn splat_sphere(g: &Gaussians) -> Sphere {
+    let finite: Vec<Vec3> = g
+        .means
+        .par_iter()
+        .copied()
+        .filter(|p| p.is_finite())
+        .collect();
+    Sphere::robust(&finite, 0.995)
+        .filter(|s| s.radius > 0.0)
+        .or_else(|| Sphere::around(&finite))
+        .unwrap_or(Sphere {
+            center: Vec3::ZERO,
+            radius: 1.0,
+        })
+}
+
+/// The camera of a scene's frame around `sphere` at `azimuth`, for an
+/// image of the scene's size. With `camera.fit` (the default) the scene's
+/// camera is in the unit sphere's frame, as for a mesh.
+#[must_use]
+pub fn splat_camera(scene: &Scene, sphere: Sphere, azimuth: f32) -> meshlight_shading::Camera {
+    let aspect = scene.render.width as f32 / scene.render.height.max(1) as f32;
+    if !scene.camera.fit {
+        return crate::camera(scene, sphere.center, sphere.radius, aspect, azimuth);
+    }
+    let mut cam = crate::camera(scene, Vec3::ZERO, 1.0, aspect, azimuth);
+    let r = sphere.radius;
+    cam.eye = sphere.center + cam.eye * r;
+    cam.target = sphere.center + cam.target * r;
+    cam.near *= r;
+    cam.far *= r;
+    if let meshlight_shading::Projection::Orthographic { height } = &mut cam.projection {
+        *height *= r;
+    }
+    cam
+}
+
+/// One frame of a splat scene: the scene's size and supersampling, its
+/// background behind the splats.
+#[must_use]
+pub fn render_gaussians(g: &Gaussians, scene: &Scene, azimuth: f32) -> (Image, SplatTimings) {
+    let cam = splat_camera(scene, splat_sphere(g), azimuth);
+    let r = &scene.render;
+    let s = r.samples.max(1);
+    let bg = Vec3::from_array(r.background.0);
+    let (img, timings) = meshlight_splat::render(g, &cam, r.width * s, r.height * s, bg);
+    (resolve(&img, s), timings)
+}
+
+/// The supersampled image averaged `s` x `s`, clamped and rounded to 8 bits.
+fn resolve(img: &meshlight_splat::SplatImage, s: u32) -> Image {
+    let (w, h) = (img.width / s, img.height / s);
+    let s = s as usize;
+    let wide = img.width as usize;
+    let mut rgba = vec![0u8; (w * h * 4) as usize];
+    rgba.par_chunks_exact_mut(4 * w as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, px) in row.chunks_exact_mut(4).enumerate() {
+                let mut sum = Vec3::ZERO;
+                for dy in 0..s {
+                    let start = (y * s + dy) * wide + x * s;
+                    sum += img.rgb[start..start + s].iter().copied().sum::<Vec3>();
+                }
+                let c = sum / (s * s) as f32;
+                let byte = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                px.copy_from_slice(&[byte(c.x), byte(c.y), byte(c.z), 255]);
+            }
+        });
+    Image {
+        width: w,
+        height: h,
+        rgba,
+    }
+}
