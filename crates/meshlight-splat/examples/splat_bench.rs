@@ -48,10 +48,18 @@ fn main() {
     println!("| activate | {activate_ms:.0} |");
     for run in 0..runs {
         let t = std::time::Instant::now();
-        let (_, st) = meshlight_splat::render(&g, &cam, w, h, Vec3::ZERO);
+        let (img, st) = meshlight_splat::render(&g, &cam, w, h, Vec3::ZERO);
         let all = t.elapsed().as_secs_f64() * 1000.0;
+        // The image's bits, folded (FNV-1a), to compare builds.
+        let sum = img
+            .rgb
+            .iter()
+            .flat_map(|c| c.to_array())
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+                (h ^ u64::from(v.to_bits())).wrapping_mul(0x100_0000_01b3)
+            });
         println!(
-            "| run {run}: preprocess {:.0}, sort and lists {:.0}, blend {:.0} | {all:.0} |",
+            "| run {run}: preprocess {:.0}, sort and lists {:.0}, blend {:.0} (image {sum:016x}) | {all:.0} |",
             st.preprocess_ms, st.sort_ms, st.blend_ms
         );
     }
