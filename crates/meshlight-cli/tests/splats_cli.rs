@@ -138,3 +138,39 @@ fn a_bad_f_rest_count_is_an_error() {
     );
     assert!(!out.exists());
 }
+
+/// `convert` keeps every property of a splat scene, as of any PLY: to
+/// big-endian and back, the scene reads the same, splat for splat.
+#[test]
+fn convert_keeps_a_splat_scene_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = corpus(TRAIN);
+    let (be, back) = (dir.path().join("be.ply"), dir.path().join("back.ply"));
+    for (from, to, format) in [
+        (&file, &be, "binary_big_endian"),
+        (&be, &back, "binary_little_endian"),
+    ] {
+        let r = meshlight(&[
+            "convert",
+            from.to_str().unwrap(),
+            to.to_str().unwrap(),
+            "--format",
+            format,
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let read = |p: &std::path::Path| {
+        let bytes = std::fs::read(p).unwrap();
+        meshlight_pipeline::splats::read_gaussians(&bytes, &meshlight_ply::ReadOptions::new())
+            .unwrap()
+            .0
+    };
+    let (a, b) = (read(&file), read(&back));
+    assert_eq!(a, b);
+    assert_eq!(read(&be), a);
+    // Every byte of the body comes back.
+    assert_eq!(
+        std::fs::read(&file).unwrap().len(),
+        std::fs::read(&back).unwrap().len()
+    );
+}

@@ -31,7 +31,7 @@ pub fn read_gaussians(
 ) -> Result<(Gaussians, Vec<Warning>), PipelineError> {
     let mut data = meshlight_ply::read(bytes, opts)?;
     let warnings = std::mem::take(&mut data.warnings);
-    let g = Gaussians::from_ply(&data).map_err(|e| PipelineError::NothingToDraw(e.to_string()))?;
+    let g = Gaussians::from_ply(data).map_err(|e| PipelineError::NothingToDraw(e.to_string()))?;
     Ok((g, warnings))
 }
 

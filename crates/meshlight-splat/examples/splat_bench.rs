@@ -14,13 +14,13 @@ fn main() {
     let (w, h) = size.split_once('x').expect("WIDTHxHEIGHT");
     let (w, h): (u32, u32) = (w.parse().expect("a width"), h.parse().expect("a height"));
     let t = std::time::Instant::now();
-    let bytes = std::fs::read(&path).expect("the file");
+    // Mapped, as the command line reads it.
+    let bytes = meshlight_ply::FileBytes::open(std::path::Path::new(&path)).expect("the file");
     let data = meshlight_ply::read(&bytes, &meshlight_ply::ReadOptions::new()).expect("a PLY");
     let read_ms = t.elapsed().as_secs_f64() * 1000.0;
     let t = std::time::Instant::now();
-    let g = Gaussians::from_ply(&data).expect("a splat scene");
+    let g = Gaussians::from_ply(data).expect("a splat scene");
     let activate_ms = t.elapsed().as_secs_f64() * 1000.0;
-    drop(data);
     // The centres' box, seen from its front at a distance that holds it.
     let (lo, hi) = g.means.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),

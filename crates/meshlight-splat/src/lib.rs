@@ -27,7 +27,7 @@ mod render;
 pub mod sh;
 
 use glam::{Quat, Vec3};
-use meshlight_ply::{ElementDef, PlyData, PropertyData};
+use meshlight_ply::{Column, ElementDef, PlyData, PropertyData};
 
 pub use project::{Projected, Projection2, project};
 pub use render::{SplatImage, SplatTimings, TILE, render};
@@ -91,9 +91,11 @@ pub struct Gaussians {
     pub opacities: Vec<f32>,
     /// The SH degree, 0 to 3.
     pub sh_degree: u32,
-    /// SH coefficients, `coefficients(sh_degree)` RGB triples a splat, the
-    /// DC term (f_dc) first; splat i's are `sh[i * k..(i + 1) * k]`.
-    pub sh: Vec<Vec3>,
+    /// SH coefficients as the file's columns, one value a splat:
+    /// `sh[c * k + j]` is channel c's coefficient j (j = 0 is f_dc_c, j > 0
+    /// is f_rest_{c (k - 1) + j - 1}), `k = coefficients(sh_degree)`. The
+    /// file's float columns are moved here, not copied.
+    pub sh: Vec<Vec<f32>>,
 }
 
 impl Gaussians {
@@ -115,67 +117,78 @@ impl Gaussians {
         sh::coefficients(self.sh_degree)
     }
 
-    /// Splat `i`'s SH coefficients.
+    /// Splat `i`'s SH coefficients, RGB triples, the DC term first (the
+    /// first `coefficients()` of the array).
     #[must_use]
-    pub fn sh_of(&self, i: usize) -> &[Vec3] {
+    pub fn sh_of(&self, i: usize) -> [Vec3; 16] {
         let k = self.coefficients();
-        &self.sh[i * k..(i + 1) * k]
+        let mut out = [Vec3::ZERO; 16];
+        for (j, o) in out.iter_mut().enumerate().take(k) {
+            *o = Vec3::new(self.sh[j][i], self.sh[k + j][i], self.sh[2 * k + j][i]);
+        }
+        out
     }
 
-    /// The splat scene of a PLY's vertex element.
+    /// The splat scene of a PLY's vertex element, its columns moved in
+    /// (each is let go of once read, so the scene never holds the file
+    /// twice).
     ///
     /// # Errors
     /// [`SplatError::NotGaussians`] when the element lacks a required
     /// property, [`SplatError::RestCount`] when its f_rest count makes no SH
     /// degree, [`SplatError::List`] for a list property.
-    pub fn from_ply(data: &PlyData) -> Result<Gaussians, SplatError> {
-        let vertex = data.element("vertex").ok_or(SplatError::NotGaussians)?;
+    pub fn from_ply(mut data: PlyData) -> Result<Gaussians, SplatError> {
+        let at = data
+            .elements
+            .iter()
+            .position(|e| e.def.name == "vertex")
+            .ok_or(SplatError::NotGaussians)?;
+        let vertex = data.elements.swap_remove(at);
+        drop(data);
         if !is_gaussians(&vertex.def) {
             return Err(SplatError::NotGaussians);
         }
         let rest = rest_count(&vertex.def);
         let sh_degree = degree_of_rest(rest).ok_or(SplatError::RestCount(rest))?;
-        let column = |name: &str| -> Result<Vec<f32>, SplatError> {
-            match vertex.property(name) {
+        let def = vertex.def;
+        let mut columns: Vec<Option<PropertyData>> =
+            vertex.properties.into_iter().map(Some).collect();
+        let mut take = |name: &str| -> Result<Vec<f32>, SplatError> {
+            let i = def.property_index(name).ok_or(SplatError::NotGaussians)?;
+            match columns[i].take() {
+                Some(PropertyData::Scalar(Column::F32(v))) => Ok(v),
                 Some(PropertyData::Scalar(c)) => Ok(c.to_f32_vec()),
                 Some(PropertyData::List(_)) => Err(SplatError::List(name.to_owned())),
                 None => Err(SplatError::NotGaussians),
             }
         };
-        let vec3 = |names: [&str; 3]| -> Result<Vec<Vec3>, SplatError> {
-            let [a, b, c] = [column(names[0])?, column(names[1])?, column(names[2])?];
+        let mut vec3 = |names: [&str; 3], f: fn(f32) -> f32| -> Result<Vec<Vec3>, SplatError> {
+            let [a, b, c] = [take(names[0])?, take(names[1])?, take(names[2])?];
             Ok(a.iter()
                 .zip(&b)
                 .zip(&c)
-                .map(|((&x, &y), &z)| Vec3::new(x, y, z))
+                .map(|((&x, &y), &z)| Vec3::new(f(x), f(y), f(z)))
                 .collect())
         };
-        let means = vec3(["x", "y", "z"])?;
+        let means = vec3(["x", "y", "z"], |v| v)?;
+        let scales = vec3(["scale_0", "scale_1", "scale_2"], f32::exp)?;
         let n = means.len();
-        let scales = vec3(["scale_0", "scale_1", "scale_2"])?
-            .into_iter()
-            .map(|s| Vec3::new(s.x.exp(), s.y.exp(), s.z.exp()))
-            .collect();
-        let opacities = column("opacity")?.into_iter().map(sigmoid).collect();
+        let opacities = take("opacity")?.into_iter().map(sigmoid).collect();
         let [w, x, y, z] = [
-            column("rot_0")?,
-            column("rot_1")?,
-            column("rot_2")?,
-            column("rot_3")?,
+            take("rot_0")?,
+            take("rot_1")?,
+            take("rot_2")?,
+            take("rot_3")?,
         ];
         let rotations = (0..n).map(|i| unit_quat(w[i], x[i], y[i], z[i])).collect();
+        drop((w, x, y, z));
         let k = sh::coefficients(sh_degree);
-        let mut sh = vec![Vec3::ZERO; n * k];
-        for (c, dc) in ["f_dc_0", "f_dc_1", "f_dc_2"].into_iter().enumerate() {
-            for (i, v) in column(dc)?.into_iter().enumerate() {
-                sh[i * k][c] = v;
-            }
-        }
-        // Channel-major: f_rest_{c (k - 1) + j} is channel c's coefficient j + 1.
-        for r in 0..rest {
-            let (c, j) = (r / (k - 1), r % (k - 1) + 1);
-            for (i, v) in column(&format!("f_rest_{r}"))?.into_iter().enumerate() {
-                sh[i * k + j][c] = v;
+        let mut sh = Vec::with_capacity(3 * k);
+        for c in 0..3 {
+            sh.push(take(&format!("f_dc_{c}"))?);
+            // Channel-major: channel c's coefficient j is f_rest_{c (k - 1) + j - 1}.
+            for j in 1..k {
+                sh.push(take(&format!("f_rest_{}", c * (k - 1) + j - 1))?);
             }
         }
         Ok(Gaussians {

@@ -140,6 +140,6 @@ fn project_one(g: &Gaussians, proj: &Projection2, i: usize) -> Projected {
         radius: if radius.is_finite() { radius as u32 } else { 0 },
         depth: t.z,
         opacity: g.opacities[i],
-        color: crate::sh::color(g.sh_of(i), g.sh_degree, dir),
+        color: crate::sh::color(&g.sh_of(i), g.sh_degree, dir),
     }
 }

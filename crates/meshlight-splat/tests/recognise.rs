@@ -18,10 +18,10 @@ fn the_f_rest_count_gives_the_degree_and_any_other_is_named() {
     );
     for (rest, degree) in [(0, 0), (9, 1), (24, 2), (45, 3)] {
         let data = read(&file(rest, true), &ReadOptions::new()).unwrap();
-        let g = Gaussians::from_ply(&data).unwrap();
+        let g = Gaussians::from_ply(data).unwrap();
         assert_eq!(
             (g.len(), g.sh_degree, g.sh.len()),
-            (1, degree, (degree as usize + 1).pow(2))
+            (1, degree, 3 * (degree as usize + 1).pow(2))
         );
         // exp, sigmoid, and a quaternion (0.5, 0.5, 0.5, 0.5) that is unit already.
         assert!((g.scales[0].x - 0.5f32.exp()).abs() < 1e-6);
@@ -29,14 +29,14 @@ fn the_f_rest_count_gives_the_degree_and_any_other_is_named() {
         assert!((g.rotations[0].length() - 1.0).abs() < 1e-6);
     }
     let data = read(&file(10, true), &ReadOptions::new()).unwrap();
-    let e = Gaussians::from_ply(&data).unwrap_err();
+    let e = Gaussians::from_ply(data).unwrap_err();
     assert_eq!(e, SplatError::RestCount(10));
     assert!(e.to_string().contains("10 f_rest"), "{e}");
     // Without opacity it is not a splat scene.
     let data = read(&file(0, false), &ReadOptions::new()).unwrap();
     assert!(!is_gaussians(&data.element("vertex").unwrap().def));
     assert_eq!(
-        Gaussians::from_ply(&data).unwrap_err(),
+        Gaussians::from_ply(data).unwrap_err(),
         SplatError::NotGaussians
     );
 }
@@ -53,15 +53,21 @@ fn a_real_capture_is_recognised() {
     let def = &data.element("vertex").unwrap().def;
     assert!(is_gaussians(def));
     assert_eq!(rest_count(def), 45);
-    let g = Gaussians::from_ply(&data).unwrap();
+    // f_rest_44 is channel 2's last coefficient.
+    let last = match data.element("vertex").unwrap().property("f_rest_44") {
+        Some(meshlight_ply::PropertyData::Scalar(c)) => c.get_f64(999) as f32,
+        _ => panic!("f_rest_44"),
+    };
+    let g = Gaussians::from_ply(data).unwrap();
     assert_eq!((g.len(), g.sh_degree), (1000, 3));
+    assert_eq!(g.sh_of(999)[15].z, last);
     assert!(g.opacities.iter().all(|o| (0.0..=1.0).contains(o)));
     assert!(g.scales.iter().all(|s| s.min_element() > 0.0));
     assert!(g.rotations.iter().all(|q| (q.length() - 1.0).abs() < 1e-5));
     let bunny = std::fs::read(meshlight_testkit::corpus("stanford/bun_zipper.ply")).unwrap();
     let data = read(&bunny, &ReadOptions::new()).unwrap();
     assert_eq!(
-        Gaussians::from_ply(&data).unwrap_err(),
+        Gaussians::from_ply(data).unwrap_err(),
         SplatError::NotGaussians
     );
 }

@@ -43,7 +43,7 @@ fn ply(splats: &[Raw]) -> Vec<u8> {
 
 fn gaussians(splats: &[Raw]) -> Gaussians {
     let data = meshlight_ply::read(&ply(splats), &meshlight_ply::ReadOptions::new()).expect("ply");
-    Gaussians::from_ply(&data).expect("a splat scene")
+    Gaussians::from_ply(data).expect("a splat scene")
 }
 
 // The reference's constants, written out again.
