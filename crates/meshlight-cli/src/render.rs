@@ -340,11 +340,11 @@ fn render_splats(
             "note: {name}: splat scenes are drawn on the CPU for now (--gpu does not draw them yet)"
         );
     }
+    let sphere = meshlight_pipeline::splats::splat_sphere(g);
     if print_scene {
-        let r = meshlight_pipeline::splats::splat_sphere(g).radius;
         print!(
             "{}",
-            meshlight_pipeline::effective(sc, Some(r)).to_toml_every_key()
+            meshlight_pipeline::effective(sc, Some(sphere.radius)).to_toml_every_key()
         );
     }
     let Some(out) = output else {
@@ -354,7 +354,7 @@ fn render_splats(
     for k in 0..frames {
         let az = sc.camera.azimuth + 360.0 * k as f32 / frames as f32;
         let t = Instant::now();
-        let (image, st) = meshlight_pipeline::splats::render_gaussians(g, sc, az);
+        let (image, st) = meshlight_pipeline::splats::render_gaussians(g, sphere, sc, az);
         timings.add("render_ms", t);
         timings.add_ms("splat_preprocess_ms", st.preprocess_ms);
         timings.add_ms("splat_sort_ms", st.sort_ms);

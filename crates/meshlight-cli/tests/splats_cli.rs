@@ -68,7 +68,12 @@ fn render_draws_a_capture_as_splats() {
     sc.render.width = 160;
     sc.render.height = 120;
     sc.camera.up = [0.0, -1.0, 0.0];
-    let (want, _) = meshlight_pipeline::splats::render_gaussians(&g, &sc, sc.camera.azimuth);
+    let (want, _) = meshlight_pipeline::splats::render_gaussians(
+        &g,
+        meshlight_pipeline::splats::splat_sphere(&g),
+        &sc,
+        sc.camera.azimuth,
+    );
     let want: Vec<u8> = want
         .rgba
         .chunks_exact(4)

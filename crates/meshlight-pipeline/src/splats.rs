@@ -76,11 +76,17 @@ pub fn splat_camera(scene: &Scene, sphere: Sphere, azimuth: f32) -> meshlight_sh
     cam
 }
 
-/// One frame of a splat scene: the scene's size and supersampling, its
+/// One frame of a splat scene framed by `sphere` ([`splat_sphere`], found
+/// once for every frame): the scene's size and supersampling, its
 /// background behind the splats.
 #[must_use]
-pub fn render_gaussians(g: &Gaussians, scene: &Scene, azimuth: f32) -> (Image, SplatTimings) {
-    let cam = splat_camera(scene, splat_sphere(g), azimuth);
+pub fn render_gaussians(
+    g: &Gaussians,
+    sphere: Sphere,
+    scene: &Scene,
+    azimuth: f32,
+) -> (Image, SplatTimings) {
+    let cam = splat_camera(scene, sphere, azimuth);
     let r = &scene.render;
     let s = r.samples.max(1);
     let bg = Vec3::from_array(r.background.0);
