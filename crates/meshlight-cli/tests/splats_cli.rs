@@ -151,19 +151,8 @@ fn convert_keeps_a_splat_scene_whole() {
     let dir = tempfile::tempdir().unwrap();
     let file = corpus(TRAIN);
     let (be, back) = (dir.path().join("be.ply"), dir.path().join("back.ply"));
-    for (from, to, format) in [
-        (&file, &be, "binary_big_endian"),
-        (&be, &back, "binary_little_endian"),
-    ] {
-        let r = meshlight(&[
-            "convert",
-            from.to_str().unwrap(),
-            to.to_str().unwrap(),
-            "--format",
-            format,
-        ]);
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    }
+    convert(&file, &be, "binary_big_endian");
+    convert(&be, &back, "binary_little_endian");
     let read = |p: &std::path::Path| {
         let bytes = std::fs::read(p).unwrap();
         meshlight_pipeline::splats::read_gaussians(&bytes, &meshlight_ply::ReadOptions::new())
@@ -178,4 +167,79 @@ fn convert_keeps_a_splat_scene_whole() {
         std::fs::read(&file).unwrap().len(),
         std::fs::read(&back).unwrap().len()
     );
+}
+
+/// PlayCanvas's compressed layout (a file splat-transform wrote, in the
+/// splat crate's tests/data): `info` names it and its decoded box, `render`
+/// draws it as the same bytes as the uncompressed file splat-transform
+/// decoded it to, and `convert` to ascii and back keeps it bit for bit.
+#[test]
+fn a_compressed_scene_is_read_drawn_and_converted() {
+    let data =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../meshlight-splat/tests/data");
+    let packed = data.join("sh3.compressed.ply");
+    let plain = data.join("sh3.decompressed.ply");
+    let r = meshlight(&["info", "--json", packed.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let m = &v["mesh"];
+    assert_eq!(m["kind"], "gaussians");
+    assert_eq!(m["sh_degree"], 3);
+    assert_eq!(m["gaussians"]["count"], 300);
+    assert_eq!(m["gaussians"]["compressed"], true);
+    let r2 = meshlight(&["info", "--json", plain.to_str().unwrap()]);
+    let v2: serde_json::Value = serde_json::from_slice(&r2.stdout).unwrap();
+    assert_eq!(v2["mesh"]["gaussians"]["compressed"], false);
+    assert_eq!(m["bbox"], v2["mesh"]["bbox"], "the decoded centres' box");
+    let text = String::from_utf8_lossy(&meshlight(&["info", packed.to_str().unwrap()]).stdout)
+        .into_owned();
+    assert!(text.contains("PlayCanvas's compressed layout"), "{text}");
+    assert!(!text.contains("refuse"), "{text}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let render = |file: &std::path::Path, name: &str| {
+        let out = dir.path().join(name);
+        let r = meshlight(&[
+            "render",
+            file.to_str().unwrap(),
+            "--size",
+            "96x72",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        read_png(&out).2
+    };
+    let (a, b) = (render(&packed, "packed.png"), render(&plain, "plain.png"));
+    assert_eq!(a, b, "the compressed scene draws as its decoding");
+    assert!(
+        a.chunks_exact(4).any(|p| p[..3] != a[..3]),
+        "something is drawn"
+    );
+
+    let (ascii, back) = (dir.path().join("a.ply"), dir.path().join("b.ply"));
+    convert(&packed, &ascii, "ascii");
+    convert(&ascii, &back, "binary_little_endian");
+    let bytes = |p: &std::path::Path| std::fs::read(p).unwrap();
+    let body = |b: Vec<u8>| {
+        let at = b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+        b[at..].to_vec()
+    };
+    assert_eq!(
+        body(bytes(&back)),
+        body(bytes(&packed)),
+        "every packed word and byte kept"
+    );
+}
+
+/// `meshlight convert from to --format format`, which must succeed.
+fn convert(from: &std::path::Path, to: &std::path::Path, format: &str) {
+    let r = meshlight(&[
+        "convert",
+        from.to_str().unwrap(),
+        to.to_str().unwrap(),
+        "--format",
+        format,
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }

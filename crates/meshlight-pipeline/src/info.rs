@@ -90,10 +90,14 @@ pub struct SplatSummary {
     pub opacity: (f32, f32),
     /// The scales' range after exp (every axis).
     pub scale: (f32, f32),
+    /// Stored in PlayCanvas's compressed layout (decoded to be drawn).
+    pub compressed: bool,
+    /// The box of the finite centres.
+    pub bbox: Option<([f32; 3], [f32; 3])>,
 }
 
 impl SplatSummary {
-    fn of(g: &meshlight_splat::Gaussians) -> SplatSummary {
+    fn of(g: &meshlight_splat::Gaussians, compressed: bool) -> SplatSummary {
         let range = |it: &mut dyn Iterator<Item = f32>| {
             it.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
                 (lo.min(v), hi.max(v))
@@ -104,6 +108,15 @@ impl SplatSummary {
             sh_degree: g.sh_degree,
             opacity: range(&mut g.opacities.iter().copied()),
             scale: range(&mut g.scales.iter().flat_map(|s| s.to_array())),
+            compressed,
+            bbox: g
+                .means
+                .iter()
+                .filter(|p| p.is_finite())
+                .fold(None, |b: Option<(glam::Vec3, glam::Vec3)>, &p| {
+                    Some(b.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))))
+                })
+                .map(|(lo, hi)| (lo.to_array(), hi.to_array())),
         }
     }
 }
@@ -136,15 +149,23 @@ impl Report {
         opts: &ReadOptions<'_>,
     ) -> Result<Report, meshlight_ply::Error> {
         let (header, mesh, warnings) = read_mesh(bytes, opts).map_err(|e| e.with_path(name))?;
-        let summary = Summary::of(&mesh);
+        let mut summary = Summary::of(&mesh);
         let analysis = analyse(mesh);
         // A splat scene is read again whole, for the properties the mesh
         // view leaves out.
+        let compressed = meshlight_splat::compressed::is_compressed(&header.elements);
         let gaussians = crate::splats::is_splat_scene(&header).then(|| {
             crate::splats::read_gaussians(bytes, opts)
-                .map(|(g, _)| SplatSummary::of(&g))
+                .map(|(g, _)| SplatSummary::of(&g, compressed))
                 .map_err(|e| e.to_string())
         });
+        // A compressed scene's positions are packed: the box is the decoded one.
+        if let Some(Ok(g)) = &gaussians
+            && compressed
+        {
+            summary.bbox = g.bbox;
+            summary.non_finite = 0;
+        }
         Ok(Report {
             name: name.to_owned(),
             header,
@@ -226,6 +247,7 @@ impl Report {
                 "sh_degree": g.sh_degree,
                 "opacity": { "min": g.opacity.0, "max": g.opacity.1 },
                 "scale": { "min": g.scale.0, "max": g.scale.1 },
+                "compressed": g.compressed,
             }),
         }
     }
@@ -346,7 +368,15 @@ impl Report {
         let _ = writeln!(s, "mesh:");
         match &self.gaussians {
             Some(Ok(g)) => {
-                let _ = writeln!(s, "  kind:       gaussians (a 3D Gaussian Splatting scene)");
+                let layout = if g.compressed {
+                    ", in PlayCanvas's compressed layout"
+                } else {
+                    ""
+                };
+                let _ = writeln!(
+                    s,
+                    "  kind:       gaussians (a 3D Gaussian Splatting scene{layout})"
+                );
                 let _ = writeln!(s, "  splats:     {}, SH degree {}", g.count, g.sh_degree);
                 let _ = writeln!(
                     s,
@@ -425,7 +455,9 @@ impl Report {
             flag(m.uvs),
             flag(m.face_colors)
         );
+        let packed = matches!(&self.gaussians, Some(Ok(g)) if g.compressed);
         match crate::check_positions(&self.header) {
+            _ if packed => {}
             Err(e) => {
                 let _ = writeln!(s, "  positions: {e}: render and view refuse it");
             }

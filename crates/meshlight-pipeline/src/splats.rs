@@ -13,10 +13,11 @@ use rayon::prelude::*;
 
 use crate::PipelineError;
 
-/// Whether a file's header declares a splat scene.
+/// Whether a file's header declares a splat scene (plain or PlayCanvas's
+/// compressed layout).
 #[must_use]
 pub fn is_splat_scene(header: &Header) -> bool {
-    header.elements.iter().any(meshlight_splat::is_gaussians)
+    meshlight_splat::is_splat_scene(&header.elements)
 }
 
 /// Reads a splat scene (the header said it is one).

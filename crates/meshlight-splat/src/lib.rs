@@ -21,7 +21,12 @@
 //! extent over 16 x 16 tiles, α = min(0.99, o·exp(-½ dᵀ Σ₂⁻¹ d)), splats
 //! under 1/255 skipped, a pixel done when its transmittance would fall
 //! under 1e-4, and the background behind what is left.
+//!
+//! PlayCanvas's compressed PLY (a `chunk` element and packed `uint`s a
+//! splat) is decoded as splat-transform reads it ([`compressed`]) into the
+//! same columns, then activated as above.
 
+pub mod compressed;
 mod project;
 mod render;
 pub mod sh;
@@ -46,6 +51,9 @@ pub enum SplatError {
     /// A property is a list, not one value a splat.
     #[error("element 'vertex' property '{0}' is a list, not one value a splat")]
     List(String),
+    /// A compressed (PlayCanvas) scene whose layout is broken.
+    #[error("compressed splat scene: {0}")]
+    Compressed(String),
 }
 
 /// The properties every splat scene has (besides f_rest), in this order.
@@ -59,6 +67,13 @@ const REQUIRED: [&str; 14] = [
 #[must_use]
 pub fn is_gaussians(def: &ElementDef) -> bool {
     def.name == "vertex" && REQUIRED.iter().all(|n| def.property_index(n).is_some())
+}
+
+/// Whether a header's elements declare a splat scene, plain
+/// ([`is_gaussians`]) or compressed ([`compressed::is_compressed`]).
+#[must_use]
+pub fn is_splat_scene(elements: &[ElementDef]) -> bool {
+    elements.iter().any(is_gaussians) || compressed::is_compressed(elements)
 }
 
 /// How many `f_rest_k` properties an element has (`f_rest_0` up to the
@@ -131,13 +146,23 @@ impl Gaussians {
 
     /// The splat scene of a PLY's vertex element, its columns moved in
     /// (each is let go of once read, so the scene never holds the file
-    /// twice).
+    /// twice), or of a compressed (PlayCanvas) scene, decoded first
+    /// ([`compressed::decompress`]).
     ///
     /// # Errors
     /// [`SplatError::NotGaussians`] when the element lacks a required
     /// property, [`SplatError::RestCount`] when its f_rest count makes no SH
-    /// degree, [`SplatError::List`] for a list property.
+    /// degree, [`SplatError::List`] for a list property,
+    /// [`SplatError::Compressed`] for a broken compressed layout.
     pub fn from_ply(mut data: PlyData) -> Result<Gaussians, SplatError> {
+        if compressed::is_compressed(&data.header.elements) {
+            let mut d = compressed::decompress(data)?;
+            let rest = d.columns.len() - 14;
+            let sh_degree = degree_of_rest(rest).ok_or(SplatError::RestCount(rest))?;
+            return Gaussians::activate(sh_degree, |name| {
+                d.take(name).ok_or(SplatError::NotGaussians)
+            });
+        }
         let at = data
             .elements
             .iter()
@@ -153,7 +178,7 @@ impl Gaussians {
         let def = vertex.def;
         let mut columns: Vec<Option<PropertyData>> =
             vertex.properties.into_iter().map(Some).collect();
-        let mut take = |name: &str| -> Result<Vec<f32>, SplatError> {
+        Gaussians::activate(sh_degree, |name| {
             let i = def.property_index(name).ok_or(SplatError::NotGaussians)?;
             match columns[i].take() {
                 Some(PropertyData::Scalar(Column::F32(v))) => Ok(v),
@@ -161,7 +186,15 @@ impl Gaussians {
                 Some(PropertyData::List(_)) => Err(SplatError::List(name.to_owned())),
                 None => Err(SplatError::NotGaussians),
             }
-        };
+        })
+    }
+
+    /// The scene of the raw 3DGS columns `take` hands out by name (each
+    /// taken once and let go of once used).
+    fn activate(
+        sh_degree: u32,
+        mut take: impl FnMut(&str) -> Result<Vec<f32>, SplatError>,
+    ) -> Result<Gaussians, SplatError> {
         let mut vec3 = |names: [&str; 3], f: fn(f32) -> f32| -> Result<Vec<Vec3>, SplatError> {
             let [a, b, c] = [take(names[0])?, take(names[1])?, take(names[2])?];
             Ok(a.iter()
