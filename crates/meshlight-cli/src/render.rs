@@ -218,9 +218,7 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
             .as_deref()
             .and_then(|p| std::fs::read_to_string(p).ok())
             .is_some_and(|t| meshlight_scene::Scene::text_sets(&t, "camera", "up"));
-        if flags.up.is_none() && !scene_sets_up {
-            sc.camera.up = [0.0, -1.0, 0.0];
-        }
+        meshlight_pipeline::splats::default_up(&mut sc, flags.up.is_some() || scene_sets_up);
         return render_splats(
             &name,
             &g,
@@ -335,11 +333,6 @@ fn render_splats(
         g.len(),
         g.sh_degree
     );
-    if gpu {
-        eprintln!(
-            "note: {name}: splat scenes are drawn on the CPU for now (--gpu does not draw them yet)"
-        );
-    }
     let sphere = meshlight_pipeline::splats::splat_sphere(g);
     if print_scene {
         print!(
@@ -351,8 +344,40 @@ fn render_splats(
         return Ok(());
     };
     let frames = turntable.unwrap_or(1);
+    // The GPU path opens its device and uploads the scene once; each
+    // frame's order is sorted on the CPU.
+    let mut on_gpu = if gpu {
+        let t = Instant::now();
+        let renderer = meshlight_gpu::GpuRenderer::new()?;
+        let splats = meshlight_gpu::GpuSplats::upload(renderer.device(), g)
+            .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        timings.add("gpu_setup_ms", t);
+        Some((renderer, splats))
+    } else {
+        None
+    };
     for k in 0..frames {
         let az = sc.camera.azimuth + 360.0 * k as f32 / frames as f32;
+        if let Some((renderer, splats)) = &mut on_gpu {
+            let cam = meshlight_pipeline::splats::splat_camera(sc, sphere, az);
+            let r = &sc.render;
+            let s = r.samples.max(1);
+            let t = Instant::now();
+            let proj = meshlight_splat::Projection2::new(&cam, r.width * s, r.height * s);
+            let order = meshlight_splat::depth_order(g, &proj);
+            splats.set_order(renderer.queue(), &order);
+            timings.add("splat_sort_ms", t);
+            let t = Instant::now();
+            let bg = glam::Vec3::from_array(r.background.0);
+            let (image, stats) =
+                renderer.render_splats(splats, &cam, (r.width, r.height), s, bg)?;
+            timings.add("render_ms", t);
+            timings.add_ms("gpu_draw_ms", stats.draw_ms);
+            timings.add_ms("gpu_readback_ms", stats.readback_ms);
+            let frame = turntable.map(|_| (k, frames));
+            write_frame(&image, &out, frame, image_format, timings)?;
+            continue;
+        }
         let t = Instant::now();
         let (image, st) = meshlight_pipeline::splats::render_gaussians(g, sphere, sc, az);
         timings.add("render_ms", t);

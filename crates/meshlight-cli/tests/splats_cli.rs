@@ -243,3 +243,44 @@ fn convert(from: &std::path::Path, to: &std::path::Path, format: &str) {
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }
+
+/// `render --gpu` draws a capture as instanced quads: a still view
+/// matches the CPU render (mean 2/255 or less), with 2 x 2 samples too,
+/// and `--timings` shows the GPU's stages.
+#[test]
+fn render_gpu_matches_the_cpu_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = corpus(TRAIN);
+    for samples in ["1", "2"] {
+        let render = |name: &str, gpu: bool| {
+            let out = dir.path().join(name);
+            let mut args = vec![
+                "render",
+                file.to_str().unwrap(),
+                "--size",
+                "160x120",
+                "--samples",
+                samples,
+                "--timings",
+                "-o",
+                out.to_str().unwrap(),
+            ];
+            if gpu {
+                args.push("--gpu");
+            }
+            let r = meshlight(&args);
+            let stderr = String::from_utf8_lossy(&r.stderr).into_owned();
+            assert!(r.status.success(), "{stderr}");
+            (read_png(&out).2, stderr)
+        };
+        let (cpu, _) = render("cpu.png", false);
+        let (gpu, stderr) = render("gpu.png", true);
+        let mean = meshlight_testkit::mean_abs_diff(&cpu, &gpu);
+        assert!(mean <= 2.0, "{samples} samples: mean {mean:.3}/255");
+        assert!(
+            stderr.contains("gpu_draw") && stderr.contains("splat_sort"),
+            "{stderr}"
+        );
+        assert!(!stderr.contains("on the CPU"), "{stderr}");
+    }
+}

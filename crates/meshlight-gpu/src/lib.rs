@@ -19,9 +19,11 @@ mod edl;
 mod overlay;
 mod provoking;
 mod shadow;
+mod splat;
 
 use overlay::OverlayPipelines;
 pub use overlay::{LineVertex, Lines, Overlay, Wireframe};
+pub use splat::{GpuSplats, SPLAT_FORMAT, SplatPipeline};
 
 /// The most lights the shaders take.
 pub const MAX_LIGHTS: usize = 16;
@@ -164,6 +166,8 @@ pub struct GpuRenderer {
     /// The offscreen colour target's format ([`color_format`]).
     format: wgpu::TextureFormat,
     pipelines: Pipelines,
+    /// The splat pipeline, made on first use.
+    splat: std::sync::OnceLock<SplatPipeline>,
 }
 
 /// The render pipelines for one colour format: what a window and the
@@ -827,6 +831,7 @@ impl GpuRenderer {
             info,
             format,
             pipelines,
+            splat: std::sync::OnceLock::new(),
         }
     }
 
@@ -845,6 +850,12 @@ impl GpuRenderer {
     #[must_use]
     pub fn device(&self) -> &wgpu::Device {
         &self.device
+    }
+
+    /// The queue (to set a splat scene's order with [`GpuSplats::set_order`]).
+    #[must_use]
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
     }
 
     /// The adapter, in words (for example "llvmpipe (LLVM 15.0.6, 256 bits) on Vulkan").
@@ -905,6 +916,180 @@ impl GpuRenderer {
         self.render_inner(mesh, s, overlay, Some(size))
     }
 
+    /// Submits `encoder` and waits for the GPU to finish it; its time in ms.
+    fn submit_and_wait(&self, encoder: wgpu::CommandEncoder) -> Result<f64, GpuError> {
+        let t = web_time::Instant::now();
+        self.queue.submit([encoder.finish()]);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        Ok(t.elapsed().as_secs_f64() * 1000.0)
+    }
+
+    /// Copies a float colour texture (`Rgba32Float` or `Rgba16Float`) of
+    /// `w` x `h` to the CPU, row by row, as RGBA.
+    fn read_texture(
+        &self,
+        texture: &wgpu::Texture,
+        w: u32,
+        h: u32,
+    ) -> Result<Vec<[f32; 4]>, GpuError> {
+        let half = texture.format() == wgpu::TextureFormat::Rgba16Float;
+        let bytes_per_pixel = if half { 8u32 } else { 16 };
+        let row = (w * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: u64::from(row) * u64::from(h),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(h),
+                },
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.queue.submit([encoder.finish()]);
+        let slice = readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let pixels = (0..h)
+            .flat_map(|y| {
+                let r = &data[(y * row) as usize..][..(w * bytes_per_pixel) as usize];
+                if half {
+                    r.chunks_exact(8)
+                        .map(|p| {
+                            let c = |k: usize| f16_to_f32(u16::from_le_bytes([p[k], p[k + 1]]));
+                            [c(0), c(2), c(4), c(6)]
+                        })
+                        .collect::<Vec<_>>()
+                } else {
+                    bytemuck::cast_slice::<u8, [f32; 4]>(r).to_vec()
+                }
+            })
+            .collect();
+        drop(data);
+        readback.unmap();
+        Ok(pixels)
+    }
+
+    /// Draws a splat scene ([`GpuSplats::upload`], its order set) as
+    /// `camera` sees it on a `width` x `height` image, `samples` x
+    /// `samples` supersampled, over `background`: the same image as
+    /// `meshlight_splat::render` (averaged, clamped and rounded as the
+    /// pipeline's CPU path resolves it).
+    ///
+    /// # Errors
+    /// [`GpuError::Unsupported`] for a target larger than the device
+    /// allows; [`GpuError::Readback`] when reading it back fails.
+    pub fn render_splats(
+        &self,
+        splats: &GpuSplats,
+        camera: &meshlight_shading::Camera,
+        size: (u32, u32),
+        samples: u32,
+        background: Vec3,
+    ) -> Result<(Image, GpuStats), GpuError> {
+        let s = samples.max(1);
+        let (w, h) = (size.0 * s, size.1 * s);
+        let limit = self.device.limits().max_texture_dimension_2d;
+        if w > limit || h > limit {
+            return Err(GpuError::Unsupported(format!(
+                "{w}x{h} samples (the device allows {limit} per side)"
+            )));
+        }
+        let target = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("splat target"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: SPLAT_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = target.create_view(&Default::default());
+        let proj = meshlight_splat::Projection2::new(camera, w, h);
+        let pipeline = self
+            .splat
+            .get_or_init(|| SplatPipeline::new(&self.device, SPLAT_FORMAT));
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        pipeline.encode(&self.device, &mut encoder, &view, (w, h), splats, &proj);
+        let draw_ms = self.submit_and_wait(encoder)?;
+        let t = web_time::Instant::now();
+        let px = self.read_texture(&target, w, h)?;
+        let readback_ms = t.elapsed().as_secs_f64() * 1000.0;
+        let t = web_time::Instant::now();
+        // The background behind what alpha is left, the samples averaged.
+        let (ow, n) = (size.0 as usize, s as usize);
+        let mut rgba = vec![0u8; ow * size.1 as usize * 4];
+        rgba.par_chunks_exact_mut(4 * ow)
+            .enumerate()
+            .for_each(|(y, out)| {
+                for (x, o) in out.chunks_exact_mut(4).enumerate() {
+                    let mut acc = Vec3::ZERO;
+                    for sy in 0..n {
+                        for sx in 0..n {
+                            let p = px[(y * n + sy) * ow * n + x * n + sx];
+                            acc += Vec3::new(p[0], p[1], p[2]) + (1.0 - p[3]) * background;
+                        }
+                    }
+                    let c = acc / (n * n) as f32;
+                    let byte = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                    o.copy_from_slice(&[byte(c.x), byte(c.y), byte(c.z), 255]);
+                }
+            });
+        let stats = GpuStats {
+            draw_ms,
+            readback_ms,
+            resolve_ms: t.elapsed().as_secs_f64() * 1000.0,
+        };
+        Ok((
+            Image {
+                width: size.0,
+                height: size.1,
+                rgba,
+            },
+            stats,
+        ))
+    }
+
     fn render_inner(
         &self,
         mesh: &GpuMesh,
@@ -944,16 +1129,6 @@ impl GpuRenderer {
         let depth = target(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
         let color_view = color.create_view(&Default::default());
         let depth_view = depth.create_view(&Default::default());
-        let half = self.format == GL_COLOR_FORMAT;
-        let bytes_per_pixel = if half { 8u32 } else { 16 };
-        let row = (w * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: u64::from(row) * u64::from(h),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
@@ -969,69 +1144,14 @@ impl GpuRenderer {
             size,
         )?;
         // The draw is timed on its own (submitted and waited for), then the copy.
-        let t = web_time::Instant::now();
-        self.queue.submit([encoder.finish()]);
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let draw_ms = t.elapsed().as_secs_f64() * 1000.0;
+        let draw_ms = self.submit_and_wait(encoder)?;
         self.pipelines.release_shadow_maps();
         let t = web_time::Instant::now();
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &color,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row),
-                    rows_per_image: Some(h),
-                },
-            },
-            extent,
-        );
-        self.queue.submit([encoder.finish()]);
-        let slice = readback.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| GpuError::Readback(e.to_string()))?
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let samples_rgb: Vec<Vec3> = (0..h)
-            .flat_map(|y| {
-                let r = &data[(y * row) as usize..][..(w * bytes_per_pixel) as usize];
-                if half {
-                    r.chunks_exact(8)
-                        .map(|p| {
-                            let c = |k: usize| f16_to_f32(u16::from_le_bytes([p[k], p[k + 1]]));
-                            Vec3::new(c(0), c(2), c(4))
-                        })
-                        .collect::<Vec<_>>()
-                } else {
-                    let px: &[[f32; 4]] = bytemuck::cast_slice(r);
-                    px.iter()
-                        .map(|p| Vec3::new(p[0], p[1], p[2]))
-                        .collect::<Vec<_>>()
-                }
-            })
+        let samples_rgb: Vec<Vec3> = self
+            .read_texture(&color, w, h)?
+            .into_iter()
+            .map(|p| Vec3::new(p[0], p[1], p[2]))
             .collect();
-        drop(data);
-        readback.unmap();
         let readback_ms = t.elapsed().as_secs_f64() * 1000.0;
         let t = web_time::Instant::now();
         let image = resolve(&samples_rgb, s);

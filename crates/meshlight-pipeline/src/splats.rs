@@ -36,6 +36,15 @@ pub fn read_gaussians(
     Ok((g, warnings))
 }
 
+/// A splat scene's up axis: captures come in COLMAP's camera frame, y
+/// down, so up is -y unless the scene file or a flag said otherwise
+/// (`up_given`).
+pub fn default_up(scene: &mut Scene, up_given: bool) {
+    if !up_given {
+        scene.camera.up = [0.0, -1.0, 0.0];
+    }
+}
+
 /// The sphere a splat scene is framed by: the smallest around the centres'
 /// median that holds 99.5% of them (stray splats far out do not shrink the
 /// scene), or the unit sphere when there are none.

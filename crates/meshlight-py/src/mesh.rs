@@ -115,7 +115,64 @@ impl Mesh {
     fn vertex_count(&self, py: Python<'_>) -> usize {
         self.positions.bind(py).shape()[0]
     }
+
+    /// Whether the vertex element's other properties make a splat scene.
+    pub fn is_gaussians(&self, py: Python<'_>) -> PyResult<bool> {
+        let v = self.vertex.bind(py);
+        for name in SPLAT_PROPERTIES {
+            if !v.contains(name)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// The splat scene of this mesh's arrays (positions and the vertex
+    /// element's f_dc, f_rest, opacity, scale and rot, as float32).
+    pub fn gaussians(&self, py: Python<'_>) -> PyResult<meshlight_splat::Gaussians> {
+        let v = self.vertex.bind(py);
+        let rest = (0..)
+            .take_while(|k| v.contains(format!("f_rest_{k}")).unwrap_or(false))
+            .count();
+        let np = py.import("numpy")?;
+        let mut columns = std::collections::HashMap::new();
+        let n = self.vertex_count(py);
+        let column = |a: Bound<'_, PyAny>, name: &str| -> PyResult<Vec<f32>> {
+            let a = np.call_method1("ascontiguousarray", (a, "float32"))?;
+            let a: numpy::PyReadonlyArray1<'_, f32> = a.extract().map_err(|_| {
+                PyValueError::new_err(format!("vertex[{name:?}] is not one value a vertex"))
+            })?;
+            let s = a.as_slice()?;
+            if s.len() != n {
+                return Err(PyValueError::new_err(format!(
+                    "vertex[{name:?}] has {} rows, positions {n}",
+                    s.len()
+                )));
+            }
+            Ok(s.to_vec())
+        };
+        let positions: PyReadonlyArray2<'_, f32> = self.positions.bind(py).readonly();
+        let rows: &[[f32; 3]] = bytemuck::cast_slice(positions.as_slice()?);
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            columns.insert(axis.to_owned(), rows.iter().map(|r| r[k]).collect());
+        }
+        for (key, value) in v.iter() {
+            let key: String = key.extract()?;
+            if SPLAT_PROPERTIES.contains(&key.as_str()) || key.starts_with("f_rest_") {
+                let c = column(value, &key)?;
+                columns.insert(key, c);
+            }
+        }
+        meshlight_splat::Gaussians::from_columns(rest, |name| columns.remove(name))
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
 }
+
+/// A splat scene's vertex properties besides x y z (and f_rest).
+const SPLAT_PROPERTIES: [&str; 11] = [
+    "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1",
+    "rot_2", "rot_3",
+];
 
 /// A read-only view of a dict.
 fn proxy<'py>(py: Python<'py>, d: &Py<PyDict>) -> PyResult<Bound<'py, PyAny>> {
@@ -140,6 +197,20 @@ impl Mesh {
     #[getter]
     fn vertex<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         proxy(py, &self.vertex)
+    }
+
+    /// What the file holds: `"gaussians"` (a 3D Gaussian Splatting scene:
+    /// `vertex` has f_dc_0..2, opacity, scale_0..2 and rot_0..3),
+    /// `"points"` (no faces) or `"mesh"`.
+    #[getter]
+    fn kind(&self, py: Python<'_>) -> PyResult<&'static str> {
+        if self.is_gaussians(py)? {
+            Ok("gaussians")
+        } else if self.faces.bind(py).shape()[0] == 0 && self.polygons.is_none() {
+            Ok("points")
+        } else {
+            Ok("mesh")
+        }
     }
 
     /// The face element's properties besides its index list and colours,
@@ -398,7 +469,12 @@ impl Mesh {
 
     fn __repr__(&self, py: Python<'_>) -> String {
         let f = self.faces.bind(py).shape()[0];
-        if f == 0 {
+        if self.is_gaussians(py).unwrap_or(false) {
+            format!(
+                "<meshlight.Mesh: {} splats (gaussians)>",
+                self.vertex_count(py)
+            )
+        } else if f == 0 {
             format!("<meshlight.Mesh: {} points>", self.vertex_count(py))
         } else {
             format!(
@@ -430,9 +506,58 @@ fn header_text(bytes: &[u8]) -> Option<String> {
     Some(String::from_utf8_lossy(&bytes[..end]).into_owned())
 }
 
-/// Reads PLY bytes into a mesh: the arrays are the reader's buffers.
+/// A compressed (PlayCanvas) splat scene decoded, as splat-transform
+/// reads it, into the bytes of an uncompressed one; `None` for any other
+/// file.
+fn decoded_splats(
+    py: Python<'_>,
+    bytes: &[u8],
+    opts: &ReadOptions<'_>,
+    name: Option<&str>,
+) -> PyResult<Option<Vec<u8>>> {
+    let Ok((header, _)) = meshlight_ply::read_header(bytes, opts) else {
+        // The mesh reader says what is wrong with it.
+        return Ok(None);
+    };
+    if !meshlight_splat::compressed::is_compressed(&header.elements) {
+        return Ok(None);
+    }
+    let named = |e: meshlight_ply::Error| match name {
+        Some(n) => e.with_path(n),
+        None => e,
+    };
+    let decoded = compute(
+        py,
+        None,
+        || -> Result<Vec<u8>, Result<meshlight_ply::Error, String>> {
+            let data = meshlight_ply::read(bytes, opts).map_err(Ok)?;
+            let comments = data.header.comments.clone();
+            let ply = meshlight_splat::compressed::decompress(data)
+                .map_err(|e| Err(e.to_string()))?
+                .into_ply(comments);
+            let mut out = Vec::new();
+            meshlight_ply::write(&ply, meshlight_ply::Format::BinaryLittleEndian, &mut out)
+                .map_err(Ok)?;
+            Ok(out)
+        },
+    )?;
+    match decoded {
+        Ok(b) => Ok(Some(b)),
+        Err(Ok(e)) => Err(ply_error(py, &named(e))),
+        Err(Err(m)) => Err(PyValueError::new_err(match name {
+            Some(n) => format!("{n}: {m}"),
+            None => m,
+        })),
+    }
+}
+
+/// Reads PLY bytes into a mesh: the arrays are the reader's buffers. A
+/// compressed splat scene is decoded first: its mesh is the scene's
+/// standard columns (`vertex["f_dc_0"]`, ...), its header the decoded one.
 fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) -> PyResult<Mesh> {
     let opts = ReadOptions::new().with_strict(strict);
+    let decoded = decoded_splats(py, bytes, &opts, name)?;
+    let bytes = decoded.as_deref().unwrap_or(bytes);
     let read = compute(py, None, || {
         let (header, mut ply, rest, warnings) = meshlight_ply::read_mesh_with_rest(bytes, &opts)?;
         // A triangle file's faces are its index buffer, moved (with any

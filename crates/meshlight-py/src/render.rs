@@ -1,5 +1,6 @@
 //! Headless rendering: one mesh to an array or PNG bytes, and a batch of
-//! files to PNGs, through the same pipeline as `meshlight render`.
+//! files to PNGs, through the same pipeline as `meshlight render` (splat
+//! scenes by its splat renderer).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -57,13 +58,47 @@ fn render_image(
     json: Option<&str>,
     overrides: Option<&str>,
 ) -> PyResult<meshlight_raster::Image> {
-    let scene = parse_scene(toml, json, overrides)?;
+    let mut scene = parse_scene(toml, json, overrides)?;
+    if mesh.is_gaussians(py)? {
+        let g = mesh.gaussians(py)?;
+        splat_scene(&mut scene, toml, json, overrides);
+        return compute(py, None, || render_splats(&g, &scene));
+    }
     let ply = to_ply(py, mesh)?;
     compute(py, None, || {
         let (poly, _) = PolyMesh::from_ply_skipping_non_finite(ply).map_err(PipelineError::Mesh)?;
         render_poly(poly, &scene)
     })?
     .map_err(|e| pipeline_error(py, e))
+}
+
+/// Whether the scene (TOML text or a dict's JSON) or the keyword
+/// overrides name the camera's up axis.
+fn up_given(toml: Option<&str>, json: Option<&str>, overrides: Option<&str>) -> bool {
+    let in_json = |text: Option<&str>, path: &[&str]| {
+        text.and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok())
+            .is_some_and(|v| {
+                path.iter()
+                    .try_fold(&v, |v, k| v.get(k))
+                    .is_some_and(|u| !u.is_null())
+            })
+    };
+    toml.is_some_and(|t| Scene::text_sets(t, "camera", "up"))
+        || in_json(json, &["camera", "up"])
+        || in_json(overrides, &["up"])
+}
+
+/// The scene for a splat scene, as `meshlight render` makes it: up is -y
+/// (COLMAP's frame) unless the scene or a keyword says otherwise.
+fn splat_scene(scene: &mut Scene, toml: Option<&str>, json: Option<&str>, overrides: Option<&str>) {
+    meshlight_pipeline::splats::default_up(scene, up_given(toml, json, overrides));
+}
+
+/// What `meshlight render` does with a splat scene: framed by its robust
+/// sphere and drawn by the splat renderer at the scene's azimuth.
+fn render_splats(g: &meshlight_splat::Gaussians, scene: &Scene) -> meshlight_raster::Image {
+    let sphere = meshlight_pipeline::splats::splat_sphere(g);
+    meshlight_pipeline::splats::render_gaussians(g, sphere, scene, scene.camera.azimuth).0
 }
 
 /// What `meshlight render` does with a mesh it has read: prepared for the
@@ -109,10 +144,23 @@ pub fn render_png<'py>(
 
 /// One file of a batch: read, prepared and rendered as `meshlight render`
 /// does, encoded as its PNG's bytes; the error in words otherwise.
-fn render_one(path: &std::path::Path, scene: &Scene) -> Result<Vec<u8>, String> {
+fn render_one(path: &std::path::Path, scene: &Scene, splat: &Scene) -> Result<Vec<u8>, String> {
     // The reader's error names the file already.
     let file = meshlight_ply::FileBytes::open(path).map_err(|e| e.to_string())?;
     let named = |e: PipelineError| format!("{}: {e}", path.display());
+    let opts = ReadOptions::new();
+    if meshlight_ply::read_header(&file, &opts)
+        .is_ok_and(|(h, _)| meshlight_pipeline::splats::is_splat_scene(&h))
+    {
+        let (g, _) =
+            meshlight_pipeline::splats::read_gaussians(&file, &opts).map_err(|e| match e {
+                PipelineError::Ply(p) => p.with_path(path).to_string(),
+                other => named(other),
+            })?;
+        drop(file);
+        return meshlight_pipeline::encode_png(&render_splats(&g, splat))
+            .map_err(|e| format!("{}: encoding the PNG: {e}", path.display()));
+    }
     let (poly, _, _) =
         meshlight_pipeline::read_poly(&file, &ReadOptions::new()).map_err(|e| match e {
             PipelineError::Ply(p) => p.with_path(path).to_string(),
@@ -175,6 +223,8 @@ pub fn render_files_impl<'py>(
         )));
     }
     let scene = parse_scene(scene_toml, scene_json, overrides)?;
+    let mut splat = scene.clone();
+    splat_scene(&mut splat, scene_toml, scene_json, overrides);
     for dir in outs
         .iter()
         .filter_map(|o| o.parent())
@@ -215,7 +265,7 @@ pub fn render_files_impl<'py>(
                     let t = Instant::now();
                     // A bug of ours on one file is that file's error, not
                     // the batch's end.
-                    let r = std::panic::catch_unwind(|| render_one(p, &scene))
+                    let r = std::panic::catch_unwind(|| render_one(p, &scene, &splat))
                         .unwrap_or_else(|why| Err(internal(p, why.as_ref())));
                     let r = r.and_then(|png| {
                         tx.send((k, png)).map_err(|_| {

@@ -11,7 +11,9 @@
 //! `opacity`, `rot_*`, `scale_*`, `f_rest_*`), which are then activated as
 //! an uncompressed scene's are.
 
-use meshlight_ply::{Column, ElementData, ElementDef, PlyData, PropertyData, ScalarType};
+use meshlight_ply::{
+    Column, ElementData, ElementDef, Format, Header, PlyData, PropertyData, PropertyDef, ScalarType,
+};
 use rayon::prelude::*;
 
 use crate::SplatError;
@@ -77,6 +79,36 @@ impl Decompressed {
             .iter_mut()
             .find(|(n, _)| n == name)
             .map(|(_, v)| std::mem::take(v))
+    }
+}
+
+impl Decompressed {
+    /// The decoded scene as an uncompressed PLY: one vertex element of
+    /// float columns, in splat-transform's order, with `comments`.
+    #[must_use]
+    pub fn into_ply(self, comments: Vec<String>) -> PlyData {
+        let mut header = Header::new(Format::BinaryLittleEndian);
+        header.comments = comments;
+        let def = ElementDef {
+            name: "vertex".into(),
+            count: self.count as u64,
+            properties: self
+                .columns
+                .iter()
+                .map(|(n, _)| PropertyDef::scalar(n, ScalarType::F32))
+                .collect(),
+        };
+        header.elements.push(def.clone());
+        let properties = self
+            .columns
+            .into_iter()
+            .map(|(_, v)| PropertyData::Scalar(Column::F32(v)))
+            .collect();
+        PlyData {
+            header,
+            elements: vec![ElementData { def, properties }],
+            warnings: Vec::new(),
+        }
     }
 }
 

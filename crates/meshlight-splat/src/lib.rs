@@ -34,8 +34,8 @@ pub mod sh;
 use glam::{Quat, Vec3};
 use meshlight_ply::{Column, ElementDef, PlyData, PropertyData};
 
-pub use project::{Projected, Projection2, project};
-pub use render::{SplatImage, SplatTimings, TILE, render};
+pub use project::{Projected, Projection2, covariance, project};
+pub use render::{SplatImage, SplatTimings, TILE, depth_order, render};
 
 /// Why a vertex element is not a splat scene that can be drawn.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -187,6 +187,21 @@ impl Gaussians {
                 None => Err(SplatError::NotGaussians),
             }
         })
+    }
+
+    /// The scene of raw 3DGS columns by name (x, y, z, f_dc_*, f_rest_*,
+    /// opacity, scale_*, rot_*: as a file stores them), `rest` of them
+    /// f_rest: for columns held elsewhere (a Python mesh's arrays).
+    ///
+    /// # Errors
+    /// [`SplatError::RestCount`] when `rest` makes no SH degree,
+    /// [`SplatError::NotGaussians`] when `take` lacks a column.
+    pub fn from_columns(
+        rest: usize,
+        mut take: impl FnMut(&str) -> Option<Vec<f32>>,
+    ) -> Result<Gaussians, SplatError> {
+        let sh_degree = degree_of_rest(rest).ok_or(SplatError::RestCount(rest))?;
+        Gaussians::activate(sh_degree, |name| take(name).ok_or(SplatError::NotGaussians))
     }
 
     /// The scene of the raw 3DGS columns `take` hands out by name (each

@@ -277,6 +277,26 @@ struct TileLists {
     splats: Vec<u32>,
 }
 
+/// The splats in front of the camera (past its near plane, finite), nearest
+/// first, ties by index: the order a GPU draws them in, one after another
+/// (the same order every tile of [`render`] blends in). Sorted on all
+/// cores, by 64-bit keys of (depth, index).
+#[must_use]
+pub fn depth_order(g: &Gaussians, proj: &Projection2) -> Vec<u32> {
+    let mut keys: Vec<u64> = g
+        .means
+        .par_iter()
+        .enumerate()
+        .with_min_len(1 << 14)
+        .filter_map(|(i, &m)| {
+            let z = (proj.rotation * m + proj.offset).z;
+            (z.is_finite() && z > proj.near).then(|| (u64::from(ordered_bits(z)) << 32) | i as u64)
+        })
+        .collect();
+    keys.par_sort_unstable();
+    keys.into_par_iter().map(|k| k as u32).collect()
+}
+
 /// A float's bits as an integer that orders like the float (negative
 /// values below positive ones).
 fn ordered_bits(v: f32) -> u32 {

@@ -225,3 +225,18 @@ fn a_broken_layout_is_named() {
         "{e}"
     );
 }
+
+/// The decoded scene as a PLY of its own (what Python's `read` hands out)
+/// writes and reads back as the same scene.
+#[test]
+fn the_decoded_ply_is_the_same_scene() {
+    let packed = read(&data("sh1.compressed.ply"));
+    let want = Gaussians::from_ply(packed.clone()).unwrap();
+    let ply = decompress(packed).unwrap().into_ply(vec!["decoded".into()]);
+    let mut bytes = Vec::new();
+    meshlight_ply::write(&ply, meshlight_ply::Format::BinaryLittleEndian, &mut bytes).unwrap();
+    let back = read(&bytes);
+    assert_eq!(back.header.comments, ["decoded"]);
+    assert!(!is_compressed(&back.header.elements));
+    assert_eq!(Gaussians::from_ply(back).unwrap(), want);
+}

@@ -1,6 +1,6 @@
 from os import PathLike
 from types import MappingProxyType
-from typing import Any, Optional, Sequence, Tuple, Union, final
+from typing import Any, Literal, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -47,6 +47,8 @@ class Mesh:
     def uvs(self) -> Optional[npt.NDArray[np.float32]]: ...
     @property
     def face_colors(self) -> Optional[npt.NDArray[np.uint8]]: ...
+    @property
+    def kind(self) -> Literal["mesh", "points", "gaussians"]: ...
     @property
     def vertex(self) -> MappingProxyType[str, Any]: ...
     @property
