@@ -161,6 +161,12 @@ for (const [mode, args] of Object.entries(modes)) {
   await compare("a coloured cloud with eye-dome lighting", join(work, "edl_cloud.ply"));
   await compare("the same cloud, eye-dome lighting off", join(work, "edl_cloud.ply"),
     (t) => t.replace(/^edl = .*$/m, "edl = false"));
+  // A 3D Gaussian Splatting capture, drawn as splats (WebGPU: instanced
+  // quads; WebGL2, whose vertex shaders read no storage buffers: the CPU
+  // splat renderer), against `meshlight render` of the page's scene.
+  const splats = await open("corpus/loaders_gl/gaussian_train-1000.ply");
+  check(!splats.error && splats.vertices === 1000, `${mode}: a 3D Gaussian Splatting capture opens (${JSON.stringify(splats)})`);
+  await compare("a 3D Gaussian Splatting capture", "loaders_gl/gaussian_train-1000.ply");
   await open("corpus/stanford/bun_zipper.ply");
   // capture(w, h): the 3-D view alone at that size, against the CLI at it.
   const url = await page.evaluate(() => window.meshlight.capture(320, 240).then((u) => u, (e) => "error: " + e));

@@ -47,6 +47,11 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         no_panel,
     } = args;
     let mut sc = read_scene(scene.as_deref())?;
+    let up_given = shared.flags().up.is_some()
+        || scene
+            .as_deref()
+            .and_then(|p| std::fs::read_to_string(p).ok())
+            .is_some_and(|t| meshlight_scene::Scene::text_sets(&t, "camera", "up"));
     let flags = meshlight_scene::RenderFlags {
         width: size.map(|s| s.0),
         height: size.map(|s| s.1),
@@ -95,6 +100,7 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         screenshot_after: shot,
         panel: !no_panel,
         strict: shared.strict,
+        up_given,
     })?;
     timings.add_ms("load_ms", report.load_ms);
     timings.add_ms("normals_ms", report.normals_ms);

@@ -862,3 +862,44 @@ fn faces_of_fewer_than_three_corners_open_as_the_mesh_without_them() {
     );
     assert_eq!(read_png(&a), read_png(&b));
 }
+
+/// A 3D Gaussian Splatting capture in the window: drawn as splats (the
+/// screenshot is `render --gpu`'s image of the same view, mean 2/255 or
+/// less), y down as `render` has it.
+#[test]
+fn a_splat_scene_opens_as_splats() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let file = corpus("loaders_gl/gaussian_train-1000.ply");
+    let shot = dir.path().join("shot.png");
+    view_ok(
+        &x,
+        &[
+            file.to_str().unwrap(),
+            "--size",
+            "160x120",
+            "--no-panel",
+            "--screenshot-after",
+            "4",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let gpu = dir.path().join("gpu.png");
+    let r = meshlight(&[
+        "render",
+        file.to_str().unwrap(),
+        "--size",
+        "160x120",
+        "--gpu",
+        "-o",
+        gpu.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (a, b) = (read_png(&shot), read_png(&gpu));
+    assert_eq!((a.0, a.1), (160, 120));
+    let mean = mean_abs_diff(&a.2, &b.2);
+    assert!(mean <= 2.0, "mean {mean:.3}/255");
+    // Not the background alone.
+    let bg = &a.2[..3];
+    assert!(a.2.chunks_exact(3).filter(|p| p != &bg).count() > 500);
+}

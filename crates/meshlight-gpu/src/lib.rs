@@ -23,7 +23,9 @@ mod splat;
 
 use overlay::OverlayPipelines;
 pub use overlay::{LineVertex, Lines, Overlay, Wireframe};
-pub use splat::{GpuSplats, SPLAT_FORMAT, SplatPipeline};
+pub use splat::{
+    GpuSplats, SPLAT_FORMAT, SplatComposite, SplatPipeline, splats_supported, write_splat_image,
+};
 
 /// The most lights the shaders take.
 pub const MAX_LIGHTS: usize = 16;
@@ -155,6 +157,43 @@ fn f16_to_f32(h: u16) -> f32 {
         e => (1.0 + frac / 1024.0) * (2.0f32).powi(e - 15),
     }
 }
+/// A 2-D texture of `size` pixels, one sample, one mip level: the targets
+/// of every pass (colour, depth, splats).
+#[must_use]
+pub fn target_texture(
+    device: &wgpu::Device,
+    label: &str,
+    size: (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: size.0,
+            height: size.1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// An opaque colour to clear a target to.
+#[must_use]
+pub fn clear_color(c: Vec3) -> wgpu::Color {
+    wgpu::Color {
+        r: f64::from(c.x),
+        g: f64::from(c.y),
+        b: f64::from(c.z),
+        a: 1.0,
+    }
+}
+
 /// The depth format of every pass.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
@@ -1028,20 +1067,13 @@ impl GpuRenderer {
                 "{w}x{h} samples (the device allows {limit} per side)"
             )));
         }
-        let target = self.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("splat target"),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: SPLAT_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let target = target_texture(
+            &self.device,
+            "splat target",
+            (w, h),
+            SPLAT_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
         let view = target.create_view(&Default::default());
         let proj = meshlight_splat::Projection2::new(camera, w, h);
         let pipeline = self
@@ -1105,23 +1137,7 @@ impl GpuRenderer {
                 "{w}x{h} samples (the device allows {limit} per side)"
             )));
         }
-        let extent = wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        };
-        let target = |format, usage| {
-            self.device.create_texture(&wgpu::TextureDescriptor {
-                label: None,
-                size: extent,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
+        let target = |format, usage| target_texture(&self.device, "target", (w, h), format, usage);
         let color = target(
             self.format,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,

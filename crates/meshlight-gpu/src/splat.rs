@@ -46,6 +46,49 @@ fn sh_words(g: &Gaussians) -> usize {
     (3 * g.coefficients()).div_ceil(2)
 }
 
+/// Whether a device can draw splats: its vertex shaders read storage
+/// buffers (WebGL2 and some GLES devices cannot; draw them with
+/// `meshlight_splat::render` and [`write_splat_image`] there).
+#[must_use]
+pub fn splats_supported(device: &wgpu::Device) -> bool {
+    device.limits().max_storage_buffers_per_shader_stage >= 3
+}
+
+/// Writes a CPU splat image (drawn over black: colour and transmittance)
+/// into a [`SPLAT_FORMAT`] texture of its size, as the GPU pass would have
+/// left it (alpha is 1 - transmittance), for [`SplatComposite`].
+pub fn write_splat_image(
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    image: &meshlight_splat::SplatImage,
+) {
+    let texels: Vec<u16> = image
+        .rgb
+        .iter()
+        .zip(&image.transmittance)
+        .flat_map(|(c, t)| [c.x, c.y, c.z, 1.0 - t].map(|v| half::f16::from_f32(v).to_bits()))
+        .collect();
+    queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytemuck::cast_slice(&texels),
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(8 * image.width),
+            rows_per_image: Some(image.height),
+        },
+        wgpu::Extent3d {
+            width: image.width,
+            height: image.height,
+            depth_or_array_layers: 1,
+        },
+    );
+}
+
 impl GpuSplats {
     /// Uploads a scene; nothing is drawn until [`GpuSplats::set_order`].
     ///
@@ -326,5 +369,152 @@ impl SplatPipeline {
             pass.set_bind_group(0, &bind, &[]);
             pass.draw(0..4, 0..splats.drawn);
         }
+    }
+}
+
+/// Puts a splat target ([`SPLAT_FORMAT`], blended into transparent black)
+/// over a background into a view's rectangle of another target (a
+/// window's surface): colour + (1 - alpha) background, no gamma (as the
+/// CPU splat renderer's image).
+pub struct SplatComposite {
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::RenderPipeline,
+}
+
+const COMPOSITE: &str = r"
+@group(0) @binding(0) var splats: texture_2d<f32>;
+// The view's origin in the target (x, y), and the background (rgb).
+@group(0) @binding(1) var<uniform> params: array<vec4<f32>, 2>;
+
+@vertex
+fn vs_full(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let xy = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(xy * 2.0 - 1.0, 0.0, 1.0);
+}
+
+@fragment
+fn fs_composite(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
+    let at = vec2<i32>(floor(p.xy - params[0].xy));
+    let s = textureLoad(splats, at, 0);
+    return vec4<f32>(s.rgb + (1.0 - s.a) * params[1].rgb, 1.0);
+}
+";
+
+impl SplatComposite {
+    /// The composite pass drawing into `format`.
+    #[must_use]
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> SplatComposite {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("splat composite"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("splat composite"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("splat composite"),
+            source: wgpu::ShaderSource::Wgsl(COMPOSITE.into()),
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("splat composite"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_full"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_composite"),
+                compilation_options: Default::default(),
+                targets: &[Some(format.into())],
+            }),
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        SplatComposite { layout, pipeline }
+    }
+
+    /// Clears `target` to `background` and puts `splats` (the view's size)
+    /// over it in `viewport` (x, y, width, height, pixels).
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        splats: &wgpu::TextureView,
+        viewport: [f32; 4],
+        background: Vec3,
+    ) {
+        let params = [
+            [viewport[0], viewport[1], 0.0, 0.0],
+            Vec4::from((background, 1.0)).to_array(),
+        ];
+        let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("splat composite"),
+            contents: bytemuck::cast_slice(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("splat composite"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(splats),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: ubuf.as_entire_binding(),
+                },
+            ],
+        });
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("splat composite"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(crate::clear_color(background)),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_viewport(viewport[0], viewport[1], viewport[2], viewport[3], 0.0, 1.0);
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.draw(0..3, 0..1);
     }
 }

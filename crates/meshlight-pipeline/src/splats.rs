@@ -74,7 +74,17 @@ pub fn splat_camera(scene: &Scene, sphere: Sphere, azimuth: f32) -> meshlight_sh
     if !scene.camera.fit {
         return crate::camera(scene, sphere.center, sphere.radius, aspect, azimuth);
     }
-    let mut cam = crate::camera(scene, Vec3::ZERO, 1.0, aspect, azimuth);
+    to_world(
+        crate::camera(scene, Vec3::ZERO, 1.0, aspect, azimuth),
+        sphere,
+    )
+}
+
+/// A camera of the unit sphere's frame (a fitted scene's, as
+/// [`crate::world_frame`] gives it) in the frame of the splats themselves,
+/// around `sphere`: splats are drawn where they are, not moved.
+#[must_use]
+pub fn to_world(mut cam: meshlight_shading::Camera, sphere: Sphere) -> meshlight_shading::Camera {
     let r = sphere.radius;
     cam.eye = sphere.center + cam.eye * r;
     cam.target = sphere.center + cam.target * r;
@@ -96,11 +106,21 @@ pub fn render_gaussians(
     scene: &Scene,
     azimuth: f32,
 ) -> (Image, SplatTimings) {
-    let cam = splat_camera(scene, sphere, azimuth);
+    render_camera(g, &splat_camera(scene, sphere, azimuth), scene)
+}
+
+/// One frame of a splat scene as `cam` sees it, at the scene's size and
+/// supersampling, over its background.
+#[must_use]
+pub fn render_camera(
+    g: &Gaussians,
+    cam: &meshlight_shading::Camera,
+    scene: &Scene,
+) -> (Image, SplatTimings) {
     let r = &scene.render;
     let s = r.samples.max(1);
     let bg = Vec3::from_array(r.background.0);
-    let (img, timings) = meshlight_splat::render(g, &cam, r.width * s, r.height * s, bg);
+    let (img, timings) = meshlight_splat::render(g, cam, r.width * s, r.height * s, bg);
     (resolve(&img, s), timings)
 }
 

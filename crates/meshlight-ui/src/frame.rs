@@ -68,6 +68,9 @@ pub fn show(ui: &mut egui::Ui, v: &mut Viewer, f: &FrameInfo<'_>, act: &mut Acti
             points: m
                 .is_some_and(|m| m.prepared.primitive == meshlight_pipeline::Primitive::Points),
             edl: pre.as_ref().is_some_and(|s| s.edl.is_some()),
+            splats: m
+                .and_then(|m| m.splats.as_ref())
+                .map(|g| (g.len(), g.sh_degree)),
             auto_point_size: match (m, &pre) {
                 (Some(m), Some(s)) => meshlight_pipeline::density_point_size(&m.prepared, s),
                 _ => 0.0,

@@ -78,7 +78,13 @@ pub struct PanelInfo<'a> {
     pub auto_point_size: f32,
     /// Eye-dome lighting is on for the mesh (the scene's "auto" resolved).
     pub edl: bool,
+    /// A 3D Gaussian Splatting scene: its splat count and SH degree.
+    pub splats: Option<(usize, u32)>,
 }
+
+/// What the panel says of a splat scene, beside its count.
+pub const SPLAT_NOTE: &str = "a 3D Gaussian Splatting scene: each splat carries its own \
+radiance, so the lights, shadows, ground and material do not apply";
 
 /// The keys and mouse actions, as the help window shows them.
 pub const HELP: &str = "Left drag: orbit (T: turntable / trackball)\n\
@@ -90,6 +96,7 @@ Double click: centre on the point\n\
 R: reset    1-6: front, back, left, right, top, bottom    U: up axis\n\
 F: flat / Gouraud / Phong    B: Phong / Blinn-Phong\n\
 W: wireframe    N: normals    G: light gizmos\n\
+A splat scene: W A S D fly (forward, left, back, right), Q E down, up\n\
 O: orthographic    A: add a spot light    L: panel    H: this help\n\
 S or F12: screenshot (PNG, and the scene as TOML beside it)\n\
 Drop a PLY file to open it, or a .toml scene to load it\n\
@@ -233,7 +240,10 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 // below does not move with the file name.
                 ui.add(egui::Label::new(info.name).truncate())
                     .on_hover_text(info.name);
-                if info.points {
+                if let Some((count, degree)) = info.splats {
+                    ui.label(format!("{count} splats, SH degree {degree}"));
+                    ui.label(SPLAT_NOTE);
+                } else if info.points {
                     ui.label(format!("{} points", info.vertices));
                     ui.label("a point cloud: drawn as splats");
                 } else {
@@ -272,6 +282,15 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                     }
                 });
                 ui.separator();
+                if info.splats.is_some() {
+                    // Radiance of their own: only the view and the scene's file.
+                    ui.heading("View");
+                    rgb(ui, "background", &mut st.scene.render.background);
+                    view_controls(ui, st);
+                    ui.separator();
+                    scene_io(ui, st, info, act);
+                    return;
+                }
                 ui.heading("Shading");
                 let r = &mut st.scene.render;
                 ui.horizontal(|ui| {
@@ -295,23 +314,7 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                     ui.checkbox(&mut r.cull, "cull back faces");
                 }
                 rgb(ui, "background", &mut r.background);
-                ui.horizontal(|ui| {
-                    ui.radio_value(
-                        &mut st.projection,
-                        ProjectionKind::Perspective,
-                        "perspective",
-                    );
-                    ui.radio_value(
-                        &mut st.projection,
-                        ProjectionKind::Orthographic,
-                        "orthographic",
-                    );
-                });
-                ui.horizontal(|ui| {
-                    ui.radio_value(&mut st.orbit_mode, OrbitMode::Turntable, "turntable");
-                    ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
-                    up_axis(ui, &mut st.scene.camera.up);
-                });
+                view_controls(ui, st);
                 ui.horizontal(|ui| {
                     // A cloud has no edges.
                     if !info.points {
@@ -362,24 +365,50 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 ui.separator();
                 inspector(ui, info, act);
                 ui.separator();
-                ui.heading("Scene");
-                ui.add(egui::TextEdit::singleline(&mut st.scene_path));
-                ui.horizontal(|ui| {
-                    if ui.button("save").clicked() {
-                        act.save_scene = true;
-                    }
-                    if ui.button("load").clicked() {
-                        act.load_scene = true;
-                    }
-                    if ui.button("screenshot").clicked() {
-                        act.screenshot = true;
-                    }
-                });
-                if !info.status.is_empty() {
-                    ui.label(info.status);
-                }
+                scene_io(ui, st, info, act);
             });
         });
+}
+
+/// The projection, the orbit's mode and the up axis.
+fn view_controls(ui: &mut egui::Ui, st: &mut UiState) {
+    ui.horizontal(|ui| {
+        ui.radio_value(
+            &mut st.projection,
+            ProjectionKind::Perspective,
+            "perspective",
+        );
+        ui.radio_value(
+            &mut st.projection,
+            ProjectionKind::Orthographic,
+            "orthographic",
+        );
+    });
+    ui.horizontal(|ui| {
+        ui.radio_value(&mut st.orbit_mode, OrbitMode::Turntable, "turntable");
+        ui.radio_value(&mut st.orbit_mode, OrbitMode::Trackball, "trackball");
+        up_axis(ui, &mut st.scene.camera.up);
+    });
+}
+
+/// The scene file (save, load), the screenshot, and the status line.
+fn scene_io(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mut Actions) {
+    ui.heading("Scene");
+    ui.add(egui::TextEdit::singleline(&mut st.scene_path));
+    ui.horizontal(|ui| {
+        if ui.button("save").clicked() {
+            act.save_scene = true;
+        }
+        if ui.button("load").clicked() {
+            act.load_scene = true;
+        }
+        if ui.button("screenshot").clicked() {
+            act.screenshot = true;
+        }
+    });
+    if !info.status.is_empty() {
+        ui.label(info.status);
+    }
 }
 
 /// Points: the splat size, automatic (the density rule) or set in pixels.

@@ -7,7 +7,11 @@ use std::sync::Arc;
 
 use anyhow::{Context, anyhow};
 use glam::Vec3;
-use meshlight_gpu::{GpuMesh, GpuRenderer, LineVertex, Lines, Overlay, Pipelines, Wireframe, wgpu};
+use meshlight_gpu::{
+    GpuMesh, GpuRenderer, GpuSplats, LineVertex, Lines, Overlay, Pipelines, SPLAT_FORMAT,
+    SplatComposite, SplatPipeline, Wireframe, wgpu,
+};
+use meshlight_splat::Projection2;
 use meshlight_viewer::{Segment, Viewer, normal_segments};
 
 // The viewer caps the lights at what the GPU pipeline can draw.
@@ -30,6 +34,102 @@ pub struct ViewGpu {
     wire: Option<Wireframe>,
     /// The normals overlay: for flat shading or not, and its stride.
     normal_lines: Option<(bool, Lines, usize)>,
+    /// A splat scene's buffers and order, for the generation held.
+    splats: Option<SplatView>,
+    /// The splat pipelines, made on first use: the blend and the composite
+    /// into the view's format.
+    splat_pipelines: Option<(SplatPipeline, SplatComposite)>,
+    format: wgpu::TextureFormat,
+}
+
+/// How far the view may turn (degrees) before the splats are sorted again;
+/// a still view is sorted for exactly where it is.
+const RESORT_DEGREES: f32 = 2.0;
+
+/// The view a splat order was sorted for: the eye and the forward direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SortKey {
+    eye: Vec3,
+    forward: Vec3,
+}
+
+impl SortKey {
+    fn of(proj: &Projection2) -> SortKey {
+        SortKey {
+            eye: proj.eye,
+            // The camera frame's third row is its forward axis.
+            forward: proj.rotation.transpose().z_axis,
+        }
+    }
+
+    /// Whether an order sorted for `self` is far from right at `now`: the
+    /// view turned by more than [`RESORT_DEGREES`], or the eye moved by
+    /// more than that angle's share of its distance to the scene.
+    fn stale(&self, now: &SortKey, distance: f32) -> bool {
+        let turned = self
+            .forward
+            .dot(now.forward)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
+        let moved = self.eye.distance(now.eye);
+        turned > RESORT_DEGREES || moved > distance * RESORT_DEGREES.to_radians()
+    }
+}
+
+/// A splat scene on the GPU, the order it is drawn in, and the sort under
+/// way (on a thread of its own, so no frame waits for it; on wasm32, in
+/// the frame).
+struct SplatView {
+    gaussians: Arc<meshlight_splat::Gaussians>,
+    gpu: GpuSplats,
+    /// What the order drawn was sorted for (none yet: nothing is drawn).
+    sorted: Option<SortKey>,
+    /// The sort under way, and what for.
+    sorting: Option<(SortKey, std::sync::mpsc::Receiver<Vec<u32>>)>,
+    /// The view of the last frame (a view the same two frames running is still).
+    last: Option<SortKey>,
+    /// The blend target, the view's size.
+    target: Option<((u32, u32), wgpu::TextureView)>,
+}
+
+impl SplatView {
+    /// Takes a finished sort, and starts another when the order is stale
+    /// (turned too far, or the view is still and the order not its own).
+    fn sort(&mut self, queue: &wgpu::Queue, proj: &Projection2, distance: f32) {
+        if let Some((key, rx)) = &self.sorting
+            && let Ok(order) = rx.try_recv()
+        {
+            self.gpu.set_order(queue, &order);
+            self.sorted = Some(*key);
+            self.sorting = None;
+        }
+        let now = SortKey::of(proj);
+        let still = self.last == Some(now);
+        self.last = Some(now);
+        let want = match self.sorted {
+            None => true,
+            Some(k) => k.stale(&now, distance) || (still && k != now),
+        };
+        if !want
+            || self
+                .sorting
+                .as_ref()
+                .is_some_and(|(k, _)| *k == now || !still)
+        {
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let (g, p) = (self.gaussians.clone(), *proj);
+        let work = move || {
+            let _ = tx.send(meshlight_splat::depth_order(&g, &p));
+        };
+        #[cfg(not(target_arch = "wasm32"))]
+        std::thread::spawn(work);
+        #[cfg(target_arch = "wasm32")]
+        work();
+        self.sorting = Some((now, rx));
+    }
 }
 
 impl ViewGpu {
@@ -54,7 +154,16 @@ impl ViewGpu {
             flat: None,
             wire: None,
             normal_lines: None,
+            splats: None,
+            splat_pipelines: None,
+            format,
         }
+    }
+
+    /// Whether a splat sort is under way (draw again soon, to show it).
+    #[must_use]
+    pub fn sorting(&self) -> bool {
+        self.splats.as_ref().is_some_and(|s| s.sorting.is_some())
     }
 
     /// The device.
@@ -114,6 +223,20 @@ impl ViewGpu {
             self.flat = None;
             self.wire = None;
             self.normal_lines = None;
+            self.splats = None;
+        }
+        if let Some(g) = &m.loaded.splats {
+            if self.splats.is_none() {
+                self.splats = Some(SplatView {
+                    gpu: GpuSplats::upload(&self.device, g)?,
+                    gaussians: g.clone(),
+                    sorted: None,
+                    sorting: None,
+                    last: None,
+                    target: None,
+                });
+            }
+            return Ok(());
         }
         let prepared = &m.loaded.prepared;
         if let Some(why) = undrawable(prepared) {
@@ -201,21 +324,18 @@ impl ViewGpu {
         on_top: &[Segment],
     ) -> anyhow::Result<()> {
         if self.depth.as_ref().is_none_or(|(s, _)| *s != size) {
-            let tex = self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("depth"),
-                size: wgpu::Extent3d {
-                    width: size.0,
-                    height: size.1,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: meshlight_gpu::DEPTH_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            });
+            let tex = meshlight_gpu::target_texture(
+                &self.device,
+                "depth",
+                size,
+                meshlight_gpu::DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            );
             self.depth = Some((size, tex.create_view(&Default::default())));
+        }
+        if self.splats.is_some() {
+            self.encode_splats(encoder, target, viewer);
+            return Ok(());
         }
         let depth = &self.depth.as_ref().context("no depth buffer")?.1;
         let splat = point_size_of(viewer);
@@ -250,12 +370,7 @@ impl ViewGpu {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: f64::from(b.x),
-                                g: f64::from(b.y),
-                                b: f64::from(b.z),
-                                a: 1.0,
-                            }),
+                            load: wgpu::LoadOp::Clear(meshlight_gpu::clear_color(b)),
                             store: wgpu::StoreOp::Store,
                         },
                     })],
@@ -269,6 +384,48 @@ impl ViewGpu {
         Ok(())
     }
 
+    /// The splats as the viewer's camera sees them, blended into a target
+    /// of the view's size and put over the background in the viewport; the
+    /// order is the last sort's (a newer one is asked for when it is stale).
+    fn encode_splats(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        viewer: &Viewer,
+    ) {
+        let v = viewer.viewport;
+        let size = ((v[2] as u32).max(1), (v[3] as u32).max(1));
+        let cam = splat_camera(viewer);
+        let proj = Projection2::new(&cam, size.0, size.1);
+        let (device, queue) = (&self.device, &self.queue);
+        let (blend, composite) = self.splat_pipelines.get_or_insert_with(|| {
+            (
+                SplatPipeline::new(device, SPLAT_FORMAT),
+                SplatComposite::new(device, self.format),
+            )
+        });
+        let Some(sv) = self.splats.as_mut() else {
+            return;
+        };
+        sv.sort(queue, &proj, cam.eye.distance(cam.target));
+        if sv.target.as_ref().is_none_or(|(s, _)| *s != size) {
+            let tex = meshlight_gpu::target_texture(
+                device,
+                "splat target",
+                size,
+                SPLAT_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            );
+            sv.target = Some((size, tex.create_view(&Default::default())));
+        }
+        let Some((_, splat_view)) = &sv.target else {
+            return;
+        };
+        blend.encode(device, encoder, splat_view, size, &sv.gpu, &proj);
+        let bg = viewer.scene.render.background.vec();
+        composite.encode(device, encoder, target, splat_view, v, bg);
+    }
+
     /// What the 3-D view shows (with the wireframe and normals when they
     /// are on), drawn through the offscreen path at the scene's size: the
     /// same image `render --gpu` makes of the viewer's scene.
@@ -277,6 +434,20 @@ impl ViewGpu {
     /// Without a mesh, or when it cannot be drawn.
     pub fn screenshot(&mut self, viewer: &mut Viewer) -> anyhow::Result<meshlight_raster::Image> {
         self.sync(viewer)?;
+        if let Some(sv) = &mut self.splats {
+            // At the scene's size, sorted for exactly this view.
+            let r = &viewer.scene.render;
+            let (w, h, s) = (r.width.max(1), r.height.max(1), r.samples.max(1));
+            let cam = splat_camera(viewer);
+            let order =
+                meshlight_splat::depth_order(&sv.gaussians, &Projection2::new(&cam, w * s, h * s));
+            sv.gpu.set_order(&self.queue, &order);
+            sv.sorted = None;
+            let (image, _) =
+                self.offscreen
+                    .render_splats(&sv.gpu, &cam, (w, h), s, r.background.vec())?;
+            return Ok(image);
+        }
         let settings = viewer.settings().context("no mesh to screenshot")?;
         let size = point_size_of(viewer);
         let flat = settings.shading == meshlight_raster::ShadingMode::Flat && size.is_none();
@@ -345,5 +516,17 @@ fn wire_color(background: Vec3) -> Vec3 {
         Vec3::new(0.05, 0.05, 0.1)
     } else {
         Vec3::new(0.1, 0.1, 0.12)
+    }
+}
+
+/// The viewer's camera in the splats' own frame: the orbit's camera of the
+/// fitted (unit) frame taken back around the scene's sphere.
+fn splat_camera(viewer: &Viewer) -> meshlight_shading::Camera {
+    let cam = viewer.camera();
+    match &viewer.mesh {
+        Some(m) if viewer.scene.camera.fit => {
+            meshlight_pipeline::splats::to_world(cam, m.loaded.prepared.sphere)
+        }
+        _ => cam,
     }
 }

@@ -198,6 +198,12 @@ impl Viewer {
         match key {
             Key::Escape => return Effect::Quit,
             Key::F12 => return Effect::Screenshot(self.next_screenshot()),
+            // A splat scene is flown through: W A S D, Q E (its lights,
+            // wireframe and normals do not apply).
+            Key::Char(c) if self.splats().is_some() && fly_step(c).is_some() => {
+                let [x, y, z] = fly_step(c).unwrap_or_default();
+                self.orbit.fly(x, y, z);
+            }
             Key::Char(c) => match c.as_str() {
                 "r" | "R" => {
                     let mode = self.orbit.mode;
@@ -450,5 +456,18 @@ impl Viewer {
     pub fn inspector_due_in(&self, now_ms: f64) -> Option<f64> {
         (self.picked.is_some() && !self.inspector_shown(now_ms))
             .then_some(self.picked_at_ms + DOUBLE_CLICK_MS - now_ms)
+    }
+}
+
+/// The fly step (right, up, forward) of a key in a splat scene.
+fn fly_step(c: &str) -> Option<[f32; 3]> {
+    match c {
+        "w" | "W" => Some([0.0, 0.0, 1.0]),
+        "s" | "S" => Some([0.0, 0.0, -1.0]),
+        "a" | "A" => Some([-1.0, 0.0, 0.0]),
+        "d" | "D" => Some([1.0, 0.0, 0.0]),
+        "q" | "Q" => Some([0.0, -1.0, 0.0]),
+        "e" | "E" => Some([0.0, 1.0, 0.0]),
+        _ => None,
     }
 }

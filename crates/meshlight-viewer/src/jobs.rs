@@ -151,6 +151,10 @@ pub struct Loaded {
     pub closure: meshlight_mesh::Closure,
     /// Each stage's steps (on wasm32, the work done between two frames).
     pub steps: Vec<StageSteps>,
+    /// A 3D Gaussian Splatting scene: its splats, drawn in place of
+    /// `prepared` (then the cloud of their centres, for framing and
+    /// picking).
+    pub splats: Option<Arc<meshlight_splat::Gaussians>>,
 }
 
 /// What a finished job hands back.
@@ -514,6 +518,9 @@ async fn load(
         name: name.clone(),
         source,
     };
+    if let Some(g) = read_splats(&source, strict, &progress)? {
+        return splat_loaded(name, g, &scene, started);
+    }
     let (header, ply, warnings) = read(source, strict, &progress, &pause, slice_bytes).await?;
     // The source (and a file's bytes in memory) is let go of now.
     let mut warnings: Vec<String> = warnings.iter().map(ToString::to_string).collect();
@@ -574,6 +581,107 @@ async fn load(
         crease: None,
         closure,
         steps: Vec::new(),
+        splats: None,
+    })
+}
+
+/// A splat scene read whole, with its warnings, when the source's header
+/// declares one (`None`: it is read as a mesh).
+fn read_splats(
+    source: &Source,
+    strict: bool,
+    progress: &Progress,
+) -> Result<Option<(meshlight_splat::Gaussians, Vec<String>)>, JobError> {
+    let name = source.name();
+    let opts = ReadOptions::new().with_strict(strict);
+    let file;
+    let bytes: &[u8] = match source {
+        Source::Static(_, b) => b,
+        Source::Bytes(_, b) => b.as_slice(),
+        Source::File(p) => {
+            file = FileBytes::open(p)?;
+            &file
+        }
+    };
+    let Ok((header, _)) = meshlight_ply::read_header(bytes, &opts) else {
+        // The mesh reader says what is wrong with it.
+        return Ok(None);
+    };
+    if !meshlight_pipeline::splats::is_splat_scene(&header) {
+        return Ok(None);
+    }
+    progress.total.store(bytes.len() as u64, Ordering::Relaxed);
+    let (g, warnings) =
+        meshlight_pipeline::splats::read_gaussians(bytes, &opts).map_err(|e| match e {
+            PipelineError::Ply(p) => JobError::from(p.with_path(&name)),
+            other => JobError::Mesh {
+                name: name.clone(),
+                source: other,
+            },
+        })?;
+    progress.done.store(bytes.len() as u64, Ordering::Relaxed);
+    Ok(Some((
+        g,
+        warnings.iter().map(ToString::to_string).collect(),
+    )))
+}
+
+/// A splat scene as the viewer shows it: the splats, and the cloud of
+/// their centres (no normals: none are estimated) to frame and pick.
+fn splat_loaded(
+    name: String,
+    (g, mut warnings): (meshlight_splat::Gaussians, Vec<String>),
+    scene: &Scene,
+    started: Instant,
+) -> Result<Loaded, JobError> {
+    let mesh_error = |source| JobError::Mesh {
+        name: name.clone(),
+        source,
+    };
+    let ply = meshlight_ply::PlyMesh {
+        positions: g.means.iter().map(|p| p.to_array()).collect(),
+        normals: None,
+        colors: None,
+        uvs: None,
+        faces: meshlight_ply::Faces::Triangles {
+            indices: Vec::new(),
+        },
+        strip_triangles: Vec::new(),
+        face_colors: None,
+    };
+    let (poly, skipped) = PolyMesh::from_ply_skipping_non_finite(ply)
+        .map_err(|e| mesh_error(PipelineError::Mesh(e)))?;
+    if skipped.vertices > 0 {
+        warnings.push(format!(
+            "{} splats with a non-finite centre are not drawn",
+            skipped.vertices
+        ));
+    }
+    let load_ms = started.elapsed().as_secs_f64() * 1000.0;
+    let t = Instant::now();
+    let mut cloud = scene.clone();
+    cloud.normals.estimate = meshlight_scene::Auto::Off;
+    let mut prepared = meshlight_pipeline::prepare(poly.clone(), &cloud, &mut Timings::new())
+        .map_err(mesh_error)?;
+    // Framed as `render` frames it (stray splats do not shrink the scene).
+    prepared.sphere = meshlight_pipeline::splats::splat_sphere(&g);
+    Ok(Loaded {
+        name,
+        poly: Arc::new(poly),
+        prepared: Arc::new(prepared),
+        warnings,
+        load_ms,
+        normals_ms: t.elapsed().as_secs_f64() * 1000.0,
+        normals: cloud.normals,
+        crease: None,
+        closure: meshlight_mesh::Closure {
+            closed: false,
+            volume: 0.0,
+            pieces: 0,
+            inward_pieces: 0,
+        },
+        steps: Vec::new(),
+        splats: Some(Arc::new(g)),
     })
 }
 

@@ -293,6 +293,15 @@ impl Orbit {
         self.target + self.rotation * Vec3::Z * self.distance
     }
 
+    /// Flies the camera (eye and target together) by `right`, `up` and
+    /// `forward` steps in its own frame, a step a tenth of the distance to
+    /// the target.
+    pub fn fly(&mut self, right: f32, up: f32, forward: f32) {
+        let step = 0.1 * self.distance;
+        let d = self.rotation * Vec3::new(right, up, -forward);
+        self.target += d * step;
+    }
+
     /// The camera's up direction.
     #[must_use]
     pub fn up(&self) -> Vec3 {

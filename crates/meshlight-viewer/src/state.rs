@@ -200,6 +200,9 @@ pub struct Viewer {
     pub loaded_ms: (f64, f64),
     /// The inspector's shadow maps (see [`Viewer::shadow_maps`]).
     shadow_cache: ShadowCache,
+    /// The scene file or a flag named the up axis: a splat scene keeps it
+    /// (else its up is -y, COLMAP's frame).
+    pub up_given: bool,
 }
 
 impl Viewer {
@@ -240,6 +243,7 @@ impl Viewer {
             shots: 0,
             loaded_ms: (0.0, 0.0),
             shadow_cache: ShadowCache::default(),
+            up_given: false,
         }
     }
 
@@ -255,6 +259,10 @@ impl Viewer {
     pub fn show_loaded(&mut self, loaded: Loaded) {
         self.title = format!("meshlight - {}", loaded.name);
         self.loaded_ms = (loaded.load_ms, loaded.normals_ms);
+        if loaded.splats.is_some() && !self.up_given {
+            // Captures come in COLMAP's camera frame, y down.
+            self.scene.camera.up = [0.0, -1.0, 0.0];
+        }
         self.generations += 1;
         self.mesh = Some(Current {
             loaded,
@@ -265,6 +273,13 @@ impl Viewer {
         self.picked = None;
         self.orbit_from_scene();
         self.message = None;
+    }
+
+    /// The splat scene on show, if the file is one (drawn in place of the
+    /// mesh: the lights, shadows and ground do not apply).
+    #[must_use]
+    pub fn splats(&self) -> Option<&std::sync::Arc<meshlight_splat::Gaussians>> {
+        self.mesh.as_ref()?.loaded.splats.as_ref()
     }
 
     /// Whether the view shows a mesh and no job is in flight.
@@ -548,8 +563,10 @@ impl Viewer {
         if self.sync_ground() {
             out.changed = true;
         }
-        // Normals settings that changed while a recompute ran (or just now).
+        // Normals settings that changed while a recompute ran (or just now);
+        // a splat scene has none to recompute.
         if let Some(m) = &self.mesh
+            && m.loaded.splats.is_none()
             && !self.jobs.normals
             && m.loaded.normals != self.scene.normals
         {

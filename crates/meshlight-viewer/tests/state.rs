@@ -822,3 +822,63 @@ fn the_ground_toggles_and_the_inspector_shows_each_lights_visibility() {
     assert_eq!(m.loaded.prepared.tri.positions.len(), vertices);
     assert!(v.settings().unwrap().cull);
 }
+
+/// A 3D Gaussian Splatting capture (the corpus's train-1000): the viewer
+/// keeps its splats to draw in place of the cloud, frames it as `render`
+/// does (its robust sphere), turns its up to -y unless the scene or a
+/// flag named one, and W A S D Q E fly instead of toggling overlays and
+/// adding lights.
+#[test]
+fn a_splat_scene_is_shown_as_splats_and_flown_through() {
+    let bytes = std::fs::read(meshlight_testkit::corpus(
+        "loaders_gl/gaussian_train-1000.ply",
+    ))
+    .unwrap();
+    let open = |up_given: bool| {
+        let mut scene = Scene::default();
+        scene.render.width = 200;
+        scene.render.height = 150;
+        let mut v = Viewer::new(&scene, "meshlight".into(), false, false);
+        v.up_given = up_given;
+        v.open(Source::Bytes(
+            "train.ply".into(),
+            std::sync::Arc::new(bytes.clone()),
+        ));
+        settle(&mut v);
+        assert!(v.mesh.is_some(), "{:?}", v.message);
+        v
+    };
+    let mut v = open(false);
+    let g = v.splats().expect("the splats are kept").clone();
+    assert_eq!((g.len(), g.sh_degree), (1000, 3));
+    assert_eq!(v.scene.camera.up, [0.0, -1.0, 0.0]);
+    let m = &v.mesh.as_ref().unwrap().loaded;
+    assert_eq!(
+        m.prepared.sphere,
+        meshlight_pipeline::splats::splat_sphere(&g)
+    );
+    // No normals are estimated for the centres (they would not be used).
+    assert_eq!(m.normals.estimate, meshlight_scene::Auto::Off);
+    assert_eq!(open(true).scene.camera.up, [0.0, 1.0, 0.0]);
+
+    let lights = v.scene.light_sections().len();
+    let (eye, target) = (v.orbit.eye(), v.orbit.target);
+    let forward = (target - eye).normalize();
+    let step = 0.1 * v.orbit.distance;
+    assert_eq!(v.key(&char_key("w")), Effect::Redraw);
+    assert!((v.orbit.eye() - (eye + forward * step)).length() < 1e-4 * step.max(1.0));
+    assert!(!v.show.wire, "W flies, it does not toggle the wireframe");
+    v.key(&char_key("d"));
+    let right = forward.cross(v.orbit.up()).normalize();
+    assert!((v.orbit.eye() - (eye + (forward + right) * step)).length() < 1e-4 * step.max(1.0));
+    v.key(&char_key("a"));
+    v.key(&char_key("s"));
+    assert!((v.orbit.eye() - eye).length() < 1e-4 * step.max(1.0));
+    assert_eq!(
+        v.scene.light_sections().len(),
+        lights,
+        "A flies, it adds no light"
+    );
+    v.key(&char_key("e"));
+    assert!(((v.orbit.eye() - eye).dot(v.orbit.up()) - step).abs() < 1e-4 * step.max(1.0));
+}

@@ -851,20 +851,13 @@ fn view_texture(
     size: (u32, u32),
     usage: wgpu::TextureUsages,
 ) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: size.0,
-            height: size.1,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: VIEW_FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
-        view_formats: &[],
-    })
+    meshlight_gpu::target_texture(
+        device,
+        label,
+        size,
+        VIEW_FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
+    )
 }
 
 /// "WebGPU" or "WebGL2", from wgpu's backend.

@@ -40,6 +40,9 @@ pub struct ViewArgs {
     pub panel: bool,
     /// Treat every PLY warning as an error.
     pub strict: bool,
+    /// The scene file or a flag named the up axis (a splat scene keeps it;
+    /// else its up is -y).
+    pub up_given: bool,
 }
 
 /// What happened in the window, for `--timings`.
@@ -432,9 +435,9 @@ impl ApplicationHandler for App {
         } else {
             event_loop.set_control_flow(ControlFlow::Wait);
         }
-        // The inspector's shadow maps are being built: draw again soon, to
-        // show them when they are there.
-        if self.viewer.shadows_pending() {
+        // The inspector's shadow maps are being built, or the splats sorted
+        // for a new view: draw again soon, to show them when they are there.
+        if self.viewer.shadows_pending() || self.gfx.as_ref().is_some_and(|g| g.view.sorting()) {
             event_loop.set_control_flow(ControlFlow::WaitUntil(
                 Instant::now() + Duration::from_millis(30),
             ));
@@ -453,6 +456,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<ViewReport> {
     event_loop.set_control_flow(ControlFlow::Wait);
     let mut viewer = Viewer::new(&args.scene, args.title, args.strict, args.panel);
     viewer.viewport = [0.0, 0.0, 1.0, 1.0];
+    viewer.up_given = args.up_given;
     if let Some(src) = args.source {
         viewer.open(src);
     }
