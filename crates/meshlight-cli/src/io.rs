@@ -151,13 +151,15 @@ pub(crate) fn load_gaussians(
         return Ok(None);
     }
     let t = Instant::now();
-    let (g, warnings) =
-        meshlight_pipeline::splats::read_gaussians(bytes, &opts).map_err(|e| match e {
-            meshlight_pipeline::PipelineError::Ply(e) => {
-                anyhow::Error::new(e.with_path(&input.name))
-            }
-            e => anyhow::Error::new(e).context(input.name.clone()),
-        })?;
+    // Read as a mesh is: with a progress bar, and the mapped file's pages
+    // let go of as the body is read.
+    let read = read_with_progress(&input, strict, timings, |bytes, opts| {
+        match meshlight_pipeline::splats::read_gaussians(bytes, opts) {
+            Err(meshlight_pipeline::PipelineError::Ply(e)) => Err(e),
+            other => Ok(other),
+        }
+    })?;
+    let (g, warnings) = read.map_err(|e| anyhow::Error::new(e).context(input.name.clone()))?;
     timings.add("load_ms", t);
     print_warnings(&input.name, &warnings);
     Ok(Some((input.name.clone(), g)))

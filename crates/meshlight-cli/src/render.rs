@@ -349,10 +349,16 @@ fn render_splats(
     let mut on_gpu = if gpu {
         let t = Instant::now();
         let renderer = meshlight_gpu::GpuRenderer::new()?;
-        let splats = meshlight_gpu::GpuSplats::upload(renderer.device(), g)
-            .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        // A scene larger than the device binds is drawn on the CPU, with a note.
+        let splats = match meshlight_gpu::GpuSplats::upload(renderer.device(), g) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!("note: {name}: drawn on the CPU: {e}");
+                None
+            }
+        };
         timings.add("gpu_setup_ms", t);
-        Some((renderer, splats))
+        splats.map(|s| (renderer, s))
     } else {
         None
     };

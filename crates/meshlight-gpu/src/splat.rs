@@ -51,7 +51,8 @@ fn sh_words(g: &Gaussians) -> usize {
 /// `meshlight_splat::render` and [`write_splat_image`] there).
 #[must_use]
 pub fn splats_supported(device: &wgpu::Device) -> bool {
-    device.limits().max_storage_buffers_per_shader_stage >= 3
+    let l = device.limits();
+    l.max_storage_buffers_per_shader_stage >= 3 && l.max_storage_buffer_binding_size > 0
 }
 
 /// Writes a CPU splat image (drawn over black: colour and transmittance)

@@ -36,9 +36,10 @@ pub struct ViewGpu {
     normal_lines: Option<(bool, Lines, usize)>,
     /// A splat scene's buffers and order, for the generation held.
     splats: Option<SplatView>,
-    /// The splat pipelines, made on first use: the blend and the composite
-    /// into the view's format.
-    splat_pipelines: Option<(SplatPipeline, SplatComposite)>,
+    /// The splat pipelines, made on first use: the blend (only where the
+    /// device draws splats) and the composite into the view's format.
+    splat_blend: Option<SplatPipeline>,
+    splat_composite: Option<SplatComposite>,
     format: wgpu::TextureFormat,
 }
 
@@ -82,7 +83,13 @@ impl SortKey {
 /// the frame).
 struct SplatView {
     gaussians: Arc<meshlight_splat::Gaussians>,
-    gpu: GpuSplats,
+    /// The scene on the GPU; `None` on a device whose vertex shaders read
+    /// no storage buffers (WebGL2): there the CPU renderer draws each new
+    /// view, sorted on the CPU, and the image is put over the background
+    /// as the GPU's would be.
+    gpu: Option<GpuSplats>,
+    /// The CPU path's last image: its view and size.
+    cpu_drawn: Option<(SortKey, (u32, u32))>,
     /// What the order drawn was sorted for (none yet: nothing is drawn).
     sorted: Option<SortKey>,
     /// The sort under way, and what for.
@@ -90,17 +97,18 @@ struct SplatView {
     /// The view of the last frame (a view the same two frames running is still).
     last: Option<SortKey>,
     /// The blend target, the view's size.
-    target: Option<((u32, u32), wgpu::TextureView)>,
+    target: Option<((u32, u32), wgpu::Texture, wgpu::TextureView)>,
 }
 
 impl SplatView {
     /// Takes a finished sort, and starts another when the order is stale
     /// (turned too far, or the view is still and the order not its own).
     fn sort(&mut self, queue: &wgpu::Queue, proj: &Projection2, distance: f32) {
+        let Some(gpu) = &mut self.gpu else { return };
         if let Some((key, rx)) = &self.sorting
             && let Ok(order) = rx.try_recv()
         {
-            self.gpu.set_order(queue, &order);
+            gpu.set_order(queue, &order);
             self.sorted = Some(*key);
             self.sorting = None;
         }
@@ -155,7 +163,8 @@ impl ViewGpu {
             wire: None,
             normal_lines: None,
             splats: None,
-            splat_pipelines: None,
+            splat_blend: None,
+            splat_composite: None,
             format,
         }
     }
@@ -227,8 +236,20 @@ impl ViewGpu {
         }
         if let Some(g) = &m.loaded.splats {
             if self.splats.is_none() {
+                // A scene larger than the device binds is drawn on the CPU
+                // too (slowly, but it opens).
+                let gpu = meshlight_gpu::splats_supported(&self.device)
+                    .then(|| GpuSplats::upload(&self.device, g))
+                    .and_then(|r| match r {
+                        Ok(gpu) => Some(gpu),
+                        Err(e) => {
+                            viewer.status = format!("drawn on the CPU: {e}");
+                            None
+                        }
+                    });
                 self.splats = Some(SplatView {
-                    gpu: GpuSplats::upload(&self.device, g)?,
+                    gpu,
+                    cpu_drawn: None,
                     gaussians: g.clone(),
                     sorted: None,
                     sorting: None,
@@ -398,30 +419,48 @@ impl ViewGpu {
         let cam = splat_camera(viewer);
         let proj = Projection2::new(&cam, size.0, size.1);
         let (device, queue) = (&self.device, &self.queue);
-        let (blend, composite) = self.splat_pipelines.get_or_insert_with(|| {
-            (
-                SplatPipeline::new(device, SPLAT_FORMAT),
-                SplatComposite::new(device, self.format),
-            )
-        });
+        let format = self.format;
+        let composite = self
+            .splat_composite
+            .get_or_insert_with(|| SplatComposite::new(device, format));
         let Some(sv) = self.splats.as_mut() else {
             return;
         };
         sv.sort(queue, &proj, cam.eye.distance(cam.target));
-        if sv.target.as_ref().is_none_or(|(s, _)| *s != size) {
+        if sv.target.as_ref().is_none_or(|(s, _, _)| *s != size) {
             let tex = meshlight_gpu::target_texture(
                 device,
                 "splat target",
                 size,
                 SPLAT_FORMAT,
-                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::COPY_DST,
             );
-            sv.target = Some((size, tex.create_view(&Default::default())));
+            let view = tex.create_view(&Default::default());
+            sv.target = Some((size, tex, view));
+            sv.cpu_drawn = None;
         }
-        let Some((_, splat_view)) = &sv.target else {
+        let Some((_, texture, splat_view)) = &sv.target else {
             return;
         };
-        blend.encode(device, encoder, splat_view, size, &sv.gpu, &proj);
+        match &sv.gpu {
+            Some(gpu) => {
+                let blend = self
+                    .splat_blend
+                    .get_or_insert_with(|| SplatPipeline::new(device, SPLAT_FORMAT));
+                blend.encode(device, encoder, splat_view, size, gpu, &proj);
+            }
+            None => {
+                let key = (SortKey::of(&proj), size);
+                if sv.cpu_drawn != Some(key) {
+                    let (image, _) =
+                        meshlight_splat::render(&sv.gaussians, &cam, size.0, size.1, Vec3::ZERO);
+                    meshlight_gpu::write_splat_image(queue, texture, &image);
+                    sv.cpu_drawn = Some(key);
+                }
+            }
+        }
         let bg = viewer.scene.render.background.vec();
         composite.encode(device, encoder, target, splat_view, v, bg);
     }
@@ -439,13 +478,19 @@ impl ViewGpu {
             let r = &viewer.scene.render;
             let (w, h, s) = (r.width.max(1), r.height.max(1), r.samples.max(1));
             let cam = splat_camera(viewer);
+            let Some(gpu) = &mut sv.gpu else {
+                // No GPU path on this device: the CPU's own image.
+                let (image, _) =
+                    meshlight_pipeline::splats::render_camera(&sv.gaussians, &cam, &viewer.scene);
+                return Ok(image);
+            };
             let order =
                 meshlight_splat::depth_order(&sv.gaussians, &Projection2::new(&cam, w * s, h * s));
-            sv.gpu.set_order(&self.queue, &order);
+            gpu.set_order(&self.queue, &order);
             sv.sorted = None;
             let (image, _) =
                 self.offscreen
-                    .render_splats(&sv.gpu, &cam, (w, h), s, r.background.vec())?;
+                    .render_splats(gpu, &cam, (w, h), s, r.background.vec())?;
             return Ok(image);
         }
         let settings = viewer.settings().context("no mesh to screenshot")?;
