@@ -143,11 +143,7 @@ pub(crate) fn load_gaussians(
         InputBytes::Static(b) => b,
     };
     let opts = meshlight_ply::ReadOptions::new().with_strict(strict);
-    let Ok((header, _)) = meshlight_ply::read_header(bytes, &opts) else {
-        // The mesh reader says what is wrong with it.
-        return Ok(None);
-    };
-    if !meshlight_pipeline::splats::is_splat_scene(&header) {
+    if !meshlight_pipeline::splats::declares_splats(bytes, &opts) {
         return Ok(None);
     }
     let t = Instant::now();

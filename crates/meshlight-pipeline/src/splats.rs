@@ -20,6 +20,14 @@ pub fn is_splat_scene(header: &Header) -> bool {
     meshlight_splat::is_splat_scene(&header.elements)
 }
 
+/// Whether a file's bytes begin with a header that declares a splat scene.
+/// A header that cannot be read is no splat scene: the mesh reader then
+/// says what is wrong with it.
+#[must_use]
+pub fn declares_splats(bytes: &[u8], opts: &ReadOptions<'_>) -> bool {
+    meshlight_ply::read_header(bytes, opts).is_ok_and(|(h, _)| is_splat_scene(&h))
+}
+
 /// Reads a splat scene (the header said it is one).
 ///
 /// # Errors

@@ -149,9 +149,7 @@ fn render_one(path: &std::path::Path, scene: &Scene, splat: &Scene) -> Result<Ve
     let file = meshlight_ply::FileBytes::open(path).map_err(|e| e.to_string())?;
     let named = |e: PipelineError| format!("{}: {e}", path.display());
     let opts = ReadOptions::new();
-    if meshlight_ply::read_header(&file, &opts)
-        .is_ok_and(|(h, _)| meshlight_pipeline::splats::is_splat_scene(&h))
-    {
+    if meshlight_pipeline::splats::declares_splats(&file, &opts) {
         let (g, _) =
             meshlight_pipeline::splats::read_gaussians(&file, &opts).map_err(|e| match e {
                 PipelineError::Ply(p) => p.with_path(path).to_string(),

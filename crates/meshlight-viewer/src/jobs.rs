@@ -603,11 +603,7 @@ fn read_splats(
             &file
         }
     };
-    let Ok((header, _)) = meshlight_ply::read_header(bytes, &opts) else {
-        // The mesh reader says what is wrong with it.
-        return Ok(None);
-    };
-    if !meshlight_pipeline::splats::is_splat_scene(&header) {
+    if !meshlight_pipeline::splats::declares_splats(bytes, &opts) {
         return Ok(None);
     }
     progress.total.store(bytes.len() as u64, Ordering::Relaxed);
