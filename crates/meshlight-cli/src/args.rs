@@ -3,7 +3,7 @@
 use clap::ValueEnum;
 use meshlight_ply::Format;
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub(crate) enum FormatArg {
     Ascii,
     #[value(name = "binary_little_endian", alias = "binary-little-endian")]

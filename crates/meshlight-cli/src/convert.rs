@@ -72,6 +72,19 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
             output.display()
         );
     }
+    // The output's format: PLY, or OBJ, STL or OFF by its extension. An STL
+    // holds triangles only, so polygons are tessellated for it.
+    let out_format = meshlight_formats::Format::from_extension(&output.to_string_lossy())
+        .filter(|f| *f != meshlight_formats::Format::Ply);
+    // Writing an STL changes no normals: only the faces it must.
+    let as_is = normals.is_none() && crease.is_none() && weighting.is_none() && !triangulate;
+    let triangulate = triangulate || out_format == Some(meshlight_formats::Format::Stl);
+    if let (Some(f), Some(fa)) = (out_format, format)
+        && fa != FormatArg::Ascii
+        && f != meshlight_formats::Format::Stl
+    {
+        return Err(Usage(format!("{f} is written as text only: leave out --format")).into());
+    }
     let src = open(&input, timings)?;
     let mesh_job =
         triangulate || normals.is_some() || crease.is_some() || weighting.is_some() || orient;
@@ -79,16 +92,32 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
     // here as in render.
     // Orienting alone changes only the winding: no normals are
     // added to a file that has none.
-    let as_is = normals.is_none() && crease.is_none() && weighting.is_none() && !triangulate;
     let normals = normals.unwrap_or(if crease.is_some() || weighting.is_some() {
         meshops::NormalsMode::Smooth
     } else {
         meshops::NormalsMode::Keep
     });
-    let data = if mesh_job {
-        let (header, mesh, rest, warnings) = read_with_progress(&src, strict, timings, |b, o| {
-            meshlight_ply::read_mesh_with_rest(b, o)
-        })?;
+    // Another format than PLY has only its mesh view to write.
+    let foreign = meshlight_formats::detect(src_bytes(&src), Some(&src.name))
+        != meshlight_formats::Format::Ply;
+    let data = if mesh_job || foreign {
+        let (header, mesh, rest, warnings) = if foreign {
+            let l = read_with_progress(&src, strict, timings, |b, o| src.read_mesh(b, o))?;
+            print_notes(&src.name, &l.notes);
+            for n in &l.left_out {
+                eprintln!("note: {}: {n}", src.name);
+            }
+            (
+                l.header,
+                l.mesh,
+                meshlight_ply::MeshRest::default(),
+                l.warnings,
+            )
+        } else {
+            read_with_progress(&src, strict, timings, |b, o| {
+                meshlight_ply::read_mesh_with_rest(b, o)
+            })?
+        };
         print_warnings(&src.name, &warnings);
         let args = meshlight_pipeline::MeshArgs {
             triangulate,
@@ -110,6 +139,9 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         print_warnings(&src.name, &data.warnings);
         data
     };
+    if let Some(f) = out_format {
+        return write_foreign(data, f, format == Some(FormatArg::Ascii), &output, timings);
+    }
     let format = format.map_or(data.header.format, Format::from);
     let t = Instant::now();
     if is_stdout(&output) {
@@ -126,6 +158,88 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
     }
     timings.add("write_ms", t);
     Ok(())
+}
+
+/// Writes the mesh of `data` as an OBJ (with an MTL beside it when the
+/// faces have colours), an STL or an OFF file.
+fn write_foreign(
+    data: meshlight_ply::PlyData,
+    format: meshlight_formats::Format,
+    ascii: bool,
+    output: &std::path::Path,
+    timings: &mut Timings,
+) -> anyhow::Result<()> {
+    let t = Instant::now();
+    let mesh = meshlight_ply::PlyMesh::from_data(data).context("the mesh to write")?;
+    let options = meshlight_formats::WriteOptions { format, ascii };
+    let mtl_path = output.with_extension("mtl");
+    let mtl_name = mtl_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let wants_mtl = format == meshlight_formats::Format::Obj && mesh.face_colors.is_some();
+    let mut mtl = Vec::new();
+    let dropped = if is_stdout(output) {
+        if format == meshlight_formats::Format::Stl && !ascii && std::io::stdout().is_terminal() {
+            return Err(Usage(
+                "refusing to write a binary STL to a terminal: redirect stdout, name a file or give --format ascii".into(),
+            )
+            .into());
+        }
+        let mut d = None;
+        write_stdout(|w| {
+            d = Some(meshlight_formats::write_mesh(&mesh, options, w, None)?);
+            Ok(())
+        })?;
+        d.unwrap_or_default()
+    } else {
+        let mut d = None;
+        meshlight_ply::output::write_output(output, |w| -> std::io::Result<()> {
+            let side =
+                wants_mtl.then_some((mtl_name.as_str(), &mut mtl as &mut dyn std::io::Write));
+            d = Some(meshlight_formats::write_mesh(&mesh, options, w, side)?);
+            Ok(())
+        })
+        .map_err(|e| {
+            anyhow::anyhow!("writing {}: {}", e.path.display(), output_error(&e.source))
+        })?;
+        if wants_mtl {
+            meshlight_ply::output::write_output(&mtl_path, |w| std::io::Write::write_all(w, &mtl))
+                .map_err(|e| {
+                    anyhow::anyhow!("writing {}: {}", e.path.display(), output_error(&e.source))
+                })?;
+        }
+        d.unwrap_or_default()
+    };
+    let name = output.display();
+    let mut lost = Vec::new();
+    if dropped.vertex_colours {
+        lost.push("vertex colours");
+    }
+    if dropped.normals {
+        lost.push("normals (STL has one per facet, computed)");
+    }
+    if dropped.uvs {
+        lost.push("texture coordinates");
+    }
+    if dropped.face_colours {
+        lost.push("face colours");
+    }
+    if !lost.is_empty() {
+        eprintln!(
+            "note: {name}: {format} has no place for the {}",
+            lost.join(", ")
+        );
+    }
+    timings.add("write_ms", t);
+    Ok(())
+}
+
+fn output_error(e: &meshlight_ply::output::OutputSource<std::io::Error>) -> String {
+    match e {
+        meshlight_ply::output::OutputSource::Io(e)
+        | meshlight_ply::output::OutputSource::Produce(e) => e.to_string(),
+    }
 }
 
 fn print_mesh_report(name: &str, r: &meshlight_pipeline::MeshReport) {

@@ -40,16 +40,21 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         (None, Some(Example::Cube)) => Input {
             name: "example:cube".into(),
             bytes: InputBytes::Static(EXAMPLE_CUBE),
+            path: None,
         },
         (None, None) => bail!("no input file"),
     };
     let report = read_with_progress(&input, strict, timings, |b, o| {
-        Report::read(&input.name, b, o)
+        Report::read_loaded(&input.name, b, o, |b, o| input.read_mesh(b, o))
     })?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report.to_json())?);
     } else {
         print_warnings(&input.name, &report.warnings);
+        print_notes(&input.name, &report.notes);
+        for n in &report.left_out {
+            eprintln!("note: {}: {n}", input.name);
+        }
         print!("{}", report.to_text());
     }
     Ok(())

@@ -35,6 +35,8 @@ pub(crate) fn write_stdout(
 pub(crate) struct Input {
     pub(crate) name: String,
     pub(crate) bytes: InputBytes,
+    /// The file, for the files it names beside itself (an OBJ's MTL).
+    pub(crate) path: Option<PathBuf>,
 }
 
 pub(crate) enum InputBytes {
@@ -47,6 +49,21 @@ impl Input {
         if let InputBytes::File(f) = &self.bytes {
             f.release(start, end);
         }
+    }
+
+    /// Reads `bytes` as a mesh of any format (`meshlight_formats`).
+    pub(crate) fn read_mesh(
+        &self,
+        bytes: &[u8],
+        opts: &ReadOptions<'_>,
+    ) -> Result<meshlight_formats::Loaded, meshlight_formats::Error> {
+        let nothing = meshlight_formats::no_side_files;
+        let side = self.path.as_deref().map(meshlight_formats::beside);
+        let side: meshlight_formats::SideFiles<'_> = match &side {
+            Some(s) => s,
+            None => &nothing,
+        };
+        meshlight_formats::read_mesh(bytes, Some(&self.name), side, opts)
     }
 
     fn bytes(&self) -> &[u8] {
@@ -64,6 +81,7 @@ pub(crate) fn open(path: &Path, timings: &mut Timings) -> anyhow::Result<Input> 
     Ok(Input {
         name: path.display().to_string(),
         bytes: InputBytes::File(bytes),
+        path: Some(path.to_path_buf()),
     })
 }
 
@@ -88,12 +106,25 @@ pub(crate) fn print_warnings(name: &str, warnings: &[meshlight_ply::Warning]) {
     }
 }
 
-/// Reads the input with `read` (a reader of `meshlight_ply`), with a progress bar on a terminal.
-pub(crate) fn read_with_progress<T>(
+/// The input's bytes.
+pub(crate) fn src_bytes(src: &Input) -> &[u8] {
+    src.bytes()
+}
+
+/// Another format's warnings (a missing MTL, say).
+pub(crate) fn print_notes(name: &str, notes: &[String]) {
+    for n in notes {
+        eprintln!("warning: {name}: {n}");
+    }
+}
+
+/// Reads the input with `read` (a reader of `meshlight_ply` or
+/// `meshlight_formats`), with a progress bar on a terminal.
+pub(crate) fn read_with_progress<T, E: Into<meshlight_formats::Error>>(
     src: &Input,
     strict: bool,
     timings: &mut Timings,
-    read: impl FnOnce(&[u8], &ReadOptions<'_>) -> Result<T, meshlight_ply::Error>,
+    read: impl FnOnce(&[u8], &ReadOptions<'_>) -> Result<T, E>,
 ) -> anyhow::Result<T> {
     let bar = progress_bar(src.bytes().len());
     let cb = |done: u64, _total: u64| {
@@ -114,7 +145,7 @@ pub(crate) fn read_with_progress<T>(
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    Ok(result.map_err(|e| e.with_path(&src.name))?)
+    Ok(result.map_err(|e| e.into().with_path(&src.name))?)
 }
 
 /// The scene file, or the default scene.
@@ -175,14 +206,25 @@ pub(crate) fn load_prepared(
         (None, Some(Example::Cube)) => Input {
             name: "example:cube".into(),
             bytes: InputBytes::Static(EXAMPLE_CUBE),
+            path: None,
         },
         (None, None) => bail!("no input mesh"),
     };
     let t = Instant::now();
-    let (header, ply, warnings) = read_with_progress(&input, strict, timings, |b, o| {
-        meshlight_ply::read_mesh(b, o)
-    })?;
+    let loaded = read_with_progress(&input, strict, timings, |b, o| input.read_mesh(b, o))?;
+    let meshlight_formats::Loaded {
+        header,
+        mesh: ply,
+        warnings,
+        notes,
+        left_out,
+        ..
+    } = loaded;
     print_warnings(&input.name, &warnings);
+    print_notes(&input.name, &notes);
+    for n in &left_out {
+        eprintln!("note: {}: {n}", input.name);
+    }
     if let Some(note) =
         meshlight_pipeline::check_positions(&header).with_context(|| input.name.clone())?
     {

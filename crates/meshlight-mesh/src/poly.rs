@@ -291,6 +291,70 @@ impl PolyMesh {
         }
     }
 
+    /// The face colours as vertex colours, for renderers that colour
+    /// vertices: a vertex whose faces have more than one colour is copied
+    /// once for each further colour (position, normal and texture
+    /// coordinates with it), so every face keeps exactly its colour. A mesh
+    /// with vertex colours, or without face colours, is returned as it is.
+    /// Compute smooth normals before, so that a colour border is no crease.
+    #[must_use]
+    pub fn face_colors_to_vertices(mut self) -> PolyMesh {
+        if self.attributes.colors.is_some() {
+            return self;
+        }
+        let Some(fc) = self.face_colors.take() else {
+            return self;
+        };
+        let n = self.positions.len();
+        let mut colour: Vec<Option<[u8; 4]>> = vec![None; n];
+        let mut copies: std::collections::HashMap<(u32, [u8; 4]), u32> =
+            std::collections::HashMap::new();
+        let mut sources: Vec<u32> = Vec::new();
+        let faces = self.face_count();
+        for f in 0..faces {
+            let c = fc[f];
+            let range = match &self.face_offsets {
+                Some(o) => o[f] as usize..o[f + 1] as usize,
+                None => 3 * f..3 * f + 3,
+            };
+            for k in range {
+                let v = self.face_indices[k];
+                match colour[v as usize] {
+                    None => colour[v as usize] = Some(c),
+                    Some(c0) if c0 == c => {}
+                    Some(_) => {
+                        let id = *copies.entry((v, c)).or_insert_with(|| {
+                            sources.push(v);
+                            (n + sources.len() - 1) as u32
+                        });
+                        self.face_indices[k] = id;
+                    }
+                }
+            }
+        }
+        let mut colors: Vec<[u8; 4]> = colour
+            .iter()
+            .map(|c| c.unwrap_or([204, 204, 204, 255]))
+            .collect();
+        colors.resize(n + sources.len(), [0; 4]);
+        for (&(_, c), &id) in &copies {
+            colors[id as usize] = c;
+        }
+        self.positions = extended(&self.positions, &sources);
+        self.attributes.normals = self
+            .attributes
+            .normals
+            .as_deref()
+            .map(|v| extended(v, &sources));
+        self.attributes.uvs = self
+            .attributes
+            .uvs
+            .as_deref()
+            .map(|v| extended(v, &sources));
+        self.attributes.colors = Some(colors);
+        self
+    }
+
     /// Takes the buffers back out: positions, offsets (`None` for triangles), indices, attributes.
     #[must_use]
     pub fn into_parts(self) -> (Vec<Vec3>, Option<Vec<u32>>, Vec<u32>, VertexAttributes) {

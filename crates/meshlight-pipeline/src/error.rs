@@ -9,6 +9,9 @@ pub enum PipelineError {
     /// The PLY bytes could not be read.
     #[error(transparent)]
     Ply(#[from] meshlight_ply::Error),
+    /// A file of another format could not be read.
+    #[error("{0}")]
+    Foreign(Box<meshlight_formats::ForeignError>),
     /// The PLY data does not make a mesh (an index out of range, a
     /// non-finite position).
     #[error("building the mesh")]
@@ -54,6 +57,15 @@ pub enum PipelineError {
         #[source]
         source: WriteError,
     },
+}
+
+impl From<meshlight_formats::Error> for PipelineError {
+    fn from(e: meshlight_formats::Error) -> PipelineError {
+        match e {
+            meshlight_formats::Error::Ply(e) => PipelineError::Ply(e),
+            meshlight_formats::Error::Foreign(e) => PipelineError::Foreign(e),
+        }
+    }
 }
 
 /// The step of writing a file that failed.

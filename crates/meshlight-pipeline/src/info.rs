@@ -5,7 +5,8 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use meshlight_ply::{Header, PlyMesh, PropertyType, ReadOptions, Warning, read_mesh};
+use meshlight_formats::{Format, Loaded};
+use meshlight_ply::{Header, PlyMesh, PropertyType, ReadOptions, Warning};
 use serde_json::{Value, json};
 
 use crate::{Analysis, analyse};
@@ -125,8 +126,17 @@ impl SplatSummary {
 pub struct Report {
     /// The file's display name.
     pub name: String,
-    /// Its header.
+    /// The format it was read as.
+    pub format: Format,
+    /// Its header (for another format than PLY, the header of its mesh
+    /// view as a PLY file).
     pub header: Header,
+    /// Another format's warnings, in words.
+    pub notes: Vec<String>,
+    /// What the file holds and is not drawn (a glTF's cameras, say).
+    pub left_out: Vec<String>,
+    /// The lines that belong to its format (groups, materials, solids).
+    pub details: Vec<(String, String)>,
     /// The mesh summary.
     pub mesh: Summary,
     /// The reader's warnings.
@@ -139,7 +149,9 @@ pub struct Report {
 }
 
 impl Report {
-    /// Reads a file fully (header, body and mesh view) and analyses the mesh.
+    /// Reads a file of any format fully (header, body and mesh view) and
+    /// analyses the mesh. The files a model names beside itself are not
+    /// looked for (see [`Report::read_loaded`]).
     ///
     /// # Errors
     /// The reader's, naming the file.
@@ -147,18 +159,43 @@ impl Report {
         name: &str,
         bytes: &[u8],
         opts: &ReadOptions<'_>,
-    ) -> Result<Report, meshlight_ply::Error> {
-        let (header, mesh, warnings) = read_mesh(bytes, opts).map_err(|e| e.with_path(name))?;
+    ) -> Result<Report, meshlight_formats::Error> {
+        Report::read_loaded(name, bytes, opts, |b, o| {
+            meshlight_formats::read_mesh(b, Some(name), &meshlight_formats::no_side_files, o)
+        })
+    }
+
+    /// As [`Report::read`], with `read` reading the mesh (and the files it
+    /// names beside itself).
+    ///
+    /// # Errors
+    /// `read`'s, naming the file.
+    pub fn read_loaded(
+        name: &str,
+        bytes: &[u8],
+        opts: &ReadOptions<'_>,
+        read: impl FnOnce(&[u8], &ReadOptions<'_>) -> Result<Loaded, meshlight_formats::Error>,
+    ) -> Result<Report, meshlight_formats::Error> {
+        let Loaded {
+            format,
+            header,
+            mesh,
+            warnings,
+            notes,
+            left_out,
+            details,
+        } = read(bytes, opts).map_err(|e| e.with_path(name))?;
         let mut summary = Summary::of(&mesh);
         let analysis = analyse(mesh);
         // A splat scene is read again whole, for the properties the mesh
         // view leaves out.
         let compressed = meshlight_splat::compressed::is_compressed(&header.elements);
-        let gaussians = crate::splats::is_splat_scene(&header).then(|| {
-            crate::splats::read_gaussians(bytes, opts)
-                .map(|(g, _)| SplatSummary::of(&g, compressed))
-                .map_err(|e| e.to_string())
-        });
+        let gaussians =
+            (format == Format::Ply && crate::splats::is_splat_scene(&header)).then(|| {
+                crate::splats::read_gaussians(bytes, opts)
+                    .map(|(g, _)| SplatSummary::of(&g, compressed))
+                    .map_err(|e| e.to_string())
+            });
         // A compressed scene's positions are packed: the box is the decoded one.
         if let Some(Ok(g)) = &gaussians
             && compressed
@@ -168,7 +205,11 @@ impl Report {
         }
         Ok(Report {
             name: name.to_owned(),
+            format,
             header,
+            notes,
+            left_out,
+            details,
             mesh: summary,
             warnings,
             analysis,
@@ -302,7 +343,11 @@ impl Report {
         let (degenerate, analysis, mesh_error) = self.analysis_json();
         json!({
             "file": self.name,
+            "file_format": self.format.name(),
             "format": self.header.format.keyword(),
+            "format_details": self.details.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+            "notes": self.notes,
+            "left_out": self.left_out,
             "elements": elements,
             "comments": self.header.comments,
             "obj_info": self.header.obj_info,
@@ -344,14 +389,29 @@ impl Report {
         let mut s = String::new();
         let h = &self.header;
         let _ = writeln!(s, "file:     {}", self.name);
-        let _ = writeln!(s, "format:   {} 1.0", h.format);
+        if self.format == Format::Ply {
+            let _ = writeln!(s, "format:   {} 1.0", h.format);
+        } else {
+            let _ = writeln!(s, "format:   {}", self.format);
+            for (k, v) in &self.details {
+                let _ = writeln!(s, "  {k}: {v}");
+            }
+        }
         for c in &h.comments {
             let _ = writeln!(s, "comment:  {c}");
         }
         for c in &h.obj_info {
             let _ = writeln!(s, "obj_info: {c}");
         }
-        let _ = writeln!(s, "elements:");
+        let _ = writeln!(
+            s,
+            "{}",
+            if self.format == Format::Ply {
+                "elements:"
+            } else {
+                "elements (as PLY would hold them):"
+            }
+        );
         for e in &h.elements {
             let _ = writeln!(s, "  {} {}", e.name, e.count);
             for p in &e.properties {

@@ -59,7 +59,7 @@ pub use output::{
 pub use prepare::{
     PrepareReport, Prepared, Primitive, Reuse, add_ground, check_positions, estimate_options,
     estimates, orient, orient_stepped, orientation_note, origin_note, prepare, prepare_stepped,
-    prepare_with, primitive, read_poly, remove_ground, skip_origin_points, splits_creases,
-    weighting,
+    prepare_with, primitive, read_any_poly, read_poly, remove_ground, skip_origin_points,
+    splits_creases, weighting,
 };
 pub use timings::Timings;

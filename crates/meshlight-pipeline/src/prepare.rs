@@ -17,23 +17,42 @@ use rayon::prelude::*;
 
 use crate::{PipelineError, Timings};
 
-/// Reads PLY bytes as a polygon mesh, with the reader's warnings and what
-/// was left out for a non-finite position
+/// Reads mesh bytes (PLY, or another format its content shows:
+/// `meshlight_formats::detect`) as a polygon mesh, with the reader's
+/// warnings and what was left out for a non-finite position
 /// ([`PolyMesh::from_ply_skipping_non_finite`]).
 ///
 /// # Errors
 /// [`PipelineError::Ply`] when the bytes are not a PLY mesh the reader
-/// accepts (with `opts`' strictness), [`PipelineError::Mesh`] when its data
-/// does not make a mesh.
+/// accepts (with `opts`' strictness), [`PipelineError::Foreign`] for
+/// another format's, [`PipelineError::Mesh`] when its data does not make a
+/// mesh.
 pub fn read_poly(
     bytes: &[u8],
     opts: &ReadOptions<'_>,
 ) -> Result<(PolyMesh, Vec<Warning>, NonFinite), PipelineError> {
-    let (header, ply, warnings) = meshlight_ply::read_mesh(bytes, opts)?;
-    check_positions(&header)?;
-    let (poly, skipped) =
-        PolyMesh::from_ply_skipping_non_finite(ply).map_err(PipelineError::Mesh)?;
+    let (poly, warnings, _, skipped) =
+        read_any_poly(bytes, None, &meshlight_formats::no_side_files, opts)?;
     Ok((poly, warnings, skipped))
+}
+
+/// As [`read_poly`], for a file named `name` (its extension decides where
+/// the content does not) whose side files `side` reads; also gives another
+/// format's warnings in words.
+///
+/// # Errors
+/// As [`read_poly`].
+pub fn read_any_poly(
+    bytes: &[u8],
+    name: Option<&str>,
+    side: meshlight_formats::SideFiles<'_>,
+    opts: &ReadOptions<'_>,
+) -> Result<(PolyMesh, Vec<Warning>, Vec<String>, NonFinite), PipelineError> {
+    let loaded = meshlight_formats::read_mesh(bytes, name, side, opts)?;
+    check_positions(&loaded.header)?;
+    let (poly, skipped) =
+        PolyMesh::from_ply_skipping_non_finite(loaded.mesh).map_err(PipelineError::Mesh)?;
+    Ok((poly, loaded.warnings, loaded.notes, skipped))
 }
 
 /// What a prepared mesh is drawn as.
@@ -556,6 +575,9 @@ pub async fn prepare_stepped(
         }
     };
     timings.add("normals_ms", t);
+    // Face colours (a PLY face element's, an MTL's Kd, an STL's attribute
+    // bytes) are drawn as vertex colours, after the smooth normals.
+    let mesh = mesh.face_colors_to_vertices();
     pause.point().await;
     // Flat shading uses each polygon's own normal and centroid.
     let polygon_flat = (flat && !mesh.is_all_triangles()).then(|| {

@@ -35,6 +35,28 @@ pyo3::create_exception!(
     "A PLY file that cannot be read: `kind`, `line`, `byte_offset`, `element`, `property`."
 );
 
+pyo3::create_exception!(
+    meshlight,
+    FormatError,
+    PyValueError,
+    "An OBJ, STL or OFF file that cannot be read: `format`, `line`, `byte_offset`."
+);
+
+/// Another format's error as a [`FormatError`] with its place as attributes.
+fn format_error(py: Python<'_>, e: &meshlight_formats::ForeignError) -> PyErr {
+    let err = FormatError::new_err(e.to_string());
+    let value = err.value(py);
+    let _ = value.setattr("format", e.format.name());
+    let (line, offset) = match e.place {
+        meshlight_formats::Place::Line(l) => (Some(l), None),
+        meshlight_formats::Place::Offset(o) => (None, Some(o)),
+        meshlight_formats::Place::File => (None, None),
+    };
+    let _ = value.setattr("line", line);
+    let _ = value.setattr("byte_offset", offset);
+    err
+}
+
 /// The name of an enum value's variant (`UnexpectedEof` of
 /// `UnexpectedEof { .. }`), for a `kind` attribute.
 fn variant_name(debug: &str) -> String {
@@ -62,6 +84,7 @@ fn ply_error(py: Python<'_>, e: &meshlight_ply::Error) -> PyErr {
 fn pipeline_error(py: Python<'_>, e: PipelineError) -> PyErr {
     match e {
         PipelineError::Ply(p) => ply_error(py, &p),
+        PipelineError::Foreign(f) => format_error(py, &f),
         other => PyValueError::new_err(other.to_string()),
     }
 }
@@ -190,6 +213,7 @@ fn _meshlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     meshlight_alloc::recycle_big_blocks();
     m.add_class::<mesh::Mesh>()?;
     m.add("PlyError", m.py().get_type::<PlyError>())?;
+    m.add("FormatError", m.py().get_type::<FormatError>())?;
     m.add_function(wrap_pyfunction!(mesh::read, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::vertex_normals, m)?)?;
     m.add_function(wrap_pyfunction!(mesh::estimate_normals, m)?)?;

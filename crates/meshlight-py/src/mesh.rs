@@ -55,6 +55,9 @@ pub struct Mesh {
     pub warnings: Vec<(String, String, Option<u64>, u64, u64)>,
     #[pyo3(get)]
     pub format: String,
+    /// The file's format: "PLY", "OBJ", "STL" or "OFF".
+    #[pyo3(get)]
+    pub file_format: &'static str,
     /// Where the mesh was read from (bytes or a path), for `elements`.
     pub source: Option<Py<PyAny>>,
     /// The file's size and modification time when it was read.
@@ -81,6 +84,7 @@ impl Mesh {
             header: None,
             warnings: Vec::new(),
             format: "binary_little_endian".into(),
+            file_format: "PLY",
             source: None,
             stamp: None,
             elements: PyOnceLock::new(),
@@ -106,6 +110,7 @@ impl Mesh {
             header: self.header.clone(),
             warnings: Vec::new(),
             format: self.format.clone(),
+            file_format: self.file_format,
             source: None,
             stamp: None,
             elements: PyOnceLock::new(),
@@ -558,6 +563,10 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
     let opts = ReadOptions::new().with_strict(strict);
     let decoded = decoded_splats(py, bytes, &opts, name)?;
     let bytes = decoded.as_deref().unwrap_or(bytes);
+    let file_format = meshlight_formats::detect(bytes, name);
+    if file_format != meshlight_formats::Format::Ply {
+        return read_foreign(py, bytes, &opts, name, file_format);
+    }
     let read = compute(py, None, || {
         let (header, mut ply, rest, warnings) = meshlight_ply::read_mesh_with_rest(bytes, &opts)?;
         // A triangle file's faces are its index buffer, moved (with any
@@ -573,7 +582,7 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
         };
         Ok::<_, meshlight_ply::Error>((header, ply, rest, warnings, triangles))
     })?;
-    let (header, ply, rest, warnings, triangles) = match read {
+    let read = match read {
         Ok(r) => r,
         Err(e) => {
             let e = match name {
@@ -583,6 +592,79 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
             return Err(ply_error(py, &e));
         }
     };
+    mesh_of(py, bytes, read)
+}
+
+/// What a reader gives, for [`mesh_of`]: the header, the mesh view, the
+/// rest of the file, the warnings and the triangles.
+type Read = (
+    meshlight_ply::Header,
+    PlyMesh,
+    meshlight_ply::MeshRest,
+    Vec<meshlight_ply::Warning>,
+    Vec<u32>,
+);
+
+/// Reads an OBJ, STL or OFF file (`name` is its path, for the files it
+/// names beside itself); its notes become the mesh's warnings.
+fn read_foreign(
+    py: Python<'_>,
+    bytes: &[u8],
+    opts: &ReadOptions<'_>,
+    name: Option<&str>,
+    format: meshlight_formats::Format,
+) -> PyResult<Mesh> {
+    let read = compute(py, None, || {
+        let nothing = meshlight_formats::no_side_files;
+        let beside = name.map(|n| meshlight_formats::beside(std::path::Path::new(n)));
+        let side: meshlight_formats::SideFiles<'_> = match &beside {
+            Some(b) => b,
+            None => &nothing,
+        };
+        let mut l = meshlight_formats::read_mesh(bytes, name, side, opts)?;
+        let triangles = match &mut l.mesh.faces {
+            Faces::Triangles { indices } => std::mem::take(indices),
+            Faces::Polygons { .. } => tessellated(&l.mesh),
+        };
+        Ok::<_, meshlight_formats::Error>((l, triangles))
+    })?;
+    let (l, triangles) = match read {
+        Ok(r) => r,
+        Err(meshlight_formats::Error::Ply(e)) => return Err(ply_error(py, &e)),
+        Err(meshlight_formats::Error::Foreign(e)) => return Err(crate::format_error(py, &e)),
+    };
+    let notes = l.notes.clone();
+    let left_out = l.left_out.clone();
+    let mut mesh = mesh_of(
+        py,
+        bytes,
+        (
+            l.header,
+            l.mesh,
+            meshlight_ply::MeshRest::default(),
+            l.warnings,
+            triangles,
+        ),
+    )?;
+    mesh.header = None;
+    mesh.file_format = format.name();
+    mesh.warnings.extend(
+        notes
+            .into_iter()
+            .map(|n| ("FormatNote".to_owned(), n, None, 0, 1)),
+    );
+    mesh.warnings.extend(
+        left_out
+            .into_iter()
+            .map(|n| ("LeftOut".to_owned(), n, None, 0, 1)),
+    );
+    Ok(mesh)
+}
+
+/// The Python mesh of what a reader gave: its arrays are the reader's
+/// buffers.
+fn mesh_of(py: Python<'_>, bytes: &[u8], read: Read) -> PyResult<Mesh> {
+    let (header, ply, rest, warnings, triangles) = read;
     let PlyMesh {
         positions,
         normals,
@@ -703,7 +785,9 @@ fn tessellated(ply: &PlyMesh) -> Vec<u32> {
 pub fn read(py: Python<'_>, source: &Bound<'_, PyAny>, strict: bool) -> PyResult<Mesh> {
     if let Ok(b) = source.cast::<PyBytes>() {
         let mut mesh = read_bytes(py, b.as_bytes(), strict, None)?;
-        mesh.source = Some(b.clone().into_any().unbind());
+        if mesh.file_format == "PLY" {
+            mesh.source = Some(b.clone().into_any().unbind());
+        }
         return Ok(mesh);
     }
     let path: PathBuf = source
@@ -713,12 +797,16 @@ pub fn read(py: Python<'_>, source: &Bound<'_, PyAny>, strict: bool) -> PyResult
     let file = meshlight_ply::FileBytes::open(&path).map_err(|e| os_error(&e))?;
     let name = path.display().to_string();
     let mut mesh = read_bytes(py, &file, strict, Some(&name))?;
-    mesh.source = Some(
-        PyString::new(py, &path.to_string_lossy())
-            .into_any()
-            .unbind(),
-    );
-    mesh.stamp = stamp;
+    // A PLY's elements are read again from the file when asked for; another
+    // format's are those of its mesh view.
+    if mesh.file_format == "PLY" {
+        mesh.source = Some(
+            PyString::new(py, &path.to_string_lossy())
+                .into_any()
+                .unbind(),
+        );
+        mesh.stamp = stamp;
+    }
     Ok(mesh)
 }
 

@@ -159,11 +159,16 @@ fn render_one(path: &std::path::Path, scene: &Scene, splat: &Scene) -> Result<Ve
         return meshlight_pipeline::encode_png(&render_splats(&g, splat))
             .map_err(|e| format!("{}: encoding the PNG: {e}", path.display()));
     }
-    let (poly, _, _) =
-        meshlight_pipeline::read_poly(&file, &ReadOptions::new()).map_err(|e| match e {
-            PipelineError::Ply(p) => p.with_path(path).to_string(),
-            other => named(other),
-        })?;
+    let name = path.display().to_string();
+    let side = meshlight_formats::beside(path);
+    let (poly, _, _, _) =
+        meshlight_pipeline::read_any_poly(&file, Some(&name), &side, &ReadOptions::new()).map_err(
+            |e| match e {
+                PipelineError::Ply(p) => p.with_path(path).to_string(),
+                PipelineError::Foreign(f) => f.to_string(),
+                other => named(other),
+            },
+        )?;
     let image = render_poly(poly, scene).map_err(named)?;
     meshlight_pipeline::encode_png(&image)
         .map_err(|e| format!("{}: encoding the PNG: {e}", path.display()))

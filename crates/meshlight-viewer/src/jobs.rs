@@ -61,6 +61,10 @@ pub enum JobError {
     /// The file could not be read (the error names it).
     #[error(transparent)]
     Read(#[from] meshlight_ply::Error),
+    /// A file of another format than PLY could not be read (the error
+    /// names it).
+    #[error(transparent)]
+    Foreign(#[from] Box<meshlight_formats::ForeignError>),
     /// The mesh named `name` could not be built or prepared.
     #[error("{name}")]
     Mesh {
@@ -521,9 +525,11 @@ async fn load(
     if let Some(g) = read_splats(&source, strict, &progress)? {
         return splat_loaded(name, g, &scene, started);
     }
-    let (header, ply, warnings) = read(source, strict, &progress, &pause, slice_bytes).await?;
+    let ((header, ply, warnings), notes) =
+        read(source, strict, &progress, &pause, slice_bytes).await?;
     // The source (and a file's bytes in memory) is let go of now.
     let mut warnings: Vec<String> = warnings.iter().map(ToString::to_string).collect();
+    warnings.extend(notes);
     warnings.extend(meshlight_pipeline::check_positions(&header).map_err(mesh_error)?);
     drop(header);
     progress.stage("building the mesh");
@@ -688,6 +694,25 @@ type ReadPly = (
     Vec<meshlight_ply::Warning>,
 );
 
+/// Reads a file of another format than PLY (OBJ, STL, OFF) whole, with
+/// its side files read by `side`; its notes join the warnings.
+fn read_foreign(
+    bytes: &[u8],
+    name: &str,
+    side: meshlight_formats::SideFiles<'_>,
+    opts: &ReadOptions<'_>,
+) -> Result<(ReadPly, Vec<String>), JobError> {
+    match meshlight_formats::read_mesh(bytes, Some(name), side, opts) {
+        Ok(l) => {
+            let mut notes = l.notes;
+            notes.extend(l.left_out);
+            Ok(((l.header, l.mesh, l.warnings), notes))
+        }
+        Err(meshlight_formats::Error::Ply(e)) => Err(e.into()),
+        Err(meshlight_formats::Error::Foreign(e)) => Err(e.into()),
+    }
+}
+
 /// Reads the source's PLY: a slice of the body at a time when its bytes
 /// are in memory and the pause stops, else in one go (a file through a
 /// map). The source is let go of at the end.
@@ -697,7 +722,7 @@ async fn read(
     progress: &Progress,
     pause: &Pause,
     slice_bytes: usize,
-) -> Result<ReadPly, JobError> {
+) -> Result<(ReadPly, Vec<String>), JobError> {
     let name = source.name();
     let opts = ReadOptions::new().with_strict(strict);
     let bytes: &[u8] = match &source {
@@ -705,6 +730,12 @@ async fn read(
         Source::Bytes(_, b) => b.as_slice(),
         Source::File(p) => return read_file(p, &opts, progress),
     };
+    if meshlight_formats::detect(bytes, Some(&name)) != meshlight_formats::Format::Ply {
+        progress.total.store(bytes.len() as u64, Ordering::Relaxed);
+        let read = read_foreign(bytes, &name, &meshlight_formats::no_side_files, &opts)?;
+        progress.done.store(bytes.len() as u64, Ordering::Relaxed);
+        return Ok(read);
+    }
     progress.total.store(bytes.len() as u64, Ordering::Relaxed);
     let read = if pause.stepped() {
         let mut read =
@@ -724,7 +755,7 @@ async fn read(
     };
     let read = read.map_err(|e| e.with_path(&name))?;
     progress.done.store(bytes.len() as u64, Ordering::Relaxed);
-    Ok(read)
+    Ok((read, Vec::new()))
 }
 
 /// A whole PLY from bytes, its progress told as it goes.
@@ -742,11 +773,18 @@ fn read_file(
     path: &std::path::Path,
     opts: &ReadOptions<'_>,
     progress: &Progress,
-) -> Result<ReadPly, JobError> {
+) -> Result<(ReadPly, Vec<String>), JobError> {
     let file = FileBytes::open(path)?;
     progress.total.store(file.len() as u64, Ordering::Relaxed);
     let name = path.display().to_string();
-    let read = read_all(&file, opts, progress).map_err(|e| e.with_path(&name))?;
+    let read = if meshlight_formats::detect(&file, Some(&name)) == meshlight_formats::Format::Ply {
+        (
+            read_all(&file, opts, progress).map_err(|e| e.with_path(&name))?,
+            Vec::new(),
+        )
+    } else {
+        read_foreign(&file, &name, &meshlight_formats::beside(path), opts)?
+    };
     progress.done.store(file.len() as u64, Ordering::Relaxed);
     Ok(read)
 }

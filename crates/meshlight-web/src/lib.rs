@@ -1059,7 +1059,7 @@ fn pick_file(inbox: Inbox, ctx: egui::Context) {
         return;
     };
     input.set_type("file");
-    input.set_accept(".ply");
+    input.set_accept(".ply,.obj,.stl,.off,.gltf,.glb");
     let chosen = input.clone();
     let on_change = Closure::<dyn FnMut()>::new(move || {
         if let Some(file) = chosen.files().and_then(|f| f.get(0)) {

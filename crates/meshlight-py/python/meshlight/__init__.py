@@ -25,6 +25,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from ._meshlight import (
+    FormatError,
     Mesh,
     PlyError,
     estimate_normals,
@@ -37,6 +38,7 @@ from ._meshlight import (
 from . import _meshlight
 
 __all__ = [
+    "FormatError",
     "Mesh",
     "PlyError",
     "estimate_normals",
@@ -159,7 +161,7 @@ def render_files(
     threads: Optional[int] = None,
     **overrides: Any,
 ) -> List[Dict[str, Any]]:
-    """Renders many PLY files to PNGs in ``out_dir``, wholly in Rust (the
+    """Renders many mesh files (PLY, OBJ, STL, OFF) to PNGs in ``out_dir``, wholly in Rust (the
     GIL released), the files spread over the thread pool, or over
     ``threads`` threads made for this call; one more thread, beside them,
     writes the files (so no core waits on the disk). Each file's PNG is

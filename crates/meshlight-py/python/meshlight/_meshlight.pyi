@@ -8,6 +8,7 @@ import numpy.typing as npt
 __all__ = [
     "Mesh",
     "PlyError",
+    "FormatError",
     "_panic_in_pool",
     "_restore_mesh",
     "estimate_normals",
@@ -22,6 +23,11 @@ __all__ = [
     "write_elements",
 ]
 
+
+class FormatError(ValueError):
+    format: str
+    line: Optional[int]
+    byte_offset: Optional[int]
 
 class PlyError(ValueError):
     kind: str
@@ -69,6 +75,8 @@ class Mesh:
     def warnings(self) -> list[dict[str, Any]]: ...
     @property
     def format(self) -> str: ...
+    @property
+    def file_format(self) -> str: ...
     @staticmethod
     def from_arrays(
         positions: npt.ArrayLike,

@@ -1,0 +1,479 @@
+//! glTF 2.0, as `.gltf` (JSON with external or base64 buffers) or `.glb`,
+//! through the `gltf` crate without its importer: the buffers are found
+//! here (the GLB's binary chunk, a `data:` URI, or a file beside the
+//! model through the side-file reader), so a browser can pass its files.
+//!
+//! The triangles of every mesh of the default scene (or the first) are
+//! taken with their nodes' transforms: positions by the world matrix,
+//! normals by its inverse transpose, and the winding turned where the
+//! matrix mirrors. Indices, NORMAL, COLOR_0 and TEXCOORD_0 are read, and a
+//! material's baseColorFactor colours its faces. Point primitives are a
+//! point cloud; lines are left out, as are animations, skins and cameras,
+//! each with a note. A file that
+//! requires an extension meshlight cannot draw without (Draco or meshopt
+//! compression, quantised attributes, other image codecs) is refused by
+//! name.
+
+use std::borrow::Cow;
+
+use base64::Engine as _;
+use glam::{Mat3, Mat4, Vec3};
+use meshlight_ply::Faces;
+
+use crate::{ForeignError, Format, Loaded, Place, SideFiles, empty_mesh, loaded, unit_to_u8};
+
+/// Required extensions that only change the look: the model is drawn
+/// without them, with a note.
+const LOOKS_ONLY: &[&str] = &[
+    "KHR_materials_unlit",
+    "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_transmission",
+    "KHR_materials_ior",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_volume",
+    "KHR_materials_specular",
+    "KHR_materials_clearcoat",
+    "KHR_materials_sheen",
+    "KHR_materials_variants",
+    "KHR_texture_transform",
+    "KHR_lights_punctual",
+];
+
+/// The most node instances a scene may expand to (a node graph that
+/// shares children can grow exponentially).
+const MAX_INSTANCES: usize = 1 << 20;
+
+fn err(place: Place, message: impl Into<String>) -> ForeignError {
+    ForeignError::new(Format::Gltf, place, message)
+}
+
+/// Whether `start` is a glTF JSON document (an object with an "asset").
+pub(crate) fn is_gltf_json(start: &[u8]) -> bool {
+    start.first() == Some(&b'{')
+        && memchr::memmem::find(&start[..start.len().min(1 << 16)], b"\"asset\"").is_some()
+}
+
+pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignError> {
+    if bytes.starts_with(b"glTF") && bytes.get(4..8) == Some(&1u32.to_le_bytes()[..]) {
+        return Err(err(
+            Place::Offset(4),
+            "a glTF 1.0 binary file (only glTF 2.0 is read)",
+        ));
+    }
+    let (json, bin): (Cow<'_, [u8]>, Option<Cow<'_, [u8]>>) = if bytes.starts_with(b"glTF") {
+        let glb = gltf::binary::Glb::from_slice(bytes)
+            .map_err(|e| err(Place::Offset(0), format!("not a GLB container: {e}")))?;
+        (glb.json, glb.bin)
+    } else {
+        (Cow::Borrowed(bytes), None)
+    };
+    let mut root: gltf::json::Root = gltf::json::deserialize::from_slice(&json).map_err(|e| {
+        // glTF 1.0 has maps where 2.0 has arrays: say which it is.
+        if let Ok(v) = serde_json::from_slice::<serde_json::Value>(&json) {
+            match v["asset"]["version"].as_str() {
+                Some(version) if !version.starts_with("2.") => {
+                    return err(
+                        Place::File,
+                        format!("glTF {version} (only glTF 2.0 is read)"),
+                    );
+                }
+                // Old glTF 1.0 files give no version, and maps for meshes.
+                None if v["meshes"].is_object() => {
+                    return err(
+                        Place::File,
+                        "glTF 1.0 (its meshes are a map; only glTF 2.0 is read)",
+                    );
+                }
+                _ => {}
+            }
+        }
+        let place = if bytes.starts_with(b"glTF") {
+            Place::Offset(20)
+        } else {
+            Place::Line(e.line() as u64)
+        };
+        err(place, format!("the JSON is not a glTF document: {e}"))
+    })?;
+    let mut notes = Vec::new();
+    let mut left_out = Vec::new();
+    let mut refused = Vec::new();
+    root.extensions_required.retain(|x| {
+        if LOOKS_ONLY.contains(&x.as_str()) {
+            left_out.push(format!("it requires {x}, which is not drawn"));
+            false
+        } else {
+            refused.push(x.clone());
+            true
+        }
+    });
+    if !refused.is_empty() {
+        return Err(err(
+            Place::File,
+            format!(
+                "it requires {}, which meshlight cannot read (export without it)",
+                refused.join(", ")
+            ),
+        ));
+    }
+    if !root.asset.version.starts_with("2.") {
+        return Err(err(
+            Place::File,
+            format!("glTF {} (only glTF 2.0 is read)", root.asset.version),
+        ));
+    }
+    // POSITION must give its min and max, which nothing here needs: an
+    // exporter that leaves them out is forgiven (the validation would not).
+    let mut filled = 0;
+    for m in &root.meshes {
+        for p in &m.primitives {
+            for (sem, acc) in &p.attributes {
+                if *sem == gltf::json::validation::Checked::Valid(gltf::Semantic::Positions)
+                    && let Some(a) = root.accessors.get(acc.value())
+                    && (a.min.is_none() || a.max.is_none())
+                {
+                    filled += 1;
+                }
+            }
+        }
+    }
+    if filled > 0 {
+        let used: Vec<usize> = root
+            .meshes
+            .iter()
+            .flat_map(|m| &m.primitives)
+            .flat_map(|p| &p.attributes)
+            .filter(|(sem, _)| {
+                **sem == gltf::json::validation::Checked::Valid(gltf::Semantic::Positions)
+            })
+            .map(|(_, a)| a.value())
+            .collect();
+        for i in used {
+            if let Some(a) = root.accessors.get_mut(i) {
+                let zero = gltf::json::Value::from(vec![0.0f32; 3]);
+                a.min.get_or_insert_with(|| zero.clone());
+                a.max.get_or_insert(zero);
+            }
+        }
+        notes.push(format!(
+            "{filled} POSITION accessors without min and max (read all the same)"
+        ));
+    }
+    let doc = gltf::Document::from_json(root).map_err(|e| err(Place::File, e.to_string()))?;
+    let buffers = buffers(&doc, bin.as_deref(), side)?;
+    let scene = doc
+        .default_scene()
+        .or_else(|| doc.scenes().next())
+        .ok_or_else(|| err(Place::File, "the file has no scene"))?;
+    // The node instances of the scene, with their world matrices.
+    let mut instances: Vec<(gltf::Node<'_>, Mat4)> = Vec::new();
+    let mut path: Vec<usize> = Vec::new();
+    for node in scene.nodes() {
+        walk(node, Mat4::IDENTITY, &mut path, &mut instances)?;
+    }
+    let mut mesh = empty_mesh();
+    let mut indices: Vec<u32> = Vec::new();
+    let mut normals: Vec<[f32; 3]> = Vec::new();
+    let mut colours: Vec<[u8; 4]> = Vec::new();
+    let mut uvs: Vec<[f32; 2]> = Vec::new();
+    let mut face_colours: Vec<[u8; 4]> = Vec::new();
+    let (mut all_normals, mut all_uvs, mut any_colour, mut any_factor) = (true, true, false, false);
+    let (mut skipped_modes, mut primitives, mut textured) = (0usize, 0usize, 0usize);
+    let mut points = 0usize;
+    for (node, world) in &instances {
+        let Some(m) = node.mesh() else { continue };
+        let mirror = world.determinant() < 0.0;
+        let normal_matrix = Mat3::from_mat4(*world).inverse().transpose();
+        for prim in m.primitives() {
+            use gltf::mesh::Mode;
+            let mode = prim.mode();
+            if !matches!(
+                mode,
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan | Mode::Points
+            ) {
+                skipped_modes += 1;
+                continue;
+            }
+            primitives += 1;
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.as_ref()));
+            let Some(pos) = reader.read_positions() else {
+                notes.push(format!(
+                    "a primitive of mesh {} has no POSITION; left out",
+                    m.index()
+                ));
+                continue;
+            };
+            let base = mesh.positions.len();
+            mesh.positions
+                .extend(pos.map(|p| world.transform_point3(Vec3::from(p)).to_array()));
+            let count = mesh.positions.len() - base;
+            match reader.read_normals() {
+                Some(n) => normals.extend(n.map(|v| {
+                    (normal_matrix * Vec3::from(v))
+                        .normalize_or_zero()
+                        .to_array()
+                })),
+                None => {
+                    all_normals = false;
+                    normals.resize(mesh.positions.len(), [0.0; 3]);
+                }
+            }
+            match reader.read_tex_coords(0) {
+                Some(t) => uvs.extend(t.into_f32()),
+                None => {
+                    all_uvs = false;
+                    uvs.resize(mesh.positions.len(), [0.0; 2]);
+                }
+            }
+            let material = prim.material();
+            let pbr = material.pbr_metallic_roughness();
+            let factor = pbr.base_color_factor();
+            if pbr.base_color_texture().is_some() {
+                textured += 1;
+            }
+            let factor_u8 = factor.map(unit_to_u8);
+            match reader.read_colors(0) {
+                Some(c) => {
+                    any_colour = true;
+                    colours.extend(
+                        c.into_rgba_f32()
+                            .map(|c| [0, 1, 2, 3].map(|k| unit_to_u8(c[k] * factor[k]))),
+                    );
+                }
+                None => colours.extend(std::iter::repeat_n(factor_u8, count)),
+            }
+            any_factor |= factor != [1.0; 4];
+            // The primitive's triangles, in its vertex numbers.
+            let local: Vec<u32> = match reader.read_indices() {
+                Some(i) => i.into_u32().collect(),
+                None => (0..count as u32).collect(),
+            };
+            if let Some(bad) = local.iter().find(|&&i| i as usize >= count) {
+                return Err(err(
+                    Place::File,
+                    format!(
+                        "mesh {} uses vertex {bad} of a primitive with {count} vertices",
+                        m.index()
+                    ),
+                ));
+            }
+            let mut tris: Vec<[u32; 3]> = match mode {
+                Mode::Points => {
+                    points += count;
+                    Vec::new()
+                }
+                Mode::Triangles => local.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+                Mode::TriangleStrip => (2..local.len())
+                    .map(|k| {
+                        if k % 2 == 0 {
+                            [local[k - 2], local[k - 1], local[k]]
+                        } else {
+                            [local[k - 1], local[k - 2], local[k]]
+                        }
+                    })
+                    .collect(),
+                _ => (2..local.len())
+                    .map(|k| [local[0], local[k - 1], local[k]])
+                    .collect(),
+            };
+            if mirror {
+                for t in &mut tris {
+                    t.swap(1, 2);
+                }
+            }
+            indices.extend(tris.iter().flatten().map(|&i| i + base as u32));
+            face_colours.extend(std::iter::repeat_n(factor_u8, tris.len()));
+        }
+    }
+    if mesh.positions.is_empty() {
+        return Err(err(
+            Place::File,
+            "the scene holds no triangles and no points",
+        ));
+    }
+    if !indices.is_empty() && points > 0 {
+        left_out.push(format!(
+            "{points} vertices of point primitives are drawn only as the mesh's vertices"
+        ));
+    }
+    mesh.normals = all_normals.then_some(normals);
+    mesh.uvs = all_uvs.then_some(uvs);
+    // Vertex colours where the file has COLOR_0; else a material's colour
+    // colours its faces (a white or absent material leaves the default).
+    if any_colour {
+        mesh.colors = Some(colours);
+    } else if any_factor {
+        mesh.face_colors = Some(face_colours);
+    }
+    mesh.faces = Faces::Triangles { indices };
+    if skipped_modes > 0 {
+        left_out.push(format!("{skipped_modes} primitives of lines left out"));
+    }
+    let left: Vec<String> = [
+        (doc.animations().count(), "animations"),
+        (doc.skins().count(), "skins"),
+        (doc.cameras().count(), "cameras"),
+    ]
+    .into_iter()
+    .filter(|(n, _)| *n > 0)
+    .map(|(n, what)| format!("{n} {what}"))
+    .collect();
+    if !left.is_empty() {
+        left_out.push(format!("left out: {}", left.join(", ")));
+    }
+    if textured > 0 {
+        left_out.push(format!(
+            "{textured} primitives have a base colour texture, which is not drawn yet"
+        ));
+    }
+    let mut out = loaded(Format::Gltf, mesh);
+    out.notes = notes;
+    out.left_out = left_out;
+    out.details.push((
+        "container".into(),
+        if bin.is_some() || bytes.starts_with(b"glTF") {
+            "GLB"
+        } else {
+            "JSON"
+        }
+        .into(),
+    ));
+    out.details.push((
+        "scene".into(),
+        format!(
+            "{} ({} node instances, {} triangle primitives)",
+            scene.name().unwrap_or("unnamed"),
+            instances.len(),
+            primitives
+        ),
+    ));
+    out.details
+        .push(("meshes".into(), doc.meshes().count().to_string()));
+    let materials: Vec<String> = doc
+        .materials()
+        .map(|m| m.name().unwrap_or("unnamed").to_owned())
+        .collect();
+    if !materials.is_empty() {
+        let names: Vec<&str> = materials.iter().map(String::as_str).collect();
+        out.details
+            .push(("materials".into(), crate::obj::list(&names)));
+    }
+    if doc.textures().count() > 0 {
+        out.details
+            .push(("textures".into(), doc.textures().count().to_string()));
+    }
+    Ok(out)
+}
+
+/// Adds `node` and its descendants with their world matrices; a node that
+/// is its own ancestor is an error.
+fn walk<'a>(
+    node: gltf::Node<'a>,
+    parent: Mat4,
+    path: &mut Vec<usize>,
+    out: &mut Vec<(gltf::Node<'a>, Mat4)>,
+) -> Result<(), ForeignError> {
+    if path.contains(&node.index()) {
+        return Err(err(
+            Place::File,
+            format!(
+                "node {} is its own ancestor (the node graph has a cycle)",
+                node.index()
+            ),
+        ));
+    }
+    if out.len() >= MAX_INSTANCES {
+        return Err(err(
+            Place::File,
+            format!("the scene expands to more than {MAX_INSTANCES} node instances"),
+        ));
+    }
+    let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+    out.push((node.clone(), world));
+    path.push(node.index());
+    for child in node.children() {
+        walk(child, world, path, out)?;
+    }
+    path.pop();
+    Ok(())
+}
+
+/// Each buffer's bytes: the GLB's binary chunk, a `data:` URI's, or a file
+/// beside the model; each at least as long as it declares.
+fn buffers<'a>(
+    doc: &gltf::Document,
+    bin: Option<&'a [u8]>,
+    side: SideFiles<'_>,
+) -> Result<Vec<Cow<'a, [u8]>>, ForeignError> {
+    doc.buffers()
+        .map(|b| {
+            let i = b.index();
+            let data: Cow<'a, [u8]> = match b.source() {
+                gltf::buffer::Source::Bin => Cow::Borrowed(bin.ok_or_else(|| {
+                    err(
+                        Place::File,
+                        format!("buffer {i} is the GLB's binary chunk, and there is none"),
+                    )
+                })?),
+                gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                    let payload = uri.split_once(";base64,").map(|(_, p)| p).ok_or_else(|| {
+                        err(
+                            Place::File,
+                            format!("buffer {i}: a data URI that is not base64"),
+                        )
+                    })?;
+                    Cow::Owned(
+                        base64::engine::general_purpose::STANDARD
+                            .decode(payload)
+                            .map_err(|e| {
+                                err(
+                                    Place::File,
+                                    format!("buffer {i}: bad base64 in its data URI: {e}"),
+                                )
+                            })?,
+                    )
+                }
+                gltf::buffer::Source::Uri(uri) => {
+                    let name = percent_decoded(uri);
+                    Cow::Owned(side(&name).map_err(|e| {
+                        err(
+                            Place::File,
+                            format!("buffer {i}: {name} cannot be read: {e}"),
+                        )
+                    })?)
+                }
+            };
+            if data.len() < b.length() {
+                return Err(err(
+                    Place::File,
+                    format!(
+                        "buffer {i} declares {} bytes and has {}",
+                        b.length(),
+                        data.len()
+                    ),
+                ));
+            }
+            Ok(data)
+        })
+        .collect()
+}
+
+/// A relative URI's `%XX` escapes decoded.
+fn percent_decoded(uri: &str) -> String {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut k = 0;
+    while k < b.len() {
+        if b[k] == b'%'
+            && k + 2 < b.len()
+            && let Ok(v) =
+                u8::from_str_radix(std::str::from_utf8(&b[k + 1..k + 3]).unwrap_or("x"), 16)
+        {
+            out.push(v);
+            k += 3;
+        } else {
+            out.push(b[k]);
+            k += 1;
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}

@@ -1,0 +1,85 @@
+"""Issue 39 from Python: `read` and `render_files` take OBJ, STL and OFF.
+
+Each test writes its files by hand, so the expected arrays come from the
+file text, not from the library."""
+
+import struct
+
+import numpy as np
+import pytest
+
+import meshlight
+
+# A unit square in the z = 0 plane as two triangles.
+SQUARE = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0)]
+TRIS = [(0, 1, 2), (0, 2, 3)]
+
+
+def binary_stl(path, tris, attrs=(0, 0), head=b"solid but binary"):
+    with open(path, "wb") as f:
+        f.write(head.ljust(80, b" "))
+        f.write(struct.pack("<I", len(tris)))
+        for t, a in zip(tris, attrs):
+            f.write(b"\0" * 12)
+            for i in t:
+                f.write(struct.pack("<3f", *SQUARE[i]))
+            f.write(struct.pack("<H", a))
+
+
+def test_stl_is_welded_with_viscam_colours(tmp_path):
+    p = tmp_path / "sq.stl"
+    binary_stl(p, TRIS, attrs=(0x8000 | (31 << 10), 0x8000 | 31))
+    m = meshlight.read(p)
+    assert m.file_format == "STL"
+    np.testing.assert_array_equal(m.positions, np.array(SQUARE, np.float32))
+    np.testing.assert_array_equal(m.faces, np.array(TRIS, np.uint32))
+    np.testing.assert_array_equal(m.face_colors, [[255, 0, 0, 255], [0, 0, 255, 255]])
+
+
+def test_obj_with_its_mtl_and_a_quad(tmp_path):
+    (tmp_path / "m.mtl").write_text("newmtl green\nKd 0 1 0\n")
+    obj = tmp_path / "q.obj"
+    obj.write_text(
+        "mtllib m.mtl\n" + "".join(f"v {x} {y} {z}\n" for x, y, z in SQUARE) + "usemtl green\nf 1 2 3 4\n"
+    )
+    m = meshlight.read(obj)
+    assert m.file_format == "OBJ"
+    assert m.polygons is not None
+    offsets, indices = m.polygons
+    assert list(offsets) == [0, 4] and list(indices) == [0, 1, 2, 3]
+    assert m.faces.shape == (2, 3), "the quad is tessellated as render does"
+    np.testing.assert_array_equal(m.face_colors, [[0, 255, 0, 255]])
+    # Without its MTL the model still loads, with a warning that says why.
+    (tmp_path / "m.mtl").unlink()
+    m = meshlight.read(obj)
+    assert m.face_colors is None
+    assert any("m.mtl" in w["message"] for w in m.warnings), m.warnings
+
+
+def test_off_from_bytes_and_its_errors(tmp_path):
+    m = meshlight.read(b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 255 128 0\n")
+    assert m.file_format == "OFF"
+    np.testing.assert_array_equal(m.face_colors, [[255, 128, 0, 255]])
+    assert m.elements["vertex"]["x"].tolist() == [0.0, 1.0, 0.0]
+    with pytest.raises(meshlight.FormatError) as e:
+        meshlight.read(b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n")
+    assert e.value.format == "OFF" and e.value.line == 6
+    cut = tmp_path / "cut.stl"
+    binary_stl(cut, TRIS)
+    cut.write_bytes(cut.read_bytes()[:120])
+    with pytest.raises(meshlight.FormatError) as e:
+        meshlight.read(cut)
+    assert e.value.byte_offset == 84 and "cut.stl" in str(e.value)
+
+
+def test_render_files_takes_every_format(tmp_path):
+    stl = tmp_path / "a.stl"
+    binary_stl(stl, TRIS)
+    off = tmp_path / "b.off"
+    off.write_text("OFF\n4 2 0\n" + "".join(f"{x} {y} {z}\n" for x, y, z in SQUARE) + "3 0 1 2\n3 0 2 3\n")
+    recs = meshlight.render_files([stl, off], tmp_path / "out", size=(64, 48))
+    assert [r["ok"] for r in recs] == [True, True], recs
+    a, b = ((tmp_path / "out" / n).read_bytes() for n in ("a.png", "b.png"))
+    # The same square, welded in the same order: the same picture.
+    assert a == b
+    assert a == meshlight.render_png(meshlight.read(off), size=(64, 48))
