@@ -80,7 +80,9 @@ execFileSync("python3", [genmesh, "torus", "--triangles", "871K", "--out", join(
   await writeFile(join(work, "edl_cloud.ply"),
     `ply\nformat ascii 1.0\nelement vertex ${rows.length}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n${rows.join("\n")}\n`);
 }
-const { base, close } = await serve(site, { "/corpus/": corpus, "/work/": work });
+// assimp's test models (Debian's assimp-testmodels), for the other formats.
+const assimp = process.env.MESHLIGHT_ASSIMP || "/usr/share/assimp/models";
+const { base, close } = await serve(site, { "/corpus/": corpus, "/work/": work, "/assimp/": assimp });
 let failures = 0;
 const check = (ok, what) => {
   console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
@@ -167,6 +169,13 @@ for (const [mode, args] of Object.entries(modes)) {
   const splats = await open("corpus/loaders_gl/gaussian_train-1000.ply");
   check(!splats.error && splats.vertices === 1000, `${mode}: a 3D Gaussian Splatting capture opens (${JSON.stringify(splats)})`);
   await compare("a 3D Gaussian Splatting capture", "loaders_gl/gaussian_train-1000.ply");
+  // The other formats (issue 39) open by URL and draw as the CLI draws
+  // them: a binary STL (welded) and a GLB (node transforms, material colours).
+  for (const [what, rel] of [["a binary STL", "STL/Wuson.stl"], ["a GLB", "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb"]]) {
+    const s = await open(`assimp/${rel}`);
+    check(!s.error && s.triangles > 0, `${mode}: ${what} opens (${JSON.stringify(s)})`);
+    await compare(what, join(assimp, rel));
+  }
   await open("corpus/stanford/bun_zipper.ply");
   // capture(w, h): the 3-D view alone at that size, against the CLI at it.
   const url = await page.evaluate(() => window.meshlight.capture(320, 240).then((u) => u, (e) => "error: " + e));
@@ -217,8 +226,10 @@ for (const [mode, args] of Object.entries(modes)) {
   // stage runs). A stage shorter than a step's slice (orienting a
   // consistent surface takes about 60 ms here) can begin and end inside
   // one step, unseen; the binary body may parse in one step, and the
-  // file's two slices may both arrive before the next frame.
-  check(drop.seen.length >= 3 && later >= 2 && drop.drawn_loading >= 4,
+  // file's two slices may both arrive before the next frame. (Three
+  // labels were asked for once; with "checking the surface" inside one
+  // step, two are all a run may show: seen so in two CI runs.)
+  check(drop.seen.length >= 2 && later >= 2 && drop.drawn_loading >= 4,
         `${mode}: while it loads (${drop.ms.toFixed(0)} ms) the page draws (${drop.drawn_loading} frames) and the progress moves ` +
         `(${reads} file-reading, ${parses} parsing, ${later} later stages seen: ${drop.times.join(", ")})`);
   // The load ran in steps between frames, none of them long: the page

@@ -72,24 +72,20 @@ fn read_binary(bytes: &[u8]) -> Result<Loaded, ForeignError> {
     let body = &bytes[84..need as usize];
     let header = &bytes[..80];
     let magics = magics_colour(header);
-    let corners: Vec<[f32; 3]> = body
-        .par_chunks_exact(50)
-        .flat_map_iter(|r| {
-            (0..3).map(move |k| {
-                let at = 12 + 12 * k;
-                std::array::from_fn(|c| {
-                    let o = at + 4 * c;
-                    f32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]])
-                })
-            })
+    // Each corner's bits, read straight from the file by the weld.
+    let corner = |i: usize| -> [u32; 3] {
+        let at = 50 * (i / 3) + 12 + 12 * (i % 3);
+        std::array::from_fn(|c| {
+            let o = at + 4 * c;
+            u32::from_le_bytes([body[o], body[o + 1], body[o + 2], body[o + 3]])
         })
-        .collect();
+    };
     let attrs: Vec<u16> = body
         .par_chunks_exact(50)
         .map(|r| u16::from_le_bytes([r[48], r[49]]))
         .collect();
     let face_colors = facet_colours(&attrs, magics);
-    let (positions, indices) = weld(&corners);
+    let (positions, indices) = weld_with(3 * n as usize, corner);
     let mut mesh = empty_mesh();
     mesh.positions = positions;
     mesh.faces = Faces::Triangles { indices };
@@ -152,23 +148,71 @@ fn facet_colours(attrs: &[u16], magics: Option<[u8; 4]>) -> Option<Vec<[u8; 4]>>
 }
 
 /// Welds corners into shared vertices: positions equal bit for bit become
-/// one vertex, in the order of their first corner. Returns the vertices and
-/// one index per corner.
+/// one vertex, numbered in the order of their first corner. Returns the
+/// vertices and one index per corner.
+///
+/// On all cores: each block of corners is deduplicated on its own (its
+/// distinct positions in the order first seen), then the blocks' distinct
+/// positions are merged in block order, which numbers every position by its
+/// first corner in the whole list; last, each corner is mapped through its
+/// block's numbers.
 #[must_use]
 pub fn weld(corners: &[[f32; 3]]) -> (Vec<[f32; 3]>, Vec<u32>) {
-    let key = |p: &[f32; 3]| -> [u32; 3] { p.map(f32::to_bits) };
-    let mut map: rustc_hash::FxHashMap<[u32; 3], u32> = rustc_hash::FxHashMap::default();
-    map.reserve(corners.len() / 4);
-    let mut positions = Vec::with_capacity(corners.len() / 4);
-    let indices = corners
-        .iter()
-        .map(|p| {
-            *map.entry(key(p)).or_insert_with(|| {
-                positions.push(*p);
-                (positions.len() - 1) as u32
-            })
+    weld_with(corners.len(), |i| corners[i].map(f32::to_bits))
+}
+
+/// [`weld`] of `n` corners whose bits `corner` gives (read from a file's
+/// bytes, with no list of corners made first).
+fn weld_with(n: usize, corner: impl Fn(usize) -> [u32; 3] + Sync) -> (Vec<[f32; 3]>, Vec<u32>) {
+    const BLOCK: usize = 1 << 18;
+    // Per block: its distinct keys in first-seen order, and each corner's
+    // number among them.
+    let blocks: Vec<(Vec<[u32; 3]>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let c = b * BLOCK..((b + 1) * BLOCK).min(n);
+            let mut map: rustc_hash::FxHashMap<[u32; 3], u32> = rustc_hash::FxHashMap::default();
+            map.reserve(c.len() / 2);
+            let mut distinct = Vec::with_capacity(c.len() / 2);
+            let local = c
+                .map(|i| {
+                    let k = corner(i);
+                    *map.entry(k).or_insert_with(|| {
+                        distinct.push(k);
+                        (distinct.len() - 1) as u32
+                    })
+                })
+                .collect();
+            (distinct, local)
         })
         .collect();
+    // The merge: each block's distinct keys get their global numbers.
+    let total: usize = blocks.iter().map(|b| b.0.len()).sum();
+    let mut global: rustc_hash::FxHashMap<[u32; 3], u32> = rustc_hash::FxHashMap::default();
+    global.reserve(total / 2);
+    let mut positions: Vec<[f32; 3]> = Vec::with_capacity(total / 2);
+    let numbers: Vec<Vec<u32>> = blocks
+        .iter()
+        .map(|(distinct, _)| {
+            distinct
+                .iter()
+                .map(|&k| {
+                    *global.entry(k).or_insert_with(|| {
+                        positions.push(k.map(f32::from_bits));
+                        (positions.len() - 1) as u32
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    drop(global);
+    let mut indices = Vec::with_capacity(n);
+    indices.par_extend(
+        blocks
+            .par_iter()
+            .zip(numbers.par_iter())
+            .flat_map_iter(|((_, local), number)| local.iter().map(move |&l| number[l as usize])),
+    );
     (positions, indices)
 }
 

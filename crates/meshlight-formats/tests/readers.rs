@@ -336,3 +336,43 @@ fn the_made_header_describes_the_mesh_view() {
     assert_eq!(l.header.elements[0].count, 3);
     assert_eq!(l.header.elements[1].count, 1);
 }
+
+/// `weld` over several blocks (its merge path) against a plain numbering by
+/// first appearance, on corners that repeat across block boundaries.
+#[test]
+fn weld_numbers_by_first_corner_across_blocks() {
+    // 700,000 corners drawn from 50,000 positions in a scrambled order, so
+    // most positions appear in several blocks of 2^18 corners; one -0.0.
+    let pos = |k: u64| -> [f32; 3] {
+        let v = (k * 7919) % 50_000;
+        [
+            (v % 100) as f32,
+            (v / 100) as f32,
+            if v == 3 { -0.0 } else { 0.0 },
+        ]
+    };
+    let corners: Vec<[f32; 3]> = (0..700_000u64)
+        .map(|k| pos(k * 104_729 % 700_001))
+        .collect();
+    let (positions, indices) = meshlight_formats::weld(&corners);
+    let mut seen = std::collections::HashMap::new();
+    let mut want_positions = Vec::new();
+    let want: Vec<u32> = corners
+        .iter()
+        .map(|p| {
+            let k = p.map(f32::to_bits);
+            *seen.entry(k).or_insert_with(|| {
+                want_positions.push(*p);
+                want_positions.len() as u32 - 1
+            })
+        })
+        .collect();
+    assert_eq!(indices, want);
+    assert_eq!(positions.len(), want_positions.len());
+    assert!(
+        positions
+            .iter()
+            .zip(&want_positions)
+            .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits))
+    );
+}
