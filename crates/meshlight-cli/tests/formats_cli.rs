@@ -168,9 +168,8 @@ fn info_reads_every_format() {
         );
         assert_eq!(v["mesh"]["bbox"], ply["mesh"]["bbox"], "{}", file.display());
         let verts = v["mesh"]["vertices"].as_u64().unwrap();
-        if format != "OFF" {
-            // Welded (STL), or indexed by tobj (OBJ): only the vertices
-            // some face uses.
+        if format == "STL" {
+            // Welded: only the vertices some facet uses.
             assert_eq!(verts, used, "{}", file.display());
         } else {
             assert_eq!(verts, ply["mesh"]["vertices"].as_u64().unwrap());
@@ -222,9 +221,9 @@ fn render_draws_each_format_as_the_ply() {
         render(&files[1], "off.png", &[]) == ply,
         "the OFF draws as the PLY does"
     );
-    // The STLs and the OBJ order their vertices by first use (the framing
-    // sphere follows the order): each draws exactly as the PLY in that
-    // order, which the test wrote itself.
+    // The STLs order their vertices by first use (the framing sphere
+    // follows the order): each draws exactly as the PLY in that order,
+    // which the test wrote itself. The OBJ keeps the file's vertex list.
     let welded = render(&dir.path().join("welded.ply"), "welded.png", &[]);
     for f in &files[2..] {
         assert!(
@@ -234,7 +233,7 @@ fn render_draws_each_format_as_the_ply() {
         );
     }
     let obj = render(&files[0], "obj.png", &[]);
-    assert!(obj != welded, "Kd 0.8 0.5 0.3 colours the OBJ");
+    assert!(obj != ply, "Kd 0.8 0.5 0.3 colours the OBJ");
     std::fs::remove_file(dir.path().join("bunny.mtl")).unwrap();
     let r = meshlight(&[
         "render",
@@ -251,7 +250,7 @@ fn render_draws_each_format_as_the_ply() {
         "{err}"
     );
     assert!(
-        std::fs::read(dir.path().join("o.png")).unwrap() == welded,
+        std::fs::read(dir.path().join("o.png")).unwrap() == ply,
         "without its MTL, the OBJ is the PLY"
     );
 }

@@ -1,13 +1,20 @@
-//! Wavefront OBJ through the `tobj` crate: `v` (with optional r g b), `vn`,
-//! `vt`, `f` with negative indices and n-gons (kept as polygons, to be
-//! tessellated like PLY's), `o` / `g`, `usemtl`, and `mtllib` read through
-//! the side-file reader. A material's Kd gives its faces their colour.
+//! Wavefront OBJ, parsed here on all cores: `v` (with optional r g b),
+//! `vt`, `vn`, `f` with `v`, `v/t`, `v//n` and `v/t/n` corners, negative
+//! (relative) indices and n-gons (kept as polygons, to be tessellated like
+//! PLY's), `o` / `g`, `usemtl`, and `mtllib` read through the side-file
+//! reader (the MTL by tobj's `load_mtl_buf`). A material's Kd gives its
+//! faces their colour. `l`, `p`, `s` and unknown statements are left out;
+//! a file with vertices and no faces is a point cloud.
 //!
-//! tobj's errors name no line, so on an error the reader looks for the
-//! first line that shows it.
+//! The text is cut into chunks at line ends. A first pass counts each
+//! chunk's lines and `v`, `vt`, `vn` statements, so that the second, which
+//! parses the chunks in parallel, knows the base of every relative index
+//! and the number of every line. When every corner names its position's
+//! own texture coordinate and normal (or none), the vertices are the
+//! file's `v` list, unused ones included; otherwise each distinct
+//! (v, vt, vn) triple is a vertex, numbered by its first corner.
 
 use std::io::Cursor;
-use std::path::Path;
 
 use crate::{ForeignError, Format, Loaded, Place, SideFiles, empty_mesh, loaded, unit_to_u8};
 
@@ -35,145 +42,526 @@ fn err(place: Place, message: impl Into<String>) -> ForeignError {
     ForeignError::new(Format::Obj, place, message)
 }
 
-pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignError> {
-    let options = tobj::LoadOptions {
-        single_index: true,
-        triangulate: false,
-        ignore_points: true,
-        ignore_lines: true,
+/// What one chunk of lines holds, its indices made absolute (0-based).
+#[derive(Default)]
+struct Chunk {
+    positions: Vec<[f32; 3]>,
+    colours: Vec<[f32; 3]>,
+    uvs: Vec<[f32; 2]>,
+    normals: Vec<[f32; 3]>,
+    /// Each face's corner count.
+    arity: Vec<u32>,
+    /// (v, vt, vn) per corner; `u32::MAX` where the corner names none.
+    corners: Vec<[u32; 3]>,
+    /// (face number within the chunk, material name) at each `usemtl`.
+    materials: Vec<(usize, String)>,
+    groups: Vec<String>,
+    libraries: Vec<String>,
+    /// Lines whose statement is left out (`l`, `p`).
+    left_out: usize,
+}
+
+/// A chunk's counts, from the first pass.
+#[derive(Default, Clone, Copy)]
+struct Counts {
+    lines: u64,
+    v: u64,
+    vt: u64,
+    vn: u64,
+    f: u64,
+}
+
+const NONE: u32 = u32::MAX;
+
+fn statement(line: &[u8]) -> (&[u8], &[u8]) {
+    let line = crate::trim_start(line);
+    let end = line
+        .iter()
+        .position(|c| c.is_ascii_whitespace())
+        .unwrap_or(line.len());
+    (&line[..end], &line[end..])
+}
+
+/// The lines of a chunk that ends with a newline, found with memchr.
+fn lines(chunk: &[u8]) -> impl Iterator<Item = &[u8]> {
+    let mut start = 0;
+    memchr::memchr_iter(b'\n', chunk).map(move |end| {
+        let line = &chunk[start..end];
+        start = end + 1;
+        line
+    })
+}
+
+fn count(chunk: &[u8]) -> Counts {
+    let mut c = Counts::default();
+    for line in lines(chunk) {
+        c.lines += 1;
+        match statement(line).0 {
+            b"v" => c.v += 1,
+            b"vt" => c.vt += 1,
+            b"vn" => c.vn += 1,
+            b"f" => c.f += 1,
+            _ => {}
+        }
+    }
+    c
+}
+
+fn words(rest: &[u8]) -> impl Iterator<Item = &[u8]> {
+    rest.split(|c| c.is_ascii_whitespace())
+        .filter(|w| !w.is_empty())
+}
+
+fn number(w: &[u8], line: u64) -> Result<f32, ForeignError> {
+    fast_float2::parse(w).map_err(|_| {
+        err(
+            Place::Line(line),
+            format!(
+                "`{}` is not a number",
+                String::from_utf8_lossy(&w[..w.len().min(40)])
+            ),
+        )
+    })
+}
+
+/// An index as written (1-based, or negative: back from the current end)
+/// made 0-based and checked against the count so far (`seen`) and the
+/// whole file's (`total`, since a positive index may point forward).
+fn index(w: &[u8], seen: u64, total: u64, what: &str, line: u64) -> Result<u32, ForeignError> {
+    let v: i64 = integer(w).ok_or_else(|| {
+        err(
+            Place::Line(line),
+            format!(
+                "`{}` is not a {what} index",
+                String::from_utf8_lossy(&w[..w.len().min(40)])
+            ),
+        )
+    })?;
+    let abs = if v > 0 {
+        v - 1
+    } else if v < 0 {
+        seen as i64 + v
+    } else {
+        -1
     };
-    let missing = std::cell::RefCell::new(Vec::<String>::new());
-    let loader = |p: &Path| -> tobj::MTLLoadResult {
-        let name = p.to_string_lossy();
-        match side(&name) {
-            Ok(b) => tobj::load_mtl_buf(&mut Cursor::new(text_of(&b).as_bytes())),
-            Err(e) => {
-                missing
-                    .borrow_mut()
-                    .push(format!("material library {name}: {e}"));
-                Err(tobj::LoadError::OpenFileFailed)
-            }
-        }
-    };
-    let text = without_lines_and_points(text_of(bytes));
-    let bytes: &[u8] = text.as_bytes();
-    let result = match tobj::load_obj_buf(&mut Cursor::new(bytes), &options, loader) {
-        // `usemtl` without a name (Blender writes one for an unnamed
-        // material): read again without those lines.
-        Err(tobj::LoadError::MaterialParseError) => {
-            let kept: Vec<&str> = text.lines().filter(|l| l.trim() != "usemtl").collect();
-            tobj::load_obj_buf(&mut Cursor::new(kept.join("\n")), &options, loader)
-        }
-        other => other,
-    };
-    let (models, materials) = result.map_err(|e| locate(bytes, e))?;
-    let mut notes = missing.into_inner();
-    let materials = match materials {
-        Ok(m) => m,
-        Err(e) => {
-            if notes.is_empty() {
-                notes.push(format!("its material library could not be read: {e}"));
-            }
-            Vec::new()
-        }
-    };
-    let mut mesh = empty_mesh();
-    let total: usize = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
-    mesh.positions.reserve(total);
-    let all = |f: &dyn Fn(&tobj::Mesh) -> bool| models.iter().all(|m| f(&m.mesh));
-    let with_normals = all(&|m| m.normals.len() == m.positions.len());
-    let with_uvs = all(&|m| m.texcoords.len() / 2 == m.positions.len() / 3);
-    let with_colours = all(&|m| m.vertex_color.len() == m.positions.len());
-    let mut normals = with_normals.then(Vec::new);
-    let mut uvs = with_uvs.then(Vec::new);
-    let mut colours = with_colours.then(Vec::new);
-    let mut offsets = vec![0u32];
-    let mut indices = Vec::new();
-    let mut face_materials: Vec<Option<usize>> = Vec::new();
-    for model in &models {
-        let m = &model.mesh;
-        let base = mesh.positions.len() as u32;
-        mesh.positions
-            .extend(m.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
-        if let Some(n) = &mut normals {
-            n.extend(m.normals.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
-        }
-        if let Some(t) = &mut uvs {
-            t.extend(m.texcoords.chunks_exact(2).map(|p| [p[0], p[1]]));
-        }
-        if let Some(c) = &mut colours {
-            c.extend(
-                m.vertex_color
-                    .chunks_exact(3)
-                    .map(|p| [unit_to_u8(p[0]), unit_to_u8(p[1]), unit_to_u8(p[2]), 255]),
-            );
-        }
-        let faces_before = offsets.len() - 1;
-        if m.face_arities.is_empty() {
-            for t in m.indices.chunks_exact(3) {
-                indices.extend(t.iter().map(|&i| i + base));
-                offsets.push(indices.len() as u32);
-            }
-        } else {
-            let mut at = 0usize;
-            for &n in &m.face_arities {
-                let n = n as usize;
-                indices.extend(m.indices[at..at + n].iter().map(|&i| i + base));
-                at += n;
-                offsets.push(indices.len() as u32);
-            }
-        }
-        face_materials.extend(std::iter::repeat_n(
-            m.material_id,
-            offsets.len() - 1 - faces_before,
+    if abs < 0 || abs as u64 >= total || (v < 0 && abs as u64 >= seen) {
+        return Err(err(
+            Place::Line(line),
+            format!(
+                "a face uses {what} {v}, and there are {} before it ({total} in the file)",
+                seen
+            ),
         ));
     }
-    let dropped_normals = !with_normals && models.iter().any(|m| !m.mesh.normals.is_empty());
-    if dropped_normals {
+    Ok(abs as u32)
+}
+
+/// A cursor over one line: the hot statements (`v`, `f`) are read with it,
+/// a token at a time, with no slices split out first. A `#` ends the line.
+struct Cursor1<'a> {
+    b: &'a [u8],
+    i: usize,
+}
+
+impl<'a> Cursor1<'a> {
+    fn skip(&mut self) {
+        while self.i < self.b.len() && matches!(self.b[self.i], b' ' | b'\t' | b'\r') {
+            self.i += 1;
+        }
+    }
+
+    /// At the end of the line (or a comment), after any blanks.
+    fn done(&mut self) -> bool {
+        self.skip();
+        self.i >= self.b.len() || self.b[self.i] == b'#'
+    }
+
+    /// The next blank-delimited token.
+    fn token(&mut self) -> &'a [u8] {
+        self.skip();
+        let start = self.i;
+        while self.i < self.b.len() && !matches!(self.b[self.i], b' ' | b'\t' | b'\r') {
+            self.i += 1;
+        }
+        &self.b[start..self.i]
+    }
+
+    /// The next number, which must end at a blank or the line's end.
+    fn float(&mut self, line: u64) -> Result<f32, ForeignError> {
+        self.skip();
+        let rest = &self.b[self.i..];
+        match fast_float2::parse_partial::<f32, _>(rest) {
+            Ok((v, n))
+                if rest
+                    .get(n)
+                    .is_none_or(|c| matches!(c, b' ' | b'\t' | b'\r' | b'#')) =>
+            {
+                self.i += n;
+                Ok(v)
+            }
+            _ => {
+                let w = self.token();
+                Err(err(
+                    Place::Line(line),
+                    format!(
+                        "`{}` is not a number",
+                        String::from_utf8_lossy(&w[..w.len().min(40)])
+                    ),
+                ))
+            }
+        }
+    }
+}
+
+/// A decimal integer with an optional sign, or `None`.
+fn integer(w: &[u8]) -> Option<i64> {
+    let (neg, digits) = match w.first()? {
+        b'-' => (true, &w[1..]),
+        b'+' => (false, &w[1..]),
+        _ => (false, w),
+    };
+    if digits.is_empty() || digits.len() > 18 {
+        return None;
+    }
+    let mut v = 0i64;
+    for &d in digits {
+        if !d.is_ascii_digit() {
+            return None;
+        }
+        v = v * 10 + i64::from(d - b'0');
+    }
+    Some(if neg { -v } else { v })
+}
+
+fn parse_chunk(
+    text: &[u8],
+    base: Counts,
+    own: Counts,
+    total: Counts,
+) -> Result<Chunk, ForeignError> {
+    // The first pass's counts size every list once.
+    let mut c = Chunk {
+        positions: Vec::with_capacity(own.v as usize),
+        uvs: Vec::with_capacity(own.vt as usize),
+        normals: Vec::with_capacity(own.vn as usize),
+        arity: Vec::with_capacity(own.f as usize),
+        corners: Vec::with_capacity(3 * own.f as usize),
+        ..Chunk::default()
+    };
+    let mut line = base.lines;
+    for raw in lines(text) {
+        line += 1;
+        let (word, rest) = statement(raw);
+        // `v` and `f` stop at a `#` as they read; the others are cut there.
+        let rest = if matches!(word, b"v" | b"f") {
+            rest
+        } else {
+            match memchr::memchr(b'#', rest) {
+                Some(h) => &rest[..h],
+                None => rest,
+            }
+        };
+        match word {
+            b"v" => {
+                let mut cur = Cursor1 { b: rest, i: 0 };
+                let mut p = [0f32; 6];
+                let mut n = 0;
+                while !cur.done() && n < 7 {
+                    let x = cur.float(line)?;
+                    if n < 6 {
+                        p[n] = x;
+                    }
+                    n += 1;
+                }
+                if n < 3 {
+                    return Err(err(
+                        Place::Line(line),
+                        format!("a vertex with {n} coordinates"),
+                    ));
+                }
+                c.positions.push([p[0], p[1], p[2]]);
+                // x y z r g b (a w of 4 numbers is not a colour).
+                if n == 6 || n == 7 {
+                    c.colours.push([p[3], p[4], p[5]]);
+                }
+            }
+            b"vt" => {
+                let mut t = [0f32; 2];
+                for (k, w) in words(rest).take(2).enumerate() {
+                    t[k] = number(w, line)?;
+                }
+                c.uvs.push(t);
+            }
+            b"vn" => {
+                let mut t = [0f32; 3];
+                let mut n = 0;
+                for (k, w) in words(rest).take(3).enumerate() {
+                    t[k] = number(w, line)?;
+                    n += 1;
+                }
+                if n < 3 {
+                    return Err(err(Place::Line(line), format!("a normal with {n} values")));
+                }
+                c.normals.push(t);
+            }
+            b"f" => {
+                let seen = [
+                    base.v + c.positions.len() as u64,
+                    base.vt + c.uvs.len() as u64,
+                    base.vn + c.normals.len() as u64,
+                ];
+                let before = c.corners.len();
+                let mut cur = Cursor1 { b: rest, i: 0 };
+                while !cur.done() {
+                    let w = cur.token();
+                    // v, v/t, v//n or v/t/n: the parts found by hand.
+                    let s1 = w.iter().position(|&b| b == b'/');
+                    let (pv, rest) = match s1 {
+                        Some(k) => (&w[..k], Some(&w[k + 1..])),
+                        None => (w, None),
+                    };
+                    let (pt, pn) = match rest {
+                        Some(r) => match r.iter().position(|&b| b == b'/') {
+                            Some(k) => (&r[..k], &r[k + 1..]),
+                            None => (r, &r[r.len()..]),
+                        },
+                        None => (&w[w.len()..], &w[w.len()..]),
+                    };
+                    let v = index(pv, seen[0], total.v, "vertex", line)?;
+                    let t = if pt.is_empty() {
+                        NONE
+                    } else {
+                        index(pt, seen[1], total.vt, "texture coordinate", line)?
+                    };
+                    let n = if pn.is_empty() {
+                        NONE
+                    } else {
+                        index(pn, seen[2], total.vn, "normal", line)?
+                    };
+                    c.corners.push([v, t, n]);
+                }
+                // A face of fewer than 3 corners is kept, as PLY's are: the
+                // tessellation drops it and counts it.
+                let k = c.corners.len() - before;
+                if k > 0 {
+                    c.arity.push(k as u32);
+                }
+            }
+            b"usemtl" => c.materials.push((
+                c.arity.len(),
+                String::from_utf8_lossy(rest).trim().to_owned(),
+            )),
+            b"o" | b"g" => {
+                let name = String::from_utf8_lossy(rest).trim().to_owned();
+                if !name.is_empty() && !c.groups.contains(&name) {
+                    c.groups.push(name);
+                }
+            }
+            b"mtllib" => c
+                .libraries
+                .push(String::from_utf8_lossy(rest).trim().to_owned()),
+            b"l" | b"p" => c.left_out += 1,
+            _ => {}
+        }
+    }
+    Ok(c)
+}
+
+/// The text cut into about `parts` chunks, each ending with a newline.
+fn chunks(text: &[u8], parts: usize) -> Vec<&[u8]> {
+    let mut out = Vec::with_capacity(parts);
+    let step = text.len().div_ceil(parts.max(1)).max(1 << 16);
+    let mut at = 0;
+    while at < text.len() {
+        let end = (at + step).min(text.len());
+        let end = match memchr::memchr(b'\n', &text[end..]) {
+            Some(k) => end + k + 1,
+            None => text.len(),
+        };
+        out.push(&text[at..end]);
+        at = end;
+    }
+    out
+}
+
+pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignError> {
+    use rayon::prelude::*;
+    // The statements are ASCII: the bytes are parsed as they are (names
+    // are decoded where they are kept); only UTF-16 is decoded first.
+    let text: std::borrow::Cow<'_, [u8]> = match bytes {
+        [0xFE, 0xFF, ..] | [0xFF, 0xFE, ..] => match text_of(bytes) {
+            std::borrow::Cow::Owned(s) => std::borrow::Cow::Owned(s.into_bytes()),
+            std::borrow::Cow::Borrowed(s) => std::borrow::Cow::Borrowed(s.as_bytes()),
+        },
+        [0xEF, 0xBB, 0xBF, rest @ ..] => std::borrow::Cow::Borrowed(rest),
+        _ => std::borrow::Cow::Borrowed(bytes),
+    };
+    // A last line without its newline gets one (a copy, for that file only).
+    let text: std::borrow::Cow<'_, [u8]> = if text.ends_with(b"\n") || text.is_empty() {
+        text
+    } else {
+        let mut t = text.into_owned();
+        t.push(b'\n');
+        t.into()
+    };
+    let text: &[u8] = &text;
+    let parts = chunks(text, 8 * rayon::current_num_threads());
+    let counts: Vec<Counts> = parts.par_iter().map(|c| count(c)).collect();
+    let mut bases = Vec::with_capacity(counts.len());
+    let mut total = Counts::default();
+    for c in &counts {
+        bases.push(total);
+        total.lines += c.lines;
+        total.v += c.v;
+        total.vt += c.vt;
+        total.vn += c.vn;
+        total.f += c.f;
+    }
+    if total.v > u64::from(u32::MAX - 1) {
+        return Err(err(
+            Place::File,
+            format!("{} vertices, more than 32-bit indices name", total.v),
+        ));
+    }
+    let parsed: Vec<Chunk> = parts
+        .par_iter()
+        .zip(bases.par_iter().zip(counts.par_iter()))
+        .map(|(c, (&b, &own))| parse_chunk(c, b, own, total))
+        .collect::<Result<_, _>>()?;
+    let gather = |f: &(dyn Fn(&Chunk) -> usize + Sync)| parsed.iter().map(f).sum::<usize>();
+    let mut mesh = empty_mesh();
+    let nv = gather(&|c| c.positions.len());
+    mesh.positions.reserve(nv);
+    mesh.positions.par_extend(
+        parsed
+            .par_iter()
+            .flat_map_iter(|c| c.positions.iter().copied()),
+    );
+    let all_coloured = gather(&|c| c.colours.len()) == nv && nv > 0;
+    let uvs: Vec<[f32; 2]> = parsed.iter().flat_map(|c| c.uvs.iter().copied()).collect();
+    let normals: Vec<[f32; 3]> = parsed
+        .iter()
+        .flat_map(|c| c.normals.iter().copied())
+        .collect();
+    let mut arity: Vec<u32> = Vec::with_capacity(gather(&|c| c.arity.len()));
+    arity.par_extend(parsed.par_iter().flat_map_iter(|c| c.arity.iter().copied()));
+    let mut corners: Vec<[u32; 3]> = Vec::with_capacity(gather(&|c| c.corners.len()));
+    corners.par_extend(
+        parsed
+            .par_iter()
+            .flat_map_iter(|c| c.corners.iter().copied()),
+    );
+    // The vertex model: positions alone, positions with their own vt and vn,
+    // or one vertex per distinct (v, vt, vn).
+    let plain = corners
+        .par_iter()
+        .all(|c| (c[1] == NONE || c[1] == c[0]) && (c[2] == NONE || c[2] == c[0]));
+    let with_t = !corners.is_empty() && corners.par_iter().all(|c| c[1] != NONE);
+    let with_n = !corners.is_empty() && corners.par_iter().all(|c| c[2] != NONE);
+    let colours: Option<Vec<[u8; 4]>> = all_coloured.then(|| {
+        parsed
+            .iter()
+            .flat_map(|c| c.colours.iter())
+            .map(|c| [unit_to_u8(c[0]), unit_to_u8(c[1]), unit_to_u8(c[2]), 255])
+            .collect()
+    });
+    let mut notes = Vec::new();
+    let indices: Vec<u32> = if plain {
+        // Texture coordinates and normals follow the positions when each
+        // position has its own.
+        mesh.uvs = (with_t && uvs.len() >= nv).then(|| uvs[..nv].to_vec());
+        mesh.normals = (with_n && normals.len() >= nv).then(|| normals[..nv].to_vec());
+        mesh.colors = colours;
+        corners.par_iter().map(|c| c[0]).collect()
+    } else {
+        let (keys, indices) = crate::stl::dedup(corners.len(), |i| corners[i]);
+        let p = &mesh.positions;
+        let positions: Vec<[f32; 3]> = keys.par_iter().map(|k| p[k[0] as usize]).collect();
+        mesh.uvs = with_t.then(|| keys.par_iter().map(|k| uvs[k[1] as usize]).collect());
+        mesh.normals = with_n.then(|| keys.par_iter().map(|k| normals[k[2] as usize]).collect());
+        mesh.colors = colours.map(|c| keys.par_iter().map(|k| c[k[0] as usize]).collect());
+        mesh.positions = positions;
+        indices
+    };
+    if !corners.is_empty() && (corners.par_iter().any(|c| c[2] != NONE) && !with_n) {
         notes.push("only some faces give normals (vn); the normals are computed".into());
     }
-    mesh.normals = normals.filter(|n| !n.is_empty());
-    mesh.uvs = uvs.filter(|n| !n.is_empty());
-    mesh.colors = colours.filter(|n| !n.is_empty());
-    // A material's Kd colours its faces.
-    let kd: Vec<Option<[u8; 4]>> = materials
+    let mut offsets = Vec::with_capacity(arity.len() + 1);
+    offsets.push(0u32);
+    let mut at = 0u32;
+    for &a in &arity {
+        at += a;
+        offsets.push(at);
+    }
+    // Materials: each face's `usemtl` name, then its MTL colour.
+    let libraries: Vec<String> = parsed
         .iter()
-        .map(|m| {
-            m.diffuse
-                .map(|d| [unit_to_u8(d[0]), unit_to_u8(d[1]), unit_to_u8(d[2]), 255])
-        })
+        .flat_map(|c| c.libraries.iter().cloned())
         .collect();
-    if face_materials
-        .iter()
-        .any(|m| m.and_then(|i| kd.get(i).copied().flatten()).is_some())
-    {
-        mesh.face_colors = Some(
-            face_materials
-                .iter()
-                .map(|m| {
-                    m.and_then(|i| kd.get(i).copied().flatten())
-                        .unwrap_or([204, 204, 204, 255])
-                })
-                .collect(),
-        );
+    let mut materials: Vec<tobj::Material> = Vec::new();
+    for lib in &libraries {
+        match side(lib) {
+            Ok(b) => match tobj::load_mtl_buf(&mut Cursor::new(text_of(&b).as_bytes())) {
+                Ok((m, _)) => materials.extend(m),
+                Err(e) => notes.push(format!("material library {lib} cannot be read: {e}")),
+            },
+            Err(e) => notes.push(format!("material library {lib}: {e}")),
+        }
+    }
+    let uses: Vec<(usize, String)> = {
+        let mut face_base = 0;
+        let mut out = Vec::new();
+        for c in &parsed {
+            out.extend(c.materials.iter().map(|(f, n)| (face_base + f, n.clone())));
+            face_base += c.arity.len();
+        }
+        out
+    };
+    let kd = |name: &str| -> Option<[u8; 4]> {
+        materials
+            .iter()
+            .find(|m| m.name == name)
+            .and_then(|m| m.diffuse)
+            .map(|d| [unit_to_u8(d[0]), unit_to_u8(d[1]), unit_to_u8(d[2]), 255])
+    };
+    if uses.iter().any(|(_, n)| kd(n).is_some()) {
+        let mut fc = vec![[204, 204, 204, 255]; arity.len()];
+        for (k, (start, name)) in uses.iter().enumerate() {
+            let end = uses.get(k + 1).map_or(arity.len(), |u| u.0);
+            if let Some(c) = kd(name) {
+                fc[*start..end].fill(c);
+            }
+        }
+        mesh.face_colors = Some(fc);
     }
     mesh.faces = crate::off::faces(offsets, indices);
+    if mesh.positions.is_empty() {
+        return Err(err(Place::File, "no vertex and no face"));
+    }
     if mesh.faces.is_empty() {
-        // A point cloud: tobj keeps only the vertices faces use.
-        points(bytes, &mut mesh)?;
-        if mesh.positions.is_empty() {
-            // Nothing at all (tobj reads any text as an empty OBJ).
-            return Err(err(Place::File, "no vertex and no face"));
-        }
+        // A point cloud: every vertex, with its colour.
+        mesh.uvs = None;
+        mesh.normals = (normals.len() == mesh.positions.len()).then_some(normals);
     }
     let mut out = loaded(Format::Obj, mesh);
     out.notes = notes;
-    let names: Vec<&str> = models
-        .iter()
-        .map(|m| m.name.as_str())
-        .filter(|n| !n.is_empty() && *n != "unnamed_object")
-        .collect();
-    if !names.is_empty() {
+    let left_out = gather(&|c| c.left_out);
+    if left_out > 0 {
+        out.left_out.push(format!(
+            "{left_out} line and point statements (l, p) left out"
+        ));
+    }
+    let groups: Vec<String> = {
+        let mut g: Vec<String> = Vec::new();
+        for name in parsed.iter().flat_map(|c| c.groups.iter()) {
+            if !g.contains(name) {
+                g.push(name.clone());
+            }
+        }
+        g
+    };
+    if !groups.is_empty() {
+        let names: Vec<&str> = groups.iter().map(String::as_str).collect();
         out.details.push(("groups".into(), list(&names)));
     }
     if !materials.is_empty() {
@@ -214,64 +602,6 @@ fn text_of(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
     }
 }
 
-/// The text without its `l` (polyline) and `p` (point) statements, which
-/// tobj reads as faces when it does not triangulate (copied only when
-/// there are some).
-fn without_lines_and_points(text: std::borrow::Cow<'_, str>) -> std::borrow::Cow<'_, str> {
-    let is_other = |l: &str| {
-        let l = l.trim_start();
-        l.starts_with("l ") || l.starts_with("p ") || l.starts_with("l\t") || l.starts_with("p\t")
-    };
-    if !text.lines().any(is_other) {
-        return text;
-    }
-    let mut kept = String::with_capacity(text.len());
-    for l in text.lines().filter(|l| !is_other(l)) {
-        kept.push_str(l);
-        kept.push('\n');
-    }
-    kept.into()
-}
-
-/// The `v` lines as points (with their colours when every one has them),
-/// for a file without faces.
-fn points(bytes: &[u8], mesh: &mut meshlight_ply::PlyMesh) -> Result<(), ForeignError> {
-    let mut colours = Vec::new();
-    for (k, line) in bytes.split(|&c| c == b'\n').enumerate() {
-        let line = crate::trim_start(line);
-        if !line.starts_with(b"v ") && !line.starts_with(b"v\t") {
-            continue;
-        }
-        let words: Vec<&[u8]> = line[2..]
-            .split(|c| c.is_ascii_whitespace())
-            .filter(|w| !w.is_empty())
-            .collect();
-        let mut n = [0f32; 6];
-        for (i, w) in words.iter().take(6).enumerate() {
-            n[i] = fast_float2::parse(w).map_err(|_| {
-                err(
-                    Place::Line(k as u64 + 1),
-                    format!("`{}` is not a number", String::from_utf8_lossy(w)),
-                )
-            })?;
-        }
-        if words.len() < 3 {
-            return Err(err(
-                Place::Line(k as u64 + 1),
-                "a vertex with fewer than 3 coordinates",
-            ));
-        }
-        mesh.positions.push([n[0], n[1], n[2]]);
-        if words.len() >= 6 {
-            colours.push([unit_to_u8(n[3]), unit_to_u8(n[4]), unit_to_u8(n[5]), 255]);
-        }
-    }
-    mesh.normals = None;
-    mesh.uvs = None;
-    mesh.colors = (!colours.is_empty() && colours.len() == mesh.positions.len()).then_some(colours);
-    Ok(())
-}
-
 /// Up to 8 names, then how many more.
 pub(crate) fn list(names: &[&str]) -> String {
     let mut s = names.iter().take(8).copied().collect::<Vec<_>>().join(", ");
@@ -279,78 +609,4 @@ pub(crate) fn list(names: &[&str]) -> String {
         s.push_str(&format!(" and {} more", names.len() - 8));
     }
     s
-}
-
-/// The error tobj gave, at the first line that shows it.
-fn locate(bytes: &[u8], e: tobj::LoadError) -> ForeignError {
-    use tobj::LoadError as E;
-    let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
-    let lines = bytes.split(|&c| c == b'\n').enumerate();
-    let parses = |words: &[&[u8]], n: usize| {
-        words.len() > n
-            && words[1..=n]
-                .iter()
-                .all(|w| fast_float2::parse::<f32, _>(w).is_ok())
-    };
-    let in_range = |w: &[u8], count: i64| -> bool {
-        let Ok(i) = std::str::from_utf8(w).unwrap_or("x").parse::<i64>() else {
-            return false;
-        };
-        (i > 0 && i <= count) || (i < 0 && -i <= count)
-    };
-    let mut found = None;
-    for (k, line) in lines {
-        let line = match memchr::memchr(b'#', line) {
-            Some(h) => &line[..h],
-            None => line,
-        };
-        let words: Vec<&[u8]> = line
-            .split(|c| c.is_ascii_whitespace())
-            .filter(|w| !w.is_empty())
-            .collect();
-        let Some(&word) = words.first() else { continue };
-        let bad = match word {
-            b"v" => {
-                v += 1;
-                matches!(e, E::PositionParseError | E::ColorParseError) && !parses(&words, 3)
-            }
-            b"vt" => {
-                vt += 1;
-                matches!(e, E::TexcoordParseError) && !parses(&words, 1)
-            }
-            b"vn" => {
-                vn += 1;
-                matches!(e, E::NormalParseError) && !parses(&words, 3)
-            }
-            b"f" => words[1..].iter().any(|c| {
-                let mut parts = c.split(|&b| b == b'/');
-                let pos = parts.next().unwrap_or_default();
-                let tex = parts.next().unwrap_or_default();
-                let nor = parts.next().unwrap_or_default();
-                match e {
-                    E::FaceVertexOutOfBounds => !in_range(pos, v),
-                    E::FaceTexCoordOutOfBounds => !tex.is_empty() && !in_range(tex, vt),
-                    E::FaceNormalOutOfBounds => !nor.is_empty() && !in_range(nor, vn),
-                    E::FaceParseError | E::InvalidPolygon => {
-                        words.len() < 4 || !in_range(pos, i64::MAX)
-                    }
-                    _ => false,
-                }
-            }),
-            _ => false,
-        };
-        if bad {
-            found = Some(k as u64 + 1);
-            break;
-        }
-    }
-    let what = match e {
-        E::FaceVertexOutOfBounds => "a face uses a vertex that does not exist".to_string(),
-        E::FaceTexCoordOutOfBounds => {
-            "a face uses a texture coordinate that does not exist".to_string()
-        }
-        E::FaceNormalOutOfBounds => "a face uses a normal that does not exist".to_string(),
-        other => other.to_string(),
-    };
-    err(found.map_or(Place::File, Place::Line), what)
 }

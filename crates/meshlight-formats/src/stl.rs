@@ -164,6 +164,21 @@ pub fn weld(corners: &[[f32; 3]]) -> (Vec<[f32; 3]>, Vec<u32>) {
 /// [`weld`] of `n` corners whose bits `corner` gives (read from a file's
 /// bytes, with no list of corners made first).
 fn weld_with(n: usize, corner: impl Fn(usize) -> [u32; 3] + Sync) -> (Vec<[f32; 3]>, Vec<u32>) {
+    let (keys, indices) = dedup(n, corner);
+    let positions = keys
+        .into_par_iter()
+        .map(|k| k.map(f32::from_bits))
+        .collect();
+    (positions, indices)
+}
+
+/// The distinct keys of `n` items (`key` gives item `i`'s), in the order
+/// of their first item, and each item's number among them, on all cores
+/// (the weld's work; OBJ's (v, vt, vn) corners use it too).
+pub(crate) fn dedup(
+    n: usize,
+    corner: impl Fn(usize) -> [u32; 3] + Sync,
+) -> (Vec<[u32; 3]>, Vec<u32>) {
     const BLOCK: usize = 1 << 18;
     // Per block: its distinct keys in first-seen order, and each corner's
     // number among them.
@@ -190,7 +205,7 @@ fn weld_with(n: usize, corner: impl Fn(usize) -> [u32; 3] + Sync) -> (Vec<[f32; 
     let total: usize = blocks.iter().map(|b| b.0.len()).sum();
     let mut global: rustc_hash::FxHashMap<[u32; 3], u32> = rustc_hash::FxHashMap::default();
     global.reserve(total / 2);
-    let mut positions: Vec<[f32; 3]> = Vec::with_capacity(total / 2);
+    let mut positions: Vec<[u32; 3]> = Vec::with_capacity(total / 2);
     let numbers: Vec<Vec<u32>> = blocks
         .iter()
         .map(|(distinct, _)| {
@@ -198,7 +213,7 @@ fn weld_with(n: usize, corner: impl Fn(usize) -> [u32; 3] + Sync) -> (Vec<[f32; 
                 .iter()
                 .map(|&k| {
                     *global.entry(k).or_insert_with(|| {
-                        positions.push(k.map(f32::from_bits));
+                        positions.push(k);
                         (positions.len() - 1) as u32
                     })
                 })

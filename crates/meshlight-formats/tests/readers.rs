@@ -261,13 +261,17 @@ fn obj_negative_indices_polygons_colours_and_materials() {
     let l = read_mesh(text.as_bytes(), Some("a.obj"), &side, &ReadOptions::new()).expect("obj");
     assert_eq!(
         l.mesh.positions.len(),
-        7,
-        "each group has its own vertices (4 + 3)"
+        4,
+        "the file's vertex list, shared by both groups"
     );
     match &l.mesh.faces {
         Faces::Polygons { offsets, indices } => {
             assert_eq!(offsets, &[0, 4, 7]);
-            assert_eq!(&indices[..4], &[0, 1, 2, 3], "-4..-1 are the four vertices");
+            assert_eq!(
+                indices,
+                &[0, 1, 2, 3, 0, 1, 2],
+                "-4..-1 are the four vertices"
+            );
         }
         f => panic!("the quad stays a polygon: {f:?}"),
     }
@@ -375,4 +379,58 @@ fn weld_numbers_by_first_corner_across_blocks() {
             .zip(&want_positions)
             .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits))
     );
+}
+
+#[test]
+fn obj_corners_with_their_own_texture_coordinates_become_vertices() {
+    // A quad whose corners 1 and 3 use two texture coordinates each (a
+    // seam): the distinct (v, vt) pairs are the vertices, in first-use order.
+    let text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\nf 1/1 2/2 3/3\nf 1/5 3/3 4/4\n";
+    let l = read(text.as_bytes(), "seam.obj").expect("obj");
+    assert_eq!(
+        l.mesh.positions,
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0]
+        ]
+    );
+    assert_eq!(
+        l.mesh.faces,
+        Faces::Triangles {
+            indices: vec![0, 1, 2, 3, 2, 4]
+        }
+    );
+    let uvs = l.mesh.uvs.expect("uvs");
+    assert_eq!(uvs[3], [0.5, 0.5]);
+    assert_eq!(uvs[4], [0.0, 1.0]);
+    // Corners that name their position's own vt and vn keep the file's list.
+    let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 9 9 9\nvn 0 0 1\nvn 0 0 1\nvn 0 0 -1\nvn 1 0 0\nf 1//1 2//2 3//3\n";
+    let l = read(text.as_bytes(), "same.obj").expect("obj");
+    assert_eq!(l.mesh.positions.len(), 4, "the unused vertex stays");
+    assert_eq!(l.mesh.normals.expect("normals")[2], [0.0, 0.0, -1.0]);
+}
+
+#[test]
+fn obj_relative_indices_across_chunks() {
+    // 200,000 triangles of fresh vertices, each face written with negative
+    // indices, so the parallel chunks must know how many vertices come
+    // before them; and one positive index that points forward.
+    let mut text = String::from("f 1 2 600000\n");
+    for k in 0..200_000 {
+        text.push_str(&format!("v {k} 0 0\nv {k} 1 0\nv {k} 0 1\nf -3 -2 -1\n"));
+    }
+    let l = read(text.as_bytes(), "big.obj").expect("obj");
+    let Faces::Triangles { indices } = &l.mesh.faces else {
+        panic!("triangles")
+    };
+    assert_eq!(&indices[..3], &[0, 1, 599_999]);
+    for k in 0..200_000u32 {
+        assert_eq!(
+            &indices[3 + 3 * k as usize..6 + 3 * k as usize],
+            &[3 * k, 3 * k + 1, 3 * k + 2]
+        );
+    }
 }
