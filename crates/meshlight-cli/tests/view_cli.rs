@@ -656,6 +656,55 @@ fn a_closed_mesh_looks_the_same_with_its_back_faces_skipped() {
     assert_same_picture("window vs render", &a, &b, true);
 }
 
+/// A file of assimp's test models (Debian's assimp-testmodels; .ci/run
+/// installs it).
+fn assimp(rel: &str) -> std::path::PathBuf {
+    let p = std::path::Path::new("/usr/share/assimp/models").join(rel);
+    assert!(
+        p.is_file(),
+        "{} is missing: apt-get install assimp-testmodels",
+        p.display()
+    );
+    p
+}
+
+/// An OBJ coloured by its MTL draws in the window as `render` draws it.
+#[test]
+fn an_obj_with_its_materials_draws_as_render_draws() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let spider = assimp("OBJ/spider.obj");
+    let shot = dir.path().join("shot.png");
+    view_ok(
+        &x,
+        &[
+            spider.to_str().unwrap(),
+            "--size",
+            "200x150",
+            "--no-panel",
+            "--screenshot-after",
+            "3",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let cpu = dir.path().join("cpu.png");
+    let r = meshlight(&[
+        "render",
+        spider.to_str().unwrap(),
+        "--size",
+        "200x150",
+        "-o",
+        cpu.to_str().unwrap(),
+    ]);
+    assert!(r.status.success());
+    assert_same_picture(
+        "window vs render, OBJ",
+        &read_png(&shot),
+        &read_png(&cpu),
+        false,
+    );
+}
+
 /// Drops a file on the window as a file manager does (tests/xdnd_drop.py).
 fn drop_file(x: &Xvfb, window: &str, path: &std::path::Path) {
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/xdnd_drop.py");
@@ -687,6 +736,27 @@ fn dropped_files_open_meshes_and_load_scenes() {
     wait_for("the dropped bunny", || {
         xdo(&x, &["getwindowname", &window]).contains(" 69451 triangles")
     });
+    // The other formats (issue 39): an OBJ beside its MTL, an STL, a GLB.
+    let octahedron = dir.path().join("octahedron.obj");
+    std::fs::write(
+        &octahedron,
+        "mtllib o.mtl\nv 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\nusemtl red\nf 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("o.mtl"), "newmtl red\nKd 1 0 0\n").unwrap();
+    for (file, triangles) in [
+        (octahedron, " 8 triangles"),
+        (assimp("STL/Wuson.stl"), " 3732 triangles"),
+        (
+            assimp("glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb"),
+            " 110336 triangles",
+        ),
+    ] {
+        drop_file(&x, &window, &file);
+        wait_for(&format!("the dropped {}", file.display()), || {
+            xdo(&x, &["getwindowname", &window]).contains(triangles)
+        });
+    }
     // A scene file: its settings apply to the mesh on show.
     let scene = dir.path().join("dropped.toml");
     std::fs::write(

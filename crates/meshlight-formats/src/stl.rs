@@ -12,6 +12,8 @@
 //!   object's colour): bit 15 clear means the facet's own colour, red in
 //!   bits 0-4, green 5-9, blue 10-14; set means the object's.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use meshlight_ply::Faces;
 use rayon::prelude::*;
 
@@ -201,26 +203,101 @@ pub(crate) fn dedup(
             (distinct, local)
         })
         .collect();
-    // The merge: each block's distinct keys get their global numbers.
-    let total: usize = blocks.iter().map(|b| b.0.len()).sum();
-    let mut global: rustc_hash::FxHashMap<[u32; 3], u32> = rustc_hash::FxHashMap::default();
-    global.reserve(total / 2);
-    let mut positions: Vec<[u32; 3]> = Vec::with_capacity(total / 2);
-    let numbers: Vec<Vec<u32>> = blocks
-        .iter()
+    // The merge, on all cores: the distinct keys are split by hash into
+    // shards; each shard walks the blocks in order and finds, for each of
+    // its keys, the first (block, place) that holds it. The firsts, in
+    // (block, place) order, are the vertices: numbered by a prefix sum over
+    // the blocks, every other place takes its first's number.
+    const SHARDS: usize = 64;
+    let shard = |k: &[u32; 3]| -> usize {
+        let h =
+            (u64::from(k[0]) ^ u64::from(k[1]).rotate_left(21) ^ u64::from(k[2]).rotate_left(42))
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        (h >> 58) as usize
+    };
+    let by_shard: Vec<Vec<Vec<u32>>> = blocks
+        .par_iter()
         .map(|(distinct, _)| {
-            distinct
-                .iter()
-                .map(|&k| {
-                    *global.entry(k).or_insert_with(|| {
-                        positions.push(k);
-                        (positions.len() - 1) as u32
-                    })
+            let mut v = vec![Vec::new(); SHARDS];
+            for (l, k) in distinct.iter().enumerate() {
+                v[shard(k)].push(l as u32);
+            }
+            v
+        })
+        .collect();
+    let code = |b: usize, l: usize| ((b as u64) << 32) | l as u64;
+    let first: Vec<Vec<AtomicU64>> = blocks
+        .par_iter()
+        .map(|(d, _)| (0..d.len()).map(|_| AtomicU64::new(0)).collect())
+        .collect();
+    (0..SHARDS).into_par_iter().for_each(|s| {
+        let mut map: rustc_hash::FxHashMap<[u32; 3], u64> = rustc_hash::FxHashMap::default();
+        for (b, places) in by_shard.iter().enumerate() {
+            for &l in &places[s] {
+                let k = blocks[b].0[l as usize];
+                let f = *map.entry(k).or_insert(code(b, l as usize));
+                first[b][l as usize].store(f, Ordering::Relaxed);
+            }
+        }
+    });
+    drop(by_shard);
+    let firsts: Vec<u32> = first
+        .par_iter()
+        .enumerate()
+        .map(|(b, f)| {
+            f.iter()
+                .enumerate()
+                .filter(|(l, x)| x.load(Ordering::Relaxed) == code(b, *l))
+                .count() as u32
+        })
+        .collect();
+    let mut base = Vec::with_capacity(firsts.len());
+    let mut total = 0u32;
+    for &c in &firsts {
+        base.push(total);
+        total += c;
+    }
+    let own: Vec<Vec<u32>> = first
+        .par_iter()
+        .enumerate()
+        .map(|(b, f)| {
+            let mut next = base[b];
+            f.iter()
+                .enumerate()
+                .map(|(l, x)| {
+                    if x.load(Ordering::Relaxed) == code(b, l) {
+                        next += 1;
+                        next - 1
+                    } else {
+                        u32::MAX
+                    }
                 })
                 .collect()
         })
         .collect();
-    drop(global);
+    let numbers: Vec<Vec<u32>> = first
+        .par_iter()
+        .map(|f| {
+            f.iter()
+                .map(|x| {
+                    let c = x.load(Ordering::Relaxed);
+                    own[(c >> 32) as usize][(c & 0xFFFF_FFFF) as usize]
+                })
+                .collect()
+        })
+        .collect();
+    let mut positions: Vec<[u32; 3]> = Vec::with_capacity(total as usize);
+    positions.par_extend(
+        blocks
+            .par_iter()
+            .zip(own.par_iter())
+            .flat_map_iter(|((d, _), o)| {
+                d.iter()
+                    .zip(o)
+                    .filter(|(_, id)| **id != u32::MAX)
+                    .map(|(k, _)| *k)
+            }),
+    );
     let mut indices = Vec::with_capacity(n);
     indices.par_extend(
         blocks

@@ -83,3 +83,33 @@ def test_render_files_takes_every_format(tmp_path):
     # The same square, welded in the same order: the same picture.
     assert a == b
     assert a == meshlight.render_png(meshlight.read(off), size=(64, 48))
+
+
+def test_gltf_with_a_node_transform(tmp_path):
+    import base64
+    import json
+
+    buf = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<3H", 0, 1, 2) + b"\0\0"
+    doc = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"translation": [0, 0, 5], "mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
+            {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"},
+        ],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
+        "buffers": [{"byteLength": len(buf), "uri": "data:application/octet-stream;base64," + base64.b64encode(buf).decode()}],
+    }
+    p = tmp_path / "t.gltf"
+    p.write_text(json.dumps(doc))
+    m = meshlight.read(p)
+    assert m.file_format == "glTF"
+    # The node moves the triangle to z = 5.
+    np.testing.assert_array_equal(m.positions, [[0, 0, 5], [1, 0, 5], [0, 1, 5]])
+    doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+    p.write_text(json.dumps(doc))
+    with pytest.raises(meshlight.FormatError, match="KHR_draco_mesh_compression"):
+        meshlight.read(p)
