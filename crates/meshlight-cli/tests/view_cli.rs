@@ -668,35 +668,45 @@ fn assimp(rel: &str) -> std::path::PathBuf {
     p
 }
 
+/// `file` in the window (a screenshot after `frames` frames) and through
+/// `render` with `extra` flags, at `size`: the two PNGs' paths.
+fn window_and_render(
+    x: &Xvfb,
+    dir: &std::path::Path,
+    file: &std::path::Path,
+    size: &str,
+    frames: &str,
+    extra: &[&str],
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let shot = dir.join("shot.png");
+    let f = file.to_str().unwrap();
+    view_ok(
+        x,
+        &[
+            f,
+            "--size",
+            size,
+            "--no-panel",
+            "--screenshot-after",
+            frames,
+            shot.to_str().unwrap(),
+        ],
+    );
+    let out = dir.join("render.png");
+    let mut args = vec!["render", f, "--size", size, "-o", out.to_str().unwrap()];
+    args.extend(extra);
+    let r = meshlight(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    (shot, out)
+}
+
 /// An OBJ coloured by its MTL draws in the window as `render` draws it.
 #[test]
 fn an_obj_with_its_materials_draws_as_render_draws() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let spider = assimp("OBJ/spider.obj");
-    let shot = dir.path().join("shot.png");
-    view_ok(
-        &x,
-        &[
-            spider.to_str().unwrap(),
-            "--size",
-            "200x150",
-            "--no-panel",
-            "--screenshot-after",
-            "3",
-            shot.to_str().unwrap(),
-        ],
-    );
-    let cpu = dir.path().join("cpu.png");
-    let r = meshlight(&[
-        "render",
-        spider.to_str().unwrap(),
-        "--size",
-        "200x150",
-        "-o",
-        cpu.to_str().unwrap(),
-    ]);
-    assert!(r.status.success());
+    let (shot, cpu) = window_and_render(&x, dir.path(), &spider, "200x150", "3", &[]);
     assert_same_picture(
         "window vs render, OBJ",
         &read_png(&shot),
@@ -941,30 +951,7 @@ fn a_splat_scene_opens_as_splats() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let file = corpus("loaders_gl/gaussian_train-1000.ply");
-    let shot = dir.path().join("shot.png");
-    view_ok(
-        &x,
-        &[
-            file.to_str().unwrap(),
-            "--size",
-            "160x120",
-            "--no-panel",
-            "--screenshot-after",
-            "4",
-            shot.to_str().unwrap(),
-        ],
-    );
-    let gpu = dir.path().join("gpu.png");
-    let r = meshlight(&[
-        "render",
-        file.to_str().unwrap(),
-        "--size",
-        "160x120",
-        "--gpu",
-        "-o",
-        gpu.to_str().unwrap(),
-    ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (shot, gpu) = window_and_render(&x, dir.path(), &file, "160x120", "4", &["--gpu"]);
     let (a, b) = (read_png(&shot), read_png(&gpu));
     assert_eq!((a.0, a.1), (160, 120));
     let mean = mean_abs_diff(&a.2, &b.2);
