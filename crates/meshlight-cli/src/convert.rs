@@ -15,9 +15,10 @@ use crate::timings::Timings;
 /// `meshlight convert`'s flags.
 #[derive(clap::Args)]
 pub(crate) struct Args {
-    /// Input PLY file.
+    /// Input mesh file: PLY, OBJ, STL, OFF or glTF (.gltf, .glb).
     pub(crate) input: PathBuf,
-    /// Output PLY file (written to a temporary name, then renamed).
+    /// Output file, PLY, or OBJ (with an MTL beside it), STL or OFF by its
+    /// extension (written to a temporary name, then renamed).
     pub(crate) output: PathBuf,
     /// Output format (default: the input's).
     #[arg(long, value_enum)]

@@ -13,7 +13,7 @@ use crate::timings::Timings;
 /// `meshlight info`'s flags.
 #[derive(clap::Args)]
 pub(crate) struct Args {
-    /// The PLY file (or use --example).
+    /// The mesh file: PLY, OBJ, STL, OFF or glTF (or use --example).
     #[arg(required_unless_present = "example")]
     pub(crate) file: Option<PathBuf>,
     /// Use a built-in example mesh instead of a file.

@@ -26,7 +26,7 @@ static ALLOC: meshlight_alloc::HugePages = meshlight_alloc::HugePages;
 #[command(
     name = "meshlight",
     version,
-    about = "Open, inspect, convert and render PLY meshes"
+    about = "Open, inspect, convert and render meshes: PLY, OBJ, STL, OFF and glTF"
 )]
 struct Cli {
     /// Print how long each stage took, at exit, on stderr: `--timings` for a table, `--timings json` for JSON.
@@ -51,9 +51,9 @@ enum TimingsStyle {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Describe a PLY file: format, elements, properties, comments, warnings and a mesh summary.
+    /// Describe a mesh file (PLY, OBJ, STL, OFF, glTF): format, elements, properties, comments, warnings and a mesh summary.
     Info(info::Args),
-    /// Rewrite a PLY file, keeping every element and property.
+    /// Rewrite a mesh file: PLY to PLY keeps every element and property; any format to PLY, OBJ, STL or OFF.
     Convert(convert::Args),
     /// Render a mesh to PNG with the CPU rasterizer (no GPU or display needed).
     ///
@@ -68,8 +68,8 @@ enum Command {
     /// resets, 1-6 standard views, U the up axis, F flat/Gouraud/Phong, B Phong/Blinn-Phong,
     /// W wireframe, N normals, G light gizmos, A adds a spot light, O
     /// orthographic, L the panel, H help, S or F12 screenshot (with its scene
-    /// as TOML), Esc quits. Drop a PLY file on the window to open it, or a
-    /// .toml scene to load it.
+    /// as TOML), Esc quits. Drop a mesh file (PLY, OBJ, STL, OFF, glTF) on
+    /// the window to open it, or a .toml scene to load it.
     View(view::Args),
 }
 

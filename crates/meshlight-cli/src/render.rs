@@ -14,7 +14,7 @@ use crate::timings::Timings;
 /// `meshlight render`'s flags.
 #[derive(clap::Args)]
 pub(crate) struct Args {
-    /// The PLY file (or use --example).
+    /// The mesh file: PLY, OBJ, STL, OFF or glTF (or use --example).
     #[arg(required_unless_present_any = ["example", "print_scene"])]
     pub(crate) mesh: Option<PathBuf>,
     /// Use a built-in example mesh instead of a file.

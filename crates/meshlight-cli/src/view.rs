@@ -12,8 +12,8 @@ use crate::timings::Timings;
 /// `meshlight view`'s flags.
 #[derive(clap::Args)]
 pub(crate) struct Args {
-    /// The PLY file (or use --example; with neither, the window waits for
-    /// a dropped file).
+    /// The mesh file: PLY, OBJ, STL, OFF or glTF (or use --example; with
+    /// neither, the window waits for a dropped file).
     pub(crate) mesh: Option<PathBuf>,
     /// Use a built-in example mesh instead of a file.
     #[arg(long, value_enum, conflicts_with = "mesh")]
