@@ -20,7 +20,7 @@ use base64::Engine as _;
 use glam::{Mat3, Mat4, Vec3};
 use meshlight_ply::Faces;
 
-use crate::{ForeignError, Format, Loaded, Place, SideFiles, empty_mesh, loaded, unit_to_u8};
+use crate::{ForeignError, Format, Loaded, Place, SideFiles, loaded, unit_to_u8};
 
 /// Required extensions that only change the look: the model is drawn
 /// without them, with a note.
@@ -170,7 +170,7 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     for node in scene.nodes() {
         walk(node, Mat4::IDENTITY, &mut path, &mut instances)?;
     }
-    let mut mesh = empty_mesh();
+    let mut mesh = meshlight_ply::PlyMesh::default();
     let mut indices: Vec<u32> = Vec::new();
     let mut normals: Vec<[f32; 3]> = Vec::new();
     let mut colours: Vec<[u8; 4]> = Vec::new();

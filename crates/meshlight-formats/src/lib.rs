@@ -348,21 +348,6 @@ pub fn header_for(format: Format, mesh: &PlyMesh) -> Header {
     h
 }
 
-/// An empty mesh view, for the readers to fill.
-pub(crate) fn empty_mesh() -> PlyMesh {
-    PlyMesh {
-        positions: Vec::new(),
-        normals: None,
-        colors: None,
-        uvs: None,
-        faces: meshlight_ply::Faces::Triangles {
-            indices: Vec::new(),
-        },
-        strip_triangles: Vec::new(),
-        face_colors: None,
-    }
-}
-
 /// A foreign file's result before its header is made.
 pub(crate) fn loaded(format: Format, mesh: PlyMesh) -> Loaded {
     Loaded {

@@ -16,7 +16,7 @@
 
 use std::io::Cursor;
 
-use crate::{ForeignError, Format, Loaded, Place, SideFiles, empty_mesh, loaded, unit_to_u8};
+use crate::{ForeignError, Format, Loaded, Place, SideFiles, loaded, unit_to_u8};
 
 /// Whether the first statement (after comments and blank lines) is an OBJ
 /// one.
@@ -429,7 +429,7 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         .map(|(c, (&b, &own))| parse_chunk(c, b, own, total))
         .collect::<Result<_, _>>()?;
     let gather = |f: &(dyn Fn(&Chunk) -> usize + Sync)| parsed.iter().map(f).sum::<usize>();
-    let mut mesh = empty_mesh();
+    let mut mesh = meshlight_ply::PlyMesh::default();
     let nv = gather(&|c| c.positions.len());
     mesh.positions.reserve(nv);
     mesh.positions.par_extend(

@@ -11,7 +11,7 @@
 
 use meshlight_ply::Faces;
 
-use crate::{ForeignError, Format, Loaded, Place, empty_mesh, loaded, unit_to_u8};
+use crate::{ForeignError, Format, Loaded, Place, loaded, unit_to_u8};
 
 /// What the keyword line declares.
 #[derive(Debug, Clone, Copy, Default)]
@@ -202,7 +202,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Loaded, ForeignError> {
             ),
         ));
     }
-    let mut mesh = empty_mesh();
+    let mut mesh = meshlight_ply::PlyMesh::default();
     mesh.positions.reserve(nv as usize);
     let mut normals = v.normal.then(|| Vec::with_capacity(nv as usize));
     let mut colours = v.colour.then(|| Vec::with_capacity(nv as usize));
@@ -379,7 +379,7 @@ fn read_binary(body: &[u8], v: Variant, base: usize) -> Result<Loaded, ForeignEr
         ));
     }
     let (nv, nf) = (nv as usize, nf as usize);
-    let mut mesh = empty_mesh();
+    let mut mesh = meshlight_ply::PlyMesh::default();
     mesh.positions.reserve(nv);
     let mut normals = v.normal.then(|| Vec::with_capacity(nv));
     let mut colours = v.colour.then(|| Vec::with_capacity(nv));

@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use meshlight_ply::Faces;
 use rayon::prelude::*;
 
-use crate::{ForeignError, Format, Loaded, Place, empty_mesh, loaded};
+use crate::{ForeignError, Format, Loaded, Place, loaded};
 
 /// Whether `bytes` is a binary STL: at least 84 bytes, and exactly
 /// `84 + 50 n` for the facet count `n` it declares.
@@ -88,10 +88,12 @@ fn read_binary(bytes: &[u8]) -> Result<Loaded, ForeignError> {
         .collect();
     let face_colors = facet_colours(&attrs, magics);
     let (positions, indices) = weld_with(3 * n as usize, corner);
-    let mut mesh = empty_mesh();
-    mesh.positions = positions;
-    mesh.faces = Faces::Triangles { indices };
-    mesh.face_colors = face_colors;
+    let mesh = meshlight_ply::PlyMesh {
+        positions,
+        faces: Faces::Triangles { indices },
+        face_colors,
+        ..meshlight_ply::PlyMesh::default()
+    };
     let mut l = loaded(Format::Stl, mesh);
     l.details.push(("stl".into(), "binary".into()));
     l.details.push(("facets".into(), n.to_string()));
@@ -408,9 +410,11 @@ fn read_ascii(bytes: &[u8]) -> Result<Loaded, ForeignError> {
         return Err(err(Place::Line(line_no), "the file ends inside a facet"));
     }
     let (positions, indices) = weld(&corners);
-    let mut mesh = empty_mesh();
-    mesh.positions = positions;
-    mesh.faces = Faces::Triangles { indices };
+    let mesh = meshlight_ply::PlyMesh {
+        positions,
+        faces: Faces::Triangles { indices },
+        ..meshlight_ply::PlyMesh::default()
+    };
     let mut l = loaded(Format::Stl, mesh);
     l.details.push(("stl".into(), "ascii".into()));
     l.details

@@ -53,6 +53,15 @@ pub enum Faces {
     },
 }
 
+impl Default for Faces {
+    /// No faces (an empty triangle list).
+    fn default() -> Faces {
+        Faces::Triangles {
+            indices: Vec::new(),
+        }
+    }
+}
+
 impl Faces {
     /// Number of faces.
     #[must_use]
@@ -121,8 +130,8 @@ impl Faces {
     }
 }
 
-/// A mesh read from a PLY file.
-#[derive(Debug, Clone, PartialEq)]
+/// A mesh read from a PLY file (`Default`: no vertex and no face).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PlyMesh {
     /// Vertex positions.
     pub positions: Vec<[f32; 3]>,

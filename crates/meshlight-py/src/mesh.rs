@@ -628,13 +628,13 @@ fn read_foreign(
         };
         Ok::<_, meshlight_formats::Error>((l, triangles))
     })?;
-    let (l, triangles) = match read {
+    let (mut l, triangles) = match read {
         Ok(r) => r,
         Err(meshlight_formats::Error::Ply(e)) => return Err(ply_error(py, &e)),
         Err(meshlight_formats::Error::Foreign(e)) => return Err(crate::format_error(py, &e)),
     };
-    let notes = l.notes.clone();
-    let left_out = l.left_out.clone();
+    let notes = std::mem::take(&mut l.notes);
+    let left_out = std::mem::take(&mut l.left_out);
     let mut mesh = mesh_of(
         py,
         bytes,

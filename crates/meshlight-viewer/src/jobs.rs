@@ -642,14 +642,7 @@ fn splat_loaded(
     };
     let ply = meshlight_ply::PlyMesh {
         positions: g.means.iter().map(|p| p.to_array()).collect(),
-        normals: None,
-        colors: None,
-        uvs: None,
-        faces: meshlight_ply::Faces::Triangles {
-            indices: Vec::new(),
-        },
-        strip_triangles: Vec::new(),
-        face_colors: None,
+        ..meshlight_ply::PlyMesh::default()
     };
     let (poly, skipped) = PolyMesh::from_ply_skipping_non_finite(ply)
         .map_err(|e| mesh_error(PipelineError::Mesh(e)))?;
