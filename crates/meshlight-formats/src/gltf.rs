@@ -176,9 +176,16 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     let mut colours: Vec<[u8; 4]> = Vec::new();
     let mut uvs: Vec<[f32; 2]> = Vec::new();
     let mut face_colours: Vec<[u8; 4]> = Vec::new();
-    let (mut all_normals, mut all_uvs, mut any_colour, mut any_factor) = (true, true, false, false);
+    let (mut all_normals, mut any_uvs, mut any_colour, mut any_factor) =
+        (true, false, false, false);
+    // Per triangle, its base colour texture (an index into `images`), and
+    // each glTF image's, once read.
+    let mut per_face: Vec<u32> = Vec::new();
+    let mut images: Vec<std::sync::Arc<meshlight_ply::TextureImage>> = Vec::new();
+    let mut read_images: Vec<(usize, Option<u32>)> = Vec::new();
     let (mut skipped_modes, mut primitives, mut textured) = (0usize, 0usize, 0usize);
     let mut points = 0usize;
+    let mut out_details_textures: Option<String> = None;
     for (node, world) in &instances {
         let Some(m) = node.mesh() else { continue };
         let mirror = world.determinant() < 0.0;
@@ -218,18 +225,40 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
                 }
             }
             match reader.read_tex_coords(0) {
-                Some(t) => uvs.extend(t.into_f32()),
-                None => {
-                    all_uvs = false;
+                Some(t) => {
+                    any_uvs = true;
+                    uvs.extend(t.into_f32());
                     uvs.resize(mesh.positions.len(), [0.0; 2]);
                 }
+                None => uvs.resize(mesh.positions.len(), [0.0; 2]),
             }
             let material = prim.material();
             let pbr = material.pbr_metallic_roughness();
             let factor = pbr.base_color_factor();
-            if pbr.base_color_texture().is_some() {
-                textured += 1;
-            }
+            let texture = match pbr.base_color_texture() {
+                Some(info) if reader.read_tex_coords(0).is_some() => {
+                    textured += 1;
+                    if info.tex_coord() != 0 {
+                        left_out.push(format!(
+                            "a base colour texture reads TEXCOORD_{}; TEXCOORD_0 is used",
+                            info.tex_coord()
+                        ));
+                    }
+                    let image = info.texture().source();
+                    match read_images.iter().find(|(i, _)| *i == image.index()) {
+                        Some((_, k)) => *k,
+                        None => {
+                            let k = image_of(&image, &buffers, side, &mut notes).map(|t| {
+                                images.push(t);
+                                images.len() as u32 - 1
+                            });
+                            read_images.push((image.index(), k));
+                            k
+                        }
+                    }
+                }
+                _ => None,
+            };
             let factor_u8 = factor.map(unit_to_u8);
             match reader.read_colors(0) {
                 Some(c) => {
@@ -282,6 +311,10 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
             }
             indices.extend(tris.iter().flatten().map(|&i| i + base as u32));
             face_colours.extend(std::iter::repeat_n(factor_u8, tris.len()));
+            per_face.extend(std::iter::repeat_n(
+                texture.unwrap_or(meshlight_ply::Textures::NONE),
+                tris.len(),
+            ));
         }
     }
     if mesh.positions.is_empty() {
@@ -296,7 +329,13 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         ));
     }
     mesh.normals = all_normals.then_some(normals);
-    mesh.uvs = all_uvs.then_some(uvs);
+    mesh.uvs = any_uvs.then_some(uvs);
+    if !images.is_empty() && !indices.is_empty() {
+        mesh.textures = meshlight_ply::Textures {
+            images,
+            per_face: Some(per_face),
+        };
+    }
     // Vertex colours where the file has COLOR_0; else a material's colour
     // colours its faces (a white or absent material leaves the default).
     if any_colour {
@@ -321,13 +360,17 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         left_out.push(format!("left out: {}", left.join(", ")));
     }
     if textured > 0 {
-        left_out.push(format!(
-            "{textured} primitives have a base colour texture, which is not drawn yet"
-        ));
+        let (_, n) = read_images
+            .iter()
+            .fold((0, 0), |(a, b), (_, k)| (a, b + usize::from(k.is_some())));
+        out_details_textures = Some(format!("{textured} primitives, {n} images"));
     }
     let mut out = loaded(Format::Gltf, mesh);
     out.notes = notes;
     out.left_out = left_out;
+    if let Some(t) = out_details_textures {
+        out.details.push(("textured".into(), t));
+    }
     out.details.push((
         "container".into(),
         if bin.is_some() || bytes.starts_with(b"glTF") {
@@ -395,6 +438,67 @@ fn walk<'a>(
     }
     path.pop();
     Ok(())
+}
+
+/// A glTF image, decoded: from a buffer view, a `data:` URI or a file
+/// beside the model; `None` (with a note) when it cannot be.
+fn image_of(
+    image: &gltf::Image<'_>,
+    buffers: &[Cow<'_, [u8]>],
+    side: SideFiles<'_>,
+    notes: &mut Vec<String>,
+) -> Option<std::sync::Arc<meshlight_ply::TextureImage>> {
+    let i = image.index();
+    let label = image
+        .name()
+        .map_or_else(|| format!("image {i}"), |n| format!("image {i} ({n})"));
+    match image.source() {
+        gltf::image::Source::View { view, .. } => {
+            let bytes = buffers
+                .get(view.buffer().index())
+                .and_then(|b| b.get(view.offset()..view.offset().checked_add(view.length())?));
+            let Some(bytes) = bytes else {
+                notes.push(format!(
+                    "{label}: its buffer view lies outside the buffer; drawn without it"
+                ));
+                return None;
+            };
+            match crate::texture::decode(&label, bytes, false) {
+                Ok(t) => Some(std::sync::Arc::new(t)),
+                Err(e) => {
+                    notes.push(format!(
+                        "{label} could not be decoded ({e}); drawn without it"
+                    ));
+                    None
+                }
+            }
+        }
+        gltf::image::Source::Uri { uri, .. } if uri.starts_with("data:") => {
+            let decoded = uri
+                .split_once(";base64,")
+                .map(|(_, p)| base64::engine::general_purpose::STANDARD.decode(p));
+            match decoded {
+                Some(Ok(bytes)) => match crate::texture::decode(&label, &bytes, false) {
+                    Ok(t) => Some(std::sync::Arc::new(t)),
+                    Err(e) => {
+                        notes.push(format!(
+                            "{label} could not be decoded ({e}); drawn without it"
+                        ));
+                        None
+                    }
+                },
+                _ => {
+                    notes.push(format!(
+                        "{label}: a data URI that is not valid base64; drawn without it"
+                    ));
+                    None
+                }
+            }
+        }
+        gltf::image::Source::Uri { uri, .. } => {
+            crate::texture::load(&percent_decoded(uri), side, false, notes)
+        }
+    }
 }
 
 /// Each buffer's bytes: the GLB's binary chunk, a `data:` URI's, or a file

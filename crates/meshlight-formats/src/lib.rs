@@ -21,6 +21,7 @@ mod gltf;
 mod obj;
 mod off;
 mod stl;
+pub mod texture;
 mod write;
 
 pub use stl::weld;
@@ -267,16 +268,27 @@ pub fn read_mesh(
     };
     let read = match format {
         Format::Ply => {
-            let (header, mesh, warnings) =
+            let (header, mut mesh, warnings) =
                 meshlight_ply::read_mesh(bytes, opts).map_err(|e| named(Error::Ply(e)))?;
+            let mut notes = Vec::new();
+            let mut left_out = Vec::new();
+            let mut details = Vec::new();
+            ply_textures(
+                &header,
+                &mut mesh,
+                side,
+                &mut notes,
+                &mut left_out,
+                &mut details,
+            );
             return Ok(Loaded {
                 format,
                 header,
                 mesh,
                 warnings,
-                notes: Vec::new(),
-                left_out: Vec::new(),
-                details: Vec::new(),
+                notes,
+                left_out,
+                details,
             });
         }
         Format::Obj => obj::read(bytes, side),
@@ -359,6 +371,75 @@ pub(crate) fn loaded(format: Format, mesh: PlyMesh) -> Loaded {
         left_out: Vec::new(),
         details: Vec::new(),
     }
+}
+
+/// Reads the texture a PLY header names (`comment TextureFile`) through
+/// `side` into `mesh` (for a caller that read the PLY itself): what could
+/// not be read or is not drawn, in words.
+pub fn read_ply_textures(header: &Header, mesh: &mut PlyMesh, side: SideFiles<'_>) -> Vec<String> {
+    let (mut notes, mut left_out, mut details) = (Vec::new(), Vec::new(), Vec::new());
+    ply_textures(header, mesh, side, &mut notes, &mut left_out, &mut details);
+    notes.extend(left_out);
+    notes
+}
+
+/// A PLY's `comment TextureFile NAME` (MeshLab's, and most scanners'),
+/// read beside the file, on the vertices' texture coordinates.
+fn ply_textures(
+    header: &Header,
+    mesh: &mut PlyMesh,
+    side: SideFiles<'_>,
+    notes: &mut Vec<String>,
+    left_out: &mut Vec<String>,
+    details: &mut Vec<(String, String)>,
+) {
+    let files: Vec<&str> = header
+        .comments
+        .iter()
+        .filter_map(|c| {
+            let c = c.trim_start();
+            let (key, rest) = c.split_at_checked(11)?;
+            key.eq_ignore_ascii_case("texturefile")
+                .then(|| rest.trim())
+                .filter(|r| !r.is_empty())
+        })
+        .collect();
+    if files.is_empty() {
+        return;
+    }
+    details.push(("textures".into(), list_names(&files)));
+    let face_texcoord = header
+        .elements
+        .iter()
+        .filter(|e| e.name == "face")
+        .any(|f| f.properties.iter().any(|p| p.name == "texcoord"));
+    if mesh.uvs.is_none() {
+        let why = if face_texcoord {
+            "per-face texture coordinates (texcoord) are not drawn yet"
+        } else {
+            "the vertices have no texture coordinates"
+        };
+        left_out.push(format!("texture {}: {why}", files[0]));
+        return;
+    }
+    if files.len() > 1 {
+        left_out.push(format!(
+            "{} texture files; only the first, {}, is drawn (a face's texnumber is not read)",
+            files.len(),
+            files[0]
+        ));
+    }
+    if let Some(t) = texture::load(files[0], side, true, notes) {
+        mesh.textures = meshlight_ply::Textures {
+            images: vec![t],
+            per_face: None,
+        };
+    }
+}
+
+/// Up to 8 names, then how many more.
+fn list_names(names: &[&str]) -> String {
+    obj::list(names)
 }
 
 /// A colour in 0..=1 as a byte, rounded.

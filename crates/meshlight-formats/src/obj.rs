@@ -456,7 +456,9 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     let plain = corners
         .par_iter()
         .all(|c| (c[1] == NONE || c[1] == c[0]) && (c[2] == NONE || c[2] == c[0]));
-    let with_t = !corners.is_empty() && corners.par_iter().all(|c| c[1] != NONE);
+    // Texture coordinates when any face gives them (a face without takes
+    // (0, 0): an untextured part beside a textured one).
+    let with_t = !corners.is_empty() && corners.par_iter().any(|c| c[1] != NONE);
     let with_n = !corners.is_empty() && corners.par_iter().all(|c| c[2] != NONE);
     let colours: Option<Vec<[u8; 4]>> = all_coloured.then(|| {
         parsed
@@ -477,7 +479,11 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         let (keys, indices) = crate::stl::dedup(corners.len(), |i| corners[i]);
         let p = &mesh.positions;
         let positions: Vec<[f32; 3]> = keys.par_iter().map(|k| p[k[0] as usize]).collect();
-        mesh.uvs = with_t.then(|| keys.par_iter().map(|k| uvs[k[1] as usize]).collect());
+        mesh.uvs = with_t.then(|| {
+            keys.par_iter()
+                .map(|k| uvs.get(k[1] as usize).copied().unwrap_or([0.0; 2]))
+                .collect()
+        });
         mesh.normals = with_n.then(|| keys.par_iter().map(|k| normals[k[2] as usize]).collect());
         mesh.colors = colours.map(|c| keys.par_iter().map(|k| c[k[0] as usize]).collect());
         mesh.positions = positions;
@@ -533,6 +539,48 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
             }
         }
         mesh.face_colors = Some(fc);
+    }
+    // Textures: each material's map_Kd, read once, on the faces that use it.
+    let mut images: Vec<(String, Option<u32>)> = Vec::new();
+    let mut found = Vec::new();
+    let mut texture_of = |name: &str, notes: &mut Vec<String>| -> Option<u32> {
+        let file = materials
+            .iter()
+            .find(|m| m.name == name)
+            .and_then(|m| m.diffuse_texture.as_deref())
+            .map(texture_file)
+            .filter(|f| !f.is_empty())?;
+        if let Some((_, k)) = images.iter().find(|(f, _)| *f == file) {
+            return *k;
+        }
+        let k = crate::texture::load(&file, side, true, notes).map(|t| {
+            found.push(t);
+            found.len() as u32 - 1
+        });
+        images.push((file, k));
+        k
+    };
+    let mut per_face = vec![meshlight_ply::Textures::NONE; arity.len()];
+    let mut any = false;
+    for (k, (start, name)) in uses.iter().enumerate() {
+        let end = uses.get(k + 1).map_or(arity.len(), |u| u.0);
+        if let Some(t) = texture_of(name, &mut notes) {
+            per_face[*start..end].fill(t);
+            any = true;
+        }
+    }
+    if any {
+        if mesh.uvs.is_some() {
+            mesh.textures = meshlight_ply::Textures {
+                images: found,
+                per_face: Some(per_face),
+            };
+        } else {
+            notes.push(
+                "the materials have textures, but no face gives texture coordinates (vt); drawn without them"
+                    .into(),
+            );
+        }
     }
     mesh.faces = crate::off::faces(offsets, indices);
     if mesh.positions.is_empty() {
@@ -600,6 +648,24 @@ fn text_of(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
         [0xEF, 0xBB, 0xBF, rest @ ..] => String::from_utf8_lossy(rest),
         _ => String::from_utf8_lossy(bytes),
     }
+}
+
+/// The file a `map_Kd` value names: its options (`-o 0 0`, `-clamp on`,
+/// `-bm 1`, ...) left out.
+fn texture_file(value: &str) -> String {
+    let words: Vec<&str> = value.split_whitespace().collect();
+    let mut i = 0;
+    while i < words.len() && words[i].starts_with('-') && words[i].len() > 1 {
+        i += 1;
+        // The option's arguments: numbers, or on/off.
+        while i < words.len()
+            && (words[i].parse::<f64>().is_ok() || matches!(words[i], "on" | "off"))
+            && i + 1 < words.len()
+        {
+            i += 1;
+        }
+    }
+    words[i.min(words.len())..].join(" ")
 }
 
 /// Up to 8 names, then how many more.

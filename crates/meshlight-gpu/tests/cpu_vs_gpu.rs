@@ -43,6 +43,7 @@ fn sphere_mesh<'a>(
     colors: Option<&'a [[u8; 4]]>,
 ) -> RasterMesh<'a> {
     RasterMesh {
+        texture: None,
         positions,
         indices,
         normals: Some(positions),
@@ -107,6 +108,8 @@ fn settings(
         },
         // Meshes without colours must ignore this.
         vertex_colors: true,
+        textures: true,
+        texture_ambient: true,
         shading,
         specular,
         background: Vec3::new(0.05, 0.05, 0.3),
@@ -180,6 +183,7 @@ fn cpu_and_gpu_agree() {
         (
             "bunny",
             RasterMesh {
+                texture: None,
                 positions: &bp,
                 indices: &bi,
                 normals: Some(&bn),

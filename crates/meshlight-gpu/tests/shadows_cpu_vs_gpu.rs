@@ -50,6 +50,7 @@ fn scene() -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>, usize) {
 
 fn raster<'a>(p: &'a [Vec3], idx: &'a [u32], n: &'a [Vec3]) -> RasterMesh<'a> {
     RasterMesh {
+        texture: None,
         positions: p,
         indices: idx,
         normals: Some(n),
@@ -112,6 +113,8 @@ fn settings(shading: ShadingMode, lights: Vec<Light>, first_ground: usize) -> Re
             ..Material::default()
         },
         vertex_colors: true,
+        textures: true,
+        texture_ambient: true,
         shading,
         specular: SpecularModel::BlinnPhong,
         background: Vec3::new(0.05, 0.05, 0.3),

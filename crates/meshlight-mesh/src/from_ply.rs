@@ -27,6 +27,7 @@ impl PolyMesh {
             faces,
             strip_triangles,
             face_colors,
+            textures,
         } = mesh;
         let positions: Vec<Vec3> = bytemuck::allocation::cast_vec(positions);
         let attributes = VertexAttributes {
@@ -53,6 +54,15 @@ impl PolyMesh {
             }
         };
         poly.face_colors = face_colors.filter(|c| c.len() == poly.face_count());
+        poly.textures = textures;
+        if poly
+            .textures
+            .per_face
+            .as_ref()
+            .is_some_and(|p| p.len() != poly.face_count())
+        {
+            poly.textures = meshlight_ply::Textures::default();
+        }
         Ok(poly)
     }
 
@@ -153,6 +163,19 @@ impl PolyMesh {
                 .filter_map(|&f| c.get(f as usize).copied())
                 .collect()
         });
+        let mut textures = std::mem::take(&mut mesh.textures);
+        if let Some(p) = textures.per_face.take() {
+            textures.per_face = Some(
+                kept_faces
+                    .iter()
+                    .map(|&f| {
+                        p.get(f as usize)
+                            .copied()
+                            .unwrap_or(meshlight_ply::Textures::NONE)
+                    })
+                    .collect(),
+            );
+        }
         let strips_before = mesh.strip_triangles.len();
         let strip_triangles: Vec<[u32; 3]> = mesh
             .strip_triangles
@@ -170,6 +193,7 @@ impl PolyMesh {
             faces,
             strip_triangles,
             face_colors,
+            textures,
         })?;
         Ok((
             poly,

@@ -60,6 +60,9 @@ pub struct PolyMesh {
     pub attributes: VertexAttributes,
     /// Per-face RGBA colours, when the file has them (one per face).
     pub face_colors: Option<Vec<[u8; 4]>>,
+    /// The texture images the uvs index, and each face's image (indexed
+    /// like the faces).
+    pub textures: meshlight_ply::Textures,
 }
 
 impl PolyMesh {
@@ -181,6 +184,7 @@ impl PolyMesh {
             face_indices,
             attributes,
             face_colors: None,
+            textures: meshlight_ply::Textures::default(),
         })
     }
 
@@ -288,6 +292,7 @@ impl PolyMesh {
             face_indices: indices,
             attributes,
             face_colors: self.face_colors.clone(),
+            textures: self.textures.clone(),
         }
     }
 

@@ -15,6 +15,7 @@ fn ply(positions: Vec<[f32; 3]>, faces: Faces) -> PlyMesh {
         faces,
         strip_triangles: Vec::new(),
         face_colors: None,
+        textures: Default::default(),
     }
 }
 

@@ -127,6 +127,8 @@ pub fn settings_for(prepared: &Prepared, scene: &Scene, mut cam: Camera) -> Rend
         lights,
         material: scene.material(),
         vertex_colors: scene.material.vertex_colors,
+        textures: scene.material.texture,
+        texture_ambient: scene.material.texture_ambient,
         shading: ShadingMode::from(r.shading),
         specular: r.specular_model.into(),
         background: r.background.vec(),
@@ -175,6 +177,10 @@ pub fn raster_mesh(prepared: &Prepared) -> RasterMesh<'_> {
         colors: prepared.tri.attributes.colors.as_deref(),
         flat_normals: prepared.flat.as_ref().map(|f| f.0.as_slice()),
         flat_points: prepared.flat.as_ref().map(|f| f.1.as_slice()),
+        texture: match (&prepared.textures, &prepared.tri.attributes.uvs) {
+            (Some(set), Some(uvs)) => Some(meshlight_raster::MeshTexture { uvs, set }),
+            _ => None,
+        },
     }
 }
 

@@ -13,6 +13,7 @@ use meshlight_mesh::{
 };
 use meshlight_ply::{ReadOptions, Warning};
 use meshlight_scene::{OrientKind, PrimitiveKind, Scene, ShadingKind, WeightingKind};
+use meshlight_shading::TextureSet;
 use rayon::prelude::*;
 
 use crate::{PipelineError, Timings};
@@ -113,6 +114,9 @@ pub struct Prepared {
     /// outwards, as orienting found them: seen from anywhere, the nearest
     /// surface is a front face, so a shadow map may skip the back faces.
     pub closed_outward: bool,
+    /// The mesh's textures with their mipmaps, and which triangle uses
+    /// which (`None` without textures or texture coordinates).
+    pub textures: Option<std::sync::Arc<TextureSet>>,
 }
 
 /// What preparing the mesh did, for the user.
@@ -597,8 +601,19 @@ pub async fn prepare_stepped(
     });
     pause.point().await;
     let t = Instant::now();
+    let mut mesh = mesh;
+    let images = std::mem::take(&mut mesh.textures);
     let (mut tri, tessellation) = tessellate(mesh);
     timings.add("tessellate_ms", t);
+    let t = Instant::now();
+    let textures = if primitive == Primitive::Triangles {
+        texture_set(images, &tri).map(std::sync::Arc::new)
+    } else {
+        None
+    };
+    if textures.is_some() {
+        timings.add("textures_ms", t);
+    }
     pause.point().await;
     let flat = polygon_flat.map(|(n, c)| {
         let tris = tri.triangle_count();
@@ -643,7 +658,9 @@ pub async fn prepare_stepped(
         turned_triangles: turned,
         estimated_normals: estimated,
     };
-    Ok(finish(tri, normals, flat, primitive, report, reuse))
+    let mut prepared = finish(tri, normals, flat, primitive, report, reuse);
+    prepared.textures = textures;
+    Ok(prepared)
 }
 
 /// Reverses every triangle whose (area-weighted) normal points against the
@@ -731,5 +748,40 @@ fn finish(
         bounds,
         ground_from: None,
         closed_outward: false,
+        textures: None,
     }
+}
+
+/// The textures of a mesh about to be tessellated into `tri`: each image
+/// with its mipmaps (on all cores), and each triangle's image from its
+/// face's. `None` without images or texture coordinates.
+fn texture_set(images: meshlight_ply::Textures, tri: &TriMesh) -> Option<TextureSet> {
+    if images.is_empty() || tri.attributes.uvs.is_none() {
+        return None;
+    }
+    let textures: Vec<meshlight_shading::Texture> = images
+        .images
+        .par_iter()
+        .filter_map(|i| {
+            meshlight_shading::Texture::new(&i.name, i.width, i.height, &i.rgba, i.v_up)
+        })
+        .collect();
+    if textures.len() != images.images.len() {
+        return None;
+    }
+    let per_triangle = images.per_face.map(|faces| {
+        (0..tri.triangle_count())
+            .into_par_iter()
+            .map(|t| {
+                faces
+                    .get(tri.source_of(t))
+                    .copied()
+                    .unwrap_or(TextureSet::NONE)
+            })
+            .collect()
+    });
+    Some(TextureSet {
+        textures,
+        per_triangle,
+    })
 }

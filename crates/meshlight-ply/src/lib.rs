@@ -57,7 +57,9 @@ pub use data::{
 };
 pub use error::{Error, ErrorDetail, ErrorKind, Location, Warning, WarningKind};
 pub use header::{ElementDef, Header, NotePlace, PropertyDef, PropertyType, Spelling};
-pub use mesh::{Faces, MeshRest, PlyMesh, missing_axes, read_mesh, read_mesh_with_rest};
+pub use mesh::{
+    Faces, MeshRest, PlyMesh, TextureImage, Textures, missing_axes, read_mesh, read_mesh_with_rest,
+};
 pub use read::{FileBytes, Parallel, ReadOptions, read, read_file, read_header};
 pub use steps::SteppedRead;
 pub use types::{Format, ScalarType};

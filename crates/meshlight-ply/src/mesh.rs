@@ -147,6 +147,63 @@ pub struct PlyMesh {
     pub strip_triangles: Vec<[u32; 3]>,
     /// Per-face RGBA colours.
     pub face_colors: Option<Vec<[u8; 4]>>,
+    /// The images the uvs index (a PLY's `comment TextureFile`, an OBJ's
+    /// `map_Kd`, a glTF's base colour texture), decoded by the reader that
+    /// found them; this crate reads none.
+    pub textures: Textures,
+}
+
+/// A decoded texture image: 8-bit RGBA rows, top row first, sRGB-encoded.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TextureImage {
+    /// The file (or the glTF image) it came from, for messages.
+    pub name: String,
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// `width * height` RGBA texels, row by row from the top.
+    pub rgba: Vec<u8>,
+    /// Whether `v = 0` is the image's bottom row (OBJ, PLY, OFF: OpenGL's
+    /// convention) rather than its top row (glTF).
+    pub v_up: bool,
+}
+
+/// The images a mesh is textured with, and which face uses which
+/// (`Default`: none).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Textures {
+    /// The images, shared (a viewer keeps the mesh twice while it works).
+    pub images: Vec<std::sync::Arc<TextureImage>>,
+    /// Per face, its image's index in `images`, or [`Textures::NONE`] for an
+    /// untextured face; `None`: every face uses `images[0]`.
+    pub per_face: Option<Vec<u32>>,
+}
+
+impl Textures {
+    /// A face without a texture.
+    pub const NONE: u32 = u32::MAX;
+
+    /// Whether there is no image.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.images.is_empty()
+    }
+
+    /// The image face `f` uses, if any.
+    #[must_use]
+    pub fn of_face(&self, f: usize) -> Option<u32> {
+        if self.images.is_empty() {
+            return None;
+        }
+        match &self.per_face {
+            None => Some(0),
+            Some(p) => p
+                .get(f)
+                .copied()
+                .filter(|&i| (i as usize) < self.images.len()),
+        }
+    }
 }
 
 impl PlyMesh {
@@ -697,17 +754,7 @@ impl PlyMesh {
         let vi = VERTEX_ELEMENTS
             .iter()
             .find_map(|n| data.header.element_index(n));
-        let mut mesh = PlyMesh {
-            positions: Vec::new(),
-            normals: None,
-            colors: None,
-            uvs: None,
-            faces: Faces::Triangles {
-                indices: Vec::new(),
-            },
-            strip_triangles: Vec::new(),
-            face_colors: None,
-        };
+        let mut mesh = PlyMesh::default();
         if let Some(vi) = vi {
             let v = &mut data.elements[vi];
             // Every vertex row is a vertex; a missing y or z reads as 0.

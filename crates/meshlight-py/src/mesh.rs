@@ -58,6 +58,8 @@ pub struct Mesh {
     /// The file's format: "PLY", "OBJ", "STL" or "OFF".
     #[pyo3(get)]
     pub file_format: &'static str,
+    /// The texture images the file names (drawn by `render`).
+    pub textures: meshlight_ply::Textures,
     /// Where the mesh was read from (bytes or a path), for `elements`.
     pub source: Option<Py<PyAny>>,
     /// The file's size and modification time when it was read.
@@ -85,6 +87,7 @@ impl Mesh {
             warnings: Vec::new(),
             format: "binary_little_endian".into(),
             file_format: "PLY",
+            textures: meshlight_ply::Textures::default(),
             source: None,
             stamp: None,
             elements: PyOnceLock::new(),
@@ -111,6 +114,7 @@ impl Mesh {
             warnings: Vec::new(),
             format: self.format.clone(),
             file_format: self.file_format,
+            textures: self.textures.clone(),
             source: None,
             stamp: None,
             elements: PyOnceLock::new(),
@@ -569,6 +573,14 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
     }
     let read = compute(py, None, || {
         let (header, mut ply, rest, warnings) = meshlight_ply::read_mesh_with_rest(bytes, &opts)?;
+        // A `comment TextureFile`'s image, read beside the file.
+        let beside = name.map(|n| meshlight_formats::beside(std::path::Path::new(n)));
+        let nothing = meshlight_formats::no_side_files;
+        let side: meshlight_formats::SideFiles<'_> = match &beside {
+            Some(b) => b,
+            None => &nothing,
+        };
+        let texture_notes = meshlight_formats::read_ply_textures(&header, &mut ply, side);
         // A triangle file's faces are its index buffer, moved (with any
         // strips' triangles after them); polygons are tessellated as render
         // tessellates them, in the file's vertex numbers.
@@ -580,7 +592,7 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
             }
             Faces::Polygons { .. } => tessellated(&ply),
         };
-        Ok::<_, meshlight_ply::Error>((header, ply, rest, warnings, triangles))
+        Ok::<_, meshlight_ply::Error>((header, ply, rest, warnings, triangles, texture_notes))
     })?;
     let read = match read {
         Ok(r) => r,
@@ -592,7 +604,14 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
             return Err(ply_error(py, &e));
         }
     };
-    mesh_of(py, bytes, read)
+    let (header, ply, rest, warnings, triangles, texture_notes) = read;
+    let mut mesh = mesh_of(py, bytes, (header, ply, rest, warnings, triangles))?;
+    mesh.warnings.extend(
+        texture_notes
+            .into_iter()
+            .map(|n| ("FormatNote".to_owned(), n, None, 0, 1)),
+    );
+    Ok(mesh)
 }
 
 /// What a reader gives, for [`mesh_of`]: the header, the mesh view, the
@@ -673,6 +692,7 @@ fn mesh_of(py: Python<'_>, bytes: &[u8], read: Read) -> PyResult<Mesh> {
         faces,
         face_colors,
         strip_triangles,
+        textures,
     } = ply;
     // Rows of N values as one flat buffer: the same allocation, no copy.
     let flat = |v: Vec<[f32; 3]>| bytemuck::allocation::cast_vec::<[f32; 3], f32>(v);
@@ -728,6 +748,7 @@ fn mesh_of(py: Python<'_>, bytes: &[u8], read: Read) -> PyResult<Mesh> {
     mesh.vertex = dict_of(rest.vertex)?;
     mesh.face = dict_of(rest.face)?;
     mesh.others = others.unbind();
+    mesh.textures = textures;
     // The file's own values share the reader's buffers too.
     freeze(mesh.vertex.bind(py).as_any())?;
     freeze(mesh.face.bind(py).as_any())?;
@@ -767,6 +788,7 @@ fn tessellated(ply: &PlyMesh) -> Vec<u32> {
         faces: ply.faces.clone(),
         strip_triangles: ply.strip_triangles.clone(),
         face_colors: None,
+        textures: meshlight_ply::Textures::default(),
     };
     let Ok((poly, skipped)) = PolyMesh::from_ply_skipping_non_finite(copy) else {
         return Vec::new();
@@ -873,6 +895,8 @@ pub fn to_ply(py: Python<'_>, mesh: &Mesh) -> PyResult<PlyMesh> {
             .map(rows4)
             .transpose()?
             .filter(|c| c.len() == face_rows),
+        // PolyMesh::from_ply drops a per-face list that no longer fits.
+        textures: mesh.textures.clone(),
     })
 }
 

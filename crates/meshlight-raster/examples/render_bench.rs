@@ -107,6 +107,8 @@ fn main() {
         lights,
         material: Material::default(),
         vertex_colors: true,
+        textures: true,
+        texture_ambient: true,
         shading: match std::env::var("RENDER_BENCH_SHADING").as_deref() {
             Ok("flat") => ShadingMode::Flat,
             Ok("gouraud") => ShadingMode::Gouraud,
@@ -133,6 +135,7 @@ fn main() {
         edl: None,
     };
     let raster = RasterMesh {
+        texture: None,
         positions: &tri.positions,
         indices: &tri.indices,
         normals: Some(&normals),

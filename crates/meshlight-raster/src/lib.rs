@@ -71,6 +71,19 @@ pub struct RasterMesh<'a> {
     /// The point per triangle where flat shading evaluates the equation (its
     /// polygon's centroid); without it, each triangle's centroid.
     pub flat_points: Option<&'a [Vec3]>,
+    /// Texture coordinates per vertex and the textures they index: a
+    /// textured triangle's texel replaces ρ_d (and ρ_a, see
+    /// [`RenderSettings::texture_ambient`]).
+    pub texture: Option<MeshTexture<'a>>,
+}
+
+/// A mesh's texture coordinates and textures.
+#[derive(Debug, Clone, Copy)]
+pub struct MeshTexture<'a> {
+    /// One `(u, v)` per vertex.
+    pub uvs: &'a [glam::Vec2],
+    /// The textures, and which triangle uses which.
+    pub set: &'a meshlight_shading::TextureSet,
 }
 
 /// Everything about one image except the mesh.
@@ -90,6 +103,11 @@ pub struct RenderSettings {
     pub material: Material,
     /// Whether vertex colours replace ρ_a and ρ_d (when the mesh has them).
     pub vertex_colors: bool,
+    /// Whether a textured triangle's texel replaces ρ_d (when the mesh has
+    /// textures); it takes the place of the vertex colour there.
+    pub textures: bool,
+    /// Whether the texel replaces ρ_a too (else ρ_a stays the material's).
+    pub texture_ambient: bool,
     /// Flat, Gouraud or Phong.
     pub shading: ShadingMode,
     /// Phong or Blinn-Phong highlights.
@@ -262,6 +280,8 @@ impl RenderSettings {
             lights: Vec::new(),
             material: Material::default(),
             vertex_colors: true,
+            textures: true,
+            texture_ambient: true,
             shading: ShadingMode::Phong,
             specular: SpecularModel::Phong,
             background: Vec3::ZERO,

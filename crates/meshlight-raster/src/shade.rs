@@ -11,14 +11,14 @@
 //! [`BatchShader`]; Gouraud lights the vertices of the visible triangles
 //! that way once, before the rows. Both give exactly the values of the scalar equation.
 
-use glam::{DVec3, Mat3, Vec3};
-use meshlight_shading::{BATCH, Batch, BatchShader, Material, light_terms, shade_unit};
+use glam::{DVec3, Mat3, Vec2, Vec3};
+use meshlight_shading::{BATCH, Batch, BatchShader, Material, Texture, light_terms, shade_unit};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use crate::raster::{BACK, EMPTY, ID_MASK, Visibility, each3};
 use crate::shadow::{ShadowMap, fill_visible_batch};
-use crate::{Image, RasterMesh, RenderSettings, ShadingMode, encode_row};
+use crate::{Image, MeshTexture, RasterMesh, RenderSettings, ShadingMode, encode_row};
 
 struct Context<'a> {
     mesh: &'a RasterMesh<'a>,
@@ -36,6 +36,10 @@ struct Context<'a> {
     /// Flat and Gouraud with shadows: each light's terms are kept apart
     /// ([`Tri::split`]) so that each sample scales them by its visibility.
     split: bool,
+    /// The mesh's textures, when they are drawn.
+    texture: Option<MeshTexture<'a>>,
+    /// NDC per sample along x and y (for the texture's level of detail).
+    ndc_per_sample: [f64; 2],
 }
 
 /// One triangle, ready to shade any sample it covers.
@@ -65,6 +69,10 @@ struct Tri {
     split: Vec<Vec3>,
     /// Flat with shadows: the face's world normal (as lit).
     face_normal: Vec3,
+    /// The triangle's texture (an index into the mesh's set), when drawn.
+    texture: Option<u32>,
+    /// Its vertices' texture coordinates.
+    uvs: [Vec2; 3],
 }
 
 impl Tri {
@@ -81,6 +89,8 @@ impl Tri {
             ground: false,
             split: Vec::new(),
             face_normal: Vec3::ZERO,
+            texture: None,
+            uvs: [Vec2::ZERO; 3],
         }
     }
 }
@@ -134,7 +144,6 @@ impl Context<'_> {
         });
         let planes = [c[1].cross(c[2]), c[2].cross(c[0]), c[0].cross(c[1])];
         let back = s.two_sided && id & BACK != 0;
-        let p = self.mesh.positions;
         let ground = self.is_ground(t);
         // Gouraud's colours are in its lit vertices already.
         let colors = match self.mesh.colors {
@@ -153,6 +162,17 @@ impl Context<'_> {
         out.ground = ground;
         out.split.clear();
         out.face_normal = Vec3::ZERO;
+        out.texture = None;
+        if let Some(tex) = self.texture.filter(|_| !ground)
+            && let Some(k) = tex.set.index_of(t)
+        {
+            out.texture = Some(k);
+            out.uvs = each3(tri, |i| tex.uvs[i]);
+            if s.shading != ShadingMode::Phong {
+                self.setup_textured(tri, t, back, out);
+                return;
+            }
+        }
         let ground_light = |at: Vec3, n: Vec3| {
             let g = s.ground.map_or(s.material, |g| g.material);
             let v = s.camera.view_vector_with(at, self.back);
@@ -160,19 +180,8 @@ impl Context<'_> {
         };
         match s.shading {
             ShadingMode::Flat => {
-                let n = match self.mesh.flat_normals {
-                    Some(ns) => ns[t],
-                    None => (p[tri[1]] - p[tri[0]]).cross(p[tri[2]] - p[tri[0]]),
-                };
-                let at = s.model.transform_point3(match self.mesh.flat_points {
-                    Some(ps) => ps[t],
-                    None => (p[tri[0]] + p[tri[1]] + p[tri[2]]) / 3.0,
-                });
+                let (at, n) = self.flat_face(tri, t, back);
                 let color = colors.map(|c| (c[0] + c[1] + c[2]) / 3.0);
-                let mut n = self.world_normal(n);
-                if back {
-                    n = towards_eye(&s.camera, self.back, at, n);
-                }
                 out.lit[0] = if ground {
                     ground_light(at, n)
                 } else {
@@ -234,6 +243,145 @@ impl Context<'_> {
         }
     }
 
+    /// Flat: where triangle `t` (vertices `tri`) evaluates the equation, in
+    /// world space (its polygon's centroid, or its own), and its unit world
+    /// normal there (turned towards the eye for a back face lit two-sided).
+    fn flat_face(&self, tri: [usize; 3], t: usize, back: bool) -> (Vec3, Vec3) {
+        let s = self.settings;
+        let p = self.mesh.positions;
+        let n = match self.mesh.flat_normals {
+            Some(ns) => ns[t],
+            None => (p[tri[1]] - p[tri[0]]).cross(p[tri[2]] - p[tri[0]]),
+        };
+        let at = s.model.transform_point3(match self.mesh.flat_points {
+            Some(ps) => ps[t],
+            None => (p[tri[0]] + p[tri[1]] + p[tri[2]]) / 3.0,
+        });
+        let mut n = self.world_normal(n);
+        if back {
+            n = towards_eye(&s.camera, self.back, at, n);
+        }
+        (at, n)
+    }
+
+    /// Flat and Gouraud on a textured triangle: per evaluation point (the
+    /// face's, or each vertex) the terms the texel multiplies and the rest,
+    /// per light ([`Context::textured_terms`]).
+    fn setup_textured(&self, tri: [usize; 3], t: usize, back: bool, out: &mut Tri) {
+        let s = self.settings;
+        let world = each3(tri, |i| self.world(i));
+        out.points = each3(world, |w| w[0]);
+        out.normals = each3(world, |w| w[1]);
+        if s.shading == ShadingMode::Flat {
+            let (at, n) = self.flat_face(tri, t, back);
+            out.face_normal = n;
+            self.textured_terms(at, n, &mut out.split);
+        } else {
+            for [at, n] in world {
+                let mut n = n.normalize_or_zero();
+                if back {
+                    n = towards_eye(&s.camera, self.back, at, n);
+                }
+                self.textured_terms(at, n, &mut out.split);
+            }
+        }
+    }
+
+    /// Appends, at a point, the two parts of the ambient sum (the one the
+    /// texel multiplies as ρ_a, and the material's own) and each light's
+    /// diffuse term with ρ_d = 1 and its specular term: `2 + 2 * lights`
+    /// entries. The lecture's sum with the texel as ρ_d is then
+    /// `texel * (a + Σ d_k) + a' + Σ s_k`, exactly (the equation is linear
+    /// in ρ_a and ρ_d).
+    fn textured_terms(&self, at: Vec3, n: Vec3, out: &mut Vec<Vec3>) {
+        let s = self.settings;
+        let v = s.camera.view_vector_with(at, self.back);
+        let m = Material {
+            ambient: Vec3::ONE,
+            diffuse: Vec3::ONE,
+            ..s.material
+        };
+        let first = out.len();
+        out.push(Vec3::ZERO);
+        out.push(Vec3::ZERO);
+        for l in &s.lights {
+            let t = light_terms(l, at, n, v, &m, s.specular);
+            if s.texture_ambient {
+                out[first] += t.ambient;
+            } else {
+                out[first + 1] += t.ambient * s.material.ambient;
+            }
+            out.push(t.diffuse);
+            out.push(t.specular);
+        }
+    }
+
+    /// The texture coordinates of NDC `(px, py)` on `t` (perspective
+    /// correct) and the level of detail there: the coordinates' exact
+    /// derivatives along one sample of x and y, from the same planes.
+    fn uv_lod(&self, t: &Tri, tex: &Texture, px: f64, py: f64) -> (Vec2, f32) {
+        let q = DVec3::new(px, py, 1.0);
+        let uv = t.uvs.map(|u| u.as_dvec2());
+        let l = t.planes.map(|p| p.dot(q));
+        let sum = l[0] + l[1] + l[2];
+        if !(sum != 0.0 && sum.is_finite()) {
+            return ((t.uvs[0] + t.uvs[1] + t.uvs[2]) / 3.0, 0.0);
+        }
+        let num = uv[0] * l[0] + uv[1] * l[1] + uv[2] * l[2];
+        let at = num / sum;
+        let d = |axis: usize, step: f64| -> Vec2 {
+            let dl = t.planes.map(|p| p[axis]);
+            let dsum = dl[0] + dl[1] + dl[2];
+            let dnum = uv[0] * dl[0] + uv[1] * dl[1] + uv[2] * dl[2];
+            ((dnum * sum - num * dsum) / (sum * sum) * step).as_vec2()
+        };
+        let [sx, sy] = self.ndc_per_sample;
+        let lod = tex.lod(d(0, sx), d(1, sy));
+        (at.as_vec2(), lod)
+    }
+
+    /// The texel at NDC `(px, py)` on textured triangle `t`.
+    #[inline]
+    fn texel(&self, t: &Tri, k: u32, px: f64, py: f64) -> Vec3 {
+        let Some(tex) = self.texture else {
+            return Vec3::ONE;
+        };
+        let texture = &tex.set.textures[k as usize];
+        let (uv, lod) = self.uv_lod(t, texture, px, py);
+        texture.sample(uv, lod)
+    }
+
+    /// Flat and Gouraud on a textured triangle: the sample's colour from its
+    /// texel and the kept terms, each light's scaled by its visibility.
+    fn eval_textured(&self, t: &Tri, k: u32, px: f64, py: f64) -> Vec3 {
+        let s = self.settings;
+        let texel = self.texel(t, k, px, py);
+        let b = Self::barycentrics(t, px, py);
+        let flat = s.shading == ShadingMode::Flat;
+        let per = 2 + 2 * s.lights.len();
+        let term = |k: usize| -> Vec3 {
+            if flat {
+                t.split[k]
+            } else {
+                b.x * t.split[k] + b.y * t.split[per + k] + b.z * t.split[2 * per + k]
+            }
+        };
+        let at = (!self.maps.is_empty()).then(|| self.visibility_point(t, b));
+        let seen = |k: usize| -> f32 {
+            match (self.maps.get(k), at) {
+                (Some(Some(m)), Some((p, n))) => m.visibility(p, n),
+                _ => 1.0,
+            }
+        };
+        let (mut lit, mut rest) = (term(0), term(1));
+        for k in 0..s.lights.len() {
+            let v = seen(k);
+            lit += term(2 + 2 * k) * v;
+            rest += term(3 + 2 * k) * v;
+        }
+        (texel * lit + rest).clamp(Vec3::ZERO, Vec3::ONE)
+    }
+
     /// The perspective-correct barycentric weights of NDC `(px, py)` on `t`.
     #[inline]
     fn barycentrics(t: &Tri, px: f64, py: f64) -> Vec3 {
@@ -260,17 +408,15 @@ impl Context<'_> {
         }
     }
 
-    /// Flat and Gouraud with shadows: the sample's colour from the kept
-    /// terms, each light's direct part scaled by its visibility at the
-    /// sample's point, clamped.
-    fn eval_split(&self, t: &Tri, px: f64, py: f64) -> Vec3 {
+    /// Flat and Gouraud with shadows: the world point at barycentric
+    /// weights `b` on `t` and the normal its visibility is looked up with
+    /// (the face's for flat shading, else the interpolated one, turned
+    /// towards the eye on a back face).
+    fn visibility_point(&self, t: &Tri, b: Vec3) -> (Vec3, Vec3) {
         let s = self.settings;
-        let b = Self::barycentrics(t, px, py);
         let mix = |v: &[Vec3; 3]| b.x * v[0] + b.y * v[1] + b.z * v[2];
         let p = mix(&t.points);
-        let per = 1 + s.lights.len();
-        let flat = s.shading == ShadingMode::Flat;
-        let n = if flat {
+        let n = if s.shading == ShadingMode::Flat {
             t.face_normal
         } else {
             let mut n = mix(&t.normals).normalize_or_zero();
@@ -279,6 +425,18 @@ impl Context<'_> {
             }
             n
         };
+        (p, n)
+    }
+
+    /// Flat and Gouraud with shadows: the sample's colour from the kept
+    /// terms, each light's direct part scaled by its visibility at the
+    /// sample's point, clamped.
+    fn eval_split(&self, t: &Tri, px: f64, py: f64) -> Vec3 {
+        let s = self.settings;
+        let b = Self::barycentrics(t, px, py);
+        let (p, n) = self.visibility_point(t, b);
+        let per = 1 + s.lights.len();
+        let flat = s.shading == ShadingMode::Flat;
         let term = |k: usize| -> Vec3 {
             if flat {
                 t.split[k]
@@ -301,6 +459,9 @@ impl Context<'_> {
     /// on triangle `t`.
     #[inline]
     fn eval(&self, t: &Tri, px: f64, py: f64) -> Vec3 {
+        if let Some(k) = t.texture {
+            return self.eval_textured(t, k, px, py);
+        }
         if self.split {
             return self.eval_split(t, px, py);
         }
@@ -505,7 +666,20 @@ pub(crate) fn resolve(
         lit,
         maps,
         split: !maps.is_empty() && settings.shading != ShadingMode::Phong,
+        texture: mesh.texture.filter(|t| {
+            settings.textures && !t.set.textures.is_empty() && t.uvs.len() == mesh.positions.len()
+        }),
+        ndc_per_sample: [2.0 / f64::from(vis.width), 2.0 / f64::from(vis.height)],
     };
+    // Phong on a textured triangle: the texel is the sample's colour.
+    let texture_shader = ctx.texture.map(|_| {
+        let sh = batch_shader(settings, true);
+        if settings.texture_ambient {
+            sh
+        } else {
+            sh.keeping_ambient()
+        }
+    });
     let phong = settings.shading == ShadingMode::Phong;
     let inv_gamma = settings.inverse_gamma();
     let scale = 1.0 / (s * s) as f32;
@@ -533,8 +707,12 @@ pub(crate) fn resolve(
                     acc,
                     samples,
                     cache,
-                    [Box::new(Batch::default()), Box::new(Batch::default())],
-                    [[0u32; BATCH]; 2],
+                    [
+                        Box::new(Batch::default()),
+                        Box::new(Batch::default()),
+                        Box::new(Batch::default()),
+                    ],
+                    [[0u32; BATCH]; 3],
                 )
             },
             |(acc, samples, cache, batches, slot_pair), (y, row)| {
@@ -546,8 +724,9 @@ pub(crate) fn resolve(
                     // Phong samples wait in the batch (the ground's in a
                     // second one) and are shaded eight at a time; the others
                     // are shaded on the spot.
-                    batches[0].len = 0;
-                    batches[1].len = 0;
+                    for b in batches.iter_mut() {
+                        b.len = 0;
+                    }
                     for (xs, &id) in ids.iter().enumerate() {
                         if id == EMPTY {
                             samples[xs] = settings.background;
@@ -560,12 +739,16 @@ pub(crate) fn resolve(
                         let t = &*t;
                         let px = (xs as f64 + 0.5) * dx - 1.0;
                         if phong {
-                            let (p, mut n, c) = Context::surface(t, px, py);
+                            let (p, mut n, mut c) = Context::surface(t, px, py);
                             if t.back {
                                 n = towards_eye(&settings.camera, ctx.back, p, n);
                             }
-                            let (k, sh) = match &ground_shader {
-                                Some(g) if t.ground => (1, g),
+                            let (k, sh) = match (&ground_shader, t.texture, &texture_shader) {
+                                (Some(g), _, _) if t.ground => (1, g),
+                                (_, Some(tk), Some(ts)) => {
+                                    c = ctx.texel(t, tk, px, py);
+                                    (2, ts)
+                                }
                                 _ => (0, &shader),
                             };
                             let (batch, slots) = (&mut batches[k], &mut slot_pair[k]);
@@ -585,6 +768,11 @@ pub(crate) fn resolve(
                         && batches[1].len > 0
                     {
                         shade_batch(g, &mut batches[1], &slot_pair[1], samples);
+                    }
+                    if let Some(ts) = &texture_shader
+                        && batches[2].len > 0
+                    {
+                        shade_batch(ts, &mut batches[2], &slot_pair[2], samples);
                     }
                     // Each pixel's samples lie side by side in the row; they
                     // are summed in order.

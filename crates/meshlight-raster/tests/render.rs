@@ -53,6 +53,8 @@ fn settings(camera: Camera, lights: Vec<Light>, size: u32) -> RenderSettings {
     RenderSettings {
         lights,
         vertex_colors: false,
+        textures: true,
+        texture_ambient: true,
         specular: SpecularModel::BlinnPhong,
         ..RenderSettings::plain(size, size, camera)
     }
@@ -107,6 +109,7 @@ fn check_sphere(img: &Image, s: &RenderSettings, skip: impl Fn(Vec3) -> bool) ->
 
 fn sphere_mesh<'a>(p: &'a [Vec3], idx: &'a [u32]) -> RasterMesh<'a> {
     RasterMesh {
+        texture: None,
         positions: p,
         indices: idx,
         normals: Some(p),
@@ -333,6 +336,7 @@ fn cube() -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>, Vec<Vec3>) {
 fn flat_cube_has_one_colour_per_visible_face() {
     let (p, idx, normals, centres) = cube();
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: None,
@@ -385,6 +389,7 @@ fn gouraud_misses_a_highlight_inside_a_big_triangle_and_phong_keeps_it() {
     let n = vec![Vec3::Z; 4];
     let idx = vec![0, 1, 2, 0, 2, 3];
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: Some(&n),
@@ -420,6 +425,7 @@ fn top_left_rule_covers_each_pixel_of_a_shared_edge_once() {
     let n = vec![Vec3::Z; 4];
     for idx in [vec![0, 3, 2, 0, 2, 1], vec![0, 3, 1, 1, 3, 2]] {
         let mesh = RasterMesh {
+            texture: None,
             positions: &p,
             indices: &idx,
             normals: Some(&n),
@@ -452,6 +458,7 @@ fn a_plane_through_the_eye_is_clipped_and_shaded_exactly() {
     let n = vec![Vec3::Y; 4];
     let idx = vec![0, 1, 2, 0, 2, 3];
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: Some(&n),
@@ -589,11 +596,13 @@ fn bad_sizes_and_meshes_are_errors() {
     s.height = 10;
     let bad = [0u32, 1, 9999];
     let m = RasterMesh {
+        texture: None,
         indices: &bad,
         ..mesh
     };
     assert!(render(&m, &s).unwrap_err().to_string().contains("9999"));
     let m = RasterMesh {
+        texture: None,
         normals: None,
         ..mesh
     };

@@ -142,6 +142,8 @@ fn settings(light: Light, softness: u32) -> RenderSettings {
         lights: vec![light],
         material: Material::default(),
         vertex_colors: false,
+        textures: true,
+        texture_ambient: true,
         shading: ShadingMode::Phong,
         specular: SpecularModel::BlinnPhong,
         background: Vec3::ZERO,
@@ -181,6 +183,7 @@ fn check_shaded(
 ) -> Vec<u32> {
     let (p, idx, n) = scene();
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: Some(&n),
@@ -352,6 +355,7 @@ fn a_sphere_lit_from_one_side_has_no_acne_on_its_lit_side() {
     // per triangle, over many more triangles than the shader's cache holds).
     let (p, idx) = sphere(96, 192);
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: Some(&p),
@@ -439,6 +443,7 @@ fn skipping_back_faces_of_closed_casters_changes_nothing() {
     // a near plane at the sphere's nearest distance would cut it open.
     let (p, idx, normals) = two_spheres();
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: Some(&normals),
@@ -482,6 +487,7 @@ fn culling_a_closed_mesh_changes_no_pixel() {
     // perspective looking past the mesh (as a cube map face looks).
     let (p, idx, normals) = two_spheres();
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: Some(&normals),
@@ -555,6 +561,7 @@ fn acne(theta: f32, softness: u32, bias: Option<f32>) -> usize {
     let p = vec![-x - t, x - t, x + t, -x + t];
     let (idx, normals) = (vec![0, 1, 2, 0, 2, 3], vec![n; 4]);
     let mesh = RasterMesh {
+        texture: None,
         positions: &p,
         indices: &idx,
         normals: Some(&normals),

@@ -216,6 +216,10 @@ pub struct MaterialSection {
     pub shininess: f32,
     /// Vertex colours from the file replace ρ_a and ρ_d.
     pub vertex_colors: bool,
+    /// The file's textures (on faces with texture coordinates) replace ρ_d.
+    pub texture: bool,
+    /// A texture replaces ρ_a too (else ρ_a stays `ambient`).
+    pub texture_ambient: bool,
 }
 
 impl Default for MaterialSection {
@@ -227,6 +231,8 @@ impl Default for MaterialSection {
             specular: Rgb(m.specular.to_array()),
             shininess: m.shininess,
             vertex_colors: true,
+            texture: true,
+            texture_ambient: true,
         }
     }
 }

@@ -301,6 +301,8 @@ pub struct BatchShader {
     shininess: Power,
     view: View,
     colors: bool,
+    /// With `colors`: whether the colour replaces ρ_a too (else only ρ_d).
+    ambient_from_color: bool,
 }
 
 impl BatchShader {
@@ -360,7 +362,16 @@ impl BatchShader {
             shininess: Power::new(material.shininess.max(0.0)),
             view,
             colors,
+            ambient_from_color: true,
         }
+    }
+
+    /// The shader with each point's colour in place of ρ_d only: ρ_a stays
+    /// the material's (a texture that the scene keeps from the ambient term).
+    #[must_use]
+    pub fn keeping_ambient(mut self) -> BatchShader {
+        self.ambient_from_color = false;
+        self
     }
 
     /// Shades the first `batch.len` points into `batch.out`: for each, the
@@ -430,8 +441,8 @@ impl BatchShader {
                 Kind::Spot(_, None, _, _) => None,
             };
             let ambient = match color {
-                Some(c) => V3::splat(l.light_ambient).mul(c),
-                None => V3::splat(l.ambient),
+                Some(c) if self.ambient_from_color => V3::splat(l.light_ambient).mul(c),
+                _ => V3::splat(l.ambient),
             };
             let Some((s, intensity, reach)) = direct else {
                 sum = sum.add(ambient);

@@ -24,6 +24,7 @@ mod camera;
 mod light;
 mod material;
 mod model;
+mod texture;
 
 pub use batch::{BATCH, Batch, BatchShader};
 pub use camera::{Camera, Projection, orbit_eye, up_frame};
@@ -33,5 +34,6 @@ pub use model::{
     LightTerms, SpecularModel, light_terms, pow_exponent, shade, shade_terms, shade_unit,
     shade_unit_visible, source_vector,
 };
+pub use texture::{Level, Texture, TextureSet, linear_to_srgb, srgb_to_linear};
 
 pub use glam::{Mat4, Vec3};
