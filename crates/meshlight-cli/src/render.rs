@@ -259,6 +259,7 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         } else {
             meshlight_gpu::GpuMesh::upload(
                 renderer.device(),
+                renderer.queue(),
                 &meshlight_pipeline::raster_mesh(&prepared),
                 flat,
             )?

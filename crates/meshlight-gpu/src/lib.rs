@@ -20,6 +20,7 @@ mod overlay;
 mod provoking;
 mod shadow;
 mod splat;
+mod texture;
 
 use overlay::OverlayPipelines;
 pub use overlay::{LineVertex, Lines, Overlay, Wireframe};
@@ -224,6 +225,7 @@ pub struct Pipelines {
     overlay: OverlayPipelines,
     shadows: shadow::ShadowPipelines,
     edl: edl::EdlPipelines,
+    textures: texture::TextureBinding,
 }
 
 /// What a mesh pipeline is specialised for.
@@ -243,6 +245,11 @@ struct PipelineKey {
     shadowed: Vec<bool>,
     /// Points drawn for eye-dome lighting (into its linear float target).
     edl: bool,
+    /// Triangles with a texture (the `_tex` entry points, uvs in a second
+    /// vertex buffer).
+    textured: bool,
+    /// The texel replaces ρ_a too.
+    texture_ambient: bool,
 }
 
 impl PipelineKey {
@@ -259,8 +266,13 @@ fn shader_source(key: &PipelineKey) -> String {
     let mut src = String::from(include_str!("shading.wgsl"));
     let _ = writeln!(
         src,
-        "\nconst BLINN_PHONG: bool = {};\nconst TWO_SIDED: bool = {};\nconst VERTEX_COLORS: bool = {};\nconst ORTHOGRAPHIC: bool = {};\nconst SHADER_GAMMA: bool = {};\n",
-        key.blinn_phong, key.two_sided, key.vertex_colors, key.orthographic, key.shader_gamma
+        "\nconst BLINN_PHONG: bool = {};\nconst TWO_SIDED: bool = {};\nconst VERTEX_COLORS: bool = {};\nconst ORTHOGRAPHIC: bool = {};\nconst SHADER_GAMMA: bool = {};\nconst TEXTURE_AMBIENT: bool = {};\n",
+        key.blinn_phong,
+        key.two_sided,
+        key.vertex_colors,
+        key.orthographic,
+        key.shader_gamma,
+        key.texture_ambient
     );
     src.push_str(
         "fn sum_lights(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, mat: Material) -> vec3<f32> {\n    var sum = vec3<f32>(0.0);\n",
@@ -293,10 +305,90 @@ fn shader_source(key: &PipelineKey) -> String {
         }
     }
     src.push_str("    return sum;\n}\n");
-    if key.mode == 1 && key.any_shadowed() {
+    // Textured: each light's split terms, with ρ_a = ρ_d = 1, the shadowed
+    // ones' direct terms scaled by the visibility at q with normal nq.
+    src.push_str(
+        "fn sum_textured(p: vec3<f32>, m: vec3<f32>, v: vec3<f32>, q: vec3<f32>, nq: vec3<f32>) -> Textured {\n    var acc = Textured(vec3<f32>(0.0), vec3<f32>(0.0));\n    let mat = white();\n",
+    );
+    for (i, k) in key.kinds.iter().enumerate() {
+        let f = source_fn(*k);
+        let seen = if key.shadowed.get(i).copied().unwrap_or(false) {
+            format!("shadow_visibility({i}u, q, nq)")
+        } else {
+            "1.0".to_owned()
+        };
+        let _ = writeln!(
+            src,
+            "    acc = add_split(acc, light_split(g.lights[{i}], {f}(g.lights[{i}], p), m, v, mat), {seen});"
+        );
+    }
+    src.push_str("    return acc;\n}\n");
+    if key.mode == 1 && key.textured {
+        gouraud_textured(&mut src, key);
+    } else if key.mode == 1 && key.any_shadowed() {
         gouraud_shadowed(&mut src, key);
     }
     src
+}
+
+/// The most shadowed lights textured Gouraud shading takes on a device
+/// with `varyings` inter-stage variables: it interpolates the world point,
+/// normal and uv, per side the two sums, and per side each shadowed light's
+/// diffuse and specular terms.
+fn gouraud_texture_shadow_limit(varyings: u32) -> usize {
+    (varyings.saturating_sub(7) / 4) as usize
+}
+
+/// Textured Gouraud shading (the rasterizer's setup_textured and
+/// eval_textured): each vertex keeps, per side, the terms the texel
+/// multiplies and the rest, with each shadowed light's diffuse and specular
+/// terms apart; the fragment samples the texel, scales the shadowed terms by
+/// the light's visibility at its own point and normal, and sums.
+fn gouraud_textured(src: &mut String, key: &PipelineKey) {
+    use std::fmt::Write;
+    let lit: Vec<usize> = (0..key.kinds.len())
+        .filter(|&i| key.shadowed.get(i).copied().unwrap_or(false))
+        .collect();
+    src.push_str("struct GouraudTexOut {\n    @builtin(position) clip: vec4<f32>,\n    @location(0) world: vec3<f32>,\n    @location(1) normal: vec3<f32>,\n    @location(2) uv: vec2<f32>,\n    @location(3) lit_front: vec3<f32>,\n    @location(4) rest_front: vec3<f32>,\n    @location(5) lit_back: vec3<f32>,\n    @location(6) rest_back: vec3<f32>,\n");
+    for j in 0..lit.len() {
+        let at = 7 + 4 * j;
+        let _ = writeln!(
+            src,
+            "    @location({}) df_{j}: vec3<f32>,\n    @location({}) sf_{j}: vec3<f32>,\n    @location({}) db_{j}: vec3<f32>,\n    @location({}) sb_{j}: vec3<f32>,",
+            at,
+            at + 1,
+            at + 2,
+            at + 3
+        );
+    }
+    src.push_str("}\n\n@vertex\nfn vs_gouraud_tex(in: VInT) -> GouraudTexOut {\n    var out: GouraudTexOut;\n    out.clip = g.mvp * vec4<f32>(in.position, 1.0);\n    let world = (g.model * vec4<f32>(in.position, 1.0)).xyz;\n    out.world = world;\n    out.normal = (g.normal_matrix * vec4<f32>(in.normal, 0.0)).xyz;\n    out.uv = in.uv;\n    let n = world_normal(in.normal);\n    let v = view_vector(world);\n    let mat = white();\n    var nb = n;\n    if (TWO_SIDED) {\n        nb = towards_eye(n, v);\n    }\n    var front = Textured(vec3<f32>(0.0), vec3<f32>(0.0));\n    var back = Textured(vec3<f32>(0.0), vec3<f32>(0.0));\n");
+    for (i, k) in key.kinds.iter().enumerate() {
+        let f = source_fn(*k);
+        let _ = writeln!(
+            src,
+            "    {{\n        let src = {f}(g.lights[{i}], world);\n        let tf = light_split(g.lights[{i}], src, n, v, mat);\n        let tb = light_split(g.lights[{i}], src, nb, v, mat);"
+        );
+        match lit.iter().position(|&l| l == i) {
+            Some(j) => {
+                let _ = writeln!(
+                    src,
+                    "        front = add_split(front, tf, 0.0);\n        back = add_split(back, tb, 0.0);\n        out.df_{j} = tf.diffuse;\n        out.sf_{j} = tf.specular;\n        out.db_{j} = tb.diffuse;\n        out.sb_{j} = tb.specular;"
+                );
+            }
+            None => src.push_str(
+                "        front = add_split(front, tf, 1.0);\n        back = add_split(back, tb, 1.0);\n",
+            ),
+        }
+        src.push_str("    }\n");
+    }
+    src.push_str("    out.lit_front = front.lit;\n    out.rest_front = front.rest;\n    out.lit_back = back.lit;\n    out.rest_back = back.rest;\n    return out;\n}\n\n@fragment\nfn fs_gouraud_tex(in: GouraudTexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {\n    let c = texel(in.uv);\n    var n = unit(in.normal).xyz;\n    let back = TWO_SIDED && !front;\n    var lit = in.lit_front;\n    var rest = in.rest_front;\n    if (back) {\n        n = towards_eye(n, view_vector(in.world));\n        lit = in.lit_back;\n        rest = in.rest_back;\n    }\n");
+    for (j, &i) in lit.iter().enumerate() {
+        let _ = writeln!(
+            src,
+            "    {{\n        let seen = shadow_visibility({i}u, in.world, n);\n        if (back) {{\n            lit = lit + seen * in.db_{j};\n            rest = rest + seen * in.sb_{j};\n        }} else {{\n            lit = lit + seen * in.df_{j};\n            rest = rest + seen * in.sf_{j};\n        }}\n    }}"
+        );
+    }
+    src.push_str("    return output(clamp(c * lit + rest, vec3<f32>(0.0), vec3<f32>(1.0)));\n}\n");
 }
 
 /// The WGSL function name of a light kind's source vector.
@@ -382,6 +474,16 @@ pub struct GpuMesh {
     colors: bool,
     /// A point cloud (drawn as instanced splats): whether it has normals.
     points: Option<bool>,
+    /// Textured: a uv per vertex of `vertices`, the textures, and the runs
+    /// of triangles (in upload order) drawn with each.
+    textures: Option<MeshTextures>,
+}
+
+/// A mesh's textures on the device.
+struct MeshTextures {
+    uvs: wgpu::Buffer,
+    views: Vec<wgpu::TextureView>,
+    runs: Vec<texture::Run>,
 }
 
 /// A uniform buffer at `binding`, read by the `visibility` stages.
@@ -426,9 +528,10 @@ impl Pipelines {
     ) -> Pipelines {
         let layout = crate::uniform_layout(device, "globals", wgpu::ShaderStages::VERTEX_FRAGMENT);
         let shadows = shadow::ShadowPipelines::new(device);
+        let textures = texture::TextureBinding::new(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("meshlight"),
-            bind_group_layouts: &[Some(&layout), Some(&shadows.layout)],
+            bind_group_layouts: &[Some(&layout), Some(&shadows.layout), Some(&textures.layout)],
             immediate_size: 0,
         });
         Pipelines {
@@ -450,6 +553,7 @@ impl Pipelines {
                 },
                 format,
             ),
+            textures,
         }
     }
 
@@ -478,11 +582,25 @@ impl Pipelines {
             (std::mem::size_of::<SmoothVertex>(), &smooth_attributes[..])
         };
         let mode = ["flat", "gouraud", "phong", "points"][usize::from(key.mode.min(3))];
-        let mode = if key.any_shadowed() && key.mode < 2 {
+        let mode = if key.textured && key.mode < 3 {
+            format!("{mode}_tex")
+        } else if key.any_shadowed() && key.mode < 2 {
             format!("{mode}_shadowed")
         } else {
             mode.to_string()
         };
+        // Textured: the uvs in a second buffer, after the vertex's own
+        // attributes.
+        let uv_attribute = [wgpu::VertexAttribute {
+            format: wgpu::VertexFormat::Float32x2,
+            offset: 0,
+            shader_location: if key.mode == 0 { 4 } else { 3 },
+        }];
+        let uv_buffer = key.textured.then_some(wgpu::VertexBufferLayout {
+            array_stride: 8,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &uv_attribute,
+        });
         let step_mode = if key.mode == 3 {
             wgpu::VertexStepMode::Instance
         } else {
@@ -496,11 +614,14 @@ impl Pipelines {
                 module: &shader,
                 entry_point: Some(&vs),
                 compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: stride as u64,
-                    step_mode,
-                    attributes,
-                })],
+                buffers: &[
+                    Some(wgpu::VertexBufferLayout {
+                        array_stride: stride as u64,
+                        step_mode,
+                        attributes,
+                    }),
+                    uv_buffer,
+                ],
             },
             primitive: wgpu::PrimitiveState {
                 topology: wgpu::PrimitiveTopology::TriangleList,
@@ -631,7 +752,12 @@ impl Pipelines {
                     .filter(|&&c| c)
                     .count()
             });
-            let limit = gouraud_shadow_limit(device.limits().max_inter_stage_shader_variables);
+            let varyings = device.limits().max_inter_stage_shader_variables;
+            let limit = if mesh.textures.is_some() && s.textures {
+                gouraud_texture_shadow_limit(varyings)
+            } else {
+                gouraud_shadow_limit(varyings)
+            };
             if shadowed > limit {
                 return Err(GpuError::Unsupported(format!(
                     "Gouraud shading with {shadowed} shadowed lights (this device takes {limit}; Phong and flat shading take every light)"
@@ -680,8 +806,20 @@ impl Pipelines {
                 .as_ref()
                 .map_or_else(Vec::new, |f| f.shadowed.clone()),
             edl: edl_on,
+            textured: false,
+            texture_ambient: s.texture_ambient,
         };
         let pipeline = self.pipeline(device, &key);
+        let textures = mesh.textures.as_ref().filter(|_| triangles && s.textures);
+        let texture_pipeline = textures.map(|_| {
+            self.pipeline(
+                device,
+                &PipelineKey {
+                    textured: true,
+                    ..key.clone()
+                },
+            )
+        });
         let ground_pipeline = ground.as_ref().map(|_| {
             self.pipeline(
                 device,
@@ -733,19 +871,45 @@ impl Pipelines {
                 .map_or(self.shadows.empty(), |f| &f.bind),
             &[],
         );
+        pass.set_bind_group(2, self.textures.empty(), &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        if let Some(t) = &mesh.textures {
+            pass.set_vertex_buffer(1, t.uvs.slice(..));
+        }
         if mesh.points.is_some() {
             pass.draw(0..3, 0..mesh.vertex_count);
         } else {
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            match (&ground, &ground_pipeline) {
-                (Some((first, ground_bind)), Some(ground_pipeline)) => {
-                    pass.draw_indexed(0..*first, 0, 0..1);
-                    pass.set_pipeline(ground_pipeline);
-                    pass.set_bind_group(0, ground_bind, &[]);
-                    pass.draw_indexed(*first..mesh.index_count, 0, 0..1);
+            let mesh_end = ground.as_ref().map_or(mesh.index_count, |g| g.0);
+            match (textures, &texture_pipeline) {
+                (Some(t), Some(tp)) => {
+                    // One draw per run of triangles with one texture (or none).
+                    for run in &t.runs {
+                        let (a, b) = (run.first * 3, (run.end * 3).min(mesh_end));
+                        if a >= b {
+                            continue;
+                        }
+                        match run.texture.and_then(|k| t.views.get(k as usize)) {
+                            Some(view) => {
+                                pass.set_pipeline(tp);
+                                pass.set_bind_group(2, &self.textures.group(device, view), &[]);
+                            }
+                            None => {
+                                pass.set_pipeline(&pipeline);
+                                pass.set_bind_group(2, self.textures.empty(), &[]);
+                            }
+                        }
+                        pass.draw_indexed(a..b, 0, 0..1);
+                    }
                 }
-                _ => pass.draw_indexed(0..mesh.index_count, 0, 0..1),
+                _ => pass.draw_indexed(0..mesh_end, 0, 0..1),
+            }
+            if let (Some((first, ground_bind)), Some(ground_pipeline)) = (&ground, &ground_pipeline)
+            {
+                pass.set_pipeline(ground_pipeline);
+                pass.set_bind_group(0, ground_bind, &[]);
+                pass.set_bind_group(2, self.textures.empty(), &[]);
+                pass.draw_indexed(*first..mesh.index_count, 0, 0..1);
             }
         }
         if let Some(frame) = &edl_frame {
@@ -1295,21 +1459,44 @@ impl Globals {
 impl GpuMesh {
     /// Copies a mesh to the device, once: its vertices and indices, laid out
     /// for flat shading when `flat` (see [`GpuMesh`]), for Gouraud and Phong
-    /// shading otherwise.
+    /// shading otherwise, and its textures (through `queue`) with a uv per
+    /// vertex, the triangles grouped by texture.
     ///
     /// # Errors
     /// [`GpuError::Unsupported`] when the buffers exceed the device's limits
     /// or smooth shading has no normals.
     pub fn upload(
         device: &wgpu::Device,
+        queue: &wgpu::Queue,
         mesh: &RasterMesh<'_>,
         flat: bool,
     ) -> Result<GpuMesh, GpuError> {
         let p = mesh.positions;
         let too_many = || GpuError::Unsupported("more than 2^32 vertices or indices".into());
         let count = u32::try_from(mesh.indices.len()).map_err(|_| too_many())?;
+        let tex = mesh
+            .texture
+            .filter(|t| !t.set.textures.is_empty() && t.uvs.len() == p.len());
+        // Textured: the triangles grouped by texture (`order`: new position
+        // to original triangle).
+        let (order, runs) = match tex {
+            Some(t) => texture::groups(t.set, mesh.indices.len() / 3),
+            None => (None, Vec::new()),
+        };
+        let reordered: Option<Vec<u32>> = order.as_ref().map(|o| {
+            o.par_iter()
+                .flat_map_iter(|&t| {
+                    mesh.indices[3 * t as usize..3 * t as usize + 3]
+                        .iter()
+                        .copied()
+                })
+                .collect()
+        });
+        let indices_in: &[u32] = reordered.as_deref().unwrap_or(mesh.indices);
+        let original = |t: usize| order.as_ref().map_or(t, |o| o[t] as usize);
+        let mut uv_source: Option<Vec<u32>> = None;
         let (vertices, indices, vertex_count) = if flat {
-            let mut layout = provoking::provoking(mesh.indices, p.len()).ok_or_else(too_many)?;
+            let mut layout = provoking::provoking(indices_in, p.len()).ok_or_else(too_many)?;
             if device.adapter_info().backend == wgpu::Backend::Gl {
                 // OpenGL takes a flat input from the triangle's last vertex:
                 // the triangle's own corner goes last (a rotation keeps the
@@ -1331,8 +1518,8 @@ impl GpuMesh {
                     };
                     if t != provoking::NONE {
                         let t = t as usize;
-                        let corners = corners_of(&mesh.indices[3 * t..3 * t + 3]);
-                        let (n, at) = flat_of(mesh, t, corners);
+                        let corners = corners_of(&indices_in[3 * t..3 * t + 3]);
+                        let (n, at) = flat_of(mesh, original(t), corners);
                         vertex.normal = n.to_array();
                         vertex.color = mean_color(mesh, corners);
                         vertex.flat_point = at.to_array();
@@ -1341,6 +1528,9 @@ impl GpuMesh {
                 })
                 .collect();
             let vb = make_buffer(device, bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
+            if tex.is_some() {
+                uv_source = Some(layout.source.clone());
+            }
             (vb, index_buffer(device, &layout.indices)?, v.len())
         } else {
             let normals = mesh.normals.ok_or_else(|| {
@@ -1355,7 +1545,33 @@ impl GpuMesh {
                 })
                 .collect();
             let vb = make_buffer(device, bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX)?;
-            (vb, index_buffer(device, mesh.indices)?, v.len())
+            (vb, index_buffer(device, indices_in)?, v.len())
+        };
+        let textures = match tex {
+            Some(t) => {
+                let uvs: Vec<[f32; 2]> = match &uv_source {
+                    Some(src) => src
+                        .par_iter()
+                        .map(|&i| t.uvs[i as usize].to_array())
+                        .collect(),
+                    None => t.uvs.par_iter().map(|u| u.to_array()).collect(),
+                };
+                Some(MeshTextures {
+                    uvs: make_buffer(
+                        device,
+                        bytemuck::cast_slice(&uvs),
+                        wgpu::BufferUsages::VERTEX,
+                    )?,
+                    views: t
+                        .set
+                        .textures
+                        .iter()
+                        .map(|x| texture::upload(device, queue, x))
+                        .collect(),
+                    runs,
+                })
+            }
+            None => None,
         };
         Ok(GpuMesh {
             vertices,
@@ -1365,6 +1581,7 @@ impl GpuMesh {
             flat,
             colors: mesh.colors.is_some(),
             points: None,
+            textures,
         })
     }
 
@@ -1403,6 +1620,7 @@ impl GpuMesh {
             flat: false,
             colors: points.colors.is_some(),
             points: Some(points.normals.is_some()),
+            textures: None,
         })
     }
 
@@ -1425,7 +1643,25 @@ impl GpuMesh {
     /// Bytes this mesh holds on the device.
     #[must_use]
     pub fn bytes(&self) -> u64 {
-        self.vertices.size() + self.indices.size()
+        self.vertices.size()
+            + self.indices.size()
+            + self.textures.as_ref().map_or(0, |t| {
+                t.uvs.size()
+                    + t.views
+                        .iter()
+                        .map(|v| {
+                            let t = v.texture();
+                            // The mip chain adds a third.
+                            u64::from(t.width()) * u64::from(t.height()) * 16 / 3
+                        })
+                        .sum::<u64>()
+            })
+    }
+
+    /// Whether the mesh was uploaded with textures.
+    #[must_use]
+    pub fn textured(&self) -> bool {
+        self.textures.is_some()
     }
 }
 

@@ -176,13 +176,25 @@ struct Parts {
     direct: vec3<f32>,
 }
 
+// A light's three terms apart (textures multiply the diffuse one only).
+struct Split {
+    ambient: vec3<f32>,
+    diffuse: vec3<f32>,
+    specular: vec3<f32>,
+}
+
 // Mirrors meshlight_shading::light_terms, given the light's source vector
 // at p. BLINN_PHONG is a constant the pipeline is built with (Phong's r·v
 // otherwise).
 fn light_parts(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material) -> Parts {
+    let t = light_split(l, src, m, v, mat);
+    return Parts(t.ambient, t.diffuse + t.specular);
+}
+
+fn light_split(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material) -> Split {
     let ambient = l.ambient.xyz * mat.ambient;
     if (!src.ok) {
-        return Parts(ambient, vec3<f32>(0.0));
+        return Split(ambient, vec3<f32>(0.0), vec3<f32>(0.0));
     }
     let sm = dot(src.s, m);
     let diffuse = max(src.intensity * mat.diffuse * sm, vec3<f32>(0.0));
@@ -204,7 +216,41 @@ fn light_parts(l: Light, src: Source, m: vec3<f32>, v: vec3<f32>, mat: Material)
             specular = max(src.intensity * mat.specular * pow_exponent(min(c, 1.0), f), vec3<f32>(0.0));
         }
     }
-    return Parts(ambient, diffuse + specular);
+    return Split(ambient, diffuse, specular);
+}
+
+// Textures (the rasterizer's textured_terms): the texel is rho_d (and
+// rho_a when TEXTURE_AMBIENT), so each light is evaluated with rho_a =
+// rho_d = 1 and the sum is texel * lit + rest, exactly.
+@group(2) @binding(0) var base_color: texture_2d<f32>;
+@group(2) @binding(1) var base_sampler: sampler;
+
+struct Textured {
+    lit: vec3<f32>,
+    rest: vec3<f32>,
+}
+
+// The material a texel multiplies: rho_a = rho_d = 1, rho_sp and f the scene's.
+fn white() -> Material {
+    return Material(vec3<f32>(1.0), vec3<f32>(1.0), g.mat_specular.xyz, g.mat_specular.w);
+}
+
+// Adds one light's split terms (its direct ones scaled by `seen`).
+fn add_split(acc: Textured, t: Split, seen: f32) -> Textured {
+    var out = acc;
+    if (TEXTURE_AMBIENT) {
+        out.lit = out.lit + t.ambient;
+    } else {
+        out.rest = out.rest + t.ambient * g.mat_ambient.xyz;
+    }
+    out.lit = out.lit + seen * t.diffuse;
+    out.rest = out.rest + seen * t.specular;
+    return out;
+}
+
+// The texel at uv (trilinear, repeating; the sampler is made so).
+fn texel(uv: vec2<f32>) -> vec3<f32> {
+    return textureSample(base_color, base_sampler, uv).rgb;
 }
 
 // The sum of a light's three terms (light_terms(...).sum() in Rust).
@@ -393,19 +439,26 @@ fn vs_phong(in: VIn) -> PhongOut {
     return out;
 }
 
-@fragment
-fn fs_phong(in: PhongOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var n = in.normal;
+// Phong's fragment normal: the interpolated one normalised (zero stays
+// zero), turned towards the eye on a back face lit two-sided.
+fn phong_normal(normal: vec3<f32>, v: vec3<f32>, front: bool) -> vec3<f32> {
+    var n = normal;
     let len = length(n);
     if (len > 0.0 && len < BIG) {
         n = n / len;
     } else {
         n = vec3<f32>(0.0);
     }
-    let v = view_vector(in.world);
     if (TWO_SIDED && !front) {
         n = towards_eye(n, v);
     }
+    return n;
+}
+
+@fragment
+fn fs_phong(in: PhongOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let v = view_vector(in.world);
+    let n = phong_normal(in.normal, v, front);
     return output(shade_seen(in.world, n, v, material(in.color), in.world, n));
 }
 
@@ -572,4 +625,80 @@ fn fs_points(in: PointOut) -> @location(0) vec4<f32> {
         n = -n;
     }
     return output(shade_unit(in.world, n, v, material(in.color)));
+}
+
+// Textured entry points (TEXTURED pipelines): the uvs come from a second
+// vertex buffer.
+struct VInT {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(3) uv: vec2<f32>,
+}
+
+struct FlatInT {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(3) flat_point: vec3<f32>,
+    @location(4) uv: vec2<f32>,
+}
+
+struct PhongTexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+}
+
+@vertex
+fn vs_phong_tex(in: VInT) -> PhongTexOut {
+    var out: PhongTexOut;
+    out.clip = g.mvp * vec4<f32>(in.position, 1.0);
+    out.world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+    out.normal = (g.normal_matrix * vec4<f32>(in.normal, 0.0)).xyz;
+    out.uv = in.uv;
+    return out;
+}
+
+@fragment
+fn fs_phong_tex(in: PhongTexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let c = texel(in.uv);
+    let v = view_vector(in.world);
+    let n = phong_normal(in.normal, v, front);
+    let t = sum_textured(in.world, n, v, in.world, n);
+    return output(clamp(c * t.lit + t.rest, vec3<f32>(0.0), vec3<f32>(1.0)));
+}
+
+struct FlatTexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) normal: vec3<f32>,
+    @location(1) @interpolate(flat) point: vec3<f32>,
+    @location(2) world: vec3<f32>,
+    @location(3) uv: vec2<f32>,
+}
+
+// Flat: the face's terms at its point, the texel per fragment, and (with
+// shadows) each shadowed light's visibility at the fragment's own point.
+@vertex
+fn vs_flat_tex(in: FlatInT) -> FlatTexOut {
+    var out: FlatTexOut;
+    out.clip = g.mvp * vec4<f32>(in.position, 1.0);
+    out.normal = in.normal;
+    out.point = (g.model * vec4<f32>(in.flat_point, 1.0)).xyz;
+    out.world = (g.model * vec4<f32>(in.position, 1.0)).xyz;
+    out.uv = in.uv;
+    return out;
+}
+
+@fragment
+fn fs_flat_tex(in: FlatTexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let c = texel(in.uv);
+    var n = world_normal(in.normal);
+    let v = view_vector(in.point);
+    if (TWO_SIDED && !front) {
+        n = towards_eye(n, v);
+    }
+    let t = sum_textured(in.point, n, v, in.world, n);
+    return output(clamp(c * t.lit + t.rest, vec3<f32>(0.0), vec3<f32>(1.0)));
 }

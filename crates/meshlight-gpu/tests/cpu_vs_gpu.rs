@@ -211,8 +211,8 @@ fn cpu_and_gpu_agree() {
     ];
     let mut report = Vec::new();
     for (name, mesh, model) in &meshes {
-        let smooth = GpuMesh::upload(gpu.device(), mesh, false).unwrap();
-        let flat = GpuMesh::upload(gpu.device(), mesh, true).unwrap();
+        let smooth = GpuMesh::upload(gpu.device(), gpu.queue(), mesh, false).unwrap();
+        let flat = GpuMesh::upload(gpu.device(), gpu.queue(), mesh, true).unwrap();
         for &(shading, specular, projection) in &cases {
             let mut s = settings(shading, specular, projection);
             s.model = *model;
@@ -290,8 +290,8 @@ fn flat_shading_draws_indexed_triangles_with_a_vertex_per_face() {
     // The globe as "sphere" in cpu_and_gpu_agree.
     let mesh = sphere_mesh(&gp, &gi, None);
     let triangles = gi.len() / 3;
-    let flat = GpuMesh::upload(gpu.device(), &mesh, true).unwrap();
-    let smooth = GpuMesh::upload(gpu.device(), &mesh, false).unwrap();
+    let flat = GpuMesh::upload(gpu.device(), gpu.queue(), &mesh, true).unwrap();
+    let smooth = GpuMesh::upload(gpu.device(), gpu.queue(), &mesh, false).unwrap();
     let v = flat.vertex_count() as usize;
     assert!(
         v >= triangles && v <= triangles + gp.len() / 8,

@@ -187,8 +187,8 @@ fn shadows_agree_on_cpu_and_gpu() {
     let gpu = GpuRenderer::new().expect("a wgpu adapter (CI installs Mesa's lavapipe)");
     let (p, idx, n, first) = scene();
     let mesh = raster(&p, &idx, &n);
-    let smooth = GpuMesh::upload(gpu.device(), &mesh, false).unwrap();
-    let flat = GpuMesh::upload(gpu.device(), &mesh, true).unwrap();
+    let smooth = GpuMesh::upload(gpu.device(), gpu.queue(), &mesh, false).unwrap();
+    let flat = GpuMesh::upload(gpu.device(), gpu.queue(), &mesh, true).unwrap();
     let all = lights();
     let sets: [(&str, Vec<Light>); 4] = [
         ("directional", vec![all[0]]),
@@ -245,7 +245,7 @@ fn the_ground_has_its_own_material_on_the_gpu() {
     let gpu = GpuRenderer::new().expect("a wgpu adapter (CI installs Mesa's lavapipe)");
     let (p, idx, n, first) = scene();
     let mesh = raster(&p, &idx, &n);
-    let smooth = GpuMesh::upload(gpu.device(), &mesh, false).unwrap();
+    let smooth = GpuMesh::upload(gpu.device(), gpu.queue(), &mesh, false).unwrap();
     let mut s = settings(ShadingMode::Phong, vec![lights()[0]], first);
     s.shadows = None;
     let with = gpu.render(&smooth, &s).unwrap();

@@ -282,7 +282,7 @@ impl ViewGpu {
             if !flat && mesh.normals.is_none() {
                 return Err(anyhow!("this mesh has no normals; use flat shading"));
             }
-            *slot = Some(GpuMesh::upload(&self.device, &mesh, flat)?);
+            *slot = Some(GpuMesh::upload(&self.device, &self.queue, &mesh, flat)?);
         }
         if viewer.show.wire && self.wire.is_none() && !viewer.jobs.wire {
             viewer.jobs.wire(
