@@ -170,8 +170,10 @@ for (const [mode, args] of Object.entries(modes)) {
   check(!splats.error && splats.vertices === 1000, `${mode}: a 3D Gaussian Splatting capture opens (${JSON.stringify(splats)})`);
   await compare("a 3D Gaussian Splatting capture", "loaders_gl/gaussian_train-1000.ply");
   // The other formats (issue 39) open by URL and draw as the CLI draws
-  // them: a binary STL (welded) and a GLB (node transforms, material colours).
-  for (const [what, rel] of [["a binary STL", "STL/Wuson.stl"], ["a GLB", "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb"]]) {
+  // them: a binary STL (welded), a GLB (node transforms, material colours)
+  // and a textured GLB (its PNG inside it, as ρd through the mip levels).
+  for (const [what, rel] of [["a binary STL", "STL/Wuson.stl"], ["a GLB", "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb"],
+                             ["a textured GLB", "glTF2/BoxTextured-glTF-Binary/BoxTextured.glb"]]) {
     const s = await open(`assimp/${rel}`);
     check(!s.error && s.triangles > 0, `${mode}: ${what} opens (${JSON.stringify(s)})`);
     await compare(what, join(assimp, rel));

@@ -186,6 +186,18 @@ pub(crate) struct Shared {
     /// edl_radius.
     #[arg(long, value_enum, value_name = "WHEN")]
     pub(crate) edl: Option<EdlArg>,
+    /// The file's texture (an OBJ's map_Kd, a glTF's base colour texture,
+    /// a PLY's TextureFile comment) as ρd on the faces it covers, sampled
+    /// trilinearly from its mipmaps: on (the default) or off (the scene's
+    /// `[material] texture`).
+    #[arg(long, value_enum, value_name = "ON_OFF")]
+    pub(crate) texture: Option<OnOff>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum OnOff {
+    On,
+    Off,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -214,6 +226,7 @@ impl Shared {
             shadows: self.shadows.then_some(true),
             ground: self.ground.then_some(true),
             edl: self.edl.map(Into::into),
+            texture: self.texture.map(|t| t == OnOff::On),
             ..Default::default()
         }
     }

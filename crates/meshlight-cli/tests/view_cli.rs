@@ -700,7 +700,8 @@ fn window_and_render(
     (shot, out)
 }
 
-/// An OBJ coloured by its MTL draws in the window as `render` draws it.
+/// An OBJ coloured and textured by its MTL (five map_Kd JPEGs, spelled
+/// with a backslash) draws in the window as `render` draws it.
 #[test]
 fn an_obj_with_its_materials_draws_as_render_draws() {
     let x = Xvfb::start();

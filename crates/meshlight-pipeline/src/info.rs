@@ -35,6 +35,8 @@ pub struct Summary {
     pub uvs: bool,
     /// Whether the faces have colours.
     pub face_colors: bool,
+    /// The texture images read: name, width, height.
+    pub textures: Vec<(String, u32, u32)>,
     /// Vertices with a NaN or infinite coordinate (skipped when drawing).
     pub non_finite: usize,
     /// A cloud's points at exactly (0, 0, 0) that are invalid depth samples
@@ -76,6 +78,12 @@ impl Summary {
             colors: m.colors.is_some(),
             uvs: m.uvs.is_some(),
             face_colors: m.face_colors.is_some(),
+            textures: m
+                .textures
+                .images
+                .iter()
+                .map(|t| (t.name.clone(), t.width, t.height))
+                .collect(),
         }
     }
 }
@@ -377,6 +385,7 @@ impl Report {
                 "colors": self.mesh.colors,
                 "uvs": self.mesh.uvs,
                 "face_colors": self.mesh.face_colors,
+                "textures": self.mesh.textures.iter().map(|(n, w, h)| serde_json::json!({"name": n, "width": w, "height": h})).collect::<Vec<_>>(),
                 "degenerate_faces": degenerate,
                 "analysis": analysis,
                 "mesh_error": mesh_error,
@@ -515,6 +524,14 @@ impl Report {
             flag(m.uvs),
             flag(m.face_colors)
         );
+        if !m.textures.is_empty() {
+            let list: Vec<String> = m
+                .textures
+                .iter()
+                .map(|(n, w, h)| format!("{n} ({w} x {h})"))
+                .collect();
+            let _ = writeln!(s, "  textures: {}", list.join(", "));
+        }
         let packed = matches!(&self.gaussians, Some(Ok(g)) if g.compressed);
         match crate::check_positions(&self.header) {
             _ if packed => {}

@@ -222,6 +222,18 @@ impl Mesh {
         }
     }
 
+    /// The texture images the file names and meshlight read (an OBJ's
+    /// map_Kd, a glTF's base colour textures, a PLY's TextureFile), as
+    /// (name, width, height); `render` draws them as ρ_d.
+    #[getter]
+    fn textures(&self) -> Vec<(String, u32, u32)> {
+        self.textures
+            .images
+            .iter()
+            .map(|t| (t.name.clone(), t.width, t.height))
+            .collect()
+    }
+
     /// The face element's properties besides its index list and colours,
     /// one row per face of the file.
     #[getter]

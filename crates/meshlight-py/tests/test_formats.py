@@ -113,3 +113,37 @@ def test_gltf_with_a_node_transform(tmp_path):
     p.write_text(json.dumps(doc))
     with pytest.raises(meshlight.FormatError, match="KHR_draco_mesh_compression"):
         meshlight.read(p)
+
+
+def test_textures_are_read_and_drawn(tmp_path):
+    from PIL import Image
+
+    # A quad facing +z; its texture: red and green on top, blue and white below.
+    (tmp_path / "q.obj").write_text(
+        "mtllib q.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl t\nf 1/1 2/2 3/3 4/4\n"
+    )
+    (tmp_path / "q.mtl").write_text("newmtl t\nKd 1 1 1\nmap_Kd t.png\n")
+    Image.frombytes("RGB", (2, 2), bytes([255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255])).save(tmp_path / "t.png")
+    m = meshlight.read(tmp_path / "q.obj")
+    assert m.textures == [("t.png", 2, 2)]
+    view = dict(size=(96, 96), azimuth=0, elevation=0, projection="orthographic")
+    img = meshlight.render(m, **view)
+    # Top left red, bottom right white (the texel, lit).
+    r, g, b = (int(v) for v in img[36, 36, :3])
+    assert r > g + 60 and r > b + 60, (r, g, b)
+    r, g, b = (int(v) for v in img[60, 60, :3])
+    assert min(r, g, b) > 100 and max(r, g, b) - min(r, g, b) < 40, (r, g, b)
+    plain = meshlight.render(m, texture=False, **view)
+    assert (plain[36, 36, :3] == plain[60, 60, :3]).all()
+    # render_files reads the texture beside the file too.
+    recs = meshlight.render_files([tmp_path / "q.obj"], tmp_path / "out", **view)
+    assert recs[0]["ok"], recs
+    png = np.asarray(Image.open(tmp_path / "out" / "q.png").convert("RGB"))
+    assert (png[36, 36] == img[36, 36, :3]).all()
+    # Without the image: a warning naming it, and the model drawn plain.
+    (tmp_path / "t.png").unlink()
+    m = meshlight.read(tmp_path / "q.obj")
+    assert m.textures == []
+    assert any("t.png" in w["message"] for w in m.warnings), m.warnings
+    assert (meshlight.render(m, **view) == plain).all()

@@ -86,6 +86,8 @@ pub struct RenderFlags {
     pub shadow_bias: Option<f32>,
     /// `--edl`: eye-dome lighting of points ("auto", on or off).
     pub edl: Option<Auto>,
+    /// `--texture`: the file's textures as ρ_d (on or off).
+    pub texture: Option<bool>,
 }
 
 /// `*dst = v` when a value was given.
@@ -135,6 +137,7 @@ impl RenderFlags {
         set(&mut sc.render.shadow_map_size, self.shadow_map_size);
         set(&mut sc.render.shadow_softness, self.shadow_softness);
         set(&mut sc.render.edl, self.edl);
+        set(&mut sc.material.texture, self.texture);
         if self.ground_color.is_some() {
             sc.render.ground_color = self.ground_color;
         }

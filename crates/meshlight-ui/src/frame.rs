@@ -52,6 +52,7 @@ pub fn show(ui: &mut egui::Ui, v: &mut Viewer, f: &FrameInfo<'_>, act: &mut Acti
             load_ms: m.map_or(0.0, |m| m.load_ms),
             normals_ms: m.map_or(0.0, |m| m.normals_ms),
             has_file_normals: m.is_some_and(|m| m.poly.attributes.normals.is_some()),
+            has_textures: m.is_some_and(|m| m.prepared.textures.is_some()),
             estimating: m.is_some_and(|m| meshlight_pipeline::estimates(&m.poly, &v.scene)),
             closed: m.is_some_and(|m| m.closure.back_faces_hidden()),
             frame_ms: f.frame_ms,

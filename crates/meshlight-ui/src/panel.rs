@@ -46,6 +46,8 @@ pub struct PanelInfo<'a> {
     pub normals_ms: f64,
     /// The file has vertex normals.
     pub has_file_normals: bool,
+    /// The mesh has textures (and texture coordinates).
+    pub has_textures: bool,
     /// Whether the scene estimates this mesh's normals (its "auto" resolved).
     pub estimating: bool,
     /// The mesh is closed (its back faces are skipped).
@@ -360,6 +362,17 @@ pub fn panel(ui: &mut egui::Ui, st: &mut UiState, info: &PanelInfo<'_>, act: &mu
                 rgb(ui, "specular ρsp", &mut m.specular);
                 ui.add(egui::Slider::new(&mut m.shininess, 0.0..=256.0).text("exponent f"));
                 ui.checkbox(&mut m.vertex_colors, "vertex colours");
+                ui.add_enabled_ui(info.has_textures, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.checkbox(&mut m.texture, "texture as ρd").on_hover_text(
+                            "the file's texture replaces ρd where the faces have one",
+                        );
+                        ui.add_enabled(
+                            m.texture,
+                            egui::Checkbox::new(&mut m.texture_ambient, "and ρa"),
+                        );
+                    });
+                });
                 ui.separator();
                 lights(ui, st, info, act);
                 ui.separator();

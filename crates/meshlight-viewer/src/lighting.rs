@@ -104,6 +104,22 @@ impl Viewer {
             };
             material = material.with_color(color);
         }
+        // A textured face: the texel there is ρ_d (and ρ_a), sampled as
+        // magnified (level 0): the inspector reads one point, not a pixel.
+        if ground.is_none()
+            && settings.textures
+            && let (Some(set), Some(uvs)) = (&prepared.textures, &prepared.tri.attributes.uvs)
+            && let Some(tex) = set.of_triangle(p.triangle)
+        {
+            let texel = tex.sample(
+                lerp3(idx.map(|i| uvs[i].extend(0.0)), p.bary).truncate(),
+                0.0,
+            );
+            material.diffuse = texel;
+            if settings.texture_ambient {
+                material.ambient = texel;
+            }
+        }
         self.inspect_at(settings, point, normal, face, &material, Some(lookup))
     }
 

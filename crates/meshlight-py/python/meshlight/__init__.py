@@ -93,7 +93,8 @@ def render(mesh: Mesh, scene: SceneLike = None, **overrides: Any) -> np.ndarray:
     ``point_size``, ``shadows`` (every light casts them), ``ground``,
     ``ground_color``, ``shadow_map_size``, ``shadow_softness``,
     ``shadow_bias``, ``edl`` (eye-dome lighting of points: ``"auto"``,
-    ``True``/``"on"`` or ``False``/``"off"``): each laid over the scene by the CLI's own rule (a
+    ``True``/``"on"`` or ``False``/``"off"``), ``texture`` (``False``
+    leaves the file's textures out): each laid over the scene by the CLI's own rule (a
     ``crease`` or ``weighting`` alone means recomputed normals, as
     ``--crease`` does). An unknown keyword is a ``TypeError``; a wrong
     value a ``ValueError`` that names it. The GIL is released while it
