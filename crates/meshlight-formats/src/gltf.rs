@@ -334,6 +334,7 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         mesh.textures = meshlight_ply::Textures {
             images,
             per_face: Some(per_face),
+            corner_uvs: None,
         };
     }
     // Vertex colours where the file has COLOR_0; else a material's colour

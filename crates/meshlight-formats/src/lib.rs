@@ -268,14 +268,24 @@ pub fn read_mesh(
     };
     let read = match format {
         Format::Ply => {
-            let (header, mut mesh, warnings) =
-                meshlight_ply::read_mesh(bytes, opts).map_err(|e| named(Error::Ply(e)))?;
+            // MeshLab's per-corner texture coordinates (a face `texcoord`
+            // list) are in the rest of the face element.
+            let corners = meshlight_ply::read_header(bytes, opts)
+                .is_ok_and(|(h, _)| face_texcoord(&h) && ply_texture_files(&h).next().is_some());
+            let (header, mut mesh, rest, warnings) = if corners {
+                meshlight_ply::read_mesh_with_rest(bytes, opts).map_err(|e| named(Error::Ply(e)))?
+            } else {
+                let (h, m, w) =
+                    meshlight_ply::read_mesh(bytes, opts).map_err(|e| named(Error::Ply(e)))?;
+                (h, m, meshlight_ply::MeshRest::default(), w)
+            };
             let mut notes = Vec::new();
             let mut left_out = Vec::new();
             let mut details = Vec::new();
             ply_textures(
                 &header,
                 &mut mesh,
+                rest.face.as_ref(),
                 side,
                 &mut notes,
                 &mut left_out,
@@ -373,68 +383,177 @@ pub(crate) fn loaded(format: Format, mesh: PlyMesh) -> Loaded {
     }
 }
 
-/// Reads the texture a PLY header names (`comment TextureFile`) through
-/// `side` into `mesh` (for a caller that read the PLY itself): what could
-/// not be read or is not drawn, in words.
-pub fn read_ply_textures(header: &Header, mesh: &mut PlyMesh, side: SideFiles<'_>) -> Vec<String> {
+/// Reads the textures a PLY header names (`comment TextureFile`) through
+/// `side` into `mesh`, for a caller that read the PLY itself (`face`: the
+/// rest of its face element, for `texcoord` lists and `texnumber`): what
+/// could not be read or is not drawn, in words.
+pub fn read_ply_textures(
+    header: &Header,
+    mesh: &mut PlyMesh,
+    face: Option<&meshlight_ply::ElementData>,
+    side: SideFiles<'_>,
+) -> Vec<String> {
     let (mut notes, mut left_out, mut details) = (Vec::new(), Vec::new(), Vec::new());
-    ply_textures(header, mesh, side, &mut notes, &mut left_out, &mut details);
+    ply_textures(header, mesh, face, side, &mut notes, &mut left_out, &mut details);
     notes.extend(left_out);
     notes
 }
 
+/// Whether a PLY header names a texture (`comment TextureFile`): such a
+/// file is read through [`read_mesh`], which reads the texture beside it.
+#[must_use]
+pub fn names_textures(header: &Header) -> bool {
+    ply_texture_files(header).next().is_some()
+}
+
+/// The files a PLY header's `comment TextureFile NAME` lines name.
+fn ply_texture_files(header: &Header) -> impl Iterator<Item = &str> {
+    header.comments.iter().filter_map(|c| {
+        let c = c.trim_start();
+        let (key, rest) = c.split_at_checked(11)?;
+        key.eq_ignore_ascii_case("texturefile")
+            .then(|| rest.trim())
+            .filter(|r| !r.is_empty())
+    })
+}
+
+/// Whether a PLY's face element has a `texcoord` list.
+fn face_texcoord(header: &Header) -> bool {
+    header
+        .elements
+        .iter()
+        .filter(|e| e.name == "face")
+        .any(|f| f.properties.iter().any(|p| p.name == "texcoord"))
+}
+
 /// A PLY's `comment TextureFile NAME` (MeshLab's, and most scanners'),
-/// read beside the file, on the vertices' texture coordinates.
+/// read beside the file, on the vertices' texture coordinates or the
+/// faces' `texcoord` lists (`face`: the rest of the face element), each
+/// face's `texnumber` choosing among several files.
 fn ply_textures(
     header: &Header,
     mesh: &mut PlyMesh,
+    face: Option<&meshlight_ply::ElementData>,
     side: SideFiles<'_>,
     notes: &mut Vec<String>,
     left_out: &mut Vec<String>,
     details: &mut Vec<(String, String)>,
 ) {
-    let files: Vec<&str> = header
-        .comments
-        .iter()
-        .filter_map(|c| {
-            let c = c.trim_start();
-            let (key, rest) = c.split_at_checked(11)?;
-            key.eq_ignore_ascii_case("texturefile")
-                .then(|| rest.trim())
-                .filter(|r| !r.is_empty())
-        })
-        .collect();
+    let files: Vec<&str> = ply_texture_files(header).collect();
     if files.is_empty() {
         return;
     }
     details.push(("textures".into(), list_names(&files)));
-    let face_texcoord = header
-        .elements
-        .iter()
-        .filter(|e| e.name == "face")
-        .any(|f| f.properties.iter().any(|p| p.name == "texcoord"));
     if mesh.uvs.is_none() {
-        let why = if face_texcoord {
-            "per-face texture coordinates (texcoord) are not drawn yet"
-        } else {
-            "the vertices have no texture coordinates"
+        let why = match face.map(|f| corner_uvs(f, &mesh.faces)) {
+            Some(Ok(c)) => {
+                mesh.textures.corner_uvs = Some(c);
+                None
+            }
+            Some(Err(why)) => Some(why),
+            None if face_texcoord(header) => {
+                Some("per-face texture coordinates (texcoord) are not read here".to_owned())
+            }
+            None => Some("the vertices have no texture coordinates".to_owned()),
         };
-        left_out.push(format!("texture {}: {why}", files[0]));
+        if let Some(why) = why {
+            left_out.push(format!("texture {}: {why}", files[0]));
+            return;
+        }
+    }
+    // Each face's file: its texnumber, where there is one.
+    let texnumber: Option<Vec<u32>> = match face.and_then(|f| f.property("texnumber")) {
+        Some(meshlight_ply::PropertyData::Scalar(c)) if c.len() == mesh.faces.len() => Some(
+            (0..c.len())
+                .map(|i| {
+                    let v = c.get_f64(i);
+                    if v >= 0.0 && v < files.len() as f64 {
+                        v as u32
+                    } else {
+                        meshlight_ply::Textures::NONE
+                    }
+                })
+                .collect(),
+        ),
+        _ => None,
+    };
+    let wanted: Vec<usize> = match &texnumber {
+        Some(t) => (0..files.len())
+            .filter(|k| t.contains(&(*k as u32)))
+            .collect(),
+        None => {
+            if files.len() > 1 {
+                left_out.push(format!(
+                    "{} texture files and no face texnumber; only the first, {}, is drawn",
+                    files.len(),
+                    files[0]
+                ));
+            }
+            vec![0]
+        }
+    };
+    // Each file the faces use, read once; a face whose file cannot be read
+    // is untextured.
+    let mut index = vec![meshlight_ply::Textures::NONE; files.len()];
+    for k in wanted {
+        if let Some(t) = texture::load(files[k], side, true, notes) {
+            index[k] = mesh.textures.images.len() as u32;
+            mesh.textures.images.push(t);
+        }
+    }
+    if mesh.textures.images.is_empty() {
+        mesh.textures = meshlight_ply::Textures::default();
         return;
     }
-    if files.len() > 1 {
-        left_out.push(format!(
-            "{} texture files; only the first, {}, is drawn (a face's texnumber is not read)",
-            files.len(),
-            files[0]
+    mesh.textures.per_face = Some(match texnumber {
+        Some(t) => t
+            .iter()
+            .map(|&k| {
+                index
+                    .get(k as usize)
+                    .copied()
+                    .unwrap_or(meshlight_ply::Textures::NONE)
+            })
+            .collect(),
+        None => vec![index[0]; mesh.faces.len()],
+    });
+}
+
+/// A face element's `texcoord` lists as one uv per face corner, in the
+/// order of the faces' indices; why not, in words, when a list does not
+/// hold two values per corner.
+fn corner_uvs(
+    face: &meshlight_ply::ElementData,
+    faces: &meshlight_ply::Faces,
+) -> Result<Vec<[f32; 2]>, String> {
+    let Some(meshlight_ply::PropertyData::List(list)) = face.property("texcoord") else {
+        return Err("the faces have no texcoord list".into());
+    };
+    if list.rows != faces.len() {
+        return Err(format!(
+            "{} texcoord rows for {} faces",
+            list.rows,
+            faces.len()
         ));
     }
-    if let Some(t) = texture::load(files[0], side, true, notes) {
-        mesh.textures = meshlight_ply::Textures {
-            images: vec![t],
-            per_face: None,
-        };
+    let mut out = Vec::new();
+    for f in 0..faces.len() {
+        let corners = faces.face(f).len();
+        let r = list.row_range(f);
+        if r.len() != 2 * corners {
+            return Err(format!(
+                "face {f} has {corners} corners and {} texcoord values",
+                r.len()
+            ));
+        }
+        for k in (r.start..r.end).step_by(2) {
+            out.push([
+                list.values.get_f64(k) as f32,
+                list.values.get_f64(k + 1) as f32,
+            ]);
+        }
     }
+    Ok(out)
 }
 
 /// Up to 8 names, then how many more.

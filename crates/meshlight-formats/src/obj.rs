@@ -574,6 +574,7 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
             mesh.textures = meshlight_ply::Textures {
                 images: found,
                 per_face: Some(per_face),
+                corner_uvs: None,
             };
         } else {
             notes.push(

@@ -16,6 +16,7 @@ impl PolyMesh {
     /// # Errors
     /// As [`PolyMesh::from_buffers`].
     pub fn from_ply(mut mesh: PlyMesh) -> Result<PolyMesh, MeshError> {
+        corner_uvs_to_vertices(&mut mesh);
         if mesh.zero_normals() {
             mesh.normals = None;
         }
@@ -76,6 +77,7 @@ impl PolyMesh {
     pub fn from_ply_skipping_non_finite(
         mut mesh: PlyMesh,
     ) -> Result<(PolyMesh, NonFinite), MeshError> {
+        corner_uvs_to_vertices(&mut mesh);
         let bad = mesh
             .positions
             .par_iter()
@@ -219,4 +221,72 @@ pub struct NonFinite {
     /// For each face kept, its index in the file's face element; `None` when
     /// all were kept.
     pub kept_faces: Option<Vec<u32>>,
+}
+
+/// Per-corner texture coordinates ([`meshlight_ply::Textures::corner_uvs`])
+/// made per-vertex: the first corner of each vertex gives it its uv, and
+/// every further distinct (vertex, uv) is a copy of the vertex (position,
+/// normal and colour with it) that the corner then uses. A list that does
+/// not have one entry per face corner, or vertices that have uvs already,
+/// leave the mesh as it is (the list dropped).
+fn corner_uvs_to_vertices(mesh: &mut PlyMesh) {
+    let Some(corner) = mesh.textures.corner_uvs.take() else {
+        return;
+    };
+    let n = mesh.positions.len();
+    let indices: &mut Vec<u32> = match &mut mesh.faces {
+        Faces::Triangles { indices } | Faces::Polygons { indices, .. } => indices,
+    };
+    if mesh.uvs.is_some() || corner.len() != indices.len() {
+        return;
+    }
+    let mut uvs: Vec<[f32; 2]> = vec![[0.0; 2]; n];
+    let mut first: Vec<bool> = vec![false; n];
+    // Copies: (vertex, u bits, v bits) -> its new index.
+    let mut copies: std::collections::HashMap<(u32, u32, u32), u32> =
+        std::collections::HashMap::new();
+    let mut sources: Vec<u32> = Vec::new();
+    for (i, uv) in indices.iter_mut().zip(&corner) {
+        let v = *i as usize;
+        if v >= n {
+            continue;
+        }
+        if !first[v] {
+            first[v] = true;
+            uvs[v] = *uv;
+            continue;
+        }
+        if uvs[v][0].to_bits() == uv[0].to_bits() && uvs[v][1].to_bits() == uv[1].to_bits() {
+            continue;
+        }
+        let key = (*i, uv[0].to_bits(), uv[1].to_bits());
+        let next = (n + sources.len()) as u32;
+        let at = *copies.entry(key).or_insert_with(|| {
+            sources.push(key.0);
+            uvs.push(*uv);
+            next
+        });
+        *i = at;
+    }
+    if sources.is_empty() {
+        mesh.uvs = Some(uvs);
+        return;
+    }
+    let copy = |values: &mut Vec<[f32; 3]>| {
+        for &s in &sources {
+            values.push(values[s as usize]);
+        }
+    };
+    for &s in &sources {
+        mesh.positions.push(mesh.positions[s as usize]);
+    }
+    if let Some(nrm) = &mut mesh.normals {
+        copy(nrm);
+    }
+    if let Some(c) = &mut mesh.colors {
+        for &s in &sources {
+            c.push(c[s as usize]);
+        }
+    }
+    mesh.uvs = Some(uvs);
 }

@@ -178,6 +178,11 @@ pub struct Textures {
     /// Per face, its image's index in `images`, or [`Textures::NONE`] for an
     /// untextured face; `None`: every face uses `images[0]`.
     pub per_face: Option<Vec<u32>>,
+    /// Texture coordinates per face corner (a PLY face's `texcoord` list,
+    /// as MeshLab writes them), in the order of the faces' indices, when the
+    /// vertices have none: the mesh is split into a vertex per distinct
+    /// (vertex, uv) when it is built.
+    pub corner_uvs: Option<Vec<[f32; 2]>>,
 }
 
 impl Textures {

@@ -592,7 +592,8 @@ fn read_bytes(py: Python<'_>, bytes: &[u8], strict: bool, name: Option<&str>) ->
             Some(b) => b,
             None => &nothing,
         };
-        let texture_notes = meshlight_formats::read_ply_textures(&header, &mut ply, side);
+        let texture_notes =
+            meshlight_formats::read_ply_textures(&header, &mut ply, rest.face.as_ref(), side);
         // A triangle file's faces are its index buffer, moved (with any
         // strips' triangles after them); polygons are tessellated as render
         // tessellates them, in the file's vertex numbers.

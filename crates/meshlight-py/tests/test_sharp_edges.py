@@ -135,6 +135,7 @@ FLAG_VALUES = {
     "shadows": True,
     "ground": True,
     "edl": "off",
+    "texture": "off",
 }
 NOT_SETTINGS = {"example", "timings", "output", "scene", "size", "print-scene", "turntable", "strict", "gpu", "help"}
 

@@ -86,7 +86,9 @@ pub struct RenderFlags {
     pub shadow_bias: Option<f32>,
     /// `--edl`: eye-dome lighting of points ("auto", on or off).
     pub edl: Option<Auto>,
-    /// `--texture`: the file's textures as ρ_d (on or off).
+    /// `--texture`: the file's textures as ρ_d (on or off: `true`,
+    /// `false`, `"on"` or `"off"`).
+    #[serde(default, deserialize_with = "on_off")]
     pub texture: Option<bool>,
 }
 
@@ -95,6 +97,28 @@ fn set<T>(dst: &mut T, v: Option<T>) {
     if let Some(v) = v {
         *dst = v;
     }
+}
+
+/// `true`, `false`, `"on"` or `"off"`, as the CLI's `on|off` flags take.
+fn on_off<'de, D: Deserializer<'de>>(d: D) -> Result<Option<bool>, D::Error> {
+    struct V;
+    impl serde::de::Visitor<'_> for V {
+        type Value = Option<bool>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("true, false, \"on\" or \"off\"")
+        }
+        fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<Option<bool>, E> {
+            Ok(Some(v))
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Option<bool>, E> {
+            match v {
+                "on" => Ok(Some(true)),
+                "off" => Ok(Some(false)),
+                _ => Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)),
+            }
+        }
+    }
+    d.deserialize_any(V)
 }
 
 fn some_up<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f32; 3]>, D::Error> {

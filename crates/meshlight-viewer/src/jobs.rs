@@ -770,7 +770,13 @@ fn read_file(
     let file = FileBytes::open(path)?;
     progress.total.store(file.len() as u64, Ordering::Relaxed);
     let name = path.display().to_string();
-    let read = if meshlight_formats::detect(&file, Some(&name)) == meshlight_formats::Format::Ply {
+    // A PLY that names a texture goes through the formats' reader, which
+    // reads the image beside it.
+    let textured = meshlight_ply::read_header(&file, opts)
+        .is_ok_and(|(h, _)| meshlight_formats::names_textures(&h));
+    let read = if meshlight_formats::detect(&file, Some(&name)) == meshlight_formats::Format::Ply
+        && !textured
+    {
         (
             read_all(&file, opts, progress).map_err(|e| e.with_path(&name))?,
             Vec::new(),
