@@ -117,14 +117,31 @@ fn decode([r, g, b, a]: [u8; 4]) -> Vec4 {
     )
 }
 
+/// Where each sRGB byte's rounding interval ends, in linear values: byte
+/// `b` holds the linear values below `ENCODE[b]` and at or above
+/// `ENCODE[b - 1]` (the sRGB value rounded to the nearest 1/255).
+static ENCODE: LazyLock<[f32; 255]> = LazyLock::new(|| {
+    let mut t = [0.0f32; 255];
+    for (b, v) in t.iter_mut().enumerate() {
+        *v = srgb_to_linear((b as f32 + 0.5) / 255.0);
+    }
+    t
+});
+
+/// A linear value in [0, 1] as the nearest sRGB byte (a binary search of
+/// the byte boundaries: no power function per texel).
+#[inline]
+fn encode_channel(v: f32) -> u8 {
+    ENCODE.partition_point(|&t| t <= v) as u8
+}
+
 /// A linear RGBA value back to 8-bit sRGB, rounded.
 fn encode(c: Vec4) -> [u8; 4] {
-    let q = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
     [
-        q(linear_to_srgb(c.x)),
-        q(linear_to_srgb(c.y)),
-        q(linear_to_srgb(c.z)),
-        q(c.w),
+        encode_channel(c.x),
+        encode_channel(c.y),
+        encode_channel(c.z),
+        (c.w.clamp(0.0, 1.0) * 255.0 + 0.5) as u8,
     ]
 }
 
@@ -133,20 +150,25 @@ impl Level {
     /// least 1), each texel the linear mean of the 2 by 2 texels it covers
     /// (a side of 1 takes the same texel twice).
     fn halved(&self) -> Level {
+        use rayon::prelude::*;
         let (w, h) = (self.width as usize, self.height as usize);
         let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
-        let mut texels = Vec::with_capacity(nw * nh);
-        for y in 0..nh {
-            let (y0, y1) = ((2 * y).min(h - 1), (2 * y + 1).min(h - 1));
-            for x in 0..nw {
-                let (x0, x1) = ((2 * x).min(w - 1), (2 * x + 1).min(w - 1));
-                let sum = decode(self.texels[y0 * w + x0])
-                    + decode(self.texels[y0 * w + x1])
-                    + decode(self.texels[y1 * w + x0])
-                    + decode(self.texels[y1 * w + x1]);
-                texels.push(encode(sum * 0.25));
-            }
-        }
+        let mut texels = vec![[0u8; 4]; nw * nh];
+        // Rows on all cores (a 4K image's chain is 22M texels read).
+        texels
+            .par_chunks_mut(nw)
+            .enumerate()
+            .for_each(|(y, row)| {
+                let (y0, y1) = ((2 * y).min(h - 1), (2 * y + 1).min(h - 1));
+                for (x, out) in row.iter_mut().enumerate() {
+                    let (x0, x1) = ((2 * x).min(w - 1), (2 * x + 1).min(w - 1));
+                    let sum = decode(self.texels[y0 * w + x0])
+                        + decode(self.texels[y0 * w + x1])
+                        + decode(self.texels[y1 * w + x0])
+                        + decode(self.texels[y1 * w + x1]);
+                    *out = encode(sum * 0.25);
+                }
+            });
         Level {
             width: nw as u32,
             height: nh as u32,
@@ -266,6 +288,26 @@ mod tests {
 
     fn grey(v: u8) -> [u8; 4] {
         [v, v, v, 255]
+    }
+
+    #[test]
+    fn the_byte_search_rounds_as_the_formula_does() {
+        // Every byte's centre, and values just inside each boundary.
+        for i in 0..=255u8 {
+            let l = srgb_to_linear(f32::from(i) / 255.0);
+            assert_eq!(encode_channel(l), i);
+        }
+        for k in 0..=10_000 {
+            let v = k as f32 / 10_000.0;
+            let want = (linear_to_srgb(v) * 255.0 + 0.5) as u8;
+            let got = encode_channel(v);
+            assert!(want.abs_diff(got) <= 1, "{v}: {got} where {want}");
+            if ((linear_to_srgb(v) * 255.0).fract() - 0.5).abs() > 1e-3 {
+                assert_eq!(got, want, "{v}");
+            }
+        }
+        assert_eq!(encode_channel(-1.0), 0);
+        assert_eq!(encode_channel(2.0), 255);
     }
 
     #[test]
