@@ -19,6 +19,7 @@ use std::borrow::Cow;
 use base64::Engine as _;
 use glam::{Mat3, Mat4, Vec3};
 use meshlight_ply::Faces;
+use rayon::prelude::*;
 
 use crate::{ForeignError, Format, Loaded, Place, SideFiles, loaded, unit_to_u8};
 
@@ -173,14 +174,12 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     let mut mesh = meshlight_ply::PlyMesh::default();
     let mut indices: Vec<u32> = Vec::new();
     let mut normals: Vec<[f32; 3]> = Vec::new();
-    let mut colours: Vec<[u8; 4]> = Vec::new();
     let mut uvs: Vec<[f32; 2]> = Vec::new();
-    let mut face_colours: Vec<[u8; 4]> = Vec::new();
+    let mut prims: Vec<Prim> = Vec::new();
     let (mut all_normals, mut any_uvs, mut any_colour, mut any_factor) =
         (true, false, false, false);
     // Per triangle, its base colour texture (an index into `images`), and
     // each glTF image's, once read.
-    let mut per_face: Vec<u32> = Vec::new();
     let mut images: Vec<std::sync::Arc<meshlight_ply::TextureImage>> = Vec::new();
     let mut read_images: Vec<(usize, Option<u32>)> = Vec::new();
     let (mut skipped_modes, mut primitives, mut textured) = (0usize, 0usize, 0usize);
@@ -210,27 +209,71 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
                 continue;
             };
             let base = mesh.positions.len();
-            mesh.positions
-                .extend(pos.map(|p| world.transform_point3(Vec3::from(p)).to_array()));
+            let identity = *world == Mat4::IDENTITY;
+            // Packed float accessors are copied whole (and transformed on
+            // all cores); anything else goes through the gltf reader.
+            let attribute =
+                |sem: gltf::Semantic| prim.get(&sem).and_then(|a| packed_f32(&a, &buffers));
+            match attribute(gltf::Semantic::Positions).filter(|v| v.len() % 3 == 0) {
+                Some(v) => {
+                    let at = mesh.positions.len();
+                    append(&mut mesh.positions, v);
+                    if !identity {
+                        mesh.positions[at..].par_iter_mut().for_each(|p| {
+                            *p = world.transform_point3(Vec3::from(*p)).to_array();
+                        });
+                    }
+                }
+                None => mesh
+                    .positions
+                    .extend(pos.map(|p| world.transform_point3(Vec3::from(p)).to_array())),
+            }
             let count = mesh.positions.len() - base;
-            match reader.read_normals() {
-                Some(n) => normals.extend(n.map(|v| {
-                    (normal_matrix * Vec3::from(v))
-                        .normalize_or_zero()
-                        .to_array()
-                })),
-                None => {
-                    all_normals = false;
-                    normals.resize(mesh.positions.len(), [0.0; 3]);
+            if all_normals {
+                match attribute(gltf::Semantic::Normals).filter(|v| v.len() == 3 * count) {
+                    Some(v) => {
+                        let at = normals.len();
+                        append(&mut normals, v);
+                        // The file's normals are normalised when the mesh is
+                        // prepared; a node's transform is applied here.
+                        if !identity {
+                            normals[at..].par_iter_mut().for_each(|n| {
+                                *n = (normal_matrix * Vec3::from(*n))
+                                    .normalize_or_zero()
+                                    .to_array();
+                            });
+                        }
+                    }
+                    None => match reader.read_normals() {
+                        Some(n) => normals.extend(n.map(|v| {
+                            (normal_matrix * Vec3::from(v))
+                                .normalize_or_zero()
+                                .to_array()
+                        })),
+                        None => all_normals = false,
+                    },
                 }
             }
-            match reader.read_tex_coords(0) {
-                Some(t) => {
+            // Texture coordinates where any primitive has them; (0, 0)
+            // for the others.
+            let t0 = gltf::Semantic::TexCoords(0);
+            let fill_uvs = |uvs: &mut Vec<[f32; 2]>| uvs.resize(mesh.positions.len(), [0.0; 2]);
+            match attribute(t0.clone()).filter(|v| v.len() == 2 * count) {
+                Some(v) => {
+                    uvs.resize(base, [0.0; 2]);
+                    uvs.extend_from_slice(bytemuck::cast_slice(&v));
                     any_uvs = true;
-                    uvs.extend(t.into_f32());
-                    uvs.resize(mesh.positions.len(), [0.0; 2]);
                 }
-                None => uvs.resize(mesh.positions.len(), [0.0; 2]),
+                None => match reader.read_tex_coords(0) {
+                    Some(t) => {
+                        uvs.resize(base, [0.0; 2]);
+                        uvs.extend(t.into_f32());
+                        any_uvs = true;
+                        fill_uvs(&mut uvs);
+                    }
+                    None if any_uvs => fill_uvs(&mut uvs),
+                    None => {}
+                },
             }
             let material = prim.material();
             let pbr = material.pbr_metallic_roughness();
@@ -260,23 +303,32 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
                 _ => None,
             };
             let factor_u8 = factor.map(unit_to_u8);
-            match reader.read_colors(0) {
-                Some(c) => {
-                    any_colour = true;
-                    colours.extend(
-                        c.into_rgba_f32()
-                            .map(|c| [0, 1, 2, 3].map(|k| unit_to_u8(c[k] * factor[k]))),
-                    );
-                }
-                None => colours.extend(std::iter::repeat_n(factor_u8, count)),
-            }
+            // Vertex colours (COLOR_0 times the factor) are kept per
+            // primitive and laid out at the end, if any primitive has them.
+            let colour_data: Option<Vec<[u8; 4]>> = reader.read_colors(0).map(|c| {
+                any_colour = true;
+                c.into_rgba_f32()
+                    .map(|c| [0, 1, 2, 3].map(|k| unit_to_u8(c[k] * factor[k])))
+                    .collect()
+            });
             any_factor |= factor != [1.0; 4];
             // The primitive's triangles, in its vertex numbers.
-            let local: Vec<u32> = match reader.read_indices() {
-                Some(i) => i.into_u32().collect(),
-                None => (0..count as u32).collect(),
+            let local: Vec<u32> = match prim.indices().and_then(|a| packed_u32(&a, &buffers)) {
+                Some(i) => i,
+                None => match reader.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..count as u32).collect(),
+                },
             };
-            if let Some(bad) = local.iter().find(|&&i| i as usize >= count) {
+            // The largest index, by chunks on all cores (a plain max
+            // vectorises; a search that may stop early does not).
+            let largest = local
+                .par_chunks(1 << 16)
+                .map(|c| c.iter().copied().max().unwrap_or(0))
+                .max()
+                .unwrap_or(0);
+            if !local.is_empty() && largest as usize >= count {
+                let bad = largest;
                 return Err(err(
                     Place::File,
                     format!(
@@ -290,7 +342,14 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
                     points += count;
                     Vec::new()
                 }
-                Mode::Triangles => local.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+                Mode::Triangles => {
+                    let mut local = local;
+                    local.truncate(local.len() / 3 * 3);
+                    // Moved when the allocation holds whole triangles.
+                    bytemuck::allocation::try_cast_vec(local).unwrap_or_else(|(_, v)| {
+                        v.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+                    })
+                }
                 Mode::TriangleStrip => (2..local.len())
                     .map(|k| {
                         if k % 2 == 0 {
@@ -305,16 +364,27 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
                     .collect(),
             };
             if mirror {
-                for t in &mut tris {
-                    t.swap(1, 2);
-                }
+                tris.par_iter_mut().for_each(|t| t.swap(1, 2));
             }
-            indices.extend(tris.iter().flatten().map(|&i| i + base as u32));
-            face_colours.extend(std::iter::repeat_n(factor_u8, tris.len()));
-            per_face.extend(std::iter::repeat_n(
-                texture.unwrap_or(meshlight_ply::Textures::NONE),
-                tris.len(),
-            ));
+            let first = indices.len() / 3;
+            let ntris = tris.len();
+            let at = indices.len();
+            if indices.is_empty() {
+                // The first primitive's triangles are the index list, moved.
+                indices = bytemuck::allocation::cast_vec(tris);
+            } else {
+                indices.extend_from_slice(bytemuck::cast_slice(&tris));
+            }
+            if base > 0 {
+                indices[at..].par_iter_mut().for_each(|i| *i += base as u32);
+            }
+            prims.push(Prim {
+                vertices: base..base + count,
+                triangles: first..first + ntris,
+                factor: factor_u8,
+                texture,
+                colours: colour_data,
+            });
         }
     }
     if mesh.positions.is_empty() {
@@ -330,19 +400,55 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     }
     mesh.normals = all_normals.then_some(normals);
     mesh.uvs = any_uvs.then_some(uvs);
-    if !images.is_empty() && !indices.is_empty() {
+    let triangles = indices.len() / 3;
+    // Per face (or vertex), each primitive's value over its range.
+    fn spread<T: Copy + Send + Sync>(
+        len: usize,
+        fill: T,
+        prims: &[Prim],
+        range: impl Fn(&Prim) -> std::ops::Range<usize>,
+        value: impl Fn(&Prim) -> T,
+    ) -> Vec<T> {
+        let mut out = vec![fill; len];
+        for p in prims {
+            out[range(p)].fill(value(p));
+        }
+        out
+    }
+    if !images.is_empty() && triangles > 0 {
         mesh.textures = meshlight_ply::Textures {
             images,
-            per_face: Some(per_face),
+            per_face: Some(spread(
+                triangles,
+                meshlight_ply::Textures::NONE,
+                &prims,
+                |p| p.triangles.clone(),
+                |p| p.texture.unwrap_or(meshlight_ply::Textures::NONE),
+            )),
             corner_uvs: None,
         };
     }
     // Vertex colours where the file has COLOR_0; else a material's colour
     // colours its faces (a white or absent material leaves the default).
     if any_colour {
+        let mut colours = vec![[255u8; 4]; mesh.positions.len()];
+        for p in &prims {
+            match &p.colours {
+                Some(c) if c.len() == p.vertices.len() => {
+                    colours[p.vertices.clone()].copy_from_slice(c)
+                }
+                _ => colours[p.vertices.clone()].fill(p.factor),
+            }
+        }
         mesh.colors = Some(colours);
     } else if any_factor {
-        mesh.face_colors = Some(face_colours);
+        mesh.face_colors = Some(spread(
+            triangles,
+            [255; 4],
+            &prims,
+            |p| p.triangles.clone(),
+            |p| p.factor,
+        ));
     }
     mesh.faces = Faces::Triangles { indices };
     if skipped_modes > 0 {
@@ -439,6 +545,86 @@ fn walk<'a>(
     }
     path.pop();
     Ok(())
+}
+
+/// One primitive's place in the mesh and what colours it.
+struct Prim {
+    vertices: std::ops::Range<usize>,
+    triangles: std::ops::Range<usize>,
+    factor: [u8; 4],
+    texture: Option<u32>,
+    colours: Option<Vec<[u8; 4]>>,
+}
+
+/// Appends packed float triples to `out`: moved when `out` is empty and the
+/// allocation holds whole triples, else copied.
+fn append(out: &mut Vec<[f32; 3]>, v: Vec<f32>) {
+    if out.is_empty() {
+        match bytemuck::allocation::try_cast_vec(v) {
+            Ok(v) => *out = v,
+            Err((_, v)) => out.extend_from_slice(bytemuck::cast_slice(&v)),
+        }
+    } else {
+        out.extend_from_slice(bytemuck::cast_slice(&v));
+    }
+}
+
+/// The bytes of an accessor stored packed (no stride beyond its element,
+/// not sparse), when it lies inside its buffer.
+fn packed_bytes<'a>(a: &gltf::Accessor<'_>, buffers: &'a [Cow<'_, [u8]>]) -> Option<&'a [u8]> {
+    if a.sparse().is_some() || a.normalized() {
+        return None;
+    }
+    let view = a.view()?;
+    let size = a.size();
+    if view.stride().is_some_and(|s| s != size) {
+        return None;
+    }
+    let start = view.offset().checked_add(a.offset())?;
+    let len = a.count().checked_mul(size)?;
+    if a.offset().checked_add(len)? > view.length() {
+        return None;
+    }
+    buffers
+        .get(view.buffer().index())?
+        .get(start..start.checked_add(len)?)
+}
+
+/// A packed float accessor's values, copied in one go (the bytes need
+/// not be aligned).
+fn packed_f32(a: &gltf::Accessor<'_>, buffers: &[Cow<'_, [u8]>]) -> Option<Vec<f32>> {
+    if a.data_type() != gltf::accessor::DataType::F32 {
+        return None;
+    }
+    packed_bytes(a, buffers).map(aligned_copy)
+}
+
+/// Plain-old-data values from bytes: one copy (no zeroing first) when the
+/// bytes are aligned for `T`, else through a zeroed buffer.
+fn aligned_copy<T: bytemuck::Pod>(b: &[u8]) -> Vec<T> {
+    match bytemuck::try_cast_slice::<u8, T>(b) {
+        Ok(v) => v.to_vec(),
+        Err(_) => bytemuck::pod_collect_to_vec(b),
+    }
+}
+
+/// A packed index accessor's values as u32 (u8 and u16 widened).
+fn packed_u32(a: &gltf::Accessor<'_>, buffers: &[Cow<'_, [u8]>]) -> Option<Vec<u32>> {
+    use gltf::accessor::DataType;
+    if a.dimensions() != gltf::accessor::Dimensions::Scalar {
+        return None;
+    }
+    let b = packed_bytes(a, buffers)?;
+    match a.data_type() {
+        DataType::U32 => Some(aligned_copy(b)),
+        DataType::U16 => Some(
+            b.chunks_exact(2)
+                .map(|c| u32::from(u16::from_le_bytes([c[0], c[1]])))
+                .collect(),
+        ),
+        DataType::U8 => Some(b.iter().map(|&v| u32::from(v)).collect()),
+        _ => None,
+    }
 }
 
 /// A glTF image, decoded: from a buffer view, a `data:` URI or a file

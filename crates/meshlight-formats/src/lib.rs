@@ -394,7 +394,15 @@ pub fn read_ply_textures(
     side: SideFiles<'_>,
 ) -> Vec<String> {
     let (mut notes, mut left_out, mut details) = (Vec::new(), Vec::new(), Vec::new());
-    ply_textures(header, mesh, face, side, &mut notes, &mut left_out, &mut details);
+    ply_textures(
+        header,
+        mesh,
+        face,
+        side,
+        &mut notes,
+        &mut left_out,
+        &mut details,
+    );
     notes.extend(left_out);
     notes
 }

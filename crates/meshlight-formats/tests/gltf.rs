@@ -245,3 +245,84 @@ fn animations_skins_and_cameras_are_noted() {
         .is_ok()
     );
 }
+
+#[test]
+fn strided_positions_byte_indices_and_colours_on_one_primitive_of_two() {
+    // Positions interleaved with 4 bytes of padding (byteStride 16: not
+    // packed, so read element by element), u8 indices (widened), and
+    // COLOR_0 on the first primitive only: the second's vertices take its
+    // material's colour (green), the first's COLOR_0 times white.
+    let mut b = Vec::new();
+    for p in [[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]] {
+        for v in p {
+            b.extend(v.to_le_bytes());
+        }
+        b.extend([0u8; 4]);
+    }
+    b.extend([0u8, 1, 2, 0]); // indices at 48, padded
+    for c in [[1f32, 0., 0., 1.], [0., 0., 1., 1.], [1., 1., 1., 1.]] {
+        for v in c {
+            b.extend(v.to_le_bytes());
+        }
+    }
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&b)
+    );
+    let text = format!(
+        r#"{{
+  "asset": {{"version": "2.0"}},
+  "scenes": [{{"nodes": [0]}}],
+  "nodes": [{{"mesh": 0}}],
+  "meshes": [{{"primitives": [
+    {{"attributes": {{"POSITION": 0, "COLOR_0": 2}}, "indices": 1}},
+    {{"attributes": {{"POSITION": 0}}, "indices": 1, "material": 0}}
+  ]}}],
+  "materials": [{{"pbrMetallicRoughness": {{"baseColorFactor": [0, 1, 0, 1]}}}}],
+  "accessors": [
+    {{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0,0,0], "max": [1,1,0]}},
+    {{"bufferView": 1, "componentType": 5121, "count": 3, "type": "SCALAR"}},
+    {{"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC4"}}
+  ],
+  "bufferViews": [
+    {{"buffer": 0, "byteOffset": 0, "byteLength": 48, "byteStride": 16}},
+    {{"buffer": 0, "byteOffset": 48, "byteLength": 3}},
+    {{"buffer": 0, "byteOffset": 52, "byteLength": 48}}
+  ],
+  "buffers": [{{"byteLength": {}, "uri": "{uri}"}}]
+}}"#,
+        b.len()
+    );
+    let l = read(&text).expect("gltf");
+    assert_eq!(
+        l.mesh.positions,
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0]
+        ]
+    );
+    assert_eq!(
+        l.mesh.faces,
+        Faces::Triangles {
+            indices: vec![0, 1, 2, 3, 4, 5]
+        }
+    );
+    assert_eq!(
+        l.mesh.colors.as_deref(),
+        Some(
+            &[
+                [255, 0, 0, 255],
+                [0, 0, 255, 255],
+                [255, 255, 255, 255],
+                [0, 255, 0, 255],
+                [0, 255, 0, 255],
+                [0, 255, 0, 255]
+            ][..]
+        )
+    );
+    assert_eq!(l.mesh.face_colors, None, "vertex colours carry the factor");
+}

@@ -92,7 +92,11 @@ fn a_gltf_base_colour_texture_from_a_data_uri() {
     let t = &l.mesh.textures;
     assert_eq!(t.images.len(), 1);
     let i = &t.images[0];
-    assert_eq!((i.width, i.height, i.v_up), (4, 2, false), "glTF's v runs down");
+    assert_eq!(
+        (i.width, i.height, i.v_up),
+        (4, 2, false),
+        "glTF's v runs down"
+    );
     assert_eq!(&i.rgba[..4], &[9, 8, 7, 255]);
     assert_eq!(t.per_face.as_deref(), Some(&[0][..]));
     assert_eq!(
@@ -124,7 +128,11 @@ fn ply_texcoord_lists_split_vertices_and_texnumber_picks_the_file() {
     assert_eq!(t.images[0].name, "a.png");
     assert_eq!(t.per_face.as_deref(), Some(&[1, 0][..]));
     let poly = PolyMesh::from_ply(l.mesh).unwrap();
-    assert_eq!(poly.positions().len(), 5, "vertex 2 copied for its second uv");
+    assert_eq!(
+        poly.positions().len(),
+        5,
+        "vertex 2 copied for its second uv"
+    );
     assert_eq!(poly.positions()[4], poly.positions()[2]);
     let uvs = poly.attributes.uvs.as_ref().unwrap();
     let at = |f: usize| -> Vec<[f32; 2]> {

@@ -155,20 +155,17 @@ impl Level {
         let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
         let mut texels = vec![[0u8; 4]; nw * nh];
         // Rows on all cores (a 4K image's chain is 22M texels read).
-        texels
-            .par_chunks_mut(nw)
-            .enumerate()
-            .for_each(|(y, row)| {
-                let (y0, y1) = ((2 * y).min(h - 1), (2 * y + 1).min(h - 1));
-                for (x, out) in row.iter_mut().enumerate() {
-                    let (x0, x1) = ((2 * x).min(w - 1), (2 * x + 1).min(w - 1));
-                    let sum = decode(self.texels[y0 * w + x0])
-                        + decode(self.texels[y0 * w + x1])
-                        + decode(self.texels[y1 * w + x0])
-                        + decode(self.texels[y1 * w + x1]);
-                    *out = encode(sum * 0.25);
-                }
-            });
+        texels.par_chunks_mut(nw).enumerate().for_each(|(y, row)| {
+            let (y0, y1) = ((2 * y).min(h - 1), (2 * y + 1).min(h - 1));
+            for (x, out) in row.iter_mut().enumerate() {
+                let (x0, x1) = ((2 * x).min(w - 1), (2 * x + 1).min(w - 1));
+                let sum = decode(self.texels[y0 * w + x0])
+                    + decode(self.texels[y0 * w + x1])
+                    + decode(self.texels[y1 * w + x0])
+                    + decode(self.texels[y1 * w + x1]);
+                *out = encode(sum * 0.25);
+            }
+        });
         Level {
             width: nw as u32,
             height: nh as u32,
