@@ -49,10 +49,21 @@ struct Chunk {
     colours: Vec<[f32; 3]>,
     uvs: Vec<[f32; 2]>,
     normals: Vec<[f32; 3]>,
-    /// Each face's corner count.
+    /// How many faces.
+    faces: usize,
+    /// Each face's corner count; empty while every face is a triangle.
     arity: Vec<u32>,
-    /// (v, vt, vn) per corner; `u32::MAX` where the corner names none.
-    corners: Vec<[u32; 3]>,
+    /// The vertex of each corner.
+    v: Vec<u32>,
+    /// The texture coordinate of each corner (`NONE` where it names none);
+    /// empty until a corner names one.
+    t: Vec<u32>,
+    /// The normal of each corner, likewise.
+    n: Vec<u32>,
+    /// Every corner's vt and vn are its v's own (or absent).
+    plain: bool,
+    /// Every corner names a normal.
+    all_n: bool,
     /// (face number within the chunk, material name) at each `usemtl`.
     materials: Vec<(usize, String)>,
     groups: Vec<String>,
@@ -128,15 +139,16 @@ fn number(w: &[u8], line: u64) -> Result<f32, ForeignError> {
 /// made 0-based and checked against the count so far (`seen`) and the
 /// whole file's (`total`, since a positive index may point forward).
 fn index(w: &[u8], seen: u64, total: u64, what: &str, line: u64) -> Result<u32, ForeignError> {
-    let v: i64 = integer(w).ok_or_else(|| {
-        err(
-            Place::Line(line),
-            format!(
-                "`{}` is not a {what} index",
-                String::from_utf8_lossy(&w[..w.len().min(40)])
-            ),
-        )
-    })?;
+    let Some(v) = integer(w) else {
+        return Err(not_an_index(w, what, line));
+    };
+    resolve(v, seen, total, what, line)
+}
+
+/// An index as written (1-based, or negative: back from `seen`) made
+/// 0-based and checked (see [`index`]).
+#[inline]
+fn resolve(v: i64, seen: u64, total: u64, what: &str, line: u64) -> Result<u32, ForeignError> {
     let abs = if v > 0 {
         v - 1
     } else if v < 0 {
@@ -145,15 +157,28 @@ fn index(w: &[u8], seen: u64, total: u64, what: &str, line: u64) -> Result<u32, 
         -1
     };
     if abs < 0 || abs as u64 >= total || (v < 0 && abs as u64 >= seen) {
-        return Err(err(
-            Place::Line(line),
-            format!(
-                "a face uses {what} {v}, and there are {} before it ({total} in the file)",
-                seen
-            ),
-        ));
+        return Err(out_of_range(v, seen, total, what, line));
     }
     Ok(abs as u32)
+}
+
+#[cold]
+fn not_an_index(w: &[u8], what: &str, line: u64) -> ForeignError {
+    err(
+        Place::Line(line),
+        format!(
+            "`{}` is not a {what} index",
+            String::from_utf8_lossy(&w[..w.len().min(40)])
+        ),
+    )
+}
+
+#[cold]
+fn out_of_range(v: i64, seen: u64, total: u64, what: &str, line: u64) -> ForeignError {
+    err(
+        Place::Line(line),
+        format!("a face uses {what} {v}, and there are {seen} before it ({total} in the file)"),
+    )
 }
 
 /// A cursor over one line: the hot statements (`v`, `f`) are read with it,
@@ -161,6 +186,54 @@ fn index(w: &[u8], seen: u64, total: u64, what: &str, line: u64) -> Result<u32, 
 struct Cursor1<'a> {
     b: &'a [u8],
     i: usize,
+}
+
+impl Chunk {
+    /// One face corner (0-based indices, `NONE` for an absent part).
+    #[inline]
+    fn corner(&mut self, v: u32, t: u32, n: u32) {
+        // A list starts at its first named part, the corners before it
+        // filled in as naming none.
+        if t != NONE || !self.t.is_empty() {
+            self.t.resize(self.v.len(), NONE);
+            self.t.push(t);
+        }
+        if n != NONE || !self.n.is_empty() {
+            self.n.resize(self.v.len(), NONE);
+            self.n.push(n);
+        }
+        self.v.push(v);
+        self.plain &= (t == NONE || t == v) && (n == NONE || n == v);
+        self.all_n &= n != NONE;
+    }
+
+    /// A face of `k` corners.
+    #[inline]
+    fn face(&mut self, k: usize) {
+        if k != 3 || !self.arity.is_empty() {
+            self.arity.resize(self.faces, 3);
+            self.arity.push(k as u32);
+        }
+        self.faces += 1;
+    }
+
+    /// Corner `i`'s (v, vt, vn).
+    fn key(&self, i: usize) -> [u32; 3] {
+        [
+            self.v[i],
+            self.t.get(i).copied().unwrap_or(NONE),
+            self.n.get(i).copied().unwrap_or(NONE),
+        ]
+    }
+
+    /// Each face's corner count, the triangles' too.
+    fn arities(&self) -> impl Iterator<Item = u32> + '_ {
+        let tri = if self.arity.is_empty() { self.faces } else { 0 };
+        self.arity
+            .iter()
+            .copied()
+            .chain(std::iter::repeat_n(3, tri))
+    }
 }
 
 impl<'a> Cursor1<'a> {
@@ -184,6 +257,77 @@ impl<'a> Cursor1<'a> {
             self.i += 1;
         }
         &self.b[start..self.i]
+    }
+
+    /// A signed decimal integer at the cursor, stopping at the first byte
+    /// that is not a digit; `None` (the cursor left where it was) for no
+    /// digits or more than 18.
+    #[inline]
+    fn int(&mut self) -> Option<i64> {
+        let b = self.b;
+        let mut i = self.i;
+        let neg = match b.get(i) {
+            Some(b'-') => {
+                i += 1;
+                true
+            }
+            Some(b'+') => {
+                i += 1;
+                false
+            }
+            _ => false,
+        };
+        let start = i;
+        let mut v = 0i64;
+        while let Some(&d) = b.get(i) {
+            if !d.is_ascii_digit() {
+                break;
+            }
+            v = v * 10 + i64::from(d - b'0');
+            i += 1;
+        }
+        if i == start || i - start > 18 {
+            return None;
+        }
+        self.i = i;
+        Some(if neg { -v } else { v })
+    }
+
+    /// A face corner `v`, `v/t`, `v//n` or `v/t/n` read in place (the
+    /// parts as written, 0 for a part that is absent), which must end at a
+    /// blank, a `#` or the line's end; `None` (the cursor where it was)
+    /// when it is not one.
+    #[inline]
+    fn corner(&mut self) -> Option<[i64; 3]> {
+        let at = self.i;
+        // Absent parts stay 0; a part written as 0 is refused below (the
+        // token path names it).
+        let mut out = [0i64; 3];
+        let mut zero = false;
+        let ok = (|| {
+            out[0] = self.int()?;
+            if self.b.get(self.i) == Some(&b'/') {
+                self.i += 1;
+                if self.b.get(self.i) != Some(&b'/') {
+                    out[1] = self.int()?;
+                    zero |= out[1] == 0;
+                }
+                if self.b.get(self.i) == Some(&b'/') {
+                    self.i += 1;
+                    out[2] = self.int()?;
+                    zero |= out[2] == 0;
+                }
+            }
+            match self.b.get(self.i) {
+                None | Some(b' ' | b'\t' | b'\r' | b'#') => Some(()),
+                _ => None,
+            }
+        })();
+        if ok.is_none() || out[0] == 0 || zero {
+            self.i = at;
+            return None;
+        }
+        Some(out)
     }
 
     /// The next number, which must end at a blank or the line's end.
@@ -244,8 +388,9 @@ fn parse_chunk(
         positions: Vec::with_capacity(own.v as usize),
         uvs: Vec::with_capacity(own.vt as usize),
         normals: Vec::with_capacity(own.vn as usize),
-        arity: Vec::with_capacity(own.f as usize),
-        corners: Vec::with_capacity(3 * own.f as usize),
+        v: Vec::with_capacity(3 * own.f as usize),
+        plain: true,
+        all_n: true,
         ..Chunk::default()
     };
     let mut line = base.lines;
@@ -310,9 +455,26 @@ fn parse_chunk(
                     base.vt + c.uvs.len() as u64,
                     base.vn + c.normals.len() as u64,
                 ];
-                let before = c.corners.len();
+                let before = c.v.len();
                 let mut cur = Cursor1 { b: rest, i: 0 };
                 while !cur.done() {
+                    // The common corner, read in place; anything else (an
+                    // error to name, a zero) by the token path below.
+                    if let Some([v, t, n]) = cur.corner() {
+                        let v = resolve(v, seen[0], total.v, "vertex", line)?;
+                        let t = if t == 0 {
+                            NONE
+                        } else {
+                            resolve(t, seen[1], total.vt, "texture coordinate", line)?
+                        };
+                        let n = if n == 0 {
+                            NONE
+                        } else {
+                            resolve(n, seen[2], total.vn, "normal", line)?
+                        };
+                        c.corner(v, t, n);
+                        continue;
+                    }
                     let w = cur.token();
                     // v, v/t, v//n or v/t/n: the parts found by hand.
                     let s1 = w.iter().position(|&b| b == b'/');
@@ -338,19 +500,18 @@ fn parse_chunk(
                     } else {
                         index(pn, seen[2], total.vn, "normal", line)?
                     };
-                    c.corners.push([v, t, n]);
+                    c.corner(v, t, n);
                 }
                 // A face of fewer than 3 corners is kept, as PLY's are: the
                 // tessellation drops it and counts it.
-                let k = c.corners.len() - before;
+                let k = c.v.len() - before;
                 if k > 0 {
-                    c.arity.push(k as u32);
+                    c.face(k);
                 }
             }
-            b"usemtl" => c.materials.push((
-                c.arity.len(),
-                String::from_utf8_lossy(rest).trim().to_owned(),
-            )),
+            b"usemtl" => c
+                .materials
+                .push((c.faces, String::from_utf8_lossy(rest).trim().to_owned())),
             b"o" | b"g" => {
                 let name = String::from_utf8_lossy(rest).trim().to_owned();
                 if !name.is_empty() && !c.groups.contains(&name) {
@@ -443,23 +604,17 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         .iter()
         .flat_map(|c| c.normals.iter().copied())
         .collect();
-    let mut arity: Vec<u32> = Vec::with_capacity(gather(&|c| c.arity.len()));
-    arity.par_extend(parsed.par_iter().flat_map_iter(|c| c.arity.iter().copied()));
-    let mut corners: Vec<[u32; 3]> = Vec::with_capacity(gather(&|c| c.corners.len()));
-    corners.par_extend(
-        parsed
-            .par_iter()
-            .flat_map_iter(|c| c.corners.iter().copied()),
-    );
+    let faces = gather(&|c| c.faces);
+    let corner_count = gather(&|c| c.v.len());
+    let all_triangles = parsed.iter().all(|c| c.arity.is_empty());
     // The vertex model: positions alone, positions with their own vt and vn,
     // or one vertex per distinct (v, vt, vn).
-    let plain = corners
-        .par_iter()
-        .all(|c| (c[1] == NONE || c[1] == c[0]) && (c[2] == NONE || c[2] == c[0]));
+    let plain = parsed.iter().all(|c| c.plain);
     // Texture coordinates when any face gives them (a face without takes
     // (0, 0): an untextured part beside a textured one).
-    let with_t = !corners.is_empty() && corners.par_iter().any(|c| c[1] != NONE);
-    let with_n = !corners.is_empty() && corners.par_iter().all(|c| c[2] != NONE);
+    let with_t = corner_count > 0 && parsed.iter().any(|c| !c.t.is_empty());
+    let with_n = corner_count > 0 && parsed.iter().all(|c| c.all_n);
+    let any_n = parsed.iter().any(|c| !c.n.is_empty());
     let colours: Option<Vec<[u8; 4]>> = all_coloured.then(|| {
         parsed
             .iter()
@@ -474,8 +629,16 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         mesh.uvs = (with_t && uvs.len() >= nv).then(|| uvs[..nv].to_vec());
         mesh.normals = (with_n && normals.len() >= nv).then(|| normals[..nv].to_vec());
         mesh.colors = colours;
-        corners.par_iter().map(|c| c[0]).collect()
+        let mut v: Vec<u32> = Vec::with_capacity(corner_count);
+        v.par_extend(parsed.par_iter().flat_map_iter(|c| c.v.iter().copied()));
+        v
     } else {
+        let mut corners: Vec<[u32; 3]> = Vec::with_capacity(corner_count);
+        corners.par_extend(
+            parsed
+                .par_iter()
+                .flat_map_iter(|c| (0..c.v.len()).map(|i| c.key(i))),
+        );
         let (keys, indices) = crate::stl::dedup(corners.len(), |i| corners[i]);
         let p = &mesh.positions;
         let positions: Vec<[f32; 3]> = keys.par_iter().map(|k| p[k[0] as usize]).collect();
@@ -489,15 +652,8 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         mesh.positions = positions;
         indices
     };
-    if !corners.is_empty() && (corners.par_iter().any(|c| c[2] != NONE) && !with_n) {
+    if any_n && !with_n {
         notes.push("only some faces give normals (vn); the normals are computed".into());
-    }
-    let mut offsets = Vec::with_capacity(arity.len() + 1);
-    offsets.push(0u32);
-    let mut at = 0u32;
-    for &a in &arity {
-        at += a;
-        offsets.push(at);
     }
     // Materials: each face's `usemtl` name, then its MTL colour.
     let libraries: Vec<String> = parsed
@@ -519,7 +675,7 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         let mut out = Vec::new();
         for c in &parsed {
             out.extend(c.materials.iter().map(|(f, n)| (face_base + f, n.clone())));
-            face_base += c.arity.len();
+            face_base += c.faces;
         }
         out
     };
@@ -531,9 +687,9 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
             .map(|d| [unit_to_u8(d[0]), unit_to_u8(d[1]), unit_to_u8(d[2]), 255])
     };
     if uses.iter().any(|(_, n)| kd(n).is_some()) {
-        let mut fc = vec![[204, 204, 204, 255]; arity.len()];
+        let mut fc = vec![[204, 204, 204, 255]; faces];
         for (k, (start, name)) in uses.iter().enumerate() {
-            let end = uses.get(k + 1).map_or(arity.len(), |u| u.0);
+            let end = uses.get(k + 1).map_or(faces, |u| u.0);
             if let Some(c) = kd(name) {
                 fc[*start..end].fill(c);
             }
@@ -560,10 +716,10 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         images.push((file, k));
         k
     };
-    let mut per_face = vec![meshlight_ply::Textures::NONE; arity.len()];
+    let mut per_face = vec![meshlight_ply::Textures::NONE; faces];
     let mut any = false;
     for (k, (start, name)) in uses.iter().enumerate() {
-        let end = uses.get(k + 1).map_or(arity.len(), |u| u.0);
+        let end = uses.get(k + 1).map_or(faces, |u| u.0);
         if let Some(t) = texture_of(name, &mut notes) {
             per_face[*start..end].fill(t);
             any = true;
@@ -583,7 +739,18 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
             );
         }
     }
-    mesh.faces = crate::off::faces(offsets, indices);
+    mesh.faces = if all_triangles {
+        meshlight_ply::Faces::Triangles { indices }
+    } else {
+        let mut offsets = Vec::with_capacity(faces + 1);
+        offsets.push(0u32);
+        let mut at = 0u32;
+        for a in parsed.iter().flat_map(Chunk::arities) {
+            at += a;
+            offsets.push(at);
+        }
+        crate::off::faces(offsets, indices)
+    };
     if mesh.positions.is_empty() {
         return Err(err(Place::File, "no vertex and no face"));
     }
