@@ -345,6 +345,9 @@ pub struct Reuse<'a> {
     pub crease: Option<&'a CreaseSetup>,
     /// The bounding sphere, which new normals never change.
     pub sphere: Option<Sphere>,
+    /// The textures with their mipmaps, which new normals never change
+    /// either (the faces, and so each triangle's texture, stay).
+    pub textures: Option<&'a std::sync::Arc<TextureSet>>,
 }
 
 /// Whether preparing `mesh` for smooth shading in `scene` computes vertex
@@ -606,10 +609,10 @@ pub async fn prepare_stepped(
     let (mut tri, tessellation) = tessellate(mesh);
     timings.add("tessellate_ms", t);
     let t = Instant::now();
-    let textures = if primitive == Primitive::Triangles {
-        texture_set(images, &tri).map(std::sync::Arc::new)
-    } else {
-        None
+    let textures = match (&reuse.textures, primitive) {
+        (Some(kept), Primitive::Triangles) if !images.is_empty() => Some((*kept).clone()),
+        (_, Primitive::Triangles) => texture_set(images, &tri).map(std::sync::Arc::new),
+        _ => None,
     };
     if textures.is_some() {
         timings.add("textures_ms", t);

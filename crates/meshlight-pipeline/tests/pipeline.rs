@@ -135,3 +135,67 @@ fn bad_input_is_a_typed_error() {
         Err(PipelineError::Render(_))
     ));
 }
+
+/// The cube with a uv per vertex and a 2 by 2 texture on every face.
+fn textured_cube() -> meshlight_mesh::PolyMesh {
+    let (mut poly, _, _) = read_poly(CUBE, &meshlight_ply::ReadOptions::new()).expect("cube");
+    let n = poly.positions().len();
+    poly.attributes.uvs = Some(
+        (0..n)
+            .map(|i| glam::Vec2::new(i as f32 / n as f32, 0.5))
+            .collect(),
+    );
+    poly.textures = meshlight_ply::Textures {
+        images: vec![std::sync::Arc::new(meshlight_ply::TextureImage {
+            name: "t.png".into(),
+            width: 2,
+            height: 2,
+            rgba: vec![255; 16],
+            v_up: true,
+        })],
+        per_face: None,
+        corner_uvs: None,
+    };
+    poly
+}
+
+#[test]
+fn textures_get_their_mipmaps_once_and_a_recompute_keeps_them() {
+    let poly = textured_cube();
+    let scene = Scene::default();
+    let first = meshlight_pipeline::prepare_with(
+        std::borrow::Cow::Borrowed(&poly),
+        &scene,
+        true,
+        true,
+        meshlight_pipeline::Reuse::default(),
+        &mut Timings::new(),
+    )
+    .expect("prepare");
+    let set = first.textures.clone().expect("textures");
+    assert_eq!(set.textures[0].levels.len(), 2, "2x2, then 1x1");
+    // Every triangle (12) has the one texture.
+    assert!((0..first.tri.triangle_count()).all(|t| set.index_of(t) == Some(0)));
+    let again = meshlight_pipeline::prepare_with(
+        std::borrow::Cow::Borrowed(&poly),
+        &Scene {
+            normals: meshlight_scene::NormalsSection {
+                crease: 30.0,
+                ..scene.normals.clone()
+            },
+            ..scene.clone()
+        },
+        true,
+        true,
+        meshlight_pipeline::Reuse {
+            textures: Some(&set),
+            ..Default::default()
+        },
+        &mut Timings::new(),
+    )
+    .expect("recompute");
+    assert!(
+        std::sync::Arc::ptr_eq(&set, again.textures.as_ref().expect("kept")),
+        "the kept set, not a new one"
+    );
+}

@@ -262,15 +262,17 @@ impl Jobs {
 
     /// Recomputes normals from the polygons with `scene.normals`, through
     /// `setup` when it fits (else a new one, made once for the weighting),
-    /// keeping the bounding `sphere` found before.
+    /// keeping the bounding sphere and the textures (with their mipmaps)
+    /// found before (`kept`).
     pub fn normals(
         &mut self,
         generation: u64,
         poly: Arc<PolyMesh>,
         scene: &Scene,
         setup: Option<Arc<CreaseSetup>>,
-        sphere: Sphere,
+        kept_before: (Sphere, Option<Arc<meshlight_shading::TextureSet>>),
     ) {
+        let (sphere, textures) = kept_before;
         self.normals = true;
         let scene = scene.clone();
         let pause = job_pause();
@@ -280,7 +282,7 @@ impl Jobs {
             async move {
                 let t = Instant::now();
                 let (r, setup) =
-                    recompute_stepped(&poly, &scene, setup, Some(sphere), &pause).await;
+                    recompute_stepped(&poly, &scene, setup, Some(sphere), textures, &pause).await;
                 let r = r.map(|p| (p, t.elapsed().as_secs_f64() * 1000.0));
                 Done::Normals(generation, scene.normals, Box::new(r), setup)
             }
@@ -326,6 +328,7 @@ pub fn recompute(
         scene,
         setup,
         sphere,
+        None,
         &Pause::never(),
     ))
 }
@@ -336,6 +339,7 @@ async fn recompute_stepped(
     scene: &Scene,
     setup: Option<Arc<CreaseSetup>>,
     sphere: Option<Sphere>,
+    textures: Option<Arc<meshlight_shading::TextureSet>>,
     pause: &Pause,
 ) -> (Result<Prepared, PipelineError>, Option<Arc<CreaseSetup>>) {
     let w = meshlight_pipeline::weighting(scene.normals.weighting);
@@ -356,6 +360,7 @@ async fn recompute_stepped(
         Reuse {
             crease: setup.as_deref(),
             sphere,
+            textures: textures.as_ref(),
         },
         &mut Timings::new(),
         pause,
@@ -1023,7 +1028,7 @@ mod tests {
         let (whole, _) = recompute(&poly, &scene, None, None);
         let pause = Pause::every(std::time::Duration::ZERO);
         let (stepped, setup) = meshlight_mesh::steps::finish(super::recompute_stepped(
-            &poly, &scene, None, None, &pause,
+            &poly, &scene, None, None, None, &pause,
         ));
         assert!(setup.is_some(), "a crease setup was made");
         assert!(pause.stops() >= 5, "{} stops", pause.stops());

@@ -575,7 +575,7 @@ impl Viewer {
                 m.loaded.poly.clone(),
                 &self.scene,
                 m.loaded.crease.clone(),
-                m.loaded.prepared.sphere,
+                (m.loaded.prepared.sphere, m.loaded.prepared.textures.clone()),
             );
             out.changed = true;
         }
