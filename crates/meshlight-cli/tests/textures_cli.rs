@@ -162,3 +162,19 @@ fn a_gltf_texture_reads_the_same_from_a_glb_and_beside_a_gltf() {
             .count();
     assert!(changed > 3000, "the texture shows: {changed} pixels differ");
 }
+
+#[test]
+fn an_obj_converted_to_ply_keeps_its_texture() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = textured_quad(dir.path());
+    let ply = dir.path().join("quad.ply");
+    let r = meshlight(&["convert", obj.to_str().unwrap(), ply.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = meshlight(&["info", ply.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&text.stdout);
+    assert!(out.contains("TextureFile tex.png"), "{out}");
+    assert!(out.contains("textures: tex.png (2 x 2)"), "{out}");
+    let (a, _) = render(&obj, &dir.path().join("obj.png"), &[]);
+    let (b, _) = render(&ply, &dir.path().join("ply.png"), &[]);
+    assert!(a.2 == b.2, "the PLY draws as the OBJ, texture and all");
+}

@@ -344,6 +344,15 @@ pub fn header_for(format: Format, mesh: &PlyMesh) -> Header {
     }
     let mut h = Header::new(meshlight_ply::Format::BinaryLittleEndian);
     h.comments.push(format!("read from {format} by meshlight"));
+    // An OBJ's one texture file, named as the OBJ's material did (relative
+    // to its folder), so that a PLY written from it keeps its texture.
+    // Several need a face's texnumber, which the mesh view does not carry.
+    if format == Format::Obj
+        && let [image] = mesh.textures.images.as_slice()
+        && mesh.uvs.is_some()
+    {
+        h.comments.push(format!("TextureFile {}", image.name));
+    }
     h.elements.push(ElementDef {
         name: "vertex".into(),
         count: mesh.positions.len() as u64,
