@@ -115,16 +115,27 @@ def test_gltf_with_a_node_transform(tmp_path):
         meshlight.read(p)
 
 
-def test_textures_are_read_and_drawn(tmp_path):
-    from PIL import Image
+def png_rgb(w, h, rgb):
+    """A PNG of w x h RGB texels (rows from the top), by the standard library."""
+    import zlib
 
+    def chunk(kind, data):
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
+
+    rows = b"".join(b"\0" + bytes(rgb[y * w * 3:(y + 1) * w * 3]) for y in range(h))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
+
+
+def test_textures_are_read_and_drawn(tmp_path):
     # A quad facing +z; its texture: red and green on top, blue and white below.
     (tmp_path / "q.obj").write_text(
         "mtllib q.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n"
         "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl t\nf 1/1 2/2 3/3 4/4\n"
     )
     (tmp_path / "q.mtl").write_text("newmtl t\nKd 1 1 1\nmap_Kd t.png\n")
-    Image.frombytes("RGB", (2, 2), bytes([255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255])).save(tmp_path / "t.png")
+    (tmp_path / "t.png").write_bytes(png_rgb(2, 2, [255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]))
     m = meshlight.read(tmp_path / "q.obj")
     assert m.textures == [("t.png", 2, 2)]
     view = dict(size=(96, 96), azimuth=0, elevation=0, projection="orthographic")
@@ -139,8 +150,7 @@ def test_textures_are_read_and_drawn(tmp_path):
     # render_files reads the texture beside the file too.
     recs = meshlight.render_files([tmp_path / "q.obj"], tmp_path / "out", **view)
     assert recs[0]["ok"], recs
-    png = np.asarray(Image.open(tmp_path / "out" / "q.png").convert("RGB"))
-    assert (png[36, 36] == img[36, 36, :3]).all()
+    assert (tmp_path / "out" / "q.png").read_bytes() == meshlight.render_png(m, **view)
     # Without the image: a warning naming it, and the model drawn plain.
     (tmp_path / "t.png").unlink()
     m = meshlight.read(tmp_path / "q.obj")
