@@ -184,7 +184,6 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     let mut read_images: Vec<(usize, Option<u32>)> = Vec::new();
     let (mut skipped_modes, mut primitives, mut textured) = (0usize, 0usize, 0usize);
     let mut points = 0usize;
-    let mut out_details_textures: Option<String> = None;
     for (node, world) in &instances {
         let Some(m) = node.mesh() else { continue };
         let mirror = world.determinant() < 0.0;
@@ -466,17 +465,15 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     if !left.is_empty() {
         left_out.push(format!("left out: {}", left.join(", ")));
     }
-    if textured > 0 {
-        let (_, n) = read_images
-            .iter()
-            .fold((0, 0), |(a, b), (_, k)| (a, b + usize::from(k.is_some())));
-        out_details_textures = Some(format!("{textured} primitives, {n} images"));
-    }
     let mut out = loaded(Format::Gltf, mesh);
     out.notes = notes;
     out.left_out = left_out;
-    if let Some(t) = out_details_textures {
-        out.details.push(("textured".into(), t));
+    if textured > 0 {
+        let n = read_images.iter().filter(|(_, k)| k.is_some()).count();
+        out.details.push((
+            "textured".into(),
+            format!("{textured} primitives, {n} images"),
+        ));
     }
     out.details.push((
         "container".into(),
@@ -650,30 +647,14 @@ fn image_of(
                 ));
                 return None;
             };
-            match crate::texture::decode(&label, bytes, false) {
-                Ok(t) => Some(std::sync::Arc::new(t)),
-                Err(e) => {
-                    notes.push(format!(
-                        "{label} could not be decoded ({e}); drawn without it"
-                    ));
-                    None
-                }
-            }
+            decoded(&label, bytes, notes)
         }
         gltf::image::Source::Uri { uri, .. } if uri.starts_with("data:") => {
-            let decoded = uri
+            let payload = uri
                 .split_once(";base64,")
                 .map(|(_, p)| base64::engine::general_purpose::STANDARD.decode(p));
-            match decoded {
-                Some(Ok(bytes)) => match crate::texture::decode(&label, &bytes, false) {
-                    Ok(t) => Some(std::sync::Arc::new(t)),
-                    Err(e) => {
-                        notes.push(format!(
-                            "{label} could not be decoded ({e}); drawn without it"
-                        ));
-                        None
-                    }
-                },
+            match payload {
+                Some(Ok(bytes)) => decoded(&label, &bytes, notes),
                 _ => {
                     notes.push(format!(
                         "{label}: a data URI that is not valid base64; drawn without it"
@@ -684,6 +665,24 @@ fn image_of(
         }
         gltf::image::Source::Uri { uri, .. } => {
             crate::texture::load(&percent_decoded(uri), side, false, notes)
+        }
+    }
+}
+
+/// An image inside the file decoded (glTF's v runs down the image), or a
+/// note saying why not.
+fn decoded(
+    label: &str,
+    bytes: &[u8],
+    notes: &mut Vec<String>,
+) -> Option<std::sync::Arc<meshlight_ply::TextureImage>> {
+    match crate::texture::decode(label, bytes, false) {
+        Ok(t) => Some(std::sync::Arc::new(t)),
+        Err(e) => {
+            notes.push(format!(
+                "{label} could not be decoded ({e}); drawn without it"
+            ));
+            None
         }
     }
 }

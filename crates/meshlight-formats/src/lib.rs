@@ -460,7 +460,7 @@ fn ply_textures(
     if files.is_empty() {
         return;
     }
-    details.push(("textures".into(), list_names(&files)));
+    details.push(("textures".into(), obj::list(&files)));
     if mesh.uvs.is_none() {
         let why = match face.map(|f| corner_uvs(f, &mesh.faces)) {
             Some(Ok(c)) => {
@@ -571,11 +571,6 @@ fn corner_uvs(
         }
     }
     Ok(out)
-}
-
-/// Up to 8 names, then how many more.
-fn list_names(names: &[&str]) -> String {
-    obj::list(names)
 }
 
 /// A colour in 0..=1 as a byte, rounded.

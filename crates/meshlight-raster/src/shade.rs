@@ -359,13 +359,7 @@ impl Context<'_> {
         let b = Self::barycentrics(t, px, py);
         let flat = s.shading == ShadingMode::Flat;
         let per = 2 + 2 * s.lights.len();
-        let term = |k: usize| -> Vec3 {
-            if flat {
-                t.split[k]
-            } else {
-                b.x * t.split[k] + b.y * t.split[per + k] + b.z * t.split[2 * per + k]
-            }
-        };
+        let term = |k: usize| kept_term(t, b, per, k, flat);
         let at = (!self.maps.is_empty()).then(|| self.visibility_point(t, b));
         let seen = |k: usize| -> f32 {
             match (self.maps.get(k), at) {
@@ -437,13 +431,7 @@ impl Context<'_> {
         let (p, n) = self.visibility_point(t, b);
         let per = 1 + s.lights.len();
         let flat = s.shading == ShadingMode::Flat;
-        let term = |k: usize| -> Vec3 {
-            if flat {
-                t.split[k]
-            } else {
-                b.x * t.split[k] + b.y * t.split[per + k] + b.z * t.split[2 * per + k]
-            }
-        };
+        let term = |k: usize| kept_term(t, b, per, k, flat);
         let mut sum = term(0);
         for (k, m) in self.maps.iter().enumerate().take(s.lights.len()) {
             let seen = m.as_ref().map_or(1.0, |m| m.visibility(p, n));
@@ -479,6 +467,18 @@ impl Context<'_> {
         let mix = |v: &[Vec3; 3]| b.x * v[0] + b.y * v[1] + b.z * v[2];
         let c = t.colors.as_ref().map_or(Vec3::ZERO, mix);
         (mix(&t.points), mix(&t.normals), c)
+    }
+}
+
+/// Flat and Gouraud with kept terms (`per` of them per evaluation point):
+/// term `k` at barycentric weights `b` on `t`, the face's own for flat
+/// shading, else the vertices' mixed.
+#[inline]
+fn kept_term(t: &Tri, b: Vec3, per: usize, k: usize, flat: bool) -> Vec3 {
+    if flat {
+        t.split[k]
+    } else {
+        b.x * t.split[k] + b.y * t.split[per + k] + b.z * t.split[2 * per + k]
     }
 }
 
