@@ -596,11 +596,16 @@ fn packed_f32(a: &gltf::Accessor<'_>, buffers: &[Cow<'_, [u8]>]) -> Option<Vec<f
     packed_bytes(a, buffers).map(aligned_copy)
 }
 
-/// Plain-old-data values from bytes: one copy (no zeroing first) when the
-/// bytes are aligned for `T`, else through a zeroed buffer.
-fn aligned_copy<T: bytemuck::Pod>(b: &[u8]) -> Vec<T> {
+/// Plain-old-data values from bytes, copied on all cores into memory
+/// that is not zeroed first when the bytes are aligned for `T`, else
+/// through a zeroed buffer.
+fn aligned_copy<T: bytemuck::Pod + Send + Sync>(b: &[u8]) -> Vec<T> {
     match bytemuck::try_cast_slice::<u8, T>(b) {
-        Ok(v) => v.to_vec(),
+        Ok(v) => {
+            let mut out = Vec::with_capacity(v.len());
+            out.par_extend(v.par_iter().with_min_len(1 << 16).copied());
+            out
+        }
         Err(_) => bytemuck::pod_collect_to_vec(b),
     }
 }

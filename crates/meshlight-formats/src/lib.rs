@@ -22,6 +22,7 @@ mod obj;
 mod off;
 mod stl;
 pub mod texture;
+mod weld;
 mod write;
 
 pub use stl::weld;

@@ -639,7 +639,11 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
                 .par_iter()
                 .flat_map_iter(|c| (0..c.v.len()).map(|i| c.key(i))),
         );
-        let (keys, indices) = crate::stl::dedup(corners.len(), |i| corners[i]);
+        let (keys, indices) = crate::weld::dedup(corners.len(), |start, keys| {
+            keys.extend_from_slice(
+                &corners[start..(start + crate::weld::BLOCK).min(corners.len())],
+            );
+        });
         let p = &mesh.positions;
         let positions: Vec<[f32; 3]> = keys.par_iter().map(|k| p[k[0] as usize]).collect();
         mesh.uvs = with_t.then(|| {

@@ -12,8 +12,6 @@
 //!   object's colour): bit 15 clear means the facet's own colour, red in
 //!   bits 0-4, green 5-9, blue 10-14; set means the object's.
 
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use meshlight_ply::Faces;
 use rayon::prelude::*;
 
@@ -74,20 +72,26 @@ fn read_binary(bytes: &[u8]) -> Result<Loaded, ForeignError> {
     let body = &bytes[84..need as usize];
     let header = &bytes[..80];
     let magics = magics_colour(header);
-    // Each corner's bits, read straight from the file by the weld.
-    let corner = |i: usize| -> [u32; 3] {
-        let at = 50 * (i / 3) + 12 + 12 * (i % 3);
-        std::array::from_fn(|c| {
-            let o = at + 4 * c;
-            u32::from_le_bytes([body[o], body[o + 1], body[o + 2], body[o + 3]])
-        })
+    // The corners' bits, read straight from the file by the weld, a block
+    // of whole facets at a time.
+    let corners = |start: usize, keys: &mut Vec<[u32; 3]>| {
+        let facets = start / 3..((start + crate::weld::BLOCK) / 3).min(n as usize);
+        for r in body[50 * facets.start..50 * facets.end].chunks_exact(50) {
+            for c in 0..3 {
+                let word = |j: usize| {
+                    let o = 12 + 12 * c + 4 * j;
+                    u32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]])
+                };
+                keys.push([word(0), word(1), word(2)]);
+            }
+        }
     };
     let attrs: Vec<u16> = body
         .par_chunks_exact(50)
         .map(|r| u16::from_le_bytes([r[48], r[49]]))
         .collect();
     let face_colors = facet_colours(&attrs, magics);
-    let (positions, indices) = weld_with(3 * n as usize, corner);
+    let (positions, indices) = weld_with(3 * n as usize, corners);
     let mesh = meshlight_ply::PlyMesh {
         positions,
         faces: Faces::Triangles { indices },
@@ -162,151 +166,24 @@ fn facet_colours(attrs: &[u16], magics: Option<[u8; 4]>) -> Option<Vec<[u8; 4]>>
 /// block's numbers.
 #[must_use]
 pub fn weld(corners: &[[f32; 3]]) -> (Vec<[f32; 3]>, Vec<u32>) {
-    weld_with(corners.len(), |i| corners[i].map(f32::to_bits))
+    weld_with(corners.len(), |start, keys| {
+        let end = (start + crate::weld::BLOCK).min(corners.len());
+        keys.extend(corners[start..end].iter().map(|c| c.map(f32::to_bits)));
+    })
 }
 
-/// [`weld`] of `n` corners whose bits `corner` gives (read from a file's
-/// bytes, with no list of corners made first).
-fn weld_with(n: usize, corner: impl Fn(usize) -> [u32; 3] + Sync) -> (Vec<[f32; 3]>, Vec<u32>) {
-    let (keys, indices) = dedup(n, corner);
+/// [`weld`] of `n` corners whose bits `fill` gives a block at a time (read
+/// from a file's bytes, with no list of corners made first), as
+/// [`crate::weld::dedup`] asks.
+fn weld_with(
+    n: usize,
+    fill: impl Fn(usize, &mut Vec<[u32; 3]>) + Sync,
+) -> (Vec<[f32; 3]>, Vec<u32>) {
+    let (keys, indices) = crate::weld::dedup(n, fill);
     let positions = keys
         .into_par_iter()
         .map(|k| k.map(f32::from_bits))
         .collect();
-    (positions, indices)
-}
-
-/// The distinct keys of `n` items (`key` gives item `i`'s), in the order
-/// of their first item, and each item's number among them, on all cores
-/// (the weld's work; OBJ's (v, vt, vn) corners use it too).
-pub(crate) fn dedup(
-    n: usize,
-    corner: impl Fn(usize) -> [u32; 3] + Sync,
-) -> (Vec<[u32; 3]>, Vec<u32>) {
-    const BLOCK: usize = 1 << 18;
-    // Per block: its distinct keys in first-seen order, and each corner's
-    // number among them.
-    let blocks: Vec<(Vec<[u32; 3]>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
-        .into_par_iter()
-        .map(|b| {
-            let c = b * BLOCK..((b + 1) * BLOCK).min(n);
-            let mut map: rustc_hash::FxHashMap<[u32; 3], u32> = rustc_hash::FxHashMap::default();
-            map.reserve(c.len() / 2);
-            let mut distinct = Vec::with_capacity(c.len() / 2);
-            let local = c
-                .map(|i| {
-                    let k = corner(i);
-                    *map.entry(k).or_insert_with(|| {
-                        distinct.push(k);
-                        (distinct.len() - 1) as u32
-                    })
-                })
-                .collect();
-            (distinct, local)
-        })
-        .collect();
-    // The merge, on all cores: the distinct keys are split by hash into
-    // shards; each shard walks the blocks in order and finds, for each of
-    // its keys, the first (block, place) that holds it. The firsts, in
-    // (block, place) order, are the vertices: numbered by a prefix sum over
-    // the blocks, every other place takes its first's number.
-    const SHARDS: usize = 64;
-    let shard = |k: &[u32; 3]| -> usize {
-        let h =
-            (u64::from(k[0]) ^ u64::from(k[1]).rotate_left(21) ^ u64::from(k[2]).rotate_left(42))
-                .wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        (h >> 58) as usize
-    };
-    let by_shard: Vec<Vec<Vec<u32>>> = blocks
-        .par_iter()
-        .map(|(distinct, _)| {
-            let mut v = vec![Vec::new(); SHARDS];
-            for (l, k) in distinct.iter().enumerate() {
-                v[shard(k)].push(l as u32);
-            }
-            v
-        })
-        .collect();
-    let code = |b: usize, l: usize| ((b as u64) << 32) | l as u64;
-    let first: Vec<Vec<AtomicU64>> = blocks
-        .par_iter()
-        .map(|(d, _)| (0..d.len()).map(|_| AtomicU64::new(0)).collect())
-        .collect();
-    (0..SHARDS).into_par_iter().for_each(|s| {
-        let mut map: rustc_hash::FxHashMap<[u32; 3], u64> = rustc_hash::FxHashMap::default();
-        for (b, places) in by_shard.iter().enumerate() {
-            for &l in &places[s] {
-                let k = blocks[b].0[l as usize];
-                let f = *map.entry(k).or_insert(code(b, l as usize));
-                first[b][l as usize].store(f, Ordering::Relaxed);
-            }
-        }
-    });
-    drop(by_shard);
-    let firsts: Vec<u32> = first
-        .par_iter()
-        .enumerate()
-        .map(|(b, f)| {
-            f.iter()
-                .enumerate()
-                .filter(|(l, x)| x.load(Ordering::Relaxed) == code(b, *l))
-                .count() as u32
-        })
-        .collect();
-    let mut base = Vec::with_capacity(firsts.len());
-    let mut total = 0u32;
-    for &c in &firsts {
-        base.push(total);
-        total += c;
-    }
-    let own: Vec<Vec<u32>> = first
-        .par_iter()
-        .enumerate()
-        .map(|(b, f)| {
-            let mut next = base[b];
-            f.iter()
-                .enumerate()
-                .map(|(l, x)| {
-                    if x.load(Ordering::Relaxed) == code(b, l) {
-                        next += 1;
-                        next - 1
-                    } else {
-                        u32::MAX
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    let numbers: Vec<Vec<u32>> = first
-        .par_iter()
-        .map(|f| {
-            f.iter()
-                .map(|x| {
-                    let c = x.load(Ordering::Relaxed);
-                    own[(c >> 32) as usize][(c & 0xFFFF_FFFF) as usize]
-                })
-                .collect()
-        })
-        .collect();
-    let mut positions: Vec<[u32; 3]> = Vec::with_capacity(total as usize);
-    positions.par_extend(
-        blocks
-            .par_iter()
-            .zip(own.par_iter())
-            .flat_map_iter(|((d, _), o)| {
-                d.iter()
-                    .zip(o)
-                    .filter(|(_, id)| **id != u32::MAX)
-                    .map(|(k, _)| *k)
-            }),
-    );
-    let mut indices = Vec::with_capacity(n);
-    indices.par_extend(
-        blocks
-            .par_iter()
-            .zip(numbers.par_iter())
-            .flat_map_iter(|((_, local), number)| local.iter().map(move |&l| number[l as usize])),
-    );
     (positions, indices)
 }
 
