@@ -473,7 +473,30 @@ impl Mesh {
             self._source(py),
             self.stamp,
         );
-        let args = (arrays, rest, said).into_pyobject(py)?.into_any();
+        // The textures' images and lists as bytes (a worker of a batch
+        // draws them as this process does).
+        let t = &self.textures;
+        let textures = (
+            t.images
+                .iter()
+                .map(|i| {
+                    (
+                        i.name.clone(),
+                        i.width,
+                        i.height,
+                        PyBytes::new(py, &i.rgba),
+                        i.v_up,
+                    )
+                })
+                .collect::<Vec<_>>(),
+            t.per_face
+                .as_ref()
+                .map(|p| PyBytes::new(py, bytemuck::cast_slice(p))),
+            t.corner_uvs
+                .as_ref()
+                .map(|c| PyBytes::new(py, bytemuck::cast_slice(c))),
+        );
+        let args = (arrays, rest, said, textures).into_pyobject(py)?.into_any();
         Ok((restore, args))
     }
 
@@ -990,7 +1013,10 @@ pub fn vertex_normals(
         let tri = poly_triangles(&poly).map_err(|e| e.to_string())?;
         Ok((poly, tri, rows, skipped.kept_faces))
     })?;
-    let (poly, triangles, rows, kept_faces) = made.map_err(PyValueError::new_err)?;
+    let (mut poly, triangles, rows, kept_faces) = made.map_err(PyValueError::new_err)?;
+    // The textures follow the faces (their list was renumbered with them);
+    // per-corner uvs became per-vertex ones when the mesh was built.
+    let textures = std::mem::take(&mut poly.textures);
     let (positions, offsets, indices, attributes) = poly.into_parts();
     let v3 = |v: Vec<glam::Vec3>| bytemuck::allocation::cast_vec::<glam::Vec3, f32>(v);
     let mut out = Mesh::bare(
@@ -1037,6 +1063,7 @@ pub fn vertex_normals(
                 .unbind(),
         ),
     };
+    out.textures = textures;
     out.others = mesh.others.clone_ref(py);
     out.comments.clone_from(&mesh.comments);
     out.obj_info.clone_from(&mesh.obj_info);
@@ -1140,6 +1167,14 @@ type Arrays<'py> = (
     Option<Bound<'py, PyArray2<f32>>>,
     Option<Bound<'py, PyArray2<u8>>>,
 );
+/// A mesh's textures in a pickle: each image's (name, width, height, RGBA
+/// bytes, v_up), then the per-face texture numbers and the per-corner uvs
+/// as raw little-endian bytes.
+type PickledTextures<'py> = (
+    Vec<(String, u32, u32, Bound<'py, PyBytes>, bool)>,
+    Option<Bound<'py, PyBytes>>,
+    Option<Bound<'py, PyBytes>>,
+);
 type Said = (
     Vec<String>,
     Vec<String>,
@@ -1152,11 +1187,13 @@ type Said = (
 /// Rebuilds a pickled mesh (see `Mesh.__reduce__`); the arrays are made
 /// read-only again.
 #[pyfunction]
+#[pyo3(signature = (arrays, rest, said, textures = None))]
 pub fn _restore_mesh<'py>(
     py: Python<'py>,
     arrays: Arrays<'py>,
     rest: (Py<PyDict>, Py<PyDict>, Py<PyDict>),
     said: Said,
+    textures: Option<PickledTextures<'py>>,
 ) -> PyResult<Mesh> {
     let (positions, faces, polygons, normals, colors, uvs, face_colors) = arrays;
     read_only(positions.as_any())?;
@@ -1184,5 +1221,29 @@ pub fn _restore_mesh<'py>(
     mesh.format = format;
     mesh.source = source;
     mesh.stamp = stamp;
+    if let Some((images, per_face, corner_uvs)) = textures {
+        let mut images_out = Vec::with_capacity(images.len());
+        for (name, width, height, rgba, v_up) in images {
+            let rgba = rgba.as_bytes().to_vec();
+            if rgba.len() as u64 != 4 * u64::from(width) * u64::from(height) {
+                return Err(PyValueError::new_err(format!(
+                    "texture {name:?}: {} bytes for {width} x {height} texels",
+                    rgba.len()
+                )));
+            }
+            images_out.push(std::sync::Arc::new(meshlight_ply::TextureImage {
+                name,
+                width,
+                height,
+                rgba,
+                v_up,
+            }));
+        }
+        mesh.textures = meshlight_ply::Textures {
+            images: images_out,
+            per_face: per_face.map(|b| bytemuck::pod_collect_to_vec(b.as_bytes())),
+            corner_uvs: corner_uvs.map(|b| bytemuck::pod_collect_to_vec(b.as_bytes())),
+        };
+    }
     Ok(mesh)
 }

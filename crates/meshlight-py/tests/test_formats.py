@@ -151,6 +151,17 @@ def test_textures_are_read_and_drawn(tmp_path):
     recs = meshlight.render_files([tmp_path / "q.obj"], tmp_path / "out", **view)
     assert recs[0]["ok"], recs
     assert (tmp_path / "out" / "q.png").read_bytes() == meshlight.render_png(m, **view)
+    # A pickle (how a Dask worker gets the mesh) keeps the texture.
+    import pickle
+
+    back = pickle.loads(pickle.dumps(m))
+    assert back.textures == m.textures
+    assert (meshlight.render(back, **view) == img).all()
+    # New normals keep the texture (a flat quad: the same normals, the same image).
+    for crease in (None, 30.0):
+        n = meshlight.vertex_normals(m, crease=crease)
+        assert n.textures == m.textures
+        assert (meshlight.render(n, **view) == img).all()
     # Without the image: a warning naming it, and the model drawn plain.
     (tmp_path / "t.png").unlink()
     m = meshlight.read(tmp_path / "q.obj")
