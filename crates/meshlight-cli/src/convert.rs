@@ -101,10 +101,14 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
     // Another format than PLY has only its mesh view to write.
     let foreign = meshlight_formats::detect(src_bytes(&src), Some(&src.name))
         != meshlight_formats::Format::Ply;
+    // A foreign file's textures, for an OBJ written from it (a PLY's
+    // TextureFile is read when the OBJ is written).
+    let mut source_textures = None;
     let data = if mesh_job || foreign {
         let (header, mesh, rest, warnings) = if foreign {
             let l = read_with_progress(&src, strict, timings, |b, o| src.read_mesh(b, o))?;
             print_notes(&src.name, &l.notes);
+            source_textures = Some(l.mesh.textures.clone());
             for n in &l.left_out {
                 eprintln!("note: {}: {n}", src.name);
             }
@@ -141,7 +145,12 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
         data
     };
     if let Some(f) = out_format {
-        return write_foreign(data, f, format == Some(FormatArg::Ascii), &output, timings);
+        let out = Output {
+            format: f,
+            ascii: format == Some(FormatArg::Ascii),
+            path: &output,
+        };
+        return write_foreign(data, out, &input, source_textures, timings);
     }
     let format = format.map_or(data.header.format, Format::from);
     let t = Instant::now();
@@ -161,24 +170,103 @@ pub(crate) fn run(args: Args, timings: &mut Timings) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Writes the mesh of `data` as an OBJ (with an MTL beside it when the
-/// faces have colours), an STL or an OFF file.
-fn write_foreign(
-    data: meshlight_ply::PlyData,
+/// Where [`write_foreign`] writes, and how.
+struct Output<'a> {
     format: meshlight_formats::Format,
     ascii: bool,
-    output: &std::path::Path,
+    path: &'a std::path::Path,
+}
+
+/// Writes the mesh of `data` as an OBJ (with an MTL beside it when the
+/// faces have colours or textures, and each texture image as a PNG beside
+/// that), an STL or an OFF file. `source_textures`: a foreign file's
+/// textures; `None` for a PLY, whose `comment TextureFile` is read beside
+/// `input` for an OBJ.
+fn write_foreign(
+    data: meshlight_ply::PlyData,
+    out: Output<'_>,
+    input: &std::path::Path,
+    source_textures: Option<meshlight_ply::Textures>,
     timings: &mut Timings,
 ) -> anyhow::Result<()> {
+    let Output {
+        format,
+        ascii,
+        path: output,
+    } = out;
     let t = Instant::now();
-    let mesh = meshlight_ply::PlyMesh::from_data(data).context("the mesh to write")?;
+    let obj = format == meshlight_formats::Format::Obj;
+    let names_textures = obj && meshlight_formats::names_textures(&data.header);
+    let header = names_textures.then(|| data.header.clone());
+    let mut mesh = meshlight_ply::PlyMesh::from_data(data).context("the mesh to write")?;
+    match (source_textures, header) {
+        (Some(t), _) => mesh.textures = t,
+        (None, Some(h)) => {
+            let side = meshlight_formats::beside(input);
+            for n in meshlight_formats::read_ply_textures(&h, &mut mesh, None, &side) {
+                eprintln!("note: {}: {n}", input.display());
+            }
+        }
+        (None, None) => {}
+    }
+    // A mesh tessellated here has more faces than the list of their
+    // textures: one image still holds for every face, several do not.
+    if mesh
+        .textures
+        .per_face
+        .as_ref()
+        .is_some_and(|p| p.len() != mesh.faces.len())
+    {
+        if mesh.textures.images.len() == 1 {
+            mesh.textures.per_face = None;
+        } else {
+            eprintln!(
+                "note: {}: the faces were tessellated, and which face uses which of its {} textures is lost",
+                output.display(),
+                mesh.textures.images.len()
+            );
+            mesh.textures = meshlight_ply::Textures::default();
+        }
+    }
     let options = meshlight_formats::WriteOptions { format, ascii };
     let mtl_path = output.with_extension("mtl");
     let mtl_name = mtl_path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let wants_mtl = format == meshlight_formats::Format::Obj && mesh.face_colors.is_some();
+    // The texture images, written beside the OBJ as `STEM_textureK.png`.
+    let textured = obj && !is_stdout(output) && !mesh.textures.is_empty() && mesh.uvs.is_some();
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let texture_names: Vec<String> = if textured {
+        (0..mesh.textures.images.len())
+            .map(|k| format!("{stem}_texture{k}.png"))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let texture_paths: Vec<std::path::PathBuf> = texture_names
+        .iter()
+        .map(|n| output.with_file_name(n))
+        .collect();
+    let input_dir = input.parent().unwrap_or(std::path::Path::new("."));
+    for p in &texture_paths {
+        if same_file(input, p)
+            || mesh
+                .textures
+                .images
+                .iter()
+                .any(|i| same_file(&input_dir.join(&i.name), p))
+        {
+            bail!(
+                "{}: refusing to overwrite the input's own file; choose another output name",
+                p.display()
+            );
+        }
+    }
+    let wants_mtl = obj && (mesh.face_colors.is_some() || textured);
     let mut mtl = Vec::new();
     let dropped = if is_stdout(output) {
         if format == meshlight_formats::Format::Stl && !ascii && std::io::stdout().is_terminal() {
@@ -194,10 +282,23 @@ fn write_foreign(
         })?;
         d.unwrap_or_default()
     } else {
+        // The images first: an OBJ is not left naming files that are not
+        // there.
+        for (img, p) in mesh.textures.images.iter().zip(&texture_paths) {
+            let png = meshlight_formats::texture::png_v_up(img)
+                .map_err(|e| anyhow::anyhow!("texture '{}': {e}", img.name))?;
+            meshlight_ply::output::write_output(p, |w| std::io::Write::write_all(w, &png))
+                .map_err(|e| {
+                    anyhow::anyhow!("writing {}: {}", e.path.display(), output_error(&e.source))
+                })?;
+        }
         let mut d = None;
         meshlight_ply::output::write_output(output, |w| -> std::io::Result<()> {
-            let side =
-                wants_mtl.then_some((mtl_name.as_str(), &mut mtl as &mut dyn std::io::Write));
+            let side = wants_mtl.then_some(meshlight_formats::Mtl {
+                name: mtl_name.as_str(),
+                out: &mut mtl,
+                textures: &texture_names,
+            });
             d = Some(meshlight_formats::write_mesh(&mesh, options, w, side)?);
             Ok(())
         })
@@ -212,6 +313,13 @@ fn write_foreign(
         }
         d.unwrap_or_default()
     };
+    if !texture_names.is_empty() {
+        eprintln!(
+            "note: {}: its textures are written beside it: {}",
+            output.display(),
+            texture_names.join(", ")
+        );
+    }
     let name = output.display();
     let mut lost = Vec::new();
     if dropped.vertex_colours {
@@ -225,6 +333,9 @@ fn write_foreign(
     }
     if dropped.face_colours {
         lost.push("face colours");
+    }
+    if dropped.textures {
+        lost.push("textures");
     }
     if !lost.is_empty() {
         eprintln!(

@@ -178,3 +178,92 @@ fn an_obj_converted_to_ply_keeps_its_texture() {
     let (b, _) = render(&ply, &dir.path().join("ply.png"), &[]);
     assert!(a.2 == b.2, "the PLY draws as the OBJ, texture and all");
 }
+
+/// Mean absolute difference of two renders, per channel, over RGB.
+fn rgb_diff(a: &(u32, u32, Vec<u8>), b: &(u32, u32, Vec<u8>)) -> f64 {
+    assert_eq!((a.0, a.1), (b.0, b.1));
+    let (ca, cb) = (
+        a.2.len() / (a.0 * a.1) as usize,
+        b.2.len() / (b.0 * b.1) as usize,
+    );
+    let rgb =
+        |img: &[u8], c: usize| -> Vec<u8> { img.chunks(c).flat_map(|p| p[..3].to_vec()).collect() };
+    mean_abs_diff(&rgb(&a.2, ca), &rgb(&b.2, cb))
+}
+
+#[test]
+fn textured_models_converted_to_obj_keep_their_textures() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = textured_quad(dir.path());
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    // OBJ to OBJ, into another folder: the image goes beside the new file.
+    let again = out.join("again.obj");
+    let r = meshlight(&["convert", obj.to_str().unwrap(), again.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("again_texture0.png"), "{err}");
+    let mtl = std::fs::read_to_string(out.join("again.mtl")).unwrap();
+    assert!(mtl.contains("map_Kd again_texture0.png"), "{mtl}");
+    let (a, _) = render(&obj, &dir.path().join("a.png"), &[]);
+    let (b, _) = render(&again, &dir.path().join("b.png"), &[]);
+    assert!(a.2 == b.2, "the written OBJ draws as the first");
+    // PLY with a TextureFile to OBJ.
+    let ply = dir.path().join("quad.ply");
+    assert!(
+        meshlight(&["convert", obj.to_str().unwrap(), ply.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let from_ply = out.join("from_ply.obj");
+    let r = meshlight(&["convert", ply.to_str().unwrap(), from_ply.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (c, _) = render(&from_ply, &dir.path().join("c.png"), &[]);
+    assert!(a.2 == c.2, "the OBJ from the PLY draws as the first");
+    // A GLB (its image's v = 0 at the top, OBJ's at the bottom: the PNG is
+    // written flipped) draws the same as an OBJ.
+    let models =
+        std::env::var("MESHLIGHT_ASSIMP").unwrap_or_else(|_| "/usr/share/assimp/models".into());
+    let glb = Path::new(&models).join("glTF2/BoxTextured-glTF-Binary/BoxTextured.glb");
+    assert!(glb.exists(), "assimp's test models (MESHLIGHT_ASSIMP)");
+    let box_obj = out.join("box.obj");
+    let r = meshlight(&["convert", glb.to_str().unwrap(), box_obj.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let view = ["--up", "y"];
+    let ((w, h, g), _) = render(&glb, &dir.path().join("g.png"), &view);
+    let (o, _) = render(&box_obj, &dir.path().join("o.png"), &view);
+    let (off, _) = render(
+        &glb,
+        &dir.path().join("off.png"),
+        &[&view[..], &["--texture", "off"]].concat(),
+    );
+    let d = rgb_diff(&(w, h, g.clone()), &o);
+    let textured = rgb_diff(&(w, h, g), &off);
+    assert!(textured > 10.0, "the texture shows ({textured:.2})");
+    assert!(d < 1.0, "the OBJ draws as the GLB: mean {d:.3} per channel");
+    // Never over an input's own texture: `q.obj` beside the input would
+    // write `q_texture0.png`, which the input uses.
+    std::fs::write(
+        dir.path().join("quad.mtl"),
+        "newmtl tex\nKd 1 1 1\nmap_Kd q_texture0.png\n",
+    )
+    .unwrap();
+    std::fs::copy(
+        dir.path().join("tex.png"),
+        dir.path().join("q_texture0.png"),
+    )
+    .unwrap();
+    let before = std::fs::read(dir.path().join("q_texture0.png")).unwrap();
+    let q = dir.path().join("q.obj");
+    let r = meshlight(&["convert", obj.to_str().unwrap(), q.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("refusing to overwrite"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("q_texture0.png")).unwrap(),
+        before
+    );
+    assert!(!q.exists(), "nothing written on failure");
+}

@@ -98,6 +98,13 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
     let mut notes = Vec::new();
     let mut left_out = Vec::new();
     let mut refused = Vec::new();
+    // Extensions used but not required change the look alone too: said
+    // all the same (a texture transform ignored moves the texture).
+    for x in &root.extensions_used {
+        if LOOKS_ONLY.contains(&x.as_str()) && !root.extensions_required.contains(x) {
+            left_out.push(format!("it uses {x}, which is not drawn"));
+        }
+    }
     root.extensions_required.retain(|x| {
         if LOOKS_ONLY.contains(&x.as_str()) {
             left_out.push(format!("it requires {x}, which is not drawn"));

@@ -26,7 +26,7 @@ mod weld;
 mod write;
 
 pub use stl::weld;
-pub use write::{Dropped, WriteOptions, write_mesh};
+pub use write::{Dropped, Mtl, WriteOptions, write_mesh};
 
 /// A mesh file format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -72,3 +72,37 @@ pub(crate) fn load(
         }
     }
 }
+
+/// `image` as PNG bytes, its rows in OBJ's order: an image whose `v = 0`
+/// is its top row (glTF) is flipped, so that the same uvs find the same
+/// texels in a file whose `v = 0` is the bottom row (OBJ, PLY).
+///
+/// # Errors
+/// The encoder's, in words (an image whose texel count does not match its
+/// size).
+pub fn png_v_up(image: &TextureImage) -> Result<Vec<u8>, String> {
+    let row = 4 * image.width as usize;
+    let flipped;
+    let rgba: &[u8] = if image.v_up {
+        &image.rgba
+    } else {
+        flipped = image
+            .rgba
+            .chunks_exact(row.max(1))
+            .rev()
+            .flatten()
+            .copied()
+            .collect::<Vec<u8>>();
+        &flipped
+    };
+    let mut out = Vec::new();
+    image::ImageEncoder::write_image(
+        image::codecs::png::PngEncoder::new(&mut out),
+        rgba,
+        image.width,
+        image.height,
+        image::ExtendedColorType::Rgba8,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(out)
+}

@@ -29,6 +29,20 @@ pub struct Dropped {
     pub uvs: bool,
     /// Face colours (ascii STL).
     pub face_colours: bool,
+    /// Texture images (STL, OFF, and an OBJ without its MTL).
+    pub textures: bool,
+}
+
+/// Where an OBJ's materials go (see [`write_mesh`]).
+pub struct Mtl<'a> {
+    /// The MTL's file name, which the OBJ's `mtllib` names.
+    pub name: &'a str,
+    /// Its bytes.
+    pub out: &'a mut dyn Write,
+    /// The file name of each of the mesh's texture images, for `map_Kd`
+    /// (the caller writes the images beside the MTL); when it does not
+    /// name every image, the textures are left out.
+    pub textures: &'a [String],
 }
 
 fn float(buf: &mut ryu::Buffer, v: f32) -> &str {
@@ -88,10 +102,12 @@ fn normal(p: &[[f32; 3]], t: [u32; 3]) -> [f32; 3] {
     }
 }
 
-/// Writes `mesh` as `options` say to `w`; for an OBJ whose faces have
-/// colours, the MTL (one material a colour, named `c_RRGGBB` or
-/// `c_RRGGBBAA`) goes to `mtl` under the name `mtl_name`, which the OBJ's
-/// `mtllib` names. Returns what the format had no place for.
+/// Writes `mesh` as `options` say to `w`. For an OBJ whose faces have
+/// colours or textures, the MTL goes to `mtl`: one material per distinct
+/// (colour, texture) of the faces, named `c_RRGGBB` (or `c_RRGGBBAA`),
+/// `c_RRGGBB_tK`, `tK` (a texture on faces without colours, `Kd 1 1 1`)
+/// or `untextured` (the other faces then: the default grey). Returns what
+/// the format had no place for.
 ///
 /// # Errors
 /// The writers' I/O errors.
@@ -99,7 +115,7 @@ pub fn write_mesh(
     mesh: &PlyMesh,
     options: WriteOptions,
     w: &mut dyn Write,
-    mtl: Option<(&str, &mut dyn Write)>,
+    mtl: Option<Mtl<'_>>,
 ) -> io::Result<Dropped> {
     match options.format {
         Format::Obj => write_obj(mesh, w, mtl),
@@ -121,39 +137,75 @@ fn material_name(c: [u8; 4]) -> String {
     }
 }
 
-fn write_obj(
-    mesh: &PlyMesh,
-    w: &mut dyn Write,
-    mtl: Option<(&str, &mut dyn Write)>,
-) -> io::Result<Dropped> {
+/// An OBJ material: the faces' colour and texture.
+type Material = (Option<[u8; 4]>, Option<u32>);
+
+fn material_of(m: Material) -> String {
+    match m {
+        (Some(c), None) => material_name(c),
+        (Some(c), Some(k)) => format!("{}_t{k}", material_name(c)),
+        (None, Some(k)) => format!("t{k}"),
+        (None, None) => "untextured".to_owned(),
+    }
+}
+
+fn write_obj(mesh: &PlyMesh, w: &mut dyn Write, mtl: Option<Mtl<'_>>) -> io::Result<Dropped> {
     let mut w = io::BufWriter::with_capacity(1 << 20, w);
     let mut buf = ryu::Buffer::new();
     w.write_all(b"# written by meshlight\n")?;
     let face_colours = mesh.face_colors.as_deref();
     let mut dropped = Dropped::default();
-    match (face_colours, mtl) {
-        (Some(fc), Some((name, out))) => {
+    let names = mtl.as_ref().map_or(&[][..], |m| m.textures);
+    let textured = !mesh.textures.is_empty()
+        && mesh.uvs.is_some()
+        && names.len() == mesh.textures.images.len();
+    dropped.textures = !mesh.textures.is_empty() && !textured;
+    let material = |f: usize| -> Material {
+        (
+            face_colours.and_then(|c| c.get(f).copied()),
+            if textured {
+                mesh.textures.of_face(f)
+            } else {
+                None
+            },
+        )
+    };
+    let with_materials = match (face_colours.is_some() || textured, mtl) {
+        (true, Some(Mtl { name, out, .. })) => {
             writeln!(w, "mtllib {name}")?;
-            let mut seen: Vec<[u8; 4]> = fc.to_vec();
+            let mut seen: Vec<Material> = (0..mesh.faces.len()).map(material).collect();
             seen.sort_unstable();
             seen.dedup();
             let mut m = io::BufWriter::new(out);
             m.write_all(b"# written by meshlight\n")?;
-            for c in seen {
-                writeln!(m, "newmtl {}", material_name(c))?;
-                let kd = [c[0], c[1], c[2]].map(|v| f32::from(v) / 255.0);
+            for key in seen {
+                writeln!(m, "newmtl {}", material_of(key))?;
+                let kd = match key {
+                    (Some(c), _) => [c[0], c[1], c[2]].map(|v| f32::from(v) / 255.0),
+                    (None, Some(_)) => [1.0; 3],
+                    (None, None) => [0.8; 3],
+                };
                 m.write_all(b"Kd ")?;
                 triple(&mut m, &mut buf, kd)?;
                 m.write_all(b"\n")?;
-                if c[3] != 255 {
+                if let (Some(c), _) = key
+                    && c[3] != 255
+                {
                     writeln!(m, "d {}", float(&mut buf, f32::from(c[3]) / 255.0))?;
+                }
+                if let (_, Some(k)) = key {
+                    writeln!(m, "map_Kd {}", names[k as usize])?;
                 }
             }
             m.flush()?;
+            true
         }
-        (Some(_), None) => dropped.face_colours = true,
-        _ => {}
-    }
+        (true, None) => {
+            dropped.face_colours = face_colours.is_some();
+            false
+        }
+        (false, _) => false,
+    };
     let colours = mesh.colors.as_deref();
     for (k, &p) in mesh.positions.iter().enumerate() {
         w.write_all(b"v ")?;
@@ -184,7 +236,7 @@ fn write_obj(
         }
     }
     let (has_t, has_n) = (mesh.uvs.is_some(), mesh.normals.is_some());
-    let mut current: Option<[u8; 4]> = None;
+    let mut current: Option<Material> = None;
     let mut ints = itoa::Buffer::new();
     let faces = &mesh.faces;
     let strips = mesh.strip_triangles.iter().map(|t| (t.as_slice(), None));
@@ -192,12 +244,12 @@ fn write_obj(
         .map(|f| (faces.face(f), Some(f)))
         .chain(strips);
     for (corners, f) in all {
-        if !dropped.face_colours
-            && let (Some(fc), Some(f)) = (face_colours, f)
-            && current != Some(fc[f])
+        if with_materials
+            && let Some(f) = f
+            && current != Some(material(f))
         {
-            current = Some(fc[f]);
-            writeln!(w, "usemtl {}", material_name(fc[f]))?;
+            current = Some(material(f));
+            writeln!(w, "usemtl {}", material_of(material(f)))?;
         }
         w.write_all(b"f")?;
         for &i in corners {
@@ -223,6 +275,7 @@ fn stl_dropped(mesh: &PlyMesh) -> Dropped {
         normals: mesh.normals.is_some(),
         uvs: mesh.uvs.is_some(),
         face_colours: false,
+        textures: !mesh.textures.is_empty(),
     }
 }
 
@@ -346,5 +399,8 @@ fn write_off(mesh: &PlyMesh, w: &mut dyn Write) -> io::Result<Dropped> {
         writeln!(w, "3 {} {} {}", t[0], t[1], t[2])?;
     }
     w.flush()?;
-    Ok(Dropped::default())
+    Ok(Dropped {
+        textures: !mesh.textures.is_empty(),
+        ..Dropped::default()
+    })
 }

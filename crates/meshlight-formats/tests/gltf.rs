@@ -210,6 +210,18 @@ fn refusals_name_what_is_wrong() {
         "{:?}",
         l.left_out
     );
+    assert_eq!(l.left_out.len(), 1, "said once: {:?}", l.left_out);
+    // One that is used and not required is said too: a texture transform
+    // ignored moves the texture.
+    let transform = r#", "extensionsUsed": ["KHR_texture_transform"]"#;
+    let l = read(&document(&data_uri(), one, "[0]", transform)).expect("transform");
+    assert!(
+        l.left_out
+            .iter()
+            .any(|n| n == "it uses KHR_texture_transform, which is not drawn"),
+        "{:?}",
+        l.left_out
+    );
     // A buffer shorter than it declares.
     let short = format!(
         "data:application/octet-stream;base64,{}",
