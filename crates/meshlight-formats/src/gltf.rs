@@ -62,6 +62,26 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
         ));
     }
     let (json, bin): (Cow<'_, [u8]>, Option<Cow<'_, [u8]>>) = if bytes.starts_with(b"glTF") {
+        // The header's length, checked here: gltf 1.4.1 subtracts the
+        // header's 12 bytes from it unchecked.
+        let declared = bytes
+            .get(8..12)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        match declared {
+            None => {
+                return Err(err(
+                    Place::Offset(bytes.len() as u64),
+                    "the file ends inside the 12-byte GLB header",
+                ));
+            }
+            Some(n) if n < 12 => {
+                return Err(err(
+                    Place::Offset(8),
+                    format!("the GLB header declares {n} bytes, fewer than the header's own 12"),
+                ));
+            }
+            Some(_) => {}
+        }
         let glb = gltf::binary::Glb::from_slice(bytes)
             .map_err(|e| err(Place::Offset(0), format!("not a GLB container: {e}")))?;
         (glb.json, glb.bin)
@@ -128,6 +148,54 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
             Place::File,
             format!("glTF {} (only glTF 2.0 is read)", root.asset.version),
         ));
+    }
+    // A primitive's POSITION accessor out of range panics gltf-json's own
+    // validation (it indexes the accessors unchecked, in 1.4.1): said here
+    // first, with the place.
+    for (mi, m) in root.meshes.iter().enumerate() {
+        for (pi, p) in m.primitives.iter().enumerate() {
+            for acc in p.attributes.values() {
+                if acc.value() >= root.accessors.len() {
+                    return Err(err(
+                        Place::File,
+                        format!(
+                            "mesh {mi} primitive {pi} uses accessor {}, of {} accessors",
+                            acc.value(),
+                            root.accessors.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    // An image must name its bytes: a buffer view in range (whose image
+    // needs no MIME type here, the bytes say what they are) or a URI.
+    // gltf 1.4.1 unwraps both unchecked.
+    let views = root.buffer_views.len();
+    for (i, image) in root.images.iter_mut().enumerate() {
+        match (&image.buffer_view, &image.uri) {
+            (Some(v), _) if v.value() >= views => {
+                return Err(err(
+                    Place::File,
+                    format!(
+                        "image {i} uses buffer view {}, of {views} buffer views",
+                        v.value()
+                    ),
+                ));
+            }
+            (Some(_), _) => {
+                image.mime_type.get_or_insert_with(|| {
+                    gltf::json::image::MimeType("application/octet-stream".into())
+                });
+            }
+            (None, None) => {
+                return Err(err(
+                    Place::File,
+                    format!("image {i} has neither a buffer view nor a URI"),
+                ));
+            }
+            (None, Some(_)) => {}
+        }
     }
     // POSITION must give its min and max, which nothing here needs: an
     // exporter that leaves them out is forgiven (the validation would not).
@@ -206,6 +274,7 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
                 continue;
             }
             primitives += 1;
+            check_accessors(&prim, m.index())?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.as_ref()));
             let Some(pos) = reader.read_positions() else {
                 notes.push(format!(
@@ -592,6 +661,79 @@ fn packed_bytes<'a>(a: &gltf::Accessor<'_>, buffers: &'a [Cow<'_, [u8]>]) -> Opt
     buffers
         .get(view.buffer().index())?
         .get(start..start.checked_add(len)?)
+}
+
+/// The accessors a primitive is read through have the types glTF allows
+/// them (the gltf crate's reader asserts it, or reaches `unreachable!`):
+/// POSITION and NORMAL VEC3 of float, TEXCOORD_0 VEC2 of float, u8 or u16,
+/// COLOR_0 VEC3 or VEC4 of those, indices SCALAR of u8, u16 or u32.
+fn check_accessors(prim: &gltf::Primitive<'_>, mesh: usize) -> Result<(), ForeignError> {
+    use gltf::Semantic;
+    use gltf::accessor::{DataType as D, Dimensions as N};
+    let allowed = |sem: &Semantic, t: D, n: N| match sem {
+        Semantic::Positions | Semantic::Normals => t == D::F32 && n == N::Vec3,
+        Semantic::TexCoords(0) => matches!(t, D::F32 | D::U8 | D::U16) && n == N::Vec2,
+        Semantic::Colors(0) => {
+            matches!(t, D::F32 | D::U8 | D::U16) && matches!(n, N::Vec3 | N::Vec4)
+        }
+        _ => true,
+    };
+    let bad = |what: String, a: &gltf::Accessor<'_>| {
+        err(
+            Place::File,
+            format!(
+                "mesh {mesh}: its {what} accessor {} holds {:?} of {:?}, which glTF does not allow there",
+                a.index(),
+                a.dimensions(),
+                a.data_type()
+            ),
+        )
+    };
+    // No elements (glTF asks for one at least; the reader subtracts one
+    // unchecked), or a stride under the element's size (it asserts that).
+    let stride = |a: &gltf::Accessor<'_>| match a.view().and_then(|v| v.stride()) {
+        _ if a.count() == 0 => Err(err(
+            Place::File,
+            format!("mesh {mesh}: accessor {} has no elements", a.index()),
+        )),
+        Some(st) if st < a.size() => Err(err(
+            Place::File,
+            format!(
+                "mesh {mesh}: accessor {} has elements of {} bytes in a buffer view whose stride is {st}",
+                a.index(),
+                a.size()
+            ),
+        )),
+        _ => Ok(()),
+    };
+    // Every attribute has as many elements as POSITION (glTF asks it; the
+    // lists are laid side by side).
+    let count = prim.get(&Semantic::Positions).map(|a| a.count());
+    for (sem, a) in prim.attributes() {
+        if !allowed(&sem, a.data_type(), a.dimensions()) {
+            return Err(bad(format!("{sem:?}"), &a));
+        }
+        stride(&a)?;
+        if let Some(c) = count
+            && a.count() != c
+        {
+            return Err(err(
+                Place::File,
+                format!(
+                    "mesh {mesh}: its {sem:?} accessor {} has {} elements, its POSITION {c}",
+                    a.index(),
+                    a.count()
+                ),
+            ));
+        }
+    }
+    if let Some(a) = prim.indices() {
+        if !(matches!(a.data_type(), D::U8 | D::U16 | D::U32) && a.dimensions() == N::Scalar) {
+            return Err(bad("indices".into(), &a));
+        }
+        stride(&a)?;
+    }
+    Ok(())
 }
 
 /// A packed float accessor's values, copied in one go (the bytes need

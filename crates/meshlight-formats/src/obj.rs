@@ -283,10 +283,14 @@ impl<'a> Cursor1<'a> {
             if !d.is_ascii_digit() {
                 break;
             }
+            // More than 18 digits is no index (and would overflow).
+            if i - start == 18 {
+                return None;
+            }
             v = v * 10 + i64::from(d - b'0');
             i += 1;
         }
-        if i == start || i - start > 18 {
+        if i == start {
             return None;
         }
         self.i = i;

@@ -338,3 +338,76 @@ fn strided_positions_byte_indices_and_colours_on_one_primitive_of_two() {
     );
     assert_eq!(l.mesh.face_colors, None, "vertex colours carry the factor");
 }
+
+/// What the gltf crate (1.4.1) would panic on is refused first, by name
+/// (each found by `fuzz_readers.rs`; the inputs are kept in
+/// `tests/fuzz_regressions/`).
+#[test]
+fn inputs_that_panic_the_gltf_crate_are_refused_by_name() {
+    let one = r#"[{"mesh": 0}]"#;
+    let good = document(&data_uri(), one, "[0]", "");
+    assert!(read(&good).is_ok());
+    let cases = [
+        (
+            good.replace(r#""POSITION": 0"#, r#""POSITION": 7"#),
+            "mesh 0 primitive 0 uses accessor 7, of 2 accessors",
+        ),
+        (
+            good.replace(r#""componentType": 5126"#, r#""componentType": 5121"#),
+            "holds Vec3 of U8, which glTF does not allow there",
+        ),
+        (
+            good.replace(
+                r#""byteOffset": 0, "byteLength": 36}"#,
+                r#""byteOffset": 0, "byteLength": 36, "byteStride": 8}"#,
+            ),
+            "elements of 12 bytes in a buffer view whose stride is 8",
+        ),
+        (
+            good.replace(r#""count": 3, "type": "SCALAR""#, r#""count": 0, "type": "SCALAR""#),
+            "accessor 1 has no elements",
+        ),
+        (
+            good.replace(
+                r#""POSITION": 0}"#,
+                r#""POSITION": 0, "TEXCOORD_0": 2}"#,
+            )
+            .replace(
+                r#""type": "SCALAR"}"#,
+                r#""type": "SCALAR"}, {"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC2"}"#,
+            ),
+            "its TexCoords(0) accessor 2 has 2 elements, its POSITION 3",
+        ),
+        (
+            good.replace(
+                r#""buffers""#,
+                r#""images": [{"bufferView": 9}], "buffers""#,
+            ),
+            "image 0 uses buffer view 9, of 2 buffer views",
+        ),
+        (
+            good.replace(r#""buffers""#, r#""images": [{}], "buffers""#),
+            "image 0 has neither a buffer view nor a URI",
+        ),
+    ];
+    for (text, want) in cases {
+        assert_ne!(text, good, "the case changed the document: {want}");
+        let e = message(read(&text));
+        assert!(e.contains(want), "{e}\nwanted: {want}");
+    }
+    // A GLB header that declares fewer bytes than itself.
+    let mut glb = b"glTF".to_vec();
+    glb.extend(2u32.to_le_bytes());
+    glb.extend(4u32.to_le_bytes());
+    glb.extend([0u8; 8]);
+    let e = message(read_mesh(
+        &glb,
+        Some("t.glb"),
+        &no_side_files,
+        &ReadOptions::new(),
+    ));
+    assert!(
+        e.contains("declares 4 bytes, fewer than the header's own 12"),
+        "{e}"
+    );
+}

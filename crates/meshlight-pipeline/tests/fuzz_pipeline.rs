@@ -14,23 +14,7 @@ mod case;
 
 use std::path::PathBuf;
 
-/// xorshift64*: a fixed stream of numbers, so a failure is reproducible.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
-
-use meshlight_testkit::corpus_dir;
+use meshlight_testkit::{Rng, corpus_dir, mutant};
 
 /// Every `.ply` under `dir` of at most `limit` bytes, by name.
 fn small_files(dir: &std::path::Path, limit: u64) -> Vec<(String, Vec<u8>)> {
@@ -120,39 +104,6 @@ fn structured(rng: &mut Rng) -> Vec<u8> {
         }
     }
     s
-}
-
-/// A byte-level mutant of `seed`: bytes flipped, set to a digit or a
-/// separator, a run deleted, repeated or taken from another input.
-fn mutant(rng: &mut Rng, seed: &[u8], other: &[u8]) -> Vec<u8> {
-    let mut b = seed.to_vec();
-    for _ in 0..1 + rng.below(4) {
-        if b.is_empty() {
-            b.extend_from_slice(other);
-            continue;
-        }
-        let at = rng.below(b.len());
-        match rng.below(6) {
-            0 => b[at] ^= 1 << rng.below(8),
-            1 => b[at] = b"0123456789 -.\n"[rng.below(14)],
-            2 => {
-                let end = (at + 1 + rng.below(16)).min(b.len());
-                b.drain(at..end);
-            }
-            3 => {
-                let end = (at + 1 + rng.below(32)).min(b.len());
-                let run = b[at..end].to_vec();
-                b.splice(at..at, run);
-            }
-            4 if !other.is_empty() => {
-                let from = rng.below(other.len());
-                let end = (from + 1 + rng.below(64)).min(other.len());
-                b.splice(at..at, other[from..end].iter().copied());
-            }
-            _ => b[at] = rng.next() as u8,
-        }
-    }
-    b
 }
 
 /// Runs one input, naming it (and keeping it under target/) when it panics.

@@ -339,3 +339,56 @@ pub fn assert_same_picture(
         "{what}: mean difference {mean:.3}/255 over covered pixels, {worst}/255 at most away from edges"
     );
 }
+
+/// The fuzz tests' numbers: xorshift64*, a fixed stream, so that a
+/// failure is reproducible.
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// The next number.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    /// A number in `0..n` (0 for `n` = 0).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n.max(1) as u64) as usize
+    }
+}
+
+/// A byte-level mutant of `seed`: bytes flipped, set to a digit or a
+/// separator, a run deleted, repeated or taken from another input.
+#[must_use]
+pub fn mutant(rng: &mut Rng, seed: &[u8], other: &[u8]) -> Vec<u8> {
+    let mut b = seed.to_vec();
+    for _ in 0..1 + rng.below(4) {
+        if b.is_empty() {
+            b.extend_from_slice(other);
+            continue;
+        }
+        let at = rng.below(b.len());
+        match rng.below(6) {
+            0 => b[at] ^= 1 << rng.below(8),
+            1 => b[at] = b"0123456789 -.\n"[rng.below(14)],
+            2 => {
+                let end = (at + 1 + rng.below(16)).min(b.len());
+                b.drain(at..end);
+            }
+            3 => {
+                let end = (at + 1 + rng.below(32)).min(b.len());
+                let run = b[at..end].to_vec();
+                b.splice(at..at, run);
+            }
+            4 if !other.is_empty() => {
+                let from = rng.below(other.len());
+                let end = (from + 1 + rng.below(64)).min(other.len());
+                b.splice(at..at, other[from..end].iter().copied());
+            }
+            _ => b[at] = rng.next_u64() as u8,
+        }
+    }
+    b
+}
