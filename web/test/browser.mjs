@@ -178,6 +178,26 @@ for (const [mode, args] of Object.entries(modes)) {
     check(!s.error && s.triangles > 0, `${mode}: ${what} opens (${JSON.stringify(s)})`);
     await compare(what, join(assimp, rel));
   }
+  // A glTF dropped together with its .bin and its PNG (as a user drops a
+  // folder's files): the model opens, finds both by name, and draws as
+  // the CLI draws the file on disk, texture and all.
+  const together = await page.evaluate(async (files) => {
+    const dt = new DataTransfer();
+    for (const [url, name] of files) dt.items.add(new File([await (await fetch(url)).blob()], name));
+    const before = window.meshlight.state();
+    document.getElementById("meshlight_canvas")
+      .dispatchEvent(new DragEvent("drop", { dataTransfer: dt, bubbles: true, cancelable: true }));
+    for (;;) {
+      await new Promise((r) => setTimeout(r, 5));
+      const s = window.meshlight.state();
+      if (s.loads > before.loads && !s.loading) return s;
+    }
+  }, [["assimp/glTF2/BoxTextured-glTF/BoxTextured0.bin", "BoxTextured0.bin"],
+      ["assimp/glTF2/BoxTextured-glTF/BoxTextured.gltf", "BoxTextured.gltf"],
+      ["assimp/glTF2/BoxTextured-glTF/CesiumLogoFlat.png", "CesiumLogoFlat.png"]]);
+  check(!together.error && together.triangles === 12 && together.mesh === "BoxTextured.gltf",
+        `${mode}: a glTF dropped with its .bin and PNG opens (${JSON.stringify(together)})`);
+  await compare("a glTF dropped with its .bin and PNG", join(assimp, "glTF2/BoxTextured-glTF/BoxTextured.gltf"));
   await open("corpus/stanford/bun_zipper.ply");
   // capture(w, h): the 3-D view alone at that size, against the CLI at it.
   const url = await page.evaluate(() => window.meshlight.capture(320, 240).then((u) => u, (e) => "error: " + e));

@@ -86,6 +86,47 @@ pub enum Source {
     /// A file's bytes already in memory (dropped on a browser page, or
     /// fetched by URL), with its name; let go of once parsed.
     Bytes(String, Arc<Vec<u8>>),
+    /// A model's bytes with the files given with it (dropped together on
+    /// a browser page: an OBJ's MTL and textures, a glTF's `.bin`), which
+    /// it finds by name.
+    BytesWith(String, Arc<Vec<u8>>, SideSet),
+}
+
+/// Files given with a model, each with its name.
+#[derive(Clone, Debug, Default)]
+pub struct SideSet(pub Arc<Vec<(String, Arc<Vec<u8>>)>>);
+
+impl SideSet {
+    /// The file a model names, as it spells it (`/` or `\`): the one of that
+    /// name, else the one of that file name (the last part of the path),
+    /// letters in any case: a dropped file carries no folder.
+    ///
+    /// # Errors
+    /// `NotFound`, naming the files there are, when none is it.
+    pub fn find(&self, name: &str) -> std::io::Result<Vec<u8>> {
+        let spelled = name.replace('\\', "/");
+        let last = |n: &str| n.rsplit('/').next().unwrap_or(n).to_lowercase();
+        let want = last(&spelled);
+        self.0
+            .iter()
+            .find(|(n, _)| *n == spelled)
+            .or_else(|| self.0.iter().find(|(n, _)| last(n) == want))
+            .map(|(_, b)| b.as_ref().clone())
+            .ok_or_else(|| {
+                let names: Vec<&str> = self.0.iter().map(|(n, _)| n.as_str()).collect();
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    if names.is_empty() {
+                        "no other file was given with the model".to_owned()
+                    } else {
+                        format!(
+                            "not among the files given with the model ({})",
+                            names.join(", ")
+                        )
+                    },
+                )
+            })
+    }
 }
 
 impl Source {
@@ -94,7 +135,7 @@ impl Source {
     pub fn name(&self) -> String {
         match self {
             Source::File(p) => p.display().to_string(),
-            Source::Static(n, _) | Source::Bytes(n, _) => n.clone(),
+            Source::Static(n, _) | Source::Bytes(n, _) | Source::BytesWith(n, _, _) => n.clone(),
         }
     }
 }
@@ -608,7 +649,7 @@ fn read_splats(
     let file;
     let bytes: &[u8] = match source {
         Source::Static(_, b) => b,
-        Source::Bytes(_, b) => b.as_slice(),
+        Source::Bytes(_, b) | Source::BytesWith(_, b, _) => b.as_slice(),
         Source::File(p) => {
             file = FileBytes::open(p)?;
             &file
@@ -723,14 +764,24 @@ async fn read(
 ) -> Result<(ReadPly, Vec<String>), JobError> {
     let name = source.name();
     let opts = ReadOptions::new().with_strict(strict);
-    let bytes: &[u8] = match &source {
-        Source::Static(_, b) => b,
-        Source::Bytes(_, b) => b.as_slice(),
+    let (bytes, sides): (&[u8], Option<&SideSet>) = match &source {
+        Source::Static(_, b) => (b, None),
+        Source::Bytes(_, b) => (b.as_slice(), None),
+        Source::BytesWith(_, b, s) => (b.as_slice(), Some(s)),
         Source::File(p) => return read_file(p, &opts, progress),
     };
-    if meshlight_formats::detect(bytes, Some(&name)) != meshlight_formats::Format::Ply {
+    // A PLY that names a texture given with it goes through the formats'
+    // reader too, which reads the image.
+    let textured = sides.is_some()
+        && meshlight_ply::read_header(bytes, &opts)
+            .is_ok_and(|(h, _)| meshlight_formats::names_textures(&h));
+    if textured || meshlight_formats::detect(bytes, Some(&name)) != meshlight_formats::Format::Ply {
         progress.total.store(bytes.len() as u64, Ordering::Relaxed);
-        let read = read_foreign(bytes, &name, &meshlight_formats::no_side_files, &opts)?;
+        let find = |n: &str| match sides {
+            Some(s) => s.find(n),
+            None => meshlight_formats::no_side_files(n),
+        };
+        let read = read_foreign(bytes, &name, &find, &opts)?;
         progress.done.store(bytes.len() as u64, Ordering::Relaxed);
         return Ok(read);
     }
@@ -1033,6 +1084,52 @@ mod tests {
         assert!(setup.is_some(), "a crease setup was made");
         assert!(pause.stops() >= 5, "{} stops", pause.stops());
         assert!(same(&whole.expect("whole"), &stepped.expect("stepped")));
+    }
+
+    /// An OBJ dropped with its MTL and texture finds them by file name
+    /// (the MTL spells the image with a folder and a backslash); dropped
+    /// alone, it is drawn plain and the missing MTL is said.
+    #[test]
+    fn a_model_dropped_with_its_files_finds_them_by_name() {
+        let obj = b"mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nusemtl t\nf 1/1 2/2 3/3\n";
+        let mtl = b"newmtl t\nKd 1 1 1\nmap_Kd maps\\T.png\n";
+        let png = meshlight_formats::texture::png_v_up(&meshlight_ply::TextureImage {
+            name: "t".into(),
+            width: 1,
+            height: 1,
+            rgba: vec![10, 200, 30, 255],
+            v_up: true,
+        })
+        .unwrap();
+        let sides = super::SideSet(Arc::new(vec![
+            ("m.mtl".to_owned(), Arc::new(mtl.to_vec())),
+            ("t.png".to_owned(), Arc::new(png)),
+        ]));
+        let bytes = Arc::new(obj.to_vec());
+        let (r, _) = run_load(
+            Source::BytesWith("q.obj".into(), bytes.clone(), sides),
+            None,
+        );
+        let l = r.expect("loads");
+        let set = l.prepared.textures.as_ref().expect("textured");
+        assert_eq!(set.textures.len(), 1);
+        assert!(
+            l.warnings.iter().all(|w| !w.contains("m.mtl")),
+            "{:?}",
+            l.warnings
+        );
+        let (r, _) = run_load(Source::Bytes("q.obj".into(), bytes), None);
+        let l = r.expect("loads");
+        assert!(l.prepared.textures.is_none());
+        assert!(
+            l.warnings.iter().any(|w| w.contains("m.mtl")),
+            "{:?}",
+            l.warnings
+        );
+        // The names there are are said when one is missing.
+        let only = super::SideSet(Arc::new(vec![("x.bin".to_owned(), Arc::new(Vec::new()))]));
+        let e = only.find("m.mtl").unwrap_err().to_string();
+        assert!(e.contains("x.bin"), "{e}");
     }
 
     /// A file without x and y is an error in the viewer too (whole and in

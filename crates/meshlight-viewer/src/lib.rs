@@ -49,7 +49,7 @@ pub mod state;
 
 pub use input::{Actions, Button, Effect, Key, Pointer};
 pub use inspect::{Inspection, LightAtPoint, inspect};
-pub use jobs::{Done, JobError, Jobs, Loaded, Progress, Source, StageSteps, recompute};
+pub use jobs::{Done, JobError, Jobs, Loaded, Progress, SideSet, Source, StageSteps, recompute};
 pub use overlay::{
     REACH, Segment, drag_in_view_plane, handle_reach, light_gizmo, light_gizmo_at, light_handle,
     light_handle_at, normal_segments, spot_aim_handle, wire_edges,

@@ -34,6 +34,9 @@ enum Arrival {
     Started(String, Arc<Progress>),
     /// A read ended: the name and the bytes, or the error's text.
     Done(String, Result<Vec<u8>, String>),
+    /// Files dropped or picked together ended: the model's name and bytes,
+    /// and the others (its MTL, textures, `.bin`).
+    DoneWith(String, Vec<u8>, meshlight_viewer::SideSet),
     /// A scene fetched by the panel's scene box: its URL and text, or the error.
     Scene(String, Result<String, String>),
 }
@@ -375,6 +378,10 @@ impl App {
                     self.viewer.jobs.arriving(name, progress);
                 }
                 Arrival::Done(name, Ok(b)) => self.viewer.open(Source::Bytes(name, Arc::new(b))),
+                Arrival::DoneWith(name, b, sides) => {
+                    self.viewer
+                        .open(Source::BytesWith(name, Arc::new(b), sides));
+                }
                 Arrival::Scene(url, text) => {
                     let set = text
                         .map_err(|e| format!("{url}: {e}"))
@@ -678,15 +685,22 @@ impl eframe::App for App {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let t = web_time::Instant::now();
         let ctx = ui.ctx().clone();
-        // Files dropped on the page are read asynchronously, then opened.
-        for file in ctx.input(|i| i.raw.dropped_files.clone()) {
-            let name = file.path().display().to_string();
-            match file.web_file() {
-                Some(f) => read_file(f.clone(), self.inbox.clone(), ctx.clone()),
-                None => self.inbox.borrow_mut().push(Arrival::Done(
+        // Files dropped on the page are read asynchronously, then opened;
+        // several dropped together are a model and the files it names.
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        if !dropped.is_empty() {
+            let files: Vec<web_sys::File> = dropped
+                .iter()
+                .filter_map(|f| f.web_file().cloned())
+                .collect();
+            if files.len() < dropped.len() {
+                let name = dropped[0].path().display().to_string();
+                self.inbox.borrow_mut().push(Arrival::Done(
                     name,
                     Err("the browser gave no file to read".to_owned()),
-                )),
+                ));
+            } else {
+                read_files(files, self.inbox.clone(), ctx.clone());
             }
         }
         self.take_inbox();
@@ -906,47 +920,109 @@ fn room_for(size: u64) -> Result<Vec<u8>, String> {
     Ok(v)
 }
 
-/// Reads a file (dropped or picked) a slice at a time into the inbox, with
-/// its progress; a later read cancels it.
-fn read_file(file: web_sys::File, inbox: Inbox, ctx: egui::Context) {
+/// Whether a file's name is a model's (by its extension), not a file a
+/// model names.
+fn is_model(name: &str) -> bool {
+    let ext = name.rsplit_once('.').map(|(_, e)| e.to_ascii_lowercase());
+    matches!(
+        ext.as_deref(),
+        Some("ply" | "obj" | "stl" | "off" | "gltf" | "glb")
+    )
+}
+
+/// Reads files (dropped or picked together) a slice at a time into the
+/// inbox, with their progress; a later read cancels it. One file is
+/// opened as it is; of several, the first model among them is opened with
+/// the others beside it.
+fn read_files(files: Vec<web_sys::File>, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
-        let name = file.name();
-        let size = file.size() as u64;
+        let names: Vec<String> = files.iter().map(web_sys::File::name).collect();
+        let model = match names.iter().position(|n| is_model(n)) {
+            Some(k) => k,
+            None if files.len() == 1 => 0,
+            None => {
+                inbox.borrow_mut().push(Arrival::Done(
+                    names.join(", "),
+                    Err("none of these files is a model (PLY, OBJ, STL, OFF, glTF)".into()),
+                ));
+                ctx.request_repaint();
+                return;
+            }
+        };
+        let size: u64 = files.iter().map(|f| f.size() as u64).sum();
         let progress = Arc::new(Progress::default());
         progress.stage("reading the file");
         progress.total.store(size, Relaxed);
         inbox
             .borrow_mut()
-            .push(Arrival::Started(name.clone(), progress.clone()));
+            .push(Arrival::Started(names[model].clone(), progress.clone()));
         ctx.request_repaint();
-        let read = async {
-            let mut bytes = room_for(size)?;
-            let mut at = 0;
-            while at < size {
-                if progress.cancelled.load(Relaxed) {
-                    return Ok(None);
+        let mut read: Vec<Vec<u8>> = Vec::with_capacity(files.len());
+        let mut at = 0;
+        for file in &files {
+            match read_slices(file, &progress, &ctx, at).await {
+                Ok(Some(bytes)) => {
+                    at += bytes.len() as u64;
+                    read.push(bytes);
                 }
-                let end = (at + SLICE).min(size);
-                let blob = file
-                    .slice_with_f64_and_f64(at as f64, end as f64)
-                    .map_err(|e| js_error(&e))?;
-                let buffer = wasm_bindgen_futures::JsFuture::from(blob.array_buffer())
-                    .await
-                    .map_err(|e| format!("could not read it: {}", js_error(&e)))?;
-                append(&mut bytes, &js_sys::Uint8Array::new(&buffer));
-                at = end;
-                progress.done.store(at, Relaxed);
-                ctx.request_repaint();
+                Ok(None) => return,
+                Err(e) => {
+                    inbox.borrow_mut().push(Arrival::Done(file.name(), Err(e)));
+                    ctx.request_repaint();
+                    return;
+                }
             }
-            Ok(Some(bytes))
-        };
-        match read.await {
-            Ok(None) => {}
-            Ok(Some(bytes)) => inbox.borrow_mut().push(Arrival::Done(name, Ok(bytes))),
-            Err(e) => inbox.borrow_mut().push(Arrival::Done(name, Err(e))),
         }
+        let bytes = std::mem::take(&mut read[model]);
+        let arrival = if files.len() == 1 {
+            Arrival::Done(names[model].clone(), Ok(bytes))
+        } else {
+            let sides = names
+                .iter()
+                .zip(read)
+                .enumerate()
+                .filter(|(k, _)| *k != model)
+                .map(|(_, (n, b))| (n.clone(), Arc::new(b)))
+                .collect();
+            Arrival::DoneWith(
+                names[model].clone(),
+                bytes,
+                meshlight_viewer::SideSet(Arc::new(sides)),
+            )
+        };
+        inbox.borrow_mut().push(arrival);
         ctx.request_repaint();
     });
+}
+
+/// One file's bytes, a slice at a time, its progress counted from `base`
+/// (`None`: cancelled by a later read).
+async fn read_slices(
+    file: &web_sys::File,
+    progress: &Progress,
+    ctx: &egui::Context,
+    base: u64,
+) -> Result<Option<Vec<u8>>, String> {
+    let size = file.size() as u64;
+    let mut bytes = room_for(size)?;
+    let mut at = 0;
+    while at < size {
+        if progress.cancelled.load(Relaxed) {
+            return Ok(None);
+        }
+        let end = (at + SLICE).min(size);
+        let blob = file
+            .slice_with_f64_and_f64(at as f64, end as f64)
+            .map_err(|e| js_error(&e))?;
+        let buffer = wasm_bindgen_futures::JsFuture::from(blob.array_buffer())
+            .await
+            .map_err(|e| format!("could not read it: {}", js_error(&e)))?;
+        append(&mut bytes, &js_sys::Uint8Array::new(&buffer));
+        at = end;
+        progress.done.store(base + at, Relaxed);
+        ctx.request_repaint();
+    }
+    Ok(Some(bytes))
 }
 
 /// Appends a JavaScript byte array to `bytes`.
@@ -1059,11 +1135,17 @@ fn pick_file(inbox: Inbox, ctx: egui::Context) {
         return;
     };
     input.set_type("file");
-    input.set_accept(".ply,.obj,.stl,.off,.gltf,.glb");
+    // A model with its MTL, textures or `.bin` can be chosen together.
+    input.set_multiple(true);
+    input.set_accept(".ply,.obj,.stl,.off,.gltf,.glb,.mtl,.bin,.png,.jpg,.jpeg");
     let chosen = input.clone();
     let on_change = Closure::<dyn FnMut()>::new(move || {
-        if let Some(file) = chosen.files().and_then(|f| f.get(0)) {
-            read_file(file, inbox.clone(), ctx.clone());
+        if let Some(list) = chosen.files() {
+            let files: Vec<web_sys::File> =
+                (0..list.length()).filter_map(|k| list.get(k)).collect();
+            if !files.is_empty() {
+                read_files(files, inbox.clone(), ctx.clone());
+            }
         }
     });
     input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
