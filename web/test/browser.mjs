@@ -173,7 +173,10 @@ for (const [mode, args] of Object.entries(modes)) {
   // them: a binary STL (welded), a GLB (node transforms, material colours)
   // and a textured GLB (its PNG inside it, as ρd through the mip levels).
   for (const [what, rel] of [["a binary STL", "STL/Wuson.stl"], ["a GLB", "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb"],
-                             ["a textured GLB", "glTF2/BoxTextured-glTF-Binary/BoxTextured.glb"]]) {
+                             ["a textured GLB", "glTF2/BoxTextured-glTF-Binary/BoxTextured.glb"],
+                             // By URL, the files a model names are fetched beside it.
+                             ["a .gltf whose .bin and PNG are fetched beside it", "glTF2/BoxTextured-glTF/BoxTextured.gltf"],
+                             ["an OBJ whose MTL and five JPEGs are fetched beside it", "OBJ/spider.obj"]]) {
     const s = await open(`assimp/${rel}`);
     check(!s.error && s.triangles > 0, `${mode}: ${what} opens (${JSON.stringify(s)})`);
     await compare(what, join(assimp, rel));

@@ -902,6 +902,43 @@ fn buffers<'a>(
 }
 
 /// A relative URI's `%XX` escapes decoded.
+/// The external files (buffers, images) a glTF or GLB names, decoded as
+/// the reader decodes them; none for a document that does not parse.
+pub(crate) fn side_names(bytes: &[u8]) -> Vec<String> {
+    let json: Cow<'_, [u8]> = if bytes.starts_with(b"glTF") {
+        // The JSON chunk: after the 12-byte header and its 8-byte chunk header.
+        let Some(len) = bytes
+            .get(12..16)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+        else {
+            return Vec::new();
+        };
+        match bytes.get(20..20usize.saturating_add(len)) {
+            Some(j) => Cow::Borrowed(j),
+            None => return Vec::new(),
+        }
+    } else {
+        Cow::Borrowed(bytes)
+    };
+    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&json) else {
+        return Vec::new();
+    };
+    let mut out: Vec<String> = Vec::new();
+    for key in ["buffers", "images"] {
+        for item in v.get(key).and_then(|a| a.as_array()).into_iter().flatten() {
+            if let Some(uri) = item.get("uri").and_then(|u| u.as_str())
+                && !uri.starts_with("data:")
+            {
+                let name = percent_decoded(uri);
+                if !out.contains(&name) {
+                    out.push(name);
+                }
+            }
+        }
+    }
+    out
+}
+
 fn percent_decoded(uri: &str) -> String {
     let b = uri.as_bytes();
     let mut out = Vec::with_capacity(b.len());

@@ -417,6 +417,29 @@ pub fn read_ply_textures(
     notes
 }
 
+/// The side files a model names, as it spells them, found without reading
+/// it whole: an OBJ's `mtllib` libraries, an MTL's `map_Kd` images, a
+/// glTF's external buffers and images (percent-decoded, `data:` URIs left
+/// out), a PLY's `comment TextureFile`. For a reader that must fetch them
+/// before the model is read (a page that opened a model by URL); an MTL's
+/// images are named by calling this on the MTL's bytes (`name` ending in
+/// `.mtl`).
+#[must_use]
+pub fn side_names(bytes: &[u8], name: Option<&str>) -> Vec<String> {
+    let mtl = name.is_some_and(|n| n.to_ascii_lowercase().ends_with(".mtl"));
+    if mtl {
+        return obj::mtl_texture_names(bytes);
+    }
+    match detect(bytes, name) {
+        Format::Obj => obj::library_names(bytes),
+        Format::Gltf => gltf::side_names(bytes),
+        Format::Ply => meshlight_ply::read_header(bytes, &ReadOptions::new())
+            .map(|(h, _)| ply_texture_files(&h).map(str::to_owned).collect())
+            .unwrap_or_default(),
+        Format::Stl | Format::Off => Vec::new(),
+    }
+}
+
 /// Whether a PLY header names a texture (`comment TextureFile`): such a
 /// file is read through [`read_mesh`], which reads the texture beside it.
 #[must_use]

@@ -844,6 +844,55 @@ fn texture_file(value: &str) -> String {
     words[i.min(words.len())..].join(" ")
 }
 
+/// The `mtllib` names of an OBJ's statements (each line's rest, as the
+/// reader takes it), in order, each once.
+pub(crate) fn library_names(bytes: &[u8]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for at in memchr::memmem::find_iter(bytes, b"mtllib") {
+        let line_start = bytes[..at]
+            .iter()
+            .rposition(|&c| c == b'\n')
+            .map_or(0, |k| k + 1);
+        if !crate::trim_start(&bytes[line_start..at]).is_empty() {
+            continue;
+        }
+        let end = memchr::memchr(b'\n', &bytes[at..]).map_or(bytes.len(), |k| at + k);
+        let line = &bytes[at..end];
+        let (word, rest) = statement(line);
+        if word != b"mtllib" {
+            continue;
+        }
+        let rest = match memchr::memchr(b'#', rest) {
+            Some(h) => &rest[..h],
+            None => rest,
+        };
+        let name = String::from_utf8_lossy(rest).trim().to_owned();
+        if !name.is_empty() && !out.contains(&name) {
+            out.push(name);
+        }
+    }
+    out
+}
+
+/// The images an MTL's `map_Kd` lines name (options left out), each once.
+pub(crate) fn mtl_texture_names(bytes: &[u8]) -> Vec<String> {
+    let text = text_of(bytes);
+    let mut out: Vec<String> = Vec::new();
+    for line in text.lines() {
+        let line = line.trim_start();
+        let Some((key, value)) = line.split_once(char::is_whitespace) else {
+            continue;
+        };
+        if key.eq_ignore_ascii_case("map_Kd") {
+            let file = texture_file(value.trim());
+            if !file.is_empty() && !out.contains(&file) {
+                out.push(file);
+            }
+        }
+    }
+    out
+}
+
 /// Up to 8 names, then how many more.
 pub(crate) fn list(names: &[&str]) -> String {
     let mut s = names.iter().take(8).copied().collect::<Vec<_>>().join(", ");

@@ -163,3 +163,19 @@ fn ply_texcoord_lists_of_the_wrong_length_are_left_out_with_a_note() {
         l.left_out
     );
 }
+
+/// The side files a model names, without reading it whole (what a page
+/// that opened a model by URL fetches first).
+#[test]
+fn side_names_lists_what_each_format_names() {
+    use meshlight_formats::side_names;
+    let obj = b"# mtllib not.mtl\n  mtllib a.mtl\nv 0 0 0\nmtllib b c.mtl # two words\nmtllib a.mtl\nusemtl x\n";
+    assert_eq!(side_names(obj, Some("m.obj")), ["a.mtl", "b c.mtl"]);
+    let mtl = b"newmtl x\nKd 1 1 1\nmap_Kd -s 1 1 1 maps\\T.png\nnewmtl y\n  map_kd T2.jpg\nmap_Ka amb.png\n";
+    assert_eq!(side_names(mtl, Some("a.mtl")), ["maps\\T.png", "T2.jpg"]);
+    let gltf = br#"{"asset":{"version":"2.0"},"buffers":[{"uri":"x.bin","byteLength":4},{"uri":"data:application/octet-stream;base64,AAAA","byteLength":3}],"images":[{"uri":"my%20tex.png"},{"bufferView":0,"mimeType":"image/png"}]}"#;
+    assert_eq!(side_names(gltf, Some("m.gltf")), ["x.bin", "my tex.png"]);
+    let ply = b"ply\nformat ascii 1.0\ncomment TextureFile skin.jpg\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+    assert_eq!(side_names(ply, Some("m.ply")), ["skin.jpg"]);
+    assert!(side_names(b"solid x\nendsolid x\n", Some("m.stl")).is_empty());
+}

@@ -105,11 +105,14 @@ impl SideSet {
     /// `NotFound`, naming the files there are, when none is it.
     pub fn find(&self, name: &str) -> std::io::Result<Vec<u8>> {
         let spelled = name.replace('\\', "/");
-        let last = |n: &str| n.rsplit('/').next().unwrap_or(n).to_lowercase();
+        let last = |n: &str| {
+            let n = n.replace('\\', "/");
+            n.rsplit('/').next().unwrap_or(&n).to_lowercase()
+        };
         let want = last(&spelled);
         self.0
             .iter()
-            .find(|(n, _)| *n == spelled)
+            .find(|(n, _)| n.replace('\\', "/") == spelled)
             .or_else(|| self.0.iter().find(|(n, _)| last(n) == want))
             .map(|(_, b)| b.as_ref().clone())
             .ok_or_else(|| {

@@ -1044,11 +1044,69 @@ fn fetch_into(url: String, inbox: Inbox, ctx: egui::Context) {
         ctx.request_repaint();
         match fetch(&url, &progress, &ctx).await {
             Ok(None) => {}
-            Ok(Some(bytes)) => inbox.borrow_mut().push(Arrival::Done(url, Ok(bytes))),
+            Ok(Some(bytes)) => {
+                let sides = fetch_sides(&url, &bytes, &progress, &ctx).await;
+                if !progress.cancelled.load(Relaxed) {
+                    inbox.borrow_mut().push(match sides {
+                        Some(s) => Arrival::DoneWith(url, bytes, s),
+                        None => Arrival::Done(url, Ok(bytes)),
+                    });
+                }
+            }
             Err(e) => inbox.borrow_mut().push(Arrival::Done(url, Err(e))),
         }
         ctx.request_repaint();
     });
+}
+
+/// The side files the model fetched from `url` names (an OBJ's MTL and
+/// then the MTL's images, a glTF's `.bin` and images, a PLY's
+/// TextureFile), fetched beside it; `None` when it names none. One that
+/// cannot be fetched is left out: the reader then says it is missing.
+async fn fetch_sides(
+    url: &str,
+    bytes: &[u8],
+    progress: &Progress,
+    ctx: &egui::Context,
+) -> Option<meshlight_viewer::SideSet> {
+    let mut todo: Vec<(String, String)> = meshlight_formats::side_names(bytes, Some(url))
+        .into_iter()
+        .map(|n| (n, url.to_owned()))
+        .collect();
+    if todo.is_empty() {
+        return None;
+    }
+    todo.reverse();
+    let mut got: Vec<(String, Arc<Vec<u8>>)> = Vec::new();
+    let mut seen: Vec<String> = Vec::new();
+    // At most 64 files: a model names a handful.
+    while let Some((name, base)) = todo.pop() {
+        if seen.contains(&name) || seen.len() >= 64 || progress.cancelled.load(Relaxed) {
+            continue;
+        }
+        seen.push(name.clone());
+        let Some(at) = resolve(&name.replace('\\', "/"), &base) else {
+            continue;
+        };
+        progress.stage("fetching the files it names");
+        if let Ok(Some(b)) = fetch(&at, progress, ctx).await {
+            if name.to_ascii_lowercase().ends_with(".mtl") {
+                let images = meshlight_formats::side_names(&b, Some(&name));
+                todo.extend(images.into_iter().rev().map(|n| (n, at.clone())));
+            }
+            got.push((name, Arc::new(b)));
+        }
+    }
+    Some(meshlight_viewer::SideSet(Arc::new(got)))
+}
+
+/// `name` as a URL beside `base` (itself relative to the page, or not).
+fn resolve(name: &str, base: &str) -> Option<String> {
+    let page = web_sys::window()?.location().href().ok()?;
+    let base = web_sys::Url::new_with_base(base, &page).ok()?;
+    web_sys::Url::new_with_base(name, &base.href())
+        .ok()
+        .map(|u| u.href())
 }
 
 /// The body at `url`, read as it arrives (`None`: cancelled by a later read).
