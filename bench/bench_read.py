@@ -105,6 +105,10 @@ def main():
     ap.add_argument("--python-runs", type=int, default=3, help="runs per Python cell (binary inputs)")
     ap.add_argument("--python-ascii-runs", type=int, default=1,
                     help="runs per Python cell on the ascii input (about a minute each)")
+    ap.add_argument("--miniply", metavar="PERF",
+                    help="miniply's extra/miniply-perf, built from github.com/vilya/miniply "
+                         "(g++ -O3 -march=native miniply-perf.cpp miniply.cpp): timed as a whole process, "
+                         "round by round with meshlight")
     args = ap.parse_args()
     if not BIN.exists():
         subprocess.run(["cargo", "build", "--release", "--locked"], cwd=ROOT, check=True)
@@ -112,9 +116,17 @@ def main():
     rows = []
     for label, name, _ in INPUTS:
         path = DATA / name
-        runs = [run_process([str(BIN), "info", "--json", str(path)]) for _ in range(args.runs)]
+        runs, mini = [], []
+        for _ in range(args.runs):
+            runs.append(run_process([str(BIN), "info", "--json", str(path)]))
+            if args.miniply:
+                mini.append(run_process([args.miniply, str(path)]))
         rows.append((label, "meshlight info --json", "whole process",
                      cell([w for w, _ in runs]), f"{max(r for _, r in runs):6.0f} MiB"))
+        if mini:
+            ratio = statistics.median(w for w, _ in runs) / statistics.median(w for w, _ in mini)
+            rows.append((label, "miniply-perf", "whole process",
+                         cell([w for w, _ in mini]) + f" {ratio:.2f}x", f"{max(r for _, r in mini):6.0f} MiB"))
         if args.skip_python:
             continue
         py_runs = args.python_runs if "ascii" not in name else args.python_ascii_runs
