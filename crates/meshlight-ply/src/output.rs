@@ -145,11 +145,13 @@ pub fn write_output<E>(
             let mut out = BufWriter::with_capacity(1 << 20, file);
             produce(&mut out)
                 .map_err(|e| fail(OutputStep::Write, &tmp.0, OutputSource::Produce(e)))?;
-            let file = out
-                .into_inner()
-                .map_err(|e| fail(OutputStep::Write, &tmp.0, OutputSource::Io(e.into_error())))?;
-            file.sync_all().map_err(io_at(OutputStep::Write, &tmp.0))?;
-            drop(file);
+            {
+                // Flushed, synced and closed before the rename.
+                let file = out.into_inner().map_err(|e| {
+                    fail(OutputStep::Write, &tmp.0, OutputSource::Io(e.into_error()))
+                })?;
+                file.sync_all().map_err(io_at(OutputStep::Write, &tmp.0))?;
+            }
             std::fs::rename(&tmp.0, &target).map_err(io_at(OutputStep::Rename, &tmp.0))?;
             tmp.keep();
             Ok(())
