@@ -54,6 +54,40 @@ pub(crate) fn is_gltf_json(start: &[u8]) -> bool {
         && memchr::memmem::find(&start[..start.len().min(1 << 16)], b"\"asset\"").is_some()
 }
 
+/// A document's JSON, and its binary chunk if any.
+type Chunks<'a> = (Cow<'a, [u8]>, Option<Cow<'a, [u8]>>);
+
+/// A document's JSON and binary chunk: a GLB container split, or the bytes
+/// themselves as the JSON of a `.gltf`.
+fn chunks(bytes: &[u8]) -> Result<Chunks<'_>, ForeignError> {
+    if !bytes.starts_with(b"glTF") {
+        return Ok((Cow::Borrowed(bytes), None));
+    }
+    // The header's length, checked here: gltf 1.4.1 subtracts the header's
+    // 12 bytes from it unchecked.
+    let declared = bytes
+        .get(8..12)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    match declared {
+        None => {
+            return Err(err(
+                Place::Offset(bytes.len() as u64),
+                "the file ends inside the 12-byte GLB header",
+            ));
+        }
+        Some(n) if n < 12 => {
+            return Err(err(
+                Place::Offset(8),
+                format!("the GLB header declares {n} bytes, fewer than the header's own 12"),
+            ));
+        }
+        Some(_) => {}
+    }
+    let glb = gltf::binary::Glb::from_slice(bytes)
+        .map_err(|e| err(Place::Offset(0), format!("not a GLB container: {e}")))?;
+    Ok((glb.json, glb.bin))
+}
+
 pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignError> {
     if bytes.starts_with(b"glTF") && bytes.get(4..8) == Some(&1u32.to_le_bytes()[..]) {
         return Err(err(
@@ -61,33 +95,7 @@ pub(crate) fn read(bytes: &[u8], side: SideFiles<'_>) -> Result<Loaded, ForeignE
             "a glTF 1.0 binary file (only glTF 2.0 is read)",
         ));
     }
-    let (json, bin): (Cow<'_, [u8]>, Option<Cow<'_, [u8]>>) = if bytes.starts_with(b"glTF") {
-        // The header's length, checked here: gltf 1.4.1 subtracts the
-        // header's 12 bytes from it unchecked.
-        let declared = bytes
-            .get(8..12)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-        match declared {
-            None => {
-                return Err(err(
-                    Place::Offset(bytes.len() as u64),
-                    "the file ends inside the 12-byte GLB header",
-                ));
-            }
-            Some(n) if n < 12 => {
-                return Err(err(
-                    Place::Offset(8),
-                    format!("the GLB header declares {n} bytes, fewer than the header's own 12"),
-                ));
-            }
-            Some(_) => {}
-        }
-        let glb = gltf::binary::Glb::from_slice(bytes)
-            .map_err(|e| err(Place::Offset(0), format!("not a GLB container: {e}")))?;
-        (glb.json, glb.bin)
-    } else {
-        (Cow::Borrowed(bytes), None)
-    };
+    let (json, bin) = chunks(bytes)?;
     let mut root: gltf::json::Root = gltf::json::deserialize::from_slice(&json).map_err(|e| {
         // glTF 1.0 has maps where 2.0 has arrays: say which it is.
         if let Ok(v) = serde_json::from_slice::<serde_json::Value>(&json) {
@@ -905,20 +913,8 @@ fn buffers<'a>(
 /// The external files (buffers, images) a glTF or GLB names, decoded as
 /// the reader decodes them; none for a document that does not parse.
 pub(crate) fn side_names(bytes: &[u8]) -> Vec<String> {
-    let json: Cow<'_, [u8]> = if bytes.starts_with(b"glTF") {
-        // The JSON chunk: after the 12-byte header and its 8-byte chunk header.
-        let Some(len) = bytes
-            .get(12..16)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
-        else {
-            return Vec::new();
-        };
-        match bytes.get(20..20usize.saturating_add(len)) {
-            Some(j) => Cow::Borrowed(j),
-            None => return Vec::new(),
-        }
-    } else {
-        Cow::Borrowed(bytes)
+    let Ok((json, _)) = chunks(bytes) else {
+        return Vec::new();
     };
     let Ok(v) = serde_json::from_slice::<serde_json::Value>(&json) else {
         return Vec::new();
