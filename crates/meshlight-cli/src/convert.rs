@@ -287,13 +287,10 @@ fn write_foreign(
         for (img, p) in mesh.textures.images.iter().zip(&texture_paths) {
             let png = meshlight_formats::texture::png_v_up(img)
                 .map_err(|e| anyhow::anyhow!("texture '{}': {e}", img.name))?;
-            meshlight_ply::output::write_output(p, |w| std::io::Write::write_all(w, &png))
-                .map_err(|e| {
-                    anyhow::anyhow!("writing {}: {}", e.path.display(), output_error(&e.source))
-                })?;
+            write_file(p, |w| std::io::Write::write_all(w, &png))?;
         }
         let mut d = None;
-        meshlight_ply::output::write_output(output, |w| -> std::io::Result<()> {
+        write_file(output, |w| {
             let side = wants_mtl.then_some(meshlight_formats::Mtl {
                 name: mtl_name.as_str(),
                 out: &mut mtl,
@@ -301,15 +298,9 @@ fn write_foreign(
             });
             d = Some(meshlight_formats::write_mesh(&mesh, options, w, side)?);
             Ok(())
-        })
-        .map_err(|e| {
-            anyhow::anyhow!("writing {}: {}", e.path.display(), output_error(&e.source))
         })?;
         if wants_mtl {
-            meshlight_ply::output::write_output(&mtl_path, |w| std::io::Write::write_all(w, &mtl))
-                .map_err(|e| {
-                    anyhow::anyhow!("writing {}: {}", e.path.display(), output_error(&e.source))
-                })?;
+            write_file(&mtl_path, |w| std::io::Write::write_all(w, &mtl))?;
         }
         d.unwrap_or_default()
     };
@@ -347,11 +338,17 @@ fn write_foreign(
     Ok(())
 }
 
-fn output_error(e: &meshlight_ply::output::OutputSource<std::io::Error>) -> String {
-    match e {
-        meshlight_ply::output::OutputSource::Io(e)
-        | meshlight_ply::output::OutputSource::Produce(e) => e.to_string(),
-    }
+/// Writes a file through a temporary name ([`meshlight_ply::output::write_output`]),
+/// its error naming the file.
+fn write_file(
+    path: &std::path::Path,
+    produce: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> anyhow::Result<()> {
+    meshlight_ply::output::write_output(path, produce).map_err(|e| {
+        let (meshlight_ply::output::OutputSource::Io(why)
+        | meshlight_ply::output::OutputSource::Produce(why)) = &e.source;
+        anyhow::anyhow!("writing {}: {why}", e.path.display())
+    })
 }
 
 fn print_mesh_report(name: &str, r: &meshlight_pipeline::MeshReport) {
