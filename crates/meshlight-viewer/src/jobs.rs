@@ -775,10 +775,7 @@ async fn read(
     };
     // A PLY that names a texture given with it goes through the formats'
     // reader too, which reads the image.
-    let textured = sides.is_some()
-        && meshlight_ply::read_header(bytes, &opts)
-            .is_ok_and(|(h, _)| meshlight_formats::names_textures(&h));
-    if textured || meshlight_formats::detect(bytes, Some(&name)) != meshlight_formats::Format::Ply {
+    if through_formats(bytes, &name, &opts, sides.is_some()) {
         progress.total.store(bytes.len() as u64, Ordering::Relaxed);
         let find = |n: &str| match sides {
             Some(s) => s.find(n),
@@ -820,6 +817,18 @@ fn read_all(
     meshlight_ply::read_mesh(bytes, &(*opts).with_progress(&cb))
 }
 
+/// Whether `bytes` are read by the formats' reader: another format than
+/// PLY, or (when its side files can be read) a PLY whose header names a
+/// texture, which that reader reads with it.
+fn through_formats(bytes: &[u8], name: &str, opts: &ReadOptions<'_>, side_files: bool) -> bool {
+    if meshlight_formats::detect(bytes, Some(name)) != meshlight_formats::Format::Ply {
+        return true;
+    }
+    side_files
+        && meshlight_ply::read_header(bytes, opts)
+            .is_ok_and(|(h, _)| meshlight_formats::names_textures(&h))
+}
+
 /// A whole PLY file, read through a map.
 fn read_file(
     path: &std::path::Path,
@@ -831,17 +840,13 @@ fn read_file(
     let name = path.display().to_string();
     // A PLY that names a texture goes through the formats' reader, which
     // reads the image beside it.
-    let textured = meshlight_ply::read_header(&file, opts)
-        .is_ok_and(|(h, _)| meshlight_formats::names_textures(&h));
-    let read = if meshlight_formats::detect(&file, Some(&name)) == meshlight_formats::Format::Ply
-        && !textured
-    {
+    let read = if through_formats(&file, &name, opts, true) {
+        read_foreign(&file, &name, &meshlight_formats::beside(path), opts)?
+    } else {
         (
             read_all(&file, opts, progress).map_err(|e| e.with_path(&name))?,
             Vec::new(),
         )
-    } else {
-        read_foreign(&file, &name, &meshlight_formats::beside(path), opts)?
     };
     progress.done.store(file.len() as u64, Ordering::Relaxed);
     Ok(read)

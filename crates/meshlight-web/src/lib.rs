@@ -920,16 +920,6 @@ fn room_for(size: u64) -> Result<Vec<u8>, String> {
     Ok(v)
 }
 
-/// Whether a file's name is a model's (by its extension), not a file a
-/// model names.
-fn is_model(name: &str) -> bool {
-    let ext = name.rsplit_once('.').map(|(_, e)| e.to_ascii_lowercase());
-    matches!(
-        ext.as_deref(),
-        Some("ply" | "obj" | "stl" | "off" | "gltf" | "glb")
-    )
-}
-
 /// Reads files (dropped or picked together) a slice at a time into the
 /// inbox, with their progress; a later read cancels it. One file is
 /// opened as it is; of several, the first model among them is opened with
@@ -937,7 +927,11 @@ fn is_model(name: &str) -> bool {
 fn read_files(files: Vec<web_sys::File>, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
         let names: Vec<String> = files.iter().map(web_sys::File::name).collect();
-        let model = match names.iter().position(|n| is_model(n)) {
+        // The first whose extension is a model's, not a file a model names.
+        let model = match names
+            .iter()
+            .position(|n| meshlight_formats::Format::from_extension(n).is_some())
+        {
             Some(k) => k,
             None if files.len() == 1 => 0,
             None => {
